@@ -1,0 +1,109 @@
+// Rigid poses and the bimanual task parameters of the paper (section V-A).
+//
+// Pose: position p (metres, world frame W) and unit quaternion q ([w,x,y,z],
+// maps pose-frame vectors into W). compose(a, b) is "b expressed in a, seen
+// from W": p = a.p + R(a.q) b.p, q = a.q * b.q.
+//
+// Bimanual data vector (D = 15, index 0 = time):
+//   xi = [t, xL(3), eL(4), xR(3), eR(4)]
+// Frame 1 "partner": b = [0, xR, 0, xL, 0],
+//   A = blkdiag(1, R(eR), E(eR), R(eL), E(eL))   (measured poses at the step)
+// Frame 2 "object" (sweep area o_p, o_q): b = [0, o_p, 0, o_p, 0],
+//   A = blkdiag(1, R(o_q), E(o_q), R(o_q), E(o_q))
+// Every A here is orthogonal (rotation and unit-quaternion blocks), which is
+// what the runtime's fast path relies on (precision A Lambda A^T).
+#pragma once
+
+#include <Eigen/Core>
+
+#include "bipose/core/quaternion.hpp"
+
+namespace bipose {
+
+template <typename S>
+struct Pose {
+  Vec3<S> p = Vec3<S>::Zero();
+  Quat<S> q = quat_identity<S>();
+};
+
+template <typename S>
+inline Pose<S> compose(const Pose<S>& a, const Pose<S>& b) noexcept {
+  Pose<S> c;
+  c.p = a.p + qrotate(a.q, b.p);
+  c.q = qmul(a.q, b.q);
+  return c;
+}
+
+template <typename S>
+inline Pose<S> inverse(const Pose<S>& a) noexcept {
+  Pose<S> c;
+  c.q = qconj(a.q);
+  c.p = -qrotate(c.q, a.p);
+  return c;
+}
+
+/// Layout of the bimanual data vector.
+namespace bimanual {
+constexpr int D = 15;
+constexpr int kTime = 0;
+constexpr int kLeftPos = 1;
+constexpr int kLeftQuat = 4;
+constexpr int kRightPos = 8;
+constexpr int kRightQuat = 11;
+}  // namespace bimanual
+
+template <typename S, int D>
+struct Frame {
+  Eigen::Matrix<S, D, D> A = Eigen::Matrix<S, D, D>::Identity();
+  Eigen::Matrix<S, D, 1> b = Eigen::Matrix<S, D, 1>::Zero();
+};
+
+/// A = blkdiag(1, R(qa), E(qa), R(qb), E(qb)), b = [0, pa, 0, pb, 0]: the
+/// left-arm blocks use pose a, the right-arm blocks pose b.
+template <typename S>
+inline Frame<S, bimanual::D> bimanual_frame(const Pose<S>& for_left, const Pose<S>& for_right) noexcept {
+  using namespace bimanual;
+  Frame<S, D> f;
+  f.A.setZero();
+  f.A(kTime, kTime) = S(1);
+  f.A.template block<3, 3>(kLeftPos, kLeftPos) = quat_to_rotation(for_left.q);
+  f.A.template block<4, 4>(kLeftQuat, kLeftQuat) = qmatrix(for_left.q);
+  f.A.template block<3, 3>(kRightPos, kRightPos) = quat_to_rotation(for_right.q);
+  f.A.template block<4, 4>(kRightQuat, kRightQuat) = qmatrix(for_right.q);
+  f.b.setZero();
+  f.b.template segment<3>(kLeftPos) = for_left.p;
+  f.b.template segment<3>(kRightPos) = for_right.p;
+  return f;
+}
+
+/// Frame 1 "partner": the left arm's variables seen from the right end-effector
+/// and vice versa (measured poses).
+template <typename S>
+inline Frame<S, bimanual::D> partner_frame(const Pose<S>& left, const Pose<S>& right) noexcept {
+  return bimanual_frame(right, left);
+}
+
+/// Frame 2 "object": both arms seen from the sweep area.
+template <typename S>
+inline Frame<S, bimanual::D> object_frame(const Pose<S>& object) noexcept {
+  return bimanual_frame(object, object);
+}
+
+/// Task parameters of one step: P = 2 -> {partner, object}; P = 1 -> {object}
+/// (the paper's ablation). Returns the number of frames written.
+template <typename S>
+inline int bimanual_task_frames(int P, const Pose<S>& left, const Pose<S>& right, const Pose<S>& object,
+                                Frame<S, bimanual::D>* out) noexcept {
+  if (P == 2) {
+    out[0] = partner_frame(left, right);
+    out[1] = object_frame(object);
+    return 2;
+  }
+  if (P == 1) {
+    out[0] = object_frame(object);
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace bipose

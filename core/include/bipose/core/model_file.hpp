@@ -1,0 +1,351 @@
+// The bipose model file: writer and never-trusting reader (spec: docs/model-format.md).
+//
+// Little-endian, fixed-size header, payload, CRC-32 (IEEE 802.3, reflected,
+// poly 0xEDB88320) of every byte before it. All multi-byte values are
+// assembled byte by byte (memcpy-free, endian-independent): nothing is ever
+// aliased onto the buffer, and no read goes past `size`.
+//
+//   off  size  field
+//     0     8  magic "BIPOSEMF"
+//     8     2  format version (kModelFormatVersion)
+//    10     1  schema: 1 bimanual (D = 15, frames partner/object), 2 generic
+//    11     1  payload scalar: 1 float32, 2 float64
+//    12     2  D  (variables; index 0 is the GMR input, time)
+//    14     2  K  (components)
+//    16     2  P  (frames)
+//    18     2  Q  (quaternion blocks, <= kMaxQuatBlocks)
+//    20     8  frame kind per frame (kMaxFramesInFile entries; 0 generic, 1 partner, 2 object)
+//    28    16  first index of each quaternion block (u16 x 8)
+//    44   256  hemisphere reference of each quaternion block (f64 x 4 x 8, [w,x,y,z])
+//   300   192  gains, f64: left {kp, kv, ko, kw} x 3, then right
+//   492     4  training iterations (u32)
+//   496     8  training average log-likelihood (f64)
+//   504     8  BIC (f64)
+//   512     8  regularisation used in training (f64; GMR output covariance)
+//   520     4  payload length in bytes (u32)
+//   524        payload: D names (16 bytes each, NUL padded), priors[K],
+//              mu[P][K][D], sigma[P][K][D][D] (frame-local, row-major), scalars
+//   524+L   4  CRC-32
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "bipose/core/gaussian.hpp"
+#include "bipose/core/status.hpp"
+
+namespace bipose {
+
+constexpr std::uint16_t kModelFormatVersion = 1;
+constexpr int kMaxQuatBlocks = 8;
+constexpr int kMaxFramesInFile = 8;
+constexpr int kVarNameLen = 16;
+constexpr std::size_t kModelHeaderSize = 524;
+constexpr double kPriorSumTolerance = 1e-6;
+
+enum class Schema : std::uint8_t { bimanual = 1, generic = 2 };
+enum class PayloadScalar : std::uint8_t { f32 = 1, f64 = 2 };
+enum class FrameKind : std::uint8_t { generic = 0, partner = 1, object = 2 };
+
+/// Everything in the header. Gains are per arm (0 left, 1 right), [kp, kv, ko, kw][axis].
+struct ModelInfo {
+  Schema schema = Schema::generic;
+  PayloadScalar scalar = PayloadScalar::f64;
+  std::uint16_t D = 0, K = 0, P = 0, Q = 0;
+  FrameKind frame_kind[kMaxFramesInFile] = {};
+  std::uint16_t quat_start[kMaxQuatBlocks] = {};
+  double quat_ref[kMaxQuatBlocks][4] = {};
+  double gains[2][4][3] = {};
+  std::uint32_t iterations = 0;
+  double loglik = 0.0;
+  double bic = 0.0;
+  double reg = 0.0;
+  std::uint32_t payload_len = 0;
+};
+
+namespace detail {
+
+inline std::uint32_t crc32_update(std::uint32_t crc, const std::uint8_t* p, std::size_t n) noexcept {
+  crc = ~crc;
+  for (std::size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int b = 0; b < 8; ++b) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+  }
+  return ~crc;
+}
+
+inline void put_u8(std::uint8_t* p, std::uint8_t v) noexcept { p[0] = v; }
+inline void put_u16(std::uint8_t* p, std::uint16_t v) noexcept {
+  p[0] = static_cast<std::uint8_t>(v & 0xFFu);
+  p[1] = static_cast<std::uint8_t>(v >> 8);
+}
+inline void put_u32(std::uint8_t* p, std::uint32_t v) noexcept {
+  for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>((v >> (8 * i)) & 0xFFu);
+}
+inline void put_u64(std::uint8_t* p, std::uint64_t v) noexcept {
+  for (int i = 0; i < 8; ++i) p[i] = static_cast<std::uint8_t>((v >> (8 * i)) & 0xFFu);
+}
+inline std::uint16_t get_u16(const std::uint8_t* p) noexcept {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+inline std::uint32_t get_u32(const std::uint8_t* p) noexcept {
+  std::uint32_t v = 0;
+  for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(p[i]) << (8 * i);
+  return v;
+}
+inline std::uint64_t get_u64(const std::uint8_t* p) noexcept {
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+  return v;
+}
+// Bit casts through a union-free byte copy (no aliasing, constexpr-free).
+inline std::uint64_t f64_bits(double d) noexcept {
+  std::uint64_t u;
+  __builtin_memcpy(&u, &d, sizeof u);
+  return u;
+}
+inline double bits_f64(std::uint64_t u) noexcept {
+  double d;
+  __builtin_memcpy(&d, &u, sizeof d);
+  return d;
+}
+inline std::uint32_t f32_bits(float f) noexcept {
+  std::uint32_t u;
+  __builtin_memcpy(&u, &f, sizeof u);
+  return u;
+}
+inline float bits_f32(std::uint32_t u) noexcept {
+  float f;
+  __builtin_memcpy(&f, &u, sizeof f);
+  return f;
+}
+inline void put_f64(std::uint8_t* p, double v) noexcept { put_u64(p, f64_bits(v)); }
+inline double get_f64(const std::uint8_t* p) noexcept { return bits_f64(get_u64(p)); }
+
+inline std::size_t scalar_size(PayloadScalar s) noexcept { return s == PayloadScalar::f32 ? 4u : 8u; }
+
+inline std::size_t payload_scalars(const ModelInfo& m) noexcept {
+  const std::size_t D = m.D, K = m.K, P = m.P;
+  return K + P * K * D + P * K * D * D;
+}
+
+}  // namespace detail
+
+/// Payload byte length implied by the dimensions.
+inline std::size_t model_payload_size(const ModelInfo& m) noexcept {
+  return std::size_t(m.D) * kVarNameLen + detail::payload_scalars(m) * detail::scalar_size(m.scalar);
+}
+
+/// Total file size implied by the dimensions.
+inline std::size_t model_file_size(const ModelInfo& m) noexcept {
+  return kModelHeaderSize + model_payload_size(m) + 4u;
+}
+
+/// Public CRC-32 (IEEE) of a byte range.
+inline std::uint32_t crc32(const std::uint8_t* p, std::size_t n) noexcept { return detail::crc32_update(0u, p, n); }
+
+/// Writes a model: names[D] (may be null: "v0", "v1", ...), priors[K],
+/// mu[(p*K + k)*D + d], sigma[((p*K + k)*D + r)*D + c]. `info.payload_len` is
+/// ignored (computed). Returns buffer_too_small if cap < model_file_size(info).
+inline Status write_model(const ModelInfo& info, const char* const* names, const double* priors, const double* mu,
+                          const double* sigma, std::uint8_t* out, std::size_t cap,
+                          std::size_t* written) noexcept {
+  using namespace detail;
+  if (info.D == 0 || info.K == 0 || info.P == 0 || info.P > kMaxFramesInFile || info.Q > kMaxQuatBlocks)
+    return Status::bad_header_field;
+  const std::size_t total = model_file_size(info);
+  if (cap < total) return Status::buffer_too_small;
+  for (std::size_t i = 0; i < total; ++i) out[i] = 0;
+  const char magic[8] = {'B', 'I', 'P', 'O', 'S', 'E', 'M', 'F'};
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<std::uint8_t>(magic[i]);
+  put_u16(out + 8, kModelFormatVersion);
+  put_u8(out + 10, static_cast<std::uint8_t>(info.schema));
+  put_u8(out + 11, static_cast<std::uint8_t>(info.scalar));
+  put_u16(out + 12, info.D);
+  put_u16(out + 14, info.K);
+  put_u16(out + 16, info.P);
+  put_u16(out + 18, info.Q);
+  for (int j = 0; j < kMaxFramesInFile; ++j) put_u8(out + 20 + j, static_cast<std::uint8_t>(info.frame_kind[j]));
+  for (int q = 0; q < kMaxQuatBlocks; ++q) {
+    put_u16(out + 28 + 2 * q, info.quat_start[q]);
+    for (int c = 0; c < 4; ++c) put_f64(out + 44 + 32 * q + 8 * c, info.quat_ref[q][c]);
+  }
+  for (int a = 0; a < 2; ++a)
+    for (int g = 0; g < 4; ++g)
+      for (int i = 0; i < 3; ++i) put_f64(out + 300 + 96 * a + 24 * g + 8 * i, info.gains[a][g][i]);
+  put_u32(out + 492, info.iterations);
+  put_f64(out + 496, info.loglik);
+  put_f64(out + 504, info.bic);
+  put_f64(out + 512, info.reg);
+  put_u32(out + 520, static_cast<std::uint32_t>(model_payload_size(info)));
+  std::uint8_t* p = out + kModelHeaderSize;
+  for (int d = 0; d < info.D; ++d, p += kVarNameLen) {
+    if (names && names[d]) {
+      for (int c = 0; c < kVarNameLen - 1 && names[d][c] != '\0'; ++c) p[c] = static_cast<std::uint8_t>(names[d][c]);
+    } else {
+      p[0] = 'v';
+      int v = d, n = 1;
+      char digits[6];
+      int nd = 0;
+      do {
+        digits[nd++] = static_cast<char>('0' + v % 10);
+        v /= 10;
+      } while (v > 0 && nd < 5);
+      while (nd > 0) p[n++] = static_cast<std::uint8_t>(digits[--nd]);
+    }
+  }
+  const std::size_t ss = scalar_size(info.scalar);
+  auto put_scalar = [&](double v) {
+    if (info.scalar == PayloadScalar::f32)
+      put_u32(p, f32_bits(static_cast<float>(v)));
+    else
+      put_f64(p, v);
+    p += ss;
+  };
+  const std::size_t D = info.D, K = info.K, P = info.P;
+  for (std::size_t k = 0; k < K; ++k) put_scalar(priors[k]);
+  for (std::size_t i = 0; i < P * K * D; ++i) put_scalar(mu[i]);
+  for (std::size_t i = 0; i < P * K * D * D; ++i) put_scalar(sigma[i]);
+  const std::size_t body = total - 4u;
+  put_u32(out + body, crc32(out, body));
+  if (written) *written = total;
+  return Status::ok;
+}
+
+/// A validated, read-only view of a model file's bytes. Values are decoded on
+/// access (byte assembly, no aliasing); the bytes must outlive the view.
+struct ModelView {
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
+  ModelInfo info;
+
+  double prior(int k) const noexcept { return scalar_at(std::size_t(k)); }
+  double mu(int p, int k, int d) const noexcept {
+    const std::size_t D = info.D, K = info.K;
+    return scalar_at(K + (std::size_t(p) * K + std::size_t(k)) * D + std::size_t(d));
+  }
+  double sigma(int p, int k, int r, int c) const noexcept {
+    const std::size_t D = info.D, K = info.K, P = info.P;
+    return scalar_at(K + P * K * D + ((std::size_t(p) * K + std::size_t(k)) * D + std::size_t(r)) * D + std::size_t(c));
+  }
+  /// Variable name d (NUL-terminated copy into out[kVarNameLen]).
+  void name(int d, char* out) const noexcept {
+    const std::uint8_t* p = data + kModelHeaderSize + std::size_t(d) * kVarNameLen;
+    for (int c = 0; c < kVarNameLen - 1; ++c) out[c] = static_cast<char>(p[c]);
+    out[kVarNameLen - 1] = '\0';
+  }
+
+ private:
+  double scalar_at(std::size_t i) const noexcept {
+    const std::size_t off = kModelHeaderSize + std::size_t(info.D) * kVarNameLen + i * detail::scalar_size(info.scalar);
+    if (info.scalar == PayloadScalar::f32) return static_cast<double>(detail::bits_f32(detail::get_u32(data + off)));
+    return detail::get_f64(data + off);
+  }
+};
+
+/// Parses and validates a model file against compile-time capacities. Every
+/// check named in docs/model-format.md has its own status. On failure `view`
+/// is left with data == nullptr.
+template <int DMAX, int KMAX, int PMAX>
+inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& view) noexcept {
+  using namespace detail;
+  view = ModelView{};
+  if (data == nullptr) return Status::bad_argument;
+  if (size < 8) return Status::size_mismatch;
+  const char magic[8] = {'B', 'I', 'P', 'O', 'S', 'E', 'M', 'F'};
+  for (int i = 0; i < 8; ++i)
+    if (data[i] != static_cast<std::uint8_t>(magic[i])) return Status::bad_magic;
+  if (size < kModelHeaderSize + 4u) return Status::size_mismatch;
+  if (get_u16(data + 8) != kModelFormatVersion) return Status::unknown_version;
+  ModelInfo m;
+  const std::uint8_t schema = data[10], scalar = data[11];
+  if (schema != 1 && schema != 2) return Status::bad_schema;
+  if (scalar != 1 && scalar != 2) return Status::bad_header_field;
+  m.schema = static_cast<Schema>(schema);
+  m.scalar = static_cast<PayloadScalar>(scalar);
+  m.D = get_u16(data + 12);
+  m.K = get_u16(data + 14);
+  m.P = get_u16(data + 16);
+  m.Q = get_u16(data + 18);
+  if (m.D < 2 || m.K < 1 || m.P < 1 || m.P > kMaxFramesInFile || m.Q > kMaxQuatBlocks) return Status::bad_header_field;
+  if (m.D > DMAX || m.K > KMAX || m.P > PMAX) return Status::dims_exceed_capacity;
+  m.payload_len = get_u32(data + 520);
+  if (m.payload_len != model_payload_size(m)) return Status::size_mismatch;
+  if (size != model_file_size(m)) return Status::size_mismatch;
+  if (get_u32(data + size - 4u) != crc32(data, size - 4u)) return Status::crc_mismatch;
+  // Header semantics (only reached when the CRC holds, i.e. a writer bug or a crafted file).
+  for (int j = 0; j < kMaxFramesInFile; ++j) {
+    const std::uint8_t fk = data[20 + j];
+    if (fk > 2 || (j >= m.P && fk != 0)) return Status::bad_header_field;
+    m.frame_kind[j] = static_cast<FrameKind>(fk);
+  }
+  for (int q = 0; q < kMaxQuatBlocks; ++q) {
+    m.quat_start[q] = get_u16(data + 28 + 2 * q);
+    double n2 = 0.0;
+    for (int c = 0; c < 4; ++c) {
+      m.quat_ref[q][c] = get_f64(data + 44 + 32 * q + 8 * c);
+      if (!std::isfinite(m.quat_ref[q][c])) return Status::non_finite_value;
+      n2 += m.quat_ref[q][c] * m.quat_ref[q][c];
+    }
+    if (q < m.Q && (m.quat_start[q] < 1 || m.quat_start[q] + 4 > m.D || std::fabs(n2 - 1.0) > 1e-6))
+      return Status::bad_header_field;
+  }
+  if (m.schema == Schema::bimanual) {
+    if (m.D != 15 || m.Q != 2 || m.quat_start[0] != 4 || m.quat_start[1] != 11) return Status::bad_header_field;
+    for (int j = 0; j < m.P; ++j)
+      if (m.frame_kind[j] == FrameKind::generic) return Status::bad_header_field;
+  }
+  for (int a = 0; a < 2; ++a)
+    for (int g = 0; g < 4; ++g)
+      for (int i = 0; i < 3; ++i) {
+        m.gains[a][g][i] = get_f64(data + 300 + 96 * a + 24 * g + 8 * i);
+        if (!std::isfinite(m.gains[a][g][i])) return Status::non_finite_value;
+        if (m.schema == Schema::bimanual && !(m.gains[a][g][i] > 0.0)) return Status::bad_header_field;
+      }
+  m.iterations = get_u32(data + 492);
+  m.loglik = get_f64(data + 496);
+  m.bic = get_f64(data + 504);
+  m.reg = get_f64(data + 512);
+  if (!std::isfinite(m.reg) || m.reg < 0.0) return Status::bad_header_field;
+
+  ModelView v;
+  v.data = data;
+  v.size = size;
+  v.info = m;
+  // Values: finite, priors positive and summing to 1, covariances symmetric SPD.
+  double psum = 0.0;
+  for (int k = 0; k < m.K; ++k) {
+    const double pk = v.prior(k);
+    if (!std::isfinite(pk)) return Status::non_finite_value;
+    if (!(pk > 0.0)) return Status::priors_not_normalised;
+    psum += pk;
+  }
+  const double ptol = m.scalar == PayloadScalar::f32 ? 1e-5 : kPriorSumTolerance;
+  if (std::fabs(psum - 1.0) > ptol) return Status::priors_not_normalised;
+  MatN<double, DMAX> S(m.D, m.D);
+  for (int p = 0; p < m.P; ++p)
+    for (int k = 0; k < m.K; ++k) {
+      for (int d = 0; d < m.D; ++d)
+        if (!std::isfinite(v.mu(p, k, d))) return Status::non_finite_value;
+      for (int r = 0; r < m.D; ++r)
+        for (int c = 0; c < m.D; ++c) {
+          S(r, c) = v.sigma(p, k, r, c);
+          if (!std::isfinite(S(r, c))) return Status::non_finite_value;
+        }
+      for (int r = 0; r < m.D; ++r)
+        for (int c = 0; c < r; ++c)
+          if (std::fabs(S(r, c) - S(c, r)) > 1e-9 * (std::fabs(S(r, c)) + std::fabs(S(c, r)) + 1e-300))
+            return Status::covariance_not_spd;
+      Eigen::LLT<MatN<double, DMAX>> llt(S);
+      if (llt.info() != Eigen::Success) return Status::covariance_not_spd;
+      for (int d = 0; d < m.D; ++d)
+        if (!(llt.matrixLLT()(d, d) > 0.0) || !std::isfinite(llt.matrixLLT()(d, d)))
+          return Status::covariance_not_spd;
+    }
+  view = v;
+  return Status::ok;
+}
+
+}  // namespace bipose

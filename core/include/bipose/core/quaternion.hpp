@@ -1,0 +1,191 @@
+// Unit-quaternion algebra of the paper (Silverio et al., IROS 2015, section IV-B).
+//
+// Conventions (DESIGN.md):
+//  - A quaternion eps = [v, u] = [w, x, y, z] is stored SCALAR FIRST in an
+//    Eigen 4-vector (Quat<S>). Eigen::Quaternion stores x,y,z,w: never memcpy
+//    between the two.
+//  - Hamilton product (eq. 2). A unit eps maps end-effector-frame vectors into
+//    the world frame: p_W = R(eps) p_EE.
+//  - E(eps) (eq. 3) is the LEFT product matrix: E(e1) e2 = e1 * e2; orthogonal
+//    for unit eps.
+//  - log(eps) = arccos(v) u/|u| (zero for u = 0), exp(r) = [cos|r|, sin|r| r/|r|]
+//    (identity for r = 0). 2 log(eps) is the rotation vector (angle * axis).
+//  - Angular velocity omega is in the world frame: d(eps)/dt = 1/2 [0, omega] * eps.
+//
+// Freestanding: no heap, no exceptions; every function is noexcept.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace bipose {
+
+template <typename S>
+using Quat = Eigen::Matrix<S, 4, 1>;  // [w, x, y, z]
+template <typename S>
+using Vec3 = Eigen::Matrix<S, 3, 1>;
+template <typename S>
+using Mat3 = Eigen::Matrix<S, 3, 3>;
+template <typename S>
+using Mat4 = Eigen::Matrix<S, 4, 4>;
+
+template <typename S>
+inline Quat<S> quat_identity() noexcept {
+  return Quat<S>(S(1), S(0), S(0), S(0));
+}
+
+template <typename S>
+inline Quat<S> quat(S w, S x, S y, S z) noexcept {
+  return Quat<S>(w, x, y, z);
+}
+
+/// Hamilton product a * b (eq. 2).
+template <typename S>
+inline Quat<S> qmul(const Quat<S>& a, const Quat<S>& b) noexcept {
+  return Quat<S>(a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                 a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                 a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                 a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]);
+}
+
+/// Conjugate eps-bar = [v, -u]; the inverse of a unit quaternion.
+template <typename S>
+inline Quat<S> qconj(const Quat<S>& q) noexcept {
+  return Quat<S>(q[0], -q[1], -q[2], -q[3]);
+}
+
+/// Quaternion matrix E(eps) of eq. (3): E(e1) e2 == e1 * e2.
+template <typename S>
+inline Mat4<S> qmatrix(const Quat<S>& q) noexcept {
+  Mat4<S> E;
+  E << q[0], -q[1], -q[2], -q[3],  //
+      q[1], q[0], -q[3], q[2],     //
+      q[2], q[3], q[0], -q[1],     //
+      q[3], -q[2], q[1], q[0];
+  return E;
+}
+
+/// Logarithmic map of section IV-B: arccos(v) u/|u|, zero for u = 0.
+/// Written as atan2(|u|, v) u/|u| (same value for unit eps, no precision loss
+/// near v = +-1) with a series for tiny |u|, so it never returns NaN.
+template <typename S>
+inline Vec3<S> qlog(const Quat<S>& q) noexcept {
+  const Vec3<S> u = q.template tail<3>();
+  const S n = u.norm();
+  const S v = q[0];
+  if (!(n > S(0))) return Vec3<S>::Zero();
+  // For |u| << v, atan2(n, v)/n = (1/v)(1 - n^2/(3 v^2) + ...): avoids 0/0.
+  if (v > S(0) && n < S(1e-4) * v) {
+    const S r = n / v;
+    return u * ((S(1) - r * r / S(3)) / v);
+  }
+  return u * (std::atan2(n, v) / n);
+}
+
+/// Exponential map of section IV-B: [cos|r|, sin|r| r/|r|], identity for r = 0.
+/// Uses the sinc series near |r| = 0.
+template <typename S>
+inline Quat<S> qexp(const Vec3<S>& r) noexcept {
+  const S th2 = r.squaredNorm();
+  const S th = std::sqrt(th2);
+  S sinc;  // sin(th)/th
+  if (th < S(1e-4)) {
+    sinc = S(1) - th2 / S(6) + th2 * th2 / S(120);
+  } else {
+    sinc = std::sin(th) / th;
+  }
+  Quat<S> q;
+  q[0] = std::cos(th);
+  q.template tail<3>() = r * sinc;
+  return q;
+}
+
+/// Rotation matrix of a unit quaternion (p_W = R p_EE).
+template <typename S>
+inline Mat3<S> quat_to_rotation(const Quat<S>& q) noexcept {
+  const S w = q[0], x = q[1], y = q[2], z = q[3];
+  Mat3<S> R;
+  R << S(1) - S(2) * (y * y + z * z), S(2) * (x * y - w * z), S(2) * (x * z + w * y),
+      S(2) * (x * y + w * z), S(1) - S(2) * (x * x + z * z), S(2) * (y * z - w * x),
+      S(2) * (x * z - w * y), S(2) * (y * z + w * x), S(1) - S(2) * (x * x + y * y);
+  return R;
+}
+
+/// Unit quaternion of a rotation matrix (Shepperd's method: pivots on the
+/// largest of w^2, x^2, y^2, z^2, so it is accurate for every rotation,
+/// including 180 degrees). Returns the w >= 0 representative when w != 0.
+template <typename S>
+inline Quat<S> rotation_to_quat(const Mat3<S>& R) noexcept {
+  const S tr = R(0, 0) + R(1, 1) + R(2, 2);
+  Quat<S> q;
+  if (tr >= R(0, 0) && tr >= R(1, 1) && tr >= R(2, 2)) {
+    const S s = std::sqrt(S(1) + tr) * S(2);  // 4w
+    q << S(0.25) * s, (R(2, 1) - R(1, 2)) / s, (R(0, 2) - R(2, 0)) / s, (R(1, 0) - R(0, 1)) / s;
+  } else if (R(0, 0) >= R(1, 1) && R(0, 0) >= R(2, 2)) {
+    const S s = std::sqrt(S(1) + R(0, 0) - R(1, 1) - R(2, 2)) * S(2);  // 4x
+    q << (R(2, 1) - R(1, 2)) / s, S(0.25) * s, (R(0, 1) + R(1, 0)) / s, (R(0, 2) + R(2, 0)) / s;
+  } else if (R(1, 1) >= R(2, 2)) {
+    const S s = std::sqrt(S(1) + R(1, 1) - R(0, 0) - R(2, 2)) * S(2);  // 4y
+    q << (R(0, 2) - R(2, 0)) / s, (R(0, 1) + R(1, 0)) / s, S(0.25) * s, (R(1, 2) + R(2, 1)) / s;
+  } else {
+    const S s = std::sqrt(S(1) + R(2, 2) - R(0, 0) - R(1, 1)) * S(2);  // 4z
+    q << (R(1, 0) - R(0, 1)) / s, (R(0, 2) + R(2, 0)) / s, (R(1, 2) + R(2, 1)) / s, S(0.25) * s;
+  }
+  if (q[0] < S(0)) q = -q;
+  return q.normalized();
+}
+
+/// Cross product (kept here so core needs only <Eigen/Core>).
+template <typename S>
+inline Vec3<S> cross3(const Vec3<S>& a, const Vec3<S>& b) noexcept {
+  return Vec3<S>(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
+}
+
+/// Rotate a vector by a unit quaternion: R(q) v.
+template <typename S>
+inline Vec3<S> qrotate(const Quat<S>& q, const Vec3<S>& v) noexcept {
+  const Vec3<S> u = q.template tail<3>();
+  const Vec3<S> t = S(2) * cross3(u, v);
+  return v + q[0] * t + cross3(u, t);
+}
+
+/// q or -q, whichever lies in the hemisphere of ref (dot >= 0).
+template <typename S>
+inline Quat<S> align_hemisphere(const Quat<S>& q, const Quat<S>& ref) noexcept {
+  return q.dot(ref) < S(0) ? Quat<S>(-q) : q;
+}
+
+/// Geodesic angle in [0, pi] between the rotations of a and b; sign-invariant
+/// (a and -a are the same rotation). atan2 form keeps precision near 0.
+template <typename S>
+inline S quat_angle(const Quat<S>& a, const Quat<S>& b) noexcept {
+  const Quat<S> d = qmul(qconj(a), b);
+  const S n = d.template tail<3>().norm();
+  return S(2) * std::atan2(n, std::abs(d[0]));
+}
+
+/// Rotation vector (angle * axis, |.| <= pi) taking b to a along the shortest
+/// path: 2 log(a * b-bar) with the error quaternion in the w >= 0 hemisphere.
+template <typename S>
+inline Vec3<S> quat_error(const Quat<S>& a, const Quat<S>& b) noexcept {
+  Quat<S> e = qmul(a, qconj(b));
+  if (e[0] < S(0)) e = -e;
+  return S(2) * qlog(e);
+}
+
+/// Spherical linear interpolation along the shortest arc; s in [0, 1].
+template <typename S>
+inline Quat<S> slerp(const Quat<S>& a, const Quat<S>& b, S s) noexcept {
+  const Quat<S> bb = align_hemisphere(b, a);
+  const Quat<S> d = qmul(qconj(a), bb);
+  return qmul(a, qexp<S>(s * qlog(d)));
+}
+
+/// True when every component is finite and |q| is within tol of 1.
+template <typename S>
+inline bool is_unit_quat(const Quat<S>& q, S tol) noexcept {
+  if (!q.allFinite()) return false;
+  return std::abs(q.norm() - S(1)) <= tol;
+}
+
+}  // namespace bipose

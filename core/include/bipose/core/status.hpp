@@ -1,0 +1,60 @@
+// Status codes of every fallible core/runtime call. No exceptions anywhere in
+// core/ and runtime/: a call returns a Status and leaves its outputs in a
+// documented safe state when it is not Status::ok.
+#pragma once
+
+#include <cstdint>
+
+namespace bipose {
+
+enum class Status : std::uint8_t {
+  ok = 0,
+  // Model-file reader (one distinct code per refusal; docs/model-format.md).
+  bad_magic,
+  unknown_version,
+  bad_schema,
+  dims_exceed_capacity,
+  size_mismatch,
+  crc_mismatch,
+  non_finite_value,
+  covariance_not_spd,
+  priors_not_normalised,
+  buffer_too_small,
+  bad_header_field,
+  // Runtime tick faults (the runtime holds the last valid attractor, damping only).
+  no_model,
+  non_finite_input,
+  non_unit_quaternion,
+  object_frame_jump,
+  time_backwards,
+  numerical_failure,
+  bad_argument,
+};
+
+/// Short stable name of a status (for logs and tools).
+constexpr const char* status_name(Status s) noexcept {
+  switch (s) {
+    case Status::ok: return "ok";
+    case Status::bad_magic: return "bad_magic";
+    case Status::unknown_version: return "unknown_version";
+    case Status::bad_schema: return "bad_schema";
+    case Status::dims_exceed_capacity: return "dims_exceed_capacity";
+    case Status::size_mismatch: return "size_mismatch";
+    case Status::crc_mismatch: return "crc_mismatch";
+    case Status::non_finite_value: return "non_finite_value";
+    case Status::covariance_not_spd: return "covariance_not_spd";
+    case Status::priors_not_normalised: return "priors_not_normalised";
+    case Status::buffer_too_small: return "buffer_too_small";
+    case Status::bad_header_field: return "bad_header_field";
+    case Status::no_model: return "no_model";
+    case Status::non_finite_input: return "non_finite_input";
+    case Status::non_unit_quaternion: return "non_unit_quaternion";
+    case Status::object_frame_jump: return "object_frame_jump";
+    case Status::time_backwards: return "time_backwards";
+    case Status::numerical_failure: return "numerical_failure";
+    case Status::bad_argument: return "bad_argument";
+  }
+  return "unknown";
+}
+
+}  // namespace bipose

@@ -1,0 +1,30 @@
+# Catch2 tests, one executable per room. Property tests take
+# `--prop-count N --prop-seed S` (tests/support/property.hpp).
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(bipose_test_support STATIC support/test_main.cpp support/alloc_counter.cpp)
+target_include_directories(bipose_test_support PUBLIC support)
+target_link_libraries(bipose_test_support PUBLIC Catch2::Catch2)
+target_compile_features(bipose_test_support PUBLIC cxx_std_17)
+
+# Where the reference data of ../shared lives (tests skip when it is absent).
+get_filename_component(BIPOSE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+
+# bipose_add_test(name SOURCES ... LIBS ...)
+function(bipose_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE bipose_test_support bipose_warnings ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    BIPOSE_SHARED_DIR="${BIPOSE_SHARED_DIR}"
+    BIPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    BIPOSE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+foreach(room core runtime train sim port tools)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
+    add_subdirectory(${room})
+  endif()
+endforeach()

@@ -1,0 +1,37 @@
+// Random draws shared by the core property tests.
+#pragma once
+
+#include <Eigen/Core>
+#include <random>
+
+#include "bipose/core/quaternion.hpp"
+
+namespace bipose_test {
+
+inline bipose::Quat<double> random_quat(std::mt19937_64& g) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  bipose::Quat<double> q(n(g), n(g), n(g), n(g));
+  return q.normalized();
+}
+
+inline bipose::Vec3<double> random_vec3(std::mt19937_64& g, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  return bipose::Vec3<double>(u(g), u(g), u(g));
+}
+
+/// Random SPD matrix with eigenvalues in [lo, hi].
+template <int N>
+inline Eigen::Matrix<double, N, N> random_spd(std::mt19937_64& g, int n, double lo, double hi) {
+  std::normal_distribution<double> nd(0.0, 1.0);
+  std::uniform_real_distribution<double> ud(lo, hi);
+  Eigen::Matrix<double, N, N> M(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
+  Eigen::HouseholderQR<Eigen::Matrix<double, N, N>> qr(M);
+  Eigen::Matrix<double, N, N> Q = qr.householderQ();
+  Eigen::Matrix<double, N, 1> ev(n);
+  for (int i = 0; i < n; ++i) ev[i] = ud(g);
+  return Q * ev.asDiagonal() * Q.transpose();
+}
+
+}  // namespace bipose_test
