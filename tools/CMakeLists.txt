@@ -1,1 +1,21 @@
-# tools: see DESIGN.md
+# The `bipose` command-line tool: main.cpp dispatches, every cmd_*.cpp is one
+# subcommand. Subcommands that need the simulation (cmd_sim_*.cpp) are built
+# only with BIPOSE_BUILD_SIM and talk to sim/ through Simbody-free headers.
+file(GLOB BIPOSE_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+file(GLOB BIPOSE_SIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_sim_*.cpp)
+list(REMOVE_ITEM BIPOSE_CMD_SOURCES ${BIPOSE_SIM_CMD_SOURCES} "")
+add_executable(bipose main.cpp ${BIPOSE_CMD_SOURCES})
+target_include_directories(bipose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bipose PRIVATE bipose_warnings bipose_core bipose_runtime)
+foreach(lib bipose_train bipose_port_host)
+  if(TARGET ${lib})
+    target_link_libraries(bipose PRIVATE ${lib})
+  endif()
+endforeach()
+if(BIPOSE_BUILD_SIM AND TARGET bipose_sim)
+  target_sources(bipose PRIVATE ${BIPOSE_SIM_CMD_SOURCES})
+  target_link_libraries(bipose PRIVATE bipose_sim)
+  target_compile_definitions(bipose PRIVATE BIPOSE_HAVE_SIM=1)
+endif()
+install(TARGETS bipose RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY scripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/bipose/scripts OPTIONAL)

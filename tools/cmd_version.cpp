@@ -1,0 +1,13 @@
+// `bipose version`: prints the tool and model-format versions.
+#include <cstdio>
+
+#include "bipose/core/model_file.hpp"
+#include "cli.hpp"
+
+namespace {
+int run_version(const bipose_cli::Args&) {
+  std::printf("bipose 0.1.0 (model format %u)\n", unsigned(bipose::kModelFormatVersion));
+  return 0;
+}
+}  // namespace
+BIPOSE_SUBCOMMAND(version, "version", "print the tool and model-format versions", run_version);

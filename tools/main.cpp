@@ -1,0 +1,111 @@
+// `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on a
+// usage or input error (one line with the reason), 1 on an internal failure.
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <string>
+
+#include "cli.hpp"
+
+namespace bipose_cli {
+
+namespace {
+std::vector<Subcommand>& registry() {
+  static std::vector<Subcommand> r;
+  return r;
+}
+}  // namespace
+
+Registration::Registration(const char* name, const char* summary, Handler run) {
+  registry().push_back({name, summary, run});
+}
+const std::vector<Subcommand>& subcommands() { return registry(); }
+
+bool ArgParser::flag(const std::string& name) {
+  for (std::size_t i = 0; i < args_.size(); ++i)
+    if (!used_[i] && args_[i] == name) {
+      used_[i] = true;
+      return true;
+    }
+  return false;
+}
+
+bool ArgParser::option(const std::string& name, std::string& value) {
+  for (std::size_t i = 0; i < args_.size(); ++i) {
+    if (used_[i]) continue;
+    if (args_[i] == name) {
+      if (i + 1 >= args_.size()) throw UsageError("option " + name + " needs a value");
+      used_[i] = used_[i + 1] = true;
+      value = args_[i + 1];
+      return true;
+    }
+    if (args_[i].rfind(name + "=", 0) == 0) {
+      used_[i] = true;
+      value = args_[i].substr(name.size() + 1);
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string ArgParser::option_or(const std::string& name, const std::string& fallback) {
+  std::string v;
+  return option(name, v) ? v : fallback;
+}
+
+std::vector<std::string> ArgParser::positionals() {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < args_.size(); ++i) {
+    if (used_[i]) continue;
+    if (args_[i].size() > 1 && args_[i][0] == '-' && !(args_[i][1] >= '0' && args_[i][1] <= '9'))
+      throw UsageError("unknown option " + args_[i]);
+    out.push_back(args_[i]);
+  }
+  return out;
+}
+
+double parse_double(const std::string& what, const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || end != s.c_str() + s.size()) throw UsageError(what + ": not a number: '" + s + "'");
+  return v;
+}
+
+long parse_long(const std::string& what, const std::string& s) {
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || end != s.c_str() + s.size()) throw UsageError(what + ": not an integer: '" + s + "'");
+  return v;
+}
+
+}  // namespace bipose_cli
+
+namespace {
+void usage(std::FILE* f) {
+  std::fprintf(f, "usage: bipose <subcommand> [options]\n\nsubcommands:\n");
+  for (const auto& s : bipose_cli::subcommands()) std::fprintf(f, "  %-12s %s\n", s.name, s.summary);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    usage(argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string cmd = argv[1];
+  for (const auto& s : bipose_cli::subcommands()) {
+    if (cmd != s.name) continue;
+    try {
+      return s.run(bipose_cli::Args(argv + 2, argv + argc));
+    } catch (const bipose_cli::UsageError& e) {
+      std::fprintf(stderr, "bipose %s: %s\n", s.name, e.what());
+      return 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bipose %s: %s\n", s.name, e.what());
+      return 2;
+    }
+  }
+  std::fprintf(stderr, "bipose: unknown subcommand '%s'\n", cmd.c_str());
+  usage(stderr);
+  return 2;
+}
