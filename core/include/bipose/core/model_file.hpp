@@ -13,9 +13,10 @@
 //    12     2  D  (variables; index 0 is the GMR input, time)
 //    14     2  K  (components)
 //    16     2  P  (frames)
-//    18     2  Q  (quaternion blocks, <= kMaxQuatBlocks)
+//    18     2  Q  (hemisphere references, <= kMaxQuatBlocks; bimanual: 3 =
+//                 left block at 4, right block at 11, object frame (start 0))
 //    20     8  frame kind per frame (kMaxFramesInFile entries; 0 generic, 1 partner, 2 object)
-//    28    16  first index of each quaternion block (u16 x 8)
+//    28    16  first index in xi of each quaternion block (u16 x 8; 0 = not in xi)
 //    44   256  hemisphere reference of each quaternion block (f64 x 4 x 8, [w,x,y,z])
 //   300   192  gains, f64: left {kp, kv, ko, kw} x 3, then right
 //   492     4  training iterations (u32)
@@ -289,11 +290,13 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
       if (!std::isfinite(m.quat_ref[q][c])) return Status::non_finite_value;
       n2 += m.quat_ref[q][c] * m.quat_ref[q][c];
     }
-    if (q < m.Q && (m.quat_start[q] < 1 || m.quat_start[q] + 4 > m.D || std::fabs(n2 - 1.0) > 1e-6))
-      return Status::bad_header_field;
+    // quat_start 0 marks a reference that is not a block of xi (the bimanual
+    // object frame's); any other start must leave room for 4 entries.
+    if (q < m.Q && (m.quat_start[q] + 4 > m.D || std::fabs(n2 - 1.0) > 1e-6)) return Status::bad_header_field;
   }
   if (m.schema == Schema::bimanual) {
-    if (m.D != 15 || m.Q != 2 || m.quat_start[0] != 4 || m.quat_start[1] != 11) return Status::bad_header_field;
+    if (m.D != 15 || m.Q != 3 || m.quat_start[0] != 4 || m.quat_start[1] != 11 || m.quat_start[2] != 0)
+      return Status::bad_header_field;
     for (int j = 0; j < m.P; ++j)
       if (m.frame_kind[j] == FrameKind::generic) return Status::bad_header_field;
   }
