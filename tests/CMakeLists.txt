@@ -1,5 +1,11 @@
 # Catch2 tests, one executable per room. Property tests take
 # `--prop-count N --prop-seed S` (tests/support/property.hpp).
+if(CMAKE_CROSSCOMPILING)
+  # Target builds: freestanding compile checks and the images of tests/target.
+  add_subdirectory(target)
+  return()
+endif()
+
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# README command (2): installs what is missing, builds, and runs every test.
+# Steps: host release build + CTest; install + find_package consumer; Cortex-M4F
+# cross build (core/runtime freestanding, no-heap image check); ASan+UBSan
+# build + CTest of the non-simulation suites.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=${BIPOSE_JOBS:-$(nproc)}
+step() { printf '\n== %s ==\n' "$*"; }
+
+step "dependencies"
+bash scripts/install-deps.sh
+
+step "host release build"
+cmake --preset release >/dev/null
+cmake --build build/release -j "$jobs"
+
+step "host release tests"
+ctest --test-dir build/release --output-on-failure -j "$jobs"
+
+step "install + find_package(bipose)"
+bash scripts/test-install.sh build/release
+
+step "Cortex-M4F cross build (-fno-exceptions -fno-rtti)"
+cmake --preset cortex-m4f >/dev/null
+cmake --build build/cortex-m4f -j "$jobs"
+if [ -x scripts/check-no-heap.sh ]; then bash scripts/check-no-heap.sh build/cortex-m4f; fi
+
+step "AddressSanitizer + UndefinedBehaviorSanitizer"
+cmake --preset debug-asan -DBIPOSE_BUILD_SIM=OFF >/dev/null
+cmake --build build/asan -j "$jobs"
+ctest --test-dir build/asan --output-on-failure -j "$jobs"
+
+step "all test steps passed"
