@@ -8,4 +8,4 @@ out=${1:-out/experiments}
 bash scripts/install-deps.sh
 cmake --preset release >/dev/null
 cmake --build build/release -j "${BIPOSE_JOBS:-$(nproc)}" --target bipose
-./build/release/tools/bipose experiments -o "$out"
+./build/release/tools/bipose experiments -o "$out" --results-md docs/results.md

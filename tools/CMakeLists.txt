@@ -6,6 +6,7 @@ file(GLOB BIPOSE_SIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c
 list(REMOVE_ITEM BIPOSE_CMD_SOURCES ${BIPOSE_SIM_CMD_SOURCES} "")
 add_executable(bipose main.cpp ${BIPOSE_CMD_SOURCES})
 target_include_directories(bipose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(bipose PRIVATE BIPOSE_SCRIPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 target_link_libraries(bipose PRIVATE bipose_warnings bipose_core bipose_runtime)
 foreach(lib bipose_train bipose_port_host)
   if(TARGET ${lib})

@@ -1,0 +1,59 @@
+// `bipose experiments -o DIR [--results-md PATH] [--seed S] [--states K]`:
+// the paper's experiments end to end. The orchestration, metrics and figures
+// live in tools/scripts/experiments.py (numpy/matplotlib), which drives this
+// very binary's demos/train/sim subcommands, so every number comes from the
+// same code paths a user runs.
+#include <unistd.h>
+
+#include <climits>
+#include <cstdlib>
+#include <string>
+
+#include "cli.hpp"
+
+#ifndef BIPOSE_SCRIPTS_DIR
+#define BIPOSE_SCRIPTS_DIR ""
+#endif
+
+namespace {
+
+std::string self_path() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) throw std::runtime_error("cannot locate the bipose executable (/proc/self/exe)");
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+std::string find_script() {
+  const std::string exe = self_path();
+  const std::string dir = exe.substr(0, exe.find_last_of('/'));
+  for (const std::string& cand : {std::string(BIPOSE_SCRIPTS_DIR) + "/experiments.py",
+                                  dir + "/../share/bipose/scripts/experiments.py"})
+    if (!cand.empty() && ::access(cand.c_str(), R_OK) == 0) return cand;
+  throw std::runtime_error("experiments.py not found (looked in " + std::string(BIPOSE_SCRIPTS_DIR) +
+                           " and the install prefix)");
+}
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+int run_experiments(const bipose_cli::Args& args) {
+  bipose_cli::ArgParser ap(args);
+  std::string out;
+  if (!ap.option("-o", out)) throw bipose_cli::UsageError("usage: bipose experiments -o DIR [--results-md PATH]");
+  std::string cmd = "python3 " + quote(find_script()) + " --bipose " + quote(self_path()) + " -o " + quote(out);
+  std::string v;
+  if (ap.option("--results-md", v)) cmd += " --results-md " + quote(v);
+  if (ap.option("--seed", v)) cmd += " --seed " + quote(v);
+  if (ap.option("--states", v)) cmd += " --states " + quote(v);
+  if (!ap.positionals().empty()) throw bipose_cli::UsageError("unexpected argument");
+  const int rc = std::system(cmd.c_str());
+  return rc == 0 ? 0 : 1;
+}
+
+}  // namespace
+BIPOSE_SUBCOMMAND(experiments, "experiments", "run the paper's experiments end to end (figures, metrics.json, results.md)",
+                  run_experiments);
