@@ -1,0 +1,20 @@
+// `bipose inspect MODEL [--json]`: validates a model file and prints it.
+#include <cstdio>
+#include <string>
+
+#include "bipose/train/model_io.hpp"
+#include "cli.hpp"
+
+namespace {
+int run_inspect(const bipose_cli::Args& args) {
+  bipose_cli::ArgParser ap(args);
+  const bool json = ap.flag("--json");
+  const auto pos = ap.positionals();
+  if (pos.size() != 1) throw bipose_cli::UsageError("usage: bipose inspect MODEL [--json]");
+  const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
+  const std::string s = json ? bipose_train::model_json(m) : bipose_train::model_summary(m, pos[0]);
+  std::fwrite(s.data(), 1, s.size(), stdout);
+  return 0;
+}
+}  // namespace
+BIPOSE_SUBCOMMAND(inspect, "inspect", "validate a model file and print it (--json for JSON)", run_inspect);

@@ -1,0 +1,71 @@
+// `bipose regress`: open-loop GMR outputs of a model as CSV.
+//   bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]
+//   bipose regress MODEL --poses FILE [--order O] [-o OUT]              (bimanual model)
+// O: product-then-gmr (default) | gmr-then-product. Without -o the CSV goes to stdout.
+#include <cstdio>
+#include <string>
+
+#include "bipose/train/bimanual.hpp"
+#include "bipose/train/csv.hpp"
+#include "bipose/train/generic.hpp"
+#include "bipose/train/model_io.hpp"
+#include "bipose/train/reproduce.hpp"
+#include "cli.hpp"
+
+namespace {
+using bipose_cli::UsageError;
+
+const char* kUsage =
+    "usage: bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]\n"
+    "       bipose regress MODEL --poses FILE [--order O] [-o OUT]\n"
+    "       O: product-then-gmr (default) | gmr-then-product";
+
+int run_regress(const bipose_cli::Args& args) {
+  bipose_cli::ArgParser ap(args);
+  std::string out, input, frames, poses;
+  const bool have_out = ap.option("-o", out);
+  const bool have_in = ap.option("--input", input);
+  const bool have_fr = ap.option("--frames", frames);
+  const bool have_poses = ap.option("--poses", poses);
+  const bipose_train::Order order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
+  const auto pos = ap.positionals();
+  if (pos.size() != 1) throw UsageError(kUsage);
+  const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
+  const bipose_train::TPGMM& g = m.gmm;
+  std::string csv;
+  auto row = [&csv](double first, const Eigen::VectorXd& rest) {
+    csv += bipose_train::format_double(first);
+    for (Eigen::Index i = 0; i < rest.size(); ++i) csv += "," + bipose_train::format_double(rest[i]);
+    csv += "\n";
+  };
+  if (m.info.schema == bipose::Schema::bimanual) {
+    if (!have_poses || have_in || have_fr) throw UsageError("a bimanual model takes --poses FILE\n" + std::string(kUsage));
+    bipose_train::Warnings warnings;
+    const bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(poses, warnings, 1);
+    for (const auto& w : warnings) std::fprintf(stderr, "bipose regress: warning: %s\n", w.c_str());
+    csv = "t";
+    for (int i = 1; i < g.D; ++i) csv += "," + bipose_train::bimanual_vars()[std::size_t(i)];
+    csv += "\n";
+    for (std::size_t n = 0; n < d.size(); ++n)
+      row(d.t[n], bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order).mu);
+  } else {
+    if (!have_in || !have_fr || have_poses)
+      throw UsageError("a generic model takes --input FILE --frames FILE\n" + std::string(kUsage));
+    const bipose_train::ReproInput r = bipose_train::load_repro(input, frames, g.D, g.P);
+    std::vector<int> qb;
+    for (int q = 0; q < m.info.Q; ++q)
+      if (m.info.quat_start[q] > 0) qb.push_back(m.info.quat_start[q]);
+    csv = r.input_name;
+    for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
+    csv += "\n";
+    for (std::size_t n = 0; n < r.input.size(); ++n)
+      row(r.input[n], bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb).mu);
+  }
+  if (have_out)
+    bipose_train::write_file_atomic(out, csv);
+  else
+    std::fwrite(csv.data(), 1, csv.size(), stdout);
+  return 0;
+}
+}  // namespace
+BIPOSE_SUBCOMMAND(regress, "regress", "open-loop GMR of a model as CSV (--input/--frames or --poses)", run_regress);

@@ -1,0 +1,178 @@
+// `bipose train`: demonstrations -> TP-GMM model file (docs/training.md).
+//   bipose train DIR -o MODEL [options]                       bimanual CSV directory
+//   bipose train --generic samples.csv frames.csv -o MODEL    any D, P
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "bipose/train/bimanual.hpp"
+#include "bipose/train/csv.hpp"
+#include "bipose/train/generic.hpp"
+#include "bipose/train/model_io.hpp"
+#include "bipose/train/tpgmm.hpp"
+#include "cli.hpp"
+
+namespace {
+
+using bipose_cli::UsageError;
+
+const char* kUsage =
+    "usage: bipose train DIR -o MODEL [options]\n"
+    "       bipose train --generic samples.csv frames.csv -o MODEL [options]\n"
+    "options: --states K|auto|A:B  --frames 1|2  --init time|kmeans  --seed S  --reg R\n"
+    "         --min-iter N  --max-iter N  --tol T  --compat pbdlib  --quiet\n"
+    "         --smooth W [--smooth-order O]  --{kp,kv,ko,kw}-{left,right} V|VX,VY,VZ";
+
+bipose::Vec3<double> parse_gain(const std::string& flag, const std::string& s) {
+  std::vector<double> v;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t c = s.find(',', start);
+    v.push_back(bipose_cli::parse_double(flag, s.substr(start, c == std::string::npos ? std::string::npos : c - start)));
+    if (c == std::string::npos) break;
+    start = c + 1;
+  }
+  if (v.size() != 1 && v.size() != 3) throw UsageError(flag + ": give one value or three (x,y,z)");
+  bipose::Vec3<double> g = v.size() == 1 ? bipose::Vec3<double>::Constant(v[0]) : bipose::Vec3<double>(v[0], v[1], v[2]);
+  for (int i = 0; i < 3; ++i)
+    if (!(g[i] > 0.0) || !std::isfinite(g[i])) throw UsageError(flag + ": gains must be positive and finite");
+  return g;
+}
+
+int run_train(const bipose_cli::Args& args) {
+  bipose_cli::ArgParser ap(args);
+  if (ap.flag("--help") || ap.flag("-h")) {
+    std::puts(kUsage);
+    return 0;
+  }
+  const bool generic = ap.flag("--generic");
+  const bool quiet = ap.flag("--quiet");
+  std::string out;
+  if (!ap.option("-o", out)) throw UsageError("missing -o MODEL\n" + std::string(kUsage));
+  bipose_train::EMOptions em;
+  const std::string states = ap.option_or("--states", "10");
+  const std::string frames = ap.option_or("--frames", "2");
+  const std::string init = ap.option_or("--init", "time");
+  const std::string compat = ap.option_or("--compat", "none");
+  std::string v;
+  if (ap.option("--reg", v)) em.reg = bipose_cli::parse_double("--reg", v);
+  if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose_cli::parse_long("--min-iter", v));
+  if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose_cli::parse_long("--max-iter", v));
+  if (ap.option("--tol", v)) em.tol = bipose_cli::parse_double("--tol", v);
+  if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose_cli::parse_long("--seed", v));
+  if (!(em.reg >= 0.0) || !std::isfinite(em.reg)) throw UsageError("--reg must be a finite number >= 0");
+  if (em.max_iter < 1) throw UsageError("--max-iter must be at least 1");
+  if (em.min_iter < 0) throw UsageError("--min-iter must be >= 0");
+  if (!(em.tol >= 0.0)) throw UsageError("--tol must be >= 0");
+  if (init == "time")
+    em.init = bipose_train::Init::time;
+  else if (init == "kmeans")
+    em.init = bipose_train::Init::kmeans;
+  else
+    throw UsageError("--init must be time or kmeans");
+  if (compat == "pbdlib")
+    em.compat = bipose_train::Compat::pbdlib;
+  else if (compat != "none")
+    throw UsageError("--compat must be pbdlib (or none)");
+  if (em.compat == bipose_train::Compat::pbdlib && em.init != bipose_train::Init::time)
+    throw UsageError("--compat pbdlib uses pbdlib's time-based init; drop --init kmeans");
+
+  bipose_train::BimanualOptions bo;
+  if (frames == "1" || frames == "2")
+    bo.frames = frames == "1" ? 1 : 2;
+  else
+    throw UsageError("--frames must be 1 or 2");
+  if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose_cli::parse_long("--smooth", v));
+  if (ap.option("--smooth-order", v)) bo.smooth_order = static_cast<int>(bipose_cli::parse_long("--smooth-order", v));
+  if (bo.smooth_window != 0 && (bo.smooth_window < 3 || bo.smooth_window % 2 == 0))
+    throw UsageError("--smooth must be an odd window length >= 3");
+  if (bo.smooth_window != 0 && (bo.smooth_order < 0 || bo.smooth_order >= bo.smooth_window))
+    throw UsageError("--smooth-order must be in 0..window-1");
+  const char* arms[2] = {"left", "right"};
+  bipose::ArmGains<double>* g[2] = {&bo.left, &bo.right};
+  for (int a = 0; a < 2; ++a) {
+    const std::string sfx = std::string("-") + arms[a];
+    if (ap.option("--kp" + sfx, v)) g[a]->kp = parse_gain("--kp" + sfx, v);
+    if (ap.option("--kv" + sfx, v)) g[a]->kv = parse_gain("--kv" + sfx, v);
+    if (ap.option("--ko" + sfx, v)) g[a]->ko = parse_gain("--ko" + sfx, v);
+    if (ap.option("--kw" + sfx, v)) g[a]->kw = parse_gain("--kw" + sfx, v);
+  }
+  const std::vector<std::string> pos = ap.positionals();
+
+  // States: K, A:B, or auto (1:15, capped where time bins run out of samples).
+  int kmin = 0, kmax = 0;
+  bool autoK = false;
+  if (states == "auto") {
+    kmin = 1;
+    kmax = 15;
+    autoK = true;
+  } else if (states.find(':') != std::string::npos) {
+    const std::size_t c = states.find(':');
+    kmin = static_cast<int>(bipose_cli::parse_long("--states", states.substr(0, c)));
+    kmax = static_cast<int>(bipose_cli::parse_long("--states", states.substr(c + 1)));
+  } else {
+    kmin = kmax = static_cast<int>(bipose_cli::parse_long("--states", states));
+  }
+  if (kmin < 1 || kmax < kmin || kmax > bipose_train::kHostKMax)
+    throw UsageError("--states: need 1 <= A <= B <= " + std::to_string(bipose_train::kHostKMax));
+
+  bipose_train::TPData data;
+  bipose::ModelInfo info;
+  bipose_train::Warnings warnings;
+  if (generic) {
+    if (pos.size() != 2) throw UsageError("--generic needs samples.csv and frames.csv\n" + std::string(kUsage));
+    const bipose_train::GenericData gd = bipose_train::load_generic(pos[0], pos[1]);
+    data = bipose_train::generic_tpdata(gd);
+    info.schema = bipose::Schema::generic;
+    if (data.D() > bipose_train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds 64");
+  } else {
+    if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));
+    std::vector<bipose_train::BimanualDemo> demos = bipose_train::load_bimanual_dir(pos[0], warnings);
+    bipose_train::HemisphereRefs refs;
+    data = bipose_train::preprocess_bimanual(demos, bo, refs, warnings);
+    info = bipose_train::bimanual_info(bo, refs);
+  }
+  for (const auto& w : warnings) std::fprintf(stderr, "bipose train: warning: %s\n", w.c_str());
+  if (autoK) {
+    while (kmax > kmin) {
+      try {
+        bipose_train::check_time_bins(data, kmax, em.compat);
+        break;
+      } catch (const bipose_train::InputError&) {
+        --kmax;
+      }
+    }
+  }
+  if (!quiet)
+    em.progress = [](int it, double ll, double dll) {
+      if (std::isnan(dll))
+        std::fprintf(stderr, "em: iter %3d  avg-loglik %.10g\n", it, ll);
+      else
+        std::fprintf(stderr, "em: iter %3d  avg-loglik %.10g  change %.3e\n", it, ll, dll);
+    };
+  bipose_train::EMResult r;
+  if (kmin == kmax) {
+    em.K = kmin;
+    r = bipose_train::train_tpgmm(data, em);
+  } else {
+    bipose_train::EMOptions sel_opt = em;
+    bipose_train::Selection sel = bipose_train::select_states(data, kmin, kmax, sel_opt);
+    std::printf("%6s %10s %18s %8s %18s\n", "states", "iterations", "avg-loglik", "params", "BIC");
+    for (const auto& row : sel.table)
+      std::printf("%6d %10d %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.loglik, row.params, row.bic,
+                  row.K == sel.best.model.K ? "  <- lowest BIC" : "");
+    r = std::move(sel.best);
+  }
+  info.iterations = static_cast<std::uint32_t>(r.iterations);
+  info.loglik = r.loglik;
+  info.bic = bipose_train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
+  bipose_train::save_model(out, r.model, info);
+  if (!quiet)
+    std::fprintf(stderr, "bipose train: wrote %s (D = %d, K = %d, P = %d, %d iterations, avg-loglik %.10g, BIC %.10g)\n",
+                 out.c_str(), r.model.D, r.model.K, r.model.P, r.iterations, r.loglik, info.bic);
+  return 0;
+}
+
+}  // namespace
+BIPOSE_SUBCOMMAND(train, "train", "train a TP-GMM from demonstrations (bimanual DIR or --generic)", run_train);

@@ -1,0 +1,89 @@
+// Bimanual preprocessing (paper section V; DESIGN.md conventions):
+//   1. load_bimanual_csv / load_bimanual_dir: header names, numbers, t strictly
+//      increasing and uniformly sampled, quaternion norms (renormalised with a
+//      warning within 1e-3 of unit, refused beyond), durations (warning > 20%).
+//   2. make_hemisphere_consistent: every measured quaternion stream (left,
+//      right, object) made continuous in time, demonstrations aligned to each
+//      other, then every sample put in the hemisphere of a reference (the
+//      normalised mean), which the model file keeps for the runtime.
+//   3. differentiate / angular_velocity (central differences inside, one-sided
+//      at the ends; omega_n = 2 log(e_{n+1} e-bar_{n-1}) / (t_{n+1} - t_{n-1})),
+//      optional Savitzky-Golay smoothing of the arm poses (off by default),
+//      then the attractors of eqs. (6) and (8) with per-arm gains.
+//   4. bimanual_tpdata: task frames {partner, object} (P = 2) or {object}
+//      (P = 1) from the measured poses at each step; the frame-local data are
+//      A^T (xi - b) (every bimanual A is orthogonal).
+// Time is taken relative to the first row of each file.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bipose/core/attractor.hpp"
+#include "bipose/core/frames.hpp"
+#include "bipose/core/model_file.hpp"
+#include "bipose/train/tpgmm.hpp"
+
+namespace bipose_train {
+
+using Warnings = std::vector<std::string>;
+
+/// The 22 required columns of a demonstration / poses CSV.
+const std::vector<std::string>& bimanual_columns();
+/// The 15 variable names of the bimanual data vector (t, l_att_px, ...).
+const std::vector<std::string>& bimanual_vars();
+
+struct BimanualDemo {
+  std::string file;
+  std::vector<int> line;  // source line of each row
+  std::vector<double> t;  // seconds since the first row
+  std::vector<bipose::Pose<double>> left, right, object;
+  std::size_t size() const { return t.size(); }
+};
+
+constexpr double kQuatNormTol = 1e-3;      // renormalise within, refuse beyond
+constexpr double kUniformDtTol = 0.01;     // |dt - median dt| <= 1% of median dt
+constexpr double kDurationWarnRatio = 1.2;  // longest / shortest demonstration
+
+/// Loads one demonstration (or poses) file; `min_rows` rows at least.
+BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows = 3);
+/// Every *.csv in `dir`, sorted by name.
+std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings);
+
+struct HemisphereRefs {
+  bipose::Quat<double> left = bipose::quat_identity<double>();
+  bipose::Quat<double> right = bipose::quat_identity<double>();
+  bipose::Quat<double> object = bipose::quat_identity<double>();
+};
+HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings);
+
+/// d/dt of x: central differences inside, one-sided at both ends.
+std::vector<bipose::Vec3<double>> differentiate(const std::vector<double>& t, const std::vector<bipose::Vec3<double>>& x);
+/// World-frame angular velocity of a hemisphere-consistent quaternion stream.
+std::vector<bipose::Vec3<double>> angular_velocity(const std::vector<double>& t,
+                                                   const std::vector<bipose::Quat<double>>& q);
+/// Savitzky-Golay (least-squares polynomial of `order` over `window` samples,
+/// window shifted inside at the ends) applied to each column of `x` (rows = samples).
+Eigen::MatrixXd savgol(const Eigen::MatrixXd& x, int window, int order);
+/// Smooths the left and right poses of a demo (quaternions renormalised).
+void smooth_arm_poses(BimanualDemo& demo, int window, int order);
+
+struct BimanualOptions {
+  int frames = 2;            // 2: {partner, object}; 1: {object}
+  int smooth_window = 0;     // 0: no smoothing
+  int smooth_order = 2;
+  bipose::ArmGains<double> left = bipose::paper_gains_left<double>();
+  bipose::ArmGains<double> right = bipose::paper_gains_right<double>();
+};
+
+/// xi (15 x N) of one demonstration: [t, attractor of the left arm, of the right arm].
+Eigen::MatrixXd attractor_samples(const BimanualDemo& demo, const BimanualOptions& opt, const HemisphereRefs& refs);
+/// Frame-local training data of all demonstrations.
+TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs);
+/// Steps 2-4 (smoothing, hemisphere, attractors, frames) in place on loaded demos.
+TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptions& opt, HemisphereRefs& refs,
+                           Warnings& warnings);
+/// Model-file header of a bimanual model (schema, frame kinds, references, gains).
+bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs);
+
+}  // namespace bipose_train

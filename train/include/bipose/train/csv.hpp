@@ -1,0 +1,64 @@
+// CSV input/output of the training tool (formats: docs/data-formats.md).
+//
+// A file is read whole and refused with a one-line std::runtime_error whose
+// text starts with "FILE:LINE:COLUMN: " (LINE 1-based, COLUMN = 1-based field
+// number) or "FILE: " when the whole file is at fault: empty files, binary
+// data (NUL or other control bytes), header-only files, rows with the wrong
+// number of fields, unparsable or non-finite numbers.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace bipose_train {
+
+/// Thrown for every bad-input condition; what() is the one-line reason.
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// A parsed CSV file: header names and raw fields of each data row.
+class CsvTable {
+ public:
+  /// Reads `path`; throws InputError (empty, binary, header only, ragged rows).
+  static CsvTable read(const std::string& path);
+  /// Parses `text` as if it were the file `name`.
+  static CsvTable parse(const std::string& name, const std::string& text);
+
+  const std::string& file() const { return file_; }
+  const std::vector<std::string>& header() const { return header_; }
+  std::size_t rows() const { return rows_.size(); }
+  int line(std::size_t row) const { return lines_[row]; }
+  /// Column index of `name`, or -1.
+  int find(const std::string& name) const;
+  /// Column index of `name`; throws "FILE:1: missing column 'name'".
+  int require(const std::string& name) const;
+  /// The finite number at (row, col); throws FILE:LINE:COL on parse errors,
+  /// NaN and infinities.
+  double number(std::size_t row, int col) const;
+  const std::string& field(std::size_t row, int col) const { return rows_[row][std::size_t(col)]; }
+  /// "FILE:LINE:COL: " prefix for messages about one cell (col -1: no column).
+  std::string where(std::size_t row, int col = -1) const;
+
+ private:
+  std::string file_;
+  std::vector<std::string> header_;
+  std::vector<std::vector<std::string>> rows_;
+  std::vector<int> lines_;
+};
+
+/// Shortest text that reads back as exactly `v` ("%.17g").
+std::string format_double(double v);
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
+/// flushed, then renamed over `path`. On any failure the temporary is removed,
+/// `path` is untouched, and std::runtime_error is thrown.
+void write_file_atomic(const std::string& path, const std::string& bytes);
+void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes);
+
+/// Reads a whole file as bytes; throws InputError "FILE: cannot open".
+std::vector<std::uint8_t> read_file_bytes(const std::string& path);
+
+}  // namespace bipose_train

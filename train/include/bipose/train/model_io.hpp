@@ -1,0 +1,40 @@
+// Model export/import on the host, through core's writer and never-trusting
+// reader (bipose/core/model_file.hpp; spec docs/model-format.md), plus the
+// readable and JSON views of `bipose inspect`.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bipose/core/model_file.hpp"
+#include "bipose/train/tpgmm.hpp"
+
+namespace bipose_train {
+
+/// Host reading capacities (any model the trainer writes fits).
+constexpr int kHostDMax = 64;
+constexpr int kHostKMax = 64;
+constexpr int kHostPMax = 8;
+
+struct HostModel {
+  bipose::ModelInfo info;
+  TPGMM gmm;
+};
+
+/// Serialises: info's D, K, P are taken from the model; names from model.vars.
+std::vector<std::uint8_t> model_bytes(const TPGMM& model, bipose::ModelInfo info);
+/// model_bytes + atomic write (temporary file, rename).
+void save_model(const std::string& path, const TPGMM& model, const bipose::ModelInfo& info);
+/// Reads and validates; throws std::runtime_error "PATH: not a valid bipose model (<status>)".
+HostModel load_model(const std::string& path);
+HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& bytes);
+
+/// JSON: D, K, P, vars, priors, mu[P][K][D], sigma[P][K][D][D] (frame-local),
+/// plus schema, scalar, frame_kind, quat_start/quat_ref, gains, em_iterations,
+/// loglik, bic, reg. Numbers printed with 17 significant digits.
+std::string model_json(const HostModel& m);
+/// A readable multi-line summary.
+std::string model_summary(const HostModel& m, const std::string& path);
+
+}  // namespace bipose_train

@@ -1,0 +1,67 @@
+// Host reproduction of a TP-GMM (dense Eigen, heap allowed): the reference
+// the runtime's no-heap tick is compared against.
+//
+// Order::product_then_gmr (default, the paper's eq. 4 then GMR on the input):
+//   per state k: N(mu_k, Sigma_k) = prod_j N(A_j mu_k^(j) + b_j, A_j Sigma_k^(j) A_j^T)
+//   (precisions from a Cholesky of each transformed covariance, so A may be
+//   any invertible matrix), then GMR on variable 0 at `input`.
+// Order::gmr_then_product (pbdlib-matlab v1.0's demo_TPGMR01): GMR on the
+//   frame-local input (input - b_j0) / A_j00 in every frame, output covariance
+//   by the law of total covariance + reg I, each output mapped by
+//   A_j(out,out), b_j(out), then the product of the P output Gaussians. Needs
+//   the input row and column of every A to be decoupled (A_j0c = A_jc0 = 0).
+// GMR weights are computed in the log domain; quaternion blocks named in
+// `quat_blocks` (indices into xi, e.g. {4, 11}) are normalised in the output
+// mean after regression.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "bipose/core/frames.hpp"
+#include "bipose/core/model_file.hpp"
+#include "bipose/train/generic.hpp"
+#include "bipose/train/tpgmm.hpp"
+
+namespace bipose_train {
+
+enum class Order { product_then_gmr, gmr_then_product };
+/// "product-then-gmr" | "gmr-then-product"; throws std::runtime_error otherwise.
+Order parse_order(const std::string& s);
+const char* order_name(Order o);
+
+/// GMR output: mean and covariance of variables 1..D-1.
+struct Reproduction {
+  Eigen::VectorXd mu;
+  Eigen::MatrixXd sigma;
+};
+
+/// Product of the linearly transformed frame Gaussians for every state
+/// (global frame): mu[k] (D), sigma[k] (D x D).
+void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames, std::vector<Eigen::VectorXd>& mu,
+                       std::vector<Eigen::MatrixXd>& sigma);
+
+/// GMR on variable 0 of a joint mixture at `input`; covariance by the law of
+/// total covariance + reg I.
+Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::VectorXd>& mu,
+                 const std::vector<Eigen::MatrixXd>& sigma, double input, double reg);
+
+/// One reproduction step (see the header comment). frames.size() == model.P.
+Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
+                       const std::vector<int>& quat_blocks = {});
+
+/// Bimanual model: the measured left/right end-effector poses and the object
+/// frame of one step, aligned to the model's hemisphere references
+/// (info.quat_ref[0], [1], [2]), build the task frames named by
+/// info.frame_kind; returns the 14 outputs [xL, eL, xR, eR] of the attractors,
+/// quaternions normalised. `t` is the GMR input (time since the start).
+Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
+                                const bipose::Pose<double>& left, const bipose::Pose<double>& right,
+                                const bipose::Pose<double>& object, Order order);
+
+/// The task frames reproduce_bimanual uses (after hemisphere alignment).
+std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipose::Pose<double>& left,
+                                       const bipose::Pose<double>& right, const bipose::Pose<double>& object);
+
+}  // namespace bipose_train

@@ -1,0 +1,320 @@
+#include "bipose/train/bimanual.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "bipose/train/csv.hpp"
+
+namespace bipose_train {
+
+using bipose::Pose;
+using bipose::Quat;
+using bipose::Vec3;
+
+namespace {
+std::string g6(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+}  // namespace
+
+const std::vector<std::string>& bimanual_columns() {
+  static const std::vector<std::string> c = {"t",    "l_px", "l_py", "l_pz", "l_qw", "l_qx", "l_qy", "l_qz",
+                                             "r_px", "r_py", "r_pz", "r_qw", "r_qx", "r_qy", "r_qz", "o_px",
+                                             "o_py", "o_pz", "o_qw", "o_qx", "o_qy", "o_qz"};
+  return c;
+}
+
+const std::vector<std::string>& bimanual_vars() {
+  static const std::vector<std::string> v = {"t",        "l_att_px", "l_att_py", "l_att_pz", "l_att_qw",
+                                             "l_att_qx", "l_att_qy", "l_att_qz", "r_att_px", "r_att_py",
+                                             "r_att_pz", "r_att_qw", "r_att_qx", "r_att_qy", "r_att_qz"};
+  return v;
+}
+
+BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows) {
+  const CsvTable tab = CsvTable::read(path);
+  std::vector<int> col;
+  for (const auto& name : bimanual_columns()) col.push_back(tab.require(name));
+  const std::size_t N = tab.rows();
+  if (static_cast<int>(N) < min_rows)
+    throw InputError(path + ": " + std::to_string(N) + " data row(s), at least " + std::to_string(min_rows) +
+                     " are needed");
+  BimanualDemo d;
+  d.file = path;
+  int renorm = 0, first_renorm = 0;
+  double t0 = 0.0, prev = 0.0;
+  for (std::size_t r = 0; r < N; ++r) {
+    double v[22];
+    for (int c = 0; c < 22; ++c) v[c] = tab.number(r, col[std::size_t(c)]);
+    if (r == 0) t0 = v[0];
+    if (r > 0 && !(v[0] > prev))
+      throw InputError(tab.where(r, col[0]) + "t is not strictly increasing (" + format_double(v[0]) + " after " +
+                       format_double(prev) + ")");
+    prev = v[0];
+    Pose<double> p[3];
+    const char* qname[3] = {"l_q", "r_q", "o_q"};
+    for (int a = 0; a < 3; ++a) {
+      const int base = 1 + 7 * a;
+      p[a].p = Vec3<double>(v[base], v[base + 1], v[base + 2]);
+      Quat<double> q(v[base + 3], v[base + 4], v[base + 5], v[base + 6]);
+      const double n = q.norm();
+      if (!(std::fabs(n - 1.0) <= kQuatNormTol))
+        throw InputError(tab.where(r, col[std::size_t(base + 3)]) + "quaternion " + qname[a] + " has norm " + g6(n) +
+                         ", not within 1e-3 of 1");
+      if (n != 1.0) {
+        if (std::fabs(n - 1.0) > 1e-12) {
+          if (renorm == 0) first_renorm = tab.line(r);
+          ++renorm;
+        }
+        q /= n;
+      }
+      p[a].q = q;
+    }
+    d.line.push_back(tab.line(r));
+    d.t.push_back(v[0] - t0);
+    d.left.push_back(p[0]);
+    d.right.push_back(p[1]);
+    d.object.push_back(p[2]);
+  }
+  if (renorm > 0)
+    warnings.push_back(path + ": renormalised " + std::to_string(renorm) +
+                       " quaternion(s) with a norm within 1e-3 of 1 (first at line " + std::to_string(first_renorm) + ")");
+  // Uniform sampling against the median step.
+  std::vector<double> dt(N - 1);
+  for (std::size_t r = 1; r < N; ++r) dt[r - 1] = d.t[r] - d.t[r - 1];
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+  const double med = sorted[sorted.size() / 2];
+  for (std::size_t r = 1; r < N; ++r)
+    if (std::fabs(dt[r - 1] - med) > kUniformDtTol * med)
+      throw InputError(tab.where(r, col[0]) + "non-uniform sampling: step " + g6(dt[r - 1]) + " s, nominal " + g6(med) +
+                       " s (tolerance 1%)");
+  return d;
+}
+
+std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw InputError(dir + ": not a directory");
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path().string());
+  if (ec) throw InputError(dir + ": cannot list directory");
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw InputError(dir + ": no demonstration files (*.csv)");
+  std::vector<BimanualDemo> demos;
+  for (const auto& f : files) demos.push_back(load_bimanual_csv(f, warnings));
+  double lo = demos[0].t.back(), hi = lo;
+  for (const auto& d : demos) {
+    lo = std::min(lo, d.t.back());
+    hi = std::max(hi, d.t.back());
+  }
+  if (hi > kDurationWarnRatio * lo)
+    warnings.push_back(dir + ": demonstration durations differ by more than 20% (" + g6(lo) + " s to " + g6(hi) + " s)");
+  return demos;
+}
+
+namespace {
+// Continuity, cross-demo alignment, reference, then every sample into the
+// reference's hemisphere. `get` selects the stream.
+template <typename Get>
+Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const char* name, Warnings& warnings) {
+  for (auto& d : demos) {
+    auto& s = get(d);
+    for (std::size_t n = 1; n < s.size(); ++n) s[n].q = bipose::align_hemisphere(s[n].q, s[n - 1].q);
+  }
+  const Quat<double> first = get(demos[0])[0].q;
+  for (auto& d : demos) {
+    auto& s = get(d);
+    if (s[0].q.dot(first) < 0.0)
+      for (auto& p : s) p.q = -p.q;
+  }
+  Quat<double> sum = Quat<double>::Zero();
+  for (auto& d : demos)
+    for (const auto& p : get(d)) sum += p.q;
+  Quat<double> ref = sum.norm() > 1e-9 ? Quat<double>(sum.normalized()) : first;
+  int flipped = 0;
+  for (auto& d : demos)
+    for (auto& p : get(d))
+      if (p.q.dot(ref) < 0.0) {
+        p.q = -p.q;
+        ++flipped;
+      }
+  if (flipped > 0)
+    warnings.push_back(std::string(name) + " quaternions span more than a hemisphere around their reference: " +
+                       std::to_string(flipped) + " sample(s) flipped to its hemisphere (the demonstrations rotate by " +
+                       "more than 180 degrees)");
+  return ref;
+}
+}  // namespace
+
+HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings) {
+  HemisphereRefs r;
+  if (demos.empty()) return r;
+  r.left = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.left; }, "left", warnings);
+  r.right = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.right; }, "right", warnings);
+  r.object = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.object; }, "object", warnings);
+  return r;
+}
+
+std::vector<Vec3<double>> differentiate(const std::vector<double>& t, const std::vector<Vec3<double>>& x) {
+  const std::size_t N = x.size();
+  std::vector<Vec3<double>> v(N, Vec3<double>::Zero());
+  if (N < 2) return v;
+  v[0] = (x[1] - x[0]) / (t[1] - t[0]);
+  v[N - 1] = (x[N - 1] - x[N - 2]) / (t[N - 1] - t[N - 2]);
+  for (std::size_t n = 1; n + 1 < N; ++n) v[n] = (x[n + 1] - x[n - 1]) / (t[n + 1] - t[n - 1]);
+  return v;
+}
+
+std::vector<Vec3<double>> angular_velocity(const std::vector<double>& t, const std::vector<Quat<double>>& q) {
+  const std::size_t N = q.size();
+  std::vector<Vec3<double>> w(N, Vec3<double>::Zero());
+  if (N < 2) return w;
+  auto rate = [&](std::size_t a, std::size_t b) -> Vec3<double> {
+    return bipose::quat_error(q[b], q[a]) / (t[b] - t[a]);  // 2 log(q_b * conj(q_a)) / dt
+  };
+  w[0] = rate(0, 1);
+  w[N - 1] = rate(N - 2, N - 1);
+  for (std::size_t n = 1; n + 1 < N; ++n) w[n] = rate(n - 1, n + 1);
+  return w;
+}
+
+Eigen::MatrixXd savgol(const Eigen::MatrixXd& x, int window, int order) {
+  const Eigen::Index N = x.rows();
+  if (window < 3 || window % 2 == 0) throw std::runtime_error("--smooth window must be an odd number >= 3");
+  if (order < 0 || order >= window) throw std::runtime_error("--smooth-order must be in 0..window-1");
+  if (N < window) throw InputError("smoothing window of " + std::to_string(window) + " samples exceeds a demonstration of " +
+                                   std::to_string(N) + " samples");
+  const int h = window / 2;
+  Eigen::MatrixXd y(x.rows(), x.cols());
+  for (Eigen::Index n = 0; n < N; ++n) {
+    Eigen::Index start = n - h;
+    start = std::max<Eigen::Index>(0, std::min<Eigen::Index>(start, N - window));
+    Eigen::MatrixXd V(window, order + 1);
+    for (int i = 0; i < window; ++i) {
+      const double s = static_cast<double>(start + i - n);
+      double p = 1.0;
+      for (int o = 0; o <= order; ++o, p *= s) V(i, o) = p;
+    }
+    // Row 0 of the pseudo-inverse: the value of the fit at offset 0.
+    const Eigen::MatrixXd pinv = (V.transpose() * V).ldlt().solve(V.transpose());
+    y.row(n) = pinv.row(0) * x.middleRows(start, window);
+  }
+  return y;
+}
+
+void smooth_arm_poses(BimanualDemo& d, int window, int order) {
+  const Eigen::Index N = static_cast<Eigen::Index>(d.size());
+  for (auto* s : {&d.left, &d.right}) {
+    Eigen::MatrixXd m(N, 7);
+    for (Eigen::Index n = 0; n < N; ++n) {
+      m.block<1, 3>(n, 0) = (*s)[std::size_t(n)].p.transpose();
+      m.block<1, 4>(n, 3) = (*s)[std::size_t(n)].q.transpose();
+    }
+    const Eigen::MatrixXd y = savgol(m, window, order);
+    for (Eigen::Index n = 0; n < N; ++n) {
+      (*s)[std::size_t(n)].p = y.block<1, 3>(n, 0).transpose();
+      (*s)[std::size_t(n)].q = y.block<1, 4>(n, 3).transpose().normalized();
+    }
+  }
+}
+
+Eigen::MatrixXd attractor_samples(const BimanualDemo& d, const BimanualOptions& opt, const HemisphereRefs& refs) {
+  using namespace bipose::bimanual;
+  const std::size_t N = d.size();
+  Eigen::MatrixXd xi(D, static_cast<Eigen::Index>(N));
+  const std::vector<Pose<double>>* arm[2] = {&d.left, &d.right};
+  const bipose::ArmGains<double>* gains[2] = {&opt.left, &opt.right};
+  const Quat<double> ref[2] = {refs.left, refs.right};
+  const int pos[2] = {kLeftPos, kRightPos}, qs[2] = {kLeftQuat, kRightQuat};
+  for (std::size_t n = 0; n < N; ++n) xi(kTime, static_cast<Eigen::Index>(n)) = d.t[n];
+  for (int a = 0; a < 2; ++a) {
+    std::vector<Vec3<double>> x(N);
+    std::vector<Quat<double>> q(N);
+    for (std::size_t n = 0; n < N; ++n) {
+      x[n] = (*arm[a])[n].p;
+      q[n] = (*arm[a])[n].q;
+    }
+    const auto v = differentiate(d.t, x);
+    const auto acc = differentiate(d.t, v);
+    const auto w = angular_velocity(d.t, q);
+    const auto wd = differentiate(d.t, w);
+    for (std::size_t n = 0; n < N; ++n) {
+      const Vec3<double> xh = bipose::position_attractor(*gains[a], x[n], v[n], acc[n]);
+      const Quat<double> eh = bipose::align_hemisphere(bipose::orientation_attractor(*gains[a], q[n], w[n], wd[n]), ref[a]);
+      xi.block<3, 1>(pos[a], static_cast<Eigen::Index>(n)) = xh;
+      xi.block<4, 1>(qs[a], static_cast<Eigen::Index>(n)) = eh;
+    }
+  }
+  return xi;
+}
+
+TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs) {
+  using namespace bipose::bimanual;
+  if (opt.frames != 1 && opt.frames != 2) throw std::runtime_error("--frames must be 1 or 2");
+  Eigen::Index N = 0;
+  for (const auto& d : demos) N += static_cast<Eigen::Index>(d.size());
+  TPData data;
+  data.vars = bimanual_vars();
+  data.input.resize(N);
+  data.X.assign(std::size_t(opt.frames), Eigen::MatrixXd(D, N));
+  Eigen::Index col = 0;
+  bipose::Frame<double, D> fr[2];
+  for (const auto& d : demos) {
+    const Eigen::MatrixXd xi = attractor_samples(d, opt, refs);
+    for (std::size_t n = 0; n < d.size(); ++n, ++col) {
+      data.input[col] = d.t[n];
+      bipose::bimanual_task_frames(opt.frames, d.left[n], d.right[n], d.object[n], fr);
+      for (int j = 0; j < opt.frames; ++j)
+        data.X[std::size_t(j)].col(col) = fr[j].A.transpose() * (xi.col(static_cast<Eigen::Index>(n)) - fr[j].b);
+    }
+  }
+  return data;
+}
+
+TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptions& opt, HemisphereRefs& refs,
+                           Warnings& warnings) {
+  if (demos.empty()) throw InputError("no demonstrations");
+  refs = make_hemisphere_consistent(demos, warnings);
+  if (opt.smooth_window > 0) {
+    for (auto& d : demos) smooth_arm_poses(d, opt.smooth_window, opt.smooth_order);
+    refs = make_hemisphere_consistent(demos, warnings);
+  }
+  return bimanual_tpdata(demos, opt, refs);
+}
+
+bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs) {
+  bipose::ModelInfo in;
+  in.schema = bipose::Schema::bimanual;
+  in.scalar = bipose::PayloadScalar::f64;
+  in.Q = 3;
+  in.quat_start[0] = bipose::bimanual::kLeftQuat;
+  in.quat_start[1] = bipose::bimanual::kRightQuat;
+  in.quat_start[2] = 0;
+  const Quat<double> r[3] = {refs.left, refs.right, refs.object};
+  for (int q = 0; q < 3; ++q)
+    for (int c = 0; c < 4; ++c) in.quat_ref[q][c] = r[q][c];
+  if (opt.frames == 2) {
+    in.frame_kind[0] = bipose::FrameKind::partner;
+    in.frame_kind[1] = bipose::FrameKind::object;
+  } else {
+    in.frame_kind[0] = bipose::FrameKind::object;
+  }
+  const bipose::ArmGains<double>* g[2] = {&opt.left, &opt.right};
+  for (int a = 0; a < 2; ++a)
+    for (int i = 0; i < 3; ++i) {
+      in.gains[a][0][i] = g[a]->kp[i];
+      in.gains[a][1][i] = g[a]->kv[i];
+      in.gains[a][2][i] = g[a]->ko[i];
+      in.gains[a][3][i] = g[a]->kw[i];
+    }
+  return in;
+}
+
+}  // namespace bipose_train

@@ -1,0 +1,172 @@
+#include "bipose/train/csv.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace bipose_train {
+
+namespace {
+std::string trim(const std::string& s) {
+  std::size_t a = 0, b = s.size();
+  while (a < b && (s[a] == ' ' || s[a] == '\t')) ++a;
+  while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t')) --b;
+  return s.substr(a, b - a);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t c = line.find(',', start);
+    if (c == std::string::npos) {
+      out.push_back(trim(line.substr(start)));
+      return out;
+    }
+    out.push_back(trim(line.substr(start, c - start)));
+    start = c + 1;
+  }
+}
+}  // namespace
+
+CsvTable CsvTable::read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse(path, ss.str());
+}
+
+CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
+  CsvTable t;
+  t.file_ = name;
+  bool any = false;
+  for (char ch : text)
+    if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') any = true;
+  if (!any) throw InputError(name + ": empty file");
+  // Binary data: NUL or control bytes other than tab/CR/LF.
+  {
+    int line = 1, col = 1;
+    for (char ch : text) {
+      const unsigned char u = static_cast<unsigned char>(ch);
+      if (u == '\n') {
+        ++line;
+        col = 1;
+        continue;
+      }
+      if ((u < 0x20 && u != '\t' && u != '\r') || u == 0x7F) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "0x%02X", unsigned(u));
+        throw InputError(name + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                         ": binary data (byte " + hex + "), not a CSV text file");
+      }
+      ++col;
+    }
+  }
+  std::size_t pos = 0;
+  int lineno = 0;
+  bool have_header = false;
+  while (pos <= text.size()) {
+    std::size_t nl = text.find('\n', pos);
+    if (nl == std::string::npos) nl = text.size();
+    std::string line = text.substr(pos, nl - pos);
+    pos = nl + 1;
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (trim(line).empty()) {
+      if (nl >= text.size()) break;
+      continue;
+    }
+    std::vector<std::string> f = split(line);
+    if (!have_header) {
+      t.header_ = f;
+      for (std::size_t i = 0; i < f.size(); ++i)
+        if (f[i].empty())
+          throw InputError(name + ":" + std::to_string(lineno) + ":" + std::to_string(i + 1) +
+                           ": empty column name in header");
+      have_header = true;
+    } else {
+      if (f.size() != t.header_.size())
+        throw InputError(name + ":" + std::to_string(lineno) + ": expected " + std::to_string(t.header_.size()) +
+                         " fields as in the header, got " + std::to_string(f.size()));
+      t.rows_.push_back(std::move(f));
+      t.lines_.push_back(lineno);
+    }
+    if (nl >= text.size()) break;
+  }
+  if (t.rows_.empty()) throw InputError(name + ": header only, no data rows");
+  return t;
+}
+
+int CsvTable::find(const std::string& name) const {
+  for (std::size_t i = 0; i < header_.size(); ++i)
+    if (header_[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+int CsvTable::require(const std::string& name) const {
+  const int c = find(name);
+  if (c < 0) throw InputError(file_ + ":1: missing column '" + name + "'");
+  return c;
+}
+
+std::string CsvTable::where(std::size_t row, int col) const {
+  std::string s = file_ + ":" + std::to_string(lines_[row]);
+  if (col >= 0) s += ":" + std::to_string(col + 1);
+  return s + ": ";
+}
+
+double CsvTable::number(std::size_t row, int col) const {
+  const std::string& s = rows_[row][std::size_t(col)];
+  const std::string cname = header_[std::size_t(col)];
+  if (s.empty()) throw InputError(where(row, col) + "empty field in column '" + cname + "'");
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size())
+    throw InputError(where(row, col) + "not a number in column '" + cname + "': '" + s + "'");
+  if (!std::isfinite(v)) throw InputError(where(row, col) + "non-finite value in column '" + cname + "': '" + s + "'");
+  return v;
+}
+
+std::string format_double(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void write_file_atomic(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw std::runtime_error(path + ": cannot create (" + std::strerror(errno) + ")");
+  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
+                  ::fsync(::fileno(f)) == 0;
+  const bool closed = std::fclose(f) == 0;
+  if (!ok || !closed) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename temporary file into place (" + why + ")");
+  }
+}
+
+void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+  write_file_atomic(path, std::string(bytes.begin(), bytes.end()));
+}
+
+std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file");
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace bipose_train

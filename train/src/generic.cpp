@@ -1,0 +1,245 @@
+#include "bipose/train/generic.hpp"
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <cmath>
+#include <map>
+
+#include "bipose/train/csv.hpp"
+
+namespace bipose_train {
+
+namespace {
+
+// Column indices of A (row-major) and b in a frames table whose first
+// `lead` columns are the keys. Names are checked when they are unambiguous.
+void frame_columns(const CsvTable& t, int lead_first, int D, std::vector<int>& acol, std::vector<int>& bcol) {
+  const int need = lead_first + D * D + D;
+  if (static_cast<int>(t.header().size()) < need)
+    throw InputError(t.file() + ":1: expected " + std::to_string(need) + " columns (keys, A00..A" +
+                     std::to_string(D - 1) + std::to_string(D - 1) + ", b0..b" + std::to_string(D - 1) +
+                     ") for D = " + std::to_string(D) + ", got " + std::to_string(t.header().size()));
+  acol.clear();
+  bcol.clear();
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) {
+      const std::string name = "A" + std::to_string(r) + std::to_string(c);
+      const int col = D <= 10 ? t.find(name) : lead_first + r * D + c;
+      if (col < 0) throw InputError(t.file() + ":1: missing column '" + name + "'");
+      acol.push_back(col);
+    }
+  for (int d = 0; d < D; ++d) {
+    const std::string name = "b" + std::to_string(d);
+    const int col = D <= 10 ? t.find(name) : lead_first + D * D + d;
+    if (col < 0) throw InputError(t.file() + ":1: missing column '" + name + "'");
+    bcol.push_back(col);
+  }
+}
+
+long integer_at(const CsvTable& t, std::size_t row, int col) {
+  const double v = t.number(row, col);
+  if (v != std::floor(v) || std::fabs(v) > 1e15)
+    throw InputError(t.where(row, col) + "expected an integer in column '" + t.header()[std::size_t(col)] + "', got '" +
+                     t.field(row, col) + "'");
+  return static_cast<long>(v);
+}
+
+TaskFrame frame_at(const CsvTable& t, std::size_t row, int D, const std::vector<int>& acol,
+                   const std::vector<int>& bcol) {
+  TaskFrame f;
+  f.A.resize(D, D);
+  f.b.resize(D);
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) f.A(r, c) = t.number(row, acol[std::size_t(r * D + c)]);
+  for (int d = 0; d < D; ++d) f.b[d] = t.number(row, bcol[std::size_t(d)]);
+  check_invertible(f.A, t.where(row));
+  return f;
+}
+
+}  // namespace
+
+void check_invertible(const Eigen::MatrixXd& A, const std::string& where) {
+  if (!A.allFinite()) throw InputError(where + "frame matrix A is not finite");
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A);
+  const auto& s = svd.singularValues();
+  const double smax = s.maxCoeff(), smin = s.minCoeff();
+  if (!(smax > 0.0) || smin < 1e-12 * smax) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", smax > 0.0 ? smin / smax : 0.0);
+    throw InputError(where + "frame matrix A is singular (reciprocal condition number " + buf + ")");
+  }
+}
+
+GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv) {
+  const CsvTable s = CsvTable::read(samples_csv);
+  const int dcol = s.require("demo");
+  GenericData g;
+  std::vector<int> vcol;
+  for (std::size_t c = 0; c < s.header().size(); ++c)
+    if (static_cast<int>(c) != dcol) {
+      g.vars.push_back(s.header()[c]);
+      vcol.push_back(static_cast<int>(c));
+    }
+  const int D = static_cast<int>(g.vars.size());
+  if (D < 2) throw InputError(samples_csv + ":1: need the demo column and at least 2 variables (input + output)");
+  const int N = static_cast<int>(s.rows());
+  g.xi.resize(D, N);
+  std::map<long, int> demo_index;
+  std::vector<int> step(static_cast<std::size_t>(N));
+  std::vector<int> count;
+  for (int n = 0; n < N; ++n) {
+    const long id = integer_at(s, std::size_t(n), dcol);
+    auto it = demo_index.find(id);
+    if (it == demo_index.end()) {
+      it = demo_index.emplace(id, static_cast<int>(g.demo_ids.size())).first;
+      g.demo_ids.push_back(id);
+      count.push_back(0);
+    } else if (g.demo_of.back() != it->second) {
+      throw InputError(s.where(std::size_t(n), dcol) + "rows of demo " + std::to_string(id) +
+                       " are not contiguous");
+    }
+    g.demo_of.push_back(it->second);
+    step[std::size_t(n)] = count[std::size_t(it->second)]++;
+    for (int d = 0; d < D; ++d) g.xi(d, n) = s.number(std::size_t(n), vcol[std::size_t(d)]);
+  }
+  for (std::size_t i = 0; i < count.size(); ++i)
+    if (count[i] < 2)
+      throw InputError(samples_csv + ": demo " + std::to_string(g.demo_ids[i]) + " has " + std::to_string(count[i]) +
+                       " sample(s), at least 2 are needed");
+
+  const CsvTable f = CsvTable::read(frames_csv);
+  const int fd = f.require("demo"), fs = f.require("step"), ff = f.require("frame");
+  std::vector<int> acol, bcol;
+  frame_columns(f, 3, D, acol, bcol);
+  // (demo, frame) -> static frame; (demo, frame, step) -> per-step frame.
+  std::map<std::pair<int, int>, TaskFrame> stat;
+  std::map<std::pair<int, int>, std::map<int, TaskFrame>> per;
+  int P = 0;
+  for (std::size_t r = 0; r < f.rows(); ++r) {
+    const long id = integer_at(f, r, fd);
+    const long st = integer_at(f, r, fs);
+    const long fr = integer_at(f, r, ff);
+    auto it = demo_index.find(id);
+    if (it == demo_index.end())
+      throw InputError(f.where(r, fd) + "frame of unknown demo " + std::to_string(id) + " (not in " + samples_csv + ")");
+    if (fr < 0 || fr >= 8) throw InputError(f.where(r, ff) + "frame index must be in 0..7, got " + std::to_string(fr));
+    const int di = it->second;
+    if (st < -1 || st >= count[std::size_t(di)])
+      throw InputError(f.where(r, fs) + "step " + std::to_string(st) + " outside demo " + std::to_string(id) + " (0.." +
+                       std::to_string(count[std::size_t(di)] - 1) + ", or -1)");
+    P = std::max(P, static_cast<int>(fr) + 1);
+    const auto key = std::make_pair(di, static_cast<int>(fr));
+    TaskFrame tf = frame_at(f, r, D, acol, bcol);
+    if (st == -1) {
+      if (stat.count(key) || per.count(key))
+        throw InputError(f.where(r) + "duplicate frame " + std::to_string(fr) + " of demo " + std::to_string(id));
+      stat.emplace(key, std::move(tf));
+    } else {
+      if (stat.count(key) || per[key].count(static_cast<int>(st)))
+        throw InputError(f.where(r) + "duplicate frame " + std::to_string(fr) + " of demo " + std::to_string(id) +
+                         " at step " + std::to_string(st));
+      per[key].emplace(static_cast<int>(st), std::move(tf));
+    }
+  }
+  g.P = P;
+  g.frames.resize(std::size_t(N));
+  for (int n = 0; n < N; ++n) {
+    const int di = g.demo_of[std::size_t(n)];
+    for (int j = 0; j < P; ++j) {
+      const auto key = std::make_pair(di, j);
+      auto si = stat.find(key);
+      if (si != stat.end()) {
+        g.frames[std::size_t(n)].push_back(si->second);
+        continue;
+      }
+      auto pi = per.find(key);
+      const TaskFrame* tf = nullptr;
+      if (pi != per.end()) {
+        auto q = pi->second.find(step[std::size_t(n)]);
+        if (q != pi->second.end()) tf = &q->second;
+      }
+      if (!tf)
+        throw InputError(frames_csv + ": frame " + std::to_string(j) + " of demo " +
+                         std::to_string(g.demo_ids[std::size_t(di)]) + " missing at step " +
+                         std::to_string(step[std::size_t(n)]) + " (line " + std::to_string(s.line(std::size_t(n))) +
+                         " of " + samples_csv + ")");
+      g.frames[std::size_t(n)].push_back(*tf);
+    }
+  }
+  return g;
+}
+
+TPData generic_tpdata(const GenericData& g) {
+  TPData d;
+  d.vars = g.vars;
+  const Eigen::Index D = g.xi.rows(), N = g.xi.cols();
+  d.input = g.xi.row(0).transpose();
+  d.X.assign(std::size_t(g.P), Eigen::MatrixXd(D, N));
+  // Static frames repeat: cache the LU of the last A seen per frame.
+  std::vector<Eigen::MatrixXd> lastA(std::size_t(g.P));
+  std::vector<Eigen::PartialPivLU<Eigen::MatrixXd>> lu(std::size_t(g.P));
+  for (Eigen::Index n = 0; n < N; ++n)
+    for (int j = 0; j < g.P; ++j) {
+      const TaskFrame& f = g.frames[std::size_t(n)][std::size_t(j)];
+      if (lastA[std::size_t(j)].size() == 0 || lastA[std::size_t(j)] != f.A) {
+        lastA[std::size_t(j)] = f.A;
+        lu[std::size_t(j)].compute(f.A);
+      }
+      d.X[std::size_t(j)].col(n) = lu[std::size_t(j)].solve(g.xi.col(n) - f.b);
+    }
+  return d;
+}
+
+ReproInput load_repro(const std::string& input_csv, const std::string& frames_csv, int D, int P) {
+  const CsvTable in = CsvTable::read(input_csv);
+  ReproInput r;
+  r.input_name = in.header()[0];
+  const int N = static_cast<int>(in.rows());
+  for (int n = 0; n < N; ++n) r.input.push_back(in.number(std::size_t(n), 0));
+  const CsvTable f = CsvTable::read(frames_csv);
+  const int fs = f.require("step"), ff = f.require("frame");
+  std::vector<int> acol, bcol;
+  frame_columns(f, 2, D, acol, bcol);
+  std::vector<TaskFrame> storage;
+  storage.reserve(f.rows());
+  std::vector<std::map<int, std::size_t>> per(static_cast<std::size_t>(P));
+  std::vector<bool> have_static(static_cast<std::size_t>(P), false);
+  std::vector<std::size_t> stat_idx(static_cast<std::size_t>(P), 0);
+  for (std::size_t row = 0; row < f.rows(); ++row) {
+    const long st = integer_at(f, row, fs);
+    const long fr = integer_at(f, row, ff);
+    if (fr < 0 || fr >= P)
+      throw InputError(f.where(row, ff) + "frame " + std::to_string(fr) + " but the model has " + std::to_string(P) +
+                       " frame(s)");
+    if (st < -1 || st >= N)
+      throw InputError(f.where(row, fs) + "step " + std::to_string(st) + " outside " + input_csv + " (0.." +
+                       std::to_string(N - 1) + ", or -1)");
+    storage.push_back(frame_at(f, row, D, acol, bcol));
+    const std::size_t j = std::size_t(fr);
+    if (have_static[j] || (st == -1 && !per[j].empty()) || (st >= 0 && per[j].count(static_cast<int>(st))))
+      throw InputError(f.where(row) + "duplicate frame " + std::to_string(fr));
+    if (st == -1) {
+      have_static[j] = true;
+      stat_idx[j] = storage.size() - 1;
+    } else {
+      per[j][static_cast<int>(st)] = storage.size() - 1;
+    }
+  }
+  r.frames.resize(std::size_t(N));
+  for (int n = 0; n < N; ++n)
+    for (int j = 0; j < P; ++j) {
+      std::size_t idx;
+      if (have_static[std::size_t(j)]) {
+        idx = stat_idx[std::size_t(j)];
+      } else {
+        auto it = per[std::size_t(j)].find(n);
+        if (it == per[std::size_t(j)].end())
+          throw InputError(frames_csv + ": frame " + std::to_string(j) + " missing at step " + std::to_string(n));
+        idx = it->second;
+      }
+      r.frames[std::size_t(n)].push_back(storage[idx]);
+    }
+  return r;
+}
+
+}  // namespace bipose_train

@@ -1,0 +1,146 @@
+#include "bipose/train/reproduce.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <stdexcept>
+
+#include "bipose/core/gmr.hpp"
+
+namespace bipose_train {
+
+namespace {
+Eigen::MatrixXd spd_inverse(const Eigen::MatrixXd& S, const char* what) {
+  Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) throw std::runtime_error(std::string(what) + ": covariance is not positive definite");
+  return llt.solve(Eigen::MatrixXd::Identity(S.rows(), S.cols()));
+}
+
+// prod_j N(mu_j, S_j) -> (mu, S).
+void product(const std::vector<Eigen::VectorXd>& mus, const std::vector<Eigen::MatrixXd>& sig, Eigen::VectorXd& mu,
+             Eigen::MatrixXd& S) {
+  const Eigen::Index n = mus[0].size();
+  Eigen::MatrixXd lam = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd eta = Eigen::VectorXd::Zero(n);
+  for (std::size_t j = 0; j < mus.size(); ++j) {
+    const Eigen::MatrixXd Lj = spd_inverse(sig[j], "product of Gaussians");
+    lam += Lj;
+    eta += Lj * mus[j];
+  }
+  S = spd_inverse(lam, "product of Gaussians");
+  mu = S * eta;
+}
+
+void normalise_blocks(Eigen::VectorXd& out, const std::vector<int>& quat_blocks) {
+  for (int s : quat_blocks) {
+    const Eigen::Index o = s - 1;
+    if (o < 0 || o + 4 > out.size()) continue;
+    const double n = out.segment(o, 4).norm();
+    if (n > 0.0) out.segment(o, 4) /= n;
+  }
+}
+}  // namespace
+
+Order parse_order(const std::string& s) {
+  if (s == "product-then-gmr") return Order::product_then_gmr;
+  if (s == "gmr-then-product") return Order::gmr_then_product;
+  throw std::runtime_error("--order must be product-then-gmr or gmr-then-product, got '" + s + "'");
+}
+
+const char* order_name(Order o) { return o == Order::product_then_gmr ? "product-then-gmr" : "gmr-then-product"; }
+
+void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames, std::vector<Eigen::VectorXd>& mu,
+                       std::vector<Eigen::MatrixXd>& sigma) {
+  if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
+  mu.resize(std::size_t(model.K));
+  sigma.resize(std::size_t(model.K));
+  std::vector<Eigen::VectorXd> mj(std::size_t(model.P));
+  std::vector<Eigen::MatrixXd> sj(std::size_t(model.P));
+  for (int k = 0; k < model.K; ++k) {
+    for (int j = 0; j < model.P; ++j) {
+      const TaskFrame& f = frames[std::size_t(j)];
+      mj[std::size_t(j)] = f.A * model.m(j, k) + f.b;
+      sj[std::size_t(j)] = f.A * model.s(j, k) * f.A.transpose();
+    }
+    product(mj, sj, mu[std::size_t(k)], sigma[std::size_t(k)]);
+  }
+}
+
+Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::VectorXd>& mu,
+                 const std::vector<Eigen::MatrixXd>& sigma, double input, double reg) {
+  const int K = static_cast<int>(priors.size());
+  Reproduction r;
+  std::vector<double> w(static_cast<std::size_t>(K));
+  if (!bipose::gmr_on_first<double, Eigen::Dynamic>(K, priors.data(), mu.data(), sigma.data(), input, reg, r.mu,
+                                                    r.sigma, w.data()))
+    throw std::runtime_error("GMR: a state has a non-positive input variance");
+  return r;
+}
+
+Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
+                       const std::vector<int>& quat_blocks) {
+  if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
+  Reproduction r;
+  if (order == Order::product_then_gmr) {
+    std::vector<Eigen::VectorXd> mu;
+    std::vector<Eigen::MatrixXd> sigma;
+    product_of_frames(model, frames, mu, sigma);
+    r = gmr(model.priors, mu, sigma, input, model.reg);
+  } else {
+    const Eigen::Index O = model.D - 1;
+    std::vector<Eigen::VectorXd> mo(std::size_t(model.P));
+    std::vector<Eigen::MatrixXd> so(std::size_t(model.P));
+    std::vector<Eigen::VectorXd> mk(std::size_t(model.K));
+    std::vector<Eigen::MatrixXd> sk(std::size_t(model.K));
+    for (int j = 0; j < model.P; ++j) {
+      const TaskFrame& f = frames[std::size_t(j)];
+      for (Eigen::Index c = 1; c < model.D; ++c)
+        if (f.A(0, c) != 0.0 || f.A(c, 0) != 0.0)
+          throw std::runtime_error("gmr-then-product needs frames whose input row and column are decoupled (A0c = Ac0 = 0)");
+      if (f.A(0, 0) == 0.0) throw std::runtime_error("gmr-then-product: frame with A00 = 0");
+      const double local = (input - f.b[0]) / f.A(0, 0);
+      for (int k = 0; k < model.K; ++k) {
+        mk[std::size_t(k)] = model.m(j, k);
+        sk[std::size_t(k)] = model.s(j, k);
+      }
+      const Reproduction g = gmr(model.priors, mk, sk, local, model.reg);
+      const Eigen::MatrixXd Ao = f.A.bottomRightCorner(O, O);
+      mo[std::size_t(j)] = Ao * g.mu + f.b.tail(O);
+      so[std::size_t(j)] = Ao * g.sigma * Ao.transpose();
+    }
+    product(mo, so, r.mu, r.sigma);
+  }
+  normalise_blocks(r.mu, quat_blocks);
+  return r;
+}
+
+std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipose::Pose<double>& left_in,
+                                       const bipose::Pose<double>& right_in, const bipose::Pose<double>& object_in) {
+  using bipose::Quat;
+  auto ref = [&](int q) { return Quat<double>(info.quat_ref[q][0], info.quat_ref[q][1], info.quat_ref[q][2], info.quat_ref[q][3]); };
+  bipose::Pose<double> left = left_in, right = right_in, object = object_in;
+  left.q = bipose::align_hemisphere(left.q, ref(0));
+  right.q = bipose::align_hemisphere(right.q, ref(1));
+  object.q = bipose::align_hemisphere(object.q, ref(2));
+  std::vector<TaskFrame> frames;
+  for (int j = 0; j < info.P; ++j) {
+    bipose::Frame<double, bipose::bimanual::D> f;
+    if (info.frame_kind[j] == bipose::FrameKind::partner)
+      f = bipose::partner_frame(left, right);
+    else if (info.frame_kind[j] == bipose::FrameKind::object)
+      f = bipose::object_frame(object);
+    else
+      throw std::runtime_error("bimanual model with a generic frame kind");
+    frames.push_back(TaskFrame{f.A, f.b});
+  }
+  return frames;
+}
+
+Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
+                                const bipose::Pose<double>& left, const bipose::Pose<double>& right,
+                                const bipose::Pose<double>& object, Order order) {
+  if (model.D != bipose::bimanual::D) throw std::runtime_error("reproduce_bimanual: model is not bimanual (D != 15)");
+  return reproduce(model, t, bimanual_frames(info, left, right, object), order,
+                   {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat});
+}
+
+}  // namespace bipose_train
