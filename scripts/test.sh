@@ -21,10 +21,13 @@ ctest --test-dir build/release --output-on-failure -j "$jobs"
 step "install + find_package(bipose)"
 bash scripts/test-install.sh build/release
 
-step "Cortex-M4F cross build (-fno-exceptions -fno-rtti)"
-cmake --preset cortex-m4f >/dev/null
-cmake --build build/cortex-m4f -j "$jobs"
-if [ -x scripts/check-no-heap.sh ]; then bash scripts/check-no-heap.sh build/cortex-m4f; fi
+for target in cortex-m4f cortex-m7; do
+  step "$target cross build (-fno-exceptions -fno-rtti) and target tests under QEMU"
+  cmake --preset "$target" >/dev/null
+  cmake --build "build/$target" -j "$jobs"
+  ctest --test-dir "build/$target" --output-on-failure -j "$jobs"
+  if [ -x scripts/check-no-heap.sh ]; then bash scripts/check-no-heap.sh "build/$target"; fi
+done
 
 step "AddressSanitizer + UndefinedBehaviorSanitizer"
 cmake --preset debug-asan -DBIPOSE_BUILD_SIM=OFF >/dev/null

@@ -16,3 +16,6 @@ set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
 # Eigen is header-only: let find_package see the host's copy.
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
+# Target images run under QEMU's MPS2 AN386 (Cortex-M4 with FPU).
+set(BIPOSE_QEMU_MACHINE mps2-an386)
+set(CMAKE_CROSSCOMPILING_EMULATOR "${CMAKE_CURRENT_LIST_DIR}/qemu-run.sh;mps2-an386")
