@@ -1,0 +1,2 @@
+// demos: see demos.hpp
+#include "bipose/sim/sweep_task.hpp"

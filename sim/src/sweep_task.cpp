@@ -1,0 +1,101 @@
+// The sweeping task; see sweep_task.hpp.
+#include "bipose/sim/sweep_task.hpp"
+
+#include <cmath>
+
+namespace bipose::sim {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+Quat<double> axis_angle(const Vec3<double>& axis, double angle) {
+  return qexp<double>(0.5 * angle * axis);
+}
+
+}  // namespace
+
+double smoothstep5(double x) noexcept {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  return x * x * x * (10 + x * (-15 + 6 * x));
+}
+
+SweepTask::SweepTask(const SweepGeometry& g, const SweepVariation& v) : g_(g), var_(v) {
+  const Pose<double> O = g_.nominal_object;
+  const Pose<double> Oinv = inverse(O);
+  const Vec3<double> C0 = g_.cardan_in_object;
+  // The handle points from the Cardan to the area's origin (the head on the floor).
+  d0_ = (-C0).normalized();
+  // Swing axis: normal to the handle and to the object's x2, so the head moves along x2.
+  axis_ = cross3<double>(d0_, Vec3<double>(0, 1, 0)).normalized();
+  const Vec3<double> L0 = C0 + g_.grip * d0_;
+  // Start orientations: what the arms take reaching the start positions from
+  // their rest postures (expressed in the nominal object frame).
+  const IkResult ikL = wam_ik(g_.left_arm(), Pose<double>{compose(O, Pose<double>{L0, quat_identity<double>()}).p, quat_identity<double>()},
+                              g_.left_rest, g_.left_rest, 2000, true);
+  const IkResult ikR = wam_ik(g_.right_arm(), Pose<double>{compose(O, Pose<double>{C0, quat_identity<double>()}).p, quat_identity<double>()},
+                              g_.right_rest, g_.right_rest, 2000, true);
+  qL0_ = qmul(Oinv.q, g_.left_arm().fk(ikL.q).q);
+  qR0_ = qmul(Oinv.q, g_.right_arm().fk(ikR.q).q);
+  restL_ = ikL.q;
+  restR_ = ikR.q;
+}
+
+double SweepTask::swing(double t) const noexcept {
+  const double T = g_.duration;
+  const double s = t / var_.time_scale;  // nominal time
+  if (s <= 0 || s >= T) return 0;
+  const double env = smoothstep5(s / g_.ramp) * smoothstep5((T - s) / g_.ramp);
+  return var_.amplitude_scale * g_.swing_amplitude * env * std::sin(2 * kPi * s / g_.swing_period);
+}
+
+Vec3<double> SweepTask::handle_in_object(double t) const noexcept {
+  return qrotate(axis_angle(axis_, swing(t)), d0_);
+}
+
+Pose<double> SweepTask::pose_in_object(int arm, double t) const noexcept {
+  const double phi = swing(t);
+  const double u = phi / g_.swing_amplitude;  // normalised swing
+  Vec3<double> C = g_.cardan_in_object + var_.offset;
+  C += Vec3<double>(0.0, g_.right_follow * u, 0.01 * u * u);
+  Pose<double> out;
+  if (arm == 1) {
+    out.p = C;
+    out.q = qmul(axis_angle(Vec3<double>(0, 0, 1), g_.right_yaw_follow * phi), qR0_);
+  } else {
+    const Quat<double> sw = axis_angle(axis_, phi);
+    out.p = C + g_.grip * qrotate(sw, d0_);
+    out.q = qmul(sw, qL0_);
+  }
+  return out;
+}
+
+PoseRef SweepTask::reference(int arm, const Pose<double>& object, double t) const noexcept {
+  const double h = 1e-3;
+  const Pose<double> x0 = compose(object, pose_in_object(arm, t));
+  const Pose<double> xm = compose(object, pose_in_object(arm, t - h));
+  const Pose<double> xp = compose(object, pose_in_object(arm, t + h));
+  PoseRef r;
+  r.p = x0.p;
+  r.q = x0.q;
+  r.v = (xp.p - xm.p) / (2 * h);
+  r.a = (xp.p - 2 * x0.p + xm.p) / (h * h);
+  // omega from the world-frame rotation increments.
+  const Vec3<double> wp = quat_error<double>(xp.q, x0.q) / h;  // forward
+  const Vec3<double> wm = quat_error<double>(x0.q, xm.q) / h;  // backward
+  r.w = 0.5 * (wp + wm);
+  r.dw = (wp - wm) / h;
+  return r;
+}
+
+}  // namespace bipose::sim
+
+namespace bipose::sim {
+bool SweepTask::start_configuration(const Pose<double>& object, Vec7& q_left, Vec7& q_right) const noexcept {
+  const IkResult a = wam_ik(g_.left_arm(), compose(object, pose_in_object(0, 0.0)), restL_, restL_, 2000);
+  const IkResult b = wam_ik(g_.right_arm(), compose(object, pose_in_object(1, 0.0)), restR_, restR_, 2000);
+  q_left = a.q;
+  q_right = b.q;
+  return a.ok && b.ok;
+}
+}  // namespace bipose::sim

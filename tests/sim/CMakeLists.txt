@@ -1,0 +1,6 @@
+# Simulation tests (Simbody plant). Kept short: CI runs everything on 2 cores.
+if(TARGET bipose_sim_plant)
+  bipose_add_test(test_sim
+    SOURCES test_plant.cpp test_demos.cpp
+    LIBS bipose_sim_plant)
+endif()
