@@ -4,3 +4,7 @@ if(TARGET bipose_sim_plant)
     SOURCES test_plant.cpp test_demos.cpp
     LIBS bipose_sim_plant)
 endif()
+if(TARGET bipose_sim_plant AND TARGET bipose_train)
+  target_link_libraries(test_sim PRIVATE bipose_train)
+  target_compile_definitions(test_sim PRIVATE BIPOSE_HAVE_TRAIN=1)
+endif()

@@ -1,0 +1,61 @@
+// Kinesthetic-like demonstrations of the sweeping task (issue 5).
+//
+// Each demonstration has its own object (sweep-area) frame: yaws evenly spread
+// over `yaw_span_deg` (symmetric about the nominal area, so their mean is the
+// nominal yaw) plus a small seeded jitter, positions within +-pos_spread of
+// the nominal area. The compliant arms are guided through the sweep of
+// sweep_task.hpp in that frame (a teacher's PD + feed-forward on the
+// reference, realised by the plant's controller, at 1 kHz), with a small
+// seeded per-demonstration variability (swing amplitude, offset), and the
+// MEASURED end-effector poses are recorded at `rate` Hz. Optional Gaussian
+// sensor noise. Deterministic for a seed (mt19937_64 + Box-Muller, no
+// implementation-defined distributions).
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "bipose/sim/plant.hpp"
+
+namespace bipose::sim {
+
+struct DemoConfig {
+  std::uint64_t seed = 1;
+  int count = 4;
+  double rate = 100.0;          // recorded samples per second
+  double noise = 0.0;           // sensor noise sigma: positions [m]; orientations 5*noise [rad]
+  double yaw_span_deg = 30.0;   // spread of the object yaws (first to last)
+  double yaw_jitter_deg = 1.0;  // seeded, per demonstration
+  double pos_spread = 0.03;     // [m], uniform in x1, x2
+  double amplitude_var = 0.015; // sigma of the swing-amplitude scale
+  double offset_var = 0.002;    // sigma of the motion offset [m]
+  double guide_kp = 400.0;      // teacher's guidance gains (position, orientation)
+  double guide_kv = 40.0;
+  PlantConfig plant;
+};
+
+struct DemoSample {
+  double t = 0;
+  Pose<double> left, right;
+};
+
+struct Demo {
+  Pose<double> object;
+  SweepVariation variation;
+  std::vector<DemoSample> samples;
+  double max_tracking_error = 0;    // reference vs measured, position [m]
+  double max_constraint_error = 0;  // grip [m]
+};
+
+/// The object frames the generator uses for config (no simulation).
+std::vector<Pose<double>> demo_object_frames(const DemoConfig& config);
+/// Runs the plant; throws std::runtime_error when a demo's start is out of reach.
+std::vector<Demo> generate_demos(const DemoConfig& config);
+
+/// The bimanual demonstration CSV header (DESIGN.md), without newline.
+const char* demo_csv_header() noexcept;
+void write_demo_csv(std::ostream& os, const Demo& demo);
+
+}  // namespace bipose::sim
