@@ -138,17 +138,24 @@ Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const 
   for (auto& d : demos)
     for (const auto& p : get(d)) sum += p.q;
   Quat<double> ref = sum.norm() > 1e-9 ? Quat<double>(sum.normalized()) : first;
+  // Samples outside the mean's hemisphere: the orientations really span more
+  // than a hemisphere of S^3 (some are > 180 degrees from the mean rotation).
   int flipped = 0;
   for (auto& d : demos)
-    for (auto& p : get(d))
-      if (p.q.dot(ref) < 0.0) {
-        p.q = -p.q;
-        ++flipped;
-      }
+    for (const auto& p : get(d)) flipped += p.q.dot(ref) < 0.0 ? 1 : 0;
+  // Canonical sign (w >= 0, then the first non-zero component positive), so
+  // sign-flipped input gives bit-identical data.
+  for (int c = 0; c < 4; ++c)
+    if (ref[c] != 0.0) {
+      if (ref[c] < 0.0) ref = -ref;
+      break;
+    }
+  for (auto& d : demos)
+    for (auto& p : get(d)) p.q = bipose::align_hemisphere(p.q, ref);
   if (flipped > 0)
     warnings.push_back(std::string(name) + " quaternions span more than a hemisphere around their reference: " +
-                       std::to_string(flipped) + " sample(s) flipped to its hemisphere (the demonstrations rotate by " +
-                       "more than 180 degrees)");
+                       std::to_string(flipped) + " sample(s) flipped into it (some orientations are more than " +
+                       "180 degrees from the mean orientation; the model may be discontinuous there)");
   return ref;
 }
 }  // namespace

@@ -281,8 +281,8 @@ EMResult run_em(const TPData& data, TPGMM model, const EMOptions& opt) {
   if (opt.max_iter < 1) throw std::runtime_error("--max-iter must be at least 1");
   if (opt.min_iter < 0) throw std::runtime_error("--min-iter must not be negative");
   if (!(opt.reg >= 0.0)) throw std::runtime_error("--reg must be >= 0");
-  if (!(opt.tol >= 0.0)) throw std::runtime_error("--tol must be >= 0");
   const bool pb = opt.compat == Compat::pbdlib;
+  if (!pb && !(opt.tol >= 0.0)) throw std::runtime_error("--tol must be >= 0");
   EMResult r;
   model.reg = opt.reg;
   model.vars = data.vars;

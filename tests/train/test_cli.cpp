@@ -1,0 +1,237 @@
+// The built `bipose` binary end to end: train (bimanual and generic), inspect,
+// regress, determinism, progress lines, BIC table, gain flags, refusals.
+#include <catch2/catch.hpp>
+
+#include "bipose/train/bimanual.hpp"
+#include "bipose/train/csv.hpp"
+#include "bipose/train/model_io.hpp"
+#include "bipose/train/reproduce.hpp"
+#include "train_helpers.hpp"
+
+using namespace bipose_train;
+using namespace train_test;
+
+namespace {
+// Four 4 s demonstrations at 50 Hz: small enough for quick CLI tests.
+struct Fixture {
+  TempDir demos{"cli_demos"};
+  TempDir out{"cli_out"};
+  Fixture() { write_synth_demos(demos.str(), 4, SynthOptions{4.0, 50.0, false}); }
+  RunResult train(const std::string& model, const std::string& flags = "--quiet") {
+    return run_bipose("train " + demos.str() + " -o " + out.str(model) + " " + flags);
+  }
+};
+}  // namespace
+
+TEST_CASE("bipose train on a bimanual directory, then inspect", "[train][cli]") {
+  Fixture f;
+  const RunResult r = f.train("m.bin", "--states 6");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.err.find("em: iter   1  avg-loglik ") != std::string::npos);  // progress on stderr
+  CHECK(r.err.find("em: iter   2  avg-loglik ") != std::string::npos);
+  CHECK(r.err.find("change ") != std::string::npos);
+  CHECK(r.out.empty());
+  const RunResult i = run_bipose("inspect " + f.out.str("m.bin"));
+  REQUIRE(i.code == 0);
+  CHECK(i.out.find("schema bimanual") != std::string::npos);
+  CHECK(i.out.find("K = 6 states, P = 2 frames: partner object") != std::string::npos);
+  const RunResult j = run_bipose("inspect " + f.out.str("m.bin") + " --json");
+  REQUIRE(j.code == 0);
+  const Json js = parse_json(j.out);
+  CHECK(js["D"].num == 15);
+  CHECK(js["K"].num == 6);
+  CHECK(js["P"].num == 2);
+  CHECK(js["vars"].arr.size() == 15);
+  CHECK(js["vars"][4].str == "l_att_qw");
+  CHECK(js["mu"].arr.size() == 2);
+  CHECK(js["mu"][1].arr.size() == 6);
+  CHECK(js["mu"][1][5].arr.size() == 15);
+  CHECK(js["sigma"][0][0][14].arr.size() == 15);
+  CHECK(js["quat_start"][1].num == 11);
+  CHECK(js["gains"]["left"]["kp"][0].num == 500);
+  CHECK(js["gains"]["right"]["kv"][2].num == 35);
+  double ps = 0.0;
+  for (const auto& p : js["priors"].arr) ps += p.num;
+  CHECK(ps == Approx(1.0));
+}
+
+TEST_CASE("--quiet silences progress; determinism: byte-identical model files", "[train][cli][determinism]") {
+  Fixture f;
+  REQUIRE(f.train("a.bin", "--quiet --states 5").code == 0);
+  const RunResult b = f.train("b.bin", "--quiet --states 5");
+  REQUIRE(b.code == 0);
+  CHECK(b.err.empty());
+  CHECK(read_text(f.out.str("a.bin")) == read_text(f.out.str("b.bin")));
+  REQUIRE(f.train("c.bin", "--quiet --states 5 --init kmeans --seed 7").code == 0);
+  REQUIRE(f.train("d.bin", "--quiet --states 5 --init kmeans --seed 7").code == 0);
+  CHECK(read_text(f.out.str("c.bin")) == read_text(f.out.str("d.bin")));
+  // Sign-flipped quaternions in the demonstrations: the very same model.
+  TempDir flipped("cli_flip");
+  write_synth_demos(flipped.str(), 4, SynthOptions{4.0, 50.0, true});
+  REQUIRE(run_bipose("train " + flipped.str() + " -o " + f.out.str("e.bin") + " --quiet --states 5").code == 0);
+  CHECK(read_text(f.out.str("a.bin")) == read_text(f.out.str("e.bin")));
+}
+
+TEST_CASE("bipose regress on a bimanual model: columns, unit quaternions, sign invariance", "[train][cli]") {
+  Fixture f;
+  REQUIRE(f.train("m.bin", "--quiet --states 8").code == 0);
+  const std::string poses = f.demos.str("demo1.csv");
+  for (const char* order : {"product-then-gmr", "gmr-then-product"}) {
+    const RunResult r = run_bipose("regress " + f.out.str("m.bin") + " --poses " + poses + " --order " + order + " -o " +
+                                   f.out.str("r.csv"));
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    const CsvTable t = CsvTable::read(f.out.str("r.csv"));
+    CHECK(t.header() == std::vector<std::string>{"t", "l_att_px", "l_att_py", "l_att_pz", "l_att_qw", "l_att_qx", "l_att_qy",
+                                                 "l_att_qz", "r_att_px", "r_att_py", "r_att_pz", "r_att_qw", "r_att_qx",
+                                                 "r_att_qy", "r_att_qz"});
+    CHECK(t.rows() == 200);
+    // Open-loop reproduction of a training demonstration stays near its attractors.
+    Warnings w;
+    std::vector<BimanualDemo> demos = load_bimanual_dir(f.demos.str(), w);
+    HemisphereRefs refs;
+    preprocess_bimanual(demos, BimanualOptions{}, refs, w);
+    const Eigen::MatrixXd xi = attractor_samples(demos[1], BimanualOptions{}, refs);
+    double pos_err = 0.0;
+    for (std::size_t n = 0; n < t.rows(); ++n) {
+      Eigen::Vector4d ql, qr;
+      for (int c = 0; c < 4; ++c) {
+        ql[c] = t.number(n, 4 + c);
+        qr[c] = t.number(n, 11 + c);
+      }
+      CHECK(ql.norm() == Approx(1.0).epsilon(1e-12));
+      CHECK(qr.norm() == Approx(1.0).epsilon(1e-12));
+      for (int c = 0; c < 3; ++c) pos_err = std::max(pos_err, std::fabs(t.number(n, 1 + c) - xi(1 + c, Eigen::Index(n))));
+    }
+    CHECK(pos_err < 0.05);
+  }
+  // The same poses with flipped quaternion signs give the same output.
+  const RunResult a = run_bipose("regress " + f.out.str("m.bin") + " --poses " + poses);
+  TempDir fl("cli_flip2");
+  write_text(fl.str("p.csv"), synth_demo_csv(1, SynthOptions{4.0, 50.0, true}));
+  const RunResult b = run_bipose("regress " + f.out.str("m.bin") + " --poses " + fl.str("p.csv"));
+  REQUIRE(a.code == 0);
+  REQUIRE(b.code == 0);
+  CHECK(a.out == b.out);
+}
+
+TEST_CASE("host reproduction: library call equals the CLI, and aligns incoming quaternions", "[train][cli]") {
+  Fixture f;
+  REQUIRE(f.train("m.bin", "--quiet --states 4 --frames 1").code == 0);
+  const HostModel m = load_model(f.out.str("m.bin"));
+  CHECK(m.gmm.P == 1);
+  CHECK(m.info.frame_kind[0] == bipose::FrameKind::object);
+  Warnings w;
+  const BimanualDemo d = load_bimanual_csv(f.demos.str("demo2.csv"), w);
+  const RunResult r = run_bipose("regress " + f.out.str("m.bin") + " --poses " + f.demos.str("demo2.csv") + " -o " + f.out.str("r.csv"));
+  REQUIRE(r.code == 0);
+  const CsvTable t = CsvTable::read(f.out.str("r.csv"));
+  for (std::size_t n = 0; n < d.size(); n += 17) {
+    const Reproduction a = reproduce_bimanual(m.gmm, m.info, d.t[n], d.left[n], d.right[n], d.object[n], Order::product_then_gmr);
+    bipose::Pose<double> l = d.left[n], rr = d.right[n], o = d.object[n];
+    l.q = -l.q;
+    o.q = -o.q;
+    const Reproduction b = reproduce_bimanual(m.gmm, m.info, d.t[n], l, rr, o, Order::product_then_gmr);
+    CHECK((a.mu - b.mu).cwiseAbs().maxCoeff() == 0.0);
+    for (int c = 0; c < 14; ++c) CHECK(std::fabs(t.number(n, 1 + c) - a.mu[c]) < 1e-15 * (1 + std::fabs(a.mu[c])));
+  }
+}
+
+TEST_CASE("--states A:B prints the BIC table and keeps the lowest", "[train][cli]") {
+  Fixture f;
+  const RunResult r = f.train("m.bin", "--quiet --states 2:4");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.out.find("states") != std::string::npos);
+  CHECK(r.out.find("BIC") != std::string::npos);
+  CHECK(r.out.find("<- lowest BIC") != std::string::npos);
+  int rows = 0;
+  for (char c : r.out) rows += c == '\n';
+  CHECK(rows == 4);
+  const HostModel m = load_model(f.out.str("m.bin"));
+  CHECK(m.gmm.K >= 2);
+  CHECK(m.gmm.K <= 4);
+  CHECK(std::isfinite(m.info.bic));
+}
+
+TEST_CASE("gain flags reach the model file", "[train][cli]") {
+  Fixture f;
+  const RunResult r = f.train("m.bin", "--quiet --states 3 --kp-left 400 --kv-right 30,31,32 --ko-left 200 --kw-right 20");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const HostModel m = load_model(f.out.str("m.bin"));
+  CHECK(m.info.gains[0][0][1] == 400.0);
+  CHECK(m.info.gains[1][1][0] == 30.0);
+  CHECK(m.info.gains[1][1][2] == 32.0);
+  CHECK(m.info.gains[0][2][2] == 200.0);
+  CHECK(m.info.gains[1][3][0] == 20.0);
+  CHECK(m.info.gains[1][0][0] == 250.0);  // untouched: paper default
+  const RunResult bad = f.train("x.bin", "--quiet --kp-left -3");
+  CHECK(bad.code != 0);
+  CHECK(bad.err.find("gains must be positive") != std::string::npos);
+  CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+}
+
+TEST_CASE("usage errors exit non-zero with one line", "[train][cli][bad]") {
+  Fixture f;
+  for (const std::string flags : {"--frames 3", "--init spectral", "--compat matlab", "--states 0", "--reg -1",
+                                  "--max-iter 0", "--smooth 4", "--bogus"}) {
+    const RunResult r = f.train("x.bin", "--quiet " + flags);
+    INFO(flags << ": " << r.err);
+    CHECK(r.code != 0);
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+  }
+  const RunResult no_o = run_bipose("train " + f.demos.str());
+  CHECK(no_o.code != 0);
+  CHECK(no_o.err.find("missing -o") != std::string::npos);
+}
+
+TEST_CASE("inspect and regress refuse bad model files", "[train][cli][bad]") {
+  Fixture f;
+  REQUIRE(f.train("m.bin", "--quiet --states 3").code == 0);
+  std::string bytes = read_text(f.out.str("m.bin"));
+  std::string corrupt = bytes;
+  corrupt[700] = static_cast<char>(corrupt[700] ^ 0x5A);
+  write_text(f.out.str("bad.bin"), corrupt);
+  RunResult r = run_bipose("inspect " + f.out.str("bad.bin"));
+  CHECK(r.code != 0);
+  CHECK(r.err.find("not a valid bipose model (crc_mismatch)") != std::string::npos);
+  write_text(f.out.str("short.bin"), bytes.substr(0, 100));
+  r = run_bipose("inspect " + f.out.str("short.bin") + " --json");
+  CHECK(r.code != 0);
+  CHECK(r.err.find("size_mismatch") != std::string::npos);
+  CHECK(r.out.empty());
+  write_text(f.out.str("text.bin"), "hello, world\n");
+  r = run_bipose("inspect " + f.out.str("text.bin"));
+  CHECK(r.code != 0);
+  CHECK(r.err.find("bad_magic") != std::string::npos);
+  r = run_bipose("inspect " + f.out.str("missing.bin"));
+  CHECK(r.code != 0);
+  CHECK(r.err.find("cannot open model file") != std::string::npos);
+  r = run_bipose("regress " + f.out.str("bad.bin") + " --poses " + f.demos.str("demo0.csv") + " -o " + f.out.str("r.csv"));
+  CHECK(r.code != 0);
+  CHECK_FALSE(fs::exists(f.out.str("r.csv")));
+  // A bimanual model wants --poses.
+  r = run_bipose("regress " + f.out.str("m.bin") + " --input a.csv --frames b.csv");
+  CHECK(r.code != 0);
+  CHECK(r.err.find("--poses") != std::string::npos);
+  r = run_bipose("regress " + f.out.str("m.bin") + " --poses " + f.demos.str("demo0.csv") + " --order sideways");
+  CHECK(r.code != 0);
+  CHECK(r.err.find("--order must be") != std::string::npos);
+}
+
+TEST_CASE("a failed training leaves an existing model untouched", "[train][cli][bad]") {
+  Fixture f;
+  REQUIRE(f.train("m.bin", "--quiet --states 3").code == 0);
+  const std::string before = read_text(f.out.str("m.bin"));
+  write_text(f.demos.str("zz_bad.csv"), "t,l_px\n0,1\n");
+  const RunResult r = f.train("m.bin", "--quiet --states 3");
+  CHECK(r.code != 0);
+  CHECK(r.err.find("missing column 'l_py'") != std::string::npos);
+  CHECK(read_text(f.out.str("m.bin")) == before);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(f.out.path)) files += e.is_regular_file();
+  CHECK(files == 1);
+}

@@ -1,0 +1,330 @@
+// Step 1: loading and validation. Every bad-input class is checked twice: the
+// library's message (file:line:column) and the CLI's non-zero exit with that
+// message and no model written.
+#include <catch2/catch.hpp>
+
+#include "bipose/train/bimanual.hpp"
+#include "bipose/train/csv.hpp"
+#include "bipose/train/generic.hpp"
+#include "train_helpers.hpp"
+
+using namespace bipose_train;
+using namespace train_test;
+
+namespace {
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream s(text);
+  std::string l;
+  while (std::getline(s, l)) out.push_back(l);
+  return out;
+}
+std::string join(const std::vector<std::string>& l) {
+  std::string s;
+  for (const auto& x : l) s += x + "\n";
+  return s;
+}
+// Replaces field `col` (0-based) of line `line` (0-based, 0 = header).
+std::string set_field(const std::string& text, int line, int col, const std::string& v) {
+  auto l = lines_of(text);
+  std::vector<std::string> f;
+  std::stringstream ss(l[std::size_t(line)]);
+  std::string x;
+  while (std::getline(ss, x, ',')) f.push_back(x);
+  f[std::size_t(col)] = v;
+  std::string r;
+  for (std::size_t i = 0; i < f.size(); ++i) r += (i ? "," : "") + f[i];
+  l[std::size_t(line)] = r;
+  return join(l);
+}
+
+std::string load_error(const std::string& path) {
+  Warnings w;
+  try {
+    load_bimanual_csv(path, w);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The CLI refuses the directory: non-zero exit, the message, nothing written.
+void cli_refuses(const TempDir& dir, const std::string& needle, const std::string& extra = "") {
+  TempDir out("out");
+  const std::string model = out.str("model.bin");
+  const RunResult r = run_bipose("train " + dir.str() + " -o " + model + " --quiet " + extra);
+  INFO(r.err);
+  CHECK(r.code != 0);
+  CHECK(r.err.find(needle) != std::string::npos);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);  // one line
+  CHECK_FALSE(fs::exists(model));
+  CHECK(fs::is_empty(out.path));  // no temporary left behind
+}
+
+const std::string kDemo = synth_demo_csv(0, SynthOptions{1.0, 100.0, false});
+
+}  // namespace
+
+TEST_CASE("a valid demonstration loads, time relative to the first row", "[train][input]") {
+  TempDir d("ok");
+  write_text(d.str("a.csv"), kDemo);
+  Warnings w;
+  const BimanualDemo demo = load_bimanual_csv(d.str("a.csv"), w);
+  CHECK(demo.size() == 100);
+  CHECK(demo.t[0] == 0.0);
+  CHECK(demo.t[99] == Approx(0.99).margin(1e-12));
+  CHECK(demo.line[0] == 2);
+  CHECK(w.empty());
+}
+
+TEST_CASE("NaN and infinities are refused with file:line:column", "[train][input][bad]") {
+  TempDir d("nan");
+  write_text(d.str("a.csv"), set_field(kDemo, 5, 2, "nan"));
+  const std::string e = load_error(d.str("a.csv"));
+  CHECK(e == d.str("a.csv") + ":6:3: non-finite value in column 'l_py': 'nan'");
+  cli_refuses(d, ":6:3: non-finite value");
+  write_text(d.str("a.csv"), set_field(kDemo, 7, 9, "inf"));
+  CHECK(load_error(d.str("a.csv")).find(":8:10: non-finite value in column 'r_py'") != std::string::npos);
+}
+
+TEST_CASE("unparsable numbers name the cell", "[train][input][bad]") {
+  TempDir d("nan2");
+  write_text(d.str("a.csv"), set_field(kDemo, 3, 4, "0.7x"));
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ":4:5: not a number in column 'l_qw': '0.7x'");
+  cli_refuses(d, ":4:5: not a number");
+}
+
+TEST_CASE("a missing column is refused", "[train][input][bad]") {
+  TempDir d("col");
+  write_text(d.str("a.csv"), set_field(kDemo, 0, 4, "l_qW"));
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ":1: missing column 'l_qw'");
+  cli_refuses(d, "missing column 'l_qw'");
+}
+
+TEST_CASE("rows with the wrong number of fields are refused", "[train][input][bad]") {
+  TempDir d("ragged");
+  auto l = lines_of(kDemo);
+  l[10] += ",1";
+  write_text(d.str("a.csv"), join(l));
+  CHECK(load_error(d.str("a.csv")).find(":11: expected 23 fields as in the header, got 24") != std::string::npos);
+  cli_refuses(d, ":11: expected 23 fields");
+}
+
+TEST_CASE("non-monotonic time names the row", "[train][input][bad]") {
+  TempDir d("mono");
+  auto l = lines_of(kDemo);
+  std::swap(l[20], l[21]);
+  write_text(d.str("a.csv"), join(l));
+  const std::string e = load_error(d.str("a.csv"));
+  CHECK(e.find(d.str("a.csv") + ":22:1: t is not strictly increasing") == 0);
+  cli_refuses(d, ":22:1: t is not strictly increasing");
+  // Repeated time stamp.
+  write_text(d.str("a.csv"), set_field(kDemo, 30, 0, lines_of(kDemo)[29].substr(0, lines_of(kDemo)[29].find(','))));
+  CHECK(load_error(d.str("a.csv")).find(":31:1: t is not strictly increasing") != std::string::npos);
+}
+
+TEST_CASE("non-uniform sampling names the row", "[train][input][bad]") {
+  TempDir d("uniform");
+  write_text(d.str("a.csv"), set_field(kDemo, 40, 0, "0.8935"));  // nominal 0.89, neighbours 0.88 / 0.9
+  const std::string e = load_error(d.str("a.csv"));
+  CHECK(e.find(d.str("a.csv") + ":41:1: non-uniform sampling") == 0);
+  cli_refuses(d, ":41:1: non-uniform sampling");
+}
+
+TEST_CASE("quaternion norms: renormalised within 1e-3, refused beyond", "[train][input][bad]") {
+  TempDir d("qnorm");
+  // Scale l_q of row 10 by 1.0005: accepted with a warning.
+  {
+    auto l = lines_of(kDemo);
+    std::vector<std::string> f;
+    std::stringstream ss(l[10]);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    for (int c = 4; c < 8; ++c) f[std::size_t(c)] = fmt(std::stod(f[std::size_t(c)]) * 1.0005);
+    std::string r;
+    for (std::size_t i = 0; i < f.size(); ++i) r += (i ? "," : "") + f[i];
+    l[10] = r;
+    write_text(d.str("a.csv"), join(l));
+    Warnings w;
+    const BimanualDemo demo = load_bimanual_csv(d.str("a.csv"), w);
+    REQUIRE(w.size() == 1);
+    CHECK(w[0].find("renormalised 1 quaternion") != std::string::npos);
+    CHECK(w[0].find("line 11") != std::string::npos);
+    CHECK(demo.left[9].q.norm() == Approx(1.0).epsilon(1e-15));
+    // And 1.002: refused.
+    for (int c = 11; c < 15; ++c) f[std::size_t(c)] = fmt(std::stod(f[std::size_t(c)]) * 1.002);
+    r.clear();
+    for (std::size_t i = 0; i < f.size(); ++i) r += (i ? "," : "") + f[i];
+    l[10] = r;
+    write_text(d.str("a.csv"), join(l));
+  }
+  const std::string e = load_error(d.str("a.csv"));
+  CHECK(e.find(d.str("a.csv") + ":11:12: quaternion r_q has norm 1.002") == 0);
+  CHECK(e.find("not within 1e-3 of 1") != std::string::npos);
+  cli_refuses(d, ":11:12: quaternion r_q has norm");
+}
+
+TEST_CASE("empty, whitespace-only, header-only and binary files", "[train][input][bad]") {
+  TempDir d("empty");
+  write_text(d.str("a.csv"), "");
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ": empty file");
+  cli_refuses(d, ": empty file");
+  write_text(d.str("a.csv"), " \n\n");
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ": empty file");
+  write_text(d.str("a.csv"), lines_of(kDemo)[0] + "\n");
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ": header only, no data rows");
+  cli_refuses(d, "header only, no data rows");
+  std::string bin = kDemo.substr(0, 300);
+  bin[250] = '\0';
+  write_text(d.str("a.csv"), bin + std::string("\x01\x02\xff", 3));
+  CHECK(load_error(d.str("a.csv")).find(": binary data (byte 0x00), not a CSV text file") != std::string::npos);
+  CHECK(load_error(d.str("a.csv")).find(d.str("a.csv") + ":2:") == 0);
+  cli_refuses(d, "binary data");
+}
+
+TEST_CASE("too few rows for derivatives", "[train][input][bad]") {
+  TempDir d("rows");
+  auto l = lines_of(kDemo);
+  l.resize(3);
+  write_text(d.str("a.csv"), join(l));
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ": 2 data row(s), at least 3 are needed");
+  cli_refuses(d, "at least 3 are needed");
+}
+
+TEST_CASE("empty directory and missing directory", "[train][input][bad]") {
+  TempDir d("nodemos");
+  Warnings w;
+  CHECK_THROWS_WITH(load_bimanual_dir(d.str(), w), Catch::Contains("no demonstration files"));
+  cli_refuses(d, "no demonstration files");
+  CHECK_THROWS_WITH(load_bimanual_dir(d.str("nope"), w), Catch::Contains("not a directory"));
+}
+
+TEST_CASE("too few samples per time bin", "[train][input][bad]") {
+  TempDir d("bins");
+  write_synth_demos(d.str(), 2, SynthOptions{1.0, 10.0, false});  // 2 x 10 samples at 10 Hz
+  Warnings w;
+  auto demos = load_bimanual_dir(d.str(), w);
+  HemisphereRefs refs;
+  const TPData data = preprocess_bimanual(demos, BimanualOptions{}, refs, w);
+  CHECK_NOTHROW(check_time_bins(data, 4, Compat::none));
+  CHECK_THROWS_WITH(check_time_bins(data, 12, Compat::none),
+                    Catch::StartsWith("too few samples per time bin: bin ") && Catch::Contains("at least 2 are needed"));
+  cli_refuses(d, "too few samples per time bin", "--states 12");
+}
+
+TEST_CASE("durations differing by more than 20% warn", "[train][input]") {
+  TempDir d("dur");
+  write_text(d.str("a.csv"), synth_demo_csv(0, SynthOptions{1.0, 100.0, false}));
+  write_text(d.str("b.csv"), synth_demo_csv(1, SynthOptions{1.3, 100.0, false}));
+  Warnings w;
+  load_bimanual_dir(d.str(), w);
+  REQUIRE(w.size() == 1);
+  CHECK(w[0].find("durations differ by more than 20%") != std::string::npos);
+  write_text(d.str("b.csv"), synth_demo_csv(1, SynthOptions{1.1, 100.0, false}));
+  w.clear();
+  load_bimanual_dir(d.str(), w);
+  CHECK(w.empty());
+}
+
+// ---- generic CSV ----------------------------------------------------------
+
+namespace {
+std::string frame_row(int demo, int step, int frame, const Eigen::Matrix3d& A, const Eigen::Vector3d& b) {
+  std::string s = std::to_string(demo) + "," + std::to_string(step) + "," + std::to_string(frame);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) s += "," + fmt(A(r, c));
+  for (int i = 0; i < 3; ++i) s += "," + fmt(b[i]);
+  return s + "\n";
+}
+const char* kFrameHeader = "demo,step,frame,A00,A01,A02,A10,A11,A12,A20,A21,A22,b0,b1,b2\n";
+std::string generic_samples() {
+  std::string s = "demo,t,x1,x2\n";
+  for (int d = 0; d < 2; ++d)
+    for (int n = 0; n < 30; ++n) s += std::to_string(d) + "," + fmt(0.01 * n) + "," + fmt(std::sin(0.1 * n + d)) + "," + fmt(std::cos(0.2 * n)) + "\n";
+  return s;
+}
+std::string generic_error(const TempDir& d) {
+  try {
+    load_generic(d.str("samples.csv"), d.str("frames.csv"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+void cli_refuses_generic(const TempDir& d, const std::string& needle) {
+  TempDir out("gout");
+  const RunResult r =
+      run_bipose("train --generic " + d.str("samples.csv") + " " + d.str("frames.csv") + " -o " + out.str("m.bin") + " --states 2");
+  INFO(r.err);
+  CHECK(r.code != 0);
+  CHECK(r.err.find(needle) != std::string::npos);
+  CHECK(fs::is_empty(out.path));
+}
+}  // namespace
+
+TEST_CASE("generic CSV: valid files, static and per-step frames", "[train][input][generic]") {
+  TempDir d("gen");
+  write_text(d.str("samples.csv"), generic_samples());
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  A(1, 2) = 0.5;  // not orthogonal
+  std::string f = kFrameHeader;
+  f += frame_row(0, -1, 0, A, Eigen::Vector3d(0, 1, 2));
+  f += frame_row(1, -1, 0, Eigen::Matrix3d::Identity() * 2.0, Eigen::Vector3d(0, 0, 1));
+  for (int n = 0; n < 30; ++n) f += frame_row(0, n, 1, Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0.01 * n, 0));
+  f += frame_row(1, -1, 1, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  const GenericData g = load_generic(d.str("samples.csv"), d.str("frames.csv"));
+  CHECK(g.P == 2);
+  CHECK(g.vars == std::vector<std::string>{"t", "x1", "x2"});
+  const TPData t = generic_tpdata(g);
+  for (int n = 0; n < 60; ++n)
+    for (int j = 0; j < 2; ++j) {
+      const TaskFrame& fr = g.frames[std::size_t(n)][std::size_t(j)];
+      CHECK((fr.A * t.X[std::size_t(j)].col(n) + fr.b - g.xi.col(n)).norm() < 1e-14);
+    }
+}
+
+TEST_CASE("generic CSV: frames of unknown demos", "[train][input][generic][bad]") {
+  TempDir d("genunk");
+  write_text(d.str("samples.csv"), generic_samples());
+  std::string f = kFrameHeader;
+  f += frame_row(0, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  f += frame_row(1, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  f += frame_row(7, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  CHECK(generic_error(d) == d.str("frames.csv") + ":4:1: frame of unknown demo 7 (not in " + d.str("samples.csv") + ")");
+  cli_refuses_generic(d, ":4:1: frame of unknown demo 7");
+}
+
+TEST_CASE("generic CSV: singular frames", "[train][input][generic][bad]") {
+  TempDir d("gensing");
+  write_text(d.str("samples.csv"), generic_samples());
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  S.row(2) = S.row(1);  // rank 2
+  std::string f = kFrameHeader;
+  f += frame_row(0, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  f += frame_row(1, -1, 0, S, Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  CHECK(generic_error(d).find(d.str("frames.csv") + ":3: frame matrix A is singular") == 0);
+  cli_refuses_generic(d, ":3: frame matrix A is singular");
+}
+
+TEST_CASE("generic CSV: missing frames, duplicates, bad steps", "[train][input][generic][bad]") {
+  TempDir d("genmiss");
+  write_text(d.str("samples.csv"), generic_samples());
+  std::string f = kFrameHeader;
+  f += frame_row(0, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  CHECK(generic_error(d).find("frame 0 of demo 1 missing at step 0") != std::string::npos);
+  f += frame_row(0, -1, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  CHECK(generic_error(d).find(":3: duplicate frame 0 of demo 0") != std::string::npos);
+  f = kFrameHeader;
+  f += frame_row(0, 30, 0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  write_text(d.str("frames.csv"), f);
+  CHECK(generic_error(d).find(":2:2: step 30 outside demo 0") != std::string::npos);
+  write_text(d.str("frames.csv"), "demo,step,frame,A00\n0,-1,0,1\n");
+  CHECK(generic_error(d).find(":1: expected 15 columns") != std::string::npos);
+  cli_refuses_generic(d, "expected 15 columns");
+}
