@@ -300,6 +300,8 @@ bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs
   bipose::ModelInfo in;
   in.schema = bipose::Schema::bimanual;
   in.scalar = bipose::PayloadScalar::f64;
+  in.D = static_cast<std::uint16_t>(bipose::bimanual::D);
+  in.P = static_cast<std::uint16_t>(opt.frames);
   in.Q = 3;
   in.quat_start[0] = bipose::bimanual::kLeftQuat;
   in.quat_start[1] = bipose::bimanual::kRightQuat;

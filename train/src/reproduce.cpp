@@ -122,6 +122,7 @@ std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipo
   right.q = bipose::align_hemisphere(right.q, ref(1));
   object.q = bipose::align_hemisphere(object.q, ref(2));
   std::vector<TaskFrame> frames;
+  if (info.P < 1 || info.P > 2) throw std::runtime_error("bimanual model header: P must be 1 or 2");
   for (int j = 0; j < info.P; ++j) {
     bipose::Frame<double, bipose::bimanual::D> f;
     if (info.frame_kind[j] == bipose::FrameKind::partner)
