@@ -33,6 +33,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/status.hpp"
@@ -124,6 +125,49 @@ inline float bits_f32(std::uint32_t u) noexcept {
 }
 inline void put_f64(std::uint8_t* p, double v) noexcept { put_u64(p, f64_bits(v)); }
 inline double get_f64(const std::uint8_t* p) noexcept { return bits_f64(get_u64(p)); }
+
+// Finite test on the bits of an IEEE binary64 (no double arithmetic).
+inline bool f64_bits_finite(std::uint64_t u) noexcept { return ((u >> 52) & 0x7FFu) != 0x7FFu; }
+inline bool f32_bits_finite(std::uint32_t u) noexcept { return ((u >> 23) & 0xFFu) != 0xFFu; }
+
+// IEEE binary64 bits -> nearest binary32 (round to nearest, ties to even), by
+// integer arithmetic only, so the float reader needs no double soft-float on a
+// single-precision FPU (Cortex-M4F). Double subnormals flush to signed zero.
+inline float f64_bits_to_f32(std::uint64_t u) noexcept {
+  const std::uint32_t sign = static_cast<std::uint32_t>(u >> 63) << 31;
+  const int exp = static_cast<int>((u >> 52) & 0x7FFu);
+  const std::uint64_t man = u & ((std::uint64_t(1) << 52) - 1u);
+  if (exp == 0x7FF) return bits_f32(sign | 0x7F800000u | (man != 0 ? 0x400000u : 0u));
+  if (exp == 0) return bits_f32(sign);
+  const std::uint64_t m = man | (std::uint64_t(1) << 52);
+  const int e = exp - 1023 + 127;
+  if (e >= 0xFF) return bits_f32(sign | 0x7F800000u);
+  int shift = 29;
+  std::uint32_t base = 0;
+  if (e > 0) {
+    base = static_cast<std::uint32_t>(e) << 23;
+  } else {
+    shift = 29 + 1 - e;
+    if (shift > 53) return bits_f32(sign);
+  }
+  std::uint32_t bits = base + static_cast<std::uint32_t>((m >> shift) & (e > 0 ? 0x7FFFFFu : 0xFFFFFFu));
+  const std::uint64_t rem = m & ((std::uint64_t(1) << shift) - 1u);
+  const std::uint64_t half = std::uint64_t(1) << (shift - 1);
+  if (rem > half || (rem == half && (bits & 1u) != 0)) ++bits;  // carries into the exponent correctly
+  return bits_f32(sign | bits);
+}
+
+/// Decodes stored binary64 bits as V (double: exact; float: rounded by bits).
+template <class V>
+inline V decode_f64(std::uint64_t u) noexcept;
+template <>
+inline double decode_f64<double>(std::uint64_t u) noexcept {
+  return bits_f64(u);
+}
+template <>
+inline float decode_f64<float>(std::uint64_t u) noexcept {
+  return f64_bits_to_f32(u);
+}
 
 inline std::size_t scalar_size(PayloadScalar s) noexcept { return s == PayloadScalar::f32 ? 4u : 8u; }
 
@@ -217,19 +261,43 @@ inline Status write_model(const ModelInfo& info, const char* const* names, const
 
 /// A validated, read-only view of a model file's bytes. Values are decoded on
 /// access (byte assembly, no aliasing); the bytes must outlive the view.
+/// `*_as<V>` decode straight into V (float decoding uses integer rounding only).
 struct ModelView {
   const std::uint8_t* data = nullptr;
   std::size_t size = 0;
   ModelInfo info;
 
-  double prior(int k) const noexcept { return scalar_at(std::size_t(k)); }
-  double mu(int p, int k, int d) const noexcept {
-    const std::size_t D = info.D, K = info.K;
-    return scalar_at(K + (std::size_t(p) * K + std::size_t(k)) * D + std::size_t(d));
+  double prior(int k) const noexcept { return prior_as<double>(k); }
+  double mu(int p, int k, int d) const noexcept { return mu_as<double>(p, k, d); }
+  double sigma(int p, int k, int r, int c) const noexcept { return sigma_as<double>(p, k, r, c); }
+
+  template <class V>
+  V prior_as(int k) const noexcept {
+    return scalar_at<V>(std::size_t(k));
   }
-  double sigma(int p, int k, int r, int c) const noexcept {
+  template <class V>
+  V mu_as(int p, int k, int d) const noexcept {
+    const std::size_t D = info.D, K = info.K;
+    return scalar_at<V>(K + (std::size_t(p) * K + std::size_t(k)) * D + std::size_t(d));
+  }
+  template <class V>
+  V sigma_as(int p, int k, int r, int c) const noexcept {
     const std::size_t D = info.D, K = info.K, P = info.P;
-    return scalar_at(K + P * K * D + ((std::size_t(p) * K + std::size_t(k)) * D + std::size_t(r)) * D + std::size_t(c));
+    return scalar_at<V>(K + P * K * D + ((std::size_t(p) * K + std::size_t(k)) * D + std::size_t(r)) * D +
+                        std::size_t(c));
+  }
+  /// Header binary64 fields decoded as V (gains[arm][g][axis], quat_ref[q][c], reg).
+  template <class V>
+  V gain_as(int arm, int g, int axis) const noexcept {
+    return detail::decode_f64<V>(detail::get_u64(data + 300 + 96 * arm + 24 * g + 8 * axis));
+  }
+  template <class V>
+  V quat_ref_as(int q, int c) const noexcept {
+    return detail::decode_f64<V>(detail::get_u64(data + 44 + 32 * q + 8 * c));
+  }
+  template <class V>
+  V reg_as() const noexcept {
+    return detail::decode_f64<V>(detail::get_u64(data + 512));
   }
   /// Variable name d (NUL-terminated copy into out[kVarNameLen]).
   void name(int d, char* out) const noexcept {
@@ -237,21 +305,52 @@ struct ModelView {
     for (int c = 0; c < kVarNameLen - 1; ++c) out[c] = static_cast<char>(p[c]);
     out[kVarNameLen - 1] = '\0';
   }
+  /// True when payload scalar i is finite (bit test, no arithmetic).
+  bool scalar_finite(std::size_t i) const noexcept {
+    const std::size_t off = scalar_offset(i);
+    if (info.scalar == PayloadScalar::f32) return detail::f32_bits_finite(detail::get_u32(data + off));
+    return detail::f64_bits_finite(detail::get_u64(data + off));
+  }
 
  private:
-  double scalar_at(std::size_t i) const noexcept {
-    const std::size_t off = kModelHeaderSize + std::size_t(info.D) * kVarNameLen + i * detail::scalar_size(info.scalar);
-    if (info.scalar == PayloadScalar::f32) return static_cast<double>(detail::bits_f32(detail::get_u32(data + off)));
-    return detail::get_f64(data + off);
+  std::size_t scalar_offset(std::size_t i) const noexcept {
+    return kModelHeaderSize + std::size_t(info.D) * kVarNameLen + i * detail::scalar_size(info.scalar);
+  }
+  template <class V>
+  V scalar_at(std::size_t i) const noexcept {
+    const std::size_t off = scalar_offset(i);
+    if (info.scalar == PayloadScalar::f32) return static_cast<V>(detail::bits_f32(detail::get_u32(data + off)));
+    return detail::decode_f64<V>(detail::get_u64(data + off));
   }
 };
+
+namespace detail {
+template <class V>
+struct ReadTolerances;
+template <>
+struct ReadTolerances<double> {
+  static constexpr double unit = 1e-6, sym = 1e-9, tiny = 1e-300;
+};
+template <>
+struct ReadTolerances<float> {
+  static constexpr float unit = 1e-5f, sym = 1e-6f, tiny = 1e-37f;
+};
+}  // namespace detail
 
 /// Parses and validates a model file against compile-time capacities. Every
 /// check named in docs/model-format.md has its own status. On failure `view`
 /// is left with data == nullptr.
-template <int DMAX, int KMAX, int PMAX>
+///
+/// V is the arithmetic of the value checks (SPD, prior sum, unit references):
+/// double by default; float for a float runtime, which then links no double
+/// arithmetic at all (finiteness is tested on the bits, binary64 values are
+/// rounded to binary32 by integer code). A covariance that is SPD in double but
+/// not in float is refused by the float reader (covariance_not_spd): the float
+/// runtime could not use it.
+template <int DMAX, int KMAX, int PMAX, class V = double>
 inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& view) noexcept {
   using namespace detail;
+  using Tol = ReadTolerances<V>;
   view = ModelView{};
   if (data == nullptr) return Status::bad_argument;
   if (size < 8) return Status::size_mismatch;
@@ -276,6 +375,9 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   if (m.payload_len != model_payload_size(m)) return Status::size_mismatch;
   if (size != model_file_size(m)) return Status::size_mismatch;
   if (get_u32(data + size - 4u) != crc32(data, size - 4u)) return Status::crc_mismatch;
+  ModelView v;
+  v.data = data;
+  v.size = size;
   // Header semantics (only reached when the CRC holds, i.e. a writer bug or a crafted file).
   for (int j = 0; j < kMaxFramesInFile; ++j) {
     const std::uint8_t fk = data[20 + j];
@@ -284,68 +386,75 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   }
   for (int q = 0; q < kMaxQuatBlocks; ++q) {
     m.quat_start[q] = get_u16(data + 28 + 2 * q);
-    double n2 = 0.0;
+    V n2 = V(0);
     for (int c = 0; c < 4; ++c) {
-      m.quat_ref[q][c] = get_f64(data + 44 + 32 * q + 8 * c);
-      if (!std::isfinite(m.quat_ref[q][c])) return Status::non_finite_value;
-      n2 += m.quat_ref[q][c] * m.quat_ref[q][c];
+      const std::uint64_t bits = get_u64(data + 44 + 32 * q + 8 * c);
+      if (!f64_bits_finite(bits)) return Status::non_finite_value;
+      m.quat_ref[q][c] = bits_f64(bits);
+      const V x = decode_f64<V>(bits);
+      n2 += x * x;
     }
     // quat_start 0 marks a reference that is not a block of xi (the bimanual
     // object frame's); any other start must leave room for 4 entries.
-    if (q < m.Q && (m.quat_start[q] + 4 > m.D || std::fabs(n2 - 1.0) > 1e-6)) return Status::bad_header_field;
+    const V dev = n2 - V(1);
+    if (q < m.Q && (m.quat_start[q] + 4 > m.D || dev > Tol::unit || dev < -Tol::unit)) return Status::bad_header_field;
   }
   if (m.schema == Schema::bimanual) {
     if (m.D != 15 || m.Q != 3 || m.quat_start[0] != 4 || m.quat_start[1] != 11 || m.quat_start[2] != 0)
       return Status::bad_header_field;
+    if (m.P > 2) return Status::bad_header_field;
     for (int j = 0; j < m.P; ++j)
       if (m.frame_kind[j] == FrameKind::generic) return Status::bad_header_field;
   }
   for (int a = 0; a < 2; ++a)
     for (int g = 0; g < 4; ++g)
       for (int i = 0; i < 3; ++i) {
-        m.gains[a][g][i] = get_f64(data + 300 + 96 * a + 24 * g + 8 * i);
-        if (!std::isfinite(m.gains[a][g][i])) return Status::non_finite_value;
-        if (m.schema == Schema::bimanual && !(m.gains[a][g][i] > 0.0)) return Status::bad_header_field;
+        const std::uint64_t bits = get_u64(data + 300 + 96 * a + 24 * g + 8 * i);
+        if (!f64_bits_finite(bits)) return Status::non_finite_value;
+        m.gains[a][g][i] = bits_f64(bits);
+        if (m.schema == Schema::bimanual && !(decode_f64<V>(bits) > V(0))) return Status::bad_header_field;
       }
+  // Training summary: informational, not validated.
   m.iterations = get_u32(data + 492);
-  m.loglik = get_f64(data + 496);
-  m.bic = get_f64(data + 504);
-  m.reg = get_f64(data + 512);
-  if (!std::isfinite(m.reg) || m.reg < 0.0) return Status::bad_header_field;
-
-  ModelView v;
-  v.data = data;
-  v.size = size;
+  m.loglik = bits_f64(get_u64(data + 496));
+  m.bic = bits_f64(get_u64(data + 504));
+  {
+    const std::uint64_t bits = get_u64(data + 512);
+    m.reg = bits_f64(bits);
+    if (!f64_bits_finite(bits)) return Status::non_finite_value;
+    if ((bits >> 63) != 0 && (bits << 1) != 0) return Status::bad_header_field;  // negative
+  }
   v.info = m;
   // Values: finite, priors positive and summing to 1, covariances symmetric SPD.
-  double psum = 0.0;
+  const std::size_t nscal = payload_scalars(m);
+  for (std::size_t i = 0; i < nscal; ++i)
+    if (!v.scalar_finite(i)) return Status::non_finite_value;
+  V psum = V(0);
   for (int k = 0; k < m.K; ++k) {
-    const double pk = v.prior(k);
-    if (!std::isfinite(pk)) return Status::non_finite_value;
-    if (!(pk > 0.0)) return Status::priors_not_normalised;
+    const V pk = v.template prior_as<V>(k);
+    if (!(pk > V(0))) return Status::priors_not_normalised;
     psum += pk;
   }
-  const double ptol = m.scalar == PayloadScalar::f32 ? 1e-5 : kPriorSumTolerance;
-  if (std::fabs(psum - 1.0) > ptol) return Status::priors_not_normalised;
-  MatN<double, DMAX> S(m.D, m.D);
+  const V ptol = m.scalar == PayloadScalar::f32 ? V(1e-5) : V(kPriorSumTolerance);
+  if (!(psum - V(1) <= ptol && V(1) - psum <= ptol)) return Status::priors_not_normalised;
+  MatN<V, DMAX> S(m.D, m.D);
   for (int p = 0; p < m.P; ++p)
     for (int k = 0; k < m.K; ++k) {
-      for (int d = 0; d < m.D; ++d)
-        if (!std::isfinite(v.mu(p, k, d))) return Status::non_finite_value;
       for (int r = 0; r < m.D; ++r)
-        for (int c = 0; c < m.D; ++c) {
-          S(r, c) = v.sigma(p, k, r, c);
-          if (!std::isfinite(S(r, c))) return Status::non_finite_value;
+        for (int c = 0; c < m.D; ++c) S(r, c) = v.template sigma_as<V>(p, k, r, c);
+      for (int r = 0; r < m.D; ++r)
+        for (int c = 0; c < r; ++c) {
+          const V a = S(r, c), b = S(c, r);
+          const V diff = a > b ? a - b : b - a;
+          const V mag = (a < V(0) ? -a : a) + (b < V(0) ? -b : b);
+          if (diff > Tol::sym * mag + Tol::tiny) return Status::covariance_not_spd;
         }
-      for (int r = 0; r < m.D; ++r)
-        for (int c = 0; c < r; ++c)
-          if (std::fabs(S(r, c) - S(c, r)) > 1e-9 * (std::fabs(S(r, c)) + std::fabs(S(c, r)) + 1e-300))
-            return Status::covariance_not_spd;
-      Eigen::LLT<MatN<double, DMAX>> llt(S);
+      Eigen::LLT<MatN<V, DMAX>> llt(S);
       if (llt.info() != Eigen::Success) return Status::covariance_not_spd;
-      for (int d = 0; d < m.D; ++d)
-        if (!(llt.matrixLLT()(d, d) > 0.0) || !std::isfinite(llt.matrixLLT()(d, d)))
-          return Status::covariance_not_spd;
+      for (int d = 0; d < m.D; ++d) {
+        const V l = llt.matrixLLT()(d, d);
+        if (!(l > V(0)) || !(l < std::numeric_limits<V>::max())) return Status::covariance_not_spd;
+      }
     }
   view = v;
   return Status::ok;

@@ -1,82 +1,204 @@
-// The per-tick reproducer (API first; implementation lands in the next commits).
-// See docs/runtime.md. Conventions: DESIGN.md (quaternions [w,x,y,z], world
-// frame W, angular velocity in W, time in seconds since the reproduction start).
+// The per-tick reproducer of a bimanual model (docs/runtime.md).
+//
+//   Model<S, D_MAX, K_MAX, P_MAX>      read-only, precomputed at load (model.hpp)
+//   Workspace<S, D_MAX, K_MAX, P_MAX>  caller-owned caches, scratch, fault state (evaluate.hpp)
+//   tick(model, ws, in, out, limits)   one control tick, noexcept, returns a Status
+//   Reproducer<S, K_MAX, P_MAX>        Model + Workspace + limits bundled
+//
+// A tick aligns the measured quaternions (left, right, object) to the model's
+// hemisphere references, regresses the attractors (both orders), and commands
+//   (5) acc_lin = Kp (x^ - x) - Kv v,  (7) acc_ang = Ko 2 log(e^ * e-bar) - Kw w
+// (shortest path). On a fault it returns a distinct status and a safe output:
+// the last valid attractor held, damping only (-Kv v, -Kw w, non-finite
+// measured rates treated as 0); it never writes a NaN. No heap, no
+// exceptions, bounded loops.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 
+#include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gaussian.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"
+#include "bipose/runtime/evaluate.hpp"
+#include "bipose/runtime/model.hpp"
+#include "bipose/runtime/types.hpp"
 
 namespace bipose {
 
-enum class ReproductionOrder : std::uint8_t { product_then_gmr, gmr_then_product };
-
-/// Measured state of one end-effector, world frame; w = angular velocity (W).
-template <class S>
-struct ArmMeasurement {
-  Vec3<S> p = Vec3<S>::Zero();
-  Quat<S> q = quat_identity<S>();
-  Vec3<S> v = Vec3<S>::Zero();
-  Vec3<S> w = Vec3<S>::Zero();
-};
-
-/// One control tick's input; t = time since start [s], object = task frame 2 in W.
-template <class S>
-struct TickInput {
-  S t = S(0);
-  ArmMeasurement<S> left, right;
-  Pose<S> object;
-};
-
-/// Attractor pose (eqs. 6, 8 as regressed) and commanded accelerations (eqs. 5, 7).
-template <class S>
-struct ArmOutput {
-  Vec3<S> attractor_p = Vec3<S>::Zero();
-  Quat<S> attractor_q = quat_identity<S>();
-  Vec3<S> acc_lin = Vec3<S>::Zero();
-  Vec3<S> acc_ang = Vec3<S>::Zero();
-};
+namespace rt {
 
 template <class S>
-struct TickOutput {
-  ArmOutput<S> left, right;
-  Status status = Status::no_model;
-};
+inline bool finite3(const Vec3<S>& v) noexcept {
+  return v.allFinite();
+}
 
-/// Fault thresholds of the tick (docs/runtime.md, "Faults").
 template <class S>
-struct FaultLimits {
-  S unit_tolerance = S(1e-3);     // | |q| - 1 | accepted (then renormalised)
-  S object_jump_pos = S(0.05);    // m between consecutive ticks
-  S object_jump_angle = S(0.1);   // rad between consecutive ticks
-  int object_settle_ticks = 10;   // consecutive steady ticks before a moved object is accepted
-};
+inline Vec3<S> finite_or_zero(const Vec3<S>& v) noexcept {
+  Vec3<S> r;
+  for (int i = 0; i < 3; ++i) r[i] = std::isfinite(v[i]) ? v[i] : S(0);
+  return r;
+}
 
-/// A generic task frame: xi_W = A xi_local + b (A any invertible D x D).
-template <class S, int D_MAX>
-struct TaskFrame {
-  MatN<S, D_MAX> A;
-  VecN<S, D_MAX> b;
-};
+template <class S>
+inline bool input_finite(const TickInput<S>& in) noexcept {
+  const ArmMeasurement<S>* arms[2] = {&in.left, &in.right};
+  if (!std::isfinite(in.t)) return false;
+  for (const ArmMeasurement<S>* a : arms)
+    if (!a->p.allFinite() || !a->q.allFinite() || !a->v.allFinite() || !a->w.allFinite()) return false;
+  return in.object.p.allFinite() && in.object.q.allFinite();
+}
 
+/// Safe output: hold the last valid attractor (else the measured pose if
+/// usable, else the origin/identity), damping only.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
-class Model;
-template <class S, int D_MAX, int K_MAX, int P_MAX>
-struct Workspace;
+inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                        const TickInput<S>& in, TickOutput<S>& out, Status st) noexcept {
+  const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
+  ArmOutput<S>* arm[2] = {&out.left, &out.right};
+  for (int a = 0; a < 2; ++a) {
+    if (ws.have_hold) {
+      arm[a]->attractor_p = ws.hold_p[a];
+      arm[a]->attractor_q = ws.hold_q[a];
+    } else {
+      arm[a]->attractor_p = meas[a]->p.allFinite() ? meas[a]->p : Vec3<S>::Zero();
+      const S n = meas[a]->q.allFinite() ? meas[a]->q.norm() : S(0);
+      arm[a]->attractor_q = n > S(0.5) && n < S(2) ? Quat<S>(meas[a]->q / n) : quat_identity<S>();
+    }
+    if (m.loaded()) {
+      arm[a]->acc_lin = -(m.gains[a].kv.array() * finite_or_zero(meas[a]->v).array()).matrix();
+      arm[a]->acc_ang = -(m.gains[a].kw.array() * finite_or_zero(meas[a]->w).array()).matrix();
+      if (!arm[a]->acc_lin.allFinite()) arm[a]->acc_lin.setZero();
+      if (!arm[a]->acc_ang.allFinite()) arm[a]->acc_ang.setZero();
+    } else {
+      arm[a]->acc_lin.setZero();
+      arm[a]->acc_ang.setZero();
+    }
+  }
+  out.status = st;
+}
 
+}  // namespace rt
+
+/// One control tick (see the file comment). Fault precedence when several
+/// apply: no_model, non_finite_input, non_unit_quaternion, time_backwards,
+/// object_frame_jump, numerical_failure.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                   const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{}) noexcept {
+  ++ws.ticks;
+  if (!m.loaded() || m.info.schema != Schema::bimanual) {
+    rt::safe_output(m, ws, in, out, Status::no_model);
+    return out.status;
+  }
+  if (!rt::input_finite(in)) {
+    rt::safe_output(m, ws, in, out, Status::non_finite_input);
+    return out.status;
+  }
+  const Quat<S>* qs[3] = {&in.left.q, &in.right.q, &in.object.q};
+  for (const Quat<S>* q : qs) {
+    const S dev = q->norm() - S(1);
+    if (dev > lim.unit_tolerance || dev < -lim.unit_tolerance) {
+      rt::safe_output(m, ws, in, out, Status::non_unit_quaternion);
+      return out.status;
+    }
+  }
+  if (ws.have_t && in.t < ws.last_t) {
+    rt::safe_output(m, ws, in, out, Status::time_backwards);
+    return out.status;
+  }
+  ws.have_t = true;
+  ws.last_t = in.t;
+  Pose<S> left, right, object;
+  left.p = in.left.p;
+  left.q = in.left.q.normalized();
+  right.p = in.right.p;
+  right.q = in.right.q.normalized();
+  object.p = in.object.p;
+  object.q = in.object.q.normalized();
+  // Object-frame jump: against the previous tick's object; once jumped, the
+  // new pose must stay steady for object_settle_ticks ticks to be accepted.
+  if (ws.have_object) {
+    const S dp = (object.p - ws.last_object.p).norm();
+    const S da = quat_angle(object.q, ws.last_object.q);
+    if (dp > lim.object_jump_pos || da > lim.object_jump_angle) ws.settle = 0;
+    else if (ws.settle < lim.object_settle_ticks) ++ws.settle;
+  }
+  ws.have_object = true;
+  ws.last_object = object;
+  if (ws.settle < lim.object_settle_ticks) {
+    rt::safe_output(m, ws, in, out, Status::object_frame_jump);
+    return out.status;
+  }
+  S xi[bimanual::D - 1];
+  const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi);
+  bool ok = st == Status::ok;
+  for (int i = 0; ok && i < bimanual::D - 1; ++i) ok = std::isfinite(xi[i]);
+  if (!ok) {
+    rt::safe_output(m, ws, in, out, st == Status::ok ? Status::numerical_failure : st);
+    return out.status;
+  }
+  ArmOutput<S>* arm[2] = {&out.left, &out.right};
+  const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
+  const Quat<S> qm[2] = {left.q, right.q};
+  for (int a = 0; a < 2; ++a) {
+    const int base = a == 0 ? bimanual::kLeftPos - 1 : bimanual::kRightPos - 1;
+    const Vec3<S> xh(xi[base], xi[base + 1], xi[base + 2]);
+    const Quat<S> eh(xi[base + 3], xi[base + 4], xi[base + 5], xi[base + 6]);
+    arm[a]->attractor_p = xh;
+    arm[a]->attractor_q = eh;
+    arm[a]->acc_lin = position_command(m.gains[a], xh, meas[a]->p, meas[a]->v);
+    arm[a]->acc_ang = orientation_command(m.gains[a], eh, qm[a], meas[a]->w);
+    ok = ok && arm[a]->acc_lin.allFinite() && arm[a]->acc_ang.allFinite();
+  }
+  if (!ok) {
+    rt::safe_output(m, ws, in, out, Status::numerical_failure);
+    return out.status;
+  }
+  ws.have_hold = true;
+  for (int a = 0; a < 2; ++a) {
+    ws.hold_p[a] = arm[a]->attractor_p;
+    ws.hold_q[a] = arm[a]->attractor_q;
+  }
+  out.status = Status::ok;
+  return Status::ok;
+}
+
+/// Model + Workspace + fault limits for one bimanual reproduction (D = 15).
+/// About sizeof(Reproducer) bytes of static storage; no heap.
 template <class S, int K_MAX, int P_MAX>
 class Reproducer {
  public:
+  using ModelType = Model<S, bimanual::D, K_MAX, P_MAX>;
+  using WorkspaceType = Workspace<S, bimanual::D, K_MAX, P_MAX>;
+
+  /// Validates and precomputes; refuses non-bimanual files (bad_schema). Starts a new reproduction.
   Status load(const std::uint8_t* bytes, std::size_t size,
-              ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept;
-  Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept;
-  void reset() noexcept;
-  bool loaded() const noexcept;
+              ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept {
+    ws_.reset();
+    const Status st = model_.load(bytes, size, order);
+    if (st != Status::ok) return st;
+    if (model_.info.schema != Schema::bimanual) {
+      model_.unload();
+      return Status::bad_schema;
+    }
+    return Status::ok;
+  }
+  Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept { return bipose::tick(model_, ws_, in, out, limits_); }
+  /// New reproduction (time restarts, caches and held attractor forgotten).
+  void reset() noexcept { ws_.reset(); }
+  bool loaded() const noexcept { return model_.loaded(); }
+
+  const ModelType& model() const noexcept { return model_; }
+  WorkspaceType& workspace() noexcept { return ws_; }
+  FaultLimits<S>& limits() noexcept { return limits_; }
+
+ private:
+  ModelType model_;
+  WorkspaceType ws_;
+  FaultLimits<S> limits_;
 };
 
 }  // namespace bipose

@@ -1,0 +1,418 @@
+// Evaluation of a loaded Model at one input: the caller-owned Workspace, the
+// bimanual fast path (block-orthogonal frames, frame 2 cached), and the
+// generic path (any D <= D_MAX, any invertible A, A^-1 cached per frame).
+#pragma once
+
+#include <Eigen/LU>
+#include <cstddef>
+#include <cstdint>
+
+#include "bipose/core/frames.hpp"
+#include "bipose/runtime/linalg.hpp"
+#include "bipose/runtime/model.hpp"
+#include "bipose/runtime/types.hpp"
+
+namespace bipose {
+
+/// Caller-owned mutable state of a reproduction: the static-frame cache, the
+/// per-component products, scratch, and the fault history of tick(). One
+/// Workspace per concurrent reproduction; reset() starts a new one.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+struct Workspace {
+  static constexpr int kPacked = rt::packed_size(D_MAX);
+  static constexpr std::size_t uD = std::size_t(D_MAX), uK = std::size_t(K_MAX), uP = std::size_t(P_MAX),
+                               uPacked = std::size_t(kPacked);
+  // Summed transformed precision / information vector of the cached frames.
+  S static_lam[uK][uPacked];
+  S static_eta[uK][uD];
+  bool static_valid = false;
+  Pose<S> static_object;  // bimanual key of the cache
+  // Per-component product (product_then_gmr): mean, first column of Sigma,
+  // log(pi_k) - 1/2 log(2 pi Sigma_tt), 1/Sigma_tt.
+  S comp_mu[uK][uD];
+  S comp_s[uK][uD];
+  S comp_lw0[uK];
+  S comp_inv_s0[uK];
+  bool comp_valid = false;
+  S logw[uK];
+  // Scratch (kept here so the stack stays small on a microcontroller).
+  S M[uD * uD], Lf[uD * uD], T[uD * uD], X[uD * uD];
+  S inv_diag[uD], x[uD], y[uD], m[uD], eta[uD];
+  // Fault state of tick().
+  bool have_hold = false;
+  Vec3<S> hold_p[2];
+  Quat<S> hold_q[2];
+  bool have_t = false;
+  S last_t = S(0);
+  bool have_object = false;
+  Pose<S> last_object;
+  int settle = 0x7FFFFFFF;
+  std::uint32_t ticks = 0;
+
+  /// Forgets caches and fault history (a new reproduction, or a new model).
+  void reset() noexcept {
+    static_valid = false;
+    comp_valid = false;
+    have_hold = false;
+    have_t = false;
+    have_object = false;
+    settle = 0x7FFFFFFF;
+    ticks = 0;
+  }
+};
+
+/// Workspace of the generic path: adds the per-frame cache of A, b, A^-1.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+struct GenericWorkspace : Workspace<S, D_MAX, K_MAX, P_MAX> {
+  static constexpr std::size_t uP = std::size_t(P_MAX);
+  MatN<S, D_MAX> A[uP], Ainv[uP];
+  VecN<S, D_MAX> b[uP];
+  bool frame_valid[uP] = {};
+  void reset() noexcept {
+    Workspace<S, D_MAX, K_MAX, P_MAX>::reset();
+    for (int j = 0; j < P_MAX; ++j) frame_valid[j] = false;
+  }
+};
+
+namespace rt {
+
+/// Blocks of a bimanual A (frames.hpp): R, E of the pose used for the left-arm
+/// variables (a) and of the one used for the right-arm variables (b), and b.
+template <class S>
+struct BimanualFrameBlocks {
+  Mat3<S> Ra, Rb;
+  Mat4<S> Ea, Eb;
+  Vec3<S> pa, pb;
+  void set(const Pose<S>& for_left, const Pose<S>& for_right) noexcept {
+    Ra = quat_to_rotation(for_left.q);
+    Ea = qmatrix(for_left.q);
+    Rb = quat_to_rotation(for_right.q);
+    Eb = qmatrix(for_right.q);
+    pa = for_left.p;
+    pb = for_right.p;
+  }
+};
+
+/// X = A L A^T for the block-diagonal orthogonal A = blkdiag([1], Ra, Ea, Rb, Eb)
+/// (N = 15, O = 1) or its output part blkdiag(Ra, Ea, Rb, Eb) (N = 14, O = 0).
+/// 2 * 51 * N multiply-adds instead of 2 N^3. T is scratch.
+template <int N, int O, class S>
+inline void block_congruence(const BimanualFrameBlocks<S>& f, const S* L, S* T, S* X) noexcept {
+  using MatNN = Eigen::Matrix<S, N, N>;
+  Eigen::Map<const MatNN> l(L);
+  Eigen::Map<MatNN> t(T), x(X);
+  if (O == 1) t.row(0) = l.row(0);
+  t.template middleRows<3>(O).noalias() = f.Ra * l.template middleRows<3>(O);
+  t.template middleRows<4>(O + 3).noalias() = f.Ea * l.template middleRows<4>(O + 3);
+  t.template middleRows<3>(O + 7).noalias() = f.Rb * l.template middleRows<3>(O + 7);
+  t.template middleRows<4>(O + 10).noalias() = f.Eb * l.template middleRows<4>(O + 10);
+  if (O == 1) x.col(0) = t.col(0);
+  x.template middleCols<3>(O).noalias() = t.template middleCols<3>(O) * f.Ra.transpose();
+  x.template middleCols<4>(O + 3).noalias() = t.template middleCols<4>(O + 3) * f.Ea.transpose();
+  x.template middleCols<3>(O + 7).noalias() = t.template middleCols<3>(O + 7) * f.Rb.transpose();
+  x.template middleCols<4>(O + 10).noalias() = t.template middleCols<4>(O + 10) * f.Eb.transpose();
+}
+
+/// eta += A v + X b for the same A (X = A Lambda A^T, b = [.., pa, 0, pb, 0]).
+template <int N, int O, class S>
+inline void block_information(const BimanualFrameBlocks<S>& f, const S* v, const S* X, S* eta) noexcept {
+  using VecNN = Eigen::Matrix<S, N, 1>;
+  using MatNN = Eigen::Matrix<S, N, N>;
+  Eigen::Map<const VecNN> vv(v);
+  Eigen::Map<const MatNN> x(X);
+  Eigen::Map<VecNN> e(eta);
+  if (O == 1) e[0] += vv[0];
+  e.template segment<3>(O) += f.Ra * vv.template segment<3>(O);
+  e.template segment<4>(O + 3) += f.Ea * vv.template segment<4>(O + 3);
+  e.template segment<3>(O + 7) += f.Rb * vv.template segment<3>(O + 7);
+  e.template segment<4>(O + 10) += f.Eb * vv.template segment<4>(O + 10);
+  e.noalias() += x.template middleCols<3>(O) * f.pa + x.template middleCols<3>(O + 7) * f.pb;
+}
+
+/// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void normalise_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, S* out) noexcept {
+  for (int q = 0; q < m.Q; ++q) {
+    if (m.quat_start[q] == 0) continue;
+    S* b = out + (m.quat_start[q] - 1);
+    const S n = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3]);
+    if (n > S(0))
+      for (int c = 0; c < 4; ++c) b[c] /= n;
+  }
+}
+
+/// Normalised mixture weights from ws.logw (log-sum-exp).
+template <class S>
+inline void normalise_weights(int K, S* logw) noexcept {
+  S mx = logw[0];
+  for (int k = 1; k < K; ++k) mx = logw[k] > mx ? logw[k] : mx;
+  S sum = S(0);
+  for (int k = 0; k < K; ++k) {
+    logw[k] = std::exp(logw[k] - mx);
+    sum += logw[k];
+  }
+  const S inv = S(1) / sum;
+  for (int k = 0; k < K; ++k) logw[k] *= inv;
+}
+
+/// Factorises ws.M (n x n), solves for the component's mean (from ws.eta)
+/// and the first column of its covariance; fills the comp_* entries of k.
+template <int NC, class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool finish_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, int k,
+                             int n) noexcept {
+  if (!cholesky_inplace<NC>(ws.M, n, n, ws.inv_diag)) return false;
+  S* mu = ws.comp_mu[k];
+  S* s = ws.comp_s[k];
+  for (int i = 0; i < n; ++i) {
+    mu[i] = ws.eta[i];
+    s[i] = i == 0 ? S(1) : S(0);
+  }
+  cholesky_solve<NC>(ws.M, ws.inv_diag, n, n, mu);
+  cholesky_solve<NC>(ws.M, ws.inv_diag, n, n, s);
+  if (!(s[0] > S(0))) return false;
+  ws.comp_inv_s0[k] = S(1) / s[0];
+  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(s[0]));
+  return true;
+}
+
+/// GMR on t over the per-component products in ws (product_then_gmr); out[D-1].
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void gmr_from_components(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                                S t, S* out) noexcept {
+  const int K = m.K, O = m.D - 1;
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - ws.comp_mu[k][0];
+    ws.logw[k] = ws.comp_lw0[k] - S(0.5) * dt * dt * ws.comp_inv_s0[k];
+  }
+  normalise_weights(K, ws.logw);
+  for (int i = 0; i < O; ++i) out[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S w = ws.logw[k];
+    const S g = (t - ws.comp_mu[k][0]) * ws.comp_inv_s0[k];
+    const S* mu = ws.comp_mu[k] + 1;
+    const S* s = ws.comp_s[k] + 1;
+    for (int i = 0; i < O; ++i) out[i] += w * (mu[i] + s[i] * g);
+  }
+}
+
+/// GMR on t inside frame j (gmr_then_product): mean into ws.m, covariance
+/// (+ reg I) into ws.X (full (D-1) x (D-1)), both frame-local.
+template <int NC, class S, int D_MAX, int K_MAX, int P_MAX>
+inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, int j,
+                         S t) noexcept {
+  const int K = m.K;
+  const int O = NC > 0 ? NC : m.D - 1;
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - m.mu[j][k][0];
+    ws.logw[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
+  }
+  normalise_weights(K, ws.logw);
+  // Component means (ws.comp_mu as scratch) and the mixture mean.
+  for (int i = 0; i < O; ++i) ws.m[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - m.mu[j][k][0];
+    S* mk = ws.comp_mu[k];
+    for (int i = 0; i < O; ++i) {
+      mk[i] = m.mu[j][k][i + 1] + m.gain_t[j][k][i] * dt;
+      ws.m[i] += ws.logw[k] * mk[i];
+    }
+  }
+  // Law of total covariance, centred: sum_k w_k (C_k + (m_k - m)(m_k - m)^T) + reg I.
+  for (int i = 0; i < O * O; ++i) ws.X[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S w = ws.logw[k];
+    const S* C = m.mat[j][k];
+    S* d = ws.y;
+    for (int i = 0; i < O; ++i) d[i] = ws.comp_mu[k][i] - ws.m[i];
+    int p = 0;
+    for (int r = 0; r < O; ++r) {
+      S* xr = ws.X + r * O;
+      const S wdr = w * d[r];
+      for (int c = r; c < O; ++c) xr[c] += w * C[p++] + wdr * d[c];
+    }
+  }
+  for (int r = 0; r < O; ++r) {
+    ws.X[r * O + r] += m.reg;
+    for (int c = r + 1; c < O; ++c) ws.X[c * O + r] = ws.X[r * O + c];
+  }
+}
+
+}  // namespace rt
+
+/// Open-loop regression of a bimanual model for measured poses (hemisphere
+/// alignment to the model references included): out[14] = [x^L, e^L, x^R, e^R]
+/// of the attractors, quaternions unit. Frame 2 (object) is cached in ws until
+/// the object pose changes (exact comparison). Returns numerical_failure if a
+/// product is not SPD in working precision (out untouched), bad_schema for a
+/// non-bimanual model, no_model if none is loaded.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, S t,
+                               const Pose<S>& left_in, const Pose<S>& right_in, const Pose<S>& object_in,
+                               S* out) noexcept {
+  static_assert(D_MAX >= bimanual::D, "bimanual models need D_MAX >= 15");
+  constexpr int N = bimanual::D, O = N - 1;
+  if (!m.loaded()) return Status::no_model;
+  if (m.info.schema != Schema::bimanual) return Status::bad_schema;
+  // Hemisphere alignment to the model's references (left block, right block, object).
+  Pose<S> left = left_in, right = right_in, object = object_in;
+  left.q = align_hemisphere(left.q, m.quat_ref[0]);
+  right.q = align_hemisphere(right.q, m.quat_ref[1]);
+  object.q = align_hemisphere(object.q, m.quat_ref[2]);
+  rt::BimanualFrameBlocks<S> partner, obj;
+  partner.set(right, left);  // left-arm variables seen from the right end-effector, and vice versa
+  obj.set(object, object);
+  const int K = m.K, P = m.P;
+  bool has_partner = false;
+  for (int j = 0; j < P; ++j) has_partner = has_partner || m.kind[j] == FrameKind::partner;
+
+  if (m.order == ReproductionOrder::product_then_gmr) {
+    const bool same_object = ws.static_valid && ws.static_object.p == object.p && ws.static_object.q == object.q;
+    if (!same_object) {
+      for (int k = 0; k < K; ++k) {
+        for (int i = 0; i < rt::packed_size(N); ++i) ws.static_lam[k][i] = S(0);
+        for (int i = 0; i < N; ++i) ws.static_eta[k][i] = S(0);
+        for (int j = 0; j < P; ++j) {
+          if (m.kind[j] != FrameKind::object) continue;
+          rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
+          rt::block_congruence<N, 1>(obj, ws.Lf, ws.T, ws.X);
+          rt::pack_sym_add(ws.X, N, N, ws.static_lam[k]);
+          rt::block_information<N, 1>(obj, m.lam_mu[j][k], ws.X, ws.static_eta[k]);
+        }
+      }
+      ws.static_valid = true;
+      ws.static_object = object;
+      ws.comp_valid = false;
+    }
+    if (has_partner || !ws.comp_valid) {
+      ws.comp_valid = false;
+      for (int k = 0; k < K; ++k) {
+        rt::unpack_sym<N>(ws.static_lam[k], N, N, ws.M);
+        for (int i = 0; i < N; ++i) ws.eta[i] = ws.static_eta[k][i];
+        for (int j = 0; j < P; ++j) {
+          if (m.kind[j] != FrameKind::partner) continue;
+          rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
+          rt::block_congruence<N, 1>(partner, ws.Lf, ws.T, ws.X);
+          for (int i = 0; i < N * N; ++i) ws.M[i] += ws.X[i];
+          rt::block_information<N, 1>(partner, m.lam_mu[j][k], ws.X, ws.eta);
+        }
+        if (!rt::finish_component<N>(m, ws, k, N)) return Status::numerical_failure;
+      }
+      ws.comp_valid = !has_partner;
+    }
+    rt::gmr_from_components(m, ws, t, ws.x);
+  } else {
+    for (int i = 0; i < O * O; ++i) ws.M[i] = S(0);
+    for (int i = 0; i < O; ++i) ws.eta[i] = S(0);
+    for (int j = 0; j < P; ++j) {
+      const rt::BimanualFrameBlocks<S>& f = m.kind[j] == FrameKind::partner ? partner : obj;
+      rt::gmr_in_frame<O>(m, ws, j, t);
+      if (!rt::cholesky_inplace<O>(ws.X, O, O, ws.inv_diag)) return Status::numerical_failure;
+      rt::cholesky_inverse<O>(ws.X, ws.inv_diag, O, O, ws.Lf, ws.y);  // frame-local precision
+      // v = Lambda_j m_j
+      for (int r = 0; r < O; ++r) {
+        S s = S(0);
+        for (int c = 0; c < O; ++c) s += ws.Lf[r * O + c] * ws.m[c];
+        ws.x[r] = s;
+      }
+      rt::block_congruence<O, 0>(f, ws.Lf, ws.T, ws.X);
+      for (int i = 0; i < O * O; ++i) ws.M[i] += ws.X[i];
+      rt::block_information<O, 0>(f, ws.x, ws.X, ws.eta);
+    }
+    if (!rt::cholesky_inplace<O>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;
+    for (int i = 0; i < O; ++i) ws.x[i] = ws.eta[i];
+    rt::cholesky_solve<O>(ws.M, ws.inv_diag, O, O, ws.x);
+  }
+  rt::normalise_quaternion_blocks(m, ws.x);
+  for (int i = 0; i < O; ++i) out[i] = ws.x[i];
+  return Status::ok;
+}
+
+/// Generic evaluation: the GMR mean (D-1 outputs, quaternion blocks
+/// normalised) of a model for task frames (A_j, b_j), j < P, at input t.
+/// A may be any invertible matrix; A^-1 is computed only when a frame changes
+/// (exact comparison with the cached copy). product_then_gmr transforms each
+/// component with A (precision A^-T Lambda A^-1); gmr_then_product regresses on
+/// t in each frame and transforms the outputs with A[1:,1:], b[1:] (pbdlib).
+/// Returns bad_argument for a singular or mis-sized A, numerical_failure when a
+/// product is not SPD in working precision.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                       const TaskFrame<S, D_MAX>* frames, S t, S* out) noexcept {
+  if (!m.loaded()) return Status::no_model;
+  if (frames == nullptr || out == nullptr) return Status::bad_argument;
+  const int D = m.D, K = m.K, P = m.P, O = D - 1;
+  const bool gmr_first = m.order == ReproductionOrder::gmr_then_product;
+  bool changed = false;
+  for (int j = 0; j < P; ++j) {
+    const TaskFrame<S, D_MAX>& f = frames[j];
+    if (f.A.rows() != D || f.A.cols() != D || f.b.size() != D) return Status::bad_argument;
+    if (!f.A.allFinite() || !f.b.allFinite()) return Status::non_finite_input;
+    if (ws.frame_valid[j] && ws.A[j] == f.A && ws.b[j] == f.b) continue;
+    ws.frame_valid[j] = false;
+    changed = true;
+    ws.A[j] = f.A;
+    ws.b[j] = f.b;
+    if (gmr_first) {
+      Eigen::FullPivLU<MatN<S, D_MAX>> lu(f.A.bottomRightCorner(O, O));
+      if (!lu.isInvertible()) return Status::bad_argument;
+      ws.Ainv[j] = lu.inverse();
+    } else {
+      Eigen::FullPivLU<MatN<S, D_MAX>> lu(f.A);
+      if (!lu.isInvertible()) return Status::bad_argument;
+      ws.Ainv[j] = lu.inverse();
+    }
+    ws.frame_valid[j] = true;
+  }
+  using Map = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
+  if (!gmr_first) {
+    if (changed || !ws.comp_valid) {
+      ws.comp_valid = false;
+      MatN<S, D_MAX> Lam(D, D), acc(D, D);
+      VecN<S, D_MAX> eta(D), lm(D);
+      for (int k = 0; k < K; ++k) {
+        acc.setZero(D, D);
+        eta.setZero(D);
+        for (int j = 0; j < P; ++j) {
+          rt::unpack_sym<0>(m.mat[j][k], D, D, Lam.data());
+          for (int i = 0; i < D; ++i) lm[i] = m.lam_mu[j][k][i];
+          // Lambda' = A^-T Lambda A^-1; eta' = A^-T Lambda mu + Lambda' b.
+          // Coefficient-based (lazy) products: no GEMM blocking buffers, no heap.
+          const MatN<S, D_MAX> tmp = ws.Ainv[j].transpose().lazyProduct(Lam);
+          const MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
+          acc += Lt;
+          eta += ws.Ainv[j].transpose().lazyProduct(lm);
+          eta += Lt.lazyProduct(ws.b[j]);
+        }
+        Map(ws.M, D, D) = S(0.5) * (acc + acc.transpose());
+        for (int i = 0; i < D; ++i) ws.eta[i] = eta[i];
+        if (!rt::finish_component<0>(m, ws, k, D)) return Status::numerical_failure;
+      }
+      ws.comp_valid = true;
+    }
+    rt::gmr_from_components(m, ws, t, out);
+  } else {
+    MatN<S, D_MAX> acc = MatN<S, D_MAX>::Zero(O, O), Lam(O, O);
+    VecN<S, D_MAX> eta = VecN<S, D_MAX>::Zero(O), mj(O);
+    for (int j = 0; j < P; ++j) {
+      rt::gmr_in_frame<0>(m, ws, j, t);
+      if (!rt::cholesky_inplace<0>(ws.X, O, O, ws.inv_diag)) return Status::numerical_failure;
+      rt::cholesky_inverse<0>(ws.X, ws.inv_diag, O, O, Lam.data(), ws.y);
+      for (int i = 0; i < O; ++i) mj[i] = ws.m[i];
+      const MatN<S, D_MAX> tmp = ws.Ainv[j].transpose().lazyProduct(Lam);
+      const MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
+      const VecN<S, D_MAX> lmj = Lam.lazyProduct(mj);
+      acc += Lt;
+      eta += ws.Ainv[j].transpose().lazyProduct(lmj);
+      const VecN<S, D_MAX> bo = ws.b[j].tail(O);
+      eta += Lt.lazyProduct(bo);
+    }
+    Map(ws.M, O, O) = S(0.5) * (acc + acc.transpose());
+    if (!rt::cholesky_inplace<0>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;
+    for (int i = 0; i < O; ++i) out[i] = eta[i];
+    rt::cholesky_solve<0>(ws.M, ws.inv_diag, O, O, out);
+  }
+  rt::normalise_quaternion_blocks(m, out);
+  return Status::ok;
+}
+
+}  // namespace bipose

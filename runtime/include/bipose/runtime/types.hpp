@@ -1,0 +1,71 @@
+// Input/output types of the reproducer. Conventions (DESIGN.md): SI units,
+// quaternions [w, x, y, z] (scalar first, Hamilton), world frame W, angular
+// velocity w in W, t = time since the reproduction started [s].
+#pragma once
+
+#include <cstdint>
+
+#include "bipose/core/attractor.hpp"
+#include "bipose/core/frames.hpp"
+#include "bipose/core/gaussian.hpp"
+#include "bipose/core/quaternion.hpp"
+#include "bipose/core/status.hpp"
+
+namespace bipose {
+
+/// product_then_gmr: product of the linearly transformed Gaussians (eq. 4) per
+/// component, then GMR on t (the paper's, the default). gmr_then_product: GMR on t
+/// in every frame, then the product of the transformed per-frame outputs
+/// (pbdlib-matlab v1.0). Chosen at load.
+enum class ReproductionOrder : std::uint8_t { product_then_gmr, gmr_then_product };
+
+/// Measured state of one end-effector, world frame; w = angular velocity (W).
+template <class S>
+struct ArmMeasurement {
+  Vec3<S> p = Vec3<S>::Zero();
+  Quat<S> q = quat_identity<S>();
+  Vec3<S> v = Vec3<S>::Zero();
+  Vec3<S> w = Vec3<S>::Zero();
+};
+
+/// One control tick's input; t = time since start [s]; object = frame 2 (sweep area) in W.
+template <class S>
+struct TickInput {
+  S t = S(0);
+  ArmMeasurement<S> left, right;
+  Pose<S> object;
+};
+
+/// Attractor pose (the regressed xi-hat of eqs. 6, 8) and the commanded
+/// accelerations of eqs. (5) and (7) with the model's gains.
+template <class S>
+struct ArmOutput {
+  Vec3<S> attractor_p = Vec3<S>::Zero();
+  Quat<S> attractor_q = quat_identity<S>();
+  Vec3<S> acc_lin = Vec3<S>::Zero();
+  Vec3<S> acc_ang = Vec3<S>::Zero();
+};
+
+template <class S>
+struct TickOutput {
+  ArmOutput<S> left, right;
+  Status status = Status::no_model;
+};
+
+/// Fault thresholds of the tick (docs/runtime.md, "Faults").
+template <class S>
+struct FaultLimits {
+  S unit_tolerance = S(1e-3);    ///< | |q| - 1 | accepted (the quaternion is then renormalised)
+  S object_jump_pos = S(0.05);   ///< m between consecutive ticks
+  S object_jump_angle = S(0.1);  ///< rad between consecutive ticks
+  int object_settle_ticks = 10;  ///< steady ticks needed before a jumped object is accepted
+};
+
+/// A generic task frame: xi_W = A xi_local + b, A any invertible D x D matrix.
+template <class S, int D_MAX>
+struct TaskFrame {
+  MatN<S, D_MAX> A;
+  VecN<S, D_MAX> b;
+};
+
+}  // namespace bipose

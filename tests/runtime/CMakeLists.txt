@@ -1,0 +1,10 @@
+# Runtime tests: model file reader/corpus, reproducer (dense reference, signs,
+# faults, allocations, float vs double), generic path, trainer round trip.
+bipose_add_test(test_runtime
+  SOURCES test_model_file.cpp test_reproducer.cpp test_generic.cpp test_alloc.cpp
+  LIBS bipose_core bipose_runtime)
+if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp)
+  bipose_add_test(test_runtime_roundtrip
+    SOURCES test_roundtrip.cpp
+    LIBS bipose_core bipose_runtime bipose_train)
+endif()

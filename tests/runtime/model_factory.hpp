@@ -1,0 +1,120 @@
+// Test helper: valid random bimanual / generic model files without the trainer.
+// Frame-local means and random SPD covariances (correlated with time, so GMR
+// is non-trivial), written with core's write_model.
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "bipose/core/attractor.hpp"
+#include "bipose/core/model_file.hpp"
+#include "bipose/core/quaternion.hpp"
+
+namespace bipose_test {
+
+struct FactoryOptions {
+  int K = 10;
+  int P = 2;                                       // bimanual: 2 {partner, object} or 1 {object}
+  bipose::PayloadScalar scalar = bipose::PayloadScalar::f64;
+  double duration = 8.0;                           // component time means spread over [0, duration]
+  double eig_lo = 2e-3, eig_hi = 5e-2;             // eigenvalues of the non-time block
+  double reg = 1e-4;
+};
+
+inline bipose::Quat<double> factory_quat(std::mt19937_64& g) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  bipose::Quat<double> q(n(g), n(g), n(g), n(g));
+  return q.normalized();
+}
+
+/// Random SPD n x n: Q diag(ev) Q^T, ev in [lo, hi]; entry 0 (time) scaled to var_t.
+inline Eigen::MatrixXd factory_spd(std::mt19937_64& g, int n, double lo, double hi, double var_t) {
+  std::normal_distribution<double> nd(0.0, 1.0);
+  std::uniform_real_distribution<double> ud(lo, hi);
+  Eigen::MatrixXd M(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
+  Eigen::MatrixXd Q = qr.householderQ();
+  Eigen::VectorXd ev(n);
+  for (int i = 0; i < n; ++i) ev[i] = ud(g);
+  Eigen::MatrixXd S = Q * ev.asDiagonal() * Q.transpose();
+  const double s = std::sqrt(var_t / S(0, 0));
+  S.row(0) *= s;
+  S.col(0) *= s;
+  return 0.5 * (S + S.transpose());
+}
+
+/// A generic or bimanual model file in a byte vector. Bimanual: D = 15, frame
+/// kinds {partner, object} (P = 2) or {object} (P = 1), paper gains, random
+/// hemisphere references. Generic: any D, Q = 0.
+inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const FactoryOptions& o, bool bimanual = true,
+                                                 int D_generic = 5) {
+  using namespace bipose;
+  ModelInfo info;
+  info.schema = bimanual ? Schema::bimanual : Schema::generic;
+  info.scalar = o.scalar;
+  info.D = static_cast<std::uint16_t>(bimanual ? 15 : D_generic);
+  info.K = static_cast<std::uint16_t>(o.K);
+  info.P = static_cast<std::uint16_t>(o.P);
+  const int D = info.D, K = o.K, P = o.P;
+  if (bimanual) {
+    info.Q = 3;
+    info.quat_start[0] = 4;
+    info.quat_start[1] = 11;
+    info.quat_start[2] = 0;
+    for (int q = 0; q < 3; ++q) {
+      const Quat<double> r = factory_quat(g);
+      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
+    }
+    if (P == 2) {
+      info.frame_kind[0] = FrameKind::partner;
+      info.frame_kind[1] = FrameKind::object;
+    } else {
+      info.frame_kind[0] = FrameKind::object;
+    }
+    const ArmGains<double> gl = paper_gains_left<double>(), gr = paper_gains_right<double>();
+    const ArmGains<double>* gs[2] = {&gl, &gr};
+    for (int a = 0; a < 2; ++a)
+      for (int i = 0; i < 3; ++i) {
+        info.gains[a][0][i] = gs[a]->kp[i];
+        info.gains[a][1][i] = gs[a]->kv[i];
+        info.gains[a][2][i] = gs[a]->ko[i];
+        info.gains[a][3][i] = gs[a]->kw[i];
+      }
+  }
+  info.iterations = 42;
+  info.loglik = 12.5;
+  info.bic = -300.0;
+  info.reg = o.reg;
+  std::uniform_real_distribution<double> u(0.5, 1.5), pos(-0.4, 0.4);
+  std::vector<double> priors(static_cast<std::size_t>(K)), mu(static_cast<std::size_t>(P * K * D)), sigma(static_cast<std::size_t>(P * K * D * D));
+  double psum = 0.0;
+  for (int k = 0; k < K; ++k) psum += priors[std::size_t(k)] = u(g);
+  for (auto& p : priors) p /= psum;
+  const double bin = o.duration / K;
+  for (int p = 0; p < P; ++p)
+    for (int k = 0; k < K; ++k) {
+      double* m = &mu[std::size_t((p * K + k) * D)];
+      m[0] = (k + 0.5) * bin;
+      for (int d = 1; d < D; ++d) m[d] = pos(g);
+      if (bimanual) {
+        for (int b : {4, 11}) {
+          const Quat<double> q = factory_quat(g);
+          for (int c = 0; c < 4; ++c) m[b + c] = q[c];
+        }
+      }
+      const Eigen::MatrixXd S = factory_spd(g, D, o.eig_lo, o.eig_hi, 0.3 * bin * bin);
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c < D; ++c) sigma[std::size_t(((p * K + k) * D + r) * D + c)] = S(r, c);
+    }
+  std::vector<std::uint8_t> bytes(model_file_size(info));
+  std::size_t written = 0;
+  const Status st = write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), bytes.data(), bytes.size(), &written);
+  if (st != Status::ok) bytes.clear();
+  return bytes;
+}
+
+}  // namespace bipose_test

@@ -1,0 +1,343 @@
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <memory>
+
+#include "bipose/runtime/reproducer.hpp"
+#include "model_factory.hpp"
+#include "property.hpp"
+#include "straightforward.hpp"
+
+using namespace bipose;
+using bipose_test::FactoryOptions;
+
+namespace {
+
+using Rep = Reproducer<double, 16, 2>;
+using RepF = Reproducer<float, 16, 2>;
+
+Pose<double> random_pose(std::mt19937_64& g, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  Pose<double> p;
+  p.p = Vec3<double>(u(g), u(g), u(g));
+  p.q = bipose_test::factory_quat(g);
+  return p;
+}
+
+TickInput<double> random_input(std::mt19937_64& g, double t) {
+  TickInput<double> in;
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  in.t = t;
+  const Pose<double> l = random_pose(g, 0.5), r = random_pose(g, 0.5);
+  in.left.p = l.p;
+  in.left.q = l.q;
+  in.right.p = r.p;
+  in.right.q = r.q;
+  in.left.v = Vec3<double>(u(g), u(g), u(g));
+  in.left.w = Vec3<double>(u(g), u(g), u(g));
+  in.right.v = Vec3<double>(u(g), u(g), u(g));
+  in.right.w = Vec3<double>(u(g), u(g), u(g));
+  in.object = random_pose(g, 0.5);
+  return in;
+}
+
+template <class S>
+bool all_finite(const TickOutput<S>& o) {
+  const ArmOutput<S>* a[2] = {&o.left, &o.right};
+  for (auto* x : a)
+    if (!x->attractor_p.allFinite() || !x->attractor_q.allFinite() || !x->acc_lin.allFinite() ||
+        !x->acc_ang.allFinite())
+      return false;
+  return true;
+}
+
+double max_diff(const TickOutput<double>& a, const TickOutput<double>& b) {
+  double d = 0;
+  const ArmOutput<double>* x[2] = {&a.left, &a.right};
+  const ArmOutput<double>* y[2] = {&b.left, &b.right};
+  for (int i = 0; i < 2; ++i) {
+    d = std::max(d, (x[i]->attractor_p - y[i]->attractor_p).cwiseAbs().maxCoeff());
+    d = std::max(d, (x[i]->attractor_q - y[i]->attractor_q).cwiseAbs().maxCoeff());
+    d = std::max(d, (x[i]->acc_lin - y[i]->acc_lin).cwiseAbs().maxCoeff());
+    d = std::max(d, (x[i]->acc_ang - y[i]->acc_ang).cwiseAbs().maxCoeff());
+  }
+  return d;
+}
+
+const ReproductionOrder kOrders[2] = {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product};
+
+}  // namespace
+
+TEST_CASE("regress_bimanual equals the straightforward dense reproduction", "[runtime][reference]") {
+  auto g = bipose_test::rng(401);
+  for (int P : {1, 2})
+    for (ReproductionOrder order : kOrders) {
+      FactoryOptions o;
+      o.P = P;
+      const auto bytes = bipose_test::make_model_file(g, o);
+      REQUIRE(!bytes.empty());
+      auto rep = std::make_unique<Rep>();
+      REQUIRE(rep->load(bytes.data(), bytes.size(), order) == Status::ok);
+      ModelView v;
+      REQUIRE(read_model<15, 16, 2>(bytes.data(), bytes.size(), v) == Status::ok);
+      const auto dm = bipose_test::dense_model<double>(v);
+      double worst = 0;
+      for (std::uint64_t c = 0; c < bipose_test::prop_count(); ++c) {
+        const TickInput<double> in = random_input(g, std::uniform_real_distribution<double>(-1.0, 9.0)(g));
+        Pose<double> l{in.left.p, in.left.q}, r{in.right.p, in.right.q};
+        double xi[14];
+        REQUIRE(regress_bimanual(rep->model(), rep->workspace(), in.t, l, r, in.object, xi) == Status::ok);
+        const Eigen::VectorXd ref = bipose_test::straightforward_bimanual<double>(
+            dm, order == ReproductionOrder::gmr_then_product, in.t, l, r, in.object);
+        for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xi[i] - ref[i]));
+      }
+      INFO("P " << P << " order " << int(order) << " worst " << worst);
+      CHECK(worst < 1e-12);
+    }
+}
+
+TEST_CASE("flipping the sign of any input quaternion changes no output by more than 1e-12", "[runtime][signs]") {
+  auto g = bipose_test::rng(402);
+  for (ReproductionOrder order : kOrders) {
+    const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+    auto a = std::make_unique<Rep>();
+    auto b = std::make_unique<Rep>();
+    REQUIRE(a->load(bytes.data(), bytes.size(), order) == Status::ok);
+    REQUIRE(b->load(bytes.data(), bytes.size(), order) == Status::ok);
+    a->limits().object_jump_pos = 1e9;
+    a->limits().object_jump_angle = 10;
+    b->limits() = a->limits();
+    double worst = 0;
+    for (std::uint64_t c = 0; c < bipose_test::prop_count(); ++c) {
+      TickInput<double> in = random_input(g, 0.01 * double(c));
+      TickOutput<double> oa, ob;
+      REQUIRE(a->tick(in, oa) == Status::ok);
+      const int mask = int(c % 7) + 1;  // every non-empty subset of {left, right, object}
+      if (mask & 1) in.left.q = -in.left.q;
+      if (mask & 2) in.right.q = -in.right.q;
+      if (mask & 4) in.object.q = -in.object.q;
+      REQUIRE(b->tick(in, ob) == Status::ok);
+      worst = std::max(worst, max_diff(oa, ob));
+    }
+    INFO("worst " << worst);
+    CHECK(worst <= 1e-12);
+  }
+}
+
+TEST_CASE("object frame cache: a moved object gives the same result as a fresh workspace", "[runtime][cache]") {
+  auto g = bipose_test::rng(403);
+  const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+  for (ReproductionOrder order : kOrders) {
+    auto a = std::make_unique<Rep>();
+    REQUIRE(a->load(bytes.data(), bytes.size(), order) == Status::ok);
+    for (int c = 0; c < 50; ++c) {
+      const TickInput<double> in = random_input(g, 0.1 * c);
+      Pose<double> l{in.left.p, in.left.q}, r{in.right.p, in.right.q};
+      // Same object for a few calls, then a new one: cached vs fresh must agree exactly.
+      Pose<double> obj = in.object;
+      double x1[14], x2[14];
+      for (int rep = 0; rep < 3; ++rep) {
+        REQUIRE(regress_bimanual(a->model(), a->workspace(), in.t + rep, l, r, obj, x1) == Status::ok);
+        Workspace<double, 15, 16, 2> fresh;
+        REQUIRE(regress_bimanual(a->model(), fresh, in.t + rep, l, r, obj, x2) == Status::ok);
+        for (int i = 0; i < 14; ++i) CHECK(x1[i] == x2[i]);
+      }
+    }
+  }
+}
+
+TEST_CASE("P = 1 object-only model: GMR-only ticks when the object is static", "[runtime][cache]") {
+  auto g = bipose_test::rng(404);
+  FactoryOptions o;
+  o.P = 1;
+  const auto bytes = bipose_test::make_model_file(g, o);
+  auto a = std::make_unique<Rep>();
+  REQUIRE(a->load(bytes.data(), bytes.size()) == Status::ok);
+  TickInput<double> in = random_input(g, 0.0);
+  TickOutput<double> out;
+  for (int c = 0; c < 100; ++c) {
+    in.t = 0.001 * c;
+    REQUIRE(a->tick(in, out) == Status::ok);
+    CHECK(a->workspace().comp_valid);
+  }
+}
+
+TEST_CASE("tick outputs follow eqs. (5) and (7) with the model's gains", "[runtime][ds]") {
+  auto g = bipose_test::rng(405);
+  const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+  auto a = std::make_unique<Rep>();
+  REQUIRE(a->load(bytes.data(), bytes.size()) == Status::ok);
+  const TickInput<double> in = random_input(g, 1.0);
+  TickOutput<double> out;
+  REQUIRE(a->tick(in, out) == Status::ok);
+  const ArmGains<double> gl = paper_gains_left<double>();
+  const Vec3<double> acc = gl.kp.cwiseProduct(out.left.attractor_p - in.left.p) - gl.kv.cwiseProduct(in.left.v);
+  CHECK((acc - out.left.acc_lin).norm() < 1e-9);
+  const Vec3<double> acc_w =
+      gl.ko.cwiseProduct(quat_error(out.left.attractor_q, in.left.q)) - gl.kw.cwiseProduct(in.left.w);
+  CHECK((acc_w - out.left.acc_ang).norm() < 1e-9);
+  CHECK(std::abs(out.left.attractor_q.norm() - 1) < 1e-12);
+  CHECK(std::abs(out.right.attractor_q.norm() - 1) < 1e-12);
+}
+
+TEST_CASE("faults: distinct status, held attractor, damping only, no NaN, recovery", "[runtime][faults]") {
+  auto g = bipose_test::rng(406);
+  const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+  auto a = std::make_unique<Rep>();
+  TickInput<double> in = random_input(g, 1.0);
+  TickOutput<double> out;
+  // No model: zero accelerations, measured pose as attractor.
+  CHECK(a->tick(in, out) == Status::no_model);
+  CHECK(out.status == Status::no_model);
+  CHECK(all_finite(out));
+  CHECK(out.left.acc_lin.isZero());
+  REQUIRE(a->load(bytes.data(), bytes.size()) == Status::ok);
+  REQUIRE(a->tick(in, out) == Status::ok);
+  TickOutput<double> good = out;
+  const ArmGains<double> gl = paper_gains_left<double>(), gr = paper_gains_right<double>();
+
+  auto check_safe = [&](const TickInput<double>& bad, Status expect) {
+    TickOutput<double> o;
+    CHECK(a->tick(bad, o) == expect);
+    CHECK(o.status == expect);
+    CHECK(all_finite(o));
+    CHECK(o.left.attractor_p == good.left.attractor_p);
+    CHECK(o.right.attractor_q == good.right.attractor_q);
+    Vec3<double> v = bad.left.v;
+    for (int i = 0; i < 3; ++i)
+      if (!std::isfinite(v[i])) v[i] = 0;
+    CHECK((o.left.acc_lin + gl.kv.cwiseProduct(v)).norm() < 1e-12);
+    Vec3<double> w = bad.right.w;
+    for (int i = 0; i < 3; ++i)
+      if (!std::isfinite(w[i])) w[i] = 0;
+    CHECK((o.right.acc_ang + gr.kw.cwiseProduct(w)).norm() < 1e-12);
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  TickInput<double> bad = in;
+  bad.t = in.t + 0.001;
+  bad.left.v[1] = nan;
+  check_safe(bad, Status::non_finite_input);
+  bad = in;
+  bad.t = in.t + 0.002;
+  bad.right.q[2] = inf;
+  check_safe(bad, Status::non_finite_input);
+  bad = in;
+  bad.t = nan;
+  check_safe(bad, Status::non_finite_input);
+  bad = in;
+  bad.t = in.t + 0.003;
+  bad.object.q *= 1.1;
+  check_safe(bad, Status::non_unit_quaternion);
+  bad = in;
+  bad.t = in.t - 0.5;
+  check_safe(bad, Status::time_backwards);
+  // Recovery: valid input again.
+  in.t += 0.004;
+  REQUIRE(a->tick(in, out) == Status::ok);
+  good = out;
+  // Object jump: faults until the new pose has been steady for settle ticks.
+  bad = in;
+  bad.object.p[0] += 0.2;
+  const int settle = a->limits().object_settle_ticks;
+  for (int i = 0; i < settle; ++i) {
+    bad.t += 0.001;
+    check_safe(bad, Status::object_frame_jump);
+  }
+  bad.t += 0.001;
+  CHECK(a->tick(bad, out) == Status::ok);
+  good = out;
+  // Rotational jump.
+  TickInput<double> rot = bad;
+  rot.t += 0.001;
+  rot.object.q = qmul(qexp<double>(Vec3<double>(0.2, 0, 0)), rot.object.q);
+  TickOutput<double> o2;
+  CHECK(a->tick(rot, o2) == Status::object_frame_jump);
+  // Small steady motion of the object is not a jump.
+  a->reset();
+  TickInput<double> mv = in;
+  for (int i = 0; i < 100; ++i) {
+    mv.t += 0.001;
+    mv.object.p[1] += 1e-3;
+    REQUIRE(a->tick(mv, out) == Status::ok);
+  }
+  // reset(): time may restart.
+  a->reset();
+  in.t = 0;
+  CHECK(a->tick(in, out) == Status::ok);
+}
+
+TEST_CASE("no NaN in any output under random garbage inputs", "[runtime][faults][property]") {
+  auto g = bipose_test::rng(407);
+  const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+  auto a = std::make_unique<Rep>();
+  REQUIRE(a->load(bytes.data(), bytes.size()) == Status::ok);
+  std::uniform_int_distribution<int> pick(0, 6);
+  const double specials[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(), 1e300, -1e300, 0.0, 1e-300};
+  for (std::uint64_t c = 0; c < 20 * bipose_test::prop_count(); ++c) {
+    TickInput<double> in = random_input(g, 0.001 * double(c));
+    double* fields[] = {&in.t, &in.left.p[0], &in.left.q[1], &in.left.v[2], &in.right.w[0], &in.object.p[2],
+                        &in.object.q[0], &in.right.q[3]};
+    if (c % 3 == 0) *fields[c % 8] = specials[pick(g)];
+    TickOutput<double> out;
+    a->tick(in, out);
+    REQUIRE(all_finite(out));
+  }
+}
+
+TEST_CASE("float agrees with double over a whole closed-loop reproduction", "[runtime][float]") {
+  auto g = bipose_test::rng(408);
+  for (ReproductionOrder order : kOrders) {
+    FactoryOptions o;
+    o.scalar = PayloadScalar::f64;
+    const auto bytes = bipose_test::make_model_file(g, o);
+    auto d = std::make_unique<Rep>();
+    auto f = std::make_unique<RepF>();
+    REQUIRE(d->load(bytes.data(), bytes.size(), order) == Status::ok);
+    REQUIRE(f->load(bytes.data(), bytes.size(), order) == Status::ok);
+    // Closed loop on a unit-mass double integrator driven by the DOUBLE runtime;
+    // the float runtime sees the same (rounded) measurements each tick.
+    TickInput<double> in = random_input(g, 0.0);
+    in.left.v.setZero();
+    in.left.w.setZero();
+    in.right.v.setZero();
+    in.right.w.setZero();
+    const double dt = 1e-3;
+    double worst_p = 0, worst_q = 0, worst_acc = 0;
+    for (int n = 0; n <= 8000; ++n) {
+      in.t = n * dt;
+      TickOutput<double> od;
+      TickOutput<float> of;
+      TickInput<float> inf;
+      inf.t = float(in.t);
+      inf.left = {in.left.p.cast<float>(), in.left.q.cast<float>(), in.left.v.cast<float>(), in.left.w.cast<float>()};
+      inf.right = {in.right.p.cast<float>(), in.right.q.cast<float>(), in.right.v.cast<float>(),
+                   in.right.w.cast<float>()};
+      inf.object.p = in.object.p.cast<float>();
+      inf.object.q = in.object.q.cast<float>();
+      REQUIRE(d->tick(in, od) == Status::ok);
+      REQUIRE(f->tick(inf, of) == Status::ok);
+      const ArmOutput<double>* ad[2] = {&od.left, &od.right};
+      const ArmOutput<float>* af[2] = {&of.left, &of.right};
+      for (int a = 0; a < 2; ++a) {
+        worst_p = std::max(worst_p, (ad[a]->attractor_p - af[a]->attractor_p.cast<double>()).norm());
+        worst_q = std::max(worst_q, quat_angle<double>(ad[a]->attractor_q, af[a]->attractor_q.cast<double>()));
+        const double scale = 1.0 + ad[a]->acc_lin.norm();
+        worst_acc = std::max(worst_acc, (ad[a]->acc_lin - af[a]->acc_lin.cast<double>()).norm() / scale);
+      }
+      // Integrate both arms (semi-implicit Euler; orientation by the exponential map).
+      ArmMeasurement<double>* arms[2] = {&in.left, &in.right};
+      for (int a = 0; a < 2; ++a) {
+        arms[a]->v += dt * ad[a]->acc_lin;
+        arms[a]->p += dt * arms[a]->v;
+        arms[a]->w += dt * ad[a]->acc_ang;
+        arms[a]->q = qmul(qexp<double>(0.5 * dt * arms[a]->w), arms[a]->q).normalized();
+      }
+    }
+    INFO("order " << int(order) << " worst position " << worst_p << " m, angle " << worst_q << " rad, rel acc "
+                  << worst_acc);
+    // Stated tolerance (docs/runtime.md): 5e-5 m, 5e-4 rad, 1e-3 relative acceleration.
+    CHECK(worst_p < 5e-5);
+    CHECK(worst_q < 5e-4);
+    CHECK(worst_acc < 1e-3);
+  }
+}
