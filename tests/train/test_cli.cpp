@@ -56,7 +56,7 @@ TEST_CASE("bipose train on a bimanual directory, then inspect", "[train][cli]") 
   CHECK(ps == Approx(1.0));
 }
 
-TEST_CASE("--quiet silences progress; determinism: byte-identical model files", "[train][cli][determinism]") {
+TEST_CASE("quiet flag silences progress; determinism: byte-identical model files", "[train][cli][determinism]") {
   Fixture f;
   REQUIRE(f.train("a.bin", "--quiet --states 5").code == 0);
   const RunResult b = f.train("b.bin", "--quiet --states 5");
@@ -138,7 +138,7 @@ TEST_CASE("host reproduction: library call equals the CLI, and aligns incoming q
   }
 }
 
-TEST_CASE("--states A:B prints the BIC table and keeps the lowest", "[train][cli]") {
+TEST_CASE("a states range A:B prints the BIC table and keeps the lowest", "[train][cli]") {
   Fixture f;
   const RunResult r = f.train("m.bin", "--quiet --states 2:4");
   INFO(r.err);
@@ -234,4 +234,50 @@ TEST_CASE("a failed training leaves an existing model untouched", "[train][cli][
   int files = 0;
   for (const auto& e : fs::directory_iterator(f.out.path)) files += e.is_regular_file();
   CHECK(files == 1);
+}
+
+TEST_CASE("states auto, tol 0, smoothing and frames 1 through the CLI", "[train][cli]") {
+  Fixture f;
+  RunResult r = f.train("auto.bin", "--quiet --states auto --max-iter 30");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  int rows = 0;
+  for (char c : r.out) rows += c == '\n';
+  CHECK(rows == 16);  // header + K = 1..15
+  r = f.train("tol0.bin", "--quiet --states 4 --tol 0 --max-iter 13");
+  REQUIRE(r.code == 0);
+  CHECK(load_model(f.out.str("tol0.bin")).info.iterations == 13);
+  r = f.train("minit.bin", "--quiet --states 4 --tol 1e300 --min-iter 9");
+  REQUIRE(r.code == 0);
+  CHECK(load_model(f.out.str("minit.bin")).info.iterations == 10);
+  r = f.train("smooth.bin", "--quiet --states 4 --smooth 11 --smooth-order 3");
+  REQUIRE(r.code == 0);
+  CHECK(read_text(f.out.str("smooth.bin")) != read_text(f.out.str("minit.bin")));
+  r = f.train("p1.bin", "--quiet --states 4 --frames 1");
+  REQUIRE(r.code == 0);
+  const RunResult j = run_bipose("inspect " + f.out.str("p1.bin") + " --json");
+  const Json js = parse_json(j.out);
+  CHECK(js["P"].num == 1);
+  CHECK(js["frame_kind"][0].str == "object");
+  CHECK(js["mu"].arr.size() == 1);
+}
+
+TEST_CASE("generic training with k-means init is deterministic through the CLI", "[train][cli][determinism]") {
+  if (!fs::exists(pbdlib_dir() + "/samples.csv")) {
+    WARN("pbdlib data absent: skipped");
+    return;
+  }
+  TempDir d("gen_km");
+  const std::string D = pbdlib_dir();
+  const std::string base = "train --generic " + D + "/samples.csv " + D + "/frames.csv --quiet --states 4 --init kmeans --seed 3 -o ";
+  REQUIRE(run_bipose(base + d.str("a.bin")).code == 0);
+  REQUIRE(run_bipose(base + d.str("b.bin")).code == 0);
+  CHECK(read_text(d.str("a.bin")) == read_text(d.str("b.bin")));
+  const RunResult r = run_bipose("regress " + d.str("a.bin") + " --input " + D + "/repro_input.csv --frames " + D + "/repro_frames.csv");
+  REQUIRE(r.code == 0);
+  CHECK(r.out.rfind("t,x1,x2\n", 0) == 0);
+  // A generic model refuses --poses.
+  const RunResult p = run_bipose("regress " + d.str("a.bin") + " --poses " + D + "/samples.csv");
+  CHECK(p.code != 0);
+  CHECK(p.err.find("--input FILE --frames FILE") != std::string::npos);
 }
