@@ -159,9 +159,13 @@ int run_train(const bipose_cli::Args& args) {
     bipose_train::EMOptions sel_opt = em;
     bipose_train::Selection sel = bipose_train::select_states(data, kmin, kmax, sel_opt);
     std::printf("%6s %10s %18s %8s %18s\n", "states", "iterations", "avg-loglik", "params", "BIC");
-    for (const auto& row : sel.table)
-      std::printf("%6d %10d %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.loglik, row.params, row.bic,
-                  row.K == sel.best.model.K ? "  <- lowest BIC" : "");
+    for (const auto& row : sel.table) {
+      if (!row.error.empty())
+        std::printf("%6d %10s %18s %8zu %18s  (failed: %s)\n", row.K, "-", "-", row.params, "-", row.error.c_str());
+      else
+        std::printf("%6d %10d %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.loglik, row.params, row.bic,
+                    row.K == sel.best.model.K ? "  <- lowest BIC" : "");
+    }
     r = std::move(sel.best);
   }
   info.iterations = static_cast<std::uint32_t>(r.iterations);

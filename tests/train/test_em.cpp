@@ -369,3 +369,16 @@ TEST_CASE("gmr-then-product equals product-then-gmr for a single frame up to the
     CHECK((a.sigma - b.sigma).cwiseAbs().maxCoeff() < 1e-10);
   }
 }
+
+TEST_CASE("model selection reports a K that cannot be trained and keeps the others", "[train][em]") {
+  auto g = bipose_test::rng(410);
+  const RandomCase rc = random_case(g, 3, 1, 1, 12);  // 12 samples: K = 7 leaves a bin with < 2
+  EMOptions o;
+  o.reg = 1e-3;
+  const Selection sel = select_states(rc.data, 2, 7, o);
+  REQUIRE(sel.table.size() == 6);
+  CHECK(sel.table.back().error.find("too few samples per time bin") != std::string::npos);
+  CHECK(std::isnan(sel.table.back().bic));
+  CHECK(sel.best.model.K < 7);
+  CHECK_THROWS_WITH(select_states(rc.data, 7, 8, o), Catch::StartsWith("no number of states in 7:8 could be trained"));
+}

@@ -15,19 +15,30 @@ Eigen::MatrixXd spd_inverse(const Eigen::MatrixXd& S, const char* what) {
   return llt.solve(Eigen::MatrixXd::Identity(S.rows(), S.cols()));
 }
 
-// prod_j N(mu_j, S_j) -> (mu, S).
-void product(const std::vector<Eigen::VectorXd>& mus, const std::vector<Eigen::MatrixXd>& sig, Eigen::VectorXd& mu,
-             Eigen::MatrixXd& S) {
+// prod_j N(mu_j, Lambda_j^-1) -> (mu, S), from the precisions.
+void product_prec(const std::vector<Eigen::VectorXd>& mus, const std::vector<Eigen::MatrixXd>& prec, Eigen::VectorXd& mu,
+                  Eigen::MatrixXd& S) {
   const Eigen::Index n = mus[0].size();
   Eigen::MatrixXd lam = Eigen::MatrixXd::Zero(n, n);
   Eigen::VectorXd eta = Eigen::VectorXd::Zero(n);
   for (std::size_t j = 0; j < mus.size(); ++j) {
-    const Eigen::MatrixXd Lj = spd_inverse(sig[j], "product of Gaussians");
-    lam += Lj;
-    eta += Lj * mus[j];
+    lam += prec[j];
+    eta += prec[j] * mus[j];
   }
   S = spd_inverse(lam, "product of Gaussians");
   mu = S * eta;
+}
+
+// prod_j N(mu_j, S_j) -> (mu, S).
+void product(const std::vector<Eigen::VectorXd>& mus, const std::vector<Eigen::MatrixXd>& sig, Eigen::VectorXd& mu,
+             Eigen::MatrixXd& S) {
+  std::vector<Eigen::MatrixXd> prec(sig.size());
+  for (std::size_t j = 0; j < sig.size(); ++j) prec[j] = spd_inverse(sig[j], "product of Gaussians");
+  product_prec(mus, prec, mu, S);
+}
+
+bool is_orthogonal(const Eigen::MatrixXd& A) {
+  return (A.transpose() * A - Eigen::MatrixXd::Identity(A.rows(), A.cols())).cwiseAbs().maxCoeff() < 1e-12;
 }
 
 void normalise_blocks(Eigen::VectorXd& out, const std::vector<int>& quat_blocks) {
@@ -54,14 +65,19 @@ void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames,
   mu.resize(std::size_t(model.K));
   sigma.resize(std::size_t(model.K));
   std::vector<Eigen::VectorXd> mj(std::size_t(model.P));
-  std::vector<Eigen::MatrixXd> sj(std::size_t(model.P));
+  std::vector<Eigen::MatrixXd> lj(std::size_t(model.P));
+  std::vector<bool> orth(std::size_t(model.P));
+  for (int j = 0; j < model.P; ++j) orth[std::size_t(j)] = is_orthogonal(frames[std::size_t(j)].A);
   for (int k = 0; k < model.K; ++k) {
     for (int j = 0; j < model.P; ++j) {
       const TaskFrame& f = frames[std::size_t(j)];
       mj[std::size_t(j)] = f.A * model.m(j, k) + f.b;
-      sj[std::size_t(j)] = f.A * model.s(j, k) * f.A.transpose();
+      // Orthogonal A (every bimanual frame): (A S A^T)^-1 = A S^-1 A^T, as the runtime computes it.
+      lj[std::size_t(j)] = orth[std::size_t(j)]
+                               ? Eigen::MatrixXd(f.A * spd_inverse(model.s(j, k), "frame covariance") * f.A.transpose())
+                               : spd_inverse(f.A * model.s(j, k) * f.A.transpose(), "transformed covariance");
     }
-    product(mj, sj, mu[std::size_t(k)], sigma[std::size_t(k)]);
+    product_prec(mj, lj, mu[std::size_t(k)], sigma[std::size_t(k)]);
   }
 }
 

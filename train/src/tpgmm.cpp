@@ -327,21 +327,35 @@ Selection select_states(const TPData& data, int kmin, int kmax, EMOptions opt) {
   if (kmin < 1 || kmax < kmin) throw std::runtime_error("bad --states range");
   Selection sel;
   bool have = false;
+  double best_bic = 0.0;
+  std::string first_error;
   for (int K = kmin; K <= kmax; ++K) {
     opt.K = K;
-    EMResult r = train_tpgmm(data, opt);
     SelectionRow row;
     row.K = K;
+    row.params = parameter_count(K, data.P(), data.D());
+    EMResult r;
+    try {
+      r = train_tpgmm(data, opt);
+    } catch (const std::exception& e) {
+      row.error = e.what();
+      row.loglik = row.bic = std::numeric_limits<double>::quiet_NaN();
+      if (first_error.empty()) first_error = row.error;
+      sel.table.push_back(row);
+      continue;
+    }
     row.iterations = r.iterations;
     row.loglik = r.loglik;
-    row.params = parameter_count(K, data.P(), data.D());
     row.bic = bic(r.loglik, data.N(), K, data.P(), data.D());
     sel.table.push_back(row);
-    if (!have || row.bic < sel.table[std::size_t(sel.best.model.K - kmin)].bic) {
+    if (!have || row.bic < best_bic) {
+      best_bic = row.bic;
       sel.best = std::move(r);
       have = true;
     }
   }
+  if (!have) throw std::runtime_error("no number of states in " + std::to_string(kmin) + ":" + std::to_string(kmax) +
+                                      " could be trained; first failure: " + first_error);
   return sel;
 }
 

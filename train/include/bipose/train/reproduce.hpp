@@ -3,8 +3,9 @@
 //
 // Order::product_then_gmr (default, the paper's eq. 4 then GMR on the input):
 //   per state k: N(mu_k, Sigma_k) = prod_j N(A_j mu_k^(j) + b_j, A_j Sigma_k^(j) A_j^T)
-//   (precisions from a Cholesky of each transformed covariance, so A may be
-//   any invertible matrix), then GMR on variable 0 at `input`.
+//   (precision A Sigma^-1 A^T when A is orthogonal, as the runtime does; else
+//   the Cholesky inverse of A Sigma A^T, so A may be any invertible matrix),
+//   then GMR on variable 0 at `input`.
 // Order::gmr_then_product (pbdlib-matlab v1.0's demo_TPGMR01): GMR on the
 //   frame-local input (input - b_j0) / A_j00 in every frame, output covariance
 //   by the law of total covariance + reg I, each output mapped by

@@ -109,12 +109,15 @@ struct SelectionRow {
   double loglik = 0.0;
   std::size_t params = 0;
   double bic = 0.0;
+  std::string error;  // non-empty: this K could not be trained (bic NaN)
 };
 struct Selection {
   EMResult best;
   std::vector<SelectionRow> table;
 };
 /// Trains every K in [kmin, kmax] and keeps the smallest BIC (first on ties).
+/// A K that fails (too few samples per bin, a collapsed state) is reported in
+/// its row and skipped; throws if every K fails.
 Selection select_states(const TPData& data, int kmin, int kmax, EMOptions opt);
 
 }  // namespace bipose_train
