@@ -328,3 +328,60 @@ TEST_CASE("generic CSV: missing frames, duplicates, bad steps", "[train][input][
   CHECK(generic_error(d).find(":1: expected 15 columns") != std::string::npos);
   cli_refuses_generic(d, "expected 15 columns");
 }
+
+TEST_CASE("generic CSV with D > 10: A and b columns by position; per-step repro frames", "[train][input][generic]") {
+  TempDir d("gen12");
+  const int D = 12;
+  std::string s = "demo,t";
+  for (int i = 1; i < D; ++i) s += ",y" + std::to_string(i);
+  s += "\n";
+  for (int m = 0; m < 2; ++m)
+    for (int n = 0; n < 40; ++n) {
+      s += std::to_string(m) + "," + fmt(0.025 * n);
+      for (int i = 1; i < D; ++i) s += "," + fmt(std::sin(0.1 * n * i + m));
+      s += "\n";
+    }
+  write_text(d.str("samples.csv"), s);
+  auto header = [&](bool with_demo) {
+    std::string h = with_demo ? "demo,step,frame" : "step,frame";
+    for (int r = 0; r < D; ++r)
+      for (int c = 0; c < D; ++c) h += ",A" + std::to_string(r) + std::to_string(c);
+    for (int i = 0; i < D; ++i) h += ",b" + std::to_string(i);
+    return h + "\n";
+  };
+  auto row = [&](const std::string& keys, double scale, double shift) {
+    std::string r = keys;
+    for (int i = 0; i < D; ++i)
+      for (int c = 0; c < D; ++c) r += "," + fmt(i == c ? (i == 0 ? 1.0 : scale) : 0.0);
+    for (int i = 0; i < D; ++i) r += "," + fmt(i == 0 ? 0.0 : shift);
+    return r + "\n";
+  };
+  write_text(d.str("frames.csv"), header(true) + row("0,-1,0", 2.0, 0.5) + row("1,-1,0", 0.5, -0.5));
+  const GenericData g = load_generic(d.str("samples.csv"), d.str("frames.csv"));
+  REQUIRE(g.P == 1);
+  CHECK(g.frames[0][0].A(5, 5) == 2.0);
+  CHECK(g.frames[79][0].b[11] == -0.5);
+  CHECK(g.frames[79][0].A(0, 0) == 1.0);
+  const RunResult t = run_bipose("train --generic " + d.str("samples.csv") + " " + d.str("frames.csv") + " --quiet --states 3 -o " + d.str("m.bin"));
+  INFO(t.err);
+  REQUIRE(t.code == 0);
+  std::string in = "t\n", rf = header(false);
+  for (int n = 0; n < 5; ++n) {
+    in += fmt(0.1 * n) + "\n";
+    rf += row(std::to_string(n) + ",0", 1.0 + n, 0.1 * n);
+  }
+  write_text(d.str("in.csv"), in);
+  write_text(d.str("rf.csv"), rf);
+  const RunResult r = run_bipose("regress " + d.str("m.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("rf.csv"));
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.out.rfind("t,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11\n", 0) == 0);
+  int lines = 0;
+  for (char c : r.out) lines += c == '\n';
+  CHECK(lines == 6);
+  // A missing step in the repro frames is refused.
+  write_text(d.str("rf.csv"), header(false) + row("0,0", 1.0, 0.0));
+  const RunResult bad = run_bipose("regress " + d.str("m.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("rf.csv"));
+  CHECK(bad.code != 0);
+  CHECK(bad.err.find("frame 0 missing at step 1") != std::string::npos);
+}
