@@ -300,9 +300,11 @@ bool Plant::set_configuration(const Vec7& q_left, const Vec7& q_right) {
 }
 
 bool Plant::place(const Pose<double>& left, const Pose<double>& right) {
+  // Seeds: the postures of the nominal sweep's start (natural wrists).
   const SweepGeometry& g = impl_->cfg.geometry;
-  const IkResult a = wam_ik(g.left_arm(), left, g.left_rest, g.left_rest, 2000);
-  const IkResult b = wam_ik(g.right_arm(), right, g.right_rest, g.right_rest, 2000);
+  const SweepTask task(g);
+  const IkResult a = wam_ik(g.left_arm(), left, task.left_posture(), task.left_posture(), 2000);
+  const IkResult b = wam_ik(g.right_arm(), right, task.right_posture(), task.right_posture(), 2000);
   const bool closed = set_configuration(a.q, b.q);
   return closed && a.pos_err < 1e-5 && b.pos_err < 1e-5 && a.ang_err < 1e-5 && b.ang_err < 1e-5;
 }

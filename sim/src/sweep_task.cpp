@@ -57,7 +57,7 @@ Pose<double> SweepTask::pose_in_object(int arm, double t) const noexcept {
   const double phi = swing(t);
   const double u = phi / g_.swing_amplitude;  // normalised swing
   Vec3<double> C = g_.cardan_in_object + var_.offset;
-  C += Vec3<double>(0.0, g_.right_follow * u, 0.01 * u * u);
+  C += Vec3<double>(g_.advance * smoothstep5(t / duration()), g_.right_follow * u, 0.01 * u * u);
   Pose<double> out;
   if (arm == 1) {
     out.p = C;

@@ -1,1 +1,204 @@
-// stub
+// Closed-loop reproduction in the plant; see sim_reproduction.hpp.
+#include "bipose/port/sim_reproduction.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstdio>
+#include <memory>
+#include <ostream>
+#include <sstream>
+#include <stdexcept>
+
+#include "bipose/port/sim_hal.hpp"
+#include "bipose/runtime/reproducer.hpp"
+#include "bipose/sim/sweep_task.hpp"
+
+namespace bipose::port {
+
+namespace {
+using Runtime = Reproducer<double, kSimMaxStates, kSimMaxFrames>;
+
+// Attractors of the model at t = 0 for the measured rest poses (l, r).
+bool start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, Pose<double>& r) {
+  for (int k = 0; k < 40; ++k) {
+    TickInput<double> in;
+    in.t = 0.0;
+    in.left.p = l.p;
+    in.left.q = l.q;
+    in.right.p = r.p;
+    in.right.q = r.q;
+    in.object = object;
+    TickOutput<double> out;
+    if (rt.tick(in, out) == Status::ok) {
+      l = Pose<double>{out.left.attractor_p, out.left.attractor_q.normalized()};
+      r = Pose<double>{out.right.attractor_p, out.right.attractor_q.normalized()};
+      rt.reset();
+      return true;
+    }
+  }
+  rt.reset();
+  return false;
+}
+}  // namespace
+
+SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& cfg) {
+  SimRunResult res;
+  auto rt = std::make_unique<Runtime>();
+  res.load_status = rt->load(model, size, cfg.order);
+  if (res.load_status != Status::ok) return res;
+
+  sim::Plant plant(cfg.plant);
+  // Start pose: the nominal sweep's start in this object frame, refined to
+  // the model's own start attractors.
+  const sim::SweepTask task(cfg.plant.geometry);
+  Pose<double> l = compose(cfg.object, task.pose_in_object(0, 0.0));
+  Pose<double> r = compose(cfg.object, task.pose_in_object(1, 0.0));
+  for (int i = 0; i < cfg.start_iterations; ++i)
+    if (!start_attractors(*rt, cfg.object, l, r)) break;
+  // IK from the rest postures (the plant's place()), then the sweep's start
+  // posture for the null space.
+  res.start_reached = plant.place(l, r);
+
+  SimHal hal(plant, cfg.object);
+  ControlLoop<SimHal, Runtime> loop(hal, *rt, cfg.loop);
+  plant.set_perturbations(cfg.perturbations);
+  loop.start();
+  const long n = std::lround(cfg.duration / cfg.plant.tick);
+  const int every = cfg.log_every < 1 ? 1 : cfg.log_every;
+  res.rows.reserve(size_t(n / every + 2));
+  const auto w0 = std::chrono::steady_clock::now();
+  for (long i = 0; i <= n; ++i) {
+    loop.tick();
+    // The command written by this tick acts over [t, t + tick): log it with
+    // the measurement it was computed from, and the perturbation of that tick.
+    if (i < n) plant.step();
+    const double err = plant.constraint_error();
+    if (err > res.max_grip_error) res.max_grip_error = err;
+    if (i % every != 0) continue;
+    const TickInput<double>& in = loop.last_input();
+    const TickOutput<double>& out = loop.last_output();
+    SimLogRow row;
+    row.t = in.t;
+    row.left = Pose<double>{in.left.p, in.left.q};
+    row.right = Pose<double>{in.right.p, in.right.q};
+    row.object = in.object;
+    row.att_left = Pose<double>{out.left.attractor_p, out.left.attractor_q};
+    row.att_right = Pose<double>{out.right.attractor_p, out.right.attractor_q};
+    row.acc_lin[0] = out.left.acc_lin;
+    row.acc_ang[0] = out.left.acc_ang;
+    row.acc_lin[1] = out.right.acc_lin;
+    row.acc_ang[1] = out.right.acc_ang;
+    const sim::AppliedWrench& w = plant.applied_wrench();
+    for (int a = 0; a < 2; ++a) {
+      if (w.force[a].squaredNorm() + w.torque[a].squaredNorm() > 0) row.pert_arm = a;
+      row.force += w.force[a];
+      row.torque += w.torque[a];
+    }
+    row.status = out.status;
+    row.state = loop.state();
+    row.grip_error = err;
+    res.rows.push_back(row);
+  }
+  res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+  res.sim_seconds = plant.time();
+  res.stats = loop.stats();
+  res.integrator_steps = plant.integrator_steps();
+  return res;
+}
+
+const char* sim_log_header() noexcept {
+  return "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz,"
+         "l_att_px,l_att_py,l_att_pz,l_att_qw,l_att_qx,l_att_qy,l_att_qz,"
+         "r_att_px,r_att_py,r_att_pz,r_att_qw,r_att_qx,r_att_qy,r_att_qz,"
+         "l_acc_x,l_acc_y,l_acc_z,l_dw_x,l_dw_y,l_dw_z,r_acc_x,r_acc_y,r_acc_z,r_dw_x,r_dw_y,r_dw_z,"
+         "pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err";
+}
+
+void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
+  os << sim_log_header() << '\n';
+  char buf[64];
+  auto put = [&](double v) {
+    std::snprintf(buf, sizeof buf, "%.9g,", v);
+    os << buf;
+  };
+  auto pose = [&](const Pose<double>& p) {
+    for (int i = 0; i < 3; ++i) put(p.p[i]);
+    for (int i = 0; i < 4; ++i) put(p.q[i]);
+  };
+  for (const SimLogRow& r : res.rows) {
+    put(r.t);
+    pose(r.left);
+    pose(r.right);
+    pose(r.object);
+    pose(r.att_left);
+    pose(r.att_right);
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < 3; ++i) put(r.acc_lin[a][i]);
+      for (int i = 0; i < 3; ++i) put(r.acc_ang[a][i]);
+    }
+    os << r.pert_arm << ',';
+    for (int i = 0; i < 3; ++i) put(r.force[i]);
+    for (int i = 0; i < 3; ++i) put(r.torque[i]);
+    os << int(r.status) << ',' << int(r.state) << ',';
+    std::snprintf(buf, sizeof buf, "%.3g", r.grip_error);
+    os << buf << '\n';
+  }
+}
+
+bool parse_perturbation(const std::string& text, sim::Perturbation& p, std::string& error) {
+  p = sim::Perturbation{};
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos) {
+      error = "perturbation item '" + item + "' is not key=value";
+      return false;
+    }
+    const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
+    if (k == "arm") {
+      if (v == "left") p.arm = sim::ArmId::left;
+      else if (v == "right") p.arm = sim::ArmId::right;
+      else {
+        error = "arm must be left or right, got '" + v + "'";
+        return false;
+      }
+      continue;
+    }
+    if (k == "mode") {
+      if (v == "physical") p.mode = sim::PerturbMode::physical;
+      else if (v == "controller") p.mode = sim::PerturbMode::controller;
+      else {
+        error = "mode must be physical or controller, got '" + v + "'";
+        return false;
+      }
+      continue;
+    }
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || end != v.c_str() + v.size()) {
+      error = "perturbation " + k + ": not a number: '" + v + "'";
+      return false;
+    }
+    if (k == "t0") p.t0 = x;
+    else if (k == "t1") p.t1 = x;
+    else if (k == "fx") p.force[0] = x;
+    else if (k == "fy") p.force[1] = x;
+    else if (k == "fz") p.force[2] = x;
+    else if (k == "tx") p.torque[0] = x;
+    else if (k == "ty") p.torque[1] = x;
+    else if (k == "tz") p.torque[2] = x;
+    else {
+      error = "unknown perturbation key '" + k + "'";
+      return false;
+    }
+  }
+  if (!(p.t1 >= p.t0)) {
+    error = "perturbation needs t1 >= t0";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace bipose::port

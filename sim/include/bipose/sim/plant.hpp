@@ -107,7 +107,7 @@ class Plant {
   /// (Cardan angles from the grip) and makes them the posture targets.
   /// False when the chain cannot be closed (grip at the Cardan centre).
   bool set_configuration(const Vec7& q_left, const Vec7& q_right);
-  /// IK of both end-effector poses (W) from the geometry's rest postures,
+  /// IK of both end-effector poses (W) from the nominal sweep's start postures,
   /// then set_configuration. False if a pose is out of reach.
   bool place(const Pose<double>& left, const Pose<double>& right);
   void set_posture_targets(const Vec7& q_left, const Vec7& q_right);

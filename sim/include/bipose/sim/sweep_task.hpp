@@ -8,7 +8,8 @@
 // pendulum-like about the Cardan (angle phi(t) about an axis normal to the
 // handle, so the head moves across the area, along the object's x2), the left
 // hand riding on the handle and turning with it; the right end-effector
-// follows the swing a little (a few cm along x2 and a yaw of 0.25 phi). Two
+// follows the swing a little (a few cm along x2 and a yaw of 0.25 phi) and
+// both hands advance towards the area over the sweep (C2 profile). Two
 // swing cycles in `duration` seconds with C2 ramps at both ends (demos start
 // and end at rest). Everything is attached rigidly to the object frame O, so
 // the poses in W are compose(O, pose_in_object(t)): a rotated/shifted area
@@ -32,7 +33,7 @@ struct SweepGeometry {
   double head_mass = 0.40;     // at the far end [kg]
   double head_width = 0.30;    // [m], for the inertia only
   // Task, in the object frame of the nominal area.
-  Pose<double> nominal_object{Vec3<double>(0.80, 0.0, 0.0), Quat<double>(1, 0, 0, 0)};
+  Pose<double> nominal_object{Vec3<double>(0.76, 0.0, 0.0), Quat<double>(1, 0, 0, 0)};
   Vec3<double> cardan_in_object{-0.35, -0.15, 0.65};  // right end-effector start
   double grip = 0.25;           // Cardan -> left hand along the handle [m]
   double duration = 8.0;        // [s]
@@ -41,6 +42,7 @@ struct SweepGeometry {
   double ramp = 1.2;            // C2 ramp-in / ramp-out [s]
   double right_follow = 0.04;   // right end-effector shift along x2 per unit swing [m]
   double right_yaw_follow = 0.25;  // right yaw per swing angle
+  double advance = 0.06;  // both hands move this far along the object's x1 over the sweep [m]
   // Preferred postures (IK seeds and null-space targets); the start
   // orientations of both hands are those the arms take when they reach the
   // start positions from these postures (position-only IK): natural wrists.

@@ -1,0 +1,79 @@
+// Closed-loop reproduction in the Simbody plant with the runtime in the loop:
+// model file -> Reproducer<double> -> ControlLoop<SimHal> at 1 kHz -> a
+// per-tick log. This is what `bipose sim` runs and what the experiments call.
+//
+//   bipose::port::SimRunConfig cfg;
+//   cfg.object = {p, q};                       // sweep area in W
+//   cfg.perturbations = {{sim::ArmId::right, t0, t1, F, T, sim::PerturbMode::physical}};
+//   cfg.order = bipose::ReproductionOrder::product_then_gmr;
+//   auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
+//   std::ofstream f("log.csv"); bipose::port::write_sim_log_csv(f, res);
+//
+// Start: the arms are placed (IK, chain closed, at rest) at the model's own
+// start attractors: starting from the nominal sweep's start pose in the
+// object frame, x <- attractor(x) at t = 0 a few times.
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "bipose/port/control_loop.hpp"
+#include "bipose/sim/plant.hpp"
+
+namespace bipose::port {
+
+/// Capacities of the reproducer used in the simulation.
+constexpr int kSimMaxStates = 32;
+constexpr int kSimMaxFrames = 2;
+
+struct SimRunConfig {
+  Pose<double> object;  // sweep-area frame in W (default: the nominal area)
+  std::vector<sim::Perturbation> perturbations;
+  ReproductionOrder order = ReproductionOrder::product_then_gmr;
+  double duration = 8.0;  // simulated seconds
+  int log_every = 1;      // ticks per log row (1 = every tick, 1 kHz)
+  int start_iterations = 3;
+  sim::PlantConfig plant;
+  LoopConfig<double> loop;
+  SimRunConfig() { object = plant.geometry.nominal_object; }
+};
+
+struct SimLogRow {
+  double t = 0;
+  Pose<double> left, right, object;        // measured, W
+  Pose<double> att_left, att_right;        // attractors (runtime output)
+  Vec3<double> acc_lin[2], acc_ang[2];     // commanded accelerations (after the loop)
+  Vec3<double> force = Vec3<double>::Zero(), torque = Vec3<double>::Zero();  // perturbation (sum over arms)
+  int pert_arm = -1;                       // -1 none, 0 left, 1 right
+  Status status = Status::ok;
+  LoopState state = LoopState::running;
+  double grip_error = 0;                   // grip constraint error [m]
+};
+
+struct SimRunResult {
+  Status load_status = Status::no_model;
+  bool start_reached = false;  // IK reached the start attractors
+  std::vector<SimLogRow> rows;
+  LoopStats stats;
+  double sim_seconds = 0, wall_seconds = 0;
+  double max_grip_error = 0;
+  std::int64_t integrator_steps = 0;
+};
+
+/// Never throws for a bad model (load_status says why, rows empty); throws
+/// std::runtime_error if the plant fails.
+SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& config);
+
+/// Log CSV: the 22 demonstration columns first (a log is a valid
+/// demonstration), then attractors, commands, perturbation, status.
+const char* sim_log_header() noexcept;
+void write_sim_log_csv(std::ostream& os, const SimRunResult& result);
+
+/// Parses "arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]"
+/// (keys in any order, missing ones 0 / right / physical). Returns false with
+/// a reason on bad input.
+bool parse_perturbation(const std::string& text, sim::Perturbation& out, std::string& error);
+
+}  // namespace bipose::port

@@ -1,0 +1,78 @@
+// `bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]`:
+// kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual
+// demonstration CSV per demonstration (DIR/demo_01.csv, ...).
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include "bipose/sim/demos.hpp"
+#include "cli.hpp"
+
+namespace {
+
+void make_dir(const std::string& dir) {
+  std::string cur;
+  for (size_t i = 0; i <= dir.size(); ++i) {
+    if (i == dir.size() || dir[i] == '/') {
+      if (!cur.empty() && ::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
+        throw std::runtime_error("cannot create directory " + cur + ": " + std::strerror(errno));
+    }
+    if (i < dir.size()) cur += dir[i];
+  }
+}
+
+int run_demos(const bipose_cli::Args& args) {
+  using namespace bipose_cli;
+  ArgParser ap(args);
+  std::string out, v;
+  if (!ap.option("-o", out))
+    throw UsageError("usage: bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]");
+  bipose::sim::DemoConfig cfg;
+  if (ap.option("--seed", v)) {
+    const long s = parse_long("--seed", v);
+    if (s < 0) throw UsageError("--seed must be >= 0");
+    cfg.seed = static_cast<std::uint64_t>(s);
+  }
+  if (ap.option("--count", v)) {
+    const long n = parse_long("--count", v);
+    if (n < 1 || n > 99) throw UsageError("--count must be 1..99");
+    cfg.count = static_cast<int>(n);
+  }
+  if (ap.option("--noise", v)) {
+    cfg.noise = parse_double("--noise", v);
+    if (!(cfg.noise >= 0)) throw UsageError("--noise must be >= 0");
+  }
+  if (ap.option("--rate", v)) {
+    cfg.rate = parse_double("--rate", v);
+    if (!(cfg.rate > 0 && cfg.rate <= 1000)) throw UsageError("--rate must be in (0, 1000]");
+  }
+  const bool quiet = ap.flag("--quiet");
+  if (!ap.positionals().empty()) throw UsageError("unexpected argument");
+  make_dir(out);
+  const auto demos = bipose::sim::generate_demos(cfg);
+  for (size_t k = 0; k < demos.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/demo_%02zu.csv", k + 1);
+    const std::string path = out + name;
+    std::ofstream f(path);
+    if (!f) throw std::runtime_error("cannot write " + path);
+    bipose::sim::write_demo_csv(f, demos[k]);
+    if (!f) throw std::runtime_error("write failed: " + path);
+    if (!quiet) {
+      const auto& o = demos[k].object;
+      std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg, tracking err %.2g m, grip err %.2g m\n",
+                  path.c_str(), demos[k].samples.size(), o.p[0], o.p[1], o.p[2],
+                  2.0 * std::atan2(o.q[3], o.q[0]) * 180.0 / 3.14159265358979, demos[k].max_tracking_error,
+                  demos[k].max_constraint_error);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+BIPOSE_SUBCOMMAND(sim_demos, "demos", "generate sweep demonstrations in the Simbody plant (-o DIR)", run_demos);

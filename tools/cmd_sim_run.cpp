@@ -1,0 +1,95 @@
+// `bipose sim MODEL [--object-pose px,py,pz,qw,qx,qy,qz] [--perturb SPEC]...
+//              [--order product-then-gmr|gmr-then-product] [--duration T]
+//              [--log-every N] [--integrator rk-merson|semi-explicit-euler2]
+//              [--quiet] -o LOG.csv`
+// Closed-loop reproduction in the Simbody plant with the runtime in the loop
+// (docs/simulation.md). SPEC = arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bipose/port/sim_reproduction.hpp"
+#include "cli.hpp"
+
+namespace {
+
+std::vector<double> parse_list(const std::string& what, const std::string& s) {
+  std::vector<double> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(bipose_cli::parse_double(what, item));
+  return out;
+}
+
+int run_sim(const bipose_cli::Args& args) {
+  using namespace bipose_cli;
+  ArgParser ap(args);
+  std::string out, v;
+  if (!ap.option("-o", out))
+    throw UsageError("usage: bipose sim MODEL [--object-pose px,py,pz,qw,qx,qy,qz] [--perturb SPEC] [--order ORDER] "
+                     "[--duration T] -o LOG.csv");
+  bipose::port::SimRunConfig cfg;
+  if (ap.option("--object-pose", v)) {
+    const auto x = parse_list("--object-pose", v);
+    if (x.size() != 7) throw UsageError("--object-pose needs 7 numbers px,py,pz,qw,qx,qy,qz");
+    cfg.object.p = bipose::Vec3<double>(x[0], x[1], x[2]);
+    bipose::Quat<double> q(x[3], x[4], x[5], x[6]);
+    if (!(q.norm() > 1e-9)) throw UsageError("--object-pose: zero quaternion");
+    cfg.object.q = q.normalized();
+  }
+  while (ap.option("--perturb", v)) {
+    bipose::sim::Perturbation p;
+    std::string err;
+    if (!bipose::port::parse_perturbation(v, p, err)) throw UsageError("--perturb: " + err);
+    cfg.perturbations.push_back(p);
+  }
+  if (ap.option("--order", v)) {
+    if (v == "product-then-gmr") cfg.order = bipose::ReproductionOrder::product_then_gmr;
+    else if (v == "gmr-then-product") cfg.order = bipose::ReproductionOrder::gmr_then_product;
+    else throw UsageError("--order must be product-then-gmr or gmr-then-product");
+  }
+  if (ap.option("--duration", v)) {
+    cfg.duration = parse_double("--duration", v);
+    if (!(cfg.duration > 0 && cfg.duration < 3600)) throw UsageError("--duration must be in (0, 3600) s");
+  }
+  if (ap.option("--log-every", v)) {
+    const long n = parse_long("--log-every", v);
+    if (n < 1) throw UsageError("--log-every must be >= 1");
+    cfg.log_every = static_cast<int>(n);
+  }
+  if (ap.option("--integrator", v)) {
+    if (v == "rk-merson") cfg.plant.integrator = bipose::sim::IntegratorKind::runge_kutta_merson;
+    else if (v == "semi-explicit-euler2") cfg.plant.integrator = bipose::sim::IntegratorKind::semi_explicit_euler2;
+    else throw UsageError("--integrator must be rk-merson or semi-explicit-euler2");
+  }
+  const bool quiet = ap.flag("--quiet");
+  const auto pos = ap.positionals();
+  if (pos.size() != 1) throw UsageError("expected one MODEL file");
+  std::ifstream f(pos[0], std::ios::binary);
+  if (!f) throw UsageError(pos[0] + ": cannot open");
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+
+  const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
+  if (res.load_status != bipose::Status::ok)
+    throw UsageError(pos[0] + ": model refused: " + bipose::status_name(res.load_status));
+  std::ofstream o(out);
+  if (!o) throw std::runtime_error("cannot write " + out);
+  bipose::port::write_sim_log_csv(o, res);
+  if (!o) throw std::runtime_error("write failed: " + out);
+  if (!quiet)
+    std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "
+                "max grip error %.2g m%s\n",
+                out.c_str(), res.sim_seconds, res.wall_seconds, res.sim_seconds / std::max(res.wall_seconds, 1e-9),
+                res.stats.ticks, res.stats.runtime_faults, res.stats.overruns, res.max_grip_error,
+                res.start_reached ? "" : " (start pose NOT reached exactly)");
+  return 0;
+}
+
+}  // namespace
+BIPOSE_SUBCOMMAND(sim_run, "sim", "closed-loop reproduction in the Simbody plant (bipose sim MODEL -o LOG.csv)",
+                  run_sim);
