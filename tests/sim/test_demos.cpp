@@ -123,3 +123,67 @@ TEST_CASE("the trainer loads the generated demonstrations", "[sim][demos]") {
   CHECK(loaded.size() == 4);
 }
 #endif
+
+#if defined(BIPOSE_HAVE_TRAIN) && defined(BIPOSE_HAVE_PORT_SIM)
+#include <chrono>
+
+#include "bipose/port/sim_reproduction.hpp"
+#include "bipose/train/model_io.hpp"
+#include "bipose/train/tpgmm.hpp"
+
+TEST_CASE("closed loop: a model trained on the demos reproduces demo 1 in the plant", "[sim][closed_loop]") {
+  const std::string dir = std::string(BIPOSE_BINARY_DIR) + "/test_sim_demos_cl";
+  ::mkdir(dir.c_str(), 0755);
+  const auto& demos = default_demos();
+  for (size_t k = 0; k < demos.size(); ++k) {
+    std::ofstream f(dir + "/demo_0" + std::to_string(k + 1) + ".csv");
+    write_demo_csv(f, demos[k]);
+  }
+  bipose_train::Warnings w;
+  auto loaded = bipose_train::load_bimanual_dir(dir, w);
+  bipose_train::BimanualOptions opt;
+  bipose_train::HemisphereRefs refs;
+  const auto data = bipose_train::preprocess_bimanual(loaded, opt, refs, w);
+  bipose_train::EMOptions em;
+  em.K = 10;
+  em.reg = 1e-3;
+  const auto trained = bipose_train::train_tpgmm(data, em);
+  const auto bytes = bipose_train::model_bytes(trained.model, bipose_train::bimanual_info(opt, refs));
+
+  bipose::port::SimRunConfig cfg;
+  cfg.object = demos[0].object;
+  cfg.log_every = 10;  // 100 Hz, aligned with the demonstration
+  const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
+  REQUIRE(res.load_status == Status::ok);
+  CHECK(res.start_reached);
+  REQUIRE(res.rows.size() == demos[0].samples.size());
+  double se[2] = {0, 0}, ang[2] = {0, 0};
+  const Pose<double> inv = inverse(demos[0].object);
+  for (size_t i = 0; i < res.rows.size(); ++i) {
+    const auto& r = res.rows[i];
+    const auto& d = demos[0].samples[i];
+    REQUIRE(std::abs(r.t - d.t) < 1e-9);
+    const Pose<double> sim_l = compose(inv, r.left), sim_r = compose(inv, r.right);
+    const Pose<double> dem_l = compose(inv, d.left), dem_r = compose(inv, d.right);
+    se[0] += (sim_l.p - dem_l.p).squaredNorm();
+    se[1] += (sim_r.p - dem_r.p).squaredNorm();
+    ang[0] = std::max(ang[0], quat_angle(sim_l.q, dem_l.q));
+    ang[1] = std::max(ang[1], quat_angle(sim_r.q, dem_r.q));
+  }
+  const double n = double(res.rows.size());
+  const double rmse_l = std::sqrt(se[0] / n), rmse_r = std::sqrt(se[1] / n);
+  WARN("closed loop (P = 2, K = 10, reg 1e-3, product-then-gmr): RMSE left " << rmse_l * 1e3 << " mm, right "
+                                                                              << rmse_r * 1e3 << " mm; max angle "
+                                                                              << ang[0] * 57.3 << " / " << ang[1] * 57.3
+                                                                              << " deg; " << res.sim_seconds << " s in "
+                                                                              << res.wall_seconds << " s wall ("
+                                                                              << res.sim_seconds / res.wall_seconds
+                                                                              << "x real time); runtime faults "
+                                                                              << res.stats.runtime_faults
+                                                                              << ", max grip error " << res.max_grip_error);
+  CHECK(rmse_l < 0.015);
+  CHECK(rmse_r < 0.015);
+  CHECK(res.max_grip_error < 1e-6);
+  CHECK(res.stats.runtime_faults < 20);  // only the runtime's object-settle ticks at the start
+}
+#endif
