@@ -124,7 +124,8 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
     for (int j = 0; j < P; ++j) {
       Vec mj;
       Mat sj;
-      dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], t, static_cast<S>(m.info.reg), mj, &sj);
+      const S tj = (t - b[std::size_t(j)][0]) / A[std::size_t(j)](0, 0);
+      dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], tj, static_cast<S>(m.info.reg), mj, &sj);
       const Mat Ao = A[std::size_t(j)].bottomRightCorner(O, O);
       const Mat sw = Ao * sj * Ao.transpose();
       const Vec mw = Ao * mj + b[std::size_t(j)].tail(O);

@@ -1,1 +1,143 @@
+// Generic path: any D, arbitrary invertible A (A^-1 cached), both orders,
+// against the straightforward dense evaluation; the bimanual fast path equals
+// the generic path on the same frames.
 #include <catch2/catch.hpp>
+#include <memory>
+
+#include "bipose/runtime/reproducer.hpp"
+#include "model_factory.hpp"
+#include "property.hpp"
+#include "straightforward.hpp"
+
+using namespace bipose;
+
+namespace {
+constexpr int DM = 16, KM = 12, PM = 3;
+using GModel = Model<double, DM, KM, PM>;
+using GWs = GenericWorkspace<double, DM, KM, PM>;
+
+void random_frame(std::mt19937_64& g, int D, bool decoupled_input, TaskFrame<double, DM>& f) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  f.A = MatN<double, DM>::Identity(D, D);
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) f.A(r, c) += 0.4 * n(g);
+  if (decoupled_input) {
+    for (int c = 1; c < D; ++c) f.A(0, c) = f.A(c, 0) = 0;
+    f.A(0, 0) = 1.0 + 0.1 * n(g);
+  }
+  f.b = VecN<double, DM>::Zero(D);
+  for (int r = 0; r < D; ++r) f.b[r] = 0.3 * n(g);
+}
+}  // namespace
+
+TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runtime][generic]") {
+  auto g = bipose_test::rng(601);
+  const ReproductionOrder orders[2] = {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product};
+  for (int D : {2, 4, 9, 16})
+    for (int P : {1, 3})
+      for (ReproductionOrder order : orders) {
+        bipose_test::FactoryOptions o;
+        o.K = 7;
+        o.P = P;
+        o.eig_lo = 0.05;
+        o.eig_hi = 0.5;
+        const auto bytes = bipose_test::make_model_file(g, o, false, D);
+        REQUIRE(!bytes.empty());
+        auto m = std::make_unique<GModel>();
+        auto ws = std::make_unique<GWs>();
+        REQUIRE(m->load(bytes.data(), bytes.size(), order) == Status::ok);
+        ModelView v;
+        REQUIRE(read_model<DM, KM, PM>(bytes.data(), bytes.size(), v) == Status::ok);
+        const auto dm = bipose_test::dense_model<double>(v);
+        TaskFrame<double, DM> frames[PM];
+        double worst = 0;
+        for (int c = 0; c < 40; ++c) {
+          if (c % 4 == 0)  // frames change every 4th call; cached in between
+            for (int j = 0; j < P; ++j) random_frame(g, D, order == ReproductionOrder::gmr_then_product, frames[j]);
+          std::vector<Eigen::MatrixXd> A;
+          std::vector<Eigen::VectorXd> b;
+          for (int j = 0; j < P; ++j) {
+            A.emplace_back(frames[j].A);
+            b.emplace_back(frames[j].b);
+          }
+          const double t = 8.0 * std::uniform_real_distribution<double>(0, 1)(g);
+          double out[DM];
+          REQUIRE(evaluate(*m, *ws, frames, t, out) == Status::ok);
+          const Eigen::VectorXd ref =
+              bipose_test::straightforward_eval<double>(dm, order == ReproductionOrder::gmr_then_product, A, b, t);
+          for (int i = 0; i < D - 1; ++i) worst = std::max(worst, std::abs(out[i] - ref[i]) / (1 + std::abs(ref[i])));
+        }
+        INFO("D " << D << " P " << P << " order " << int(order) << " worst rel " << worst);
+        CHECK(worst < 1e-9);
+      }
+}
+
+TEST_CASE("generic evaluate refuses singular / coupled frames", "[runtime][generic]") {
+  auto g = bipose_test::rng(602);
+  bipose_test::FactoryOptions o;
+  o.K = 3;
+  o.P = 1;
+  const auto bytes = bipose_test::make_model_file(g, o, false, 4);
+  auto m = std::make_unique<GModel>();
+  auto ws = std::make_unique<GWs>();
+  double out[DM];
+  TaskFrame<double, DM> f;
+  f.A = MatN<double, DM>::Zero(4, 4);
+  f.b = VecN<double, DM>::Zero(4);
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::no_model);
+  REQUIRE(m->load(bytes.data(), bytes.size()) == Status::ok);
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);
+  f.A = MatN<double, DM>::Identity(5, 5);
+  f.b = VecN<double, DM>::Zero(5);
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);  // wrong size
+  REQUIRE(m->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
+  ws->reset();
+  f.A = MatN<double, DM>::Identity(4, 4);
+  f.b = VecN<double, DM>::Zero(4);
+  f.A(0, 2) = 0.5;  // input coupled to an output: not allowed in gmr_then_product
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);
+  f.A(0, 2) = 0.0;
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::ok);
+  f.b[1] = std::numeric_limits<double>::quiet_NaN();
+  CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::non_finite_input);
+}
+
+TEST_CASE("bimanual fast path equals the generic path on the same frames", "[runtime][generic]") {
+  auto g = bipose_test::rng(603);
+  for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    const auto bytes = bipose_test::make_model_file(g, bipose_test::FactoryOptions{});
+    auto rep = std::make_unique<Reproducer<double, 12, 3>>();
+    auto gm = std::make_unique<GModel>();
+    auto gws = std::make_unique<GWs>();
+    REQUIRE(rep->load(bytes.data(), bytes.size(), order) == Status::ok);
+    REQUIRE(gm->load(bytes.data(), bytes.size(), order) == Status::ok);
+    double worst = 0;
+    for (int c = 0; c < 50; ++c) {
+      Pose<double> l, r, o;
+      l.p = Vec3<double>::Random();
+      r.p = Vec3<double>::Random();
+      o.p = Vec3<double>::Random();
+      l.q = bipose_test::factory_quat(g);
+      r.q = bipose_test::factory_quat(g);
+      o.q = bipose_test::factory_quat(g);
+      const double t = 0.15 * c;
+      double xb[14], xg[DM];
+      REQUIRE(regress_bimanual(rep->model(), rep->workspace(), t, l, r, o, xb) == Status::ok);
+      // Generic frames built from the aligned poses, as the runtime aligns them.
+      const Quat<double>* refs = rep->model().quat_ref;
+      l.q = align_hemisphere(l.q, refs[0]);
+      r.q = align_hemisphere(r.q, refs[1]);
+      o.q = align_hemisphere(o.q, refs[2]);
+      TaskFrame<double, DM> fr[2];
+      const Frame<double, 15> f1 = partner_frame(l, r), f2 = object_frame(o);
+      fr[0].A = f1.A;
+      fr[0].b = f1.b;
+      fr[1].A = f2.A;
+      fr[1].b = f2.b;
+      REQUIRE(evaluate(*gm, *gws, fr, t, xg) == Status::ok);
+      for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xb[i] - xg[i]));
+    }
+    INFO("worst " << worst);
+    CHECK(worst < 1e-12);
+  }
+}

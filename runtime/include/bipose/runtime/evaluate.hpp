@@ -331,8 +331,9 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
 /// normalised) of a model for task frames (A_j, b_j), j < P, at input t.
 /// A may be any invertible matrix; A^-1 is computed only when a frame changes
 /// (exact comparison with the cached copy). product_then_gmr transforms each
-/// component with A (precision A^-T Lambda A^-1); gmr_then_product regresses on
-/// t in each frame and transforms the outputs with A[1:,1:], b[1:] (pbdlib).
+/// component with A (precision A^-T Lambda A^-1); gmr_then_product regresses in
+/// each frame on the frame-local input (t - b_0) / A_00 and transforms the
+/// outputs with A[1:,1:], b[1:] (pbdlib-matlab v1.0; needs A_0c = A_c0 = 0).
 /// Returns bad_argument for a singular or mis-sized A, numerical_failure when a
 /// product is not SPD in working precision.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
@@ -353,6 +354,10 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     ws.A[j] = f.A;
     ws.b[j] = f.b;
     if (gmr_first) {
+      // The input row and column must be decoupled from the outputs.
+      for (int c = 1; c < D; ++c)
+        if (f.A(0, c) != S(0) || f.A(c, 0) != S(0)) return Status::bad_argument;
+      if (!(f.A(0, 0) != S(0))) return Status::bad_argument;
       Eigen::FullPivLU<MatN<S, D_MAX>> lu(f.A.bottomRightCorner(O, O));
       if (!lu.isInvertible()) return Status::bad_argument;
       ws.Ainv[j] = lu.inverse();
@@ -394,7 +399,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     MatN<S, D_MAX> acc = MatN<S, D_MAX>::Zero(O, O), Lam(O, O);
     VecN<S, D_MAX> eta = VecN<S, D_MAX>::Zero(O), mj(O);
     for (int j = 0; j < P; ++j) {
-      rt::gmr_in_frame<0>(m, ws, j, t);
+      rt::gmr_in_frame<0>(m, ws, j, (t - ws.b[j][0]) / ws.A[j](0, 0));  // frame-local input
       if (!rt::cholesky_inplace<0>(ws.X, O, O, ws.inv_diag)) return Status::numerical_failure;
       rt::cholesky_inverse<0>(ws.X, ws.inv_diag, O, O, Lam.data(), ws.y);
       for (int i = 0; i < O; ++i) mj[i] = ws.m[i];
