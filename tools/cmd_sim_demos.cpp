@@ -1,4 +1,5 @@
-// `bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]`:
+// `bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]
+//               [--offset-var M] [--amplitude-var S] [--quiet]`:
 // kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual
 // demonstration CSV per demonstration (DIR/demo_01.csv, ...).
 #include <sys/stat.h>
@@ -51,6 +52,8 @@ int run_demos(const bipose_cli::Args& args) {
     cfg.rate = parse_double("--rate", v);
     if (!(cfg.rate > 0 && cfg.rate <= 1000)) throw UsageError("--rate must be in (0, 1000]");
   }
+  if (ap.option("--offset-var", v)) cfg.offset_var = parse_double("--offset-var", v);
+  if (ap.option("--amplitude-var", v)) cfg.amplitude_var = parse_double("--amplitude-var", v);
   const bool quiet = ap.flag("--quiet");
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
   make_dir(out);

@@ -154,6 +154,7 @@ TEST_CASE("the closed chain stays assembled through a perturbation", "[sim]") {
   p.t1 = 1.0;
   p.force = Vec3<double>(0, -30, 0);
   p.torque = Vec3<double>(0, 0, 0.05);
+  p.mode = PerturbMode::physical;  // a real force on the end-effector body
   plant.set_perturbations({p});
   double max_err = 0, max_disp = 0;
   while (plant.time() < 1.5 - 1e-9) {

@@ -68,7 +68,7 @@ struct Perturbation {
   double t0 = 0.0, t1 = 0.0;
   Vec3<double> force = Vec3<double>::Zero();   // W [N]
   Vec3<double> torque = Vec3<double>::Zero();  // W [N m]
-  PerturbMode mode = PerturbMode::physical;
+  PerturbMode mode = PerturbMode::controller;
 };
 
 enum class IntegratorKind : int { runge_kutta_merson = 0, semi_explicit_euler2 = 1 };

@@ -4,7 +4,7 @@
 //
 //   bipose::port::SimRunConfig cfg;
 //   cfg.object = {p, q};                       // sweep area in W
-//   cfg.perturbations = {{sim::ArmId::right, t0, t1, F, T, sim::PerturbMode::physical}};
+//   cfg.perturbations = {{sim::ArmId::right, t0, t1, F, T, sim::PerturbMode::controller}};
 //   cfg.order = bipose::ReproductionOrder::product_then_gmr;
 //   auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
 //   std::ofstream f("log.csv"); bipose::port::write_sim_log_csv(f, res);
@@ -72,7 +72,7 @@ const char* sim_log_header() noexcept;
 void write_sim_log_csv(std::ostream& os, const SimRunResult& result);
 
 /// Parses "arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]"
-/// (keys in any order, missing ones 0 / right / physical). Returns false with
+/// (keys in any order, missing ones 0 / right / controller). Returns false with
 /// a reason on bad input.
 bool parse_perturbation(const std::string& text, sim::Perturbation& out, std::string& error);
 
