@@ -1,1 +1,27 @@
-# bench: see DESIGN.md
+# Google Benchmark suites: every bench/bench_*.cpp is its own executable, linked
+# with core, runtime and, when those targets exist, train and sim.
+find_package(benchmark REQUIRED)
+file(GLOB BIPOSE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${BIPOSE_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  # Suites of the optional rooms are skipped when the room is not built.
+  if(name MATCHES "^bench_train" AND NOT TARGET bipose_train)
+    continue()
+  endif()
+  if(name MATCHES "^bench_sim" AND NOT TARGET bipose_sim)
+    continue()
+  endif()
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE bipose_warnings bipose_core bipose_runtime benchmark::benchmark)
+  foreach(lib bipose_train bipose_sim)
+    if(TARGET ${lib})
+      target_link_libraries(${name} PRIVATE ${lib})
+    endif()
+  endforeach()
+  # Shared helpers: the allocation counter and the runtime tests' model
+  # factory / straightforward reference (bench_runtime compares against it).
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/tests/runtime)
+endforeach()
+if(TARGET bench_runtime)
+  target_sources(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
+endif()
