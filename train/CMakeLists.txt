@@ -13,7 +13,7 @@ set_target_properties(bipose_train PROPERTIES EXPORT_NAME train)
 target_include_directories(bipose_train PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(bipose_train PUBLIC bipose_core PRIVATE $<BUILD_INTERFACE:bipose_warnings>)
+target_link_libraries(bipose_train PUBLIC bipose_core PRIVATE bipose_warnings)
 target_compile_features(bipose_train PUBLIC cxx_std_17)
 install(TARGETS bipose_train EXPORT biposeTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
