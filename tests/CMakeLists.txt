@@ -29,7 +29,7 @@ function(bipose_add_test name)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(room core runtime train sim port tools)
+foreach(room core runtime train sim port tools experiments)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()

@@ -44,7 +44,10 @@ int run_experiments(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
   std::string out;
   if (!ap.option("-o", out)) throw bipose_cli::UsageError("usage: bipose experiments -o DIR [--results-md PATH]");
-  std::string cmd = "python3 " + quote(find_script()) + " --bipose " + quote(self_path()) + " -o " + quote(out);
+  // Debian's interpreter, where python3-numpy/matplotlib are installed (a
+  // PATH python3, e.g. pyenv's, may lack them).
+  const std::string python = ::access("/usr/bin/python3", X_OK) == 0 ? "/usr/bin/python3" : "python3";
+  std::string cmd = python + " " + quote(find_script()) + " --bipose " + quote(self_path()) + " -o " + quote(out);
   std::string v;
   if (ap.option("--results-md", v)) cmd += " --results-md " + quote(v);
   if (ap.option("--seed", v)) cmd += " --seed " + quote(v);
