@@ -1,0 +1,145 @@
+// libFuzzer harness: the bimanual demonstration / poses CSV reader of train/
+// (CsvTable::parse, load_bimanual_csv with min_rows 3 as `bipose train` and 1
+// as `bipose regress` use it) and, for accepted files, the preprocessing
+// (hemisphere consistency, attractors, task frames).
+//
+// Hard invariants (abort): a refusal is an InputError whose message starts
+// with the file name; an accepted demo has >= min_rows rows, t[0] = 0, t
+// finite and strictly increasing, unit quaternions, one source line per row.
+// Soft invariant, checked only with BIPOSE_FUZZ_STRICT=1 in the environment:
+// the preprocessed training data of an accepted file are finite.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "bipose/train/bimanual.hpp"
+#include "bipose/train/csv.hpp"
+
+namespace {
+
+[[noreturn]] void fail(const char* what) {
+  std::printf("fuzz_bimanual_csv: invariant violated: %s\n", what);
+  std::abort();
+}
+
+const std::string& scratch_path() {
+  static const std::string p = [] {
+    const char* dir = std::getenv("BIPOSE_FUZZ_TMP");
+    std::string d = dir ? dir : (access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp");
+    return d + "/bipose_fuzz_bimanual_" + std::to_string(static_cast<long>(getpid())) + ".csv";
+  }();
+  return p;
+}
+
+bool strict() {
+  static const bool s = [] {
+    const char* e = std::getenv("BIPOSE_FUZZ_STRICT");
+    return e != nullptr && e[0] == '1';
+  }();
+  return s;
+}
+
+bool known_bugs() {
+  static const bool s = [] {
+    const char* e = std::getenv("BIPOSE_FUZZ_KNOWN_BUGS");
+    return e != nullptr && e[0] == '1';
+  }();
+  return s;
+}
+
+void write_file(const std::string& path, const std::uint8_t* data, std::size_t size) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) fail("cannot write the scratch file");
+  if (size > 0 && std::fwrite(data, 1, size, f) != size) fail("short write");
+  std::fclose(f);
+}
+
+void check_demo(const bipose_train::BimanualDemo& d, int min_rows) {
+  if (static_cast<int>(d.size()) < min_rows || d.size() == 0) fail("accepted fewer rows than min_rows");
+  if (d.left.size() != d.size() || d.right.size() != d.size() || d.object.size() != d.size() ||
+      d.line.size() != d.size())
+    fail("ragged demo");
+  if (d.t[0] != 0.0) fail("t[0] != 0");
+  for (std::size_t n = 0; n < d.size(); ++n) {
+    if (!std::isfinite(d.t[n])) fail("accepted a non-finite time");
+    if (n > 0 && !(d.t[n] > d.t[n - 1])) fail("accepted a time that does not increase (after t - t0)");
+    const bipose::Pose<double>* ps[3] = {&d.left[n], &d.right[n], &d.object[n]};
+    for (const auto* p : ps) {
+      if (!p->p.allFinite() || !p->q.allFinite()) fail("accepted a non-finite pose");
+      if (std::fabs(p->q.norm() - 1.0) > 1e-12) fail("accepted quaternion not unit after renormalisation");
+    }
+  }
+}
+
+void check_preprocessed(bipose_train::BimanualDemo d) {
+  std::vector<bipose_train::BimanualDemo> demos;
+  demos.push_back(std::move(d));
+  bipose_train::Warnings w;
+  for (int frames : {1, 2}) {
+    bipose_train::BimanualOptions opt;
+    opt.frames = frames;
+    bipose_train::HemisphereRefs refs;
+    std::vector<bipose_train::BimanualDemo> copy = demos;
+    bipose_train::TPData data;
+    try {
+      data = bipose_train::preprocess_bimanual(copy, opt, refs, w);
+    } catch (const bipose_train::InputError&) {
+      continue;  // a refusal is fine
+    }
+    if (data.P() != frames || data.N() != static_cast<int>(demos[0].size()) || data.D() != 15) fail("tpdata shape");
+    if (strict()) {
+      if (!data.input.allFinite()) fail("[strict] non-finite input column after preprocessing");
+      for (const auto& X : data.X)
+        if (!X.allFinite()) fail("[strict] accepted demonstration gives non-finite frame-local training data");
+    }
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size > (1u << 16)) return 0;
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  // The table parser alone (no file system).
+  std::size_t rows = 0;
+  try {
+    const bipose_train::CsvTable t = bipose_train::CsvTable::parse("fuzz.csv", text);
+    rows = t.rows();
+    if (t.rows() == 0 || t.header().empty()) fail("parse accepted an empty table");
+    for (std::size_t r = 0; r < t.rows(); ++r) {
+      if (t.line(r) < 2) fail("data row line < 2");
+      for (int c = 0; c < static_cast<int>(t.header().size()); ++c) {
+        try {
+          if (!std::isfinite(t.number(r, c))) fail("number() returned a non-finite value");
+        } catch (const bipose_train::InputError& e) {
+          if (std::strncmp(e.what(), "fuzz.csv:", 9) != 0) fail("cell error without FILE:LINE:COL");
+        }
+      }
+    }
+  } catch (const bipose_train::InputError& e) {
+    if (std::strncmp(e.what(), "fuzz.csv", 8) != 0) fail("parse error without the file name");
+  }
+  // The file reader, as `bipose train` (min_rows 3) and `bipose regress` (1) call it.
+  const std::string& path = scratch_path();
+  write_file(path, data, size);
+  for (int min_rows : {3, 1}) {
+    // Known bug R1 (docs/reliability.md, tests/reliability/test_regressions.cpp):
+    // load_bimanual_csv(path, w, 1) on a file with one data row indexes an empty
+    // vector. Skipped so the run can go on, unless BIPOSE_FUZZ_KNOWN_BUGS=1.
+    if (min_rows == 1 && rows == 1 && !known_bugs()) continue;
+    bipose_train::Warnings w;
+    try {
+      bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(path, w, min_rows);
+      check_demo(d, min_rows);
+      if (min_rows == 3) check_preprocessed(std::move(d));
+    } catch (const bipose_train::InputError& e) {
+      if (std::strncmp(e.what(), path.c_str(), path.size()) != 0) fail("refusal without the file name");
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,138 @@
+// Writes the committed seed corpus of fuzz_model_file: small valid model files
+// (bimanual P = 1, 2; generic D = 2..4, P = 1..3; float32 and float64
+// payloads), deterministic for the fixed seed.
+//   make_model_corpus OUT_DIR
+#include <Eigen/Dense>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bipose/core/attractor.hpp"
+#include "bipose/core/model_file.hpp"
+#include "bipose/core/quaternion.hpp"
+
+namespace {
+
+using namespace bipose;
+
+Eigen::MatrixXd random_spd(std::mt19937_64& g, int n, double lo, double hi) {
+  std::normal_distribution<double> nd(0.0, 1.0);
+  std::uniform_real_distribution<double> ud(lo, hi);
+  Eigen::MatrixXd M(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
+  const Eigen::MatrixXd Q = qr.householderQ();
+  Eigen::VectorXd ev(n);
+  for (int i = 0; i < n; ++i) ev[i] = ud(g);
+  const Eigen::MatrixXd S = Q * ev.asDiagonal() * Q.transpose();
+  return 0.5 * (S + S.transpose());
+}
+
+std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P, PayloadScalar scalar) {
+  ModelInfo info;
+  info.schema = bim ? Schema::bimanual : Schema::generic;
+  info.scalar = scalar;
+  info.D = static_cast<std::uint16_t>(D);
+  info.K = static_cast<std::uint16_t>(K);
+  info.P = static_cast<std::uint16_t>(P);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  if (bim) {
+    info.Q = 3;
+    info.quat_start[0] = 4;
+    info.quat_start[1] = 11;
+    info.quat_start[2] = 0;
+    for (int q = 0; q < 3; ++q) {
+      Quat<double> r(nd(g), nd(g), nd(g), nd(g));
+      r.normalize();
+      if (r[0] < 0) r = -r;
+      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
+    }
+    info.frame_kind[0] = P == 2 ? FrameKind::partner : FrameKind::object;
+    if (P == 2) info.frame_kind[1] = FrameKind::object;
+    const ArmGains<double> gl = paper_gains_left<double>(), gr = paper_gains_right<double>();
+    const ArmGains<double>* gs[2] = {&gl, &gr};
+    for (int a = 0; a < 2; ++a)
+      for (int i = 0; i < 3; ++i) {
+        info.gains[a][0][i] = gs[a]->kp[i];
+        info.gains[a][1][i] = gs[a]->kv[i];
+        info.gains[a][2][i] = gs[a]->ko[i];
+        info.gains[a][3][i] = gs[a]->kw[i];
+      }
+  }
+  info.iterations = 7;
+  info.loglik = 1.5;
+  info.bic = -20.0;
+  info.reg = 1e-4;
+  const std::size_t uK = std::size_t(K), uP = std::size_t(P), uD = std::size_t(D);
+  std::vector<double> priors(uK), mu(uP * uK * uD), sigma(uP * uK * uD * uD);
+  for (int k = 0; k < K; ++k) priors[std::size_t(k)] = 1.0 / K;
+  for (int p = 0; p < P; ++p)
+    for (int k = 0; k < K; ++k) {
+      double* m = &mu[(std::size_t(p) * uK + std::size_t(k)) * uD];
+      m[0] = 8.0 * (k + 0.5) / K;
+      for (int d = 1; d < D; ++d) m[d] = 0.3 * nd(g);
+      if (bim)
+        for (int b : {4, 11}) {
+          Quat<double> q(nd(g), nd(g), nd(g), nd(g));
+          q.normalize();
+          for (int c = 0; c < 4; ++c) m[b + c] = q[c];
+        }
+      Eigen::MatrixXd S = random_spd(g, D, 2e-3, 5e-2);
+      S(0, 0) += 0.5;
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c < D; ++c)
+          sigma[((std::size_t(p) * uK + std::size_t(k)) * uD + std::size_t(r)) * uD + std::size_t(c)] = S(r, c);
+    }
+  std::vector<std::uint8_t> bytes(model_file_size(info));
+  std::size_t written = 0;
+  if (write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), bytes.data(), bytes.size(), &written) !=
+      Status::ok)
+    bytes.clear();
+  return bytes;
+}
+
+bool save(const std::string& path, const std::vector<std::uint8_t>& b) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return false;
+  const bool ok = std::fwrite(b.data(), 1, b.size(), f) == b.size();
+  return std::fclose(f) == 0 && ok;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_model_corpus OUT_DIR\n");
+    return 2;
+  }
+  const std::string dir = argv[1];
+  std::mt19937_64 g(20150928);
+  struct Spec {
+    const char* name;
+    bool bim;
+    int D, K, P;
+    PayloadScalar s;
+  };
+  const Spec specs[] = {
+      {"bimanual_k1_p1_f64", true, 15, 1, 1, PayloadScalar::f64},
+      {"bimanual_k2_p2_f64", true, 15, 2, 2, PayloadScalar::f64},
+      {"bimanual_k3_p2_f32", true, 15, 3, 2, PayloadScalar::f32},
+      {"bimanual_k2_p1_f32", true, 15, 2, 1, PayloadScalar::f32},
+      {"generic_d2_k1_p1_f64", false, 2, 1, 1, PayloadScalar::f64},
+      {"generic_d3_k2_p2_f64", false, 3, 2, 2, PayloadScalar::f64},
+      {"generic_d4_k3_p3_f32", false, 4, 3, 3, PayloadScalar::f32},
+  };
+  int n = 0;
+  for (const Spec& s : specs) {
+    const std::vector<std::uint8_t> b = make(g, s.bim, s.D, s.K, s.P, s.s);
+    if (b.empty() || !save(dir + "/" + s.name + ".bpm", b)) {
+      std::fprintf(stderr, "make_model_corpus: cannot write %s\n", s.name);
+      return 1;
+    }
+    ++n;
+  }
+  std::printf("%d model files in %s\n", n, dir.c_str());
+  return 0;
+}

@@ -1,0 +1,19 @@
+# Reliability tests (issue 9, docs/reliability.md): runtime property test,
+# fuzz-corpus replay, regressions of found bugs, fault injection, long run.
+get_filename_component(BIPOSE_FUZZ_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../fuzz" ABSOLUTE)
+
+if(TARGET bipose_runtime)
+  bipose_add_test(test_reliability_runtime
+    SOURCES test_runtime_property.cpp
+    LIBS bipose_core bipose_runtime)
+endif()
+
+if(TARGET bipose_runtime AND TARGET bipose_train)
+  bipose_add_test(test_reliability_fuzz_replay
+    SOURCES test_fuzz_replay.cpp replay_model_file.cpp replay_bimanual_csv.cpp replay_generic_csv.cpp
+    LIBS bipose_core bipose_runtime bipose_train)
+  target_compile_definitions(test_reliability_fuzz_replay PRIVATE BIPOSE_FUZZ_DIR="${BIPOSE_FUZZ_DIR}")
+  bipose_add_test(test_reliability_regressions
+    SOURCES test_regressions.cpp
+    LIBS bipose_core bipose_train)
+endif()
