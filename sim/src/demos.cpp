@@ -109,15 +109,16 @@ const char* demo_csv_header() noexcept {
 void write_demo_csv(std::ostream& os, const Demo& demo) {
   os << demo_csv_header() << '\n';
   char buf[64];
-  auto put = [&](double v, bool last = false) {
-    std::snprintf(buf, sizeof buf, "%.9g", v);
+  // Quaternions with all 17 digits: their norms stay within 1e-15 of 1.
+  auto put = [&](double v, const char* fmt, bool last = false) {
+    std::snprintf(buf, sizeof buf, fmt, v);
     os << buf << (last ? '\n' : ',');
   };
   for (const DemoSample& s : demo.samples) {
-    put(s.t);
+    put(s.t, "%.9g");
     for (const Pose<double>* p : {&s.left, &s.right, &demo.object}) {
-      for (int i = 0; i < 3; ++i) put(p->p[i]);
-      for (int i = 0; i < 4; ++i) put(p->q[i], p == &demo.object && i == 3);
+      for (int i = 0; i < 3; ++i) put(p->p[i], "%.12g");
+      for (int i = 0; i < 4; ++i) put(p->q[i], "%.17g", p == &demo.object && i == 3);
     }
   }
 }

@@ -126,11 +126,22 @@ void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
     for (int i = 0; i < 3; ++i) put(p.p[i]);
     for (int i = 0; i < 4; ++i) put(p.q[i]);
   };
+  // Measured poses as in a demonstration file (quaternions with 17 digits).
+  auto demo_pose = [&](const Pose<double>& p) {
+    for (int i = 0; i < 3; ++i) {
+      std::snprintf(buf, sizeof buf, "%.12g,", p.p[i]);
+      os << buf;
+    }
+    for (int i = 0; i < 4; ++i) {
+      std::snprintf(buf, sizeof buf, "%.17g,", p.q[i]);
+      os << buf;
+    }
+  };
   for (const SimLogRow& r : res.rows) {
     put(r.t);
-    pose(r.left);
-    pose(r.right);
-    pose(r.object);
+    demo_pose(r.left);
+    demo_pose(r.right);
+    demo_pose(r.object);
     pose(r.att_left);
     pose(r.att_right);
     for (int a = 0; a < 2; ++a) {
