@@ -29,6 +29,9 @@ function(bipose_add_test name)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# Host twin of the firmware replay image (compared with its QEMU output).
+add_subdirectory(target/replay)
+
 foreach(room core runtime train sim port tools experiments)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})

@@ -40,6 +40,17 @@ def omega(t, q):
     return w
 
 
+def flit(v):
+    """A float literal: '0' and '1e-05' need a '.' before the 'f' suffix."""
+    s = f"{v:.9g}"
+    if "." not in s and "e" not in s and "inf" not in s and "nan" not in s:
+        s += ".0"
+    elif "e" in s and "." not in s:
+        m, e = s.split("e")
+        s = f"{m}.0e{e}"
+    return s + "f"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("csv")
@@ -68,7 +79,7 @@ def main():
         f.write(f"extern const int kTraceRows = {len(table)};\n")
         f.write("extern const float kTrace[] = {\n")
         for r in table:
-            f.write("  " + ", ".join(f"{v:.9g}f" for v in r) + ",\n")
+            f.write("  " + ", ".join(flit(v) for v in r) + ",\n")
         f.write("};\n}  // namespace bipose_target\n")
 
 

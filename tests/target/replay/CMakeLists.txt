@@ -1,0 +1,16 @@
+# The firmware replay image (issue 7): trained model as a const array +
+# recorded trace through port/'s ControlLoop with the float runtime. Built as
+# a target image (run under QEMU by CTest and by scripts/target-gates.sh) and
+# as a host twin (bipose_replay_host) whose output the gate compares.
+set(_data ${CMAKE_CURRENT_SOURCE_DIR}/../data)
+set(_src replay.cpp ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp)
+if(CMAKE_CROSSCOMPILING)
+  if(COMMAND bipose_add_target_image)
+    bipose_add_target_image(replay_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port)
+    target_include_directories(replay_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+  endif()
+else()
+  add_executable(bipose_replay_host ${_src} io_host.cpp)
+  target_include_directories(bipose_replay_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+  target_link_libraries(bipose_replay_host PRIVATE bipose_runtime bipose_port bipose_warnings)
+endif()

@@ -1,0 +1,84 @@
+// Firmware image: a trained model embedded as a const array (bipose export
+// --cpp), a recorded input trace replayed through port/'s ControlLoop with
+// the float runtime; prints the attractors of every 10th tick. Built for the
+// target (semihosting output, SysTick cycles under QEMU -icount) and for the
+// host (stdio), so scripts/target-gates.sh can compare the two outputs and
+// read the instruction count, stack high-water mark and RAM footprint.
+#include <cstddef>
+#include <cstdint>
+
+#include "bipose/port/control_loop.hpp"
+#include "bipose/runtime/reproducer.hpp"
+#include "model.hpp"
+#include "replay_hal.hpp"
+#include "replay_io.hpp"
+
+using namespace bipose;
+using bipose_target::S;
+
+namespace {
+constexpr int kKMax = 16;
+constexpr int kPMax = 2;
+using Runtime = Reproducer<S, kKMax, kPMax>;
+// Static storage: the firmware's whole state, no heap.
+Runtime g_runtime;
+bipose_target::ReplayHal g_hal(25000u);  // 1 ms at the MPS2's 25 MHz
+}  // namespace
+
+namespace {
+// One replay of the whole trace in the given order; prints the attractors of
+// every 10th tick and the order's metrics. Returns 0 on success.
+int replay(ReproductionOrder order, const char* tag) {
+  const Status st = g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, order);
+  if (st != Status::ok) {
+    bipose_target::put_str("load failed: ");
+    bipose_target::put_str(status_name(st));
+    bipose_target::put_str("\n");
+    return 1;
+  }
+  port::ControlLoop<bipose_target::ReplayHal, Runtime> loop(g_hal, g_runtime);
+  g_hal.seek(0);
+  loop.start();
+  std::uint64_t cycles = 0;
+  std::uint32_t worst = 0;
+  for (int i = 0; i < bipose_target::kTraceRows; ++i) {
+    g_hal.seek(i);
+    const std::uint32_t c0 = bipose_target::cycles_now();
+    const port::LoopState ls = loop.tick();
+    const std::uint32_t used = bipose_target::cycles_now() - c0;
+    cycles += used;
+    worst = used > worst ? used : worst;
+    if (ls != port::LoopState::running) {
+      bipose_target::put_str("tick not running: ");
+      bipose_target::put_str(port::loop_state_name(ls));
+      bipose_target::put_str(" ");
+      bipose_target::put_str(status_name(loop.stats().last_status));
+      bipose_target::put_str("\n");
+      return 2;
+    }
+    if (i % 10 == 0) {
+      const TickOutput<S>& o = g_hal.last();
+      bipose_target::put_str("att ");
+      bipose_target::put_str(tag);
+      bipose_target::put_str(" ");
+      bipose_target::put_int(i);
+      const ArmOutput<S>* arms[2] = {&o.left, &o.right};
+      for (const ArmOutput<S>* a : arms) {
+        for (int k = 0; k < 3; ++k) bipose_target::put_num(a->attractor_p[k]);
+        for (int k = 0; k < 4; ++k) bipose_target::put_num(a->attractor_q[k]);
+      }
+      bipose_target::put_str("\n");
+    }
+  }
+  bipose_target::report_metrics(tag, bipose_target::kTraceRows, cycles, worst);
+  return 0;
+}
+}  // namespace
+
+int main() {
+  bipose_target::io_init();
+  int rc = replay(ReproductionOrder::product_then_gmr, "product-then-gmr");
+  if (rc == 0) rc = replay(ReproductionOrder::gmr_then_product, "gmr-then-product");
+  bipose_target::report_sizes(sizeof(Runtime), sizeof(Reproducer<S, 10, 2>));
+  return rc;
+}
