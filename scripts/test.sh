@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # README command (2): installs what is missing, builds, and runs every test.
-# Steps: host release build + CTest; install + find_package consumer; Cortex-M4F
-# cross build (core/runtime freestanding, no-heap image check); ASan+UBSan
+# Steps: host release build + CTest (unit, property, CLI, simulation and the
+# paper's experiments); install + find_package consumer; Cortex-M4F and M7 cross
+# builds with their target tests under QEMU; the Cortex-M gates; ASan+UBSan
 # build + CTest of the non-simulation suites.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,8 +27,11 @@ for target in cortex-m4f cortex-m7; do
   cmake --preset "$target" >/dev/null
   cmake --build "build/$target" -j "$jobs"
   ctest --test-dir "build/$target" --output-on-failure -j "$jobs"
-  if [ -x scripts/check-no-heap.sh ]; then bash scripts/check-no-heap.sh "build/$target"; fi
 done
+
+step "Cortex-M gates: replay vs host, no heap, no double soft-float, sizes, stack, instructions per tick"
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+"$py" scripts/target_gates.py
 
 step "AddressSanitizer + UndefinedBehaviorSanitizer"
 cmake --preset debug-asan -DBIPOSE_BUILD_SIM=OFF >/dev/null
