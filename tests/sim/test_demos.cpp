@@ -25,8 +25,10 @@ const std::vector<Demo>& default_demos() {
 double yaw_of(const Quat<double>& q) { return 2.0 * std::atan2(q[3], q[0]); }
 }  // namespace
 
-TEST_CASE("default demonstrations: 4 x 8 s at 100 Hz, valid and smooth", "[sim][demos]") {
+// One test case (sections share the generated demonstrations within the process).
+TEST_CASE("default demonstrations", "[sim][demos]") {
   const auto& demos = default_demos();
+  SECTION("4 x 8 s at 100 Hz, valid and smooth") {
   REQUIRE(demos.size() == 4);
   for (const Demo& d : demos) {
     REQUIRE(d.samples.size() == 801);
@@ -61,10 +63,8 @@ TEST_CASE("default demonstrations: 4 x 8 s at 100 Hz, valid and smooth", "[sim][
   const double span = yaw_of(demos.back().object.q) - yaw_of(demos.front().object.q);
   CHECK(span > 20.0 * M_PI / 180.0);
   CHECK(span < 40.0 * M_PI / 180.0);
-}
-
-TEST_CASE("demonstrations are one motion in the object frame, with a consistent coordination", "[sim][demos]") {
-  const auto& demos = default_demos();
+  }
+  SECTION("one motion in the object frame, with a consistent coordination") {
   double max_w = 0, max_obj = 0, max_rel = 0, max_rel_ang = 0, sweep = 0;
   for (size_t i = 0; i < demos[0].samples.size(); ++i) {
     const Pose<double> inv0 = inverse(demos[0].object);
@@ -89,6 +89,7 @@ TEST_CASE("demonstrations are one motion in the object frame, with a consistent 
   CHECK(max_rel < 0.02);
   CHECK(max_rel_ang < 0.05);
   CHECK(sweep > 0.05);  // and it does sweep
+  }
 }
 
 TEST_CASE("demonstrations are deterministic for a seed", "[sim][demos]") {
@@ -113,7 +114,9 @@ TEST_CASE("demonstrations are deterministic for a seed", "[sim][demos]") {
 TEST_CASE("the trainer loads the generated demonstrations", "[sim][demos]") {
   const std::string dir = std::string(BIPOSE_BINARY_DIR) + "/test_sim_demos";
   ::mkdir(dir.c_str(), 0755);
-  const auto& demos = default_demos();
+  DemoConfig c;  // the default format, shorter (the full ones are checked above)
+  c.plant.geometry.duration = 2.0;
+  const auto demos = generate_demos(c);
   for (size_t k = 0; k < demos.size(); ++k) {
     std::ofstream f(dir + "/demo_0" + std::to_string(k + 1) + ".csv");
     write_demo_csv(f, demos[k]);
