@@ -325,6 +325,28 @@ struct ModelView {
 };
 
 namespace detail {
+/// In-place Cholesky of the symmetric n x n matrix a (row-major view, lower
+/// triangle written); false on a non-positive or non-finite pivot. Plain
+/// bounded loops: no Eigen decomposition, so nothing here references the heap.
+template <class V>
+inline bool spd_cholesky(V* a, int n) noexcept {
+  for (int i = 0; i < n; ++i) {
+    V* ai = a + i * n;
+    for (int j = 0; j <= i; ++j) {
+      const V* aj = a + j * n;
+      V s = ai[j];
+      for (int p = 0; p < j; ++p) s -= ai[p] * aj[p];
+      if (j < i) {
+        ai[j] = s / aj[j];
+      } else {
+        if (!(s > V(0)) || !(s < std::numeric_limits<V>::max())) return false;
+        ai[i] = std::sqrt(s);
+      }
+    }
+  }
+  return true;
+}
+
 template <class V>
 struct ReadTolerances;
 template <>
@@ -449,12 +471,7 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
           const V mag = (a < V(0) ? -a : a) + (b < V(0) ? -b : b);
           if (diff > Tol::sym * mag + Tol::tiny) return Status::covariance_not_spd;
         }
-      Eigen::LLT<MatN<V, DMAX>> llt(S);
-      if (llt.info() != Eigen::Success) return Status::covariance_not_spd;
-      for (int d = 0; d < m.D; ++d) {
-        const V l = llt.matrixLLT()(d, d);
-        if (!(l > V(0)) || !(l < std::numeric_limits<V>::max())) return Status::covariance_not_spd;
-      }
+      if (!spd_cholesky(S.data(), m.D)) return Status::covariance_not_spd;
     }
   view = v;
   return Status::ok;

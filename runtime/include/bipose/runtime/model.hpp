@@ -63,7 +63,9 @@ class Model {
     }
     reg = v.template reg_as<S>();
     for (int k = 0; k < K; ++k) log_prior[k] = std::log(v.template prior_as<S>(k));
-    MatN<S, D_MAX> sig(D, D), lam(D, D);
+    Eigen::Matrix<S, D_MAX, D_MAX> sig, fac, lam;  // fixed storage, stride D_MAX
+    S inv_diag[uD], col[uD];
+    constexpr int ld = D_MAX;
     const int O = D - 1;
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k) {
@@ -71,14 +73,16 @@ class Model {
           mu[j][k][r] = v.template mu_as<S>(j, k, r);
           for (int c = 0; c < D; ++c) sig(r, c) = v.template sigma_as<S>(j, k, r, c);
         }
-        Eigen::LLT<MatN<S, D_MAX>> llt(sig);
-        if (llt.info() != Eigen::Success) return Status::covariance_not_spd;
-        logdet_sigma[j][k] = llt_logdet(llt);
+        // Own Cholesky on raw storage (Eigen's dynamic-size decompositions
+        // reference the heap even when they never use it).
+        fac = sig;
+        if (!rt::cholesky_inplace<0>(fac.data(), D, ld, inv_diag)) return Status::covariance_not_spd;
+        S logdet = S(0);
+        for (int d = 0; d < D; ++d) logdet += std::log(fac.data()[d * ld + d]);
+        logdet_sigma[j][k] = S(2) * logdet;
         if (ord == ReproductionOrder::product_then_gmr) {
-          lam.setIdentity(D, D);
-          llt.solveInPlace(lam);
-          lam = (S(0.5) * (lam + lam.transpose())).eval();
-          rt::pack_sym(lam.data(), D, D, mat[j][k]);
+          rt::cholesky_inverse<0>(fac.data(), inv_diag, D, ld, lam.data(), col);  // symmetric
+          rt::pack_sym(lam.data(), D, ld, mat[j][k]);
           for (int r = 0; r < D; ++r) {
             S s = S(0);
             for (int c = 0; c < D; ++c) s += lam(r, c) * mu[j][k][c];
