@@ -385,3 +385,21 @@ TEST_CASE("generic CSV with D > 10: A and b columns by position; per-step repro 
   CHECK(bad.code != 0);
   CHECK(bad.err.find("frame 0 missing at step 1") != std::string::npos);
 }
+
+TEST_CASE("quaternion norms off by print rounding only are renormalised silently", "[train][input]") {
+  TempDir d("qnorm_quiet");
+  auto l = lines_of(kDemo);
+  std::vector<std::string> f;
+  std::stringstream ss(l[10]);
+  std::string x;
+  while (std::getline(ss, x, ',')) f.push_back(x);
+  for (int c = 4; c < 8; ++c) f[std::size_t(c)] = fmt(std::stod(f[std::size_t(c)]) * (1.0 + 2e-9));
+  std::string r;
+  for (std::size_t i = 0; i < f.size(); ++i) r += (i ? "," : "") + f[i];
+  l[10] = r;
+  write_text(d.str("a.csv"), join(l));
+  Warnings w;
+  const BimanualDemo demo = load_bimanual_csv(d.str("a.csv"), w);
+  CHECK(w.empty());
+  CHECK(demo.left[9].q.norm() == Approx(1.0).epsilon(1e-15));
+}

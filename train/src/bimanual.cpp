@@ -67,7 +67,7 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
         throw InputError(tab.where(r, col[std::size_t(base + 3)]) + "quaternion " + qname[a] + " has norm " + g6(n) +
                          ", not within 1e-3 of 1");
       if (n != 1.0) {
-        if (std::fabs(n - 1.0) > 1e-12) {
+        if (std::fabs(n - 1.0) > kQuatNormQuiet) {
           if (renorm == 0) first_renorm = tab.line(r);
           ++renorm;
         }

@@ -42,6 +42,8 @@ struct BimanualDemo {
 };
 
 constexpr double kQuatNormTol = 1e-3;      // renormalise within, refuse beyond
+constexpr double kQuatNormQuiet = 1e-7;    // renormalised without a warning: the rounding of a
+                                           // CSV written with 9 significant digits (bipose's own logs)
 constexpr double kUniformDtTol = 0.01;     // |dt - median dt| <= 1% of median dt
 constexpr double kDurationWarnRatio = 1.2;  // longest / shortest demonstration
 
