@@ -8,6 +8,13 @@ if(TARGET bipose_runtime)
     LIBS bipose_core bipose_runtime)
 endif()
 
+if(TARGET bipose_port)
+  bipose_add_test(test_reliability_faults
+    SOURCES test_fault_injection.cpp
+    LIBS bipose_core bipose_runtime bipose_port)
+  target_compile_definitions(test_reliability_faults PRIVATE BIPOSE_REL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+endif()
+
 if(TARGET bipose_runtime AND TARGET bipose_train)
   bipose_add_test(test_reliability_fuzz_replay
     SOURCES test_fuzz_replay.cpp replay_model_file.cpp replay_bimanual_csv.cpp replay_generic_csv.cpp

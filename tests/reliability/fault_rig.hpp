@@ -1,0 +1,253 @@
+// Fault-injection rig of the reliability tests (issue 9): the real control
+// loop (port/control_loop.hpp) and runtime, a plant behind a HAL that injects
+// faults on schedule, and a per-tick record of what the loop commanded.
+//
+// Plants: KinematicPlant (the ideal unit-mass system the impedance controller
+// realises, eqs. 5 and 7 integrated exactly per tick: fast, deterministic) and,
+// in test_fault_injection_sim.cpp, the Simbody plant of sim/.
+//
+// Faults: dropout (read_arms() fails: the loop reuses the last reading),
+// frozen (read_arms() succeeds with the same stale values), NaN readings,
+// overrun (the tick's compute exceeds the cycle budget and its command reaches
+// the plant one period late), object-frame jump, object missing.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bipose/port/control_loop.hpp"
+#include "bipose/runtime/reproducer.hpp"
+
+namespace bipose_rel {
+
+using namespace bipose;
+using bipose::port::ControlLoop;
+using bipose::port::FaultEvent;
+using bipose::port::FaultKind;
+using bipose::port::LoopState;
+
+inline std::vector<std::uint8_t> read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+inline std::string rel_data(const char* name) { return std::string(BIPOSE_REL_DATA_DIR) + "/" + name; }
+
+/// Ideal unit-mass end-effectors: v += a dt, p += v dt, w += alpha dt,
+/// q = exp(w dt / 2) q (world-frame angular velocity).
+class KinematicPlant {
+ public:
+  static constexpr double kTick = 1e-3;
+  void place(const Pose<double>& l, const Pose<double>& r) {
+    const Pose<double> p[2] = {l, r};
+    for (int a = 0; a < 2; ++a) {
+      arm_[a] = ArmMeasurement<double>{};
+      arm_[a].p = p[a].p;
+      arm_[a].q = p[a].q;
+    }
+  }
+  ArmMeasurement<double> measure(int a) const { return arm_[a]; }
+  void command(const TickOutput<double>& c) {
+    acc_[0] = c.left.acc_lin;
+    alpha_[0] = c.left.acc_ang;
+    acc_[1] = c.right.acc_lin;
+    alpha_[1] = c.right.acc_ang;
+  }
+  void step() {
+    for (int a = 0; a < 2; ++a) {
+      arm_[a].v += kTick * acc_[a];
+      arm_[a].p += kTick * arm_[a].v;
+      arm_[a].w += kTick * alpha_[a];
+      arm_[a].q = qmul(qexp<double>(Vec3<double>(0.5 * kTick * arm_[a].w)), arm_[a].q).normalized();
+    }
+    t_ += kTick;
+  }
+  double time() const { return t_; }
+  double grip_error() const { return 0.0; }
+
+ private:
+  ArmMeasurement<double> arm_[2];
+  Vec3<double> acc_[2] = {Vec3<double>::Zero(), Vec3<double>::Zero()};
+  Vec3<double> alpha_[2] = {Vec3<double>::Zero(), Vec3<double>::Zero()};
+  double t_ = 0;
+};
+
+/// Faults to inject in the coming tick (set before ControlLoop::tick()).
+struct Inject {
+  bool dropout = false;       // read_arms() returns false
+  bool frozen = false;        // read_arms() returns the previous values
+  bool nan = false;           // one NaN in the readings
+  bool overrun = false;       // compute 5 periods long, command one period late
+  bool object_missing = false;
+  int nan_field = 0;
+};
+
+/// A HAL over a plant P (measure / command / time) with fault injection.
+template <class P>
+class FaultyHal {
+ public:
+  using Scalar = double;
+  FaultyHal(P& plant, const Pose<double>& object) : plant_(plant), object_(object) {}
+
+  double now() noexcept { return plant_.time(); }
+  bool read_arms(ArmMeasurement<double>& l, ArmMeasurement<double>& r) noexcept {
+    ++reads;
+    if (inject.dropout) {
+      l.p.setConstant(std::numeric_limits<double>::quiet_NaN());  // a failed read leaves garbage behind
+      r.q.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return false;
+    }
+    if (!inject.frozen) {
+      last_[0] = plant_.measure(0);
+      last_[1] = plant_.measure(1);
+    }
+    l = last_[0];
+    r = last_[1];
+    if (inject.nan) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      switch (inject.nan_field % 6) {
+        case 0: l.p[0] = nan; break;
+        case 1: r.q[2] = nan; break;
+        case 2: l.v[1] = std::numeric_limits<double>::infinity(); break;
+        case 3: r.w[0] = -std::numeric_limits<double>::infinity(); break;
+        case 4: l.q.setConstant(nan); break;
+        default: r.p.setConstant(nan); break;
+      }
+    }
+    returned_[0] = l;
+    returned_[1] = r;
+    return true;
+  }
+  bool read_object(Pose<double>& o) noexcept {
+    if (inject.object_missing) return false;
+    o = object_;
+    return true;
+  }
+  void write_command(const TickOutput<double>& c) noexcept {
+    ++writes;
+    last_cmd = c;
+    const ArmOutput<double>* a[2] = {&c.left, &c.right};
+    for (const ArmOutput<double>* x : a) {
+      if (!x->acc_lin.allFinite() || !x->acc_ang.allFinite()) ++nan_commands;
+      if (!x->attractor_p.allFinite() || !x->attractor_q.allFinite()) ++nan_attractors;
+    }
+    if (inject.overrun) {
+      pending_ = c;  // reaches the plant one period late
+      have_pending_ = true;
+    } else {
+      plant_.command(c);
+    }
+  }
+  void report_fault(const FaultEvent& e) noexcept {
+    ++faults[int(e.kind) & 7];
+    last_fault = e;
+  }
+  std::uint32_t cycle_counter() noexcept {
+    cycles_ += 100u;
+    if (inject.overrun && (calls_++ & 1u)) cycles_ += 5u * cycle_budget();
+    return cycles_;
+  }
+  std::uint32_t cycle_budget() const noexcept { return 1000u; }
+
+  /// Called by the rig after the plant stepped: a late command lands now.
+  void after_step() {
+    if (have_pending_) plant_.command(pending_);
+    have_pending_ = false;
+    calls_ = 0;
+  }
+  void set_object(const Pose<double>& o) { object_ = o; }
+  const Pose<double>& object() const { return object_; }
+  const ArmMeasurement<double>& returned(int a) const { return returned_[a]; }
+
+  Inject inject;
+  TickOutput<double> last_cmd;
+  std::uint64_t reads = 0, writes = 0, nan_commands = 0, nan_attractors = 0;
+  std::uint64_t faults[8] = {};
+  FaultEvent last_fault;
+
+ private:
+  P& plant_;
+  Pose<double> object_;
+  ArmMeasurement<double> last_[2], returned_[2];
+  TickOutput<double> pending_;
+  bool have_pending_ = false;
+  std::uint32_t cycles_ = 0, calls_ = 0;
+};
+
+using Runtime = Reproducer<double, 10, 2>;
+
+/// The model's attractors at t = 0 for the given poses, iterated (as port/sim does).
+inline Status start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, Pose<double>& r) {
+  for (int it = 0; it < 5; ++it) {
+    TickInput<double> in;
+    in.left.p = l.p;
+    in.left.q = l.q;
+    in.right.p = r.p;
+    in.right.q = r.q;
+    in.object = object;
+    TickOutput<double> out;
+    rt.reset();
+    const Status st = rt.tick(in, out);
+    if (st != Status::ok) return st;
+    l = Pose<double>{out.left.attractor_p, out.left.attractor_q.normalized()};
+    r = Pose<double>{out.right.attractor_p, out.right.attractor_q.normalized()};
+  }
+  rt.reset();
+  return Status::ok;
+}
+
+/// One loop tick and one plant step; what the loop did in that tick.
+struct TickRecord {
+  LoopState state = LoopState::idle;
+  Status status = Status::ok;
+  TickOutput<double> cmd;
+  ArmMeasurement<double> meas[2];  // what the HAL returned (or the stale copy)
+  double track_err = 0;           // max over arms |x - attractor| [m]
+  double grip_err = 0;
+};
+
+template <class P>
+struct Rig {
+  P& plant;
+  FaultyHal<P> hal;
+  std::unique_ptr<Runtime> rt;
+  ControlLoop<FaultyHal<P>, Runtime> loop;
+  explicit Rig(P& p, const Pose<double>& object)
+      : plant(p), hal(p, object), rt(std::make_unique<Runtime>()), loop(hal, *rt) {}
+
+  TickRecord step() {
+    TickRecord r;
+    r.state = loop.tick();
+    r.cmd = loop.last_output();
+    r.status = r.cmd.status;
+    r.meas[0] = loop.last_input().left;
+    r.meas[1] = loop.last_input().right;
+    plant.step();
+    hal.after_step();
+    const ArmMeasurement<double> l = plant.measure(0), rr = plant.measure(1);
+    r.track_err = std::max((l.p - r.cmd.left.attractor_p).norm(), (rr.p - r.cmd.right.attractor_p).norm());
+    r.grip_err = plant.grip_error();
+    hal.inject = Inject{};
+    return r;
+  }
+};
+
+/// Damping only: acc = -kv v, -kw w (v, w as the loop used them, non-finite -> 0).
+inline bool damping_only(const ArmOutput<double>& o, const ArmMeasurement<double>& m, const Vec3<double>& kv,
+                         const Vec3<double>& kw) {
+  auto fz = [](const Vec3<double>& v) {
+    Vec3<double> r;
+    for (int i = 0; i < 3; ++i) r[i] = std::isfinite(v[i]) ? v[i] : 0.0;
+    return r;
+  };
+  const Vec3<double> al = -(kv.array() * fz(m.v).array()).matrix(), aw = -(kw.array() * fz(m.w).array()).matrix();
+  return (o.acc_lin - al).norm() <= 1e-9 * (1 + al.norm()) && (o.acc_ang - aw).norm() <= 1e-9 * (1 + aw.norm());
+}
+
+}  // namespace bipose_rel
