@@ -133,16 +133,21 @@ def in_object(p, q, op, oq):
 PERTURB_FORCE_N = 10.0
 PERTURB_TORQUE_NM = 40.0
 
-# The order of the headline experiments. The paper's product-then-gmr is run
-# side by side (experiment 4, "orders"); on this plant gmr-then-product
-# reproduces and extrapolates markedly better (docs/results.md says by how
-# much), so the headline metrics use it.
-MAIN_ORDER = "gmr-then-product"
+# The order of the headline experiments: the paper's. gmr-then-product runs
+# side by side (experiment 4, "orders").
+MAIN_ORDER = "product-then-gmr"
 
 # The demonstrator's variability (docs/simulation.md): how much the four
 # sweeps differ in the object frame, while the broom keeps the arms' relative
 # pose nearly fixed.
 DEMO_ARGS = ""
+
+# Training: K = 10 (the paper's), the paper's gains (the trainer's defaults),
+# regularisation 1e-3: with the trainer's default 1e-4 the paper's
+# product-then-gmr order jumps between components in closed loop on these
+# demonstrations (centimetres of error); 1e-3 removes that and costs the
+# gmr-then-product order nothing (docs/results.md).
+TRAIN_ARGS = "--reg 1e-3"
 ORDERS = ("product-then-gmr", "gmr-then-product")
 
 
@@ -182,8 +187,11 @@ def main():
     ap.add_argument("--seed", default="1")
     ap.add_argument("--states", default="10")
     ap.add_argument("--demo-args", default=DEMO_ARGS, help="extra arguments of `bipose demos`")
+    ap.add_argument("--train-args", default=TRAIN_ARGS, help="extra arguments of `bipose train`")
+    ap.add_argument("--order", default=MAIN_ORDER, choices=ORDERS, help="order of the headline experiments")
     args = ap.parse_args()
 
+    main_order = args.order
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     R = Runner(args.bipose, out)
@@ -199,7 +207,8 @@ def main():
     models = {}
     for P in (2, 1):
         models[P] = os.path.join(out, f"model_P{P}.bpm")
-        R.run("train", demos_dir, "--states", args.states, "--frames", P, "--quiet", "-o", models[P],
+        R.run("train", demos_dir, "--states", args.states, "--frames", P, "--quiet", *args.train_args.split(),
+              "-o", models[P],
               what=f"training P = {P}")
     # Leave-one-out: train on all but the last demonstration.
     loo_dir = os.path.join(out, "demos_loo")
@@ -209,7 +218,8 @@ def main():
     for f in demo_files[:-1]:
         shutil.copy(f, loo_dir)
     models["loo"] = os.path.join(out, "model_P2_loo.bpm")
-    R.run("train", loo_dir, "--states", args.states, "--frames", 2, "--quiet", "-o", models["loo"],
+    R.run("train", loo_dir, "--states", args.states, "--frames", 2, "--quiet", *args.train_args.split(),
+          "-o", models["loo"],
           what="training P = 2 on all but the last demonstration")
 
     logs = {}
@@ -217,8 +227,8 @@ def main():
     def sim(name, model, op, oq, order="product-then-gmr", perturb=None):
         path = os.path.join(out, f"{name}.csv")
         extra = []
-        if perturb:
-            extra = ["--perturb", perturb]
+        for spec in perturb or []:
+            extra += ["--perturb", spec]
         r = R.run("sim", model, "--object-pose", fmt_pose(op, oq), "--order", order, *extra, "-o", path,
                   what=f"reproduction {name}", allow_failure=True)
         logs[name] = load_csv(path) if r is not None else None
@@ -234,17 +244,22 @@ def main():
     # Leave-one-out: the held-out demonstration's object frame.
     held = demos[-1]
     oph, oqh = object_pose(held)
-    sim("nominal_loo_P2", models["loo"], oph, oqh, MAIN_ORDER)
+    sim("nominal_loo_P2", models["loo"], oph, oqh, main_order)
 
     # 2. Perturbation during the sweep: a force along -x2 and a torque about x3
     #    on the right end-effector (sized for the unit-mass controller).
-    t0p, t1p = 0.35 * t_end, 0.35 * t_end + 1.5
+    # The force and the torque act in separate windows, so the arm's following
+    # (force) and the relative-orientation keeping (torque) are measured apart:
+    # a torque on the right hand also swings the partner frame's prediction of
+    # the left hand (0.25 m lever), which would blur the shift ratio.
+    t0p, t1p = 0.3 * t_end, 0.3 * t_end + 1.5
+    t0r, t1r = 0.6 * t_end, 0.6 * t_end + 1.5
     force_n, torque_nm = PERTURB_FORCE_N, PERTURB_TORQUE_NM
-    pert = (f"arm=right,t0={t0p:.3f},t1={t1p:.3f},fx=0,fy={-force_n},fz=0,tx=0,ty=0,tz={torque_nm},"
-            f"mode=controller")
+    pert = (f"arm=right,t0={t0p:.3f},t1={t1p:.3f},fx=0,fy={-force_n},fz=0,tx=0,ty=0,tz=0,mode=controller")
+    pert_rot = (f"arm=right,t0={t0r:.3f},t1={t1r:.3f},fx=0,fy=0,fz=0,tx=0,ty=0,tz={torque_nm},mode=controller")
     for P in (2, 1):
-        sim(f"unperturbed_P{P}", models[P], op0, oq0, MAIN_ORDER)
-        sim(f"perturbed_P{P}", models[P], op0, oq0, MAIN_ORDER, perturb=pert)
+        sim(f"unperturbed_P{P}", models[P], op0, oq0, main_order)
+        sim(f"perturbed_P{P}", models[P], op0, oq0, main_order, perturb=[pert, pert_rot])
 
     # 3. Extrapolation: object frame shifted 0.28 m along -x1, 0.05 m along +x2,
     #    turned 45 degrees clockwise about x3 (seen from above, x3 up).
@@ -276,8 +291,8 @@ def main():
             res[f"{name}_ang_err_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(q[mask], dqi) ** 2))))
         return res
 
-    M["order"] = MAIN_ORDER
-    M["nominal"] = {"P2": nominal_metrics(logs[f"nominal_P2_{MAIN_ORDER}"], ref)}
+    M["order"] = main_order
+    M["nominal"] = {"P2": nominal_metrics(logs[f"nominal_P2_{main_order}"], ref)}
     M["nominal_loo"] = {"P2": nominal_metrics(logs["nominal_loo_P2"], held)}
 
     def perturbation_metrics(P):
@@ -288,7 +303,8 @@ def main():
         n = min(len(a["t"]), len(t))
         d_right = pose(b, "r")[0][:n, 1] - pose(a, "r")[0][:n, 1]
         d_left_att = attractor(b, "l")[0][:n, 1] - attractor(a, "l")[0][:n, 1]
-        i = int(np.argmax(np.abs(d_right)))
+        in_force = (t[:n] >= t0p) & (t[:n] < t1p)
+        i = int(np.argmax(np.where(in_force, np.abs(d_right), -1.0)))
         ratio = float(d_left_att[i] / d_right[i]) if abs(d_right[i]) > 1e-6 else float("nan")
         # Relative orientation eps_L-bar * eps_R against the demonstration.
         _, ql = pose(b, "l")
@@ -303,7 +319,8 @@ def main():
         drift = float(np.max(qangle(rel[m], drel_i)))
         return {"left_shift_ratio": ratio, "right_displacement_m": float(d_right[i]),
                 "left_attractor_shift_m": float(d_left_att[i]), "rel_orient_drift_rad": drift,
-                "force_N": force_n, "torque_Nm": torque_nm, "window_s": [t0p, t1p]}
+                "force_N": force_n, "torque_Nm": torque_nm, "force_window_s": [t0p, t1p],
+                "torque_window_s": [t0r, t1r]}
 
     M["perturbation"] = {f"P{P}": perturbation_metrics(P) for P in (2, 1)}
 
@@ -325,7 +342,7 @@ def main():
             res[f"{name}_ang_err_obj_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(lq, rq) ** 2))))
         return res
 
-    M["extrapolation"] = {"P2": extrapolation_metrics(logs[f"extrapolation_P2_{MAIN_ORDER}"])}
+    M["extrapolation"] = {"P2": extrapolation_metrics(logs[f"extrapolation_P2_{main_order}"])}
 
     M["orders"] = {}
     for order in ORDERS:
@@ -341,7 +358,7 @@ def main():
             if col in log:
                 viol.append(float(np.max(np.abs(log[col] - 1.0))))
     M["quat_norm_violation_max"] = max(viol) if viol else None
-    M["perturbation_window_s"] = [t0p, t1p]
+    M["perturbation_window_s"] = [t0p, t1p, t0r, t1r]
     M["failed_runs"] = [{"command": c, "reason": r} for c, r in R.failures]
     M["wall_time_s"] = time.time() - t_start
     M["demonstrations"] = len(demos)
@@ -352,7 +369,7 @@ def main():
     print(f"[experiments] metrics -> {os.path.join(out, 'metrics.json')}", flush=True)
 
     # ------------------------------------------------------------ figures
-    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p))
+    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p, t0r, t1r), main_order)
 
     # ------------------------------------------------------------ results.md
     md = args.results_md or os.path.join(out, "results.md")
@@ -366,7 +383,7 @@ def main():
 GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
 
 
-def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window):
+def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_order):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -380,11 +397,11 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window):
         plt.close(fig)
         figs[name] = caption
 
-    nom = logs[f"nominal_P2_{MAIN_ORDER}"]
+    nom = logs[f"nominal_P2_{main_order}"]
     op0, oq0 = nominal_obj
-    t0p, t1p = window
+    t0p, t1p, t0r, t1r = window
     opx, oqx = extra_obj
-    ex = logs[f"extrapolation_P2_{MAIN_ORDER}"]
+    ex = logs[f"extrapolation_P2_{main_order}"]
 
     def fig_0():
         # Fig. 2: positions in the object frame.
@@ -483,7 +500,7 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window):
         ax[3].set_ylabel("torque on right EE [Nm]")
         ax[3].set_xlabel("t [s]")
         for a in ax:
-            a.axvspan(t0p, t1p, color="0.92")
+            a.axvspan(t0r, t1r, color="0.92")
             a.legend(fontsize=7)
         fig.suptitle("Relative orientation of the end-effectors during the perturbation")
         save(fig, "fig5_perturbation_orientation.png", "Perturbation: relative orientation (Euler angles) and applied torque")
@@ -621,8 +638,10 @@ def write_results(md, out, M, figs, commands):
         lines += [""]
     pm = {"force_N": PERTURB_FORCE_N, "torque_Nm": PERTURB_TORQUE_NM, "window_s": M["perturbation_window_s"]}
     lines += ["## Perturbation", "",
-              f"A force of {pm['force_N']:.0f} N along -x2 and a torque of {pm['torque_Nm']:.2f} Nm about x3 on the "
-              f"right end-effector, from t = {pm['window_s'][0]:.2f} s to {pm['window_s'][1]:.2f} s. The right arm's "
+              f"A force of {pm['force_N']:.0f} N along -x2 on the right end-effector from t = {pm['window_s'][0]:.2f} s "
+              f"to {pm['window_s'][1]:.2f} s, then a torque of {pm['torque_Nm']:.0f} Nm about x3 from "
+              f"{pm['window_s'][2]:.2f} s to {pm['window_s'][3]:.2f} s (separate windows, so the following and the "
+              f"orientation keeping are measured apart). The right arm's "
               f"controller is the paper's virtual unit mass (Kp = 250, Kv = 35), so these are the forces that move "
               f"it by F/Kp = {PERTURB_FORCE_N / 250 * 100:.0f} cm and turn it by T/Ko = {PERTURB_TORQUE_NM / 250:.2f} rad "
               f"when nothing else reacts (the paper's Fig. 4 and 5 show perturbations of this size). "
