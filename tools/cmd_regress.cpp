@@ -1,6 +1,8 @@
 // `bipose regress`: open-loop GMR outputs of a model as CSV.
 //   bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]
-//   bipose regress MODEL --poses FILE [--order O] [-o OUT]              (bimanual model)
+//   bipose regress MODEL --poses FILE [--order O] [--raw-quat-norms] [-o OUT]  (bimanual model)
+// --raw-quat-norms appends l_att_qnorm_raw, r_att_qnorm_raw: the norm of each
+// GMR quaternion block before the normalisation (the paper normalises).
 // O: product-then-gmr (default) | gmr-then-product. Without -o the CSV goes to stdout.
 #include <cstdio>
 #include <string>
@@ -27,6 +29,7 @@ int run_regress(const bipose_cli::Args& args) {
   const bool have_in = ap.option("--input", input);
   const bool have_fr = ap.option("--frames", frames);
   const bool have_poses = ap.option("--poses", poses);
+  const bool raw_norms = ap.flag("--raw-quat-norms");
   const bipose_train::Order order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError(kUsage);
@@ -45,10 +48,23 @@ int run_regress(const bipose_cli::Args& args) {
     for (const auto& w : warnings) std::fprintf(stderr, "bipose regress: warning: %s\n", w.c_str());
     csv = "t";
     for (int i = 1; i < g.D; ++i) csv += "," + bipose_train::bimanual_vars()[std::size_t(i)];
+    if (raw_norms) csv += ",l_att_qnorm_raw,r_att_qnorm_raw";
     csv += "\n";
-    for (std::size_t n = 0; n < d.size(); ++n)
-      row(d.t[n], bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order).mu);
+    for (std::size_t n = 0; n < d.size(); ++n) {
+      Eigen::VectorXd mu =
+          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order).mu;
+      if (raw_norms) {
+        // Same frames, no normalisation of the quaternion blocks.
+        const auto tf = bipose_train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
+        const Eigen::VectorXd raw = bipose_train::reproduce(g, d.t[n], tf, order).mu;
+        mu.conservativeResize(mu.size() + 2);
+        mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
+        mu[mu.size() - 1] = raw.segment<4>(bipose::bimanual::kRightQuat - 1).norm();
+      }
+      row(d.t[n], mu);
+    }
   } else {
+    if (raw_norms) throw UsageError("--raw-quat-norms is for bimanual models");
     if (!have_in || !have_fr || have_poses)
       throw UsageError("a generic model takes --input FILE --frames FILE\n" + std::string(kUsage));
     const bipose_train::ReproInput r = bipose_train::load_repro(input, frames, g.D, g.P);

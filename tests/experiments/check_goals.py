@@ -43,6 +43,8 @@ check("perturbation.P2 follows more than P1", r2 >= r1 + 0.1, f"P2 {r2:.3f} vs P
 d1, d2 = get("perturbation.P1.rel_orient_drift_rad"), get("perturbation.P2.rel_orient_drift_rad")
 check("perturbation.P2 keeps the relative orientation better", d2 < d1, f"P2 {d2:.3f} vs P1 {d1:.3f}")
 check("no failed runs", not M["failed_runs"], str(M["failed_runs"]))
+qv = M.get("quat_norm_violation_max")
+check("quat_norm_violation_max measured (0 < v < 0.05)", qv is not None and 0.0 < qv < 0.05, f"{qv}")
 print(f"paper goal P2 left_shift_ratio >= 0.5: {r2:.3f} ({'met' if r2 >= 0.5 else 'not met'})")
 print(f"paper goal P2 drift <= 0.5 x P1: {d2:.3f} vs {0.5 * d1:.3f} ({'met' if d2 <= 0.5 * d1 else 'not met'})")
 for f in failures:

@@ -349,15 +349,17 @@ def main():
         M["orders"][order] = {"nominal": nominal_metrics(logs[f"nominal_P2_{order}"], ref),
                               "extrapolation": extrapolation_metrics(logs[f"extrapolation_P2_{order}"])}
 
-    viol = []
-    for name, log in logs.items():
-        if log is None:
-            continue
-        for arm in ("l", "r"):
-            col = f"{arm}_att_qnorm_raw"
-            if col in log:
-                viol.append(float(np.max(np.abs(log[col] - 1.0))))
-    M["quat_norm_violation_max"] = max(viol) if viol else None
+    # Unit-norm violation of the GMR quaternions before normalisation, over the
+    # nominal closed-loop run (its log is a valid pose file for `bipose regress`).
+    raw_path = os.path.join(out, "nominal_raw_quat_norms.csv")
+    nominal_log = os.path.join(out, f"nominal_P2_{main_order}.csv")
+    M["quat_norm_violation_max"] = None
+    if logs.get(f"nominal_P2_{main_order}") is not None:
+        R.run("regress", models[2], "--poses", nominal_log, "--order", main_order, "--raw-quat-norms", "-o", raw_path,
+              what="raw GMR quaternion norms along the nominal run")
+        raw = load_csv(raw_path)
+        M["quat_norm_violation_max"] = float(max(np.max(np.abs(raw["l_att_qnorm_raw"] - 1.0)),
+                                                 np.max(np.abs(raw["r_att_qnorm_raw"] - 1.0))))
     M["perturbation_window_s"] = [t0p, t1p, t0r, t1r]
     M["failed_runs"] = [{"command": c, "reason": r} for c, r in R.failures]
     M["wall_time_s"] = time.time() - t_start
