@@ -10,9 +10,18 @@ endif()
 
 if(TARGET bipose_port)
   bipose_add_test(test_reliability_faults
-    SOURCES test_fault_injection.cpp
+    SOURCES test_fault_injection.cpp test_regressions_runtime.cpp
     LIBS bipose_core bipose_runtime bipose_port)
   target_compile_definitions(test_reliability_faults PRIVATE BIPOSE_REL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+endif()
+
+# Simbody plant: fault injection (CI) and the long run (hidden tag [.long], not in CI):
+#   test_reliability_sim "[long]"      (BIPOSE_LONG_MINUTES, default 10 simulated minutes)
+if(TARGET bipose_port AND TARGET bipose_sim_plant)
+  bipose_add_test(test_reliability_sim
+    SOURCES test_fault_injection_sim.cpp test_long_run.cpp
+    LIBS bipose_core bipose_runtime bipose_port bipose_sim_plant)
+  target_compile_definitions(test_reliability_sim PRIVATE BIPOSE_REL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 endif()
 
 if(TARGET bipose_runtime AND TARGET bipose_train)

@@ -1,0 +1,164 @@
+// Regression tests of the runtime / control-loop findings of the reliability
+// work (docs/reliability.md, "Findings"). Tests of findings not fixed yet are
+// tagged [!mayfail]: they run and report in CI and pass once fixed (then drop
+// the tag).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "fault_scenarios.hpp"
+#include "property.hpp"
+#include "reliability_support.hpp"
+
+using namespace bipose;
+using namespace bipose_rel;
+
+namespace {
+
+using Rep = Reproducer<double, 10, 2>;
+
+TickInput<double> nominal_input(double t) {
+  TickInput<double> in;
+  in.t = t;
+  in.left.p = Vec3<double>(0.45, 0.15, 0.45);
+  in.left.q = Quat<double>(0, 1, 0, 0);
+  in.right.p = Vec3<double>(0.45, -0.15, 0.65);
+  in.right.q = Quat<double>(0, 1, 0, 0);
+  in.object = Pose<double>{Vec3<double>(0.76, 0, 0), Quat<double>(1, 0, 0, 0)};
+  return in;
+}
+
+std::unique_ptr<Rep> trained(ReproductionOrder order = ReproductionOrder::product_then_gmr) {
+  auto rep = std::make_unique<Rep>();
+  const auto bytes = read_bytes(rel_data("sweep_k10p2.bpm"));
+  REQUIRE(rep->load(bytes.data(), bytes.size(), order) == Status::ok);
+  return rep;
+}
+
+}  // namespace
+
+// R2 (found by the runtime property test): a finite but absurd measured
+// position (|p| ~ 1e154 and above) gives status ok with an all-zero attractor
+// quaternion: runtime/include/bipose/runtime/evaluate.hpp,
+// normalise_quaternion_blocks, computes |q| = sqrt(sum q_i^2), which overflows
+// to inf for components above ~1e154, and divides the block by inf; tick()
+// (reproducer.hpp) only checks that the outputs are finite. Expected: a
+// non-ok status (numerical_failure, or an input range check) and the safe output.
+TEST_CASE("R2: ok ticks always have unit attractor quaternions, even for absurd positions",
+          "[reliability][regression][!mayfail]") {
+  for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product})
+    for (double mag : {1e100, 1e160, 1e200, 1e250, 1e300}) {
+      auto rep = trained(order);
+      TickInput<double> in = nominal_input(0.5);
+      in.left.p[2] = -mag;
+      TickOutput<double> out;
+      const Status st = rep->tick(in, out);
+      INFO("order " << int(order) << " |left p| " << mag << " status " << status_name(st) << " |left attractor q| "
+                    << out.left.attractor_q.norm() << " |right attractor q| " << out.right.attractor_q.norm());
+      CHECK(output_finite(out));
+      if (st == Status::ok) {
+        CHECK(std::fabs(out.left.attractor_q.norm() - 1.0) < 1e-9);
+        CHECK(std::fabs(out.right.attractor_q.norm() - 1.0) < 1e-9);
+      }
+    }
+}
+
+// R3 (found by the runtime property test): one finite timestamp far ahead (a
+// clock glitch, e.g. t = 1e9 s once) becomes the runtime's time base for good
+// (reproducer.hpp: ws.last_t is committed before the tick succeeds, and no
+// forward bound exists), so every later tick with the true time is refused
+// with time_backwards until reset(); through the control loop that latches
+// the loop 50 ticks later. Expected: the glitch tick faults, the next valid
+// tick recovers.
+TEST_CASE("R3: a single forward clock glitch does not lock the runtime in time_backwards",
+          "[reliability][regression][!mayfail]") {
+  auto rep = trained();
+  TickOutput<double> out;
+  for (int i = 0; i < 10; ++i) REQUIRE(rep->tick(nominal_input(0.1 + 1e-3 * i), out) == Status::ok);
+  rep->tick(nominal_input(1e9), out);  // the glitch: whatever status it gets
+  Status after = Status::ok;
+  for (int i = 0; i < 100; ++i) after = rep->tick(nominal_input(0.111 + 1e-3 * i), out);
+  INFO("status 100 ticks after the glitch: " << status_name(after));
+  CHECK(after == Status::ok);
+}
+
+// R6 (edge of validity, found while writing the q/-q property): an input
+// quaternion exactly orthogonal to the model's hemisphere reference
+// (q . ref == 0, i.e. 180 degrees away from it) is not sign-invariant:
+// core/include/bipose/core/quaternion.hpp align_hemisphere keeps q when
+// q . ref == 0 and keeps -q as well ((-q) . ref == -0, not < 0), so q and -q
+// enter the product with opposite quaternion blocks. Expected: a tie-break
+// that picks the same representative for q and -q (e.g. the sign of the first
+// non-zero component, as train/ does for the references).
+TEST_CASE("R6: q/-q invariance holds for quaternions exactly orthogonal to the hemisphere reference",
+          "[reliability][regression][!mayfail]") {
+  double worst = 0;
+  for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product})
+    for (int which = 0; which < 3; ++which) {
+      auto a = trained(order), b = trained(order);
+      const Quat<double> r = a->model().quat_ref[which];
+      // o = (-x, w, -z, y) is orthogonal to r = (w, x, y, z), exactly in floating point.
+      const Quat<double> o(-r[1], r[0], -r[3], r[2]);
+      REQUIRE(o.dot(r) == 0.0);
+      TickInput<double> in = nominal_input(0.5);
+      Quat<double>& q = which == 0 ? in.left.q : which == 1 ? in.right.q : in.object.q;
+      q = o;
+      TickInput<double> flipped = in;
+      Quat<double>& qf = which == 0 ? flipped.left.q : which == 1 ? flipped.right.q : flipped.object.q;
+      qf = -qf;
+      TickOutput<double> oa, ob;
+      const Status sa = a->tick(in, oa), sb = b->tick(flipped, ob);
+      CHECK(sa == sb);
+      if (sa == Status::ok && sb == Status::ok) worst = std::max(worst, scaled_diff(oa, ob));
+    }
+  INFO("worst scaled output difference between q and -q: " << worst);
+  CHECK(worst <= 1e-12);
+}
+
+// R4 (found by fault injection): with no model loaded (e.g. a refused model
+// swap) the runtime's safe output has zero accelerations (reproducer.hpp,
+// safe_output: no gains without a model), so the arms coast at their current
+// velocity; the control loop passes it on and damps only once it latches,
+// max_consecutive_faults (50) ticks later (port/include/bipose/port/control_loop.hpp).
+// Expected: damping from the first faulty tick (e.g. the loop's hold command
+// for no_model, or default damping gains in the runtime).
+TEST_CASE("R4: after a refused model swap the loop damps at once", "[reliability][regression][!mayfail]") {
+  KinematicPlant plant;
+  const Pose<double> obj{Vec3<double>(0.76, 0, 0), Quat<double>(1, 0, 0, 0)};
+  Session<KinematicPlant> s(plant, obj, Pose<double>{Vec3<double>(0.45, 0.15, 0.45), Quat<double>(0, 1, 0, 0)},
+                            Pose<double>{Vec3<double>(0.45, -0.15, 0.65), Quat<double>(0, 1, 0, 0)},
+                            [&](const Pose<double>& l, const Pose<double>& r) {
+                              plant.place(l, r);
+                              return true;
+                            });
+  s.run(kFault);
+  std::vector<std::uint8_t> bad = s.k10;
+  bad[100] ^= 1;
+  REQUIRE(s.rig.rt->load(bad.data(), bad.size()) != Status::ok);
+  s.run(kFault + 1);
+  const TickRecord& r = s.rec.back();
+  INFO("speed " << r.meas[0].v.norm() << " m/s, commanded " << r.cmd.left.acc_lin.transpose());
+  REQUIRE(r.meas[0].v.norm() > 1e-3);
+  CHECK(r.cmd.left.acc_lin.dot(r.meas[0].v) < 0);  // opposes the motion
+}
+
+// R5 (found by fault injection): while the loop is latched (faulted), its hold
+// command copies the measured pose into the attractor fields, NaN included
+// (control_loop.hpp hold_command; accelerations are zeroed when non-finite,
+// the attractors are not). The HAL receives a TickOutput with NaN attractors
+// (a logger or a board that uses them sees NaN). Expected: the last finite
+// pose, or the held attractor.
+TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliability][regression][!mayfail]") {
+  KinematicPlant plant;
+  const Pose<double> obj{Vec3<double>(0.76, 0, 0), Quat<double>(1, 0, 0, 0)};
+  Session<KinematicPlant> s(plant, obj, Pose<double>{Vec3<double>(0.45, 0.15, 0.45), Quat<double>(0, 1, 0, 0)},
+                            Pose<double>{Vec3<double>(0.45, -0.15, 0.65), Quat<double>(0, 1, 0, 0)},
+                            [&](const Pose<double>& l, const Pose<double>& r) {
+                              plant.place(l, r);
+                              return true;
+                            });
+  std::uint64_t nan_att = 0;
+  scenario_nan_while_latched(s, nan_att);
+  CHECK(nan_att == 0);
+}
