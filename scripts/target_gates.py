@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The Cortex-M gates of README command (2) (issue 7), against a committed budget.
 
-For each target build (cortex-m4f on QEMU mps2-an386, cortex-m7 on mps2-an500):
+For each target build (cortex-m4f on QEMU mps2-an386, cortex-m7 on mps2-an500,
+cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float, issue 10):
   1. runs the firmware replay image (trained K = 10, P = 2 model as a const array, a
      recorded trace through port/'s ControlLoop, float runtime) under QEMU -icount;
   2. compares its attractors with the host twin's (same sources, host float runtime):
@@ -24,7 +25,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BUDGET = os.path.join(ROOT, "tests", "target", "budgets.json")
 TOLERANCE = 1e-4        # attractor values (m, quaternion components): FMA and libm differ
 SLACK = 1.05            # counts may grow 5% before the gate fails
-TARGETS = {"cortex-m4f": ("mps2-an386", True), "cortex-m7": ("mps2-an500", False)}
+# target: (QEMU machine, no double soft-float allowed). The Cortex-M3 has no FPU:
+# its float runtime links single-precision soft-float (__aeabi_f*), as expected.
+TARGETS = {"cortex-m4f": ("mps2-an386", True), "cortex-m7": ("mps2-an500", False),
+           "cortex-m3": ("mps2-an385", False)}
 
 
 def run(cmd, **kw):
