@@ -1,0 +1,125 @@
+// Driver for the host instruction-count gate (scripts/bench_gate.py): runs N
+// ticks of the real bipose::Reproducer (capacities K_MAX = 16, P_MAX = 2, as
+// the target replay image) and, under `valgrind --tool=callgrind
+// --collect-atstart=no`, collects instructions only inside the tick loop
+// (CALLGRIND_TOGGLE_COLLECT), so load, trace conversion and process start-up
+// are not counted.
+//
+//   gate_tick SCALAR ORDER TICKS [K P]
+//     SCALAR  float | double
+//     ORDER   product-then-gmr | gmr-then-product
+//     TICKS   number of ticks (inputs cycle through the 300-row target trace)
+//     K P     optional: a random factory model (tests/runtime/model_factory.hpp,
+//             seed 20150928) with K components and P frames instead of the
+//             trained K = 10, P = 2 model of tests/target/data.
+//
+// Prints "status ok ticks N" (exit 0) or the failing status (exit 1).
+#include <valgrind/callgrind.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "bipose/runtime/reproducer.hpp"
+#include "model_factory.hpp"
+#include "trace.hpp"
+
+extern const std::uint8_t bipose_replay_model[];
+extern const std::size_t bipose_replay_model_size;
+
+using namespace bipose;
+
+namespace {
+
+template <class S>
+void read_arm(const float* v, ArmMeasurement<S>& a) {
+  a.p = Vec3<S>(S(v[0]), S(v[1]), S(v[2]));
+  a.q = Quat<S>(S(v[3]), S(v[4]), S(v[5]), S(v[6]));
+  a.v = Vec3<S>(S(v[7]), S(v[8]), S(v[9]));
+  a.w = Vec3<S>(S(v[10]), S(v[11]), S(v[12]));
+}
+
+template <class S>
+std::vector<TickInput<S>> trace_inputs() {
+  using bipose_target::kTrace;
+  using bipose_target::kTraceCols;
+  using bipose_target::kTraceRows;
+  std::vector<TickInput<S>> in(static_cast<std::size_t>(kTraceRows));
+  for (int i = 0; i < kTraceRows; ++i) {
+    const float* v = kTrace + static_cast<long>(i) * kTraceCols;
+    TickInput<S>& x = in[static_cast<std::size_t>(i)];
+    x.t = S(v[0]);
+    read_arm(v + 1, x.left);
+    read_arm(v + 14, x.right);
+    x.object.p = Vec3<S>(S(v[27]), S(v[28]), S(v[29]));
+    x.object.q = Quat<S>(S(v[30]), S(v[31]), S(v[32]), S(v[33]));
+  }
+  return in;
+}
+
+template <class S>
+int run(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::size_t size) {
+  static Reproducer<S, 16, 2> rep;  // static storage, as in firmware
+  const Status ls = rep.load(bytes, size, order);
+  if (ls != Status::ok) {
+    std::printf("load failed: %s\n", status_name(ls));
+    return 1;
+  }
+  const std::vector<TickInput<S>> in = trace_inputs<S>();
+  const std::size_t rows = in.size();
+  TickOutput<S> out;
+  Status worst = Status::ok;
+  CALLGRIND_TOGGLE_COLLECT;
+  for (long n = 0; n < ticks; ++n) {
+    const std::size_t r = static_cast<std::size_t>(n) % rows;
+    if (r == 0) rep.reset();
+    const Status s = rep.tick(in[r], out);
+    if (s != Status::ok) worst = s;
+  }
+  CALLGRIND_TOGGLE_COLLECT;
+  if (worst != Status::ok) {
+    std::printf("tick failed: %s\n", status_name(worst));
+    return 1;
+  }
+  std::printf("status ok ticks %ld\n", ticks);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 4 && argc != 6) {
+    std::fprintf(stderr, "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P]\n");
+    return 2;
+  }
+  const bool is_float = std::strcmp(argv[1], "float") == 0;
+  if (!is_float && std::strcmp(argv[1], "double") != 0) {
+    std::fprintf(stderr, "gate_tick: scalar must be float or double, got '%s'\n", argv[1]);
+    return 2;
+  }
+  ReproductionOrder order;
+  if (std::strcmp(argv[2], "product-then-gmr") == 0) {
+    order = ReproductionOrder::product_then_gmr;
+  } else if (std::strcmp(argv[2], "gmr-then-product") == 0) {
+    order = ReproductionOrder::gmr_then_product;
+  } else {
+    std::fprintf(stderr, "gate_tick: unknown order '%s'\n", argv[2]);
+    return 2;
+  }
+  const long ticks = std::strtol(argv[3], nullptr, 10);
+  std::vector<std::uint8_t> factory;
+  const std::uint8_t* bytes = bipose_replay_model;
+  std::size_t size = bipose_replay_model_size;
+  if (argc == 6) {
+    std::mt19937_64 g(20150928);
+    bipose_test::FactoryOptions o;
+    o.K = std::atoi(argv[4]);
+    o.P = std::atoi(argv[5]);
+    factory = bipose_test::make_model_file(g, o);
+    bytes = factory.data();
+    size = factory.size();
+  }
+  return is_float ? run<float>(order, ticks, bytes, size) : run<double>(order, ticks, bytes, size);
+}

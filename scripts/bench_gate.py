@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Host half of the benchmark gate (issue 8): deterministic instruction counts.
+
+Runs the gate drivers (bench/gate_tick.cpp, bench/gate_train.cpp) under
+`valgrind --tool=callgrind --collect-atstart=no`; the drivers switch collection
+on only around the measured code (CALLGRIND_TOGGLE_COLLECT), so the count is
+the code under test, not process start-up. Counts are compared against
+bench/budgets/host.json with a tolerance (default +5%). A count above
+budget * (1 + tolerance) fails with the benchmark, the budget and the measured
+count. A count well below the budget passes with a hint to --update.
+
+  cmake --preset release -B build/bench && cmake --build build/bench --target gate_tick gate_train
+  scripts/bench_gate.py                      # check (exit 1 on a regression)
+  scripts/bench_gate.py --update             # rewrite the budgets on purpose (commit the file)
+  scripts/bench_gate.py --only tick --json   # subset; machine-readable result
+
+Instruction counts depend on the compiler, its flags and Eigen's version: the
+budget file records the compiler that produced it, and the check warns when
+the current build used another one.
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TICKS = 300  # one pass over the 300-row target trace (tests/target/data/trace.cpp)
+
+# name -> (driver, args, divisor, unit)
+CASES = {}
+for _s in ("float", "double"):
+    for _o in ("product-then-gmr", "gmr-then-product"):
+        CASES[f"tick.{_s}.{_o}"] = ("gate_tick", [_s, _o, str(TICKS)], TICKS, "insn/tick")
+# 2 demonstrations x 4 s at 100 Hz (800 samples), K = 10, P = 2, exactly 10 EM iterations.
+CASES["train.2x4s.K10.it10"] = ("gate_train", ["2", "4", "10", "10"], 1, "insn")
+
+
+def callgrind_count(exe, args):
+    """Instructions collected by callgrind in one run of exe (Ir 'totals')."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "cg.out")
+        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no", f"--callgrind-out-file={out}", exe] + args
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            msg = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
+            raise RuntimeError(f"{os.path.basename(exe)} {' '.join(args)} exited {p.returncode}: {msg}")
+        with open(out) as f:
+            for line in f:
+                if line.startswith("totals:"):
+                    return int(line.split()[1])
+    raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
+
+
+def compiler_id(build_dir):
+    try:
+        with open(os.path.join(build_dir, "CMakeCache.txt")) as f:
+            cache = f.read()
+        m = re.search(r"^CMAKE_CXX_COMPILER:\w+=(.*)$", cache, re.M)
+        cxx = m.group(1) if m else "c++"
+        ver = subprocess.run([cxx, "--version"], stdout=subprocess.PIPE, text=True).stdout.splitlines()[0]
+        bt = re.search(r"^CMAKE_BUILD_TYPE:\w+=(.*)$", cache, re.M)
+        return f"{ver} ({bt.group(1) if bt else '?'})"
+    except (OSError, IndexError):
+        return "unknown"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build-dir", default=os.path.join(ROOT, "build", "bench"))
+    ap.add_argument("--bin-dir", help="directory of gate_tick/gate_train (default BUILD_DIR/bench)")
+    ap.add_argument("--budget", default=os.path.join(ROOT, "bench", "budgets", "host.json"))
+    ap.add_argument("--tolerance", type=float, default=None, help="fraction above budget allowed (default: file's, else 0.05)")
+    ap.add_argument("--update", action="store_true", help="write the measured counts as the new budgets")
+    ap.add_argument("--only", default="", help="run only cases whose name contains this")
+    ap.add_argument("--json", action="store_true", help="print the measured counts as JSON")
+    ap.add_argument("--note", help="with --update: where the counts come from (kept in the file)")
+    a = ap.parse_args()
+    bin_dir = a.bin_dir or os.path.join(a.build_dir, "bench")
+
+    budget = {}
+    if os.path.exists(a.budget):
+        with open(a.budget) as f:
+            budget = json.load(f)
+    tol = a.tolerance if a.tolerance is not None else float(budget.get("tolerance", 0.05))
+    limits = budget.get("budgets", {})
+    cxx = compiler_id(a.build_dir)
+    if not a.update and budget.get("compiler") and budget["compiler"] != cxx:
+        print(f"bench_gate: warning: budgets were measured with '{budget['compiler']}', this build uses '{cxx}'")
+
+    measured, failures = {}, []
+    for name, (driver, args, div, unit) in CASES.items():
+        if a.only and a.only not in name:
+            continue
+        exe = os.path.join(bin_dir, driver)
+        if not os.path.exists(exe):
+            failures.append(f"{name}: driver {exe} not built (cmake --build {a.build_dir} --target {driver})")
+            continue
+        try:
+            n = round(callgrind_count(exe, args) / div)
+        except RuntimeError as e:
+            failures.append(f"{name}: {e}")
+            continue
+        measured[name] = n
+        if a.update:
+            print(f"  {name:32s} {n:>12d} {unit}")
+            continue
+        if name not in limits:
+            failures.append(f"{name}: no budget in {a.budget} (measured {n} {unit}; run --update)")
+            continue
+        b = int(limits[name])
+        lim = b * (1.0 + tol)
+        rel = (n - b) / b * 100.0
+        if n > lim:
+            failures.append(f"{name}: measured {n} {unit} > budget {b} {unit} + {tol * 100:.0f}% = {lim:.0f} ({rel:+.1f}%)")
+            state = "FAIL"
+        else:
+            state = "ok"
+        hint = "  (well under budget: consider --update)" if n < b * (1.0 - tol) else ""
+        print(f"  {state:4s} {name:32s} {n:>12d} {unit:9s} budget {b:>12d} ({rel:+.1f}%){hint}")
+
+    if a.json:
+        print(json.dumps(measured, indent=2, sort_keys=True))
+    if a.update:
+        if failures:
+            for f in failures:
+                print(f"bench_gate: FAIL {f}")
+            print("bench_gate: budgets NOT updated")
+            return 1
+        limits.update(measured)
+        out = {
+            "tolerance": tol,
+            "compiler": cxx,
+            "ticks": TICKS,
+            "how": "scripts/bench_gate.py --update (valgrind callgrind Ir, collection toggled around the measured code)",
+            "note": a.note if a.note is not None else budget.get("note", ""),
+            "budgets": dict(sorted(limits.items())),
+        }
+        os.makedirs(os.path.dirname(a.budget), exist_ok=True)
+        with open(a.budget, "w") as f:
+            json.dump(out, f, indent=2)
+            f.write("\n")
+        print(f"bench_gate: wrote {a.budget}")
+        return 0
+    for f in failures:
+        print(f"bench_gate: FAIL {f}")
+    if failures:
+        return 1
+    print(f"bench_gate: {len(measured)} host instruction counts within budget (+{tol * 100:.0f}%)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
