@@ -23,7 +23,8 @@
 namespace {
 
 [[noreturn]] void fail(const char* what) {
-  std::printf("fuzz_bimanual_csv: invariant violated: %s\n", what);
+  std::fprintf(stderr, "fuzz_bimanual_csv: invariant violated: %s\n", what);
+  std::fflush(stderr);
   std::abort();
 }
 

@@ -24,7 +24,8 @@
 namespace {
 
 [[noreturn]] void fail(const char* what) {
-  std::printf("fuzz_generic_csv: invariant violated: %s\n", what);
+  std::fprintf(stderr, "fuzz_generic_csv: invariant violated: %s\n", what);
+  std::fflush(stderr);
   std::abort();
 }
 

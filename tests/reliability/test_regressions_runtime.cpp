@@ -7,6 +7,8 @@
 #include <limits>
 #include <memory>
 
+#include "bipose/runtime/evaluate.hpp"
+
 #include "fault_scenarios.hpp"
 #include "property.hpp"
 #include "reliability_support.hpp"
@@ -161,4 +163,32 @@ TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliabil
   std::uint64_t nan_att = 0;
   scenario_nan_while_latched(s, nan_att);
   CHECK(nan_att == 0);
+}
+
+// R7 (found by fuzz_model_file after ~35k executions of a 600 s run): a model
+// file that passes every reader check (CRC, sizes, finite values, SPD, priors)
+// but has a huge finite time mean (mu_t = 8.7e207; data/r7_huge_time_mean.bpm,
+// generic D = 2, K = 1, P = 1) makes the generic evaluate() return ok with a NaN
+// output (product_then_gmr): (t - mu_t)^2 overflows, every log-weight is -inf,
+// and rt::normalise_weights (runtime/include/bipose/runtime/evaluate.hpp)
+// computes exp(-inf - -inf) = NaN; neither evaluate() nor regress_bimanual()
+// checks its outputs before returning ok (tick() does, for bimanual models).
+// Expected: numerical_failure.
+TEST_CASE("R7: evaluate() never returns ok with a non-finite output", "[reliability][regression][!mayfail]") {
+  const auto bytes = read_bytes(rel_data("r7_huge_time_mean.bpm"));
+  REQUIRE(bytes.size() == 616);
+  for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    auto m = std::make_unique<Model<double, 16, 8, 4>>();
+    auto ws = std::make_unique<GenericWorkspace<double, 16, 8, 4>>();
+    REQUIRE(m->load(bytes.data(), bytes.size(), order) == Status::ok);
+    TaskFrame<double, 16> fr[4];
+    for (auto& f : fr) {
+      f.A = MatN<double, 16>::Identity(2, 2);
+      f.b = VecN<double, 16>::Zero(2);
+    }
+    double out[16] = {};
+    const Status st = evaluate(*m, *ws, fr, 0.25, out);
+    INFO("order " << int(order) << " status " << status_name(st) << " out " << out[0]);
+    CHECK((st != Status::ok || std::isfinite(out[0])));
+  }
 }
