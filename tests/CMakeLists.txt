@@ -37,3 +37,5 @@ foreach(room core runtime train sim port tools experiments)
     add_subdirectory(${room})
   endif()
 endforeach()
+# Prototype fixed-point kernels (issue 10, docs/fixed-point.md).
+add_subdirectory(fixed_point)
