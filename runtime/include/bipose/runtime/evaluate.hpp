@@ -27,10 +27,14 @@ struct Workspace {
   S static_eta[uK][uD];
   bool static_valid = false;
   Pose<S> static_object;  // bimanual key of the cache
-  // Per-component product (product_then_gmr): mean, first column of Sigma,
-  // log(pi_k) - 1/2 log(2 pi Sigma_tt), 1/Sigma_tt.
-  S comp_mu[uK][uD];
-  S comp_s[uK][uD];
+  // Per-component product (product_then_gmr), conditioned on t in precision
+  // form: y_k(t) = comp_a - comp_g t (= Lambda_yy^-1 (eta_y - Lambda_yt t)),
+  // marginal of t: mean comp_mut, 1/Sigma_tt = comp_inv_s0, and
+  // log(pi_k) - 1/2 log(2 pi Sigma_tt) = comp_lw0. (comp_a doubles as the
+  // per-component GMR means of gmr_then_product.)
+  S comp_a[uK][uD];
+  S comp_g[uK][uD];
+  S comp_mut[uK];
   S comp_lw0[uK];
   S comp_inv_s0[uK];
   bool comp_valid = false;
@@ -93,40 +97,55 @@ struct BimanualFrameBlocks {
   }
 };
 
-/// X = A L A^T for the block-diagonal orthogonal A = blkdiag([1], Ra, Ea, Rb, Eb)
-/// (N = 15, O = 1) or its output part blkdiag(Ra, Ea, Rb, Eb) (N = 14, O = 0).
-/// 2 * 51 * N multiply-adds instead of 2 N^3. T is scratch.
+/// M += A L A^T on the UPPER block triangle of the column-major N x N M, for
+/// the block-diagonal orthogonal A = blkdiag([1], Ra, Ea, Rb, Eb) (N = 15,
+/// O = 1) or its output part blkdiag(Ra, Ea, Rb, Eb) (N = 14, O = 0). L is the
+/// full symmetric frame-local precision. Only blocks (i <= j) are formed:
+/// sum_{i<=j} n_i n_j (n_i + n_j) multiply-adds (948 for N = 15, vs 2 N^3 dense).
 template <int N, int O, class S>
-inline void block_congruence(const BimanualFrameBlocks<S>& f, const S* L, S* T, S* X) noexcept {
+inline void block_congruence_upper_acc(const BimanualFrameBlocks<S>& f, const S* Lp, S* Mp) noexcept {
   using MatNN = Eigen::Matrix<S, N, N>;
-  Eigen::Map<const MatNN> l(L);
-  Eigen::Map<MatNN> t(T), x(X);
-  if (O == 1) t.row(0) = l.row(0);
-  t.template middleRows<3>(O).noalias() = f.Ra * l.template middleRows<3>(O);
-  t.template middleRows<4>(O + 3).noalias() = f.Ea * l.template middleRows<4>(O + 3);
-  t.template middleRows<3>(O + 7).noalias() = f.Rb * l.template middleRows<3>(O + 7);
-  t.template middleRows<4>(O + 10).noalias() = f.Eb * l.template middleRows<4>(O + 10);
-  if (O == 1) x.col(0) = t.col(0);
-  x.template middleCols<3>(O).noalias() = t.template middleCols<3>(O) * f.Ra.transpose();
-  x.template middleCols<4>(O + 3).noalias() = t.template middleCols<4>(O + 3) * f.Ea.transpose();
-  x.template middleCols<3>(O + 7).noalias() = t.template middleCols<3>(O + 7) * f.Rb.transpose();
-  x.template middleCols<4>(O + 10).noalias() = t.template middleCols<4>(O + 10) * f.Eb.transpose();
+  Eigen::Map<const MatNN> L(Lp);
+  Eigen::Map<MatNN> M(Mp);
+  constexpr int o1 = O, o2 = O + 3, o3 = O + 7, o4 = O + 10;
+  const Mat3<S>&Ra = f.Ra, &Rb = f.Rb;
+  const Mat4<S>&Ea = f.Ea, &Eb = f.Eb;
+  if (O == 1) {  // the time row: B_0 = 1
+    M(0, 0) += L(0, 0);
+    M.template block<1, 3>(0, o1).noalias() += L.template block<1, 3>(0, o1) * Ra.transpose();
+    M.template block<1, 4>(0, o2).noalias() += L.template block<1, 4>(0, o2) * Ea.transpose();
+    M.template block<1, 3>(0, o3).noalias() += L.template block<1, 3>(0, o3) * Rb.transpose();
+    M.template block<1, 4>(0, o4).noalias() += L.template block<1, 4>(0, o4) * Eb.transpose();
+  }
+  M.template block<3, 3>(o1, o1).noalias() += Ra * (L.template block<3, 3>(o1, o1) * Ra.transpose());
+  M.template block<3, 4>(o1, o2).noalias() += Ra * (L.template block<3, 4>(o1, o2) * Ea.transpose());
+  M.template block<3, 3>(o1, o3).noalias() += Ra * (L.template block<3, 3>(o1, o3) * Rb.transpose());
+  M.template block<3, 4>(o1, o4).noalias() += Ra * (L.template block<3, 4>(o1, o4) * Eb.transpose());
+  M.template block<4, 4>(o2, o2).noalias() += Ea * (L.template block<4, 4>(o2, o2) * Ea.transpose());
+  M.template block<4, 3>(o2, o3).noalias() += Ea * (L.template block<4, 3>(o2, o3) * Rb.transpose());
+  M.template block<4, 4>(o2, o4).noalias() += Ea * (L.template block<4, 4>(o2, o4) * Eb.transpose());
+  M.template block<3, 3>(o3, o3).noalias() += Rb * (L.template block<3, 3>(o3, o3) * Rb.transpose());
+  M.template block<3, 4>(o3, o4).noalias() += Rb * (L.template block<3, 4>(o3, o4) * Eb.transpose());
+  M.template block<4, 4>(o4, o4).noalias() += Eb * (L.template block<4, 4>(o4, o4) * Eb.transpose());
 }
 
-/// eta += A v + X b for the same A (X = A Lambda A^T, b = [.., pa, 0, pb, 0]).
+/// eta += A (v + L A^T b) (= A L mu + (A L A^T) b when v = L mu), b = [.., pa, 0, pb, 0].
 template <int N, int O, class S>
-inline void block_information(const BimanualFrameBlocks<S>& f, const S* v, const S* X, S* eta) noexcept {
+inline void block_information(const BimanualFrameBlocks<S>& f, const S* v, const S* Lp, S* eta) noexcept {
   using VecNN = Eigen::Matrix<S, N, 1>;
   using MatNN = Eigen::Matrix<S, N, N>;
   Eigen::Map<const VecNN> vv(v);
-  Eigen::Map<const MatNN> x(X);
+  Eigen::Map<const MatNN> L(Lp);
   Eigen::Map<VecNN> e(eta);
-  if (O == 1) e[0] += vv[0];
-  e.template segment<3>(O) += f.Ra * vv.template segment<3>(O);
-  e.template segment<4>(O + 3) += f.Ea * vv.template segment<4>(O + 3);
-  e.template segment<3>(O + 7) += f.Rb * vv.template segment<3>(O + 7);
-  e.template segment<4>(O + 10) += f.Eb * vv.template segment<4>(O + 10);
-  e.noalias() += x.template middleCols<3>(O) * f.pa + x.template middleCols<3>(O + 7) * f.pb;
+  const Vec3<S> ba = f.Ra.transpose() * f.pa, bb = f.Rb.transpose() * f.pb;
+  VecNN w = vv;
+  w.noalias() += L.template middleCols<3>(O) * ba;
+  w.noalias() += L.template middleCols<3>(O + 7) * bb;
+  if (O == 1) e[0] += w[0];
+  e.template segment<3>(O).noalias() += f.Ra * w.template segment<3>(O);
+  e.template segment<4>(O + 3).noalias() += f.Ea * w.template segment<4>(O + 3);
+  e.template segment<3>(O + 7).noalias() += f.Rb * w.template segment<3>(O + 7);
+  e.template segment<4>(O + 10).noalias() += f.Eb * w.template segment<4>(O + 10);
 }
 
 /// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
@@ -155,23 +174,39 @@ inline void normalise_weights(int K, S* logw) noexcept {
   for (int k = 0; k < K; ++k) logw[k] *= inv;
 }
 
-/// Factorises ws.M (n x n), solves for the component's mean (from ws.eta)
-/// and the first column of its covariance; fills the comp_* entries of k.
+/// Conditions component k's product on t, in precision form, from the joint
+/// precision (upper triangle of the column-major n x n ws.M, time first) and
+/// information vector ws.eta: Cholesky of Lambda_yy only (n-1), then
+///   u = L^-1 Lambda_yt, v = L^-1 eta_y, 1/Sigma_tt = Lambda_tt - u.u,
+///   mu_t = Sigma_tt (eta_t - u.v), y(t) = L^-T v - (L^-T u) t.
 template <int NC, class S, int D_MAX, int K_MAX, int P_MAX>
 inline bool finish_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, int k,
-                             int n) noexcept {
-  if (!cholesky_inplace<NC>(ws.M, n, n, ws.inv_diag)) return false;
-  S* mu = ws.comp_mu[k];
-  S* s = ws.comp_s[k];
-  for (int i = 0; i < n; ++i) {
-    mu[i] = ws.eta[i];
-    s[i] = i == 0 ? S(1) : S(0);
+                             int n_rt) noexcept {
+  const int n = NC > 0 ? NC : n_rt;
+  constexpr int NO = NC > 0 ? NC - 1 : 0;
+  const int o = n - 1;
+  S* Lyy = ws.M + 1 + n;  // element (1, 1); row-major view a[i*n + j] = M(1+j, 1+i): the upper triangle
+  if (!cholesky_inplace<NO>(Lyy, o, n, ws.inv_diag)) return false;
+  S* u = ws.comp_g[k];
+  S* v = ws.comp_a[k];
+  for (int i = 0; i < o; ++i) {
+    u[i] = ws.M[(1 + i) * n];  // M(0, 1+i)
+    v[i] = ws.eta[1 + i];
   }
-  cholesky_solve<NC>(ws.M, ws.inv_diag, n, n, mu);
-  cholesky_solve<NC>(ws.M, ws.inv_diag, n, n, s);
-  if (!(s[0] > S(0))) return false;
-  ws.comp_inv_s0[k] = S(1) / s[0];
-  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(s[0]));
+  cholesky_forward<NO>(Lyy, ws.inv_diag, o, n, u);
+  cholesky_forward<NO>(Lyy, ws.inv_diag, o, n, v);
+  S uu = S(0), uv = S(0);
+  for (int i = 0; i < o; ++i) {
+    uu += u[i] * u[i];
+    uv += u[i] * v[i];
+  }
+  const S schur = ws.M[0] - uu;
+  if (!(schur > S(0))) return false;
+  cholesky_backward<NO>(Lyy, ws.inv_diag, o, n, u);
+  cholesky_backward<NO>(Lyy, ws.inv_diag, o, n, v);
+  ws.comp_inv_s0[k] = schur;
+  ws.comp_mut[k] = (ws.eta[0] - uv) / schur;
+  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur));
   return true;
 }
 
@@ -181,17 +216,16 @@ inline void gmr_from_components(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspac
                                 S t, S* out) noexcept {
   const int K = m.K, O = m.D - 1;
   for (int k = 0; k < K; ++k) {
-    const S dt = t - ws.comp_mu[k][0];
+    const S dt = t - ws.comp_mut[k];
     ws.logw[k] = ws.comp_lw0[k] - S(0.5) * dt * dt * ws.comp_inv_s0[k];
   }
   normalise_weights(K, ws.logw);
   for (int i = 0; i < O; ++i) out[i] = S(0);
   for (int k = 0; k < K; ++k) {
-    const S w = ws.logw[k];
-    const S g = (t - ws.comp_mu[k][0]) * ws.comp_inv_s0[k];
-    const S* mu = ws.comp_mu[k] + 1;
-    const S* s = ws.comp_s[k] + 1;
-    for (int i = 0; i < O; ++i) out[i] += w * (mu[i] + s[i] * g);
+    const S w = ws.logw[k], wt = w * t;
+    const S* a = ws.comp_a[k];
+    const S* g = ws.comp_g[k];
+    for (int i = 0; i < O; ++i) out[i] += w * a[i] - wt * g[i];
   }
 }
 
@@ -207,11 +241,11 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_
     ws.logw[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
   }
   normalise_weights(K, ws.logw);
-  // Component means (ws.comp_mu as scratch) and the mixture mean.
+  // Component means (ws.comp_a as scratch) and the mixture mean.
   for (int i = 0; i < O; ++i) ws.m[i] = S(0);
   for (int k = 0; k < K; ++k) {
     const S dt = t - m.mu[j][k][0];
-    S* mk = ws.comp_mu[k];
+    S* mk = ws.comp_a[k];
     for (int i = 0; i < O; ++i) {
       mk[i] = m.mu[j][k][i + 1] + m.gain_t[j][k][i] * dt;
       ws.m[i] += ws.logw[k] * mk[i];
@@ -223,7 +257,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_
     const S w = ws.logw[k];
     const S* C = m.mat[j][k];
     S* d = ws.y;
-    for (int i = 0; i < O; ++i) d[i] = ws.comp_mu[k][i] - ws.m[i];
+    for (int i = 0; i < O; ++i) d[i] = ws.comp_a[k][i] - ws.m[i];
     int p = 0;
     for (int r = 0; r < O; ++r) {
       S* xr = ws.X + r * O;
@@ -274,9 +308,10 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::object) continue;
           rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
-          rt::block_congruence<N, 1>(obj, ws.Lf, ws.T, ws.X);
-          rt::pack_sym_add(ws.X, N, N, ws.static_lam[k]);
-          rt::block_information<N, 1>(obj, m.lam_mu[j][k], ws.X, ws.static_eta[k]);
+          for (int i = 0; i < N * N; ++i) ws.X[i] = S(0);
+          rt::block_congruence_upper_acc<N, 1>(obj, ws.Lf, ws.X);
+          rt::pack_upper_add<N>(ws.X, N, N, ws.static_lam[k]);
+          rt::block_information<N, 1>(obj, m.lam_mu[j][k], ws.Lf, ws.static_eta[k]);
         }
       }
       ws.static_valid = true;
@@ -286,14 +321,13 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
     if (has_partner || !ws.comp_valid) {
       ws.comp_valid = false;
       for (int k = 0; k < K; ++k) {
-        rt::unpack_sym<N>(ws.static_lam[k], N, N, ws.M);
+        rt::unpack_upper<N>(ws.static_lam[k], N, N, ws.M);
         for (int i = 0; i < N; ++i) ws.eta[i] = ws.static_eta[k][i];
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::partner) continue;
           rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
-          rt::block_congruence<N, 1>(partner, ws.Lf, ws.T, ws.X);
-          for (int i = 0; i < N * N; ++i) ws.M[i] += ws.X[i];
-          rt::block_information<N, 1>(partner, m.lam_mu[j][k], ws.X, ws.eta);
+          rt::block_congruence_upper_acc<N, 1>(partner, ws.Lf, ws.M);
+          rt::block_information<N, 1>(partner, m.lam_mu[j][k], ws.Lf, ws.eta);
         }
         if (!rt::finish_component<N>(m, ws, k, N)) return Status::numerical_failure;
       }
@@ -314,9 +348,8 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         for (int c = 0; c < O; ++c) s += ws.Lf[r * O + c] * ws.m[c];
         ws.x[r] = s;
       }
-      rt::block_congruence<O, 0>(f, ws.Lf, ws.T, ws.X);
-      for (int i = 0; i < O * O; ++i) ws.M[i] += ws.X[i];
-      rt::block_information<O, 0>(f, ws.x, ws.X, ws.eta);
+      rt::block_congruence_upper_acc<O, 0>(f, ws.Lf, ws.M);
+      rt::block_information<O, 0>(f, ws.x, ws.Lf, ws.eta);
     }
     if (!rt::cholesky_inplace<O>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;
     for (int i = 0; i < O; ++i) ws.x[i] = ws.eta[i];

@@ -32,7 +32,7 @@ inline void pack_sym_add(const S* a, int n, int ld, S* packed) noexcept {
 template <int NC, class S>
 inline void unpack_sym(const S* packed, int n_rt, int ld_rt, S* a) noexcept {
   const int n = NC > 0 ? NC : n_rt;
-  const int ld = NC > 0 ? NC : ld_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
   int i = 0;
   for (int r = 0; r < n; ++r)
     for (int c = r; c < n; ++c) {
@@ -49,7 +49,7 @@ inline void unpack_sym(const S* packed, int n_rt, int ld_rt, S* a) noexcept {
 template <int NC, class S>
 inline bool cholesky_inplace(S* a, int n_rt, int ld_rt, S* inv_diag) noexcept {
   const int n = NC > 0 ? NC : n_rt;
-  const int ld = NC > 0 ? NC : ld_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
   for (int i = 0; i < n; ++i) {
     S* ai = a + i * ld;
     for (int j = 0; j < i; ++j) {
@@ -68,11 +68,56 @@ inline bool cholesky_inplace(S* a, int n_rt, int ld_rt, S* inv_diag) noexcept {
   return true;
 }
 
+/// Column-major upper triangle M(r, c), r <= c (a[r + c * ld]) from packed storage.
+template <int NC, class S>
+inline void unpack_upper(const S* packed, int n_rt, int ld_rt, S* a) noexcept {
+  const int n = NC > 0 ? NC : n_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
+  int i = 0;
+  for (int r = 0; r < n; ++r)
+    for (int c = r; c < n; ++c) a[r + c * ld] = packed[i++];
+}
+
+/// packed += column-major upper triangle of a.
+template <int NC, class S>
+inline void pack_upper_add(const S* a, int n_rt, int ld_rt, S* packed) noexcept {
+  const int n = NC > 0 ? NC : n_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
+  int i = 0;
+  for (int r = 0; r < n; ++r)
+    for (int c = r; c < n; ++c) packed[i++] += a[r + c * ld];
+}
+
+/// Forward substitution L z = b in place (x holds b on entry).
+template <int NC, class S>
+inline void cholesky_forward(const S* L, const S* inv_diag, int n_rt, int ld_rt, S* x) noexcept {
+  const int n = NC > 0 ? NC : n_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
+  for (int i = 0; i < n; ++i) {
+    const S* li = L + i * ld;
+    S s = x[i];
+    for (int p = 0; p < i; ++p) s -= li[p] * x[p];
+    x[i] = s * inv_diag[i];
+  }
+}
+
+/// Back substitution L^T x = z in place.
+template <int NC, class S>
+inline void cholesky_backward(const S* L, const S* inv_diag, int n_rt, int ld_rt, S* x) noexcept {
+  const int n = NC > 0 ? NC : n_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
+  for (int i = n - 1; i >= 0; --i) {
+    S s = x[i];
+    for (int p = i + 1; p < n; ++p) s -= L[p * ld + i] * x[p];
+    x[i] = s * inv_diag[i];
+  }
+}
+
 /// Solves L L^T x = b in place (x holds b on entry), L from cholesky_inplace.
 template <int NC, class S>
 inline void cholesky_solve(const S* L, const S* inv_diag, int n_rt, int ld_rt, S* x) noexcept {
   const int n = NC > 0 ? NC : n_rt;
-  const int ld = NC > 0 ? NC : ld_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
   for (int i = 0; i < n; ++i) {
     const S* li = L + i * ld;
     S s = x[i];
@@ -90,7 +135,7 @@ inline void cholesky_solve(const S* L, const S* inv_diag, int n_rt, int ld_rt, S
 template <int NC, class S>
 inline void cholesky_inverse(const S* L, const S* inv_diag, int n_rt, int ld_rt, S* inv, S* col) noexcept {
   const int n = NC > 0 ? NC : n_rt;
-  const int ld = NC > 0 ? NC : ld_rt;
+  const int ld = ld_rt;  // a constant after inlining when the caller passes one
   for (int c = 0; c < n; ++c) {
     for (int i = 0; i < n; ++i) col[i] = i == c ? S(1) : S(0);
     cholesky_solve<NC>(L, inv_diag, n, ld, col);
