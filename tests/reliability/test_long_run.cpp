@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <random>
+#include <stdexcept>
 
 #include "property.hpp"
 #include "sim_rig.hpp"
@@ -27,7 +28,7 @@ struct LongStats {
   std::uint64_t sweeps = 0, ticks = 0, ok_ticks = 0, fault_ticks = 0, latched_ticks = 0, nan_commands = 0;
   std::uint64_t injected[6] = {};  // nan, dropout, overrun, object glitch, frozen, perturbation windows
   std::uint64_t bad_inputs = 0;    // ticks whose input was corrupted on purpose
-  std::uint64_t loop_faults = 0, runtime_faults = 0, overruns_counted = 0, place_failures = 0;
+  std::uint64_t loop_faults = 0, runtime_faults = 0, overruns_counted = 0, place_failures = 0, plant_failures = 0;
   double max_grip = 0, max_track = 0, max_track_clean = 0, sim_seconds = 0;
   std::uint64_t by_status[32] = {};
 };
@@ -38,6 +39,13 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
   const char* env = std::getenv("BIPOSE_LONG_MINUTES");
   const double minutes = env ? std::atof(env) : 10.0;
   const char* csv_path = std::getenv("BIPOSE_LONG_CSV");
+  // BIPOSE_LONG_SWEEP=N: simulate only sweep N (same random draws), to reproduce one.
+  const char* only_env = std::getenv("BIPOSE_LONG_SWEEP");
+  const std::uint64_t only = only_env ? std::strtoull(only_env, nullptr, 10) : 0;
+  std::uint64_t index = 0;
+  // BIPOSE_LONG_TRACE=FILE (with BIPOSE_LONG_SWEEP): per-tick tracking error, status, state, grip error.
+  const char* trace_path = std::getenv("BIPOSE_LONG_TRACE");
+  std::FILE* trace = trace_path && only ? std::fopen(trace_path, "w") : nullptr;
   std::FILE* csv = csv_path ? std::fopen(csv_path, "w") : nullptr;
   if (csv)
     std::fprintf(csv, "sweep,obj_px,obj_py,yaw_deg,pert_t0,pert_t1,pert_fy,pert_tz,faults_injected,fault_ticks,"
@@ -53,7 +61,8 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
   LongStats st;
   const auto w0 = std::chrono::steady_clock::now();
   const int ticks_per_sweep = 8000;
-  while (st.sim_seconds < 60.0 * minutes) {
+  while (only ? index < only : st.sim_seconds < 60.0 * minutes) {
+    ++index;
     // The sweep: object pose inside the demonstrations' spread, a perturbation.
     Pose<double> obj = nominal;
     obj.p += Vec3<double>(0.06 * (u(g) - 0.5), 0.06 * (u(g) - 0.5), 0.0);
@@ -65,18 +74,6 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
     pert.t1 = pert.t0 + 0.3 + 1.2 * u(g);
     pert.force = Vec3<double>(0, -10.0 * u(g), 0);
     pert.torque = Vec3<double>(0, 0, 40.0 * u(g));
-    s.rig.hal.set_object(obj);
-    Pose<double> l, r;
-    plant.start_guess(obj, l, r);
-    REQUIRE(start_attractors(*s.rig.rt, obj, l, r) == Status::ok);
-    if (!plant.place(l, r)) {
-      ++st.place_failures;
-      continue;
-    }
-    plant.plant.set_perturbations({pert});
-    ++st.injected[5];
-    s.rig.rt->reset();
-    s.rig.loop.start();
     // Faults of this sweep: 0..4 events at random ticks.
     struct Event {
       int kind, at, len;
@@ -88,8 +85,31 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
       const int len = kind == 0 ? 1 + int(u(g) * 5) : kind == 1 ? 1 + int(u(g) * 20) : kind == 2 ? 1 + int(u(g) * 3)
                                                       : kind == 3 ? 1 : 1 + int(u(g) * 10);
       ev.push_back(Event{kind, 500 + int(u(g) * 7000), len});
-      ++st.injected[kind];
     }
+    if (only && index != only) continue;
+    if (std::getenv("BIPOSE_LONG_NOFAULTS")) ev.clear();
+    if (std::getenv("BIPOSE_LONG_NOPERTURB")) pert.force.setZero(), pert.torque.setZero();
+    for (const Event& e : ev) ++st.injected[e.kind];
+    char desc[512];
+    int n = std::snprintf(desc, sizeof desc, "sweep %llu: object (%.4f, %.4f) yaw %.2f deg, perturbation [%.3f, %.3f) s fy %.3f N tz %.3f N m, faults:",
+                          static_cast<unsigned long long>(index), obj.p[0], obj.p[1], yaw * 180.0 / 3.14159265358979,
+                          pert.t0, pert.t1, pert.force[1], pert.torque[2]);
+    const char* kname[] = {"nan", "dropout", "overrun", "object-glitch", "frozen"};
+    for (const Event& e : ev)
+      if (n > 0 && n < int(sizeof desc)) n += std::snprintf(desc + n, sizeof desc - size_t(n), " %s@%d+%d", kname[e.kind], e.at, e.len);
+    s.rig.hal.set_object(obj);
+    Pose<double> l, r;
+    plant.start_guess(obj, l, r);
+    REQUIRE(start_attractors(*s.rig.rt, obj, l, r) == Status::ok);
+    if (only) std::printf("%s\n", desc);
+    if (!plant.place(l, r)) {
+      ++st.place_failures;
+      continue;
+    }
+    plant.plant.set_perturbations({pert});
+    ++st.injected[5];
+    s.rig.rt->reset();
+    s.rig.loop.start();
     double sweep_grip = 0, sweep_track = 0, sweep_clean = 0;
     std::uint64_t sweep_fault_ticks = 0;
     const std::uint64_t nan0 = s.rig.hal.nan_commands;
@@ -97,7 +117,8 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
     bool glitched = false;
     int last_fault_tick = -100000;
     s.rec.clear();
-    for (int i = 0; i < ticks_per_sweep; ++i) {
+    int ticks_done = 0;
+    for (int i = 0; i < ticks_per_sweep; ++i, ++ticks_done) {
       if (glitched) {
         s.rig.hal.set_object(glitch_back);
         glitched = false;
@@ -123,8 +144,17 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
             default: s.rig.hal.inject.frozen = true; break;
           }
         }
-      const TickRecord rec = s.rig.step();
+      TickRecord rec;
+      try {
+        rec = s.rig.step();
+      } catch (const std::exception& e) {
+        ++st.plant_failures;
+        std::printf("PLANT FAILURE at tick %d of %s\n  %s\n", i, desc, e.what());
+        std::fflush(stdout);
+        break;
+      }
       ++st.ticks;
+      if (trace) std::fprintf(trace, "%d,%.6g,%d,%d,%.3g\n", i, rec.track_err, int(rec.status), int(rec.state), rec.grip_err);
       st.by_status[int(rec.status) & 31] += 1;
       if (rec.state == LoopState::faulted) ++st.latched_ticks;
       if (rec.status == Status::ok && rec.state == LoopState::running) {
@@ -148,7 +178,7 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
     st.max_grip = std::max(st.max_grip, sweep_grip);
     st.max_track = std::max(st.max_track, sweep_track);
     st.max_track_clean = std::max(st.max_track_clean, sweep_clean);
-    st.sim_seconds += ticks_per_sweep * 1e-3;
+    st.sim_seconds += double(ticks_done) * 1e-3;
     ++st.sweeps;
     if (csv)
       std::fprintf(csv, "%llu,%.4f,%.4f,%.2f,%.3f,%.3f,%.3f,%.3f,%d,%llu,%.3g,%.4g,%.4g\n",
@@ -157,13 +187,14 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
                    static_cast<unsigned long long>(sweep_fault_ticks), sweep_grip, sweep_track, sweep_clean);
   }
   if (csv) std::fclose(csv);
+  if (trace) std::fclose(trace);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   std::printf(
       "long run: %.1f simulated s (%llu sweeps, %llu ticks) in %.1f s wall (%.2fx real time)\n"
       "  perturbation windows %llu; injected faults: NaN bursts %llu, dropouts %llu, overruns %llu, object glitches %llu, "
       "frozen readings %llu; corrupted input ticks %llu\n"
       "  ok ticks %llu, fault ticks %llu (runtime faults %llu, loop fault events %llu, overruns counted %llu), latched "
-      "ticks %llu, NaN commands %llu, place failures %llu\n"
+      "ticks %llu, NaN commands %llu, place failures %llu, plant (integrator) failures %llu\n"
       "  max grip constraint error %.3g m; max tracking error %.4f m (all ticks), %.4f m (clean: no fault in the last "
       "0.5 s, no perturbation)\n  statuses:",
       st.sim_seconds, static_cast<unsigned long long>(st.sweeps), static_cast<unsigned long long>(st.ticks), wall,
@@ -175,6 +206,7 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
       static_cast<unsigned long long>(st.runtime_faults), static_cast<unsigned long long>(st.loop_faults),
       static_cast<unsigned long long>(st.overruns_counted), static_cast<unsigned long long>(st.latched_ticks),
       static_cast<unsigned long long>(st.nan_commands), static_cast<unsigned long long>(st.place_failures),
+      static_cast<unsigned long long>(st.plant_failures),
       st.max_grip, st.max_track, st.max_track_clean);
   for (int k = 0; k < 32; ++k)
     if (st.by_status[k] != 0)
@@ -184,6 +216,7 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
   CHECK(st.nan_commands == 0);
   CHECK(st.latched_ticks == 0);
   CHECK(st.place_failures == 0);
+  CHECK(st.plant_failures == 0);
   CHECK(st.max_grip < 1e-6);
   CHECK(st.max_track_clean < 0.05);
 }
