@@ -7,6 +7,7 @@ PKGS=(
   libeigen3-dev libsimbody-dev catch2 libbenchmark-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
   qemu-system-arm valgrind python3-matplotlib python3-numpy
+  clang libclang-rt-14-dev
 )
 missing=()
 for p in "${PKGS[@]}"; do

@@ -42,4 +42,7 @@ cmake --preset debug-asan -DBIPOSE_BUILD_SIM=OFF >/dev/null
 cmake --build build/asan -j "$jobs"
 ctest --test-dir build/asan --output-on-failure -j "$jobs"
 
+step "libFuzzer bounded run (clang, ASan+UBSan, 30 s per harness; scripts/fuzz.sh --long for more)"
+bash scripts/fuzz.sh --time 30
+
 step "all test steps passed"

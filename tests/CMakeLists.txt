@@ -32,7 +32,7 @@ endfunction()
 # Host twin of the firmware replay image (compared with its QEMU output).
 add_subdirectory(target/replay)
 
-foreach(room core runtime train sim port tools experiments)
+foreach(room core runtime train sim port tools experiments reliability)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()

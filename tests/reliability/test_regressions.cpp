@@ -47,7 +47,7 @@ const char* kRow = "0,0.5,0.3,0.2,1,0,0,0,0.5,-0.3,0.2,1,0,0,0,0.8,0,-0.5,1,0,0,
 // `bipose regress MODEL --poses FILE`), dt is empty and sorted[sorted.size()/2]
 // indexes an empty vector: UBSan "reference binding to null pointer", SIGSEGV
 // in Release (`bipose regress m.bpm --poses one_row.csv` exits 139).
-TEST_CASE("R1: a poses CSV with one data row is read or refused, never a crash", "[reliability][regression][!mayfail]") {
+TEST_CASE("R1: a poses CSV with one data row is read or refused, never a crash", "[reliability][regression]") {
   const std::string path = scratch("one_row.csv");
   {
     std::ofstream f(path);

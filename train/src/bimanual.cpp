@@ -84,7 +84,8 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
   if (renorm > 0)
     warnings.push_back(path + ": renormalised " + std::to_string(renorm) +
                        " quaternion(s) with a norm within 1e-3 of 1 (first at line " + std::to_string(first_renorm) + ")");
-  // Uniform sampling against the median step.
+  // Uniform sampling against the median step (a single row has no step).
+  if (N < 2) return d;
   std::vector<double> dt(N - 1);
   for (std::size_t r = 1; r < N; ++r) dt[r - 1] = d.t[r] - d.t[r - 1];
   std::vector<double> sorted = dt;
