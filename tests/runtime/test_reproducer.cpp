@@ -263,6 +263,44 @@ TEST_CASE("faults: distinct status, held attractor, damping only, no NaN, recove
   a->reset();
   in.t = 0;
   CHECK(a->tick(in, out) == Status::ok);
+  good = out;
+  // A timestamp far ahead is a time_jump and does not become the time base.
+  bad = in;
+  bad.t = 1e6;
+  check_safe(bad, Status::time_jump);
+  in.t += 0.001;
+  CHECK(a->tick(in, out) == Status::ok);
+  good = out;
+  // Absurd but finite positions: never "ok" with a degenerate attractor.
+  bad = in;
+  bad.t += 0.001;
+  bad.left.p = Vec3<double>::Constant(1e200);
+  TickOutput<double> o3;
+  const Status s3 = a->tick(bad, o3);
+  CHECK(all_finite(o3));
+  if (s3 == Status::ok) {
+    CHECK(std::abs(o3.left.attractor_q.norm() - 1) < 1e-9);
+    CHECK(std::abs(o3.right.attractor_q.norm() - 1) < 1e-9);
+  }
+}
+
+TEST_CASE("a quaternion on the hemisphere boundary gives the same output for q and -q", "[runtime][signs]") {
+  auto g = bipose_test::rng(409);
+  const auto bytes = bipose_test::make_model_file(g, FactoryOptions{});
+  auto a = std::make_unique<Rep>();
+  REQUIRE(a->load(bytes.data(), bytes.size()) == Status::ok);
+  const Quat<double> ref = a->model().quat_ref[0];
+  // A unit quaternion exactly orthogonal to the reference (dot == 0 in floating point).
+  const Quat<double> q(-ref[1], ref[0], -ref[3], ref[2]);
+  REQUIRE(q.dot(ref) == 0.0);
+  TickInput<double> in = random_input(g, 1.0);
+  in.left.q = q;
+  Pose<double> l{in.left.p, q}, r{in.right.p, in.right.q};
+  Pose<double> lm{in.left.p, Quat<double>(-q)};
+  double x1[14], x2[14];
+  REQUIRE(regress_bimanual(a->model(), a->workspace(), in.t, l, r, in.object, x1) == Status::ok);
+  REQUIRE(regress_bimanual(a->model(), a->workspace(), in.t, lm, r, in.object, x2) == Status::ok);
+  for (int i = 0; i < 14; ++i) CHECK(x1[i] == x2[i]);
 }
 
 TEST_CASE("no NaN in any output under random garbage inputs", "[runtime][faults][property]") {

@@ -29,6 +29,7 @@ enum class Status : std::uint8_t {
   time_backwards,
   numerical_failure,
   bad_argument,
+  time_jump,  // t advanced by more than FaultLimits::max_time_step since the last ok tick
 };
 
 /// Short stable name of a status (for logs and tools).
@@ -53,6 +54,7 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::time_backwards: return "time_backwards";
     case Status::numerical_failure: return "numerical_failure";
     case Status::bad_argument: return "bad_argument";
+    case Status::time_jump: return "time_jump";
   }
   return "unknown";
 }

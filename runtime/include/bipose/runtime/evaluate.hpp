@@ -148,16 +148,49 @@ inline void block_information(const BimanualFrameBlocks<S>& f, const S* v, const
   e.template segment<4>(O + 10).noalias() += f.Eb * w.template segment<4>(O + 10);
 }
 
+/// out = A v + b for the same block-diagonal A and b = [.., pa, 0, pb, 0].
+template <int N, int O, class S>
+inline void block_affine(const BimanualFrameBlocks<S>& f, const S* v, S* out) noexcept {
+  using VecNN = Eigen::Matrix<S, N, 1>;
+  Eigen::Map<const VecNN> vv(v);
+  Eigen::Map<VecNN> o(out);
+  if (O == 1) o[0] = vv[0];
+  o.template segment<3>(O).noalias() = f.Ra * vv.template segment<3>(O) + f.pa;
+  o.template segment<4>(O + 3).noalias() = f.Ea * vv.template segment<4>(O + 3);
+  o.template segment<3>(O + 7).noalias() = f.Rb * vv.template segment<3>(O + 7) + f.pb;
+  o.template segment<4>(O + 10).noalias() = f.Eb * vv.template segment<4>(O + 10);
+}
+
 /// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
+/// False if any output is non-finite or a block's norm is zero or overflows
+/// (the caller then reports numerical_failure instead of a bogus "ok").
 template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline void normalise_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, S* out) noexcept {
+inline bool normalise_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, S* out) noexcept {
+  for (int i = 0; i < m.D - 1; ++i)
+    if (!std::isfinite(out[i])) return false;
   for (int q = 0; q < m.Q; ++q) {
     if (m.quat_start[q] == 0) continue;
     S* b = out + (m.quat_start[q] - 1);
     const S n = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3]);
-    if (n > S(0))
-      for (int c = 0; c < 4; ++c) b[c] /= n;
+    if (!(n > S(0)) || !std::isfinite(n)) return false;
+    for (int c = 0; c < 4; ++c) b[c] /= n;
   }
+  return true;
+}
+
+/// q or -q, whichever lies in ref's hemisphere; on the boundary (q . ref == 0)
+/// the sign making the first non-zero component positive, so that q and -q
+/// always give the same result.
+template <class S>
+inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept {
+  const S d = q.dot(ref);
+  if (d < S(0)) return -q;
+  if (d > S(0)) return q;
+  for (int c = 0; c < 4; ++c) {
+    if (q[c] < S(0)) return -q;
+    if (q[c] > S(0)) return q;
+  }
+  return q;
 }
 
 /// Normalised mixture weights from ws.logw (log-sum-exp).
@@ -289,9 +322,9 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
   if (m.info.schema != Schema::bimanual) return Status::bad_schema;
   // Hemisphere alignment to the model's references (left block, right block, object).
   Pose<S> left = left_in, right = right_in, object = object_in;
-  left.q = align_hemisphere(left.q, m.quat_ref[0]);
-  right.q = align_hemisphere(right.q, m.quat_ref[1]);
-  object.q = align_hemisphere(object.q, m.quat_ref[2]);
+  left.q = rt::align_to_reference(left.q, m.quat_ref[0]);
+  right.q = rt::align_to_reference(right.q, m.quat_ref[1]);
+  object.q = rt::align_to_reference(object.q, m.quat_ref[2]);
   rt::BimanualFrameBlocks<S> partner, obj;
   partner.set(right, left);  // left-arm variables seen from the right end-effector, and vice versa
   obj.set(object, object);
@@ -335,27 +368,32 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
     }
     rt::gmr_from_components(m, ws, t, ws.x);
   } else {
-    for (int i = 0; i < O * O; ++i) ws.M[i] = S(0);
-    for (int i = 0; i < O; ++i) ws.eta[i] = S(0);
+    // Bimanual P <= 2: the product in covariance form, no inverse at all:
+    //   P = 1: mu = A m + b;  P = 2: mu = mu_0 + S_0 (S_0 + S_1)^-1 (mu_1 - mu_0),
+    // S_j = A_j Sigma_j A_j^T (upper block triangle), one Cholesky per tick.
     for (int j = 0; j < P; ++j) {
       const rt::BimanualFrameBlocks<S>& f = m.kind[j] == FrameKind::partner ? partner : obj;
       rt::gmr_in_frame<O>(m, ws, j, t);
-      if (!rt::cholesky_inplace<O>(ws.X, O, O, ws.inv_diag)) return Status::numerical_failure;
-      rt::cholesky_inverse<O>(ws.X, ws.inv_diag, O, O, ws.Lf, ws.y);  // frame-local precision
-      // v = Lambda_j m_j
-      for (int r = 0; r < O; ++r) {
-        S s = S(0);
-        for (int c = 0; c < O; ++c) s += ws.Lf[r * O + c] * ws.m[c];
-        ws.x[r] = s;
-      }
-      rt::block_congruence_upper_acc<O, 0>(f, ws.Lf, ws.M);
-      rt::block_information<O, 0>(f, ws.x, ws.Lf, ws.eta);
+      S* Sj = j == 0 ? ws.T : ws.M;
+      S* mw = j == 0 ? ws.x : ws.eta;
+      for (int i = 0; i < O * O; ++i) Sj[i] = S(0);
+      rt::block_congruence_upper_acc<O, 0>(f, ws.X, Sj);
+      rt::block_affine<O, 0>(f, ws.m, mw);
     }
-    if (!rt::cholesky_inplace<O>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;
-    for (int i = 0; i < O; ++i) ws.x[i] = ws.eta[i];
-    rt::cholesky_solve<O>(ws.M, ws.inv_diag, O, O, ws.x);
+    if (P == 2) {
+      for (int c = 0; c < O; ++c)
+        for (int r = 0; r <= c; ++r) ws.M[r + c * O] += ws.T[r + c * O];
+      if (!rt::cholesky_inplace<O>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;
+      for (int i = 0; i < O; ++i) ws.y[i] = ws.eta[i] - ws.x[i];
+      rt::cholesky_solve<O>(ws.M, ws.inv_diag, O, O, ws.y);
+      for (int r = 0; r < O; ++r) {  // x += S_0 y, S_0 from its upper triangle
+        S acc = S(0);
+        for (int c = 0; c < O; ++c) acc += (r <= c ? ws.T[r + c * O] : ws.T[c + r * O]) * ws.y[c];
+        ws.x[r] += acc;
+      }
+    }
   }
-  rt::normalise_quaternion_blocks(m, ws.x);
+  if (!rt::normalise_quaternion_blocks(m, ws.x)) return Status::numerical_failure;
   for (int i = 0; i < O; ++i) out[i] = ws.x[i];
   return Status::ok;
 }
@@ -449,7 +487,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     for (int i = 0; i < O; ++i) out[i] = eta[i];
     rt::cholesky_solve<0>(ws.M, ws.inv_diag, O, O, out);
   }
-  rt::normalise_quaternion_blocks(m, out);
+  if (!rt::normalise_quaternion_blocks(m, out)) return Status::numerical_failure;
   return Status::ok;
 }
 

@@ -84,7 +84,8 @@ inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<
 
 /// One control tick (see the file comment). Fault precedence when several
 /// apply: no_model, non_finite_input, non_unit_quaternion, time_backwards,
-/// object_frame_jump, numerical_failure.
+/// time_jump, object_frame_jump, numerical_failure. The time base (last
+/// accepted t) advances only on an ok tick.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
                    const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{}) noexcept {
@@ -109,8 +110,10 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     rt::safe_output(m, ws, in, out, Status::time_backwards);
     return out.status;
   }
-  ws.have_t = true;
-  ws.last_t = in.t;
+  if (ws.have_t && in.t - ws.last_t > lim.max_time_step) {
+    rt::safe_output(m, ws, in, out, Status::time_jump);
+    return out.status;
+  }
   Pose<S> left, right, object;
   left.p = in.left.p;
   left.q = in.left.q.normalized();
@@ -157,6 +160,9 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     rt::safe_output(m, ws, in, out, Status::numerical_failure);
     return out.status;
   }
+  // The time base advances only with a successful tick.
+  ws.have_t = true;
+  ws.last_t = in.t;
   ws.have_hold = true;
   for (int a = 0; a < 2; ++a) {
     ws.hold_p[a] = arm[a]->attractor_p;

@@ -59,6 +59,7 @@ struct FaultLimits {
   S object_jump_pos = S(0.05);   ///< m between consecutive ticks
   S object_jump_angle = S(0.1);  ///< rad between consecutive ticks
   int object_settle_ticks = 10;  ///< steady ticks needed before a jumped object is accepted
+  S max_time_step = S(0.5);      ///< s; a larger forward step of t is a time_jump (call reset() to restart)
 };
 
 /// A generic task frame: xi_W = A xi_local + b, A any invertible D x D matrix.
