@@ -632,8 +632,13 @@ def write_results(md, out, M, figs, commands):
         ea = a["left_ang_err_obj_deg"] + a["right_ang_err_obj_deg"]
         eb = b["left_ang_err_obj_deg"] + b["right_ang_err_obj_deg"]
         better = "product-then-gmr" if ea <= eb else "gmr-then-product"
-        lines += ["", f"On extrapolation, **{better}** generalises better here: summed orientation error in the "
-                  f"object frame {min(ea, eb):.2f} deg against {max(ea, eb):.2f} deg.", ""]
+        if max(ea, eb) <= 1.1 * min(ea, eb):
+            lines += ["", f"On extrapolation both orders generalise equally well here: summed orientation error "
+                      f"in the object frame {ea:.2f} deg (product-then-gmr) and {eb:.2f} deg (gmr-then-product), "
+                      f"within 10% of each other.", ""]
+        else:
+            lines += ["", f"On extrapolation, **{better}** generalises better here: summed orientation error in the "
+                      f"object frame {min(ea, eb):.2f} deg against {max(ea, eb):.2f} deg.", ""]
     if M["failed_runs"]:
         lines += ["", "## Runs that failed", ""]
         lines += [f"- `bipose {f['command']}`: {f['reason']}" for f in M["failed_runs"]]
