@@ -48,7 +48,7 @@ std::unique_ptr<Rep> trained(ReproductionOrder order = ReproductionOrder::produc
 // (reproducer.hpp) only checks that the outputs are finite. Expected: a
 // non-ok status (numerical_failure, or an input range check) and the safe output.
 TEST_CASE("R2: ok ticks always have unit attractor quaternions, even for absurd positions",
-          "[reliability][regression][!mayfail]") {
+          "[reliability][regression]") {
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product})
     for (double mag : {1e100, 1e160, 1e200, 1e250, 1e300}) {
       auto rep = trained(order);
@@ -74,7 +74,7 @@ TEST_CASE("R2: ok ticks always have unit attractor quaternions, even for absurd 
 // the loop 50 ticks later. Expected: the glitch tick faults, the next valid
 // tick recovers.
 TEST_CASE("R3: a single forward clock glitch does not lock the runtime in time_backwards",
-          "[reliability][regression][!mayfail]") {
+          "[reliability][regression]") {
   auto rep = trained();
   TickOutput<double> out;
   for (int i = 0; i < 10; ++i) REQUIRE(rep->tick(nominal_input(0.1 + 1e-3 * i), out) == Status::ok);
@@ -94,7 +94,7 @@ TEST_CASE("R3: a single forward clock glitch does not lock the runtime in time_b
 // that picks the same representative for q and -q (e.g. the sign of the first
 // non-zero component, as train/ does for the references).
 TEST_CASE("R6: q/-q invariance holds for quaternions exactly orthogonal to the hemisphere reference",
-          "[reliability][regression][!mayfail]") {
+          "[reliability][regression]") {
   double worst = 0;
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product})
     for (int which = 0; which < 3; ++which) {
@@ -174,7 +174,7 @@ TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliabil
 // computes exp(-inf - -inf) = NaN; neither evaluate() nor regress_bimanual()
 // checks its outputs before returning ok (tick() does, for bimanual models).
 // Expected: numerical_failure.
-TEST_CASE("R7: evaluate() never returns ok with a non-finite output", "[reliability][regression][!mayfail]") {
+TEST_CASE("R7: evaluate() never returns ok with a non-finite output", "[reliability][regression]") {
   const auto bytes = read_bytes(rel_data("r7_huge_time_mean.bpm"));
   REQUIRE(bytes.size() == 616);
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
