@@ -71,6 +71,7 @@ bool is_tick_status(Status s) {
     case Status::non_unit_quaternion:
     case Status::object_frame_jump:
     case Status::time_backwards:
+    case Status::time_jump:
     case Status::numerical_failure:
       return true;
     default:
