@@ -1,0 +1,457 @@
+// Fixed-point bimanual regression, order gmr-then-product (issue 10,
+// docs/fixed-point.md). Same semantics as regress_bimanual of
+// runtime/evaluate.hpp with ReproductionOrder::gmr_then_product: hemisphere
+// alignment of the measured quaternions to the model references, GMR on t per
+// frame (law of total covariance + reg I), rotation by the block-orthogonal A,
+// product in covariance form (P = 2: mu = mu0 + S0 (S0 + S1)^-1 (mu1 - mu0);
+// P = 1: mu = A m + b), quaternion blocks normalised.
+//
+// The tick is integer-only (int32 storage, int64 accumulation). The model is
+// converted once from a loaded float/double Model (load may use soft-float).
+//
+// Scaling of every stage (Qn = value * 2^n; "scaled" = multiplied by the
+// per-block factor 2^e_b chosen at load, b = left pos, left quat, right pos,
+// right quat, and per tick additionally by 2^-s_b):
+//   inputs     t: Q16 s (int32);  positions: Q26 m (int32, +-32 m);
+//              quaternions: Q30 (int32, unit, [w, x, y, z]).
+//   model      mu_t Q16; 1/sigma_t Q24 (<= 128 s^-1); lw0 = log pi - 1/2 log(2 pi S_tt) Q16;
+//              mu_y Q26; gain S_yt/S_tt Q(gain_frac) (chosen at load, |gain| < 2);
+//              conditional covariance C Q30 scaled by 2^(e_a + e_b), the largest
+//              diagonal (+ reg) of a block in [2^-5, 2^-3); reg Q40 scaled.
+//   log w_k    Q16 int64 = lw0 - z^2/2, z = (t - mu_t)/sigma_t Q16, |z| clamped at 2^14.
+//   w_k        Q30 (softmax_q30: max-subtraction, exp, one reciprocal).
+//   m_k        Q26 = mu_y + gain dt (int64 product, saturated to int32).
+//   m          Q26 = sum w_k m_k (int64).
+//   X_j        Q40 scaled, int64 = sum w (C + d d^T) + reg, d = m_k - m in Q20
+//              scaled (clamped at +-64 scaled units: never reached by a
+//              trained model, see docs).
+//   s_b        per tick, common to both frames: the largest diagonal of X_0, X_1 in
+//              block b lands in [2^25, 2^27) of Q30 (block floating point;
+//              the product formula is invariant under a common diagonal D).
+//   S_j        Q30 int32 = B X_j B^T, B = R / E blocks in Q30 (|B_ij| <= 1):
+//              diagonal <= 2^29 (trace bound), M = S0 + S1 <= 2^30.
+//   Cholesky   M = L L^T, L Q30 int32, sums in Q60 int64 (bounded by M_ii),
+//              pivots in Q60, 1/L_ii block-floating (Recip); a pivot below
+//              2^-30 (of the normalised M) is numerical_failure.
+//   delta      (mu1 - mu0) scaled, normalised by a per-tick power of two to
+//              [2^29, 2^30) Q30; z = L^-1 delta, y = L^-T z (int64 Q30,
+//              mul64x32 products), r = S0 y, unscaled back to Q26.
+//   output     positions Q26 m, quaternions Q30 (normalised: isqrt + Recip).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "bipose/core/status.hpp"
+#include "bipose/runtime/fixed/qmath.hpp"
+#include "bipose/runtime/model.hpp"
+
+namespace bipose {
+namespace fx {
+
+constexpr int kTFrac = 16;  ///< time, Q16 s
+constexpr int kPFrac = 26;  ///< positions and GMR means, Q26
+constexpr int kQFrac = 30;  ///< quaternions, rotation entries, weights, Q30
+constexpr int kO = 14;      ///< outputs of a bimanual model (D - 1)
+constexpr int kOPacked = kO * (kO + 1) / 2;
+
+/// Variable block of output i: 0 left pos, 1 left quat, 2 right pos, 3 right quat.
+constexpr int block_of(int i) noexcept { return i < 3 ? 0 : (i < 7 ? 1 : (i < 10 ? 2 : 3)); }
+constexpr int kBlockStart[4] = {0, 3, 7, 10};
+constexpr int kBlockSize[4] = {3, 4, 3, 4};
+
+/// A pose in fixed point: p Q26 m, q Q30 unit [w, x, y, z].
+struct PoseQ {
+  i32 p[3] = {0, 0, 0};
+  i32 q[4] = {i32(1) << 30, 0, 0, 0};
+};
+
+/// Fixed-point model of gmr-then-product, converted once from a loaded Model.
+template <int K_MAX, int P_MAX>
+struct BimanualModelQ {
+  static constexpr std::size_t uK = std::size_t(K_MAX), uP = std::size_t(P_MAX);
+  bool loaded = false;
+  int K = 0, P = 0;
+  FrameKind kind[uP] = {};
+  i32 quat_ref[3][4] = {};  ///< Q30: left, right, object references
+  i32 mu_t[uP][uK] = {};    ///< Q16
+  i32 isd[uP][uK] = {};     ///< 1/sigma_t, Q24
+  i32 lw0[uP][uK] = {};     ///< Q16
+  i32 mu_y[uP][uK][kO] = {};
+  i32 gain[uP][uK][kO] = {};
+  int gain_frac = 30;
+  i32 cov[uP][uK][kOPacked] = {};  ///< packed upper (row-major), Q30 scaled
+  int e[4] = {};                   ///< per-block exponents
+  i64 reg40[4] = {};               ///< reg scaled, Q40
+  i32 kp[2][3] = {}, kv[2][3] = {}, ko[2][3] = {}, kw[2][3] = {};  ///< gains, Q16
+
+  /// Converts a bimanual Model loaded with ReproductionOrder::gmr_then_product.
+  template <class S, int D_MAX>
+  Status convert(const Model<S, D_MAX, K_MAX, P_MAX>& m) noexcept {
+    loaded = false;
+    if (!m.loaded()) return Status::no_model;
+    if (m.info.schema != Schema::bimanual || m.D != kO + 1) return Status::bad_schema;
+    if (m.order != ReproductionOrder::gmr_then_product) return Status::bad_argument;
+    K = m.K;
+    P = m.P;
+    for (int j = 0; j < P; ++j) kind[j] = m.info.frame_kind[j];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) quat_ref[r][c] = q_of(double(m.quat_ref[r][c]), 30);
+    for (int a = 0; a < 2; ++a)
+      for (int i = 0; i < 3; ++i) {
+        kp[a][i] = q_of(double(m.gains[a].kp[i]), 16);
+        kv[a][i] = q_of(double(m.gains[a].kv[i]), 16);
+        ko[a][i] = q_of(double(m.gains[a].ko[i]), 16);
+        kw[a][i] = q_of(double(m.gains[a].kw[i]), 16);
+      }
+    // Per-block exponents from the largest diagonal (+ reg) over frames and components.
+    const double reg = double(m.reg);
+    for (int b = 0; b < 4; ++b) {
+      double cmax = 0;
+      for (int j = 0; j < P; ++j)
+        for (int k = 0; k < K; ++k)
+          for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
+            const double c = double(m.mat[j][k][packed_index(i, i)]) + reg;
+            cmax = c > cmax ? c : cmax;
+          }
+      if (!(cmax > 0) || !(cmax < 1e30)) return Status::covariance_not_spd;
+      int eb = 0;
+      double v = cmax;
+      for (int it = 0; it < 64 && v >= 0.125; ++it) { v *= 0.25; --eb; }
+      for (int it = 0; it < 64 && v < 0.03125; ++it) { v *= 4.0; ++eb; }
+      e[b] = eb;
+      reg40[b] = i64(reg * std::ldexp(1.0, 2 * eb + 40) + 0.5);
+    }
+    double gmax = 0;
+    for (int j = 0; j < P; ++j)
+      for (int k = 0; k < K; ++k)
+        for (int i = 0; i < kO; ++i) {
+          const double g = std::fabs(double(m.gain_t[j][k][i]));
+          gmax = g > gmax ? g : gmax;
+        }
+    gain_frac = 30;
+    while (gain_frac > 0 && gmax * std::ldexp(1.0, gain_frac) >= 1073741824.0) --gain_frac;
+    for (int j = 0; j < P; ++j)
+      for (int k = 0; k < K; ++k) {
+        mu_t[j][k] = q_of(double(m.mu[j][k][0]), 16);
+        const double ist = double(m.inv_stt[j][k]);
+        double isdv = ist > 0 ? std::sqrt(ist) : 0;
+        if (isdv > 127.0) isdv = 127.0;  // sigma_t >= 7.9 ms
+        isd[j][k] = q_of(isdv, 24);
+        lw0[j][k] = q_of(double(m.lw0[j][k]), 16);
+        for (int i = 0; i < kO; ++i) {
+          mu_y[j][k][i] = q_of(double(m.mu[j][k][i + 1]), 26);
+          gain[j][k][i] = q_of(double(m.gain_t[j][k][i]), gain_frac);
+        }
+        int p = 0;
+        for (int r = 0; r < kO; ++r)
+          for (int c = r; c < kO; ++c, ++p)
+            cov[j][k][p] = q_of(double(m.mat[j][k][p]), 30 + e[block_of(r)] + e[block_of(c)]);
+      }
+    loaded = true;
+    return Status::ok;
+  }
+
+  static constexpr int packed_index(int r, int c) noexcept { return r * kO - r * (r - 1) / 2 + (c - r); }
+  /// Saturating round-to-nearest of v * 2^frac (load time only).
+  static i32 q_of(double v, int frac) noexcept {
+    const double s = std::ldexp(v, frac);
+    if (!(s == s)) return 0;
+    if (s >= 2147483647.0) return INT32_MAX;
+    if (s <= -2147483648.0) return INT32_MIN;
+    return i32(s < 0 ? s - 0.5 : s + 0.5);
+  }
+};
+
+/// Caller-owned scratch of the fixed-point tick (no state between ticks).
+template <int K_MAX>
+struct WorkspaceQ {
+  static constexpr std::size_t uK = std::size_t(K_MAX);
+  i64 logw[uK];
+  i32 w[uK];
+  i32 mk[uK][kO];
+  i32 mean[2][kO];       ///< per-frame world means, Q26
+  i64 X[2][kO * kO];     ///< per-frame GMR covariance, Q40 scaled (upper)
+  i32 Xs[kO * kO];       ///< normalised, Q30
+  i32 T[kO * kO];        ///< X B^T
+  i32 S0[kO * kO];       ///< frame 0, Q30 (upper)
+  i32 M[kO * kO];        ///< S0 + S1 (upper) then L (lower, row-major)
+  Recip inv_diag[kO];
+  i64 v[kO];
+};
+
+/// Blocks of A for one frame: for each of the 4 output blocks its matrix
+/// (row-major, Q30) and the translation of the position blocks (Q26).
+struct FrameQ {
+  i32 R[2][9];
+  i32 E[2][16];
+  i32 p[2][3];
+  const i32* blk(int b) const noexcept { return b == 0 ? R[0] : (b == 1 ? E[0] : (b == 2 ? R[1] : E[1])); }
+};
+
+inline i32 mulq30(i32 a, i32 b) noexcept { return sat32((i64(a) * b + (i64(1) << 29)) >> 30); }
+
+inline void rotation_q30(const i32* q, i32* R) noexcept {
+  const i32 w = q[0], x = q[1], y = q[2], z = q[3];
+  auto m2 = [](i32 a, i32 b) noexcept { return (i64(a) * b) >> 29; };  // 2 a b, Q30
+  const i64 one = i64(1) << 30;
+  R[0] = sat32(one - m2(y, y) - m2(z, z));
+  R[1] = sat32(m2(x, y) - m2(w, z));
+  R[2] = sat32(m2(x, z) + m2(w, y));
+  R[3] = sat32(m2(x, y) + m2(w, z));
+  R[4] = sat32(one - m2(x, x) - m2(z, z));
+  R[5] = sat32(m2(y, z) - m2(w, x));
+  R[6] = sat32(m2(x, z) - m2(w, y));
+  R[7] = sat32(m2(y, z) + m2(w, x));
+  R[8] = sat32(one - m2(x, x) - m2(y, y));
+}
+
+inline i32 neg_sat(i32 v) noexcept { return v == INT32_MIN ? INT32_MAX : -v; }
+
+inline void qmatrix_q30(const i32* q, i32* E) noexcept {
+  const i32 w = q[0], x = q[1], y = q[2], z = q[3];
+  const i32 e[16] = {w, neg_sat(x), neg_sat(y), neg_sat(z), x, w, neg_sat(z), y,
+                     y, z, w, neg_sat(x), z, neg_sat(y), x, w};
+  for (int i = 0; i < 16; ++i) E[i] = e[i];
+}
+
+/// for_left: pose whose R, E act on the left-arm variables; for_right likewise.
+inline void set_frame(FrameQ& f, const PoseQ& for_left, const PoseQ& for_right) noexcept {
+  const PoseQ* ps[2] = {&for_left, &for_right};
+  for (int a = 0; a < 2; ++a) {
+    rotation_q30(ps[a]->q, f.R[a]);
+    qmatrix_q30(ps[a]->q, f.E[a]);
+    for (int i = 0; i < 3; ++i) f.p[a][i] = ps[a]->p[i];
+  }
+}
+
+/// q or -q, whichever lies in ref's hemisphere (tie: first non-zero component positive).
+inline void align_q(const i32* q, const i32* ref, i32* out) noexcept {
+  i64 d = 0;
+  for (int c = 0; c < 4; ++c) d += i64(q[c]) * ref[c];
+  bool flip = d < 0;
+  if (d == 0)
+    for (int c = 0; c < 4; ++c)
+      if (q[c] != 0) {
+        flip = q[c] < 0;
+        break;
+      }
+  for (int c = 0; c < 4; ++c) out[c] = flip ? neg_sat(q[c]) : q[c];
+}
+
+/// GMR on t in frame j: means into ws.mk, mixture mean (frame-local, Q26)
+/// into mloc, covariance (Q40 scaled, upper triangle of row-major) into ws.X[xi].
+template <int K_MAX, int P_MAX>
+inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, int j, i32 t, i32* mloc,
+                        int xi, bool with_cov) noexcept {
+  const int K = m.K;
+  const int gsh = kPFrac - kTFrac - m.gain_frac;  // gain * dt (Q(gf+16)) -> Q26
+  i64 dts[std::size_t(K_MAX)];
+  for (int k = 0; k < K; ++k) {
+    i64 dt = i64(t) - m.mu_t[j][k];
+    dts[k] = dt;
+    i64 z = (dt * m.isd[j][k]) >> 24;  // Q16, |dt| < 2^32, isd < 2^31
+    const i64 zl = i64(1) << 30;       // 2^14 sigma
+    z = z > zl ? zl : (z < -zl ? -zl : z);
+    ws.logw[k] = i64(m.lw0[j][k]) - ((z * z) >> 17);
+  }
+  softmax_q30(K, ws.logw, ws.w);
+  i64 acc[kO] = {};
+  for (int k = 0; k < K; ++k) {
+    const i64 dt = dts[k] > (i64(1) << 31) ? (i64(1) << 31) : (dts[k] < -(i64(1) << 31) ? -(i64(1) << 31) : dts[k]);
+    for (int i = 0; i < kO; ++i) {
+      const i32 mki = sat32(i64(m.mu_y[j][k][i]) + shift64(i64(m.gain[j][k][i]) * dt, gsh));
+      ws.mk[k][i] = mki;
+      acc[i] += i64(ws.w[k]) * mki;
+    }
+  }
+  for (int i = 0; i < kO; ++i) mloc[i] = sat32((acc[i] + (i64(1) << 29)) >> 30);
+  if (!with_cov) return;
+  i64* X = ws.X[xi];
+  i64 accC[kOPacked] = {};
+  for (int i = 0; i < kO * kO; ++i) X[i] = 0;
+  for (int k = 0; k < K; ++k) {
+    const i32 w = ws.w[k];
+    if (w == 0) continue;
+    const i32* C = m.cov[j][k];
+    i32 d[kO], wd[kO];
+    for (int i = 0; i < kO; ++i) {
+      const i64 di = shift64(i64(ws.mk[k][i]) - mloc[i], m.e[block_of(i)] - 6);  // Q20 scaled
+      const i64 lim = i64(1) << 26;
+      d[i] = i32(di > lim ? lim : (di < -lim ? -lim : di));
+      wd[i] = i32((i64(w) * d[i]) >> 30);
+    }
+    int p = 0;
+    for (int r = 0; r < kO; ++r) {
+      i64* xr = X + r * kO;
+      for (int c = r; c < kO; ++c, ++p) {
+        accC[p] += i64(w) * C[p];
+        xr[c] += i64(wd[r]) * d[c];
+      }
+    }
+  }
+  int p = 0;
+  for (int r = 0; r < kO; ++r)
+    for (int c = r; c < kO; ++c, ++p) X[r * kO + c] += accC[p] >> 20;
+  for (int r = 0; r < kO; ++r) X[r * kO + r] += m.reg40[block_of(r)];
+}
+
+/// out = B v + b (world means, Q26) for frame f; v frame-local Q26.
+inline void affine_q(const FrameQ& f, const i32* v, i32* out) noexcept {
+  for (int b = 0; b < 4; ++b) {
+    const int s = kBlockStart[b], n = kBlockSize[b];
+    const i32* B = f.blk(b);
+    for (int r = 0; r < n; ++r) {
+      i64 a = 0;
+      for (int c = 0; c < n; ++c) a += i64(B[r * n + c]) * v[s + c];
+      a = (a + (i64(1) << 29)) >> 30;
+      if (b == 0 || b == 2) a += f.p[b / 2][r];
+      out[s + r] = sat32(a);
+    }
+  }
+}
+
+/// S = B X B^T (upper triangle, row-major, Q30) from the symmetric Xs (upper).
+template <int K_MAX>
+inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcept {
+  const i32* X = ws.Xs;
+  // T(r, c) = sum_{c' in blk(c)} X(r, c') B(c, c')  (full rows; X read symmetric)
+  for (int r = 0; r < kO; ++r)
+    for (int bc = 0; bc < 4; ++bc) {
+      const int s = kBlockStart[bc], n = kBlockSize[bc];
+      const i32* B = f.blk(bc);
+      for (int c = 0; c < n; ++c) {
+        i64 a = 0;
+        for (int q = 0; q < n; ++q) {
+          const int cc = s + q;
+          const i32 x = r <= cc ? X[r * kO + cc] : X[cc * kO + r];
+          a += i64(x) * B[c * n + q];
+        }
+        ws.T[r * kO + s + c] = sat32((a + (i64(1) << 29)) >> 30);
+      }
+    }
+  // S(r, c) = sum_{r' in blk(r)} B(r, r') T(r', c), c >= r
+  for (int br = 0; br < 4; ++br) {
+    const int s = kBlockStart[br], n = kBlockSize[br];
+    const i32* B = f.blk(br);
+    for (int r = 0; r < n; ++r)
+      for (int c = s + r; c < kO; ++c) {
+        i64 a = 0;
+        for (int q = 0; q < n; ++q) a += i64(B[r * n + q]) * ws.T[(s + q) * kO + c];
+        S[(s + r) * kO + c] = sat32((a + (i64(1) << 29)) >> 30);
+      }
+  }
+}
+
+inline int bits64(u64 v) noexcept { return v == 0 ? 0 : 64 - clz64(v); }
+
+/// Normalises the two quaternion blocks of x (Q26) into out (Q30); false on a
+/// (near-)zero norm.
+inline bool normalise_quats_q(const i32* x, i32* out) noexcept {
+  for (int i = 0; i < kO; ++i) out[i] = x[i];
+  for (int b = 1; b < 4; b += 2) {
+    const int s = kBlockStart[b];
+    u64 n2 = 0;
+    for (int c = 0; c < 4; ++c) n2 += u64(i64(x[s + c]) * x[s + c]);
+    const u32 n = isqrt64(n2);  // Q26
+    if (n < (u32(1) << 12) || n > u32(INT32_MAX)) return false;
+    const Recip rc = recip_q30(i32(n));
+    for (int c = 0; c < 4; ++c) out[s + c] = sat32(mul64x32(i64(x[s + c]), rc.mant, rc.sh));
+  }
+  return true;
+}
+
+/// The fixed-point regress_bimanual (gmr-then-product): out[14] = attractor
+/// [xL Q26, qL Q30, xR Q26, qR Q30]. Inputs as PoseQ (unit quaternions).
+template <int K_MAX, int P_MAX>
+inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, i32 t,
+                                 const PoseQ& left_in, const PoseQ& right_in, const PoseQ& object_in,
+                                 i32* out) noexcept {
+  if (!m.loaded) return Status::no_model;
+  PoseQ left = left_in, right = right_in, object = object_in;
+  align_q(left_in.q, m.quat_ref[0], left.q);
+  align_q(right_in.q, m.quat_ref[1], right.q);
+  align_q(object_in.q, m.quat_ref[2], object.q);
+  FrameQ fr[2];
+  const int P = m.P;
+  i32 mloc[kO];
+  for (int j = 0; j < P; ++j) {
+    if (m.kind[j] == FrameKind::partner) set_frame(fr[j], right, left);
+    else set_frame(fr[j], object, object);
+    gmr_frame_q(m, ws, j, t, mloc, j, P == 2);
+    affine_q(fr[j], mloc, ws.mean[j]);
+  }
+  if (P == 1) return normalise_quats_q(ws.mean[0], out) ? Status::ok : Status::numerical_failure;
+  // Per-block shift common to both frames.
+  int sb[4];
+  for (int b = 0; b < 4; ++b) {
+    i64 mx = 0;
+    for (int j = 0; j < 2; ++j)
+      for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
+        const i64 v = ws.X[j][i * kO + i];
+        mx = v > mx ? v : mx;
+      }
+    if (mx <= 0) return Status::numerical_failure;
+    sb[b] = (bits64(u64(mx)) - 37 + 1) >> 1;  // top bit of mx >> (2 s_b + 10) at 25 or 26
+  }
+  for (int j = 1; j >= 0; --j) {
+    for (int r = 0; r < kO; ++r)
+      for (int c = r; c < kO; ++c)
+        ws.Xs[r * kO + c] = sat32(shift64(ws.X[j][r * kO + c], -(sb[block_of(r)] + sb[block_of(c)] + 10)));
+    congruence_q(fr[j], ws, j == 0 ? ws.S0 : ws.M);
+  }
+  i32* L = ws.M;  // upper of S1 -> M = S0 + S1 (upper) -> L (lower, row-major; M(j, i) read from upper)
+  for (int r = 0; r < kO; ++r)
+    for (int c = r; c < kO; ++c) L[r * kO + c] = sat32(i64(L[r * kO + c]) + ws.S0[r * kO + c]);
+  for (int i = 0; i < kO; ++i) {
+    i32* li = L + i * kO;
+    for (int jj = 0; jj < i; ++jj) {
+      const i32* lj = L + jj * kO;
+      i64 s = i64(L[jj * kO + i]) * (i64(1) << 30);  // M(jj, i) from the upper triangle, Q60
+      for (int p = 0; p < jj; ++p) s -= i64(li[p]) * lj[p];
+      li[jj] = sat32(mul64x32(s >> 30, ws.inv_diag[jj].mant, ws.inv_diag[jj].sh));
+    }
+    i64 piv = i64(li[i]) * (i64(1) << 30);
+    for (int p = 0; p < i; ++p) piv -= i64(li[p]) * li[p];
+    if (piv <= (i64(1) << 30)) return Status::numerical_failure;  // pivot < 2^-30
+    const u32 lii = isqrt64(u64(piv));
+    if (lii > u32(INT32_MAX)) return Status::numerical_failure;
+    li[i] = i32(lii);
+    ws.inv_diag[i] = recip_q30(i32(lii));
+  }
+  // delta = D (mu1 - mu0), normalised by 2^-g.
+  i64* v = ws.v;
+  u64 vmax = 0;
+  for (int i = 0; i < kO; ++i) {
+    const int b = block_of(i);
+    v[i] = shift64(i64(ws.mean[1][i]) - ws.mean[0][i], 4 + m.e[b] - sb[b]);
+    const u64 a = u64(v[i] < 0 ? -v[i] : v[i]);
+    vmax = a > vmax ? a : vmax;
+  }
+  i32 x[kO];
+  for (int i = 0; i < kO; ++i) x[i] = ws.mean[0][i];
+  if (vmax != 0) {
+    const int g = bits64(vmax) - 30;  // max |v| 2^-g in [2^29, 2^30)
+    for (int i = 0; i < kO; ++i) v[i] = shift64(v[i], -g);
+    for (int i = 0; i < kO; ++i) {  // z = L^-1 v
+      i64 s = v[i];
+      for (int p = 0; p < i; ++p) s -= mul64x32(v[p], L[i * kO + p], 30);
+      v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
+    }
+    for (int i = kO - 1; i >= 0; --i) {  // y = L^-T z
+      i64 s = v[i];
+      for (int p = i + 1; p < kO; ++p) s -= mul64x32(v[p], L[p * kO + i], 30);
+      v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
+    }
+    for (int r = 0; r < kO; ++r) {  // mu = mu0 + D^-1 2^g S0 y
+      i64 a = 0;
+      for (int c = 0; c < kO; ++c) a += mul64x32(v[c], r <= c ? ws.S0[r * kO + c] : ws.S0[c * kO + r], 30);
+      const int b = block_of(r);
+      x[r] = sat32(i64(x[r]) + shift64(a, g - (4 + m.e[b] - sb[b])));
+    }
+  }
+  return normalise_quats_q(x, out) ? Status::ok : Status::numerical_failure;
+}
+
+}  // namespace fx
+}  // namespace bipose
