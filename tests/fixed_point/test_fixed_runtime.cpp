@@ -19,6 +19,8 @@
 
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/fixed/bimanual_q.hpp"
+#include "bipose/runtime/fixed/tick_q.hpp"
+#include <random>
 #include "bipose/runtime/model.hpp"
 #include "trace.hpp"
 
@@ -40,7 +42,7 @@ fx::PoseQ to_q(const Pose<double>& p) {
 }
 
 struct Stats {
-  double worst_mm = 0, worst_deg = 0, sig = 0, err = 0;
+  double worst_mm = 0, worst_deg = 0, sig = 0, err = 0, worst_acc = 0;
   int n = 0, fails = 0;
   double snr_db() const { return 10 * std::log10(sig / (err > 0 ? err : 1e-300)); }
 };
@@ -65,7 +67,8 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
     }
     for (int a = 0; a < 2; ++a) {
       const int b = a * 7;
-      double e2 = 0, dot = 0;
+      double e2 = 0;
+      Quat<double> qf, qd;
       for (int i = 0; i < 3; ++i) {
         const double e = std::ldexp(double(xq[b + i]), -fx::kPFrac) - xd[b + i];
         e2 += e * e;
@@ -73,14 +76,41 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
         st.sig += xd[b + i] * xd[b + i];
       }
       for (int i = 0; i < 4; ++i) {
-        const double q = std::ldexp(double(xq[b + 3 + i]), -fx::kQFrac);
-        dot += q * xd[b + 3 + i];
-        st.err += (q - xd[b + 3 + i]) * (q - xd[b + 3 + i]);
-        st.sig += xd[b + 3 + i] * xd[b + 3 + i];
+        qf[i] = std::ldexp(double(xq[b + 3 + i]), -fx::kQFrac);
+        qd[i] = xd[b + 3 + i];
+        st.err += (qf[i] - qd[i]) * (qf[i] - qd[i]);
+        st.sig += qd[i] * qd[i];
       }
       st.worst_mm = std::fmax(st.worst_mm, 1e3 * std::sqrt(e2));
-      const double ang = 2 * std::acos(std::fmin(1.0, std::fabs(dot))) * 180 / M_PI;
+      const double ang = quat_angle(qf, qd) * 180 / M_PI;  // atan2 form: no acos(1 - eps) artefact
       st.worst_deg = std::fmax(st.worst_deg, ang);
+    }
+    // Commands (5), (7) of the fixed tick against the double formulas, for a
+    // measured pose lagging the attractor and non-zero rates.
+    {
+      const Vec3<double> v(0.1, -0.05, 0.02), w(0.2, -0.1, 0.3);
+      fx::ArmStateQ as[2];
+      const Pose<double>* mp[2] = {&left, &right};
+      for (int a = 0; a < 2; ++a) {
+        as[a].pose = to_q(*mp[a]);
+        for (int i = 0; i < 3; ++i) {
+          as[a].v[i] = QModel::q_of(v[i], 16);
+          as[a].w[i] = QModel::q_of(w[i], 16);
+        }
+      }
+      fx::ArmCommandQ cq[2];
+      REQUIRE(fx::tick_q(qm, *qws, QModel::q_of(t, fx::kTFrac), as[0], as[1], to_q(object), cq) == Status::ok);
+      for (int a = 0; a < 2; ++a) {
+        const int b = a * 7;
+        const Vec3<double> xh(xd[b], xd[b + 1], xd[b + 2]);
+        const Quat<double> eh(xd[b + 3], xd[b + 4], xd[b + 5], xd[b + 6]);
+        const Vec3<double> al = position_command(dm.gains[a], xh, mp[a]->p, v);
+        const Vec3<double> aa = orientation_command(dm.gains[a], eh, mp[a]->q, w);
+        for (int i = 0; i < 3; ++i) {
+          st.worst_acc = std::fmax(st.worst_acc, std::fabs(std::ldexp(double(cq[a].acc_lin[i]), -16) - al[i]));
+          st.worst_acc = std::fmax(st.worst_acc, std::fabs(std::ldexp(double(cq[a].acc_ang[i]), -16) - aa[i]));
+        }
+      }
     }
     // The robot tracks the (double) attractor.
     left.p = Vec3<double>(xd[0], xd[1], xd[2]);
@@ -140,8 +170,10 @@ void check_model(const std::uint8_t* bytes, std::size_t size, const char* name) 
   const Stats* all[3] = {&nom, &nomf, &ext};
   const char* tags[3] = {"nominal", "nominal (float-converted model)", "extrapolation"};
   for (int i = 0; i < 3; ++i) {
-    std::printf("fixed_point %s %s: %d ticks, %d failures, worst %.4f mm, %.4f deg, SNR %.1f dB\n", name, tags[i],
-                all[i]->n, all[i]->fails, all[i]->worst_mm, all[i]->worst_deg, all[i]->snr_db());
+    std::printf("fixed_point %s %s: %d ticks, %d failures, worst %.4f mm, %.4f deg, SNR %.1f dB, "
+                "worst |acc - acc_double| %.2e\n", name, tags[i], all[i]->n, all[i]->fails, all[i]->worst_mm,
+                all[i]->worst_deg, all[i]->snr_db(), all[i]->worst_acc);
+    CHECK(all[i]->worst_acc < 0.01);
     CHECK(all[i]->fails == 0);
     CHECK(all[i]->worst_mm < 1.0);
     CHECK(all[i]->worst_deg < 0.5);
@@ -195,4 +227,26 @@ TEST_CASE("fixed-point model conversion refuses the wrong order", "[fixed_point]
   auto ws = std::make_unique<fx::WorkspaceQ<KM>>();
   std::int32_t out[14];
   CHECK(fx::regress_bimanual_q(*qm, *ws, 0, fx::PoseQ{}, fx::PoseQ{}, fx::PoseQ{}, out) == Status::no_model);
+}
+
+TEST_CASE("fixed-point quaternion error 2 log(a conj(b)) matches double", "[fixed_point]") {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> nd;
+  double worst = 0;
+  for (int n = 0; n < 20000; ++n) {
+    Quat<double> a(nd(rng), nd(rng), nd(rng), nd(rng)), b(nd(rng), nd(rng), nd(rng), nd(rng));
+    a.normalize();
+    b.normalize();
+    if (n % 2) b = qmul(a, qexp(Vec3<double>(1e-3 * nd(rng), 1e-3 * nd(rng), 1e-3 * nd(rng)))).normalized();
+    const Vec3<double> r = quat_error(a, b);
+    std::int32_t aq[4], bq[4], rq[3];
+    for (int c = 0; c < 4; ++c) {
+      aq[c] = QModel::q_of(a[c], 30);
+      bq[c] = QModel::q_of(b[c], 30);
+    }
+    fx::quat_error_q(aq, bq, rq);
+    for (int c = 0; c < 3; ++c) worst = std::fmax(worst, std::fabs(std::ldexp(double(rq[c]), -28) - r[c]));
+  }
+  std::printf("fixed_point quat_error_q: worst |r - r_double| = %.2e rad\n", worst);
+  CHECK(worst < 1e-6);
 }
