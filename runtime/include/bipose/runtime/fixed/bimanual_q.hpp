@@ -170,6 +170,7 @@ struct WorkspaceQ {
   i64 logw[uK];
   i32 w[uK];
   i32 mk[uK][kO];
+  i32 d[uK][kO], wd[uK][kO];  ///< GMR deviations, Q20 scaled
   i32 mean[2][kO];       ///< per-frame world means, Q26
   i64 X[2][kO * kO];     ///< per-frame GMR covariance, Q40 scaled (upper)
   i32 Xs[kO * kO];       ///< normalised, Q30
@@ -258,6 +259,7 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
   softmax_q30(K, ws.logw, ws.w);
   i64 acc[kO] = {};
   for (int k = 0; k < K; ++k) {
+    if (ws.w[k] == 0) continue;  // only components with a non-zero Q30 weight contribute
     const i64 dt = dts[k] > (i64(1) << 31) ? (i64(1) << 31) : (dts[k] < -(i64(1) << 31) ? -(i64(1) << 31) : dts[k]);
     for (int i = 0; i < kO; ++i) {
       const i32 mki = sat32(i64(m.mu_y[j][k][i]) + shift64(i64(m.gain[j][k][i]) * dt, gsh));
@@ -267,33 +269,35 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
   }
   for (int i = 0; i < kO; ++i) mloc[i] = sat32((acc[i] + (i64(1) << 29)) >> 30);
   if (!with_cov) return;
+  // Active components (w > 0) and their scaled deviations d = m_k - m (Q20)
+  // and w d (Q20); then one pass per entry with register accumulators.
   i64* X = ws.X[xi];
-  i64 accC[kOPacked] = {};
-  for (int i = 0; i < kO * kO; ++i) X[i] = 0;
+  int act[std::size_t(K_MAX)];
+  int na = 0;
   for (int k = 0; k < K; ++k) {
     const i32 w = ws.w[k];
     if (w == 0) continue;
-    const i32* C = m.cov[j][k];
-    i32 d[kO], wd[kO];
+    act[na++] = k;
     for (int i = 0; i < kO; ++i) {
       const i64 di = shift64(i64(ws.mk[k][i]) - mloc[i], m.e[block_of(i)] - 6);  // Q20 scaled
       const i64 lim = i64(1) << 26;
-      d[i] = i32(di > lim ? lim : (di < -lim ? -lim : di));
-      wd[i] = i32((i64(w) * d[i]) >> 30);
-    }
-    int p = 0;
-    for (int r = 0; r < kO; ++r) {
-      i64* xr = X + r * kO;
-      for (int c = r; c < kO; ++c, ++p) {
-        accC[p] += i64(w) * C[p];
-        xr[c] += i64(wd[r]) * d[c];
-      }
+      const i32 dc = i32(di > lim ? lim : (di < -lim ? -lim : di));
+      ws.d[k][i] = dc;
+      ws.wd[k][i] = i32((i64(w) * dc) >> 30);
     }
   }
   int p = 0;
-  for (int r = 0; r < kO; ++r)
-    for (int c = r; c < kO; ++c, ++p) X[r * kO + c] += accC[p] >> 20;
-  for (int r = 0; r < kO; ++r) X[r * kO + r] += m.reg40[block_of(r)];
+  for (int r = 0; r < kO; ++r) {
+    for (int c = r; c < kO; ++c, ++p) {
+      i64 a60 = 0, a40 = 0;
+      for (int n = 0; n < na; ++n) {
+        const int k = act[n];
+        a60 += i64(ws.w[k]) * m.cov[j][k][p];
+        a40 += i64(ws.wd[k][r]) * ws.d[k][c];
+      }
+      X[r * kO + c] = a40 + (a60 >> 20) + (r == c ? m.reg40[block_of(r)] : 0);
+    }
+  }
 }
 
 /// out = B v + b (world means, Q26) for frame f; v frame-local Q26.
@@ -314,7 +318,9 @@ inline void affine_q(const FrameQ& f, const i32* v, i32* out) noexcept {
 /// S = B X B^T (upper triangle, row-major, Q30) from the symmetric Xs (upper).
 template <int K_MAX>
 inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcept {
-  const i32* X = ws.Xs;
+  i32* X = ws.Xs;
+  for (int r = 1; r < kO; ++r)
+    for (int c = 0; c < r; ++c) X[r * kO + c] = X[c * kO + r];
   // T(r, c) = sum_{c' in blk(c)} X(r, c') B(c, c')  (full rows; X read symmetric)
   for (int r = 0; r < kO; ++r)
     for (int bc = 0; bc < 4; ++bc) {
@@ -323,9 +329,7 @@ inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcep
       for (int c = 0; c < n; ++c) {
         i64 a = 0;
         for (int q = 0; q < n; ++q) {
-          const int cc = s + q;
-          const i32 x = r <= cc ? X[r * kO + cc] : X[cc * kO + r];
-          a += i64(x) * B[c * n + q];
+          a += i64(X[r * kO + s + q]) * B[c * n + q];
         }
         ws.T[r * kO + s + c] = sat32((a + (i64(1) << 29)) >> 30);
       }

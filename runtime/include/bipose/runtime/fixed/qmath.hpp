@@ -25,8 +25,10 @@ constexpr i64 sat_add64(i64 a, i64 b) noexcept {
   return a + b;
 }
 
+#define BIPOSE_FX_INLINE inline __attribute__((always_inline))
+
 /// v * 2^s for s of either sign (s in [-63, 62]); a left shift saturates.
-inline i64 shift64(i64 v, int s) noexcept {
+BIPOSE_FX_INLINE i64 shift64(i64 v, int s) noexcept {
   if (s >= 0) {
     if (s > 62) return v == 0 ? 0 : (v > 0 ? INT64_MAX : INT64_MIN);
     const i64 lim = INT64_MAX >> s;
@@ -41,22 +43,14 @@ inline i64 shift64(i64 v, int s) noexcept {
 /// (a * b) >> sh (floor) for a 64-bit a and a 32-bit b, 0 <= sh <= 32, without
 /// a 128-bit type: a = ah 2^32 + al, al in [0, 2^32): (ah b) 2^(32-sh) + (al b) >> sh.
 /// The caller keeps |a b| 2^-sh below 2^62 (the high part saturates).
-inline i64 mul64x32(i64 a, i32 b, int sh) noexcept {
+BIPOSE_FX_INLINE i64 mul64x32(i64 a, i32 b, int sh) noexcept {
   const i64 ah = a >> 32;
   const i64 al = i64(u64(a) & 0xFFFFFFFFu);
   return shift64(ah * b, 32 - sh) + ((al * b) >> sh);
 }
 
-/// Count of leading zeros of a non-zero uint64.
-inline int clz64(u64 v) noexcept {
-  int n = 0;
-  for (int s = 32; s > 0; s >>= 1)
-    if ((v >> (64 - s)) == 0) {
-      n += s;
-      v <<= s;
-    }
-  return n;
-}
+/// Count of leading zeros of a non-zero uint64 (CLZ on ARMv7-M).
+BIPOSE_FX_INLINE int clz64(u64 v) noexcept { return __builtin_clzll(v); }
 
 /// floor(sqrt(v)) of a uint64 (bit by bit, 32 iterations).
 inline u32 isqrt64(u64 v) noexcept {
