@@ -121,6 +121,18 @@ def main():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max") or k in (
                     "stack_high_water_bytes", "runtime_bytes_k16_p2", "runtime_bytes_k10_p2"):
                 m[k] = v
+        # (f) the fixed-point runtime image (issue 10, docs/fixed-point.md), when built:
+        #     fixed tick vs float tick on the same trace, agreement checked by the image.
+        fixed = os.path.join(ROOT, "build", target, "tests", "target", "fixed_point", "fixed_runtime_target.elf")
+        if os.path.exists(fixed):
+            rc, out = run([os.path.join(ROOT, "toolchain", "qemu-run.sh"), machine, fixed])
+            if rc != 0:
+                problems.append(f"{target}: fixed-point image failed under QEMU (exit {rc}):\n{out}")
+            else:
+                for k, v in parse(out)[1].items():
+                    if k.endswith("gmr-then-product.insn_per_tick_mean") or k.endswith(
+                            "gmr-then-product.insn_per_tick_max") or k.startswith("fixed_"):
+                        m["fixed_runtime." + k] = v
         measured[target] = m
         for k, v in sorted(m.items()):
             b = budget.get(target, {}).get(k)

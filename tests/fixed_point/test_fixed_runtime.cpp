@@ -167,9 +167,16 @@ void check_model(const std::uint8_t* bytes, std::size_t size, const char* name) 
   oe.q = qmul(dq, o.q).normalized();
   Stats ext;
   run(*dm, *qm, oe, le, re, te, ext);
-  const Stats* all[3] = {&nom, &nomf, &ext};
-  const char* tags[3] = {"nominal", "nominal (float-converted model)", "extrapolation"};
-  for (int i = 0; i < 3; ++i) {
+  // P = 1 (mu = A m + b, no product): the same model with only its first frame.
+  auto dm1 = std::make_unique<DModel>(*dm);
+  dm1->P = 1;
+  auto qm1 = std::make_unique<QModel>();
+  REQUIRE(qm1->convert(*dm1) == Status::ok);
+  Stats one;
+  run(*dm1, *qm1, oe, le, re, te, one);
+  const Stats* all[4] = {&nom, &nomf, &ext, &one};
+  const char* tags[4] = {"nominal", "nominal (float-converted model)", "extrapolation", "extrapolation, P = 1 (frame 0 only)"};
+  for (int i = 0; i < 4; ++i) {
     std::printf("fixed_point %s %s: %d ticks, %d failures, worst %.4f mm, %.4f deg, SNR %.1f dB, "
                 "worst |acc - acc_double| %.2e\n", name, tags[i], all[i]->n, all[i]->fails, all[i]->worst_mm,
                 all[i]->worst_deg, all[i]->snr_db(), all[i]->worst_acc);
