@@ -191,41 +191,49 @@ void scenario_object_missing(Session<P>& s) {
   s.expect_never_nan();
 }
 
+/// Model swaps at run time. A valid swap: the next tick runs the new model. A
+/// refused swap (corrupt file): the previous model keeps running. No model at
+/// all (a refused load()): the loop's damping-only hold command at once
+/// (finding R4: the arms used to coast until the latch).
 template <class P>
-void scenario_model_swap(Session<P>& s, std::uint64_t& coast_ticks) {
+void scenario_model_swap(Session<P>& s) {
   s.run(kFault);
   // A valid model swapped in between two ticks: the next tick runs it.
-  REQUIRE(s.rig.rt->load(s.k6.data(), s.k6.size()) == Status::ok);
+  REQUIRE(s.rig.rt->swap(s.k6.data(), s.k6.size()) == Status::ok);
   REQUIRE(s.rig.rt->model().K == 6);
   s.run(kFault + 200);
   for (int i = kFault; i < kFault + 200; ++i) s.expect_ok(i);
-  // A corrupt model (one flipped bit): refused, no model -> safe output at once.
+  // A corrupt model (one flipped bit) swapped in: refused with the reader's
+  // status, the K = 6 model and its reproduction keep running.
   std::vector<std::uint8_t> bad = s.k10;
   bad[bad.size() / 2] ^= 0x10;
+  CHECK(s.rig.rt->swap(bad.data(), bad.size()) == Status::crc_mismatch);
+  CHECK(s.rig.rt->loaded());
+  CHECK(s.rig.rt->model().K == 6);
+  s.run(kFault + 300);
+  for (int i = kFault + 200; i < kFault + 300; ++i) s.expect_ok(i);
+  // The attractor keeps moving on the K = 6 model (not restarted, not frozen).
+  CHECK((s.rec[kFault + 299].cmd.left.attractor_p - s.rec[kFault + 200].cmd.left.attractor_p).norm() > 1e-3);
+  // load() of the corrupt file (a new reproduction) leaves no model: damping at once.
   CHECK(s.rig.rt->load(bad.data(), bad.size()) == Status::crc_mismatch);
   CHECK(!s.rig.rt->loaded());
-  s.run(kFault + 300);
-  const int b = kFault + 200;
-  for (int i = b; i < b + 100; ++i) {
-    INFO("tick " << i);
-    CHECK(s.rec[size_t(i)].status != Status::ok);
-    CHECK(s.rec[size_t(i)].state == (i < b + 49 ? LoopState::degraded : LoopState::faulted));
-    // Without a model the runtime's safe output has zero accelerations: the
-    // arms coast until the loop latches and damps (finding R4).
-    if (i < b + 49 && s.rec[size_t(i)].cmd.left.acc_lin.isZero() && s.rec[size_t(i)].meas[0].v.norm() > 0) ++coast_ticks;
+  s.run(kFault + 400);
+  const int b = kFault + 300;
+  for (int i = b; i < b + 49; ++i) {
+    CHECK(s.rec[size_t(i)].status == Status::no_model);
+    s.expect_hold(i, LoopState::degraded);
   }
-  CHECK(s.rec[size_t(b)].status == Status::no_model);
   for (int i = b + 49; i < b + 100; ++i) s.expect_hold(i, LoopState::faulted);
   // The valid model back, the latch cleared: running again at the next tick.
-  REQUIRE(s.rig.rt->load(s.k10.data(), s.k10.size()) == Status::ok);
+  REQUIRE(s.rig.rt->swap(s.k10.data(), s.k10.size()) == Status::ok);
   s.rig.loop.reset();
-  s.run(kFault + 400);
-  for (int i = kFault + 300; i < kFault + 400; ++i) s.expect_ok(i);
+  s.run(kFault + 500);
+  for (int i = kFault + 400; i < kFault + 500; ++i) s.expect_ok(i);
   s.expect_never_nan();
 }
 
-/// NaN readings while the loop is latched (faulted): the hold command copies
-/// the measured pose into the attractor fields (finding R5 when it is NaN).
+/// NaN readings while the loop is latched (faulted): the hold command's
+/// attractor fields keep the last finite pose (finding R5: they carried the NaN).
 template <class P>
 void scenario_nan_while_latched(Session<P>& s, std::uint64_t& nan_attractors) {
   s.run(kFault);

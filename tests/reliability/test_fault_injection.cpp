@@ -64,10 +64,7 @@ TEST_CASE("fault injection (unit-mass plant): object frame missing -> the last o
 TEST_CASE("fault injection (unit-mass plant): model swap at run time (valid, corrupt, valid again)",
           "[reliability][faults]") {
   KinSession k;
-  std::uint64_t coast = 0;
-  scenario_model_swap(*k.s, coast);
-  // Finding R4 (reported): no damping while there is no model, before the latch.
-  WARN("ticks coasting with zero acceleration after a refused model swap (before the latch): " << coast);
+  scenario_model_swap(*k.s);
 }
 
 TEST_CASE("fault injection (unit-mass plant): frozen sensor values are survived", "[reliability][faults]") {
@@ -81,7 +78,5 @@ TEST_CASE("fault injection (unit-mass plant): NaN readings while latched: accele
   KinSession k;
   std::uint64_t nan_att = 0;
   scenario_nan_while_latched(*k.s, nan_att);
-  // Finding R5 (reported): the hold command's attractor fields carry the NaN reading.
-  WARN("commands with a non-finite attractor field while latched: " << nan_att);
-  CHECK_NOFAIL(nan_att == 0);
+  CHECK(nan_att == 0);  // finding R5
 }

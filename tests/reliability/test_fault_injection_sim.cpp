@@ -45,8 +45,7 @@ TEST_CASE("fault injection (Simbody): object-frame jump", "[reliability][faults]
 
 TEST_CASE("fault injection (Simbody): model swap at run time", "[reliability][faults][sim]") {
   SimSession k;
-  std::uint64_t coast = 0;
-  scenario_model_swap(*k.s, coast);
+  scenario_model_swap(*k.s);
   CHECK(k.max_grip() < kGripTol);
 }
 

@@ -120,12 +120,13 @@ TEST_CASE("R6: q/-q invariance holds for quaternions exactly orthogonal to the h
 
 // R4 (found by fault injection): with no model loaded (e.g. a refused model
 // swap) the runtime's safe output has zero accelerations (reproducer.hpp,
-// safe_output: no gains without a model), so the arms coast at their current
-// velocity; the control loop passes it on and damps only once it latches,
-// max_consecutive_faults (50) ticks later (port/include/bipose/port/control_loop.hpp).
-// Expected: damping from the first faulty tick (e.g. the loop's hold command
-// for no_model, or default damping gains in the runtime).
-TEST_CASE("R4: after a refused model swap the loop damps at once", "[reliability][regression][!mayfail]") {
+// safe_output: no gains without a model), so the arms coasted at their current
+// velocity until the control loop latched, max_consecutive_faults (50) ticks
+// later. Fixed: Reproducer::swap() validates the new file before overwriting
+// the running model (a refused swap keeps the previous model running and
+// returns the reader's status), and the loop sends its damping-only hold
+// command at once whenever the runtime reports no_model.
+TEST_CASE("R4: after a refused model swap the loop damps at once", "[reliability][regression]") {
   KinematicPlant plant;
   const Pose<double> obj{Vec3<double>(0.76, 0, 0), Quat<double>(1, 0, 0, 0)};
   Session<KinematicPlant> s(plant, obj, Pose<double>{Vec3<double>(0.45, 0.15, 0.45), Quat<double>(0, 1, 0, 0)},
@@ -137,21 +138,48 @@ TEST_CASE("R4: after a refused model swap the loop damps at once", "[reliability
   s.run(kFault);
   std::vector<std::uint8_t> bad = s.k10;
   bad[100] ^= 1;
-  REQUIRE(s.rig.rt->load(bad.data(), bad.size()) != Status::ok);
-  s.run(kFault + 1);
-  const TickRecord& r = s.rec.back();
-  INFO("speed " << r.meas[0].v.norm() << " m/s, commanded " << r.cmd.left.acc_lin.transpose());
-  REQUIRE(r.meas[0].v.norm() > 1e-3);
-  CHECK(r.cmd.left.acc_lin.dot(r.meas[0].v) < 0);  // opposes the motion
+  SECTION("a refused swap keeps the previous model running") {
+    // A twin loop that never sees the swap gives the reference commands.
+    KinematicPlant plant2;
+    Session<KinematicPlant> twin(plant2, obj, Pose<double>{Vec3<double>(0.45, 0.15, 0.45), Quat<double>(0, 1, 0, 0)},
+                                 Pose<double>{Vec3<double>(0.45, -0.15, 0.65), Quat<double>(0, 1, 0, 0)},
+                                 [&](const Pose<double>& l, const Pose<double>& r) {
+                                   plant2.place(l, r);
+                                   return true;
+                                 });
+    twin.run(kFault);
+    CHECK(s.rig.rt->swap(bad.data(), bad.size()) == Status::crc_mismatch);
+    CHECK(s.rig.rt->swap(bad.data(), 10) == Status::size_mismatch);
+    REQUIRE(s.rig.rt->loaded());
+    s.run(kFault + 100);
+    twin.run(kFault + 100);
+    for (int i = kFault; i < kFault + 100; ++i) {
+      INFO("tick " << i);
+      s.expect_ok(i);
+      CHECK(s.rec[size_t(i)].cmd.left.acc_lin == twin.rec[size_t(i)].cmd.left.acc_lin);
+      CHECK(s.rec[size_t(i)].cmd.right.attractor_q == twin.rec[size_t(i)].cmd.right.attractor_q);
+    }
+  }
+  SECTION("no model at all: damping-only at the first tick") {
+    CHECK(s.rig.rt->load(bad.data(), bad.size()) == Status::crc_mismatch);
+    REQUIRE(!s.rig.rt->loaded());
+    s.run(kFault + 1);
+    const TickRecord& r = s.rec.back();
+    INFO("speed " << r.meas[0].v.norm() << " m/s, commanded " << r.cmd.left.acc_lin.transpose());
+    REQUIRE(r.meas[0].v.norm() > 1e-3);  // moving: coasting would be visible
+    CHECK(r.status == Status::no_model);
+    CHECK(r.cmd.left.acc_lin.dot(r.meas[0].v) < 0);  // opposes the motion
+    CHECK(r.cmd.right.acc_lin.dot(r.meas[1].v) < 0);
+    s.expect_hold(kFault, LoopState::degraded);
+  }
 }
 
 // R5 (found by fault injection): while the loop is latched (faulted), its hold
-// command copies the measured pose into the attractor fields, NaN included
-// (control_loop.hpp hold_command; accelerations are zeroed when non-finite,
-// the attractors are not). The HAL receives a TickOutput with NaN attractors
-// (a logger or a board that uses them sees NaN). Expected: the last finite
-// pose, or the held attractor.
-TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliability][regression][!mayfail]") {
+// command copied the measured pose into the attractor fields, NaN included
+// (control_loop.hpp hold_command zeroed non-finite accelerations, not the
+// attractors), so the HAL received NaN attractors. Fixed: a non-finite
+// measured p or q keeps the previous command's (finite) attractor.
+TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliability][regression]") {
   KinematicPlant plant;
   const Pose<double> obj{Vec3<double>(0.76, 0, 0), Quat<double>(1, 0, 0, 0)};
   Session<KinematicPlant> s(plant, obj, Pose<double>{Vec3<double>(0.45, 0.15, 0.45), Quat<double>(0, 1, 0, 0)},
@@ -163,6 +191,11 @@ TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliabil
   std::uint64_t nan_att = 0;
   scenario_nan_while_latched(s, nan_att);
   CHECK(nan_att == 0);
+  // The latched window really had NaN in measured p and q (the case of R5).
+  int nan_pose_reads = 0;
+  for (int i = kFault + 60; i < kFault + 70; ++i)
+    for (const auto& m : s.rec[size_t(i)].meas) nan_pose_reads += !m.p.allFinite() || !m.q.allFinite();
+  CHECK(nan_pose_reads >= 4);
 }
 
 // R7 (found by fuzz_model_file after ~35k executions of a 600 s run): a model

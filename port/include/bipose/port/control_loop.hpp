@@ -11,7 +11,9 @@
 //             the loop's hold command went out; recovers by itself
 //   faulted   `max_consecutive_faults` faulty ticks in a row: latched until
 //             reset(); every tick writes the hold command (attractor = the
-//             measured pose, acc = -hold_kv v, -hold_kw w: damping only)
+//             measured pose if finite, else the previous one; acc = -hold_kv v,
+//             -hold_kw w: damping only). The hold command also goes out at
+//             once when the runtime has no model (no gains to damp with).
 // Overruns (compute time above the HAL's cycle_budget()) are counted and
 // reported; they do not change the state.
 #pragma once
@@ -114,9 +116,12 @@ class ControlLoop {
         ++stats_.runtime_faults;
         hal_.report_fault(FaultEvent{FaultKind::runtime_status, st, n});
         fault = true;
+        // Without a model the runtime has no gains and commands zero
+        // acceleration: the arms would coast until the latch. Damp at once.
+        if (st == Status::no_model) hold_command(Status::no_model);
       }
     } else {
-      hold_command();
+      hold_command(Status::non_finite_input);
     }
 
     if (fault) {
@@ -124,7 +129,7 @@ class ControlLoop {
       if (state_ != LoopState::faulted && stats_.consecutive_faults >= cfg_.max_consecutive_faults) {
         state_ = LoopState::faulted;
         hal_.report_fault(FaultEvent{FaultKind::latched, stats_.last_status, n});
-        hold_command();
+        hold_command(stats_.last_status);
       } else if (state_ != LoopState::faulted) {
         state_ = LoopState::degraded;
       }
@@ -150,18 +155,21 @@ class ControlLoop {
   const TickOutput<S>& last_output() const noexcept { return out_; }
 
  private:
-  void hold_command() noexcept {
+  // Damping only; the attractor fields report the measured pose, or, for a
+  // non-finite reading, the previous command's (always finite) attractor, so
+  // no NaN ever reaches the HAL.
+  void hold_command(Status st) noexcept {
     const ArmMeasurement<S>* m[2] = {&in_.left, &in_.right};
     ArmOutput<S>* o[2] = {&out_.left, &out_.right};
     for (int a = 0; a < 2; ++a) {
-      o[a]->attractor_p = m[a]->p;
-      o[a]->attractor_q = m[a]->q;
+      if (m[a]->p.allFinite()) o[a]->attractor_p = m[a]->p;
+      if (m[a]->q.allFinite()) o[a]->attractor_q = m[a]->q;
       o[a]->acc_lin = -cfg_.hold_kv * m[a]->v;
       o[a]->acc_ang = -cfg_.hold_kw * m[a]->w;
       if (!o[a]->acc_lin.allFinite()) o[a]->acc_lin.setZero();
       if (!o[a]->acc_ang.allFinite()) o[a]->acc_ang.setZero();
     }
-    out_.status = state_ == LoopState::faulted ? stats_.last_status : Status::non_finite_input;
+    out_.status = state_ == LoopState::faulted ? stats_.last_status : st;
   }
 
   Hal& hal_;

@@ -180,7 +180,9 @@ class Reproducer {
   using ModelType = Model<S, bimanual::D, K_MAX, P_MAX>;
   using WorkspaceType = Workspace<S, bimanual::D, K_MAX, P_MAX>;
 
-  /// Validates and precomputes; refuses non-bimanual files (bad_schema). Starts a new reproduction.
+  /// Validates and precomputes; refuses non-bimanual files (bad_schema).
+  /// Starts a new reproduction; on refusal no model is loaded (ticks:
+  /// no_model). To replace a running model use swap().
   Status load(const std::uint8_t* bytes, std::size_t size,
               ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept {
     ws_.reset();
@@ -191,6 +193,26 @@ class Reproducer {
       return Status::bad_schema;
     }
     return Status::ok;
+  }
+  /// Model swap at run time: an accepted file starts a new reproduction on
+  /// it (as load()); a refused one returns the reader's status (the swap was
+  /// refused) and leaves the current model and reproduction running
+  /// untouched, because the file is validated by read_model (the same checks,
+  /// in S arithmetic) before the current model is overwritten. Only if that
+  /// validation passes and the precomputation still fails is the model left
+  /// unloaded (no_model).
+  Status swap(const std::uint8_t* bytes, std::size_t size,
+              ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept {
+    ModelView v;
+    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    if (vst != Status::ok) return vst;
+    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
+    return load(bytes, size, order);
+  }
+  /// No model: every tick is no_model (safe output; ControlLoop damps it).
+  void unload() noexcept {
+    model_.unload();
+    ws_.reset();
   }
   Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept { return bipose::tick(model_, ws_, in, out, limits_); }
   /// New reproduction (time restarts, caches and held attractor forgotten).
