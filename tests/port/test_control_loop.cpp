@@ -1,6 +1,7 @@
 // The firmware-like control loop: read HAL -> runtime tick -> write HAL,
 // overrun counter, fault states, no heap.
 #include <catch2/catch.hpp>
+#include <limits>
 
 #include "alloc_counter.hpp"
 #include "bipose/port/control_loop.hpp"
@@ -132,6 +133,56 @@ TEST_CASE("control loop: runtime faults degrade, then latch, reset recovers", "[
   loop.reset();
   CHECK(loop.tick() == LoopState::running);
   CHECK(loop.stats().runtime_faults == 4);
+}
+
+TEST_CASE("control loop: a runtime without a model gets the damping hold command at once", "[port]") {
+  // R4: the runtime's no_model output has zero accelerations (no gains); the
+  // arms must not coast until the latch.
+  FakeHal hal;
+  FakeRuntime rt;
+  ControlLoop<FakeHal, FakeRuntime> loop(hal, rt);
+  loop.start();
+  rt.next = Status::no_model;
+  hal.l.v = Vec3<float>(0.2f, 0, 0);
+  hal.r.w = Vec3<float>(0, 0, -0.5f);
+  CHECK(loop.tick() == LoopState::degraded);
+  CHECK(hal.last.status == Status::no_model);
+  CHECK(hal.last.left.acc_lin[0] == Approx(-30.0f * 0.2f));
+  CHECK(hal.last.right.acc_ang[2] == Approx(30.0f * 0.5f));
+  CHECK(hal.last_fault.kind == FaultKind::runtime_status);
+  CHECK(hal.last_fault.status == Status::no_model);
+  rt.next = Status::ok;
+  CHECK(loop.tick() == LoopState::running);
+  CHECK(hal.last.left.acc_lin[0] == 1.0f);  // the runtime's command again
+}
+
+TEST_CASE("control loop: the latched hold command never carries a NaN attractor", "[port]") {
+  // R5: a NaN reading while latched keeps the previous (finite) attractor.
+  FakeHal hal;
+  FakeRuntime rt;
+  LoopConfig<float> cfg;
+  cfg.max_consecutive_faults = 2;
+  ControlLoop<FakeHal, FakeRuntime> loop(hal, rt, cfg);
+  loop.start();
+  hal.arms_ok = false;
+  loop.tick();
+  hal.l.p = Vec3<float>(1, 2, 3);
+  hal.r.q = Quat<float>(0, 1, 0, 0);
+  hal.arms_ok = true;
+  rt.next = Status::numerical_failure;
+  CHECK(loop.tick() == LoopState::faulted);
+  CHECK(loop.tick() == LoopState::faulted);
+  CHECK(hal.last.left.attractor_p[1] == 2.0f);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  hal.l.p[1] = nan;
+  hal.r.q = Quat<float>(nan, nan, nan, nan);
+  hal.l.v = Vec3<float>(nan, 0, 0);
+  CHECK(loop.tick() == LoopState::faulted);
+  CHECK(hal.last.left.attractor_p.allFinite());
+  CHECK(hal.last.left.attractor_p[1] == 2.0f);
+  CHECK(hal.last.right.attractor_q.allFinite());
+  CHECK(hal.last.right.attractor_q[1] == 1.0f);
+  CHECK(hal.last.left.acc_lin.allFinite());
 }
 
 TEST_CASE("control loop: a failed sensor read holds with damping", "[port]") {
