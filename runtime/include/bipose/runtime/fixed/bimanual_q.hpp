@@ -323,7 +323,7 @@ inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcep
     for (int c = 0; c < r; ++c) X[r * kO + c] = X[c * kO + r];
   // T(r, c) = sum_{c' in blk(c)} X(r, c') B(c, c')  (full rows; X read symmetric)
   for (int r = 0; r < kO; ++r)
-    for (int bc = 0; bc < 4; ++bc) {
+    for (int bc = block_of(r); bc < 4; ++bc) {  // S(upper) reads T(r, c) for c >= start of r's block
       const int s = kBlockStart[bc], n = kBlockSize[bc];
       const i32* B = f.blk(bc);
       for (int c = 0; c < n; ++c) {
@@ -418,10 +418,10 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     i64 piv = i64(li[i]) * (i64(1) << 30);
     for (int p = 0; p < i; ++p) piv -= i64(li[p]) * li[p];
     if (piv <= (i64(1) << 30)) return Status::numerical_failure;  // pivot < 2^-30
-    const u32 lii = isqrt64(u64(piv));
+    if (piv > (i64(1) << 60)) return Status::numerical_failure;  // pivot > 1: M not as scaled
+    const u32 lii = sqrt_rsqrt_q60(u64(piv), ws.inv_diag[i]);
     if (lii > u32(INT32_MAX)) return Status::numerical_failure;
     li[i] = i32(lii);
-    ws.inv_diag[i] = recip_q30(i32(lii));
   }
   // delta = D (mu1 - mu0), normalised by 2^-g.
   i64* v = ws.v;

@@ -85,6 +85,29 @@ inline Recip recip_q30(i32 x) noexcept {
   return r;
 }
 
+/// sqrt and reciprocal sqrt of a Q60 value v >= 2^4 at once (the Cholesky
+/// pivot), without division: v normalised by an even shift to x in
+/// [2^62, 2^64), its top 32 bits xr = x 2^-64 in [1/4, 1); r = 1/sqrt(xr) by 4
+/// Newton steps r <- r (3 - xr r^2) / 2 from a linear start (error < 1e-9
+/// relative); sqrt(xr) = xr r. Returns sqrt(v) (the Q30 value of the square
+/// root) and 1/sqrt as a Recip (q / sqrt in Q30 = mul64x32(q, mant, sh)).
+/// Needs v <= 2^60 (pivot <= 1), which the caller guarantees (M_ii <= 1).
+inline u32 sqrt_rsqrt_q60(u64 v, Recip& inv) noexcept {
+  const int lz = clz64(v) & ~1;
+  const u64 x = u64(v << lz) >> 32;                      // Q32 of xr, in [2^30, 2^32)
+  i64 r = i64(2401279517u) - i64((x * 1427247693u) >> 32);  // Q30: 2.2363 - 1.3292 xr
+  for (int it = 0; it < 4; ++it) {
+    const u64 r2 = u64(r * r) >> 30;      // Q30, r^2 <= 4
+    const i64 t = i64((x * r2) >> 32);    // Q30 of xr r^2
+    r = (r * ((i64(3) << 30) - t)) >> 31;  // Q30
+  }
+  const u64 s30 = (x * u64(r)) >> 32;  // Q30 of sqrt(xr), in [1/2, 1)
+  const int half = lz / 2;             // sqrt(v) = sqrt(xr) 2^(32 - lz/2)
+  inv.mant = r >= (i64(1) << 31) ? INT32_MAX : i32(r);
+  inv.sh = 32 - half;
+  return half >= 2 ? u32(s30 >> (half - 2)) : u32(s30 << (2 - half));
+}
+
 /// e^(d) for d <= 0 in Q16 (int64, any magnitude); result in Q30, (0, 2^30];
 /// 0 below -22 nats. 2^n 2^f with a degree-6 polynomial (error < 1.3e-7 + rounding).
 inline i64 exp_neg_q30(i64 d_q16) noexcept {
