@@ -1,64 +1,48 @@
-// Training speed (issue 3): 4 demonstrations x 8 s at 100 Hz, D = 15, K = 10,
-// P = 2, EM to convergence with the default semantics; plus preprocessing and
-// one host reproduction step (pbdlib-matlab in Octave: ~3 ms per step).
+// Training speed (issues 3 and 8), host, wall clock (Google Benchmark):
+//   - EM to convergence on 4 demonstrations x 8 s at 100 Hz, K = 10, P = 2
+//     (the paper's setting, default semantics);
+//   - the cost of training versus the data and the model size, with a FIXED
+//     number of EM iterations (tol = 0, exactly 10) so that only the
+//     per-iteration cost varies: versus the number of demonstrations (4 s
+//     each), the samples per demonstration (4 demos, 2..16 s at 100 Hz) and
+//     K; preprocessing is measured separately (BM_Preprocess);
+//   - one EM iteration, and one host reproduction step (pbdlib-matlab in
+//     Octave: ~3 ms per step).
+// Every benchmark reports the median and the max over the repetitions:
+//   build/h-bench/bench/bench_train --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Demonstrations: bench/synthetic_demos.hpp (shared with gate_train.cpp).
 #include <benchmark/benchmark.h>
 
-#include <cmath>
+#include <map>
+#include <utility>
 
+#include "bench_common.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/reproduce.hpp"
 #include "bipose/train/tpgmm.hpp"
+#include "synthetic_demos.hpp"
 
 namespace {
 
-using bipose::Pose;
-using bipose::Quat;
-using bipose::Vec3;
-
-// Smooth sweeping-like motions (the same family as tests/train's generator).
-std::vector<bipose_train::BimanualDemo> make_demos(int demos = 4, double duration = 8.0, double rate = 100.0) {
-  std::vector<bipose_train::BimanualDemo> out;
-  const Quat<double> ql0 = bipose::qexp<double>(Vec3<double>(0.0, 0.6, 0.0));
-  const Quat<double> qr0 = bipose::qexp<double>(Vec3<double>(0.15, 0.7, 0.0));
-  for (int d = 0; d < demos; ++d) {
-    bipose_train::BimanualDemo demo;
-    const int N = static_cast<int>(std::lround(duration * rate));
-    Pose<double> obj;
-    obj.p = Vec3<double>(0.9 + 0.05 * d, 0.1 - 0.1 * d, 0.0);
-    obj.q = bipose::qexp<double>(Vec3<double>(0.0, 0.0, 0.5 * (0.15 * d - 0.2)));
-    for (int n = 0; n < N; ++n) {
-      const double t = n / rate;
-      const double w = 2.0 * M_PI * t / 4.0 + 0.2 * d, e = 1.0 + 0.1 * d;
-      Pose<double> l, r;
-      l.p = Vec3<double>(0.5 + 0.15 * std::sin(w) * e, 0.25 + 0.05 * std::cos(w), 0.4 + 0.1 * std::sin(2 * w));
-      r.p = Vec3<double>(0.55 + 0.12 * std::sin(w + 0.3), -0.2 + 0.06 * std::cos(w), 0.2 + 0.08 * std::sin(2 * w + 0.2));
-      l.q = bipose::qmul(bipose::qexp<double>(0.5 * Vec3<double>(0.3 * std::sin(w), 0.2 * std::cos(w), 0.1 * t)), ql0);
-      r.q = bipose::qmul(bipose::qexp<double>(0.5 * Vec3<double>(0.25 * std::cos(w), 0.3 * std::sin(w), -0.1 * t)), qr0);
-      demo.t.push_back(t);
-      demo.line.push_back(n + 2);
-      demo.left.push_back(l);
-      demo.right.push_back(r);
-      demo.object.push_back(obj);
-    }
-    out.push_back(std::move(demo));
-  }
-  return out;
-}
+using bipose_bench::add_max;
 
 struct Prepared {
   bipose_train::TPData data;
   bipose_train::HemisphereRefs refs;
   std::vector<bipose_train::BimanualDemo> demos;
-  Prepared() {
-    demos = make_demos();
+  Prepared(int n_demos, double seconds) {
+    demos = bipose_bench::synthetic_demos(n_demos, seconds, 100.0);
     bipose_train::Warnings w;
     data = bipose_train::preprocess_bimanual(demos, bipose_train::BimanualOptions{}, refs, w);
   }
 };
 
-const Prepared& prepared() {
-  static const Prepared p;
-  return p;
+/// Preprocessed data per (demos, seconds), built once outside the timed loops.
+const Prepared& prepared(int n_demos = 4, int seconds = 8) {
+  static std::map<std::pair<int, int>, Prepared> cache;
+  auto it = cache.find({n_demos, seconds});
+  if (it == cache.end()) it = cache.emplace(std::make_pair(n_demos, seconds), Prepared(n_demos, seconds)).first;
+  return it->second;
 }
 
 void BM_TrainBimanual_4x8s_100Hz_K10_P2(benchmark::State& state) {
@@ -74,7 +58,31 @@ void BM_TrainBimanual_4x8s_100Hz_K10_P2(benchmark::State& state) {
   state.counters["em_iterations"] = iterations;
   state.counters["samples"] = p.data.N();
 }
-BENCHMARK(BM_TrainBimanual_4x8s_100Hz_K10_P2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrainBimanual_4x8s_100Hz_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
+
+/// Time-based init + exactly 10 EM iterations, P = 2, 100 Hz.
+/// args: demos, seconds per demo, K.
+void BM_TrainEM10(benchmark::State& state) {
+  const Prepared& p = prepared(int(state.range(0)), int(state.range(1)));
+  bipose_train::EMOptions o;
+  o.K = int(state.range(2));
+  o.max_iter = o.min_iter = 10;
+  o.tol = 0.0;
+  for (auto _ : state) {
+    bipose_train::EMResult r = bipose_train::train_tpgmm(p.data, o);
+    benchmark::DoNotOptimize(r.loglik);
+  }
+  state.counters["samples"] = p.data.N();
+}
+BENCHMARK(BM_TrainEM10)
+             ->ArgNames({"demos", "seconds", "K"})
+             // versus the number of demonstrations (4 s each, K = 10)
+             ->Args({1, 4, 10})->Args({2, 4, 10})->Args({4, 4, 10})->Args({8, 4, 10})
+             // versus samples per demonstration (4 demos, K = 10)
+             ->Args({4, 2, 10})->Args({4, 8, 10})->Args({4, 16, 10})
+             // versus K (4 demos x 4 s)
+             ->Args({4, 4, 2})->Args({4, 4, 5})->Args({4, 4, 15})->Args({4, 4, 20})
+             ->Unit(benchmark::kMillisecond)->Apply(add_max);
 
 void BM_EMIteration_K10_P2(benchmark::State& state) {
   const Prepared& p = prepared();
@@ -85,10 +93,12 @@ void BM_EMIteration_K10_P2(benchmark::State& state) {
     bipose_train::m_step(p.data, gamma, 1e-4, m);
   }
 }
-BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
 
-void BM_PreprocessBimanual_4x8s(benchmark::State& state) {
-  const std::vector<bipose_train::BimanualDemo> demos = make_demos();
+/// Preprocessing (differentiation, attractors, task frames). args: demos, seconds.
+void BM_Preprocess(benchmark::State& state) {
+  const std::vector<bipose_train::BimanualDemo> demos =
+      bipose_bench::synthetic_demos(int(state.range(0)), double(state.range(1)), 100.0);
   for (auto _ : state) {
     std::vector<bipose_train::BimanualDemo> d = demos;
     bipose_train::HemisphereRefs refs;
@@ -97,7 +107,10 @@ void BM_PreprocessBimanual_4x8s(benchmark::State& state) {
     benchmark::DoNotOptimize(data.X[0].data());
   }
 }
-BENCHMARK(BM_PreprocessBimanual_4x8s)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Preprocess)
+             ->ArgNames({"demos", "seconds"})
+             ->Args({1, 4})->Args({2, 4})->Args({4, 4})->Args({8, 4})->Args({4, 8})
+             ->Unit(benchmark::kMillisecond)->Apply(add_max);
 
 void BM_HostReproductionStep_K10_P2(benchmark::State& state) {
   const Prepared& p = prepared();
@@ -116,7 +129,7 @@ void BM_HostReproductionStep_K10_P2(benchmark::State& state) {
   }
   state.SetLabel(bipose_train::order_name(order));
 }
-BENCHMARK(BM_HostReproductionStep_K10_P2)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_HostReproductionStep_K10_P2)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->Apply(add_max);
 
 }  // namespace
 
