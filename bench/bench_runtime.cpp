@@ -1,11 +1,24 @@
-// One runtime tick for D = 15, K = 10, P = 2 (issue 4): float and double, both
-// orders, the object frame static (the common case: frame 2 cached) and moving
-// every tick (worst case), and in the same run the straightforward tick
-// (tests/runtime/straightforward.hpp: dynamic Eigen, an inverse per frame and
-// component every tick). Counters: allocs = heap allocations per tick. At the
-// end the ratios straightforward / runtime are printed.
+// Runtime benchmarks (issues 4 and 8), float and double, both orders:
+//   BM_tick             one tick, D = 15, K = 10, P = 2, the object frame static
+//                       (the common case: frame 2 cached) and moving every tick;
+//   BM_straightforward  in the same run the straightforward tick
+//                       (tests/runtime/straightforward.hpp: dynamic Eigen, an
+//                       inverse per frame and component every tick);
+//   BM_tick_KP          the bimanual tick versus K (1..16) and P (1, 2): the
+//                       schema's frames (P = 1: object alone, static);
+//   BM_generic_KP       the generic path bipose::evaluate (D = 15, dense frames)
+//                       versus K and P = 1, 2, 3: frame 0 moves every call
+//                       (so every component is recomputed), the others static;
+//   BM_straightforward_generic  the straightforward evaluation of the same
+//                       generic models (K = 10, P = 1..3);
+//   BM_load             model load: validation (size, CRC, dims, SPD) + the
+//                       precomputation (Cholesky, precisions, log-dets).
+// Every benchmark reports the median and the max over the repetitions; the
+// tick benchmarks also the worst single call (counter worst_us). Counters:
+// allocs = heap allocations per call. At the end the ratios straightforward /
+// runtime are printed.
 //
-//   build/rt/bench/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   build/h-bench/bench/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -14,6 +27,8 @@
 #include <string>
 
 #include "alloc_counter.hpp"
+#include "bench_common.hpp"
+#include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "model_factory.hpp"
 #include "straightforward.hpp"
@@ -22,7 +37,25 @@ using namespace bipose;
 
 namespace {
 
+using bipose_bench::add_max;
+
 constexpr int kK = 10, kP = 2;
+constexpr int kKMax = 16, kPMaxGeneric = 3;
+
+/// Factory model files (tests/runtime/model_factory.hpp), seed 20150928, per (K, P, generic).
+const std::vector<std::uint8_t>& factory_bytes(int K, int P, bool generic) {
+  static std::map<int, std::vector<std::uint8_t>> cache;
+  const int key = (K * 16 + P) * 2 + (generic ? 1 : 0);
+  auto it = cache.find(key);
+  if (it == cache.end()) {
+    std::mt19937_64 g(20150928);
+    bipose_test::FactoryOptions o;
+    o.K = K;
+    o.P = P;
+    it = cache.emplace(key, bipose_test::make_model_file(g, o, !generic, 15)).first;
+  }
+  return it->second;
+}
 
 const std::vector<std::uint8_t>& model_bytes() {
   static const std::vector<std::uint8_t> bytes = [] {
@@ -60,6 +93,7 @@ void BM_tick(benchmark::State& state) {
   TickInput<S> in = base_input<S>();
   TickOutput<S> out;
   std::uint32_t n = 0;
+  bipose_bench::WorstIteration worst;
   const bipose_test::AllocationScope scope;
   for (auto _ : state) {
     in.t = S(n % 8000u) * S(1e-3);
@@ -68,12 +102,156 @@ void BM_tick(benchmark::State& state) {
     in.left.p[0] = S(0.5) + d;  // the arms move every tick: frame 1 changes
     in.right.p[1] = S(-0.3) - d;
     if (object_moves) in.object.p[2] = S(-0.1) + d;  // frame 2 recomputed every tick
+    worst.start();
     rep.tick(in, out);
+    worst.stop();
     benchmark::DoNotOptimize(out);
     ++n;
   }
   state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
+  worst.report(state);
   if (out.status != Status::ok) state.SkipWithError(status_name(out.status));
+}
+
+/// The bimanual tick versus K and P. args: order, K, P (object frame static).
+template <class S>
+void BM_tick_KP(benchmark::State& state) {
+  const auto order = static_cast<ReproductionOrder>(state.range(0));
+  const int K = int(state.range(1)), P = int(state.range(2));
+  static Reproducer<S, kKMax, 2> rep;
+  const auto& bytes = factory_bytes(K, P, false);
+  if (rep.load(bytes.data(), bytes.size(), order) != Status::ok) {
+    state.SkipWithError("load failed");
+    return;
+  }
+  TickInput<S> in = base_input<S>();
+  TickOutput<S> out;
+  std::uint32_t n = 0;
+  bipose_bench::WorstIteration worst;
+  Status bad = Status::ok;
+  for (auto _ : state) {
+    in.t = S(n % 8000u) * S(1e-3);
+    if (in.t == S(0)) rep.reset();
+    const S d = S(1e-6) * S(n % 1000u);
+    in.left.p[0] = S(0.5) + d;
+    in.right.p[1] = S(-0.3) - d;
+    worst.start();
+    const Status st = rep.tick(in, out);
+    worst.stop();
+    if (st != Status::ok) bad = st;
+    benchmark::DoNotOptimize(out);
+    ++n;
+  }
+  worst.report(state);
+  if (bad != Status::ok) state.SkipWithError(status_name(bad));
+}
+
+/// Generic frames for the P sweep: frame 0 the partner frame of the (moving)
+/// arms, frame 1 the object frame, frame 2 a second object-like frame (both static).
+template <class S>
+void generic_frames(const TickInput<S>& in, int P, TaskFrame<S, 15>* f) {
+  const Pose<S> l{in.left.p, in.left.q}, r{in.right.p, in.right.q};
+  Pose<S> obj2 = in.object;
+  obj2.p = Vec3<S>(S(0.7), S(0.2), S(0.05));
+  obj2.q = Quat<S>(S(0.9), S(0.1), S(0.0), S(0.42)).normalized();
+  const Frame<S, 15> fr[3] = {partner_frame(l, r), object_frame(in.object), object_frame(obj2)};
+  for (int j = 0; j < P; ++j) {
+    f[j].A = fr[j].A;
+    f[j].b = fr[j].b;
+  }
+}
+
+/// bipose::evaluate (generic path) versus K and P. args: order, K, P.
+template <class S>
+void BM_generic_KP(benchmark::State& state) {
+  const auto order = static_cast<ReproductionOrder>(state.range(0));
+  const int K = int(state.range(1)), P = int(state.range(2));
+  static Model<S, 15, kKMax, kPMaxGeneric> m;
+  static GenericWorkspace<S, 15, kKMax, kPMaxGeneric> ws;
+  const auto& bytes = factory_bytes(K, P, true);
+  if (m.load(bytes.data(), bytes.size(), order) != Status::ok) {
+    state.SkipWithError("load failed");
+    return;
+  }
+  ws.reset();
+  TickInput<S> in = base_input<S>();
+  TaskFrame<S, 15> frames[kPMaxGeneric];
+  S out[15];
+  std::uint32_t n = 0;
+  bipose_bench::WorstIteration worst;
+  Status bad = Status::ok;
+  const bipose_test::AllocationScope scope;
+  for (auto _ : state) {
+    const S t = S(n % 8000u) * S(1e-3);
+    const S d = S(1e-6) * S(n % 1000u);
+    in.left.p[0] = S(0.5) + d;  // frame 0 changes every call
+    in.right.p[1] = S(-0.3) - d;
+    generic_frames(in, P, frames);
+    worst.start();
+    const Status st = evaluate(m, ws, frames, t, out);
+    worst.stop();
+    if (st != Status::ok) bad = st;
+    benchmark::DoNotOptimize(out);
+    ++n;
+  }
+  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
+  worst.report(state);
+  if (bad != Status::ok) state.SkipWithError(status_name(bad));
+}
+
+/// The straightforward evaluation of the generic models (frames as BM_generic_KP). args: order, P.
+template <class S>
+void BM_straightforward_generic(benchmark::State& state) {
+  const bool gmr_first = state.range(0) != 0;
+  const int P = int(state.range(1));
+  ModelView v;
+  const auto& bytes = factory_bytes(kK, P, true);
+  if (read_model<15, kKMax, kPMaxGeneric>(bytes.data(), bytes.size(), v) != Status::ok) {
+    state.SkipWithError("read failed");
+    return;
+  }
+  const auto dm = bipose_test::dense_model<S>(v);
+  TickInput<S> in = base_input<S>();
+  TaskFrame<S, 15> frames[kPMaxGeneric];
+  std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>> A(static_cast<std::size_t>(P));
+  std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>> b(static_cast<std::size_t>(P));
+  std::uint32_t n = 0;
+  for (auto _ : state) {
+    const S t = S(n % 8000u) * S(1e-3);
+    const S d = S(1e-6) * S(n % 1000u);
+    in.left.p[0] = S(0.5) + d;
+    in.right.p[1] = S(-0.3) - d;
+    generic_frames(in, P, frames);
+    for (int j = 0; j < P; ++j) {
+      A[std::size_t(j)] = frames[j].A;
+      b[std::size_t(j)] = frames[j].b;
+    }
+    const auto y = bipose_test::straightforward_eval<S>(dm, gmr_first, A, b, t);
+    benchmark::DoNotOptimize(y.data());
+    ++n;
+  }
+}
+
+/// Model load: read_model validation + precomputation. args: order, K (P = 2).
+template <class S>
+void BM_load(benchmark::State& state) {
+  const auto order = static_cast<ReproductionOrder>(state.range(0));
+  const auto& bytes = factory_bytes(int(state.range(1)), 2, false);
+  static Reproducer<S, kKMax, 2> rep;
+  Status bad = Status::ok;
+  bipose_bench::WorstIteration worst;
+  const bipose_test::AllocationScope scope;
+  for (auto _ : state) {
+    worst.start();
+    const Status st = rep.load(bytes.data(), bytes.size(), order);
+    worst.stop();
+    if (st != Status::ok) bad = st;
+    benchmark::ClobberMemory();
+  }
+  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
+  state.counters["bytes"] = double(bytes.size());
+  worst.report(state);
+  if (bad != Status::ok) state.SkipWithError(status_name(bad));
 }
 
 template <class S>
@@ -109,10 +287,21 @@ void BM_straightforward(benchmark::State& state) {
 }
 
 // args: {order (0 product_then_gmr, 1 gmr_then_product), object moves}
-BENCHMARK_TEMPLATE(BM_tick, double)->ArgNames({"order", "obj_moves"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_tick, float)->ArgNames({"order", "obj_moves"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_straightforward, double)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
-BENCHMARK_TEMPLATE(BM_straightforward, float)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_tick, double)->ArgNames({"order", "obj_moves"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_tick, float)->ArgNames({"order", "obj_moves"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_straightforward, double)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_straightforward, float)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->Apply(add_max);
+// K = 1..16 (every K for P = 2 ptg, the common case; a subset otherwise, to keep the run short).
+#define BIPOSE_KP_ARGS ArgNames({"order", "K", "P"})->ArgsProduct({{0, 1}, {1, 2, 4, 6, 8, 10, 12, 14, 16}, {1, 2}})
+BENCHMARK_TEMPLATE(BM_tick_KP, double)->BIPOSE_KP_ARGS->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_tick_KP, float)->BIPOSE_KP_ARGS->Unit(benchmark::kMicrosecond)->Apply(add_max);
+#define BIPOSE_GKP_ARGS ArgNames({"order", "K", "P"})->ArgsProduct({{0, 1}, {1, 4, 10, 16}, {1, 2, 3}})
+BENCHMARK_TEMPLATE(BM_generic_KP, double)->BIPOSE_GKP_ARGS->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_generic_KP, float)->BIPOSE_GKP_ARGS->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_straightforward_generic, double)->ArgNames({"order", "P"})->ArgsProduct({{0, 1}, {1, 2, 3}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_straightforward_generic, float)->ArgNames({"order", "P"})->ArgsProduct({{0, 1}, {1, 2, 3}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_load, double)->ArgNames({"order", "K"})->ArgsProduct({{0, 1}, {10, 16}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
+BENCHMARK_TEMPLATE(BM_load, float)->ArgNames({"order", "K"})->ArgsProduct({{0, 1}, {10, 16}})->Unit(benchmark::kMicrosecond)->Apply(add_max);
 
 /// Console output plus the speed-up table at the end.
 class RatioReporter : public benchmark::ConsoleReporter {
@@ -137,6 +326,16 @@ class RatioReporter : public benchmark::ConsoleReporter {
           std::printf("  %-6s %-16s object %-7s  runtime %8.3f us  straightforward %8.3f us (CPU)  ratio %6.1fx\n", s,
                       o == 0 ? "product-then-gmr" : "gmr-then-product", mv ? "moving" : "static", times_[rt],
                       times_[sf], times_[sf] / times_[rt]);
+        }
+    std::printf("\nspeed-up of bipose::evaluate (generic path, K = 10, frame 0 moving) over the straightforward evaluation:\n");
+    for (const char* s : {"double", "float"})
+      for (int o = 0; o < 2; ++o)
+        for (int P = 1; P <= 3; ++P) {
+          const std::string rt = std::string("BM_generic_KP<") + s + ">/order:" + std::to_string(o) + "/K:10/P:" + std::to_string(P);
+          const std::string sf = std::string("BM_straightforward_generic<") + s + ">/order:" + std::to_string(o) + "/P:" + std::to_string(P);
+          if (!times_.count(rt) || !times_.count(sf)) continue;
+          std::printf("  %-6s %-16s P %d  runtime %8.3f us  straightforward %8.3f us (CPU)  ratio %6.1fx\n", s,
+                      o == 0 ? "product-then-gmr" : "gmr-then-product", P, times_[rt], times_[sf], times_[sf] / times_[rt]);
         }
   }
 

@@ -5,13 +5,19 @@
 // (CALLGRIND_TOGGLE_COLLECT), so load, trace conversion and process start-up
 // are not counted.
 //
-//   gate_tick SCALAR ORDER TICKS [K P]
+//   gate_tick SCALAR ORDER TICKS [K P [generic]]
 //     SCALAR  float | double
 //     ORDER   product-then-gmr | gmr-then-product
 //     TICKS   number of ticks (inputs cycle through the 300-row target trace)
 //     K P     optional: a random factory model (tests/runtime/model_factory.hpp,
 //             seed 20150928) with K components and P frames instead of the
 //             trained K = 10, P = 2 model of tests/target/data.
+//     generic optional: a generic D = 15 factory model through the generic
+//             path bipose::evaluate (Model<S, 15, 16, 3>, P = 1..3), frames
+//             (dense A, b) built from the trace before the measured loop:
+//             frame 0 the partner frame of the measured arms (changes every
+//             tick), frame 1 the object frame, frame 2 a fixed second
+//             object-like frame. Only evaluate() is collected.
 //
 // Prints "status ok ticks N" (exit 0) or the failing status (exit 1).
 #include <valgrind/callgrind.h>
@@ -22,6 +28,7 @@
 #include <random>
 #include <vector>
 
+#include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "model_factory.hpp"
 #include "trace.hpp"
@@ -87,11 +94,53 @@ int run(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::siz
   return 0;
 }
 
+template <class S>
+int run_generic(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::size_t size) {
+  constexpr int PM = 3;
+  static Model<S, 15, 16, PM> m;
+  static GenericWorkspace<S, 15, 16, PM> ws;
+  const Status ls = m.load(bytes, size, order);
+  if (ls != Status::ok) {
+    std::printf("load failed: %s\n", status_name(ls));
+    return 1;
+  }
+  const int P = m.P;
+  const std::vector<TickInput<S>> in = trace_inputs<S>();
+  const std::size_t rows = in.size();
+  std::vector<TaskFrame<S, 15>> frames(rows * PM);
+  Pose<S> obj2;
+  obj2.p = Vec3<S>(S(0.7), S(0.2), S(0.05));
+  obj2.q = Quat<S>(S(0.9), S(0.1), S(0.0), S(0.42)).normalized();
+  for (std::size_t r = 0; r < rows; ++r) {
+    const Pose<S> l{in[r].left.p, in[r].left.q}, rr{in[r].right.p, in[r].right.q};
+    const Frame<S, 15> f[PM] = {partner_frame(l, rr), object_frame(in[r].object), object_frame(obj2)};
+    for (int j = 0; j < PM; ++j) {
+      frames[r * PM + std::size_t(j)].A = f[j].A;
+      frames[r * PM + std::size_t(j)].b = f[j].b;
+    }
+  }
+  S out[15];
+  Status worst = Status::ok;
+  CALLGRIND_TOGGLE_COLLECT;
+  for (long n = 0; n < ticks; ++n) {
+    const std::size_t r = static_cast<std::size_t>(n) % rows;
+    const Status s = evaluate(m, ws, frames.data() + r * PM, in[r].t, out);
+    if (s != Status::ok) worst = s;
+  }
+  CALLGRIND_TOGGLE_COLLECT;
+  if (worst != Status::ok) {
+    std::printf("evaluate failed: %s (P %d)\n", status_name(worst), P);
+    return 1;
+  }
+  std::printf("status ok ticks %ld\n", ticks);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 4 && argc != 6) {
-    std::fprintf(stderr, "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P]\n");
+  if (argc != 4 && argc != 6 && argc != 7) {
+    std::fprintf(stderr, "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P [generic]]\n");
     return 2;
   }
   const bool is_float = std::strcmp(argv[1], "float") == 0;
@@ -112,14 +161,21 @@ int main(int argc, char** argv) {
   std::vector<std::uint8_t> factory;
   const std::uint8_t* bytes = bipose_replay_model;
   std::size_t size = bipose_replay_model_size;
-  if (argc == 6) {
+  const bool generic = argc == 7;
+  if (generic && std::strcmp(argv[6], "generic") != 0) {
+    std::fprintf(stderr, "gate_tick: 6th argument must be 'generic', got '%s'\n", argv[6]);
+    return 2;
+  }
+  if (argc >= 6) {
     std::mt19937_64 g(20150928);
     bipose_test::FactoryOptions o;
     o.K = std::atoi(argv[4]);
     o.P = std::atoi(argv[5]);
-    factory = bipose_test::make_model_file(g, o);
+    factory = bipose_test::make_model_file(g, o, !generic, 15);
     bytes = factory.data();
     size = factory.size();
   }
+  if (generic)
+    return is_float ? run_generic<float>(order, ticks, bytes, size) : run_generic<double>(order, ticks, bytes, size);
   return is_float ? run<float>(order, ticks, bytes, size) : run<double>(order, ticks, bytes, size);
 }
