@@ -1,5 +1,9 @@
-# Google Benchmark suites: every bench/bench_*.cpp is its own executable, linked
-# with core, runtime and, when those targets exist, train and sim.
+# Google Benchmark suites: every bench/bench_*.cpp is its own executable,
+# linked with core and runtime; bench_train* also with train, and bench_sim*
+# (the only suite that touches the Simbody plant) with the plant alone, so
+# Simbody stays out of every other bench file. Helpers shared by the suites:
+# bench_common.hpp (median + max statistics), synthetic_demos.hpp (the
+# demonstrations of bench_train and gate_train).
 find_package(benchmark REQUIRED)
 file(GLOB BIPOSE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${BIPOSE_BENCH_SOURCES})
@@ -8,16 +12,16 @@ foreach(src ${BIPOSE_BENCH_SOURCES})
   if(name MATCHES "^bench_train" AND NOT TARGET bipose_train)
     continue()
   endif()
-  if(name MATCHES "^bench_sim" AND NOT TARGET bipose_sim)
+  if(name MATCHES "^bench_sim" AND NOT TARGET bipose_sim_plant)
     continue()
   endif()
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE bipose_warnings bipose_core bipose_runtime benchmark::benchmark)
-  foreach(lib bipose_train bipose_sim)
-    if(TARGET ${lib})
-      target_link_libraries(${name} PRIVATE ${lib})
-    endif()
-  endforeach()
+  if(name MATCHES "^bench_train")
+    target_link_libraries(${name} PRIVATE bipose_train)
+  elseif(name MATCHES "^bench_sim")
+    target_link_libraries(${name} PRIVATE bipose_sim_plant)
+  endif()
   # Shared helpers: the allocation counter and the runtime tests' model
   # factory / straightforward reference (bench_runtime compares against it).
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/tests/runtime)
