@@ -9,10 +9,14 @@ bench/budgets/host.json with a tolerance (default +5%). A count above
 budget * (1 + tolerance) fails with the benchmark, the budget and the measured
 count. A count well below the budget passes with a hint to --update.
 
-  cmake --preset release -B build/bench && cmake --build build/bench --target gate_tick gate_train
-  scripts/bench_gate.py                      # check (exit 1 on a regression)
-  scripts/bench_gate.py --update             # rewrite the budgets on purpose (commit the file)
-  scripts/bench_gate.py --only tick --json   # subset; machine-readable result
+  /usr/bin/python3 scripts/bench_gate.py                        # check build/bench (exit 1 on a regression)
+  /usr/bin/python3 scripts/bench_gate.py --update --note "why"  # re-measure on purpose, rewrite
+                                                                # bench/budgets/host.json (commit it)
+  /usr/bin/python3 scripts/bench_gate.py --only tick --json     # subset; machine-readable result
+
+--update configures (if needed) and builds the two drivers in BUILD_DIR first
+(release flags, -j2; --no-build to skip); the check builds nothing (CI has built
+them: scripts/test.sh runs `scripts/bench_gate.py --build-dir build/release`).
 
 Instruction counts depend on the compiler, its flags and Eigen's version: the
 budget file records the compiler that produced it, and the check warns when
@@ -34,6 +38,9 @@ CASES = {}
 for _s in ("float", "double"):
     for _o in ("product-then-gmr", "gmr-then-product"):
         CASES[f"tick.{_s}.{_o}"] = ("gate_tick", [_s, _o, str(TICKS)], TICKS, "insn/tick")
+# The generic path (bipose::evaluate) at P = 3, K = 10, D = 15 (random factory model, frame 0 moving).
+for _o in ("product-then-gmr", "gmr-then-product"):
+    CASES[f"generic.double.{_o}.K10P3"] = ("gate_tick", ["double", _o, "100", "10", "3", "generic"], 100, "insn/call")
 # 2 demonstrations x 4 s at 100 Hz (800 samples), K = 10, P = 2, exactly 10 EM iterations.
 CASES["train.2x4s.K10.it10"] = ("gate_train", ["2", "4", "10", "10"], 1, "insn")
 
@@ -77,8 +84,14 @@ def main():
     ap.add_argument("--only", default="", help="run only cases whose name contains this")
     ap.add_argument("--json", action="store_true", help="print the measured counts as JSON")
     ap.add_argument("--note", help="with --update: where the counts come from (kept in the file)")
+    ap.add_argument("--no-build", action="store_true", help="with --update: do not build the drivers first")
     a = ap.parse_args()
     bin_dir = a.bin_dir or os.path.join(a.build_dir, "bench")
+    if a.update and not a.no_build and not a.bin_dir:
+        if not os.path.exists(os.path.join(a.build_dir, "CMakeCache.txt")):
+            subprocess.run(["cmake", "-S", ROOT, "-B", a.build_dir, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release"],
+                           check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(["cmake", "--build", a.build_dir, "-j2", "--target", "gate_tick", "gate_train"], check=True)
 
     budget = {}
     if os.path.exists(a.budget):
@@ -147,6 +160,8 @@ def main():
     for f in failures:
         print(f"bench_gate: FAIL {f}")
     if failures:
+        print("bench_gate: if the change is intended: /usr/bin/python3 scripts/bench_gate.py --update --note \"why\" "
+              "and commit bench/budgets/host.json")
         return 1
     print(f"bench_gate: {len(measured)} host instruction counts within budget (+{tol * 100:.0f}%)")
     return 0
