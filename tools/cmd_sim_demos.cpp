@@ -1,5 +1,5 @@
 // `bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]
-//               [--offset-var M] [--amplitude-var S] [--quiet]`:
+//               [--offset-var M] [--amplitude-var S] [--stance-yaw-var DEG] [--quiet]`:
 // kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual
 // demonstration CSV per demonstration (DIR/demo_01.csv, ...).
 #include <sys/stat.h>
@@ -54,6 +54,10 @@ int run_demos(const bipose_cli::Args& args) {
   }
   if (ap.option("--offset-var", v)) cfg.offset_var = parse_double("--offset-var", v);
   if (ap.option("--amplitude-var", v)) cfg.amplitude_var = parse_double("--amplitude-var", v);
+  if (ap.option("--stance-yaw-var", v)) {
+    cfg.stance_yaw_var = parse_double("--stance-yaw-var", v);
+    if (!(cfg.stance_yaw_var >= 0 && cfg.stance_yaw_var <= 30)) throw UsageError("--stance-yaw-var must be in [0, 30] degrees");
+  }
   const bool quiet = ap.flag("--quiet");
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
   make_dir(out);
@@ -68,9 +72,10 @@ int run_demos(const bipose_cli::Args& args) {
     if (!f) throw std::runtime_error("write failed: " + path);
     if (!quiet) {
       const auto& o = demos[k].object;
-      std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg, tracking err %.2g m, grip err %.2g m\n",
+      std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg, stance %.2f deg, tracking err %.2g m, grip err %.2g m\n",
                   path.c_str(), demos[k].samples.size(), o.p[0], o.p[1], o.p[2],
-                  2.0 * std::atan2(o.q[3], o.q[0]) * 180.0 / 3.14159265358979, demos[k].max_tracking_error,
+                  2.0 * std::atan2(o.q[3], o.q[0]) * 180.0 / 3.14159265358979,
+                  demos[k].stance_yaw * 180.0 / 3.14159265358979, demos[k].max_tracking_error,
                   demos[k].max_constraint_error);
     }
   }

@@ -53,6 +53,8 @@ std::vector<Pose<double>> demo_object_frames(const DemoConfig& config) {
 std::vector<Demo> generate_demos(const DemoConfig& config) {
   const std::vector<Pose<double>> objects = demo_object_frames(config);
   Rng rng(config.seed ^ 0xD3A05ull);
+  // A separate stream, so the other draws do not depend on stance_yaw_var.
+  Rng stance_rng(config.seed ^ 0x57A9CEull);
   std::vector<Demo> demos;
   const double tick = config.plant.tick;
   const long every = std::lround(1.0 / (config.rate * tick));
@@ -63,16 +65,26 @@ std::vector<Demo> generate_demos(const DemoConfig& config) {
     d.variation.amplitude_scale = 1.0 + config.amplitude_var * rng.normal();
     d.variation.offset = Vec3<double>(rng.normal(), rng.normal(), rng.normal()) * config.offset_var;
     const SweepTask task(config.plant.geometry, d.variation);
+    // The stance: the sweep is performed in `guided` = object * S, S a turn
+    // about the object's x3 through the Cardan's start point C; the recorded
+    // object frame stays d.object.
+    const double stance = config.stance_yaw_var * stance_rng.normal() * kPi / 180.0;
+    d.stance_yaw = stance;
+    const Vec3<double> C = task.pose_in_object(1, 0.0).p;
+    Pose<double> S;
+    S.q = yaw_quat(stance);
+    S.p = C - qrotate(S.q, C);
+    const Pose<double> guided = compose(d.object, S);
     Plant plant(config.plant);
     Vec7 ql, qr;
-    if (!task.start_configuration(d.object, ql, qr) || !plant.set_configuration(ql, qr))
+    if (!task.start_configuration(guided, ql, qr) || !plant.set_configuration(ql, qr))
       throw std::runtime_error("demos: start of demonstration " + std::to_string(k + 1) + " out of reach");
     const long n_ticks = std::lround(task.duration() / tick);
     Quat<double> prev[2] = {plant.arm(ArmId::left).q, plant.arm(ArmId::right).q};
     for (long i = 0; i <= n_ticks; ++i) {
       const double t = double(i) * tick;
       const ArmState s[2] = {plant.arm(ArmId::left), plant.arm(ArmId::right)};
-      const PoseRef r[2] = {task.reference(0, d.object, t), task.reference(1, d.object, t)};
+      const PoseRef r[2] = {task.reference(0, guided, t), task.reference(1, guided, t)};
       for (int a = 0; a < 2; ++a) d.max_tracking_error = std::max(d.max_tracking_error, (r[a].p - s[a].p).norm());
       if (i % every == 0) {
         DemoSample smp;

@@ -6,8 +6,13 @@
 // the nominal area. The compliant arms are guided through the sweep of
 // sweep_task.hpp in that frame (a teacher's PD + feed-forward on the
 // reference, realised by the plant's controller, at 1 kHz), with a small
-// seeded per-demonstration variability (swing amplitude, offset), and the
-// MEASURED end-effector poses are recorded at `rate` Hz. Optional Gaussian
+// seeded per-demonstration variability (swing amplitude, offset, stance), and the
+// MEASURED end-effector poses are recorded at `rate` Hz. The stance
+// (`stance_yaw_var`, off by default) is where the demonstrator stands: the
+// whole bimanual sweep turned by a seeded yaw about the vertical through the
+// right end-effector's (Cardan's) start point, in the object frame; the broom
+// keeps the hands' relative pose, so it varies the poses in the object frame
+// and leaves them unchanged in the partner frame. Optional Gaussian
 // sensor noise. Deterministic for a seed (mt19937_64 + Box-Muller, no
 // implementation-defined distributions).
 #pragma once
@@ -31,6 +36,7 @@ struct DemoConfig {
   double pos_spread = 0.03;     // [m], uniform in x1, x2
   double amplitude_var = 0.015; // sigma of the swing-amplitude scale
   double offset_var = 0.002;    // sigma of the motion offset [m]
+  double stance_yaw_var = 0.0;  // sigma of the stance yaw [deg] (own seeded stream)
   double guide_kp = 400.0;      // teacher's guidance gains (position, orientation)
   double guide_kv = 40.0;
   PlantConfig plant;
@@ -44,6 +50,7 @@ struct DemoSample {
 struct Demo {
   Pose<double> object;
   SweepVariation variation;
+  double stance_yaw = 0;            // [rad], see DemoConfig::stance_yaw_var
   std::vector<DemoSample> samples;
   double max_tracking_error = 0;    // reference vs measured, position [m]
   double max_constraint_error = 0;  // grip [m]
