@@ -151,6 +151,52 @@ TRAIN_ARGS = "--reg 1e-3"
 ORDERS = ("product-then-gmr", "gmr-then-product")
 
 
+BLOCKS = {"left_pos": (1, 4), "left_quat": (4, 8), "right_pos": (8, 11), "right_quat": (11, 15)}
+
+
+def frame_weights(R, model, t0, t1):
+    """Partner-frame (frame 1) weight of each block in the product, from the
+    trained model (`bipose inspect --json`): for the components whose time mean
+    lies in [t0, t1], the covariance of the block conditioned on t in each frame
+    (frame-local; A is orthogonal on these blocks, so traces are those in W),
+    w = tr(Lambda_1) / (tr(Lambda_1) + tr(Lambda_2)), prior-weighted over the
+    components. With isotropic covariances w is exactly the share of the
+    partner frame's prediction in the fused attractor. Also the share of the
+    conditional variance that is the training regularisation (reg I).
+    Quasi-static prediction for the torque (yaw of the right hand d, left
+    following with wL, right's attractor following the left with wR):
+    relative drift / d = (1 - wL) / (1 - wL wR)."""
+    r = subprocess.run([R.bipose, "inspect", model, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        return None
+    m = json.loads(r.stdout)
+    mu, S, pri = np.array(m["mu"]), np.array(m["sigma"]), np.array(m["priors"])
+    if mu.shape[0] != 2:
+        return None
+    reg = float(m.get("reg", 0.0) or 0.0)
+    ks = [k for k in range(mu.shape[1]) if t0 <= mu[0, k, 0] <= t1] or \
+        [int(np.argmin(np.abs(mu[0, :, 0] - 0.5 * (t0 + t1))))]
+    out = {"components": ks}
+    for name, (a, b) in BLOCKS.items():
+        w_sum, share_sum, p_sum = 0.0, 0.0, 0.0
+        for k in ks:
+            tr_prec, tr_cov = [], []
+            for j in range(2):
+                s = S[j, k]
+                c = s[a:b, a:b] - np.outer(s[a:b, 0], s[0, a:b]) / s[0, 0]
+                tr_prec.append(float(np.trace(np.linalg.inv(c))))
+                tr_cov.append(float(np.trace(c)))
+            w_sum += pri[k] * tr_prec[0] / (tr_prec[0] + tr_prec[1])
+            share_sum += pri[k] * min(reg * (b - a) / tr_cov[0], reg * (b - a) / tr_cov[1])
+            p_sum += pri[k]
+        out[f"{name}_partner_weight"] = w_sum / p_sum
+        out[f"{name}_reg_share_min"] = share_sum / p_sum if reg > 0 else None
+    wl, wr = out["left_quat_partner_weight"], out["right_quat_partner_weight"]
+    out["predicted_drift_ratio"] = (1 - wl) / (1 - wl * wr)
+    out["reg"] = reg
+    return out
+
+
 class Runner:
     def __init__(self, bipose, out):
         self.bipose = bipose
@@ -323,6 +369,12 @@ def main():
                 "torque_window_s": [t0r, t1r]}
 
     M["perturbation"] = {f"P{P}": perturbation_metrics(P) for P in (2, 1)}
+    # Why P = 2 follows / keeps the relative orientation only so much: how the
+    # trained model weighs the partner frame against the object frame in the
+    # torque window (diagnostic, reported; see frame_weights()).
+    fw = frame_weights(R, models[2], t0r, t1r)
+    if fw is not None and "failed" not in M["perturbation"]["P2"]:
+        M["perturbation"]["P2"]["frame_weights"] = fw
 
     def extrapolation_metrics(log):
         if log is None:
@@ -653,6 +705,18 @@ def write_results(md, out, M, figs, commands):
               f"it by F/Kp = {PERTURB_FORCE_N / 250 * 100:.0f} cm and turn it by T/Ko = {PERTURB_TORQUE_NM / 250:.2f} rad "
               f"when nothing else reacts (the paper's Fig. 4 and 5 show perturbations of this size). "
               f"Applied through the controller (the virtual unit mass and inertia), as the paper does.", ""]
+    fw = get(M, "perturbation.P2.frame_weights")
+    if fw is not None and p1 is not None and p2 is not None:
+        lines += [f"How the P = 2 model weighs the partner frame against the object frame in the torque window "
+                  f"(components {', '.join(str(k) for k in fw['components'])}; trace of the precision of each block "
+                  f"conditioned on t, `perturbation.P2.frame_weights` in metrics.json): left position "
+                  f"{fw['left_pos_partner_weight']:.2f}, left quaternion {fw['left_quat_partner_weight']:.2f}, right "
+                  f"position {fw['right_pos_partner_weight']:.2f}, right quaternion {fw['right_quat_partner_weight']:.2f}; "
+                  f"the regularisation reg I = {fw['reg']:g} I is at least {100 * min(fw[k] for k in fw if k.endswith('_reg_share_min')):.0f}% "
+                  f"of these conditional variances in either frame. With these weights a quasi-static "
+                  f"loop (the left follows the right's turn with wL, the right's attractor follows the left with wR) "
+                  f"predicts a relative drift of (1 - wL) / (1 - wL wR) = {fw['predicted_drift_ratio']:.2f} of P = 1's; "
+                  f"measured {p2 / p1:.2f} (max over the whole run). See the notes below.", ""]
     lines += ["## Figures", ""]
     md_dir = os.path.dirname(os.path.abspath(md))
     fig_dir = out
