@@ -11,3 +11,9 @@ set(_data ${CMAKE_CURRENT_SOURCE_DIR}/../data)
 bipose_add_target_image(fixed_runtime_target SOURCES fixed_runtime_bench.cpp ../replay/io_target.cpp
                         ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp LIBS bipose_runtime bipose_port)
 target_include_directories(fixed_runtime_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../replay ${_data})
+# Same image with timer reads between the stages of the fixed tick (not a test:
+# the reads perturb the totals; per-stage mean SysTick counts, uncalibrated).
+bipose_add_target_image(fixed_runtime_profile NO_TEST SOURCES fixed_runtime_bench.cpp ../replay/io_target.cpp
+                        ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp LIBS bipose_runtime bipose_port)
+target_include_directories(fixed_runtime_profile PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../replay ${_data})
+target_compile_definitions(fixed_runtime_profile PRIVATE BIPOSE_FX_PROFILE)

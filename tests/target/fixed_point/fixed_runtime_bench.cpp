@@ -12,6 +12,13 @@
 #include <cstddef>
 #include <cstdint>
 
+#ifdef BIPOSE_FX_PROFILE  // the stage-profiling image: timer reads inside the tick
+namespace bipose_target {
+std::uint32_t cycles_now() noexcept;
+}
+static std::uint32_t g_stage_at[6];
+#define BIPOSE_FX_STAGE(n) (g_stage_at[n] = bipose_target::cycles_now())
+#endif
 #include "bipose/core/attractor.hpp"
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/fixed/tick_q.hpp"
@@ -141,6 +148,23 @@ int main() {
     u = bipose_target::cycles_now() - c0;
     cq += u;
     wq = u > wq ? u : wq;
+#ifdef BIPOSE_FX_PROFILE
+    {
+      static std::uint64_t acc[6];
+      const std::uint32_t end = c0 + u;
+      for (int k = 0; k < 6; ++k) acc[k] += (k < 5 ? g_stage_at[k + 1] : end) - g_stage_at[k];
+      if (i == n - 1) {
+        const char* names[6] = {"gmr", "scale-congruence", "cholesky", "solves", "quat-normalise", "commands"};
+        for (int k = 0; k < 6; ++k) {
+          bipose_target::put_str("metric profile.");
+          bipose_target::put_str(names[k]);
+          bipose_target::put_str(" ");
+          bipose_target::put_int(long(acc[k] / std::uint64_t(n)));
+          bipose_target::put_str("\n");
+        }
+      }
+    }
+#endif
     if (sf != Status::ok || sq != Status::ok) {
       ++bad;
       continue;

@@ -49,6 +49,13 @@
 namespace bipose {
 namespace fx {
 
+/// Profiling hook: BIPOSE_FX_STAGE(n) marks the start of stage n of the
+/// regression (0 GMR, 1 scaling + congruences, 2 Cholesky, 3 solves, 4 quaternion
+/// normalisation); empty unless the including file defines it (the target bench).
+#ifndef BIPOSE_FX_STAGE
+#define BIPOSE_FX_STAGE(n) ((void)0)
+#endif
+
 constexpr int kTFrac = 16;  ///< time, Q16 s
 constexpr int kPFrac = 26;  ///< positions and GMR means, Q26
 constexpr int kQFrac = 30;  ///< quaternions, rotation entries, weights, Q30
@@ -315,36 +322,50 @@ inline void affine_q(const FrameQ& f, const i32* v, i32* out) noexcept {
   }
 }
 
-/// S = B X B^T (upper triangle, row-major, Q30) from the symmetric Xs (upper).
+/// One block pair (a <= b) of S = B X B^T: S_ab = B_a (X_ab B_b^T), sizes fixed
+/// at compile time (fully unrolled: 2 NA NB (NA + NB)/2 multiply-adds).
+template <int NA, int NB>
+inline void congruence_pair(const i32* Ba, const i32* Bb, const i32* X, int ra, int cb, i32* S) noexcept {
+  i32 T[std::size_t(NA * NB)];
+  for (int i = 0; i < NA; ++i) {
+    const i32* xr = X + (ra + i) * kO + cb;
+    for (int c = 0; c < NB; ++c) {
+      i64 acc = 0;
+#pragma GCC unroll 4
+      for (int q = 0; q < NB; ++q) acc += i64(xr[q]) * Bb[c * NB + q];
+      T[i * NB + c] = sat32((acc + (i64(1) << 29)) >> 30);
+    }
+  }
+  for (int i = 0; i < NA; ++i) {
+    i32* sr = S + (ra + i) * kO + cb;
+    for (int c = 0; c < NB; ++c) {
+      i64 acc = 0;
+#pragma GCC unroll 4
+      for (int q = 0; q < NA; ++q) acc += i64(Ba[i * NA + q]) * T[q * NB + c];
+      sr[c] = sat32((acc + (i64(1) << 29)) >> 30);
+    }
+  }
+}
+
+/// S = B X B^T (upper block triangle, row-major, Q30) from the symmetric Xs
+/// (upper triangle; the diagonal blocks are mirrored first).
 template <int K_MAX>
 inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcept {
   i32* X = ws.Xs;
-  for (int r = 1; r < kO; ++r)
-    for (int c = 0; c < r; ++c) X[r * kO + c] = X[c * kO + r];
-  // T(r, c) = sum_{c' in blk(c)} X(r, c') B(c, c')  (full rows; X read symmetric)
-  for (int r = 0; r < kO; ++r)
-    for (int bc = block_of(r); bc < 4; ++bc) {  // S(upper) reads T(r, c) for c >= start of r's block
-      const int s = kBlockStart[bc], n = kBlockSize[bc];
-      const i32* B = f.blk(bc);
-      for (int c = 0; c < n; ++c) {
-        i64 a = 0;
-        for (int q = 0; q < n; ++q) {
-          a += i64(X[r * kO + s + q]) * B[c * n + q];
-        }
-        ws.T[r * kO + s + c] = sat32((a + (i64(1) << 29)) >> 30);
-      }
-    }
-  // S(r, c) = sum_{r' in blk(r)} B(r, r') T(r', c), c >= r
-  for (int br = 0; br < 4; ++br) {
-    const int s = kBlockStart[br], n = kBlockSize[br];
-    const i32* B = f.blk(br);
-    for (int r = 0; r < n; ++r)
-      for (int c = s + r; c < kO; ++c) {
-        i64 a = 0;
-        for (int q = 0; q < n; ++q) a += i64(B[r * n + q]) * ws.T[(s + q) * kO + c];
-        S[(s + r) * kO + c] = sat32((a + (i64(1) << 29)) >> 30);
-      }
-  }
+  for (int b = 0; b < 4; ++b)
+    for (int r = 1; r < kBlockSize[b]; ++r)
+      for (int c = 0; c < r; ++c) X[(kBlockStart[b] + r) * kO + kBlockStart[b] + c] = X[(kBlockStart[b] + c) * kO + kBlockStart[b] + r];
+  const i32 *R0 = f.R[0], *E0 = f.E[0], *R1 = f.R[1], *E1 = f.E[1];
+  congruence_pair<3, 3>(R0, R0, X, 0, 0, S);
+  congruence_pair<3, 4>(R0, E0, X, 0, 3, S);
+  congruence_pair<3, 3>(R0, R1, X, 0, 7, S);
+  congruence_pair<3, 4>(R0, E1, X, 0, 10, S);
+  congruence_pair<4, 4>(E0, E0, X, 3, 3, S);
+  congruence_pair<4, 3>(E0, R1, X, 3, 7, S);
+  congruence_pair<4, 4>(E0, E1, X, 3, 10, S);
+  congruence_pair<3, 3>(R1, R1, X, 7, 7, S);
+  congruence_pair<3, 4>(R1, E1, X, 7, 10, S);
+  congruence_pair<4, 4>(E1, E1, X, 10, 10, S);
 }
 
 inline int bits64(u64 v) noexcept { return v == 0 ? 0 : 64 - clz64(v); }
@@ -379,6 +400,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
   FrameQ fr[2];
   const int P = m.P;
   i32 mloc[kO];
+  BIPOSE_FX_STAGE(0);
   for (int j = 0; j < P; ++j) {
     if (m.kind[j] == FrameKind::partner) set_frame(fr[j], right, left);
     else set_frame(fr[j], object, object);
@@ -386,6 +408,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     affine_q(fr[j], mloc, ws.mean[j]);
   }
   if (P == 1) return normalise_quats_q(ws.mean[0], out) ? Status::ok : Status::numerical_failure;
+  BIPOSE_FX_STAGE(1);
   // Per-block shift common to both frames.
   int sb[4];
   for (int b = 0; b < 4; ++b) {
@@ -404,6 +427,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
         ws.Xs[r * kO + c] = sat32(shift64(ws.X[j][r * kO + c], -(sb[block_of(r)] + sb[block_of(c)] + 10)));
     congruence_q(fr[j], ws, j == 0 ? ws.S0 : ws.M);
   }
+  BIPOSE_FX_STAGE(2);
   i32* L = ws.M;  // upper of S1 -> M = S0 + S1 (upper) -> L (lower, row-major; M(j, i) read from upper)
   for (int r = 0; r < kO; ++r)
     for (int c = r; c < kO; ++c) L[r * kO + c] = sat32(i64(L[r * kO + c]) + ws.S0[r * kO + c]);
@@ -423,6 +447,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     if (lii > u32(INT32_MAX)) return Status::numerical_failure;
     li[i] = i32(lii);
   }
+  BIPOSE_FX_STAGE(3);
   // delta = D (mu1 - mu0), normalised by 2^-g.
   i64* v = ws.v;
   u64 vmax = 0;
@@ -439,21 +464,22 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     for (int i = 0; i < kO; ++i) v[i] = shift64(v[i], -g);
     for (int i = 0; i < kO; ++i) {  // z = L^-1 v
       i64 s = v[i];
-      for (int p = 0; p < i; ++p) s -= mul64x32(v[p], L[i * kO + p], 30);
+      for (int p = 0; p < i; ++p) s -= mul64x32_q30(v[p], L[i * kO + p]);
       v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
     }
     for (int i = kO - 1; i >= 0; --i) {  // y = L^-T z
       i64 s = v[i];
-      for (int p = i + 1; p < kO; ++p) s -= mul64x32(v[p], L[p * kO + i], 30);
+      for (int p = i + 1; p < kO; ++p) s -= mul64x32_q30(v[p], L[p * kO + i]);
       v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
     }
     for (int r = 0; r < kO; ++r) {  // mu = mu0 + D^-1 2^g S0 y
       i64 a = 0;
-      for (int c = 0; c < kO; ++c) a += mul64x32(v[c], r <= c ? ws.S0[r * kO + c] : ws.S0[c * kO + r], 30);
+      for (int c = 0; c < kO; ++c) a += mul64x32_q30(v[c], r <= c ? ws.S0[r * kO + c] : ws.S0[c * kO + r]);
       const int b = block_of(r);
       x[r] = sat32(i64(x[r]) + shift64(a, g - (4 + m.e[b] - sb[b])));
     }
   }
+  BIPOSE_FX_STAGE(4);
   return normalise_quats_q(x, out) ? Status::ok : Status::numerical_failure;
 }
 

@@ -49,6 +49,14 @@ BIPOSE_FX_INLINE i64 mul64x32(i64 a, i32 b, int sh) noexcept {
   return shift64(ah * b, 32 - sh) + ((al * b) >> sh);
 }
 
+/// (a * b) >> 30 for |a| < 2^61 / |b| (the callers' bounds: L entries <= 2^30,
+/// solve vectors < 2^59): no saturation checks.
+BIPOSE_FX_INLINE i64 mul64x32_q30(i64 a, i32 b) noexcept {
+  const i64 ah = a >> 32;
+  const i64 al = i64(u64(a) & 0xFFFFFFFFu);
+  return ah * b * 4 + ((al * b) >> 30);
+}
+
 /// Count of leading zeros of a non-zero uint64 (CLZ on ARMv7-M).
 BIPOSE_FX_INLINE int clz64(u64 v) noexcept { return __builtin_clzll(v); }
 

@@ -76,6 +76,7 @@ inline Status tick_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& w
   i32 xi[kO];
   const Status st = regress_bimanual_q(m, ws, t, left.pose, right.pose, object, xi);
   if (st != Status::ok) return st;
+  BIPOSE_FX_STAGE(5);
   const ArmStateQ* meas[2] = {&left, &right};
   for (int a = 0; a < 2; ++a) {
     const int base = a * 7;
