@@ -2,14 +2,14 @@
 // reports, over --benchmark_repetitions=N, the median (Google Benchmark's
 // default aggregates) AND the maximum ("max", registered here): in a control
 // loop the worst case matters. Suites whose iterations are short (the tick)
-// also measure the worst single iteration (WorstIteration -> counter
-// "worst_us"), so the maximum is per call, not only per repetition mean.
+// also measure the worst single call (worst_call -> counter "worst_us"), so
+// the maximum is per call, not only per repetition mean.
 #pragma once
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <vector>
 
 namespace bipose_bench {
@@ -20,25 +20,25 @@ inline double stat_max(const std::vector<double>& v) { return v.empty() ? 0.0 : 
 /// BENCHMARK(f)->Apply(bipose_bench::add_max).
 inline void add_max(benchmark::internal::Benchmark* b) { b->ComputeStatistics("max", stat_max); }
 
-/// Worst wall-clock duration of one iteration, measured with steady_clock
-/// around the measured call only (two clock reads per iteration, ~20-50 ns,
-/// are included in Google Benchmark's mean but not in worst()).
-class WorstIteration {
- public:
-  using clock = std::chrono::steady_clock;
-  void start() noexcept { t0_ = clock::now(); }
-  void stop() noexcept {
-    const auto d = clock::now() - t0_;
-    if (d > worst_) worst_ = d;
+/// Worst single call in thread CPU time (CLOCK_THREAD_CPUTIME_ID: time the
+/// thread was preempted on this shared machine is not counted, interrupts
+/// are), measured in a separate pass AFTER the timed loop, so the clock reads
+/// (one clock_gettime system call, ~0.1-0.3 us, included in each sample) do not
+/// disturb Google Benchmark's mean. f(i) performs call i; the pass should
+/// start from the state a control loop starts from (e.g. after a reset), so the
+/// cache-rebuilding first call is part of it. Publishes counter "worst_us".
+template <class F>
+void worst_call(benchmark::State& state, int calls, F&& f) {
+  double worst = 0.0;
+  for (int i = 0; i < calls; ++i) {
+    timespec a{}, b{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    f(i);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    const double us = double(b.tv_sec - a.tv_sec) * 1e6 + double(b.tv_nsec - a.tv_nsec) * 1e-3;
+    if (us > worst) worst = us;
   }
-  /// Microseconds.
-  double worst_us() const noexcept { return std::chrono::duration<double, std::micro>(worst_).count(); }
-  /// Publishes it as counter "worst_us" (aggregated over repetitions like time: median, max).
-  void report(benchmark::State& state) const { state.counters["worst_us"] = worst_us(); }
-
- private:
-  clock::time_point t0_{};
-  clock::duration worst_ = clock::duration::zero();
-};
+  state.counters["worst_us"] = worst;
+}
 
 }  // namespace bipose_bench

@@ -14,7 +14,9 @@
 //   BM_load             model load: validation (size, CRC, dims, SPD) + the
 //                       precomputation (Cholesky, precisions, log-dets).
 // Every benchmark reports the median and the max over the repetitions; the
-// tick benchmarks also the worst single call (counter worst_us). Counters:
+// tick benchmarks also the worst single call in thread CPU time, in a
+// separate pass after the timed loop starting from a reset (counter worst_us,
+// bench_common.hpp). Counters:
 // allocs = heap allocations per call. At the end the ratios straightforward /
 // runtime are printed.
 //
@@ -93,24 +95,25 @@ void BM_tick(benchmark::State& state) {
   TickInput<S> in = base_input<S>();
   TickOutput<S> out;
   std::uint32_t n = 0;
-  bipose_bench::WorstIteration worst;
-  const bipose_test::AllocationScope scope;
-  for (auto _ : state) {
+  auto call = [&] {
     in.t = S(n % 8000u) * S(1e-3);
     if (in.t == S(0)) rep.reset();
     const S d = S(1e-6) * S(n % 1000u);
     in.left.p[0] = S(0.5) + d;  // the arms move every tick: frame 1 changes
     in.right.p[1] = S(-0.3) - d;
     if (object_moves) in.object.p[2] = S(-0.1) + d;  // frame 2 recomputed every tick
-    worst.start();
     rep.tick(in, out);
-    worst.stop();
     benchmark::DoNotOptimize(out);
     ++n;
+  };
+  {
+    const bipose_test::AllocationScope scope;
+    for (auto _ : state) call();
+    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
   }
-  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
-  worst.report(state);
   if (out.status != Status::ok) state.SkipWithError(status_name(out.status));
+  n = 0;  // worst-call pass from a reset (first tick rebuilds the caches)
+  bipose_bench::worst_call(state, 2000, [&](int) { call(); });
 }
 
 /// The bimanual tick versus K and P. args: order, K, P (object frame static).
@@ -127,22 +130,21 @@ void BM_tick_KP(benchmark::State& state) {
   TickInput<S> in = base_input<S>();
   TickOutput<S> out;
   std::uint32_t n = 0;
-  bipose_bench::WorstIteration worst;
   Status bad = Status::ok;
-  for (auto _ : state) {
+  auto call = [&] {
     in.t = S(n % 8000u) * S(1e-3);
     if (in.t == S(0)) rep.reset();
     const S d = S(1e-6) * S(n % 1000u);
     in.left.p[0] = S(0.5) + d;
     in.right.p[1] = S(-0.3) - d;
-    worst.start();
     const Status st = rep.tick(in, out);
-    worst.stop();
     if (st != Status::ok) bad = st;
     benchmark::DoNotOptimize(out);
     ++n;
-  }
-  worst.report(state);
+  };
+  for (auto _ : state) call();
+  n = 0;
+  bipose_bench::worst_call(state, 2000, [&](int) { call(); });
   if (bad != Status::ok) state.SkipWithError(status_name(bad));
 }
 
@@ -178,24 +180,26 @@ void BM_generic_KP(benchmark::State& state) {
   TaskFrame<S, 15> frames[kPMaxGeneric];
   S out[15];
   std::uint32_t n = 0;
-  bipose_bench::WorstIteration worst;
   Status bad = Status::ok;
-  const bipose_test::AllocationScope scope;
-  for (auto _ : state) {
+  auto call = [&] {
     const S t = S(n % 8000u) * S(1e-3);
     const S d = S(1e-6) * S(n % 1000u);
     in.left.p[0] = S(0.5) + d;  // frame 0 changes every call
     in.right.p[1] = S(-0.3) - d;
     generic_frames(in, P, frames);
-    worst.start();
     const Status st = evaluate(m, ws, frames, t, out);
-    worst.stop();
     if (st != Status::ok) bad = st;
     benchmark::DoNotOptimize(out);
     ++n;
+  };
+  {
+    const bipose_test::AllocationScope scope;
+    for (auto _ : state) call();
+    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
   }
-  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
-  worst.report(state);
+  ws.reset();
+  n = 0;
+  bipose_bench::worst_call(state, 1000, [&](int) { call(); });
   if (bad != Status::ok) state.SkipWithError(status_name(bad));
 }
 
@@ -239,18 +243,18 @@ void BM_load(benchmark::State& state) {
   const auto& bytes = factory_bytes(int(state.range(1)), 2, false);
   static Reproducer<S, kKMax, 2> rep;
   Status bad = Status::ok;
-  bipose_bench::WorstIteration worst;
-  const bipose_test::AllocationScope scope;
-  for (auto _ : state) {
-    worst.start();
+  auto call = [&] {
     const Status st = rep.load(bytes.data(), bytes.size(), order);
-    worst.stop();
     if (st != Status::ok) bad = st;
     benchmark::ClobberMemory();
+  };
+  {
+    const bipose_test::AllocationScope scope;
+    for (auto _ : state) call();
+    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
   }
-  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
   state.counters["bytes"] = double(bytes.size());
-  worst.report(state);
+  bipose_bench::worst_call(state, 20, [&](int) { call(); });
   if (bad != Status::ok) state.SkipWithError(status_name(bad));
 }
 

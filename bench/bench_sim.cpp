@@ -46,15 +46,10 @@ void BM_PlantStep(benchmark::State& state) {
   };
   for (int i = 0; i < 20; ++i) control_tick();  // warm-up: the first steps realise Simbody's caches
   const std::int64_t steps0 = plant.integrator_steps();
-  bipose_bench::WorstIteration worst;
-  for (auto _ : state) {
-    worst.start();
-    control_tick();
-    worst.stop();
-  }
-  worst.report(state);
+  for (auto _ : state) control_tick();
   state.counters["integrator_steps_per_tick"] =
       benchmark::Counter(double(plant.integrator_steps() - steps0), benchmark::Counter::kAvgIterations);
+  bipose_bench::worst_call(state, 200, [&](int) { control_tick(); });
   state.counters["constraint_error"] = plant.constraint_error();
   state.SetLabel(state.range(0) == 0 ? "runge-kutta-merson" : "semi-explicit-euler2");
 }
