@@ -1,250 +1,559 @@
 #!/usr/bin/python3
-"""Generates docs/performance.md (and docs/figures/tick_insn_vs_K.png): every
-figure is measured here by the real code path, or read from a committed
-measurement file, next to the command that reproduces it.
+"""Generates docs/performance.md and docs/figures/perf_*.png (issue 8).
 
-  cmake --preset release -B build/bench
-  cmake --build build/bench --target gate_tick gate_train bench_runtime bench_train
-  scripts/perf_report.py [--bin-dir DIR] [--note TEXT] [--no-wallclock]
+One command, re-runnable after any runtime/training change (it configures and
+builds what it needs in BUILD_DIR, -j2, only the bench targets):
 
-Sources: host instruction counts from callgrind (scripts/bench_gate.py's
-drivers), wall-clock tick times from bench_runtime (Google Benchmark, 5
-repetitions, CPU time), target counts from tests/target/budgets.json (QEMU
--icount, scripts/target_gates.py), training from gate_train (callgrind) and
-bench_train.
+  /usr/bin/python3 scripts/perf_report.py            # build/bench, full report (~10 min on 2 shared cores)
+  /usr/bin/python3 scripts/perf_report.py --build-dir build/h-bench --note "runtime at abc123"
+
+Every number in the document is measured here by the real code path or read
+from a committed measurement file (tests/target/budgets.json, written by
+scripts/target_gates.py), next to the command that reproduces it:
+  - host instruction counts: valgrind callgrind on bench/gate_tick.cpp and
+    bench/gate_train.cpp (scripts/bench_gate.py's drivers): deterministic, used
+    for every plot and for the gate;
+  - wall clock: Google Benchmark suites bench_runtime, bench_train, bench_sim
+    (median and max over repetitions, CPU time): indicative only on a shared
+    machine;
+  - the multiply-add (MAC) model of the tick: counted analytically from the
+    code path of runtime/include/bipose/runtime/evaluate.hpp and linalg.hpp
+    (functions mac_* below); re-check them when the runtime's algorithm changes.
 """
 import argparse
 import json
 import os
 import subprocess
-import tempfile
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import bench_gate  # noqa: E402
 
 ROOT = bench_gate.ROOT
-D = 15
-BLOCKS = [1, 3, 4, 3, 4]  # t, x_L, q_L, x_R, q_R: the block-diagonal A of a bimanual frame
+D_BI = 15
+BLOCKS_IN = [1, 3, 4, 3, 4]  # t, x_L, q_L, x_R, q_R: block-diagonal A of a bimanual frame
+BLOCKS_OUT = [3, 4, 3, 4]
+ORDERS = ("product-then-gmr", "gmr-then-product")
+SHORT = {"product-then-gmr": "ptg", "gmr-then-product": "gtp"}
+TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim"]
 
 
-def flop_model_ptg(K, P_moving, P):
-    """Multiply-adds of one product-then-gmr tick (D = 15), by term.
+# ----------------------------------------------------------------------------
+# MAC model (multiply-adds; additions alone, comparisons, exp/log/sqrt/div not counted)
+# ----------------------------------------------------------------------------
+def congr_upper(blocks):
+    """M += A L A^T on the upper block triangle, A block-diagonal (block_congruence_upper_acc)."""
+    return sum(blocks[i] * blocks[j] * (blocks[i] + blocks[j]) for i in range(len(blocks)) for j in range(i, len(blocks)))
 
-    per component k and moving frame j: A Lambda A^T with block-diagonal A:
-      2 * (sum n_i^2) * (sum n_i) = 2 * 51 * 15 MACs, and eta = A (L mu + L A^T b): ~D^2 + 2*51;
-    per component k and cached (static) frame: add its precomputed D x D precision and eta: D^2 + D;
-    per component: Cholesky of the D x D joint precision D^3/6, two triangular solves 2 * D^2/2 ... for
-      eta and for the time column: 2 * D^2;
-    GMR on t over K components: ~3 D per component.
-    With every frame static (P_moving = 0) the runtime caches the whole per-component product, so only
-    the GMR term remains.
-    """
-    s2 = sum(n * n for n in BLOCKS)
-    congr = 2 * s2 * D
-    info = D * D + 2 * s2
-    cached = D * D + D
-    chol = D ** 3 // 6
-    solves = 2 * D * D
-    gmr = 3 * D
-    if P_moving == 0:
-        cached = chol = solves = 0
-    per_k = P_moving * (congr + info) + (P - P_moving) * cached + chol + solves + gmr
-    return K * per_k, {
-        "K*P_moving*(A Lambda A^T + eta)": K * P_moving * (congr + info),
-        "K*(P-P_moving)*cached add": K * (P - P_moving) * cached,
-        "K*D^3/6 Cholesky": K * chol,
-        "K*2*D^2 solves": K * solves,
-        "K*3D GMR": K * gmr,
+
+def chol(n):
+    """cholesky_inplace of n x n: row i does sum_{j<i} j + i MACs."""
+    return sum(i * (i - 1) // 2 + i for i in range(n))
+
+
+def tri(n):
+    """One triangular solve (cholesky_forward or cholesky_backward)."""
+    return n * (n - 1) // 2
+
+
+def finish_component(D):
+    """finish_component: Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
+    O = D - 1
+    return chol(O) + 4 * tri(O) + 2 * O
+
+
+def gmr_components(K, D):
+    """gmr_from_components: weights (2 per k) + out += w a - w t g (2 per output and k)."""
+    return K * (2 + 2 * (D - 1))
+
+
+def gmr_in_frame(K, D):
+    """gmr_in_frame: weights, means (2 per output), centred covariance (upper triangle, 2 per entry)."""
+    O = D - 1
+    return K * (2 + 2 * O + O * (O + 1))
+
+
+def mac_bimanual(order, K, P, moving_object=False):
+    """One bimanual tick (regress_bimanual), D = 15, P = 1 {object} or 2 {partner, object}.
+    Returns (total, {term: MAC})."""
+    D = D_BI
+    O = D - 1
+    if order == "product-then-gmr":
+        info = 6 * D + 18 + sum(n * n for n in BLOCKS_IN[1:])  # block_information
+        c = congr_upper(BLOCKS_IN)
+        moving = (1 if P == 2 else 0) + (1 if moving_object else 0)
+        t = {}
+        if moving:
+            t["K·P_moving·(A Λ Aᵀ block congruence + η)"] = K * moving * (c + info)
+            t["K·(Cholesky of Λ_yy + 4 triangular solves)"] = K * finish_component(D)
+        t["GMR over K components"] = gmr_components(K, D)
+        return sum(t.values()), t
+    t = {
+        "P·GMR in each frame (means + covariance)": P * gmr_in_frame(K, D),
+        "P·(A Σ Aᵀ block congruence + A μ + b)": P * (congr_upper(BLOCKS_OUT) + sum(n * n for n in BLOCKS_OUT)),
     }
+    if P == 2:
+        t["product: Cholesky of Σ_0 + Σ_1, solve, Σ_0 y"] = chol(O) + 2 * tri(O) + O * O
+    return sum(t.values()), t
 
 
-def gate(bin_dir, driver, args, div):
+def mac_generic(order, K, P, D=D_BI, changed=1):
+    """One generic evaluate() (dense A), `changed` frames new this call (A^-1 by FullPivLU:
+    ~D^3/3 for LU + D^3 for the inverse, approximate). Returns (total, {term: MAC})."""
+    O = D - 1
+    if order == "product-then-gmr":
+        t = {
+            "changed·(LU + inverse of A), ≈4/3·D³": changed * (4 * D ** 3) // 3,
+            "K·P·(A⁻ᵀ Λ A⁻¹ dense: 2D³, η: 2D²)": K * P * (2 * D ** 3 + 2 * D * D),
+            "K·(Cholesky of Λ_yy + 4 triangular solves)": K * finish_component(D),
+            "GMR over K components": gmr_components(K, D),
+        }
+    else:
+        t = {
+            "changed·(LU + inverse of A_yy), ≈4/3·O³": changed * (4 * O ** 3) // 3,
+            "P·GMR in each frame": P * gmr_in_frame(K, D),
+            "P·(Cholesky + inverse of Σ_j: O³/6 + O³)": P * (chol(O) + O * 2 * tri(O)),
+            "P·(A⁻ᵀ Λ A⁻¹ dense: 2O³, η: 3O²)": P * (2 * O ** 3 + 3 * O * O),
+            "product: Cholesky + solve": chol(O) + 2 * tri(O),
+        }
+    return sum(t.values()), t
+
+
+# ----------------------------------------------------------------------------
+# measurements
+# ----------------------------------------------------------------------------
+def ensure_built(build_dir, targets):
+    if not os.path.exists(os.path.join(build_dir, "CMakeCache.txt")):
+        subprocess.run(["cmake", "-S", ROOT, "-B", build_dir, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release"], check=True,
+                       stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "--build", build_dir, "-j2", "--target"] + targets, check=True)
+
+
+def cg(bin_dir, driver, args, div=1):
     return round(bench_gate.callgrind_count(os.path.join(bin_dir, driver), args) / div)
 
 
-def run_bench_runtime(build_dir, exe=None):
-    exe = exe or os.path.join(build_dir, "bench", "bench_runtime")
+def gbench(exe, args):
+    """Runs a Google Benchmark executable; returns {run_name: {aggregate: benchmark dict}}."""
     if not os.path.exists(exe):
-        return None, f"{exe} not built"
-    out = os.path.join(tempfile.gettempdir(), "bipose_bench_runtime.json")
-    cmd = [exe, "--benchmark_repetitions=5", f"--benchmark_out={out}", "--benchmark_out_format=json"]
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if p.returncode != 0:
-        return None, f"bench_runtime exited {p.returncode}"
-    with open(out) as f:
-        return json.load(f), "build/bench/bench/bench_runtime"
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "gb.json")
+        cmd = [exe, f"--benchmark_out={out}", "--benchmark_out_format=json", "--benchmark_report_aggregates_only=true"] + args
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            print(p.stderr, file=sys.stderr)
+            return None
+        with open(out) as f:
+            js = json.load(f)
+    res = {}
+    for b in js["benchmarks"]:
+        if b.get("error_occurred"):
+            res.setdefault(b["run_name"], {})["error"] = b.get("error_message", "error")
+            continue
+        agg = b.get("aggregate_name", "single")
+        res.setdefault(b["run_name"], {})[agg] = b
+    return res
+
+
+def fit_affine(meas, model):
+    """Least-squares (c, d) in meas ≈ c·model + d: c instructions per modelled MAC, d the
+    K-independent work the model leaves out (input checks, frames, dynamical system, status)."""
+    n = len(meas)
+    mx, my = sum(model) / n, sum(meas) / n
+    sxx = sum((x - mx) ** 2 for x in model)
+    c = sum((x - mx) * (y - my) for x, y in zip(model, meas)) / sxx if sxx else 0.0
+    return c, my - c * mx
+
+
+def git_rev():
+    try:
+        rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], stdout=subprocess.PIPE, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--", "runtime", "core", "train", "sim", "bench"],
+                               stdout=subprocess.PIPE, text=True).stdout.strip()
+        if not rev:
+            return "(not a git checkout)"
+        return rev + (" + uncommitted changes in runtime/core/train/sim/bench" if dirty else "")
+    except OSError:
+        return "(unknown)"
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build", "bench"))
-    ap.add_argument("--bin-dir", help="gate_tick/gate_train directory (default BUILD_DIR/bench)")
-    ap.add_argument("--note", default="", help="what tree the counts were measured on (printed in the doc)")
-    ap.add_argument("--bench-runtime", help="bench_runtime executable (default BUILD_DIR/bench/bench_runtime)")
-    ap.add_argument("--no-wallclock", action="store_true", help="skip bench_runtime")
+    ap.add_argument("--no-build", action="store_true", help="do not configure/build the bench targets")
+    ap.add_argument("--note", default="", help="extra note on what was measured (printed in the doc)")
+    ap.add_argument("--no-wallclock", action="store_true", help="skip the Google Benchmark suites")
+    ap.add_argument("--reps", type=int, default=5, help="Google Benchmark repetitions (default 5)")
     ap.add_argument("-o", default=os.path.join(ROOT, "docs", "performance.md"))
     a = ap.parse_args()
-    bin_dir = a.bin_dir or os.path.join(a.build_dir, "bench")
+    bd = os.path.abspath(a.build_dir)
+    bin_dir = os.path.join(bd, "bench")
+    rel_bd = os.path.relpath(bd, ROOT)
+    rb = rel_bd + "/bench"  # for the commands printed in the doc
+    if not a.no_build:
+        ensure_built(bd, TARGETS)
+    figdir = os.path.join(ROOT, "docs", "figures")
+    os.makedirs(figdir, exist_ok=True)
+    try:
+        with open("/proc/loadavg") as f:
+            load = " ".join(f.read().split()[:3])
+    except OSError:
+        load = "?"
+    cxx = bench_gate.compiler_id(bd)
+
+    print("perf_report: callgrind, gate cases", flush=True)
+    host = {(s, o): cg(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
+    with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
+        tb = json.load(f)
+    print("perf_report: callgrind, K and P sweeps", flush=True)
+    Ks = [1, 2, 3, 4, 6, 8, 10, 12, 14, 16]
+    sweepK = {(P, o, K): cg(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P)], 100)
+              for P in (1, 2) for o in ORDERS for K in Ks}
+    KsG = [1, 4, 10, 16]
+    sweepG = {(P, o, K): cg(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P), "generic"], 100)
+              for P in (1, 2, 3) for o in ORDERS for K in KsG}
+    print("perf_report: callgrind, training", flush=True)
+    IT = 3
+    tr_demos = {n: cg(bin_dir, "gate_train", [str(n), "4", "10", str(IT)]) for n in (1, 2, 4)}
+    tr_secs = {s: cg(bin_dir, "gate_train", ["2", str(s), "10", str(IT)]) for s in (2, 4, 8)}
+    tr_K = {K: cg(bin_dir, "gate_train", ["2", "4", str(K), str(IT)]) for K in (2, 5, 10, 15)}
+
+    gb_rt = gb_tr = gb_sim = None
+    if not a.no_wallclock:
+        print("perf_report: bench_runtime", flush=True)
+        gb_rt = gbench(os.path.join(bin_dir, "bench_runtime"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.05"])
+        print("perf_report: bench_train", flush=True)
+        gb_tr = gbench(os.path.join(bin_dir, "bench_train"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.01"])
+        print("perf_report: bench_sim", flush=True)
+        gb_sim = gbench(os.path.join(bin_dir, "bench_sim"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.2"])
+
+    def gb_cell(res, name, unit="us"):
+        """(median, max) of CPU time and the max of worst_us, or None."""
+        if not res or name not in res or "median" not in res[name]:
+            return None
+        med, mx = res[name]["median"], res[name].get("max", res[name]["median"])
+        scale = {"us": {"us": 1, "ms": 1e3, "ns": 1e-3}, "ms": {"ms": 1, "us": 1e-3, "ns": 1e-6}}[unit]
+        f = scale[med["time_unit"]]
+        return med["cpu_time"] * f, mx["cpu_time"] * f, mx.get("worst_us")
+
+    rt_cmd = f"`{rb}/bench_runtime --benchmark_repetitions={a.reps} --benchmark_filter='%s'`"
+    tr_cmd = f"`{rb}/bench_train --benchmark_repetitions={a.reps} --benchmark_filter='%s'`"
+
     L = []
     w = L.append
     w("# Performance\n")
-    w("Generated by `scripts/perf_report.py`; do not edit by hand. Every number below comes from the command")
-    w("beside it (host: x86-64, the machine's compiler, release preset `-O3 -DNDEBUG`).")
-    if a.note:
-        w(f"Measured on: {a.note}.")
+    w("Generated by `/usr/bin/python3 scripts/perf_report.py`; do not edit by hand. Every number below comes from the")
+    w("command beside it. Regenerate after any runtime or training change with that one command (it builds the bench")
+    w(f"targets in `build/bench` with `-j2`; `--build-dir DIR` to use another release build).\n")
+    w(f"Measured on: git {git_rev()}; compiler {cxx}; load average at the start: {load} on 2 shared cores."
+      + (f" {a.note}" if a.note else ""))
     w("")
+    w("Two kinds of numbers: **instruction counts** (valgrind callgrind, host; QEMU -icount, target) are deterministic")
+    w("and drive the plots, the model comparisons and the gate; **wall-clock** times (Google Benchmark, CPU time, median")
+    w(f"and max over {a.reps} repetitions of the repetition means) are indicative only: this machine has 2 cores shared")
+    w("by several builds. The *worst call* is the largest thread-CPU time of a single call in a separate pass after the")
+    w("timed loop that starts from a reset (so it includes the first, cache-building tick; preemption excluded, one")
+    w("clock_gettime included); the deterministic per-tick worst case is the target's insn/tick (max).\n")
 
-    # 1. host instruction counts (the gate's cases)
-    w("## Instructions per tick, host (callgrind) and target (QEMU -icount)\n")
-    w("Trained K = 10, P = 2 model (`tests/target/data/model_k10p2_trained.cpp`), the 300-row target input trace")
-    w("(object frame static, so frame 2 is cached; the partner frame changes every tick), `Reproducer<S, 16, 2>`.")
-    w("Host: mean over 300 ticks, callgrind collecting only inside the tick loop. Target: `tests/target/budgets.json`")
-    w("(float runtime, Cortex-M4F / M7 under QEMU, written by `scripts/target_gates.py`).\n")
-    w("| figure | product-then-gmr | gmr-then-product | command |")
-    w("|---|---:|---:|---|")
-    host = {}
+    # ------------------------------------------------------------------ summary table
+    w("## Every figure\n")
+    w("| figure | value | command |")
+    w("|---|---:|---|")
     for s in ("double", "float"):
-        row = []
-        for o in ("product-then-gmr", "gmr-then-product"):
-            host[(s, o)] = gate(bin_dir, "gate_tick", [s, o, "300"], 300)
-            row.append(host[(s, o)])
-        w(f"| host {s}, insn/tick (mean) | {row[0]:,} | {row[1]:,} | `scripts/bench_gate.py --only tick.{s}` |")
-    with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
-        tb = json.load(f)
-    for cpu in ("cortex-m4f", "cortex-m7"):
-        for stat in ("mean", "max"):
-            v = [tb[cpu][f"{o}.insn_per_tick_{stat}"] for o in ("product-then-gmr", "gmr-then-product")]
-            w(f"| {cpu} float, insn/tick ({stat}) | {v[0]:,} | {v[1]:,} | `scripts/target_gates.py` (tests/target/budgets.json) |")
+        for o in ORDERS:
+            w(f"| host {s} {o}, trained K=10 P=2, insn/tick (mean of 300) | {host[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
+    for cpu in ("cortex-m4f", "cortex-m7", "cortex-m3"):
+        if cpu not in tb:
+            continue
+        for o in ORDERS:
+            for stat in ("mean", "max"):
+                k = f"{o}.insn_per_tick_{stat}"
+                if k in tb[cpu]:
+                    w(f"| {cpu} float {o}, insn/tick ({stat}) | {tb[cpu][k]:,} | `scripts/target_gates.py` (tests/target/budgets.json) |")
+    for o in ORDERS:
+        tot, _ = mac_bimanual(o, 10, 2)
+        w(f"| MAC model, bimanual {o}, K=10 P=2 (partner moving) | {tot:,} | `scripts/perf_report.py` (mac_bimanual) |")
+        w(f"| host double {o}: insn per model MAC | {host[('double', o)] / tot:.2f} | (the two rows above) |")
+    for o in ORDERS:
+        tot, _ = mac_generic(o, 10, 3)
+        w(f"| generic path {o}, K=10 P=3 D=15, host double insn/call | {sweepG[(3, o, 10)]:,} | `{rb}/gate_tick double {o} 100 10 3 generic` under callgrind |")
+        w(f"| MAC model generic {o}, K=10 P=3, and insn per MAC | {tot:,} ({sweepG[(3, o, 10)] / tot:.2f}) | `scripts/perf_report.py` (mac_generic) |")
+    w(f"| training: preprocess + {IT} EM iterations, 2 demos × 4 s, K=10, insn | {tr_K[10]:,} | `{rb}/gate_train 2 4 10 {IT}` under callgrind |")
+    if gb_rt:
+        for s in ("double", "float"):
+            for oi, o in enumerate(ORDERS):
+                for mv in (0, 1):
+                    c = gb_cell(gb_rt, f"BM_tick<{s}>/order:{oi}/obj_moves:{mv}")
+                    if c:
+                        w(f"| tick {s} {o}, K=10 P=2, object {'moving' if mv else 'static'}: µs median / max / worst call | "
+                          f"{c[0]:.2f} / {c[1]:.2f} / {c[2]:.1f} | {rt_cmd % f'BM_tick<{s}>/order:{oi}/obj_moves:{mv}'} |")
+                c = gb_cell(gb_rt, f"BM_straightforward<{s}>/order:{oi}")
+                r = gb_cell(gb_rt, f"BM_tick<{s}>/order:{oi}/obj_moves:0")
+                if c and r:
+                    w(f"| straightforward tick {s} {o} (dense, inverses): µs median / max | {c[0]:.2f} / {c[1]:.2f} | {rt_cmd % f'BM_straightforward<{s}>/order:{oi}'} |")
+                    w(f"| **speed-up** runtime vs straightforward, {s} {o} (medians) | **{c[0] / r[0]:.1f}×** | (the two rows above) |")
+            for oi, o in enumerate(ORDERS):
+                g = gb_cell(gb_rt, f"BM_generic_KP<{s}>/order:{oi}/K:10/P:3")
+                sf = gb_cell(gb_rt, f"BM_straightforward_generic<{s}>/order:{oi}/P:3")
+                if g and sf:
+                    w(f"| generic evaluate {s} {o}, K=10 P=3: µs median / max / worst call | {g[0]:.2f} / {g[1]:.2f} / {g[2]:.1f} | {rt_cmd % f'BM_generic_KP<{s}>/order:{oi}/K:10/P:3'} |")
+                    w(f"| **speed-up** generic vs straightforward, {s} {o}, P=3 | **{sf[0] / g[0]:.1f}×** | {rt_cmd % f'BM_straightforward_generic<{s}>/order:{oi}/P:3'} |")
+            for oi, o in enumerate(ORDERS):
+                for K in (10, 16):
+                    c = gb_cell(gb_rt, f"BM_load<{s}>/order:{oi}/K:{K}")
+                    if c:
+                        w(f"| model load (validate + precompute) {s} {o}, K={K} P=2: µs median / max | {c[0]:.1f} / {c[1]:.1f} | {rt_cmd % f'BM_load<{s}>/order:{oi}/K:{K}'} |")
+    if gb_tr:
+        c = gb_cell(gb_tr, "BM_TrainBimanual_4x8s_100Hz_K10_P2", "ms")
+        if c:
+            w(f"| training to convergence, 4 demos × 8 s, K=10 P=2: ms median / max | {c[0]:.0f} / {c[1]:.0f} | {tr_cmd % 'BM_TrainBimanual'} |")
+        c = gb_cell(gb_tr, "BM_EMIteration_K10_P2", "ms")
+        if c:
+            w(f"| one EM iteration, 3200 samples, K=10 P=2: ms median / max | {c[0]:.1f} / {c[1]:.1f} | {tr_cmd % 'BM_EMIteration'} |")
+        for oi, o in enumerate(ORDERS):
+            c = gb_cell(gb_tr, f"BM_HostReproductionStep_K10_P2/order:{oi}")
+            if c:
+                w(f"| host (training library) reproduction step {o}: µs median / max | {c[0]:.1f} / {c[1]:.1f} | {tr_cmd % f'BM_HostReproductionStep_K10_P2/order:{oi}'} |")
+    if gb_sim:
+        for i, n in enumerate(("runge-kutta-merson", "semi-explicit-euler2")):
+            c = gb_cell(gb_sim, f"BM_PlantStep/integrator:{i}")
+            if c:
+                st = gb_sim[f"BM_PlantStep/integrator:{i}"]["median"].get("integrator_steps_per_tick", 0)
+                w(f"| Simbody plant, one 1 ms control tick ({n}): µs median / max / worst tick | {c[0]:.0f} / {c[1]:.0f} / {c[2]:.0f} "
+                  f"({st:.1f} integrator steps/tick) | `{rb}/bench_sim --benchmark_repetitions={a.reps}` |")
+    if a.no_wallclock:
+        w("| wall-clock figures | skipped (`--no-wallclock`) | |")
     w("")
 
-    # 2. flop model vs measured
-    w("## Flop-count model of the tick (product-then-gmr)\n")
-    total, terms = flop_model_ptg(10, 1, 2)
-    w("Multiply-adds (MAC) of one tick for D = 15, K = 10, P = 2 with one moving frame (see `flop_model_ptg` in the")
-    w("script for the derivation: block-diagonal A makes the per-frame congruence 2·51·15 MAC instead of 2·D³):\n")
-    w("| term | MAC |")
-    w("|---|---:|")
-    for k, v in terms.items():
-        w(f"| {k} | {v:,} |")
-    w(f"| **total** | **{total:,}** |")
+    # ------------------------------------------------------------------ MAC model
+    w("## Multiply-add model of the tick\n")
+    w("Counted analytically from the code path (`mac_bimanual`, `mac_generic` in `scripts/perf_report.py`; additions,")
+    w("comparisons, exp/log/sqrt and divisions not counted). Bimanual A = blkdiag(1, R, E, R, E) is block-orthogonal,")
+    w(f"so the congruence A Λ Aᵀ touches only the upper block triangle: Σ_(i≤j) n_i n_j (n_i + n_j) = {congr_upper(BLOCKS_IN)} MAC")
+    w(f"for D = 15 (vs 2·D³ = {2 * 15 ** 3:,} dense), {congr_upper(BLOCKS_OUT)} for the 14 outputs. Cholesky of n×n: Σ_i (i(i−1)/2 + i)")
+    w(f"= {chol(14)} MAC for n = 14; a triangular solve n(n−1)/2 = {tri(14)}.\n")
+    w("As a function of K, P, D (O = D − 1, c_A the congruence, P_m the frames that change per tick):\n")
+    w("- product-then-gmr, bimanual: K·P_m·(c_A + 6D + 68) + K·(O³/6 + 2O² + …) + K·2D — the per-tick work is")
+    w("  O(K·P·D²) congruences plus O(K·D³) Choleskys; with every frame static (P = 1, object alone) only the GMR")
+    w("  O(K·D) remains (the runtime caches the per-component product).")
+    w("- gmr-then-product, bimanual: P·K·(O² + 3O) (GMR with covariance in each frame) + P·c_A(out) + [P = 2]·(O³/6 + 2O²):")
+    w("  O(K·P·D²) + O(D³), no per-component Cholesky.")
+    w("- generic path (dense A): K·P·(2D³ + 2D²) + K·(O³/6 + 2O²) for product-then-gmr: O(K·P·D³).\n")
+    for o in ORDERS:
+        tot, terms = mac_bimanual(o, 10, 2)
+        w(f"**bimanual {o}, K = 10, P = 2 (partner moving, object static)**\n")
+        w("| term | MAC |")
+        w("|---|---:|")
+        for k, v in terms.items():
+            w(f"| {k} | {v:,} |")
+        w(f"| **total** | **{tot:,}** |")
+        w("")
+    w("| build | order | measured insn/tick | model MAC | insn per MAC |")
+    w("|---|---|---:|---:|---:|")
+    for o in ORDERS:
+        tot, _ = mac_bimanual(o, 10, 2)
+        for s in ("double", "float"):
+            w(f"| host {s} | {o} | {host[(s, o)]:,} | {tot:,} | {host[(s, o)] / tot:.2f} |")
+        for cpu in ("cortex-m4f", "cortex-m7"):
+            k = f"{o}.insn_per_tick_mean"
+            if cpu in tb and k in tb[cpu]:
+                w(f"| {cpu} float (mean) | {o} | {tb[cpu][k]:,} | {tot:,} | {tb[cpu][k] / tot:.2f} |")
     w("")
-    w("| build | measured insn/tick | insn per model MAC |")
-    w("|---|---:|---:|")
-    for s in ("double", "float"):
-        m = host[(s, "product-then-gmr")]
-        w(f"| host {s} | {m:,} | {m / total:.2f} |")
-    for cpu in ("cortex-m4f", "cortex-m7"):
-        m = tb[cpu]["product-then-gmr.insn_per_tick_mean"]
-        w(f"| {cpu} float (mean) | {m:,} | {m / total:.2f} |")
-    w("")
-    w("A MAC is two flops; x86-64 with SSE2 issues some of them as packed instructions, the Cortex-M4F needs at least")
-    w("one `vfma`/`vmla` plus loads per MAC, so > 1 instruction per MAC is expected there.\n")
+    w("A MAC is two flops. x86-64 (SSE2, Eigen fixed-size blocks) issues some as packed instructions; loads, stores, loop")
+    w("control and the uncounted operations (exp in the weights, divisions, square roots) make up the rest. The trained")
+    w("model's host counts include the fault checks and the dynamical system of `tick` (not in the model).\n")
 
-    # 3. cost vs K and P
-    w("## Cost versus K and P (host, double, callgrind)\n")
-    w("Random factory models (`tests/runtime/model_factory.hpp`, seed 20150928), 100 ticks of the trace each;")
-    w("`build/bench/bench/gate_tick double ORDER 100 K P` under `valgrind --tool=callgrind --collect-atstart=no`.")
-    w("P = 1 is the object frame alone, static in the trace: the runtime caches the whole per-component product, so P = 1")
-    w("product-then-gmr measures only the per-tick GMR (no per-tick Cholesky); P = 2 adds the moving partner frame and")
-    w("with it the O(K·P·D²) congruence and the O(K·D³) Cholesky per component every tick.\n")
-    Ks = [1, 2, 4, 6, 8, 10, 12, 16]
-    sweep = {}
-    for P in (1, 2):
-        for o in ("product-then-gmr", "gmr-then-product"):
-            for K in Ks:
-                sweep[(P, o, K)] = gate(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P)], 100)
-    w("| K | " + " | ".join(f"P={P} {o}" for P in (1, 2) for o in ("ptg", "gtp")) + " | model MAC P=1 | model MAC P=2 |")
-    w("|---:|" + "---:|" * 6)
+    # ------------------------------------------------------------------ K and P sweeps + plots
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w("## Cost versus K (bimanual tick, host, double, callgrind)\n")
+    w("Random factory models (`tests/runtime/model_factory.hpp`, seed 20150928), the 300-row target trace (partner frame")
+    w(f"moving, object static), 100 ticks: `{rb}/gate_tick double ORDER 100 K P` under")
+    w("`valgrind --tool=callgrind --collect-atstart=no` (or `scripts/bench_gate.py`'s `callgrind_count`). Instructions")
+    w("per tick; in brackets the MAC model. The fit below is measured ≈ c·MAC + d (least squares over K): the shape of")
+    w("the model against the measurement, c the instructions per modelled MAC, d the K-independent work of a tick.")
+    w("Wall clock of the same sweep: `BM_tick_KP` in bench_runtime (table below).\n")
+    w("| K | " + " | ".join(f"P={P} {SHORT[o]}" for P in (1, 2) for o in ORDERS) + " |")
+    w("|---:|" + "---:|" * 4)
     for K in Ks:
-        cells = [f"{sweep[(P, o, K)]:,}" for P in (1, 2) for o in ("product-then-gmr", "gmr-then-product")]
-        w(f"| {K} | " + " | ".join(cells) + f" | {flop_model_ptg(K, 0, 1)[0]:,} | {flop_model_ptg(K, 1, 2)[0]:,} |")
+        cells = [f"{sweepK[(P, o, K)]:,} ({mac_bimanual(o, K, P)[0]:,})" for P in (1, 2) for o in ORDERS]
+        w(f"| {K} | " + " | ".join(cells) + " |")
     w("")
-    w("| slope per added component (K 1 -> 16) | measured insn | model MAC | insn per MAC |")
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    colors = {(1, ORDERS[0]): "tab:blue", (1, ORDERS[1]): "tab:cyan", (2, ORDERS[0]): "tab:red", (2, ORDERS[1]): "tab:orange"}
+    w("| series | fitted insn per MAC c | fixed part d (insn) | largest deviation from c·MAC + d |")
     w("|---|---:|---:|---:|")
     for P in (1, 2):
-        ms = (sweep[(P, "product-then-gmr", 16)] - sweep[(P, "product-then-gmr", 1)]) / 15
-        mm = flop_model_ptg(1, P - 1, P)[0]
-        w(f"| P={P} product-then-gmr | {ms:,.0f} | {mm:,} | {ms / mm:.2f} |")
-    for P in (1, 2):
-        ms = (sweep[(P, "gmr-then-product", 16)] - sweep[(P, "gmr-then-product", 1)]) / 15
-        w(f"| P={P} gmr-then-product | {ms:,.0f} | (not modelled) | |")
+        for o in ORDERS:
+            meas = [sweepK[(P, o, K)] for K in Ks]
+            mod = [mac_bimanual(o, K, P)[0] for K in Ks]
+            c, d = fit_affine(meas, mod)
+            dev = max(abs(m - (c * x + d)) / m for m, x in zip(meas, mod))
+            w(f"| P={P} {o} | {c:.2f} | {d:,.0f} | {dev * 100:.1f}% |")
+            col = colors[(P, o)]
+            ax.plot(Ks, meas, "o", color=col, label=f"measured P={P} {o}")
+            ax.plot(Ks, [c * x + d for x in mod], "-", color=col, alpha=0.7, label=f"{c:.2f}·MAC + {d:,.0f}")
     w("")
-    try:
-        import matplotlib
+    ax.set_xlabel("K (components)")
+    ax.set_ylabel("instructions per tick (host, double)")
+    ax.set_title("bipose bimanual tick vs K (callgrind; lines: c·MAC model + d)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "perf_tick_vs_K.png"), dpi=110)
+    plt.close(fig)
+    w("![instructions per tick vs K](figures/perf_tick_vs_K.png)\n")
+    w("The product-then-gmr tick with a moving partner frame grows linearly in K with the per-component Cholesky and")
+    w("congruence (the O(K·D³) + O(K·P·D²) terms); with P = 1 (object frame alone, static) the product is cached and")
+    w("only the O(K·D) GMR runs per tick. gmr-then-product grows with K by the per-frame GMR covariance O(K·P·D²).\n")
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(7, 4.2))
-        for P, c in ((1, "tab:blue"), (2, "tab:red")):
-            for o, ls in (("product-then-gmr", "-"), ("gmr-then-product", "--")):
-                ax.plot(Ks, [sweep[(P, o, K)] for K in Ks], ls, color=c, marker="o", label=f"measured P={P} {o}")
-            ax.plot(Ks, [flop_model_ptg(K, P - 1, P)[0] for K in Ks], ":", color=c, label=f"MAC model P={P} (ptg)")
-        ax.set_xlabel("K (components)")
-        ax.set_ylabel("instructions / tick (host, double)")
-        ax.set_title("bipose tick cost vs K and P (callgrind)")
+    w("## Cost versus P (generic path `bipose::evaluate`, host, double, callgrind)\n")
+    w("The bimanual schema has P ≤ 2, so P = 3 uses the generic path with generic D = 15 factory models and dense frames:")
+    w("frame 0 the partner frame (changes every call, so every component is recomputed), frame 1 the object frame,")
+    w(f"frame 2 a fixed second object-like frame. `{rb}/gate_tick double ORDER 100 K P generic` under callgrind;")
+    w("in brackets the MAC model `mac_generic` (one changed frame per call).\n")
+    w("| K | " + " | ".join(f"P={P} {SHORT[o]}" for o in ORDERS for P in (1, 2, 3)) + " |")
+    w("|---:|" + "---:|" * 6)
+    for K in KsG:
+        cells = [f"{sweepG[(P, o, K)]:,} ({mac_generic(o, K, P)[0]:,})" for o in ORDERS for P in (1, 2, 3)]
+        w(f"| {K} | " + " | ".join(cells) + " |")
+    w("")
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4.2))
+    fitsG = {}
+    for ax, o in zip(axs, ORDERS):
+        meas_all, mod_all = [], []
+        for K in KsG:
+            meas_all += [sweepG[(P, o, K)] for P in (1, 2, 3)]
+            mod_all += [mac_generic(o, K, P)[0] for P in (1, 2, 3)]
+        c, d = fit_affine(meas_all, mod_all)
+        fitsG[o] = (c, d, max(abs(m - (c * x + d)) / m for m, x in zip(meas_all, mod_all)))
+        for K, col in zip(KsG, ("tab:blue", "tab:green", "tab:red", "tab:purple")):
+            ax.plot([1, 2, 3], [sweepG[(P, o, K)] for P in (1, 2, 3)], "o", color=col, label=f"measured K={K}")
+            ax.plot([1, 2, 3], [c * mac_generic(o, K, P)[0] + d for P in (1, 2, 3)], "-", color=col, alpha=0.7)
+        ax.set_title(f"generic evaluate, {o}\n(lines: {c:.2f}·MAC model + {d:,.0f})", fontsize=9)
+        ax.set_xlabel("P (task frames)")
+        ax.set_xticks([1, 2, 3])
+        ax.set_ylabel("instructions per call (host, double)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-        os.makedirs(os.path.join(ROOT, "docs", "figures"), exist_ok=True)
-        fig.tight_layout()
-        fig.savefig(os.path.join(ROOT, "docs", "figures", "tick_insn_vs_K.png"), dpi=110)
-        w("![instructions per tick vs K](figures/tick_insn_vs_K.png)\n")
-    except ImportError:
-        w("(matplotlib not available: no plot)\n")
-
-    # 4. wall clock
-    w("## Tick time, host wall clock (bench_runtime)\n")
-    if a.no_wallclock:
-        w("Skipped (`--no-wallclock`).\n")
-    else:
-        js, cmd = run_bench_runtime(a.build_dir, a.bench_runtime)
-        if js is None:
-            w(f"Not measured: {cmd}.\n")
-        else:
-            w(f"`{cmd} --benchmark_repetitions=5`: CPU time per tick in µs over 5 repetitions (median, and max of the")
-            w("5 repetition means: Google Benchmark does not report a per-tick maximum; the per-tick worst case is the")
-            w("target's insn_per_tick_max above). Shared 2-core machine: wall-clock figures are indicative only; the")
-            w("gate uses instruction counts.\n")
-            runs = {}
-            for b in js["benchmarks"]:
-                if b.get("run_type") != "iteration" or b.get("error_occurred"):
-                    continue
-                runs.setdefault(b["run_name"], []).append(b["cpu_time"])
-            w("| benchmark | median µs | max µs | allocs/tick |")
-            w("|---|---:|---:|---:|")
-            allocs = {b["run_name"]: b.get("allocs", 0.0) for b in js["benchmarks"] if b.get("run_type") == "iteration"}
-            med = {}
-            for name, t in runs.items():
-                t = sorted(t)
-                med[name] = t[len(t) // 2]
-                w(f"| {name} | {med[name]:.3f} | {t[-1]:.3f} | {allocs.get(name, 0):.0f} |")
-            w("")
-            w("| scalar, order | runtime µs | straightforward µs | ratio |")
-            w("|---|---:|---:|---:|")
-            for s in ("double", "float"):
-                for oi, o in enumerate(("product-then-gmr", "gmr-then-product")):
-                    rt = med.get(f"BM_tick<{s}>/order:{oi}/obj_moves:0")
-                    sf = med.get(f"BM_straightforward<{s}>/order:{oi}")
-                    if rt and sf:
-                        w(f"| {s}, {o}, object static | {rt:.3f} | {sf:.3f} | {sf / rt:.1f}x |")
-            w("")
-
-    # 5. training
-    w("## Training cost versus data size (host, callgrind)\n")
-    w("`build/bench/bench/gate_train DEMOS 4 10 5` under callgrind: preprocessing + time-based init + exactly 5 EM")
-    w("iterations, K = 10, P = 2, 4 s demonstrations at 100 Hz.\n")
-    w("| demos | samples | instructions | insn per sample |")
-    w("|---:|---:|---:|---:|")
-    for n in (1, 2, 4):
-        c = gate(bin_dir, "gate_train", [str(n), "4", "10", "5"], 1)
-        w(f"| {n} | {n * 400} | {c:,} | {c / (n * 400):,.0f} |")
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "perf_tick_vs_P.png"), dpi=110)
+    plt.close(fig)
+    w("![instructions per call vs P](figures/perf_tick_vs_P.png)\n")
+    w("| order | fitted insn per MAC c | fixed part d | largest deviation over K, P |")
+    w("|---|---:|---:|---:|")
+    for o in ORDERS:
+        c, d, dev = fitsG[o]
+        w(f"| {o} | {c:.2f} | {d:,.0f} | {dev * 100:.1f}% |")
     w("")
-    w("Linear in the number of samples (the E- and M-steps are O(N·K·P·D²) per iteration).\n")
+    w("The generic product-then-gmr path transforms every component's D × D precision with a dense A⁻¹ (2·D³ per")
+    w("component and frame): cost linear in K·P with the D³ factor, which the bimanual block-orthogonal path avoids.")
+    w("The generic gmr-then-product path is dominated by the per-frame Cholesky inverse and dense congruence (O(P·D³))")
+    w("plus the per-frame GMR (O(K·P·D²)), so it grows with P much more than with K.\n")
+    w("Bimanual P = 1 → 2 (table above, K = 10): "
+      + ", ".join(f"{o} {sweepK[(1, o, 10)]:,} → {sweepK[(2, o, 10)]:,}" for o in ORDERS) + " insn/tick.\n")
 
-    w("## The gate\n")
-    w("`scripts/bench_gate.py` checks the host counts of `bench/budgets/host.json` (+5%); `--update` rewrites them.")
-    w("`scripts/target_gates.py` checks the target counts of `tests/target/budgets.json`.")
+    # ------------------------------------------------------------------ wall clock sweeps
+    if gb_rt:
+        w("## Tick time versus K and P, wall clock (bench_runtime)\n")
+        w(f"{rt_cmd % 'BM_tick_KP|BM_generic_KP'}: CPU time per call in µs, median (max over {a.reps} repetitions)")
+        w("[worst single call]. Bimanual `BM_tick_KP`: P = 1 object alone (static), P = 2 partner moving.\n")
+        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in ("double", "float") for P in (1, 2) for o in ORDERS) + " |")
+        w("|---:|" + "---:|" * 8)
+        for K in [1, 2, 4, 6, 8, 10, 12, 14, 16]:
+            cells = []
+            for s in ("double", "float"):
+                for P in (1, 2):
+                    for oi, o in enumerate(ORDERS):
+                        c = gb_cell(gb_rt, f"BM_tick_KP<{s}>/order:{oi}/K:{K}/P:{P}")
+                        cells.append(f"{c[0]:.2f} ({c[1]:.2f}) [{c[2]:.0f}]" if c else "–")
+            w(f"| {K} | " + " | ".join(cells) + " |")
+        w("")
+        w("Generic `BM_generic_KP` (D = 15, frame 0 moving), and `BM_straightforward_generic` at K = 10:\n")
+        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in ("double", "float") for o in ORDERS for P in (1, 2, 3)) + " |")
+        w("|---:|" + "---:|" * 12)
+        for K in KsG:
+            cells = []
+            for s in ("double", "float"):
+                for oi, o in enumerate(ORDERS):
+                    for P in (1, 2, 3):
+                        c = gb_cell(gb_rt, f"BM_generic_KP<{s}>/order:{oi}/K:{K}/P:{P}")
+                        cells.append(f"{c[0]:.1f} ({c[1]:.1f})" if c else "–")
+            w(f"| {K} | " + " | ".join(cells) + " |")
+        cells = []
+        for s in ("double", "float"):
+            for oi, o in enumerate(ORDERS):
+                for P in (1, 2, 3):
+                    c = gb_cell(gb_rt, f"BM_straightforward_generic<{s}>/order:{oi}/P:{P}")
+                    g = gb_cell(gb_rt, f"BM_generic_KP<{s}>/order:{oi}/K:10/P:{P}")
+                    cells.append(f"{c[0]:.1f} ({c[0] / g[0]:.1f}×)" if c and g else "–")
+        w("| straightforward K=10 (speed-up) | " + " | ".join(cells) + " |")
+        w("")
+
+    # ------------------------------------------------------------------ training
+    w("## Training cost versus the data (host)\n")
+    w(f"Instruction counts: `{rb}/gate_train DEMOS SECONDS K {IT}` under callgrind (preprocessing + time-based init +")
+    w(f"exactly {IT} EM iterations, P = 2, 100 Hz; demonstrations of `bench/synthetic_demos.hpp`).\n")
+    w("| demos × seconds, K | samples | instructions | insn per sample |")
+    w("|---|---:|---:|---:|")
+    for n, c in tr_demos.items():
+        w(f"| {n} × 4 s, K=10 | {n * 400:,} | {c:,} | {c / (n * 400):,.0f} |")
+    for s, c in tr_secs.items():
+        w(f"| 2 × {s} s, K=10 | {2 * s * 100:,} | {c:,} | {c / (2 * s * 100):,.0f} |")
+    for K, c in tr_K.items():
+        w(f"| 2 × 4 s, K={K} | 800 | {c:,} | {c / 800:,.0f} |")
+    w("")
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4.2))
+    ax = axs[0]
+    xs = [n * 400 for n in tr_demos]
+    ax.plot(xs, list(tr_demos.values()), "o-", label="more demonstrations (4 s each)")
+    xs2 = [2 * s * 100 for s in tr_secs]
+    ax.plot(xs2, list(tr_secs.values()), "s--", label="longer demonstrations (2 demos)")
+    ax.set_xlabel("samples")
+    ax.set_ylabel(f"instructions (preprocess + {IT} EM iterations)")
+    ax.set_title("training vs data (K = 10, callgrind)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax = axs[1]
+    ax.plot(list(tr_K.keys()), list(tr_K.values()), "o-", color="tab:red")
+    ax.set_xlabel("K")
+    ax.set_ylabel("instructions")
+    ax.set_title("training vs K (2 × 4 s, callgrind)", fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "perf_train.png"), dpi=110)
+    plt.close(fig)
+    w("![training cost vs data and K](figures/perf_train.png)\n")
+    per = [c / (n * 400) for n, c in tr_demos.items()]
+    w(f"Instructions per sample stay within {min(per):,.0f}–{max(per):,.0f} from 400 to 1,600 samples: training is linear in the")
+    w("number of samples, whether they come from more or from longer demonstrations (E- and M-steps are O(N·K·P·D²) per")
+    w("iteration), and roughly linear in K. The number of EM iterations to convergence is data-dependent on top of that.\n")
+    if gb_tr:
+        w(f"Wall clock, {tr_cmd % 'BM_TrainEM10|BM_Preprocess'} (time-based init + exactly 10 EM iterations; ms, median (max)):\n")
+        w("| demos | seconds | K | samples | EM10 ms | preprocess ms |")
+        w("|---:|---:|---:|---:|---:|---:|")
+        for d, s, K in [(1, 4, 10), (2, 4, 10), (4, 4, 10), (8, 4, 10), (4, 2, 10), (4, 8, 10), (4, 16, 10), (4, 4, 2), (4, 4, 5), (4, 4, 15), (4, 4, 20)]:
+            c = gb_cell(gb_tr, f"BM_TrainEM10/demos:{d}/seconds:{s}/K:{K}", "ms")
+            pp = gb_cell(gb_tr, f"BM_Preprocess/demos:{d}/seconds:{s}", "ms")
+            w(f"| {d} | {s} | {K} | {d * s * 100:,} | {f'{c[0]:.1f} ({c[1]:.1f})' if c else '–'} | {f'{pp[0]:.2f} ({pp[1]:.2f})' if pp and K == 10 else ''} |")
+        w("")
+
+    # ------------------------------------------------------------------ gate
+    w("## The gate (README command (2))\n")
+    w("`scripts/bench_gate.py` (run by `scripts/test.sh`) measures with callgrind the cases of `bench/budgets/host.json`:")
+    w("the tick (float/double × both orders, trained K = 10, P = 2, 300 ticks), the generic path at P = 3, and a short")
+    w("training run; it fails when a count exceeds its budget by more than the tolerance (5%), with a line naming the")
+    w("benchmark, the budget and the measured count, e.g.")
+    w("`bench_gate: FAIL tick.double.product-then-gmr: measured 130000 insn/tick > budget 116387 insn/tick + 5% = 122206 (+11.7%)`.")
+    w("After an intended change, update the budgets and commit the file:\n")
+    w("    /usr/bin/python3 scripts/bench_gate.py --update --note \"what changed\"")
+    w("")
+    w("`scripts/target_gates.py` gates the target counts of `tests/target/budgets.json` (QEMU -icount).")
     with open(a.o, "w") as f:
         f.write("\n".join(L) + "\n")
     print(f"wrote {a.o}")
