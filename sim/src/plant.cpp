@@ -200,9 +200,27 @@ struct Plant::Impl {
         acc[r] -= bias[0][r];
         acc[3 + r] -= bias[1][r];
       }
-      const Eigen::Matrix<double, 6, 6> JJt = J * J.transpose() + 1e-10 * Eigen::Matrix<double, 6, 6>::Identity();
-      const Eigen::Matrix<double, 7, 6> Jp = J.transpose() * JJt.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
-      const Eigen::Matrix<double, 7, 7> N = Eigen::Matrix<double, 7, 7>::Identity() - Jp * J;
+      // Singularity-robust inverse (damped least squares, damping only near a
+      // singularity, Nakamura/Maciejewski): lambda^2 = lambda_max^2 (1 - (s/eps)^2)
+      // for singular values s < eps. Undamped, J+ turns a bounded task
+      // acceleration into joint accelerations ~ 1/s_min: near the left arm's
+      // straight-elbow boundary at the end of some sweeps they grew without
+      // bound and the integrator's step collapsed (R8, docs/reliability.md).
+      // Damped, the hand lags the command along the singular direction instead.
+      const Eigen::JacobiSVD<Eigen::Matrix<double, 6, 7>> svd(J, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      const Eigen::Matrix<double, 6, 1> sv = svd.singularValues();
+      const double eps = cfg.singular_eps, lmax = cfg.singular_damping;
+      Eigen::Matrix<double, 6, 1> inv, proj;
+      for (int k = 0; k < 6; ++k) {
+        const double r = sv[k] / eps;
+        const double lam2 = sv[k] < eps ? lmax * lmax * (1.0 - r * r) : 0.0;
+        const double den = sv[k] * sv[k] + lam2;
+        inv[k] = den > 1e-300 ? sv[k] / den : 0.0;
+        proj[k] = den > 1e-300 ? sv[k] * sv[k] / den : 0.0;
+      }
+      const Eigen::Matrix<double, 7, 6> V6 = svd.matrixV().leftCols<6>();
+      const Eigen::Matrix<double, 7, 6> Jp = V6 * inv.asDiagonal() * svd.matrixU().transpose();
+      const Eigen::Matrix<double, 7, 7> N = Eigen::Matrix<double, 7, 7>::Identity() - V6 * proj.asDiagonal() * V6.transpose();
       const Vec7 u0 = cfg.posture_kp * (posture[a] - qa) - cfg.posture_kd * ua;
       const Vec7 ud = Jp * acc + N * u0;
       for (int i = 0; i < 7; ++i) udot[arm_u[a][i]] = ud[i];

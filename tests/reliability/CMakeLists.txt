@@ -19,7 +19,7 @@ endif()
 #   test_reliability_sim "[long]"      (BIPOSE_LONG_MINUTES, default 10 simulated minutes)
 if(TARGET bipose_port AND TARGET bipose_sim_plant)
   bipose_add_test(test_reliability_sim
-    SOURCES test_fault_injection_sim.cpp test_long_run.cpp
+    SOURCES test_fault_injection_sim.cpp test_regressions_sim.cpp test_long_run.cpp
     LIBS bipose_core bipose_runtime bipose_port bipose_sim_plant)
   target_compile_definitions(test_reliability_sim PRIVATE BIPOSE_REL_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 endif()

@@ -13,7 +13,8 @@
 // hold at 1/tick Hz):
 //   - per arm, the commanded task-space accelerations [acc_lin; acc_ang] of the
 //     end-effector (W, angular acceleration in W) are turned into joint
-//     accelerations with the damped pseudo-inverse, plus a null-space posture
+//     accelerations with a singularity-robust (damped near singularities)
+//     pseudo-inverse, plus a null-space posture
 //     PD (posture_kp, posture_kd) towards the posture targets;
 //   - the broom's Cardan accelerations follow from the grip constraint;
 //   - torques = loop-consistent inverse dynamics of the closed chain:
@@ -83,6 +84,11 @@ struct PlantConfig {
   IntegratorKind integrator = IntegratorKind::runge_kutta_merson;
   double posture_kp = 25.0;  // null-space posture stiffness [1/s^2]
   double posture_kd = 10.0;  // and damping [1/s]
+  // Singularity-robust task-space inverse: singular values of the 6x7
+  // end-effector Jacobian below singular_eps are damped, up to
+  // singular_damping at s = 0 (0 = the plain pseudo-inverse).
+  double singular_eps = 0.04;
+  double singular_damping = 0.04;
   double gravity = 9.81;
 };
 
