@@ -15,24 +15,25 @@
 //   inputs     t: Q16 s (int32);  positions: Q26 m (int32, +-32 m);
 //              quaternions: Q30 (int32, unit, [w, x, y, z]).
 //   model      mu_t Q16; 1/sigma_t Q24 (<= 128 s^-1); lw0 = log pi - 1/2 log(2 pi S_tt) Q16;
-//              mu_y Q26; gain S_yt/S_tt Q(gain_frac) (chosen at load, |gain| < 2);
+//              mu_y Q26; gain S_yt/S_tt Q(gain_frac) (gain_frac <= 30 chosen at load: max |gain| < 1 in it);
 //              conditional covariance C Q30 scaled by 2^(e_a + e_b), the largest
 //              diagonal (+ reg) of a block in [2^-5, 2^-3); reg Q40 scaled.
 //   log w_k    Q16 int64 = lw0 - z^2/2, z = (t - mu_t)/sigma_t Q16, |z| clamped at 2^14.
 //   w_k        Q30 (softmax_q30: max-subtraction, exp, one reciprocal).
 //   m_k        Q26 = mu_y + gain dt (int64 product, saturated to int32).
 //   m          Q26 = sum w_k m_k (int64).
-//   X_j        Q40 scaled, int64 = sum w (C + d d^T) + reg, d = m_k - m in Q20
-//              scaled (clamped at +-64 scaled units: never reached by a
-//              trained model, see docs).
+//   X_j        Q40 scaled, int64 = sum w (C + d d^T) + reg over w >= 2^-20, d = m_k - m in Q20
+//              scaled (saturated at +-64 scaled units, ~180-350 standard deviations
+//              of the block's largest variance).
 //   s_b        per tick, common to both frames: the largest diagonal of X_0, X_1 in
 //              block b lands in [2^25, 2^27) of Q30 (block floating point;
 //              the product formula is invariant under a common diagonal D).
 //   S_j        Q30 int32 = B X_j B^T, B = R / E blocks in Q30 (|B_ij| <= 1):
 //              diagonal <= 2^29 (trace bound), M = S0 + S1 <= 2^30.
 //   Cholesky   M = L L^T, L Q30 int32, sums in Q60 int64 (bounded by M_ii),
-//              pivots in Q60, 1/L_ii block-floating (Recip); a pivot below
-//              2^-30 (of the normalised M) is numerical_failure.
+//              pivots in Q60; L_ii and 1/L_ii (block-floating Recip) by
+//              sqrt_rsqrt_q60 (Newton, no division); a pivot below 2^-30 (of
+//              the normalised M) or above 1 is numerical_failure.
 //   delta      (mu1 - mu0) scaled, normalised by a per-tick power of two to
 //              [2^29, 2^30) Q30; z = L^-1 delta, y = L^-T z (int64 Q30,
 //              mul64x32 products), r = S0 y, unscaled back to Q26.
