@@ -118,7 +118,7 @@ def main():
             continue
         measured[name] = n
         if a.update:
-            print(f"  {name:32s} {n:>12d} {unit}")
+            print(f"  {name:40s} {n:>12d} {unit}")
             continue
         if name not in limits:
             failures.append(f"{name}: no budget in {a.budget} (measured {n} {unit}; run --update)")
@@ -132,7 +132,7 @@ def main():
         else:
             state = "ok"
         hint = "  (well under budget: consider --update)" if n < b * (1.0 - tol) else ""
-        print(f"  {state:4s} {name:32s} {n:>12d} {unit:9s} budget {b:>12d} ({rel:+.1f}%){hint}")
+        print(f"  {state:4s} {name:40s} {n:>12d} {unit:9s} budget {b:>12d} ({rel:+.1f}%){hint}")
 
     if a.json:
         print(json.dumps(measured, indent=2, sort_keys=True))
