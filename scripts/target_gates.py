@@ -129,6 +129,9 @@ def main():
             if rc != 0:
                 problems.append(f"{target}: fixed-point image failed under QEMU (exit {rc}):\n{out}")
             else:
+                rc, sym = run(args + [fixed])  # (a), (b) on the fixed image too
+                if rc != 0:
+                    problems.append(f"{target}: fixed-point image symbol gate: {sym.strip()}")
                 for k, v in parse(out)[1].items():
                     if k.endswith("gmr-then-product.insn_per_tick_mean") or k.endswith(
                             "gmr-then-product.insn_per_tick_max") or k.startswith("fixed_"):

@@ -63,7 +63,7 @@ Row read_row(int i) {
   return r;
 }
 
-std::int32_t q_of(float v, int frac) { return QModel::q_of(double(v), frac); }
+std::int32_t q_of(float v, int frac) { return QModel::q_of(v, frac); }
 fx::PoseQ pose_q(const Pose<float>& p) {
   fx::PoseQ r;
   for (int i = 0; i < 3; ++i) r.p[i] = q_of(p.p[i], fx::kPFrac);

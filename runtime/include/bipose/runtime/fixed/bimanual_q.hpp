@@ -7,7 +7,8 @@
 // P = 1: mu = A m + b), quaternion blocks normalised.
 //
 // The tick is integer-only (int32 storage, int64 accumulation). The model is
-// converted once from a loaded float/double Model (load may use soft-float).
+// converted once from a loaded float/double Model, in its precision (load may
+// use soft-float; a float Model links no double arithmetic).
 //
 // Scaling of every stage (Qn = value * 2^n; "scaled" = multiplied by the
 // per-block factor 2^e_b chosen at load, b = left pos, left quat, right pos,
@@ -104,70 +105,75 @@ struct BimanualModelQ {
     P = m.P;
     for (int j = 0; j < P; ++j) kind[j] = m.info.frame_kind[j];
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) quat_ref[r][c] = q_of(double(m.quat_ref[r][c]), 30);
+      for (int c = 0; c < 4; ++c) quat_ref[r][c] = q_of(S(m.quat_ref[r][c]), 30);
     for (int a = 0; a < 2; ++a)
       for (int i = 0; i < 3; ++i) {
-        kp[a][i] = q_of(double(m.gains[a].kp[i]), 16);
-        kv[a][i] = q_of(double(m.gains[a].kv[i]), 16);
-        ko[a][i] = q_of(double(m.gains[a].ko[i]), 16);
-        kw[a][i] = q_of(double(m.gains[a].kw[i]), 16);
+        kp[a][i] = q_of(S(m.gains[a].kp[i]), 16);
+        kv[a][i] = q_of(S(m.gains[a].kv[i]), 16);
+        ko[a][i] = q_of(S(m.gains[a].ko[i]), 16);
+        kw[a][i] = q_of(S(m.gains[a].kw[i]), 16);
       }
     // Per-block exponents from the largest diagonal (+ reg) over frames and components.
-    const double reg = double(m.reg);
+    const S reg = m.reg;
     for (int b = 0; b < 4; ++b) {
-      double cmax = 0;
+      S cmax = S(0);
       for (int j = 0; j < P; ++j)
         for (int k = 0; k < K; ++k)
           for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
-            const double c = double(m.mat[j][k][packed_index(i, i)]) + reg;
+            const S c = m.mat[j][k][packed_index(i, i)] + reg;
             cmax = c > cmax ? c : cmax;
           }
-      if (!(cmax > 0) || !(cmax < 1e30)) return Status::covariance_not_spd;
+      if (!(cmax > S(0)) || !(cmax < S(1e30f))) return Status::covariance_not_spd;
       int eb = 0;
-      double v = cmax;
-      for (int it = 0; it < 64 && v >= 0.125; ++it) { v *= 0.25; --eb; }
-      for (int it = 0; it < 64 && v < 0.03125; ++it) { v *= 4.0; ++eb; }
+      S v = cmax;
+      for (int it = 0; it < 64 && v >= S(0.125f); ++it) { v *= S(0.25f); --eb; }
+      for (int it = 0; it < 64 && v < S(0.03125f); ++it) { v *= S(4); ++eb; }
       e[b] = eb;
-      reg40[b] = i64(reg * std::ldexp(1.0, 2 * eb + 40) + 0.5);
+      reg40[b] = i64(q_of(reg, 2 * eb + 30)) * 1024;  // Q30 (< 2^27: reg <= cmax) -> Q40; no float -> int64 conversion
     }
-    double gmax = 0;
+    S gmax = S(0);
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k)
         for (int i = 0; i < kO; ++i) {
-          const double g = std::fabs(double(m.gain_t[j][k][i]));
+          const S g = std::fabs(m.gain_t[j][k][i]);
           gmax = g > gmax ? g : gmax;
         }
     gain_frac = 30;
-    while (gain_frac > 0 && gmax * std::ldexp(1.0, gain_frac) >= 1073741824.0) --gain_frac;
+    while (gain_frac > 0 && std::ldexp(gmax, gain_frac) >= S(1073741824.0f)) --gain_frac;
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k) {
-        mu_t[j][k] = q_of(double(m.mu[j][k][0]), 16);
-        const double ist = double(m.inv_stt[j][k]);
-        double isdv = ist > 0 ? std::sqrt(ist) : 0;
-        if (isdv > 127.0) isdv = 127.0;  // sigma_t >= 7.9 ms
+        mu_t[j][k] = q_of(S(m.mu[j][k][0]), 16);
+        const S ist = m.inv_stt[j][k];
+        S isdv = ist > S(0) ? std::sqrt(ist) : S(0);
+        if (isdv > S(127)) isdv = S(127);  // sigma_t >= 7.9 ms
         isd[j][k] = q_of(isdv, 24);
-        lw0[j][k] = q_of(double(m.lw0[j][k]), 16);
+        lw0[j][k] = q_of(S(m.lw0[j][k]), 16);
         for (int i = 0; i < kO; ++i) {
-          mu_y[j][k][i] = q_of(double(m.mu[j][k][i + 1]), 26);
-          gain[j][k][i] = q_of(double(m.gain_t[j][k][i]), gain_frac);
+          mu_y[j][k][i] = q_of(S(m.mu[j][k][i + 1]), 26);
+          gain[j][k][i] = q_of(S(m.gain_t[j][k][i]), gain_frac);
         }
         int p = 0;
         for (int r = 0; r < kO; ++r)
           for (int c = r; c < kO; ++c, ++p)
-            cov[j][k][p] = q_of(double(m.mat[j][k][p]), 30 + e[block_of(r)] + e[block_of(c)]);
+            cov[j][k][p] = q_of(S(m.mat[j][k][p]), 30 + e[block_of(r)] + e[block_of(c)]);
       }
     loaded = true;
     return Status::ok;
   }
 
   static constexpr int packed_index(int r, int c) noexcept { return r * kO - r * (r - 1) / 2 + (c - r); }
-  /// Saturating round-to-nearest of v * 2^frac (load time only).
-  static i32 q_of(double v, int frac) noexcept {
-    const double s = std::ldexp(v, frac);
+  /// Saturating round-to-nearest of v * 2^frac (load time only), in the
+  /// model's own precision (float on an M4F: no double soft-float linked).
+  template <class T>
+  static i32 q_of(T v, int frac) noexcept {
+    const T s = std::ldexp(v, frac);
     if (!(s == s)) return 0;
-    if (s >= 2147483647.0) return INT32_MAX;
-    if (s <= -2147483648.0) return INT32_MIN;
-    return i32(s < 0 ? s - 0.5 : s + 0.5);
+    if (s >= T(2147483648.0f)) return INT32_MAX;
+    if (s <= T(-2147483648.0f)) return INT32_MIN;
+    const T r = s < T(0) ? s - T(0.5f) : s + T(0.5f);
+    if (r >= T(2147483648.0f)) return INT32_MAX;  // float rounding of s + 0.5
+    if (r <= T(-2147483648.0f)) return INT32_MIN;
+    return i32(r);
   }
 };
 
