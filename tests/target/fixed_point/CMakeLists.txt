@@ -17,3 +17,4 @@ bipose_add_target_image(fixed_runtime_profile NO_TEST SOURCES fixed_runtime_benc
                         ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp LIBS bipose_runtime bipose_port)
 target_include_directories(fixed_runtime_profile PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../replay ${_data})
 target_compile_definitions(fixed_runtime_profile PRIVATE BIPOSE_FX_PROFILE)
+set_target_properties(fixed_runtime_profile PROPERTIES EXCLUDE_FROM_ALL TRUE)  # build on demand
