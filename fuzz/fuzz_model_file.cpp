@@ -63,22 +63,6 @@ bool is_reader_status(Status s) {
   }
 }
 
-bool is_tick_status(Status s) {
-  switch (s) {
-    case Status::ok:
-    case Status::no_model:
-    case Status::non_finite_input:
-    case Status::non_unit_quaternion:
-    case Status::object_frame_jump:
-    case Status::time_backwards:
-    case Status::time_jump:
-    case Status::numerical_failure:
-      return true;
-    default:
-      return false;
-  }
-}
-
 template <int DMAX, int KMAX, int PMAX, class V>
 bool check_reader(const std::uint8_t* data, std::size_t size) {
   ModelView v;

@@ -130,23 +130,6 @@ inline std::vector<std::uint8_t> random_bimanual_model(std::mt19937_64& g, const
   return bytes;
 }
 
-/// Tick statuses documented in runtime/reproducer.hpp / docs/runtime.md.
-inline bool is_tick_status(Status s) {
-  switch (s) {
-    case Status::ok:
-    case Status::no_model:
-    case Status::non_finite_input:
-    case Status::non_unit_quaternion:
-    case Status::object_frame_jump:
-    case Status::time_backwards:
-    case Status::time_jump:
-    case Status::numerical_failure:
-      return true;
-    default:
-      return false;
-  }
-}
-
 /// Reader statuses (a load may refuse a generated near-singular model).
 inline bool is_load_status(Status s) {
   switch (s) {

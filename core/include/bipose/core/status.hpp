@@ -59,4 +59,22 @@ constexpr const char* status_name(Status s) noexcept {
   return "unknown";
 }
 
+/// The statuses a runtime tick may return (runtime/reproducer.hpp,
+/// docs/runtime.md): ok or a tick fault; never a reader status.
+constexpr bool is_tick_status(Status s) noexcept {
+  switch (s) {
+    case Status::ok:
+    case Status::no_model:
+    case Status::non_finite_input:
+    case Status::non_unit_quaternion:
+    case Status::object_frame_jump:
+    case Status::time_backwards:
+    case Status::time_jump:
+    case Status::numerical_failure:
+      return true;
+    default:
+      return false;
+  }
+}
+
 }  // namespace bipose
