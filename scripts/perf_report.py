@@ -169,9 +169,10 @@ def fit_affine(meas, model):
 
 def git_rev():
     try:
-        rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], stdout=subprocess.PIPE, text=True).stdout.strip()
+        rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True).stdout.strip()
         dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--", "runtime", "core", "train", "sim", "bench"],
-                               stdout=subprocess.PIPE, text=True).stdout.strip()
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True).stdout.strip()
         if not rev:
             return "(not a git checkout)"
         return rev + (" + uncommitted changes in runtime/core/train/sim/bench" if dirty else "")
