@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "bipose/core/frames.hpp"
+#include "bipose/runtime/bimanual_kernels.hpp"
 #include "bipose/runtime/linalg.hpp"
 #include "bipose/runtime/model.hpp"
 #include "bipose/runtime/types.hpp"
@@ -95,6 +96,7 @@ struct BimanualFrameBlocks {
     pa = for_left.p;
     pb = for_right.p;
   }
+  BlockRotations<S> rotations() const noexcept { return {{nullptr, Ra.data(), Ea.data(), Rb.data(), Eb.data()}}; }
 };
 
 /// M += A L A^T on the UPPER block triangle of the column-major N x N M, for
@@ -244,9 +246,10 @@ inline bool finish_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S
 }
 
 /// GMR on t over the per-component products in ws (product_then_gmr); out[D-1].
+/// time_slope: component means are a_k - g_k t (cached); else comp_a is y_k(t).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline void gmr_from_components(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
-                                S t, S* out) noexcept {
+                                S t, S* out, bool time_slope = true) noexcept {
   const int K = m.K, O = m.D - 1;
   for (int k = 0; k < K; ++k) {
     const S dt = t - ws.comp_mut[k];
@@ -258,7 +261,11 @@ inline void gmr_from_components(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspac
     const S w = ws.logw[k], wt = w * t;
     const S* a = ws.comp_a[k];
     const S* g = ws.comp_g[k];
-    for (int i = 0; i < O; ++i) out[i] += w * a[i] - wt * g[i];
+    if (time_slope) {
+      for (int i = 0; i < O; ++i) out[i] += w * a[i] - wt * g[i];
+    } else {  // comp_a already holds y_k(t)
+      for (int i = 0; i < O; ++i) out[i] += w * a[i];
+    }
   }
 }
 
@@ -333,18 +340,19 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
   for (int j = 0; j < P; ++j) has_partner = has_partner || m.kind[j] == FrameKind::partner;
 
   if (m.order == ReproductionOrder::product_then_gmr) {
+    // Packed lower storage throughout (bimanual_kernels.hpp): the cached
+    // object-frame sum, the per-component product in ws.M, its factor.
+    const rt::BlockRotations<S> partner_b = partner.rotations(), obj_b = obj.rotations();
+    constexpr int kP = rt::packed_size(N);
     const bool same_object = ws.static_valid && ws.static_object.p == object.p && ws.static_object.q == object.q;
     if (!same_object) {
       for (int k = 0; k < K; ++k) {
-        for (int i = 0; i < rt::packed_size(N); ++i) ws.static_lam[k][i] = S(0);
+        for (int i = 0; i < kP; ++i) ws.static_lam[k][i] = S(0);
         for (int i = 0; i < N; ++i) ws.static_eta[k][i] = S(0);
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::object) continue;
-          rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
-          for (int i = 0; i < N * N; ++i) ws.X[i] = S(0);
-          rt::block_congruence_upper_acc<N, 1>(obj, ws.Lf, ws.X);
-          rt::pack_upper_add<N>(ws.X, N, N, ws.static_lam[k]);
-          rt::block_information<N, 1>(obj, m.lam_mu[j][k], ws.Lf, ws.static_eta[k]);
+          rt::packed_block_congruence_acc(obj_b, m.mat[j][k], ws.static_lam[k]);
+          rt::packed_block_information_acc(obj_b, obj.pa, obj.pb, m.lam_mu[j][k], m.mat[j][k], ws.static_eta[k]);
         }
       }
       ws.static_valid = true;
@@ -352,21 +360,40 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       ws.comp_valid = false;
     }
     if (has_partner || !ws.comp_valid) {
+      // With a partner frame every component changes every tick: condition it
+      // and evaluate its mean at this t at once (one back substitution).
+      // Without one, the products are cached as y_k(t) = a_k - g_k t.
       ws.comp_valid = false;
+      rt::ConditionedComponent<S> cc;
       for (int k = 0; k < K; ++k) {
-        rt::unpack_upper<N>(ws.static_lam[k], N, N, ws.M);
+        for (int i = 0; i < kP; ++i) ws.M[i] = ws.static_lam[k][i];
         for (int i = 0; i < N; ++i) ws.eta[i] = ws.static_eta[k][i];
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::partner) continue;
-          rt::unpack_sym<N>(m.mat[j][k], N, N, ws.Lf);
-          rt::block_congruence_upper_acc<N, 1>(partner, ws.Lf, ws.M);
-          rt::block_information<N, 1>(partner, m.lam_mu[j][k], ws.Lf, ws.eta);
+          rt::packed_block_congruence_acc(partner_b, m.mat[j][k], ws.M);
+          rt::packed_block_information_acc(partner_b, partner.pa, partner.pb, m.lam_mu[j][k], m.mat[j][k], ws.eta);
         }
-        if (!rt::finish_component<N>(m, ws, k, N)) return Status::numerical_failure;
+        if (!rt::packed_condition_on_time(ws.M, ws.eta, cc)) return Status::numerical_failure;
+        ws.comp_inv_s0[k] = cc.inv_stt;
+        ws.comp_mut[k] = cc.mu_t;
+        ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(cc.inv_stt));
+        S* a = ws.comp_a[k];
+        if (has_partner) {
+          for (int i = 0; i < O; ++i) a[i] = cc.v[i] - cc.u[i] * t;
+          rt::packed_back_substitute(ws.M, cc, a);
+        } else {
+          S* g = ws.comp_g[k];
+          for (int i = 0; i < O; ++i) {
+            a[i] = cc.v[i];
+            g[i] = cc.u[i];
+          }
+          rt::packed_back_substitute(ws.M, cc, a);
+          rt::packed_back_substitute(ws.M, cc, g);
+        }
       }
       ws.comp_valid = !has_partner;
     }
-    rt::gmr_from_components(m, ws, t, ws.x);
+    rt::gmr_from_components(m, ws, t, ws.x, /*time_slope=*/!has_partner);
   } else {
     // Bimanual P <= 2: the product in covariance form, no inverse at all:
     //   P = 1: mu = A m + b;  P = 2: mu = mu_0 + S_0 (S_0 + S_1)^-1 (mu_1 - mu_0),
@@ -449,7 +476,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
         acc.setZero(D, D);
         eta.setZero(D);
         for (int j = 0; j < P; ++j) {
-          rt::unpack_sym<0>(m.mat[j][k], D, D, Lam.data());
+          rt::unpack_lower(m.mat[j][k], D, D, Lam.data());
           for (int i = 0; i < D; ++i) lm[i] = m.lam_mu[j][k][i];
           // Lambda' = A^-T Lambda A^-1; eta' = A^-T Lambda mu + Lambda' b.
           // Coefficient-based (lazy) products: no GEMM blocking buffers, no heap.

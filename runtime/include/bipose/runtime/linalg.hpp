@@ -12,30 +12,21 @@ namespace rt {
 /// Entries of a packed upper triangle of an n x n symmetric matrix.
 constexpr int packed_size(int n) noexcept { return n * (n + 1) / 2; }
 
-/// Packs the upper triangle (row-major) of the symmetric n x n matrix a (stride ld).
+/// Packs the lower triangle (row-major, stride ld) of the symmetric n x n
+/// matrix a: entry (r, c), c <= r, at r (r + 1) / 2 + c (rt::pidx).
 template <class S>
-inline void pack_sym(const S* a, int n, int ld, S* packed) noexcept {
+inline void pack_lower(const S* a, int n, int ld, S* packed) noexcept {
   int i = 0;
   for (int r = 0; r < n; ++r)
-    for (int c = r; c < n; ++c) packed[i++] = a[r * ld + c];
+    for (int c = 0; c <= r; ++c) packed[i++] = a[r * ld + c];
 }
 
-/// packed += a (upper triangle of a, stride ld).
+/// Writes both triangles of the full n x n matrix (stride ld) from packed lower storage.
 template <class S>
-inline void pack_sym_add(const S* a, int n, int ld, S* packed) noexcept {
+inline void unpack_lower(const S* packed, int n, int ld, S* a) noexcept {
   int i = 0;
   for (int r = 0; r < n; ++r)
-    for (int c = r; c < n; ++c) packed[i++] += a[r * ld + c];
-}
-
-/// Writes both triangles of the full n x n matrix (stride ld) from packed storage.
-template <int NC, class S>
-inline void unpack_sym(const S* packed, int n_rt, int ld_rt, S* a) noexcept {
-  const int n = NC > 0 ? NC : n_rt;
-  const int ld = ld_rt;  // a constant after inlining when the caller passes one
-  int i = 0;
-  for (int r = 0; r < n; ++r)
-    for (int c = r; c < n; ++c) {
+    for (int c = 0; c <= r; ++c) {
       const S v = packed[i++];
       a[r * ld + c] = v;
       a[c * ld + r] = v;
@@ -66,26 +57,6 @@ inline bool cholesky_inplace(S* a, int n_rt, int ld_rt, S* inv_diag) noexcept {
     inv_diag[i] = S(1) / d;
   }
   return true;
-}
-
-/// Column-major upper triangle M(r, c), r <= c (a[r + c * ld]) from packed storage.
-template <int NC, class S>
-inline void unpack_upper(const S* packed, int n_rt, int ld_rt, S* a) noexcept {
-  const int n = NC > 0 ? NC : n_rt;
-  const int ld = ld_rt;  // a constant after inlining when the caller passes one
-  int i = 0;
-  for (int r = 0; r < n; ++r)
-    for (int c = r; c < n; ++c) a[r + c * ld] = packed[i++];
-}
-
-/// packed += column-major upper triangle of a.
-template <int NC, class S>
-inline void pack_upper_add(const S* a, int n_rt, int ld_rt, S* packed) noexcept {
-  const int n = NC > 0 ? NC : n_rt;
-  const int ld = ld_rt;  // a constant after inlining when the caller passes one
-  int i = 0;
-  for (int r = 0; r < n; ++r)
-    for (int c = r; c < n; ++c) packed[i++] += a[r + c * ld];
 }
 
 /// Forward substitution L z = b in place (x holds b on entry).

@@ -18,10 +18,10 @@ namespace bipose {
 
 /// Members are public for zero-cost access from the evaluators; treat them as
 /// read-only. Precomputed per frame j and component k (frame-local):
-///  - product_then_gmr: precision Lambda = Sigma^-1 (packed upper triangle,
-///    D x D) in `mat`, Lambda mu in `lam_mu`;
+///  - product_then_gmr: precision Lambda = Sigma^-1 (packed LOWER triangle,
+///    row-major, D x D: rt::pidx) in `mat`, Lambda mu in `lam_mu`;
 ///  - gmr_then_product: conditional covariance Sigma_yy - Sigma_yt Sigma_ty / Sigma_tt
-///    (packed, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`,
+///    (packed UPPER triangle, row-major, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`,
 ///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`;
 ///  - both: mu, log det Sigma.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
@@ -82,7 +82,7 @@ class Model {
         logdet_sigma[j][k] = S(2) * logdet;
         if (ord == ReproductionOrder::product_then_gmr) {
           rt::cholesky_inverse<0>(fac.data(), inv_diag, D, ld, lam.data(), col);  // symmetric
-          rt::pack_sym(lam.data(), D, ld, mat[j][k]);
+          rt::pack_lower(lam.data(), D, ld, mat[j][k]);
           for (int r = 0; r < D; ++r) {
             S s = S(0);
             for (int c = 0; c < D; ++c) s += lam(r, c) * mu[j][k][c];

@@ -1,0 +1,202 @@
+// Fixed-size kernels of the bimanual product-then-gmr tick (D = 15, time at
+// index 0, blocks [t | xL(3) | eL(4) | xR(3) | eR(4)]), on PACKED LOWER
+// ROW-MAJOR symmetric storage: entry (r, c) of a symmetric matrix lives at
+// pidx(r, c) = r (r + 1) / 2 + c for c <= r (and at pidx(c, r) otherwise).
+// Rows of the lower triangle are contiguous, so Cholesky dot products run over
+// contiguous memory and no per-tick unpacking to a full matrix is needed.
+//
+// Every loop bound is a compile-time constant and static_for unrolls it
+// completely: the index arithmetic folds away, leaving loads and
+// multiply-adds (the tick's cost is dominated by loop overhead otherwise:
+// the inner trip counts are 1 to 14). No heap, noexcept.
+#pragma once
+
+#include <cmath>
+#include <type_traits>
+
+#include "bipose/runtime/types.hpp"
+
+// The unrolled bodies must be inlined for the indices to fold into constants
+// (GCC declines to inline the larger ones on its own, especially at -Os).
+#if defined(__GNUC__)
+#define BIPOSE_ALWAYS_INLINE __attribute__((always_inline)) inline
+#define BIPOSE_LAMBDA_INLINE __attribute__((always_inline))
+#else
+#define BIPOSE_ALWAYS_INLINE inline
+#define BIPOSE_LAMBDA_INLINE
+#endif
+
+namespace bipose {
+namespace rt {
+
+/// Index of (r, c) in packed lower row-major storage (symmetric: any order).
+constexpr int pidx(int r, int c) noexcept { return r >= c ? r * (r + 1) / 2 + c : c * (c + 1) / 2 + r; }
+
+template <int I>
+using Int = std::integral_constant<int, I>;
+
+/// f(Int<B>{}), f(Int<B+1>{}), ..., f(Int<E-1>{}): a loop unrolled at compile time.
+template <int B, int E, class F>
+BIPOSE_ALWAYS_INLINE void static_for(F&& f) noexcept {
+  if constexpr (B < E) {
+    f(Int<B>{});
+    static_for<B + 1, E>(f);
+  }
+}
+
+/// The five variable blocks of the bimanual data vector: offsets and sizes.
+constexpr int kBlockOff[5] = {0, 1, 4, 8, 11};
+constexpr int kBlockLen[5] = {1, 3, 4, 3, 4};
+
+/// Rotation blocks of a block-diagonal orthogonal A = blkdiag(1, R_a, E_a,
+/// R_b, E_b) as column-major arrays (Eigen's storage): block 1 is R_a, 2 E_a,
+/// 3 R_b, 4 E_b; block 0 is the time identity and has no array.
+template <class S>
+struct BlockRotations {
+  const S* B[5];
+};
+
+/// M += A L A^T, lower triangle, for symmetric L and M in packed lower
+/// row-major storage (15 x 15) and A = blkdiag(1, R_a, E_a, R_b, E_b): per
+/// block pair (I >= J), M_IJ += B_I (L_IJ B_J^T). 948 multiply-adds.
+template <class S>
+BIPOSE_ALWAYS_INLINE void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, S* M) noexcept {
+  static_for<0, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    static_for<0, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
+      constexpr int oI = kBlockOff[I], nI = kBlockLen[I], oJ = kBlockOff[J], nJ = kBlockLen[J];
+      // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
+      S T[static_cast<unsigned>(nI * nJ)];  // row-major
+      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+        static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
+          if constexpr (J == 0) {
+            T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
+          } else {
+            const S* BJ = A.B[J];
+            S s = L[pidx(oI + r, oJ)] * BJ[c + 0];
+            static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
+            T[r * nJ + c] = s;
+          }
+        });
+      });
+      // M(oI + r, oJ + c) += sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
+      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+        static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
+          if constexpr (I == 0) {
+            M[pidx(oI + r, oJ + c)] += T[r * nJ + c];
+          } else {
+            const S* BI = A.B[I];
+            S s = BI[r + 0] * T[c + 0];
+            static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
+            M[pidx(oI + r, oJ + c)] += s;
+          }
+        });
+      });
+    });
+  });
+}
+
+/// eta += A (v + L A^T b) (= A L mu + (A L A^T) b for v = L mu), with
+/// b = [0, p_a, 0, p_b, 0]: the information vector of a transformed Gaussian.
+template <class S>
+BIPOSE_ALWAYS_INLINE void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
+                                                       const Vec3<S>& pb, const S* v, const S* L,
+                                                       S* eta) noexcept {
+  // A^T b, nonzero only in the two position blocks (1 and 3).
+  S atb[2][3];
+  static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
+    const S* Ra = A.B[1];
+    const S* Rb = A.B[3];
+    atb[0][c] = Ra[3 * c] * pa[0] + Ra[3 * c + 1] * pa[1] + Ra[3 * c + 2] * pa[2];
+    atb[1][c] = Rb[3 * c] * pb[0] + Rb[3 * c + 1] * pb[1] + Rb[3 * c + 2] * pb[2];
+  });
+  S w[15];
+  static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    S s = v[r];
+    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      s += L[pidx(r, kBlockOff[1] + c)] * atb[0][c];
+      s += L[pidx(r, kBlockOff[3] + c)] * atb[1][c];
+    });
+    w[r] = s;
+  });
+  eta[0] += w[0];
+  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int o = kBlockOff[I], n = kBlockLen[I];
+    const S* B = A.B[I];
+    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      S s = B[r] * w[o];
+      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += B[r + p * n] * w[o + p]; });
+      eta[o + r] += s;
+    });
+  });
+}
+
+/// Conditioning of one component's product on t, from its joint precision
+/// (packed lower, 15 x 15, time 0) and information vector, IN PLACE: the
+/// output block Lambda_yy (rows/cols 1..14) is overwritten by its Cholesky
+/// factor L, u = L^-1 Lambda_yt and v = L^-1 eta_y are computed in the same
+/// sweep (fused forward solves). Then
+///   1/Sigma_tt = Lambda_tt - u.u (the Schur complement), mu_t = (eta_t - u.v) Sigma_tt,
+///   y(t) = L^-T (v - u t).
+/// Returns false when Lambda_yy or the Schur complement is not SPD in S.
+template <class S>
+struct ConditionedComponent {
+  S inv_diag[14];
+  S u[14], v[14];
+  S inv_stt, mu_t;
+};
+
+template <class S>
+BIPOSE_ALWAYS_INLINE bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
+  constexpr int n = 14;
+  // Row i of Lambda_yy starts at (i+1)(i+2)/2 + 1 (the entry (1+i, 1)).
+  bool ok = true;
+  S uu = S(0), uv = S(0);
+  static_for<0, n>([&](auto i) BIPOSE_LAMBDA_INLINE {
+    S* ai = M + pidx(1 + i, 1);
+    static_for<0, i>([&](auto j) BIPOSE_LAMBDA_INLINE {
+      const S* aj = M + pidx(1 + j, 1);
+      S s = ai[j];
+      static_for<0, j>([&](auto p) BIPOSE_LAMBDA_INLINE { s -= ai[p] * aj[p]; });
+      ai[j] = s * c.inv_diag[j];
+    });
+    S s = ai[i];
+    S su = M[pidx(1 + i, 0)];
+    S sv = eta[1 + i];
+    static_for<0, i>([&](auto p) BIPOSE_LAMBDA_INLINE {
+      s -= ai[p] * ai[p];
+      su -= ai[p] * c.u[p];
+      sv -= ai[p] * c.v[p];
+    });
+    ok = ok && s > S(0) && s < S(3.0e38);
+    const S d = std::sqrt(ok ? s : S(1));
+    ai[i] = d;
+    const S id = S(1) / d;
+    c.inv_diag[i] = id;
+    c.u[i] = su * id;
+    c.v[i] = sv * id;
+    uu += c.u[i] * c.u[i];
+    uv += c.u[i] * c.v[i];
+  });
+  const S schur = M[0] - uu;
+  if (!ok || !(schur > S(0))) return false;
+  c.inv_stt = schur;
+  c.mu_t = (eta[0] - uv) / schur;
+  return true;
+}
+
+/// x = L^-T z in place (L from packed_condition_on_time in M), by columns of
+/// L^T = rows of L, which are contiguous in packed lower storage.
+template <class S>
+BIPOSE_ALWAYS_INLINE void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
+  constexpr int n = 14;
+  static_for<0, n>([&](auto ri) BIPOSE_LAMBDA_INLINE {
+    constexpr int p = n - 1 - ri;
+    const S* lp = M + pidx(1 + p, 1);
+    const S xp = x[p] * c.inv_diag[p];
+    x[p] = xp;
+    static_for<0, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
+  });
+}
+
+}  // namespace rt
+}  // namespace bipose
