@@ -4,7 +4,7 @@
 // Repeated 8 s sweeps of the trained K = 10, P = 2 model in the Simbody plant,
 // each with a random object (sweep-area) pose and a random perturbation of the
 // right end-effector inside the controller's envelope (the paper's: a force
-// along -x2 and a torque about x3, via the controller), plus random injected
+// along -x2 and a torque about x3, via the controller; up to 10 N, 30 N m), plus random injected
 // faults (NaN readings, sensor dropouts, overruns, one-tick object glitches,
 // frozen readings). Checked: no NaN command ever, no latched fault, the grip
 // constraint holds, tracking error bounded. Prints the figures of
@@ -72,8 +72,15 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
     pert.arm = bipose::sim::ArmId::right;
     pert.t0 = 1.5 + 3.5 * u(g);
     pert.t1 = pert.t0 + 0.3 + 1.2 * u(g);
+    // The controller's envelope (docs/reliability.md, R8): force up to 10 N,
+    // torque up to 30 N m, via the controller (m/s^2, rad/s^2 on the unit
+    // mass/inertia: static offsets 10/250 m, 30/250 rad at Kp = Ko = 250).
+    // Beyond it, a yaw torque of 35 N m held over 4.5-6.0 s (sweep 49 of the
+    // default seed) turns the right hand far enough that the two arms'
+    // partner frames hold each other's attractors still; the left attractor
+    // then catches up with a 0.15 m jump at 6.73 s (32.5 N m: no jump).
     pert.force = Vec3<double>(0, -10.0 * u(g), 0);
-    pert.torque = Vec3<double>(0, 0, 40.0 * u(g));
+    pert.torque = Vec3<double>(0, 0, 30.0 * u(g));
     // Faults of this sweep: 0..4 events at random ticks.
     struct Event {
       int kind, at, len;
