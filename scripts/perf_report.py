@@ -58,14 +58,22 @@ def tri(n):
 
 
 def finish_component(D):
-    """finish_component: Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
+    """finish_component (generic path): Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
     O = D - 1
     return chol(O) + 4 * tri(O) + 2 * O
 
 
-def gmr_components(K, D):
-    """gmr_from_components: weights (2 per k) + out += w a - w t g (2 per output and k)."""
-    return K * (2 + 2 * (D - 1))
+def condition_and_evaluate(D):
+    """Bimanual product-then-gmr with a moving frame (packed_condition_on_time + one
+    packed_back_substitute, bimanual_kernels.hpp): Cholesky of Lambda_yy with the two fused
+    forward solves, 2 dots, v - u t, ONE back substitution (the mean at this t directly)."""
+    O = D - 1
+    return chol(O) + 2 * tri(O) + 2 * O + O + tri(O)
+
+
+def gmr_components(K, D, time_slope=True):
+    """gmr_from_components: weights (2 per k) + out += w a (- w t g with the cached time slope)."""
+    return K * (2 + (2 if time_slope else 1) * (D - 1))
 
 
 def gmr_in_frame(K, D):
@@ -86,8 +94,8 @@ def mac_bimanual(order, K, P, moving_object=False):
         t = {}
         if moving:
             t["K·P_moving·(A Λ Aᵀ block congruence + η)"] = K * moving * (c + info)
-            t["K·(Cholesky of Λ_yy + 4 triangular solves)"] = K * finish_component(D)
-        t["GMR over K components"] = gmr_components(K, D)
+            t["K·(Cholesky of Λ_yy, 2 fused forward + 1 back substitution)"] = K * condition_and_evaluate(D)
+        t["GMR over K components"] = gmr_components(K, D, time_slope=not moving)
         return sum(t.values()), t
     t = {
         "P·GMR in each frame (means + covariance)": P * gmr_in_frame(K, D),
@@ -256,7 +264,8 @@ def main():
     w(f"and max over {a.reps} repetitions of the repetition means) are indicative only: this machine has 2 cores shared")
     w("by several builds. The *worst call* is the largest thread-CPU time of a single call in a separate pass after the")
     w("timed loop that starts from a reset (so it includes the first, cache-building tick; preemption excluded, one")
-    w("clock_gettime included); the deterministic per-tick worst case is the target's insn/tick (max).\n")
+    w("clock_gettime included; on this virtual machine a worst call of milliseconds is time taken from the guest, not")
+    w("work of the code); the deterministic per-tick worst case is the target's insn/tick (max).\n")
 
     # ------------------------------------------------------------------ summary table
     w("## Every figure\n")
@@ -336,7 +345,7 @@ def main():
     w(f"for D = 15 (vs 2·D³ = {2 * 15 ** 3:,} dense), {congr_upper(BLOCKS_OUT)} for the 14 outputs. Cholesky of n×n: Σ_i (i(i−1)/2 + i)")
     w(f"= {chol(14)} MAC for n = 14; a triangular solve n(n−1)/2 = {tri(14)}.\n")
     w("As a function of K, P, D (O = D − 1, c_A the congruence, P_m the frames that change per tick):\n")
-    w("- product-then-gmr, bimanual: K·P_m·(c_A + 6D + 68) + K·(O³/6 + 2O² + …) + K·2D — the per-tick work is")
+    w("- product-then-gmr, bimanual: K·P_m·(c_A + 6D + 68) + K·(O³/6 + 3O²/2 + …) + K·D — the per-tick work is")
     w("  O(K·P·D²) congruences plus O(K·D³) Choleskys; with every frame static (P = 1, object alone) only the GMR")
     w("  O(K·D) remains (the runtime caches the per-component product).")
     w("- gmr-then-product, bimanual: P·K·(O² + 3O) (GMR with covariance in each frame) + P·c_A(out) + [P = 2]·(O³/6 + 2O²):")
