@@ -44,6 +44,26 @@ BIPOSE_ALWAYS_INLINE void static_for(F&& f) noexcept {
   }
 }
 
+/// sum_{p < N} a[p] b[p] with two interleaved partial sums: a fixed, documented
+/// association (deterministic), and pairs of adjacent products the compiler
+/// can issue as one 2-wide SIMD operation (SSE2 doubles).
+template <int N, class S>
+BIPOSE_ALWAYS_INLINE S dot(const S* a, const S* b) noexcept {
+  if constexpr (N == 0) {
+    return S(0);
+  } else if constexpr (N == 1) {
+    return a[0] * b[0];
+  } else {
+    S s0 = a[0] * b[0], s1 = a[1] * b[1];
+    static_for<1, N / 2>([&](auto h) BIPOSE_LAMBDA_INLINE {
+      s0 += a[2 * h] * b[2 * h];
+      s1 += a[2 * h + 1] * b[2 * h + 1];
+    });
+    if constexpr (N % 2 == 1) s0 += a[N - 1] * b[N - 1];
+    return s0 + s1;
+  }
+}
+
 /// The five variable blocks of the bimanual data vector: offsets and sizes.
 constexpr int kBlockOff[5] = {0, 1, 4, 8, 11};
 constexpr int kBlockLen[5] = {1, 3, 4, 3, 4};
@@ -155,18 +175,11 @@ BIPOSE_ALWAYS_INLINE bool packed_condition_on_time(S* M, const S* eta, Condition
     S* ai = M + pidx(1 + i, 1);
     static_for<0, i>([&](auto j) BIPOSE_LAMBDA_INLINE {
       const S* aj = M + pidx(1 + j, 1);
-      S s = ai[j];
-      static_for<0, j>([&](auto p) BIPOSE_LAMBDA_INLINE { s -= ai[p] * aj[p]; });
-      ai[j] = s * c.inv_diag[j];
+      ai[j] = (ai[j] - dot<j>(ai, aj)) * c.inv_diag[j];
     });
-    S s = ai[i];
-    S su = M[pidx(1 + i, 0)];
-    S sv = eta[1 + i];
-    static_for<0, i>([&](auto p) BIPOSE_LAMBDA_INLINE {
-      s -= ai[p] * ai[p];
-      su -= ai[p] * c.u[p];
-      sv -= ai[p] * c.v[p];
-    });
+    const S s = ai[i] - dot<i>(ai, ai);
+    const S su = M[pidx(1 + i, 0)] - dot<i>(ai, c.u);
+    const S sv = eta[1 + i] - dot<i>(ai, c.v);
     ok = ok && s > S(0) && s < S(3.0e38);
     const S d = std::sqrt(ok ? s : S(1));
     ai[i] = d;

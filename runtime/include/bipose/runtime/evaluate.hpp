@@ -99,26 +99,20 @@ struct BimanualFrameBlocks {
   BlockRotations<S> rotations() const noexcept { return {{nullptr, Ra.data(), Ea.data(), Rb.data(), Eb.data()}}; }
 };
 
-/// M += A L A^T on the UPPER block triangle of the column-major N x N M, for
-/// the block-diagonal orthogonal A = blkdiag([1], Ra, Ea, Rb, Eb) (N = 15,
-/// O = 1) or its output part blkdiag(Ra, Ea, Rb, Eb) (N = 14, O = 0). L is the
-/// full symmetric frame-local precision. Only blocks (i <= j) are formed:
-/// sum_{i<=j} n_i n_j (n_i + n_j) multiply-adds (948 for N = 15, vs 2 N^3 dense).
-template <int N, int O, class S>
+/// M += A L A^T on the UPPER block triangle of the column-major 14 x 14 M,
+/// for the block-diagonal orthogonal A = blkdiag(Ra, Ea, Rb, Eb) (the output
+/// part of a bimanual frame; gmr_then_product). L is the full symmetric
+/// frame-local covariance. Only blocks (i <= j) are formed:
+/// sum_{i<=j} n_i n_j (n_i + n_j) multiply-adds (882, vs 2 N^3 dense).
+template <class S>
 inline void block_congruence_upper_acc(const BimanualFrameBlocks<S>& f, const S* Lp, S* Mp) noexcept {
+  constexpr int N = 14;
   using MatNN = Eigen::Matrix<S, N, N>;
   Eigen::Map<const MatNN> L(Lp);
   Eigen::Map<MatNN> M(Mp);
-  constexpr int o1 = O, o2 = O + 3, o3 = O + 7, o4 = O + 10;
+  constexpr int o1 = 0, o2 = 3, o3 = 7, o4 = 10;
   const Mat3<S>&Ra = f.Ra, &Rb = f.Rb;
   const Mat4<S>&Ea = f.Ea, &Eb = f.Eb;
-  if (O == 1) {  // the time row: B_0 = 1
-    M(0, 0) += L(0, 0);
-    M.template block<1, 3>(0, o1).noalias() += L.template block<1, 3>(0, o1) * Ra.transpose();
-    M.template block<1, 4>(0, o2).noalias() += L.template block<1, 4>(0, o2) * Ea.transpose();
-    M.template block<1, 3>(0, o3).noalias() += L.template block<1, 3>(0, o3) * Rb.transpose();
-    M.template block<1, 4>(0, o4).noalias() += L.template block<1, 4>(0, o4) * Eb.transpose();
-  }
   M.template block<3, 3>(o1, o1).noalias() += Ra * (L.template block<3, 3>(o1, o1) * Ra.transpose());
   M.template block<3, 4>(o1, o2).noalias() += Ra * (L.template block<3, 4>(o1, o2) * Ea.transpose());
   M.template block<3, 3>(o1, o3).noalias() += Ra * (L.template block<3, 3>(o1, o3) * Rb.transpose());
@@ -129,25 +123,6 @@ inline void block_congruence_upper_acc(const BimanualFrameBlocks<S>& f, const S*
   M.template block<3, 3>(o3, o3).noalias() += Rb * (L.template block<3, 3>(o3, o3) * Rb.transpose());
   M.template block<3, 4>(o3, o4).noalias() += Rb * (L.template block<3, 4>(o3, o4) * Eb.transpose());
   M.template block<4, 4>(o4, o4).noalias() += Eb * (L.template block<4, 4>(o4, o4) * Eb.transpose());
-}
-
-/// eta += A (v + L A^T b) (= A L mu + (A L A^T) b when v = L mu), b = [.., pa, 0, pb, 0].
-template <int N, int O, class S>
-inline void block_information(const BimanualFrameBlocks<S>& f, const S* v, const S* Lp, S* eta) noexcept {
-  using VecNN = Eigen::Matrix<S, N, 1>;
-  using MatNN = Eigen::Matrix<S, N, N>;
-  Eigen::Map<const VecNN> vv(v);
-  Eigen::Map<const MatNN> L(Lp);
-  Eigen::Map<VecNN> e(eta);
-  const Vec3<S> ba = f.Ra.transpose() * f.pa, bb = f.Rb.transpose() * f.pb;
-  VecNN w = vv;
-  w.noalias() += L.template middleCols<3>(O) * ba;
-  w.noalias() += L.template middleCols<3>(O + 7) * bb;
-  if (O == 1) e[0] += w[0];
-  e.template segment<3>(O).noalias() += f.Ra * w.template segment<3>(O);
-  e.template segment<4>(O + 3).noalias() += f.Ea * w.template segment<4>(O + 3);
-  e.template segment<3>(O + 7).noalias() += f.Rb * w.template segment<3>(O + 7);
-  e.template segment<4>(O + 10).noalias() += f.Eb * w.template segment<4>(O + 10);
 }
 
 /// out = A v + b for the same block-diagonal A and b = [.., pa, 0, pb, 0].
@@ -209,16 +184,16 @@ inline void normalise_weights(int K, S* logw) noexcept {
   for (int k = 0; k < K; ++k) logw[k] *= inv;
 }
 
-/// Conditions component k's product on t, in precision form, from the joint
-/// precision (upper triangle of the column-major n x n ws.M, time first) and
+/// Generic path (any n): conditions component k's product on t, in precision
+/// form, from the joint precision (upper triangle of the column-major n x n
+/// ws.M, time first; the bimanual path uses bimanual_kernels.hpp) and
 /// information vector ws.eta: Cholesky of Lambda_yy only (n-1), then
 ///   u = L^-1 Lambda_yt, v = L^-1 eta_y, 1/Sigma_tt = Lambda_tt - u.u,
 ///   mu_t = Sigma_tt (eta_t - u.v), y(t) = L^-T v - (L^-T u) t.
-template <int NC, class S, int D_MAX, int K_MAX, int P_MAX>
+template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline bool finish_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, int k,
-                             int n_rt) noexcept {
-  const int n = NC > 0 ? NC : n_rt;
-  constexpr int NO = NC > 0 ? NC - 1 : 0;
+                             int n) noexcept {
+  constexpr int NO = 0;  // run-time size
   const int o = n - 1;
   S* Lyy = ws.M + 1 + n;  // element (1, 1); row-major view a[i*n + j] = M(1+j, 1+i): the upper triangle
   if (!cholesky_inplace<NO>(Lyy, o, n, ws.inv_diag)) return false;
@@ -404,7 +379,7 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       S* Sj = j == 0 ? ws.T : ws.M;
       S* mw = j == 0 ? ws.x : ws.eta;
       for (int i = 0; i < O * O; ++i) Sj[i] = S(0);
-      rt::block_congruence_upper_acc<O, 0>(f, ws.X, Sj);
+      rt::block_congruence_upper_acc(f, ws.X, Sj);
       rt::block_affine<O, 0>(f, ws.m, mw);
     }
     if (P == 2) {
@@ -488,7 +463,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
         }
         Map(ws.M, D, D) = S(0.5) * (acc + acc.transpose());
         for (int i = 0; i < D; ++i) ws.eta[i] = eta[i];
-        if (!rt::finish_component<0>(m, ws, k, D)) return Status::numerical_failure;
+        if (!rt::finish_component(m, ws, k, D)) return Status::numerical_failure;
       }
       ws.comp_valid = true;
     }

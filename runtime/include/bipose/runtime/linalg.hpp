@@ -1,7 +1,9 @@
 // Small dense kernels of the runtime on raw arrays: packed symmetric storage,
 // in-place Cholesky (row-major lower triangle), triangular solves. Bounded
 // loops, no heap, noexcept. NC > 0 fixes the size at compile time (the
-// bimanual fast path: 15 and 14); NC = 0 uses the run-time n (generic models).
+// bimanual gmr_then_product product: 14); NC = 0 uses the run-time n (load,
+// generic models). The bimanual product_then_gmr kernels are in
+// bimanual_kernels.hpp.
 #pragma once
 
 #include <cmath>
@@ -9,7 +11,7 @@
 namespace bipose {
 namespace rt {
 
-/// Entries of a packed upper triangle of an n x n symmetric matrix.
+/// Entries of a packed triangle of an n x n symmetric matrix.
 constexpr int packed_size(int n) noexcept { return n * (n + 1) / 2; }
 
 /// Packs the lower triangle (row-major, stride ld) of the symmetric n x n
@@ -87,19 +89,8 @@ inline void cholesky_backward(const S* L, const S* inv_diag, int n_rt, int ld_rt
 /// Solves L L^T x = b in place (x holds b on entry), L from cholesky_inplace.
 template <int NC, class S>
 inline void cholesky_solve(const S* L, const S* inv_diag, int n_rt, int ld_rt, S* x) noexcept {
-  const int n = NC > 0 ? NC : n_rt;
-  const int ld = ld_rt;  // a constant after inlining when the caller passes one
-  for (int i = 0; i < n; ++i) {
-    const S* li = L + i * ld;
-    S s = x[i];
-    for (int p = 0; p < i; ++p) s -= li[p] * x[p];
-    x[i] = s * inv_diag[i];
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    S s = x[i];
-    for (int p = i + 1; p < n; ++p) s -= L[p * ld + i] * x[p];
-    x[i] = s * inv_diag[i];
-  }
+  cholesky_forward<NC>(L, inv_diag, n_rt, ld_rt, x);
+  cholesky_backward<NC>(L, inv_diag, n_rt, ld_rt, x);
 }
 
 /// inv = A^-1 (full, row-major, stride ld) from the Cholesky factor of A.
