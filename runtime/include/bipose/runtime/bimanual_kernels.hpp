@@ -8,7 +8,9 @@
 // Every loop bound is a compile-time constant and static_for unrolls it
 // completely: the index arithmetic folds away, leaving loads and
 // multiply-adds (the tick's cost is dominated by loop overhead otherwise:
-// the inner trip counts are 1 to 14). No heap, noexcept.
+// the inner trip counts are 1 to 14). The kernels themselves are plain
+// inline functions, so a size-optimised build keeps one copy of each
+// (the congruence is called for both frames). No heap, noexcept.
 #pragma once
 
 #include <cmath>
@@ -80,7 +82,7 @@ struct BlockRotations {
 /// row-major storage (15 x 15) and A = blkdiag(1, R_a, E_a, R_b, E_b): per
 /// block pair (I >= J), M_IJ += B_I (L_IJ B_J^T). 948 multiply-adds.
 template <class S>
-BIPOSE_ALWAYS_INLINE void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, S* M) noexcept {
+inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, S* M) noexcept {
   static_for<0, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
     static_for<0, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
       constexpr int oI = kBlockOff[I], nI = kBlockLen[I], oJ = kBlockOff[J], nJ = kBlockLen[J];
@@ -118,7 +120,7 @@ BIPOSE_ALWAYS_INLINE void packed_block_congruence_acc(const BlockRotations<S>& A
 /// eta += A (v + L A^T b) (= A L mu + (A L A^T) b for v = L mu), with
 /// b = [0, p_a, 0, p_b, 0]: the information vector of a transformed Gaussian.
 template <class S>
-BIPOSE_ALWAYS_INLINE void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
+inline void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
                                                        const Vec3<S>& pb, const S* v, const S* L,
                                                        S* eta) noexcept {
   // A^T b, nonzero only in the two position blocks (1 and 3).
@@ -166,7 +168,7 @@ struct ConditionedComponent {
 };
 
 template <class S>
-BIPOSE_ALWAYS_INLINE bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
+inline bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
   constexpr int n = 14;
   // Row i of Lambda_yy starts at (i+1)(i+2)/2 + 1 (the entry (1+i, 1)).
   bool ok = true;
@@ -200,7 +202,7 @@ BIPOSE_ALWAYS_INLINE bool packed_condition_on_time(S* M, const S* eta, Condition
 /// x = L^-T z in place (L from packed_condition_on_time in M), by columns of
 /// L^T = rows of L, which are contiguous in packed lower storage.
 template <class S>
-BIPOSE_ALWAYS_INLINE void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
+inline void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
   constexpr int n = 14;
   static_for<0, n>([&](auto ri) BIPOSE_LAMBDA_INLINE {
     constexpr int p = n - 1 - ri;
