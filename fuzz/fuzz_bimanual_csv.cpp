@@ -45,14 +45,6 @@ bool strict() {
   return s;
 }
 
-bool known_bugs() {
-  static const bool s = [] {
-    const char* e = std::getenv("BIPOSE_FUZZ_KNOWN_BUGS");
-    return e != nullptr && e[0] == '1';
-  }();
-  return s;
-}
-
 void write_file(const std::string& path, const std::uint8_t* data, std::size_t size) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) fail("cannot write the scratch file");
@@ -107,10 +99,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (size > (1u << 16)) return 0;
   const std::string text(reinterpret_cast<const char*>(data), size);
   // The table parser alone (no file system).
-  std::size_t rows = 0;
   try {
     const bipose_train::CsvTable t = bipose_train::CsvTable::parse("fuzz.csv", text);
-    rows = t.rows();
     if (t.rows() == 0 || t.header().empty()) fail("parse accepted an empty table");
     for (std::size_t r = 0; r < t.rows(); ++r) {
       if (t.line(r) < 2) fail("data row line < 2");
@@ -129,10 +119,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string& path = scratch_path();
   write_file(path, data, size);
   for (int min_rows : {3, 1}) {
-    // Known bug R1 (docs/reliability.md, tests/reliability/test_regressions.cpp):
-    // load_bimanual_csv(path, w, 1) on a file with one data row indexes an empty
-    // vector. Skipped so the run can go on, unless BIPOSE_FUZZ_KNOWN_BUGS=1.
-    if (min_rows == 1 && rows == 1 && !known_bugs()) continue;
+    // min_rows 1 with a single data row was finding R1 (fixed; docs/reliability.md).
     bipose_train::Warnings w;
     try {
       bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(path, w, min_rows);

@@ -35,14 +35,6 @@ using namespace bipose;
   std::abort();
 }
 
-bool known_bugs() {
-  static const bool s = [] {
-    const char* e = std::getenv("BIPOSE_FUZZ_KNOWN_BUGS");
-    return e != nullptr && e[0] == '1';
-  }();
-  return s;
-}
-
 bool is_reader_status(Status s) {
   switch (s) {
     case Status::ok:
@@ -149,10 +141,9 @@ void check_generic(const std::uint8_t* data, std::size_t size) {
     double out[DM];
     const Status es = evaluate(model, ws, frames, 0.25, out);
     if (es != Status::ok && es != Status::numerical_failure && es != Status::bad_argument) fail("evaluate status");
-    // Known bug R7 (docs/reliability.md): a valid file with a huge time mean
-    // makes evaluate() return ok with NaN outputs. Aborts only with
-    // BIPOSE_FUZZ_KNOWN_BUGS=1, so a run can go on past it.
-    if (es == Status::ok && known_bugs())
+    // A valid file with a huge time mean once made evaluate() return ok with
+    // NaN outputs (R7, fixed; docs/reliability.md).
+    if (es == Status::ok)
       for (int i = 0; i < model.D - 1; ++i)
         if (!std::isfinite(out[i])) fail("evaluate returned ok with a non-finite output (R7)");
   }
