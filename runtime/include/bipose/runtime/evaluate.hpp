@@ -41,7 +41,7 @@ struct Workspace {
   bool comp_valid = false;
   S logw[uK];
   // Scratch (kept here so the stack stays small on a microcontroller).
-  S M[uD * uD], Lf[uD * uD], T[uD * uD], X[uD * uD];
+  S M[uD * uD], T[uD * uD], X[uD * uD];
   S inv_diag[uD], x[uD], y[uD], m[uD], eta[uD];
   // Fault state of tick().
   bool have_hold = false;
