@@ -11,9 +11,19 @@
 // the inner trip counts are 1 to 14). The kernels themselves are plain
 // inline functions, so a size-optimised build keeps one copy of each
 // (the congruence is called for both frames). No heap, noexcept.
+//
+// On x86-64 (SSE2 is part of the base ISA) the congruence and the back
+// substitution use 16-byte vectors through GCC/Clang vector extensions: 2
+// doubles or 4 floats per operation, no -march flag needed. Elsewhere
+// (Cortex-M, or with -DBIPOSE_NO_SIMD) the same kernels run in scalar code;
+// the two differ only in the association of sums (rounding, ~1e-16 relative in
+// double). The Cholesky's dot products stay scalar: each row's entries are
+// read right after they are stored, and a 16-byte load of two fresh 8-byte
+// stores cannot be forwarded from the store buffer (measured slower in double).
 #pragma once
 
 #include <cmath>
+#include <cstring>
 #include <type_traits>
 
 #include "bipose/runtime/types.hpp"
@@ -28,8 +38,50 @@
 #define BIPOSE_LAMBDA_INLINE
 #endif
 
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(BIPOSE_NO_SIMD)
+#define BIPOSE_RT_SIMD 1
+#else
+#define BIPOSE_RT_SIMD 0
+#endif
+
 namespace bipose {
 namespace rt {
+
+#if BIPOSE_RT_SIMD
+/// One 16-byte vector of S: W lanes.
+template <class S>
+struct Simd;
+template <>
+struct Simd<double> {
+  typedef double V __attribute__((vector_size(16)));
+  static constexpr int W = 2;
+};
+template <>
+struct Simd<float> {
+  typedef float V __attribute__((vector_size(16)));
+  static constexpr int W = 4;
+};
+
+/// Unaligned load / store (memcpy: no aliasing or alignment assumption; one
+/// movupd / movups).
+template <class S>
+BIPOSE_ALWAYS_INLINE typename Simd<S>::V vload(const S* p) noexcept {
+  typename Simd<S>::V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <class S>
+BIPOSE_ALWAYS_INLINE void vstore(S* p, const typename Simd<S>::V& v) noexcept {
+  std::memcpy(p, &v, sizeof v);
+}
+
+/// A 3- or 4-vector zero-padded to 4 lanes: 2 vectors of double, 1 of float.
+template <class S>
+struct Lanes4 {
+  static constexpr int W = Simd<S>::W, NV = 4 / W;
+  typename Simd<S>::V v[static_cast<unsigned>(NV)];
+};
+#endif
 
 /// Index of (r, c) in packed lower row-major storage (symmetric: any order).
 constexpr int pidx(int r, int c) noexcept { return r >= c ? r * (r + 1) / 2 + c : c * (c + 1) / 2 + r; }
@@ -76,16 +128,86 @@ constexpr int kBlockLen[5] = {1, 3, 4, 3, 4};
 template <class S>
 struct BlockRotations {
   const S* B[5];
+#if BIPOSE_RT_SIMD
+  Lanes4<S> col[5][4];  // col[I][p] = column p of block I, zero-padded (I >= 1)
+#endif
 };
 
-/// M += A L A^T, lower triangle, for symmetric L and M in packed lower
-/// row-major storage (15 x 15) and A = blkdiag(1, R_a, E_a, R_b, E_b): per
-/// block pair (I >= J), M_IJ += B_I (L_IJ B_J^T). 948 multiply-adds.
+/// The rotation blocks of one frame (column-major R_a, E_a, R_b, E_b), padded
+/// for the vector kernels once per tick, not once per component.
 template <class S>
-inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, S* M) noexcept {
+BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, const S* Eb) noexcept {
+  BlockRotations<S> A;
+  A.B[0] = nullptr;
+  A.B[1] = Ra;
+  A.B[2] = Ea;
+  A.B[3] = Rb;
+  A.B[4] = Eb;
+#if BIPOSE_RT_SIMD
+  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int n = kBlockLen[I];
+    static_for<0, n>([&](auto p) BIPOSE_LAMBDA_INLINE {
+      S c[4] = {S(0), S(0), S(0), S(0)};
+      static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE { c[r] = A.B[I][r + p * n]; });
+      std::memcpy(A.col[I][p].v, c, sizeof c);
+    });
+  });
+#endif
+  return A;
+}
+
+#if BIPOSE_RT_SIMD
+/// One block pair of the congruence below in 4-lane vectors: the rows of
+/// T = L_IJ B_J^T are sums of L(oI + r, oJ + p) times column p of B_J, the rows of
+/// M_IJ sums of B_I(r, p) times row p of T (a scalar times a vector each).
+template <int oI, int nI, int oJ, int nJ, bool diagonal, class S>
+BIPOSE_ALWAYS_INLINE void congruence_block_simd(const S* BI, const Lanes4<S>* colJ, const S* L, const S* base,
+                                                S* M) noexcept {
+  constexpr int NV = Lanes4<S>::NV, W = Lanes4<S>::W;
+  Lanes4<S> T[static_cast<unsigned>(nI)];
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    const S l0 = L[pidx(oI + r, oJ)];
+    static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { T[r].v[h] = l0 * colJ[0].v[h]; });
+    static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE {
+      const S l = L[pidx(oI + r, oJ + p)];
+      static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { T[r].v[h] += l * colJ[p].v[h]; });
+    });
+  });
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    Lanes4<S> m;
+    static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { m.v[h] = BI[r] * T[0].v[h]; });
+    static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE {
+      const S b = BI[r + p * nI];
+      static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { m.v[h] += b * T[p].v[h]; });
+    });
+    // Row oI + r of M from column oJ is contiguous; on the diagonal block only
+    // c <= r belongs to it (the rest is the next row), and the padding lane of
+    // a 3-column block is never written.
+    constexpr int off = pidx(oI + r, oJ), ncols = diagonal ? r + 1 : nJ, nfull = ncols / W;
+    static_for<0, nfull>([&](auto h) BIPOSE_LAMBDA_INLINE {
+      vstore(M + off + h * W, vload(base + off + h * W) + m.v[h]);
+    });
+    static_for<nfull * W, ncols>([&](auto c) BIPOSE_LAMBDA_INLINE { M[off + c] = base[off + c] + m.v[c / W][c % W]; });
+  });
+}
+#endif
+
+/// M = base + A L A^T, lower triangle, for symmetric L, base and M in packed
+/// lower row-major storage (15 x 15) and A = blkdiag(1, R_a, E_a, R_b, E_b):
+/// per block pair (I >= J), M_IJ = base_IJ + B_I (L_IJ B_J^T). Every entry of
+/// M is written exactly once, after reading the same entry of base, so base
+/// may be M itself (accumulate). 948 multiply-adds.
+template <class S>
+inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base, S* M) noexcept {
   static_for<0, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
     static_for<0, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
       constexpr int oI = kBlockOff[I], nI = kBlockLen[I], oJ = kBlockOff[J], nJ = kBlockLen[J];
+#if BIPOSE_RT_SIMD
+      if constexpr (I > 0 && J > 0) {
+        congruence_block_simd<oI, nI, oJ, nJ, I == J>(A.B[I], A.col[J], L, base, M);
+        return;
+      }
+#endif
       // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
       S T[static_cast<unsigned>(nI * nJ)];  // row-major
       static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
@@ -104,12 +226,12 @@ inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, 
       static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
         static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
           if constexpr (I == 0) {
-            M[pidx(oI + r, oJ + c)] += T[r * nJ + c];
+            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
           } else {
             const S* BI = A.B[I];
             S s = BI[r + 0] * T[c + 0];
             static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
-            M[pidx(oI + r, oJ + c)] += s;
+            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
           }
         });
       });
@@ -209,7 +331,13 @@ inline void packed_back_substitute(const S* M, const ConditionedComponent<S>& c,
     const S* lp = M + pidx(1 + p, 1);
     const S xp = x[p] * c.inv_diag[p];
     x[p] = xp;
+#if BIPOSE_RT_SIMD
+    constexpr int W = Simd<S>::W;
+    static_for<0, p / W>([&](auto h) BIPOSE_LAMBDA_INLINE { vstore(x + h * W, vload(x + h * W) - vload(lp + h * W) * xp); });
+    static_for<p - p % W, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
+#else
     static_for<0, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
+#endif
   });
 }
 

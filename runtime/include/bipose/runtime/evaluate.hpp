@@ -96,7 +96,7 @@ struct BimanualFrameBlocks {
     pa = for_left.p;
     pb = for_right.p;
   }
-  BlockRotations<S> rotations() const noexcept { return {{nullptr, Ra.data(), Ea.data(), Rb.data(), Eb.data()}}; }
+  BlockRotations<S> rotations() const noexcept { return make_block_rotations(Ra.data(), Ea.data(), Rb.data(), Eb.data()); }
 };
 
 /// M += A L A^T on the UPPER block triangle of the column-major 14 x 14 M,
@@ -326,7 +326,7 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         for (int i = 0; i < N; ++i) ws.static_eta[k][i] = S(0);
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::object) continue;
-          rt::packed_block_congruence_acc(obj_b, m.mat[j][k], ws.static_lam[k]);
+          rt::packed_block_congruence_acc(obj_b, m.mat[j][k], ws.static_lam[k], ws.static_lam[k]);
           rt::packed_block_information_acc(obj_b, obj.pa, obj.pb, m.lam_mu[j][k], m.mat[j][k], ws.static_eta[k]);
         }
       }
@@ -341,13 +341,18 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       ws.comp_valid = false;
       rt::ConditionedComponent<S> cc;
       for (int k = 0; k < K; ++k) {
-        for (int i = 0; i < kP; ++i) ws.M[i] = ws.static_lam[k][i];
+        // ws.M = cached object-frame sum + each partner frame's A L A^T: the
+        // first congruence reads the cache directly (no copy), later ones add.
+        const S* base = ws.static_lam[k];
         for (int i = 0; i < N; ++i) ws.eta[i] = ws.static_eta[k][i];
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::partner) continue;
-          rt::packed_block_congruence_acc(partner_b, m.mat[j][k], ws.M);
+          rt::packed_block_congruence_acc(partner_b, m.mat[j][k], base, ws.M);
           rt::packed_block_information_acc(partner_b, partner.pa, partner.pb, m.lam_mu[j][k], m.mat[j][k], ws.eta);
+          base = ws.M;
         }
+        if (base != ws.M)
+          for (int i = 0; i < kP; ++i) ws.M[i] = base[i];
         if (!rt::packed_condition_on_time(ws.M, ws.eta, cc)) return Status::numerical_failure;
         ws.comp_inv_s0[k] = cc.inv_stt;
         ws.comp_mut[k] = cc.mu_t;
