@@ -19,9 +19,17 @@
 //             tick), frame 1 the object frame, frame 2 a fixed second
 //             object-like frame. Only evaluate() is collected.
 //
+//   gate_tick SCALAR ORDER TICKS straightforward
+//             the same ticks written the straightforward way
+//             (tests/runtime/straightforward.hpp: dynamic Eigen, an inverse
+//             per frame and component) on the same trained model and trace,
+//             plus the same commands (eqs. 5, 7): the baseline of the
+//             deterministic instruction ratio in docs/performance.md.
+//
 // Prints "status ok ticks N" (exit 0) or the failing status (exit 1).
 #include <valgrind/callgrind.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,7 +38,9 @@
 
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/core/attractor.hpp"
 #include "model_factory.hpp"
+#include "straightforward.hpp"
 #include "trace.hpp"
 
 extern const std::uint8_t bipose_replay_model[];
@@ -136,11 +146,46 @@ int run_generic(ReproductionOrder order, long ticks, const std::uint8_t* bytes, 
   return 0;
 }
 
+template <class S>
+int run_straightforward(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::size_t size) {
+  ModelView v;
+  const Status rs = read_model<15, 16, 2>(bytes, size, v);
+  if (rs != Status::ok) {
+    std::printf("read failed: %s\n", status_name(rs));
+    return 1;
+  }
+  const auto dm = bipose_test::dense_model<S>(v);
+  const bool gmr_first = order == ReproductionOrder::gmr_then_product;
+  const std::vector<TickInput<S>> in = trace_inputs<S>();
+  const std::size_t rows = in.size();
+  const ArmGains<S> gl = paper_gains_left<S>(), gr = paper_gains_right<S>();
+  S sink = S(0);
+  CALLGRIND_TOGGLE_COLLECT;
+  for (long n = 0; n < ticks; ++n) {
+    const TickInput<S>& x = in[static_cast<std::size_t>(n) % rows];
+    const Pose<S> l{x.left.p, x.left.q}, r{x.right.p, x.right.q};
+    const auto xi = bipose_test::straightforward_bimanual<S>(dm, gmr_first, x.t, l, r, x.object);
+    const Vec3<S> xl = xi.template segment<3>(0), xr = xi.template segment<3>(7);
+    const Quat<S> ql = xi.template segment<4>(3), qr = xi.template segment<4>(10);
+    sink += position_command(gl, xl, l.p, x.left.v)[0] + orientation_command(gl, ql, l.q, x.left.w)[0] +
+            position_command(gr, xr, r.p, x.right.v)[0] + orientation_command(gr, qr, r.q, x.right.w)[0];
+  }
+  CALLGRIND_TOGGLE_COLLECT;
+  if (!std::isfinite(sink)) {
+    std::printf("straightforward produced a non-finite command\n");
+    return 1;
+  }
+  std::printf("status ok ticks %ld\n", ticks);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 4 && argc != 6 && argc != 7) {
-    std::fprintf(stderr, "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P [generic]]\n");
+  if (argc != 4 && argc != 5 && argc != 6 && argc != 7) {
+    std::fprintf(stderr,
+                 "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P [generic] | "
+                 "straightforward]\n");
     return 2;
   }
   const bool is_float = std::strcmp(argv[1], "float") == 0;
@@ -158,6 +203,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   const long ticks = std::strtol(argv[3], nullptr, 10);
+  if (argc == 5) {
+    if (std::strcmp(argv[4], "straightforward") != 0) {
+      std::fprintf(stderr, "gate_tick: 4th argument must be 'straightforward', got '%s'\n", argv[4]);
+      return 2;
+    }
+    return is_float ? run_straightforward<float>(order, ticks, bipose_replay_model, bipose_replay_model_size)
+                    : run_straightforward<double>(order, ticks, bipose_replay_model, bipose_replay_model_size);
+  }
   std::vector<std::uint8_t> factory;
   const std::uint8_t* bytes = bipose_replay_model;
   std::size_t size = bipose_replay_model_size;

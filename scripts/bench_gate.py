@@ -5,7 +5,9 @@ Runs the gate drivers (bench/gate_tick.cpp, bench/gate_train.cpp) under
 `valgrind --tool=callgrind --collect-atstart=no`; the drivers switch collection
 on only around the measured code (CALLGRIND_TOGGLE_COLLECT), so the count is
 the code under test, not process start-up. Counts are compared against
-bench/budgets/host.json with a tolerance (default +5%). A count above
+bench/budgets/host.json with a tolerance (default +5%). The same ticks written
+the straightforward way are counted too: the ratio is the deterministic
+speed-up, and product-then-gmr's must stay >= 20x. A count above
 budget * (1 + tolerance) fails with the benchmark, the budget and the measured
 count. A count well below the budget passes with a hint to --update.
 
@@ -43,6 +45,18 @@ for _o in ("product-then-gmr", "gmr-then-product"):
     CASES[f"generic.double.{_o}.K10P3"] = ("gate_tick", ["double", _o, "100", "10", "3", "generic"], 100, "insn/call")
 # 2 demonstrations x 4 s at 100 Hz (800 samples), K = 10, P = 2, exactly 10 EM iterations.
 CASES["train.2x4s.K10.it10"] = ("gate_train", ["2", "4", "10", "10"], 1, "insn")
+
+# Baselines, not budgets: the same ticks written the straightforward way
+# (tests/runtime/straightforward.hpp; no cache, so 100 ticks are representative).
+# Their counts divided by the runtime's are the deterministic speed-up ratios;
+# product-then-gmr, the default order, must keep at least MIN_RATIO (issue 4's
+# goal of 20x, counted in instructions instead of noisy wall time).
+BASELINE_TICKS = 100
+BASELINES = {}
+for _s in ("float", "double"):
+    for _o in ("product-then-gmr", "gmr-then-product"):
+        BASELINES[f"tick.{_s}.{_o}"] = ("gate_tick", [_s, _o, str(BASELINE_TICKS), "straightforward"], BASELINE_TICKS)
+MIN_RATIO = {"product-then-gmr": 20.0}
 
 
 def callgrind_count(exe, args):
@@ -134,8 +148,28 @@ def main():
         hint = "  (well under budget: consider --update)" if n < b * (1.0 - tol) else ""
         print(f"  {state:4s} {name:40s} {n:>12d} {unit:9s} budget {b:>12d} ({rel:+.1f}%){hint}")
 
+    # Straightforward baselines of the measured tick cases, and the ratios.
+    baseline, ratios = {}, {}
+    for name, (driver, args, div) in BASELINES.items():
+        if name not in measured:
+            continue
+        try:
+            baseline[name] = round(callgrind_count(os.path.join(bin_dir, driver), args) / div)
+        except RuntimeError as e:
+            failures.append(f"straightforward {name}: {e}")
+            continue
+        ratios[name] = baseline[name] / measured[name]
+        order = name.split(".")[2]
+        floor = MIN_RATIO.get(order)
+        ok = floor is None or ratios[name] >= floor
+        goal = f"(goal >= {floor:.0f}x)" if floor else "(reported)"
+        print(f"  {'ok' if ok else 'FAIL':4s} ratio {name:34s} straightforward {baseline[name]:>9d} / runtime "
+              f"{measured[name]:>7d} = {ratios[name]:5.1f}x {goal}")
+        if not ok:
+            failures.append(f"ratio {name}: {ratios[name]:.1f}x < {floor:.0f}x (straightforward {baseline[name]} insn/tick)")
+
     if a.json:
-        print(json.dumps(measured, indent=2, sort_keys=True))
+        print(json.dumps({"counts": measured, "straightforward": baseline, "ratios": ratios}, indent=2, sort_keys=True))
     if a.update:
         if failures:
             for f in failures:
@@ -150,6 +184,7 @@ def main():
             "how": "scripts/bench_gate.py --update (valgrind callgrind Ir, collection toggled around the measured code)",
             "note": a.note if a.note is not None else budget.get("note", ""),
             "budgets": dict(sorted(limits.items())),
+            "straightforward_insn_per_tick": dict(sorted(baseline.items())),
         }
         os.makedirs(os.path.dirname(a.budget), exist_ok=True)
         with open(a.budget, "w") as f:

@@ -214,6 +214,9 @@ def main():
 
     print("perf_report: callgrind, gate cases", flush=True)
     host = {(s, o): cg(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
+    nsf = bench_gate.BASELINE_TICKS
+    host_sf = {(s, o): cg(bin_dir, "gate_tick", [s, o, str(nsf), "straightforward"], nsf)
+               for s in ("double", "float") for o in ORDERS}
     with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
         tb = json.load(f)
     print("perf_report: callgrind, K and P sweeps", flush=True)
@@ -274,6 +277,10 @@ def main():
     for s in ("double", "float"):
         for o in ORDERS:
             w(f"| host {s} {o}, trained K=10 P=2, insn/tick (mean of 300) | {host[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
+    for s in ("double", "float"):
+        for o in ORDERS:
+            w(f"| host {s} {o}, the same ticks straightforward (dense, inverses), insn/tick | {host_sf[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
+            w(f"| **speed-up in instructions**, {s} {o} (deterministic) | **{host_sf[(s, o)] / host[(s, o)]:.1f}×** | (the two rows above) |")
     for cpu in ("cortex-m4f", "cortex-m7", "cortex-m3"):
         if cpu not in tb:
             continue
