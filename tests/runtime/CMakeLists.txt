@@ -8,3 +8,10 @@ if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp
     SOURCES test_roundtrip.cpp
     LIBS bipose_core bipose_runtime bipose_train)
 endif()
+# The reproducer tests again with the runtime's x86-64 vector kernels switched
+# off: the scalar kernels the Cortex-M targets run, checked on the host against
+# the same dense reference and tolerances.
+bipose_add_test(test_runtime_scalar
+  SOURCES test_reproducer.cpp
+  LIBS bipose_core bipose_runtime)
+target_compile_definitions(test_runtime_scalar PRIVATE BIPOSE_NO_SIMD)

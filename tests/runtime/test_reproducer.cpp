@@ -7,6 +7,12 @@
 #include "property.hpp"
 #include "straightforward.hpp"
 
+// test_runtime_scalar compiles this file with -DBIPOSE_NO_SIMD: make sure that
+// really selects the scalar kernels.
+#if defined(BIPOSE_NO_SIMD)
+static_assert(BIPOSE_RT_SIMD == 0, "BIPOSE_NO_SIMD must select the scalar kernels");
+#endif
+
 using namespace bipose;
 using bipose_test::FactoryOptions;
 
