@@ -222,7 +222,7 @@ inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, 
           }
         });
       });
-      // M(oI + r, oJ + c) += sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
+      // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
       static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
         static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
           if constexpr (I == 0) {
@@ -333,7 +333,9 @@ inline void packed_back_substitute(const S* M, const ConditionedComponent<S>& c,
     x[p] = xp;
 #if BIPOSE_RT_SIMD
     constexpr int W = Simd<S>::W;
-    static_for<0, p / W>([&](auto h) BIPOSE_LAMBDA_INLINE { vstore(x + h * W, vload(x + h * W) - vload(lp + h * W) * xp); });
+    static_for<0, p / W>([&](auto h) BIPOSE_LAMBDA_INLINE {
+      vstore(x + h * W, vload(x + h * W) - vload(lp + h * W) * xp);
+    });
     static_for<p - p % W, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
 #else
     static_for<0, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
