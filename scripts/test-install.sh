@@ -9,4 +9,5 @@ cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
 cmake -S tests/install/consumer -B "$tmp/consumer" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
 cmake --build "$tmp/consumer" >/dev/null
 "$tmp/consumer/consumer"
+"$tmp/consumer/consumer_kernels"
 echo "install test: find_package(bipose) consumer built and ran"

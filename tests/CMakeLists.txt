@@ -17,11 +17,23 @@ target_compile_features(bipose_test_support PUBLIC cxx_std_17)
 # Where the reference data of ../shared lives (tests skip when it is absent).
 get_filename_component(BIPOSE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 
-# bipose_add_test(name SOURCES ... LIBS ...)
+# The runtime's unrolled kernels are compiled once per scalar type
+# (bipose_runtime_kernels, runtime/CMakeLists.txt), not again in every test
+# file; the vector-free variant serves the tests of the targets' scalar path.
+add_library(bipose_runtime_kernels_scalar STATIC ${PROJECT_SOURCE_DIR}/runtime/src/bimanual_kernels.cpp)
+target_compile_definitions(bipose_runtime_kernels_scalar PUBLIC BIPOSE_RUNTIME_COMPILED_KERNELS BIPOSE_NO_SIMD)
+target_link_libraries(bipose_runtime_kernels_scalar PUBLIC bipose_runtime PRIVATE bipose_warnings)
+
+# bipose_add_test(name SOURCES ... LIBS ... [SCALAR_KERNELS])
 function(bipose_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "SCALAR_KERNELS" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE bipose_test_support bipose_warnings ${T_LIBS})
+  if(T_SCALAR_KERNELS)
+    set(_kernels bipose_runtime_kernels_scalar)
+  else()
+    set(_kernels bipose_runtime_kernels)
+  endif()
+  target_link_libraries(${name} PRIVATE bipose_test_support bipose_warnings ${_kernels} ${T_LIBS})
   target_compile_definitions(${name} PRIVATE
     BIPOSE_SHARED_DIR="${BIPOSE_SHARED_DIR}"
     BIPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

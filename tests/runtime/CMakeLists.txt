@@ -11,7 +11,6 @@ endif()
 # The reproducer tests again with the runtime's x86-64 vector kernels switched
 # off: the scalar kernels the Cortex-M targets run, checked on the host against
 # the same dense reference and tolerances.
-bipose_add_test(test_runtime_scalar
+bipose_add_test(test_runtime_scalar SCALAR_KERNELS
   SOURCES test_reproducer.cpp
   LIBS bipose_core bipose_runtime)
-target_compile_definitions(test_runtime_scalar PRIVATE BIPOSE_NO_SIMD)

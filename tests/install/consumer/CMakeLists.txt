@@ -7,3 +7,6 @@ target_link_libraries(consumer PRIVATE bipose::runtime)
 if(TARGET bipose::train)
   target_link_libraries(consumer PRIVATE bipose::train)
 endif()
+# The kernels compiled once in the installed library instead of inline.
+add_executable(consumer_kernels kernels.cpp)
+target_link_libraries(consumer_kernels PRIVATE bipose::runtime_kernels)

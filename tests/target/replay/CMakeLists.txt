@@ -12,5 +12,6 @@ if(CMAKE_CROSSCOMPILING)
 else()
   add_executable(bipose_replay_host ${_src} io_host.cpp)
   target_include_directories(bipose_replay_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
-  target_link_libraries(bipose_replay_host PRIVATE bipose_runtime bipose_port bipose_warnings)
+  # Host twin: the same sources; the kernels compiled once (bipose_runtime_kernels).
+  target_link_libraries(bipose_replay_host PRIVATE bipose_runtime bipose_runtime_kernels bipose_port bipose_warnings)
 endif()

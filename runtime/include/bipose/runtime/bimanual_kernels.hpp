@@ -10,7 +10,8 @@
 // multiply-adds (the tick's cost is dominated by loop overhead otherwise:
 // the inner trip counts are 1 to 14). The kernels themselves are plain
 // inline functions, so a size-optimised build keeps one copy of each
-// (the congruence is called for both frames). No heap, noexcept.
+// (the congruence is called for both frames). No heap, noexcept. Their
+// definitions are in bimanual_kernels_impl.hpp (see below).
 //
 // On x86-64 (SSE2 is part of the base ISA) the congruence and the back
 // substitution use 16-byte vectors through GCC/Clang vector extensions: 2
@@ -44,8 +45,33 @@
 #define BIPOSE_RT_SIMD 0
 #endif
 
+// Header-only (default): the four kernels below are inline and compiled in
+// every translation unit that ticks a bimanual model. With
+// BIPOSE_RUNTIME_COMPILED_KERNELS (set by linking bipose::runtime_kernels)
+// they are only declared here and compiled once per scalar type in
+// runtime/src/bimanual_kernels.cpp: the same source, minutes less compile
+// time for a project with many such translation units. The inline namespace
+// gives each variant (header/compiled, vector/scalar) its own symbols, so
+// objects built either way link together without clashing.
+#if defined(BIPOSE_RUNTIME_COMPILED_KERNELS)
+#define BIPOSE_RT_KERNEL
+#if BIPOSE_RT_SIMD
+#define BIPOSE_RT_KERNEL_NS compiled_simd
+#else
+#define BIPOSE_RT_KERNEL_NS compiled_scalar
+#endif
+#else
+#define BIPOSE_RT_KERNEL inline
+#if BIPOSE_RT_SIMD
+#define BIPOSE_RT_KERNEL_NS header_simd
+#else
+#define BIPOSE_RT_KERNEL_NS header_scalar
+#endif
+#endif
+
 namespace bipose {
 namespace rt {
+inline namespace BIPOSE_RT_KERNEL_NS {
 
 #if BIPOSE_RT_SIMD
 /// One 16-byte vector of S: W lanes.
@@ -156,41 +182,6 @@ BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, co
   return A;
 }
 
-#if BIPOSE_RT_SIMD
-/// One block pair of the congruence below in 4-lane vectors: the rows of
-/// T = L_IJ B_J^T are sums of L(oI + r, oJ + p) times column p of B_J, the rows of
-/// M_IJ sums of B_I(r, p) times row p of T (a scalar times a vector each).
-template <int oI, int nI, int oJ, int nJ, bool diagonal, class S>
-BIPOSE_ALWAYS_INLINE void congruence_block_simd(const S* BI, const Lanes4<S>* colJ, const S* L, const S* base,
-                                                S* M) noexcept {
-  constexpr int NV = Lanes4<S>::NV, W = Lanes4<S>::W;
-  Lanes4<S> T[static_cast<unsigned>(nI)];
-  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    const S l0 = L[pidx(oI + r, oJ)];
-    static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { T[r].v[h] = l0 * colJ[0].v[h]; });
-    static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE {
-      const S l = L[pidx(oI + r, oJ + p)];
-      static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { T[r].v[h] += l * colJ[p].v[h]; });
-    });
-  });
-  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    Lanes4<S> m;
-    static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { m.v[h] = BI[r] * T[0].v[h]; });
-    static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE {
-      const S b = BI[r + p * nI];
-      static_for<0, NV>([&](auto h) BIPOSE_LAMBDA_INLINE { m.v[h] += b * T[p].v[h]; });
-    });
-    // Row oI + r of M from column oJ is contiguous; on the diagonal block only
-    // c <= r belongs to it (the rest is the next row), and the padding lane of
-    // a 3-column block is never written.
-    constexpr int off = pidx(oI + r, oJ), ncols = diagonal ? r + 1 : nJ, nfull = ncols / W;
-    static_for<0, nfull>([&](auto h) BIPOSE_LAMBDA_INLINE {
-      vstore(M + off + h * W, vload(base + off + h * W) + m.v[h]);
-    });
-    static_for<nfull * W, ncols>([&](auto c) BIPOSE_LAMBDA_INLINE { M[off + c] = base[off + c] + m.v[c / W][c % W]; });
-  });
-}
-#endif
 
 /// M = base + A L A^T, lower triangle, for symmetric L, base and M in packed
 /// lower row-major storage (15 x 15) and A = blkdiag(1, R_a, E_a, R_b, E_b):
@@ -198,81 +189,14 @@ BIPOSE_ALWAYS_INLINE void congruence_block_simd(const S* BI, const Lanes4<S>* co
 /// M is written exactly once, after reading the same entry of base, so base
 /// may be M itself (accumulate). 948 multiply-adds.
 template <class S>
-inline void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base, S* M) noexcept {
-  static_for<0, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    static_for<0, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
-      constexpr int oI = kBlockOff[I], nI = kBlockLen[I], oJ = kBlockOff[J], nJ = kBlockLen[J];
-#if BIPOSE_RT_SIMD
-      if constexpr (I > 0 && J > 0) {
-        congruence_block_simd<oI, nI, oJ, nJ, I == J>(A.B[I], A.col[J], L, base, M);
-        return;
-      }
-#endif
-      // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
-      S T[static_cast<unsigned>(nI * nJ)];  // row-major
-      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-        static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
-          if constexpr (J == 0) {
-            T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
-          } else {
-            const S* BJ = A.B[J];
-            S s = L[pidx(oI + r, oJ)] * BJ[c + 0];
-            static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
-            T[r * nJ + c] = s;
-          }
-        });
-      });
-      // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
-      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-        static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
-          if constexpr (I == 0) {
-            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
-          } else {
-            const S* BI = A.B[I];
-            S s = BI[r + 0] * T[c + 0];
-            static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
-            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
-          }
-        });
-      });
-    });
-  });
-}
+BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base,
+                                                  S* M) noexcept;
 
 /// eta += A (v + L A^T b) (= A L mu + (A L A^T) b for v = L mu), with
 /// b = [0, p_a, 0, p_b, 0]: the information vector of a transformed Gaussian.
 template <class S>
-inline void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
-                                                       const Vec3<S>& pb, const S* v, const S* L,
-                                                       S* eta) noexcept {
-  // A^T b, nonzero only in the two position blocks (1 and 3).
-  S atb[2][3];
-  static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-    const S* Ra = A.B[1];
-    const S* Rb = A.B[3];
-    atb[0][c] = Ra[3 * c] * pa[0] + Ra[3 * c + 1] * pa[1] + Ra[3 * c + 2] * pa[2];
-    atb[1][c] = Rb[3 * c] * pb[0] + Rb[3 * c + 1] * pb[1] + Rb[3 * c + 2] * pb[2];
-  });
-  S w[15];
-  static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    S s = v[r];
-    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      s += L[pidx(r, kBlockOff[1] + c)] * atb[0][c];
-      s += L[pidx(r, kBlockOff[3] + c)] * atb[1][c];
-    });
-    w[r] = s;
-  });
-  eta[0] += w[0];
-  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    constexpr int o = kBlockOff[I], n = kBlockLen[I];
-    const S* B = A.B[I];
-    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
-      S s = B[r] * w[o];
-      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += B[r + p * n] * w[o + p]; });
-      eta[o + r] += s;
-    });
-  });
-}
+BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
+                                                   const Vec3<S>& pb, const S* v, const S* L, S* eta) noexcept;
 
 /// Conditioning of one component's product on t, from its joint precision
 /// (packed lower, 15 x 15, time 0) and information vector, IN PLACE: the
@@ -290,58 +214,17 @@ struct ConditionedComponent {
 };
 
 template <class S>
-inline bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
-  constexpr int n = 14;
-  // Row i of Lambda_yy starts at (i+1)(i+2)/2 + 1 (the entry (1+i, 1)).
-  bool ok = true;
-  S uu = S(0), uv = S(0);
-  static_for<0, n>([&](auto i) BIPOSE_LAMBDA_INLINE {
-    S* ai = M + pidx(1 + i, 1);
-    static_for<0, i>([&](auto j) BIPOSE_LAMBDA_INLINE {
-      const S* aj = M + pidx(1 + j, 1);
-      ai[j] = (ai[j] - dot<j>(ai, aj)) * c.inv_diag[j];
-    });
-    const S s = ai[i] - dot<i>(ai, ai);
-    const S su = M[pidx(1 + i, 0)] - dot<i>(ai, c.u);
-    const S sv = eta[1 + i] - dot<i>(ai, c.v);
-    ok = ok && s > S(0) && s < S(3.0e38);
-    const S d = std::sqrt(ok ? s : S(1));
-    ai[i] = d;
-    const S id = S(1) / d;
-    c.inv_diag[i] = id;
-    c.u[i] = su * id;
-    c.v[i] = sv * id;
-    uu += c.u[i] * c.u[i];
-    uv += c.u[i] * c.v[i];
-  });
-  const S schur = M[0] - uu;
-  if (!ok || !(schur > S(0))) return false;
-  c.inv_stt = schur;
-  c.mu_t = (eta[0] - uv) / schur;
-  return true;
-}
+BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept;
 
 /// x = L^-T z in place (L from packed_condition_on_time in M), by columns of
 /// L^T = rows of L, which are contiguous in packed lower storage.
 template <class S>
-inline void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
-  constexpr int n = 14;
-  static_for<0, n>([&](auto ri) BIPOSE_LAMBDA_INLINE {
-    constexpr int p = n - 1 - ri;
-    const S* lp = M + pidx(1 + p, 1);
-    const S xp = x[p] * c.inv_diag[p];
-    x[p] = xp;
-#if BIPOSE_RT_SIMD
-    constexpr int W = Simd<S>::W;
-    static_for<0, p / W>([&](auto h) BIPOSE_LAMBDA_INLINE {
-      vstore(x + h * W, vload(x + h * W) - vload(lp + h * W) * xp);
-    });
-    static_for<p - p % W, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
-#else
-    static_for<0, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
-#endif
-  });
-}
+BIPOSE_RT_KERNEL void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept;
 
+}  // BIPOSE_RT_KERNEL_NS
 }  // namespace rt
 }  // namespace bipose
+
+#if !defined(BIPOSE_RUNTIME_COMPILED_KERNELS)
+#include "bipose/runtime/bimanual_kernels_impl.hpp"
+#endif
