@@ -20,7 +20,9 @@ using bipose_cli::UsageError;
 const char* kUsage =
     "usage: bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]\n"
     "       bipose regress MODEL --poses FILE [--order O] [-o OUT]\n"
-    "       O: product-then-gmr (default) | gmr-then-product";
+    "       O: product-then-gmr (default) | gmr-then-product\n"
+    "       --compat pbdlib: product-then-gmr weights from the product's marginal of t, as pbdlib-matlab\n"
+    "       (default none: from each component's marginal of t; docs/training.md)";
 
 int run_regress(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
@@ -31,6 +33,10 @@ int run_regress(const bipose_cli::Args& args) {
   const bool have_poses = ap.option("--poses", poses);
   const bool raw_norms = ap.flag("--raw-quat-norms");
   const bipose_train::Order order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
+  const std::string compat = ap.option_or("--compat", "none");
+  if (compat != "none" && compat != "pbdlib") throw UsageError("--compat must be none or pbdlib, got '" + compat + "'");
+  const bipose_train::TimeWeights weights =
+      compat == "pbdlib" ? bipose_train::TimeWeights::product_marginal : bipose_train::TimeWeights::input_marginal;
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError(kUsage);
   const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
@@ -52,11 +58,12 @@ int run_regress(const bipose_cli::Args& args) {
     csv += "\n";
     for (std::size_t n = 0; n < d.size(); ++n) {
       Eigen::VectorXd mu =
-          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order).mu;
+          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights).mu;
       if (raw_norms) {
         // Same frames, no normalisation of the quaternion blocks.
         const auto tf = bipose_train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
-        const Eigen::VectorXd raw = bipose_train::reproduce(g, d.t[n], tf, order).mu;
+        const Eigen::VectorXd raw = bipose_train::reproduce(
+            g, d.t[n], tf, order, {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights).mu;
         mu.conservativeResize(mu.size() + 2);
         mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
         mu[mu.size() - 1] = raw.segment<4>(bipose::bimanual::kRightQuat - 1).norm();
@@ -75,7 +82,7 @@ int run_regress(const bipose_cli::Args& args) {
     for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
     csv += "\n";
     for (std::size_t n = 0; n < r.input.size(); ++n)
-      row(r.input[n], bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb).mu);
+      row(r.input[n], bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb, weights).mu);
   }
   if (have_out)
     bipose_train::write_file_atomic(out, csv);

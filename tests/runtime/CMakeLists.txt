@@ -7,6 +7,12 @@ if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp
   bipose_add_test(test_runtime_roundtrip
     SOURCES test_roundtrip.cpp
     LIBS bipose_core bipose_runtime bipose_train)
+  # Rigid-motion equivariance of every path (host, double, float, fixed point).
+  bipose_add_test(test_equivariance
+    SOURCES test_equivariance.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
+            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
+    LIBS bipose_core bipose_runtime bipose_train)
+  target_include_directories(test_equivariance PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data)
 endif()
 # The reproducer tests again with the runtime's x86-64 vector kernels switched
 # off: the scalar kernels the Cortex-M targets run, checked on the host against

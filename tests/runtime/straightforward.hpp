@@ -91,6 +91,23 @@ inline void dense_gmr(const std::vector<S>& priors, const std::vector<Eigen::Mat
   }
 }
 
+/// The hemisphere rule written out densely: the flip F = diag(+-1) that puts
+/// each quaternion block of mj (starting at quat_start - shift) in the
+/// hemisphere of m0's (identity if none is opposite).
+template <class S>
+inline Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> hemisphere_flip(const bipose::ModelInfo& info, int shift,
+                                                                         const Eigen::Matrix<S, Eigen::Dynamic, 1>& m0,
+                                                                         const Eigen::Matrix<S, Eigen::Dynamic, 1>& mj) {
+  Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> F =
+      Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>::Identity(mj.size(), mj.size());
+  for (int q = 0; q < info.Q; ++q) {
+    if (info.quat_start[q] == 0) continue;
+    const int o = info.quat_start[q] - shift;
+    if (mj.segment(o, 4).dot(m0.segment(o, 4)) < S(0)) F.diagonal().segment(o, 4).setConstant(S(-1));
+  }
+  return F;
+}
+
 /// Straightforward evaluation for dense frames A[j], b[j] (D x D, D).
 template <class S>
 inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
@@ -105,11 +122,15 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
     std::vector<Mat> sigmas(static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k) {
       Mat lam = Mat::Zero(D, D);
-      Vec eta = Vec::Zero(D);
+      Vec eta = Vec::Zero(D), m0;
       for (int j = 0; j < P; ++j) {
         const Mat& Aj = A[std::size_t(j)];
-        const Mat sj = Aj * m.sigma[std::size_t(j)][std::size_t(k)] * Aj.transpose();
-        const Vec mj = Aj * m.mu[std::size_t(j)][std::size_t(k)] + b[std::size_t(j)];
+        Mat sj = Aj * m.sigma[std::size_t(j)][std::size_t(k)] * Aj.transpose();
+        Vec mj = Aj * m.mu[std::size_t(j)][std::size_t(k)] + b[std::size_t(j)];
+        if (j == 0) m0 = mj;
+        const Mat F = hemisphere_flip<S>(m.info, 0, m0, mj);
+        mj = F * mj;
+        sj = F * sj * F;
         const Mat lj = sj.inverse();
         lam += lj;
         eta += lj * mj;
@@ -117,18 +138,44 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
       sigmas[std::size_t(k)] = lam.inverse();
       mus[std::size_t(k)] = sigmas[std::size_t(k)] * eta;
     }
-    dense_gmr<S>(m.priors, mus, sigmas, t, S(0), out, nullptr);
+    bool decoupled = true;
+    for (int j = 0; j < P; ++j)
+      for (int c = 1; c < D; ++c) decoupled = decoupled && A[std::size_t(j)](0, c) == S(0) && A[std::size_t(j)](c, 0) == S(0);
+    if (!decoupled) {
+      dense_gmr<S>(m.priors, mus, sigmas, t, S(0), out, nullptr);
+    } else {
+      // Time weights from frame 0's marginal of the input; each component's
+      // product conditioned on t.
+      std::vector<S> w(static_cast<std::size_t>(K));
+      S wsum = 0;
+      for (int k = 0; k < K; ++k) {
+        const S a = A[0](0, 0), mt = a * m.mu[0][std::size_t(k)][0] + b[0][0];
+        const S vt = a * a * m.sigma[0][std::size_t(k)](0, 0);
+        w[std::size_t(k)] = m.priors[std::size_t(k)] * std::exp(-S(0.5) * (t - mt) * (t - mt) / vt) / std::sqrt(vt);
+        wsum += w[std::size_t(k)];
+      }
+      out = Vec::Zero(O);
+      for (int k = 0; k < K; ++k) {
+        const Vec& mk = mus[std::size_t(k)];
+        const Mat& sk = sigmas[std::size_t(k)];
+        out += (w[std::size_t(k)] / wsum) * (mk.tail(O) + sk.col(0).tail(O) * ((t - mk[0]) / sk(0, 0)));
+      }
+    }
   } else {
     Mat lam = Mat::Zero(O, O);
-    Vec eta = Vec::Zero(O);
+    Vec eta = Vec::Zero(O), m0;
     for (int j = 0; j < P; ++j) {
       Vec mj;
       Mat sj;
       const S tj = (t - b[std::size_t(j)][0]) / A[std::size_t(j)](0, 0);
       dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], tj, static_cast<S>(m.info.reg), mj, &sj);
       const Mat Ao = A[std::size_t(j)].bottomRightCorner(O, O);
-      const Mat sw = Ao * sj * Ao.transpose();
-      const Vec mw = Ao * mj + b[std::size_t(j)].tail(O);
+      Mat sw = Ao * sj * Ao.transpose();
+      Vec mw = Ao * mj + b[std::size_t(j)].tail(O);
+      if (j == 0) m0 = mw;
+      const Mat F = hemisphere_flip<S>(m.info, 1, m0, mw);
+      mw = F * mw;
+      sw = F * sw * F;
       const Mat lj = sw.inverse();
       lam += lj;
       eta += lj * mw;

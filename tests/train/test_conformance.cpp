@@ -84,7 +84,8 @@ TEST_CASE("pbdlib conformance: regress.csv in both orders (library)", "[train][c
     REQUIRE(ref.rows() == in.input.size());
     double e = 0.0;
     for (std::size_t n = 0; n < in.input.size(); ++n) {
-      const Eigen::VectorXd y = reproduce(r.model, in.input[n], in.frames[n], o).mu;
+      // pbdlib's product-then-gmr weighs components by the product's marginal of t.
+      const Eigen::VectorXd y = reproduce(r.model, in.input[n], in.frames[n], o, {}, TimeWeights::product_marginal).mu;
       for (int c = 0; c < 2; ++c) e = std::max(e, std::fabs(y[c] - ref.number(n, c)));
     }
     INFO(order_name(o) << ": max |regress - reference| = " << e);
@@ -111,7 +112,7 @@ TEST_CASE("pbdlib conformance through the CLI (train, inspect --json, regress)",
   for (int k = 0; k < 3; ++k) CHECK(ours["priors"][std::size_t(k)].num == m.priors[std::size_t(k)]);
   for (const char* order : {"product-then-gmr", "gmr-then-product"}) {
     const RunResult r = run_bipose("regress " + d.str("m.bin") + " --input " + D + "/repro_input.csv --frames " + D +
-                                   "/repro_frames.csv --order " + order + " -o " + d.str("r.csv"));
+                                   "/repro_frames.csv --order " + order + " --compat pbdlib -o " + d.str("r.csv"));
     INFO(r.err);
     REQUIRE(r.code == 0);
     const CsvTable out = CsvTable::read(d.str("r.csv"));

@@ -345,7 +345,8 @@ TEST_CASE("cross-check: a simple independent EM + GMR agrees to 1e-9", "[train][
     for (int n = 0; n < 20; ++n) {
       const std::vector<TaskFrame>& fr = rc.frames[std::size_t((n * 7) % rc.data.N())];
       const double t = 0.05 * n;
-      const Eigen::VectorXd a = reproduce(r.model, t, fr, Order::product_then_gmr).mu;
+      // simple_repro is the textbook product then GMR: weights from the product's marginal.
+      const Eigen::VectorXd a = reproduce(r.model, t, fr, Order::product_then_gmr, {}, TimeWeights::product_marginal).mu;
       const Eigen::VectorXd b = simple_repro(s, fr, t);
       CHECK((a - b).cwiseAbs().maxCoeff() < 1e-9);
     }

@@ -41,6 +41,22 @@ bool is_orthogonal(const Eigen::MatrixXd& A) {
   return (A.transpose() * A - Eigen::MatrixXd::Identity(A.rows(), A.cols())).cwiseAbs().maxCoeff() < 1e-12;
 }
 
+// The hemisphere rule (bipose::opposite_hemisphere): frame j's transformed
+// Gaussian (mean m, covariance or precision C, variables offset by `shift`
+// from the D-space block starts) is negated on each quaternion block that lies
+// opposite to frame 0's mean m0: m_b -> -m_b, C -> F C F (F = -1 on the block).
+void align_frame_blocks(const std::vector<int>& quat_blocks, int shift, const Eigen::VectorXd& m0,
+                        Eigen::VectorXd& m, Eigen::MatrixXd& C) {
+  for (int s : quat_blocks) {
+    const Eigen::Index o = s - shift;
+    if (o < 0 || o + 4 > m.size()) continue;
+    if (!bipose::opposite_hemisphere(m.data() + o, m0.data() + o)) continue;
+    m.segment(o, 4) = -m.segment(o, 4);
+    C.middleRows(o, 4) = -C.middleRows(o, 4);
+    C.middleCols(o, 4) = -C.middleCols(o, 4);
+  }
+}
+
 void normalise_blocks(Eigen::VectorXd& out, const std::vector<int>& quat_blocks) {
   for (int s : quat_blocks) {
     const Eigen::Index o = s - 1;
@@ -60,7 +76,7 @@ Order parse_order(const std::string& s) {
 const char* order_name(Order o) { return o == Order::product_then_gmr ? "product-then-gmr" : "gmr-then-product"; }
 
 void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames, std::vector<Eigen::VectorXd>& mu,
-                       std::vector<Eigen::MatrixXd>& sigma) {
+                       std::vector<Eigen::MatrixXd>& sigma, const std::vector<int>& quat_blocks) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
   mu.resize(std::size_t(model.K));
   sigma.resize(std::size_t(model.K));
@@ -76,6 +92,7 @@ void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames,
       lj[std::size_t(j)] = orth[std::size_t(j)]
                                ? Eigen::MatrixXd(f.A * spd_inverse(model.s(j, k), "frame covariance") * f.A.transpose())
                                : spd_inverse(f.A * model.s(j, k) * f.A.transpose(), "transformed covariance");
+      if (j > 0) align_frame_blocks(quat_blocks, 0, mj[0], mj[std::size_t(j)], lj[std::size_t(j)]);
     }
     product_prec(mj, lj, mu[std::size_t(k)], sigma[std::size_t(k)]);
   }
@@ -93,13 +110,37 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
 }
 
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
-                       const std::vector<int>& quat_blocks) {
+                       const std::vector<int>& quat_blocks, TimeWeights weights) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
   Reproduction r;
   if (order == Order::product_then_gmr) {
     std::vector<Eigen::VectorXd> mu;
     std::vector<Eigen::MatrixXd> sigma;
-    product_of_frames(model, frames, mu, sigma);
+    product_of_frames(model, frames, mu, sigma, quat_blocks);
+    bool decoupled = true;
+    for (const TaskFrame& f : frames) {
+      decoupled = decoupled && f.A(0, 0) != 0.0;
+      for (Eigen::Index c = 1; c < model.D; ++c) decoupled = decoupled && f.A(0, c) == 0.0 && f.A(c, 0) == 0.0;
+    }
+    if (weights == TimeWeights::input_marginal && decoupled) {
+      // Keep each product's conditional of the outputs on the input, and give
+      // it frame 0's marginal of the input (mapped by A_00, b_0).
+      const Eigen::Index O = model.D - 1;
+      const double a00 = frames[0].A(0, 0), b0 = frames[0].b[0];
+      for (int k = 0; k < model.K; ++k) {
+        Eigen::VectorXd& m = mu[std::size_t(k)];
+        Eigen::MatrixXd& S = sigma[std::size_t(k)];
+        const double m0 = a00 * model.m(0, k)[0] + b0, s0 = a00 * a00 * model.s(0, k)(0, 0);
+        const Eigen::VectorXd g = S.col(0).tail(O) / S(0, 0);
+        const Eigen::MatrixXd cond = S.bottomRightCorner(O, O) - g * S.row(0).tail(O);
+        m.tail(O) += g * (m0 - m[0]);
+        m[0] = m0;
+        S.bottomRightCorner(O, O) = cond + s0 * g * g.transpose();
+        S.col(0).tail(O) = s0 * g;
+        S.row(0).tail(O) = s0 * g.transpose();
+        S(0, 0) = s0;
+      }
+    }
     r = gmr(model.priors, mu, sigma, input, model.reg);
   } else {
     const Eigen::Index O = model.D - 1;
@@ -122,6 +163,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
       const Eigen::MatrixXd Ao = f.A.bottomRightCorner(O, O);
       mo[std::size_t(j)] = Ao * g.mu + f.b.tail(O);
       so[std::size_t(j)] = Ao * g.sigma * Ao.transpose();
+      if (j > 0) align_frame_blocks(quat_blocks, 1, mo[0], mo[std::size_t(j)], so[std::size_t(j)]);
     }
     product(mo, so, r.mu, r.sigma);
   }
@@ -154,10 +196,10 @@ std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipo
 
 Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
                                 const bipose::Pose<double>& left, const bipose::Pose<double>& right,
-                                const bipose::Pose<double>& object, Order order) {
+                                const bipose::Pose<double>& object, Order order, TimeWeights weights) {
   if (model.D != bipose::bimanual::D) throw std::runtime_error("reproduce_bimanual: model is not bimanual (D != 15)");
   return reproduce(model, t, bimanual_frames(info, left, right, object), order,
-                   {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat});
+                   {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights);
 }
 
 }  // namespace bipose_train

@@ -155,6 +155,20 @@ inline Quat<S> align_hemisphere(const Quat<S>& q, const Quat<S>& ref) noexcept {
   return q.dot(ref) < S(0) ? Quat<S>(-q) : q;
 }
 
+/// The hemisphere rule of a product of Gaussians over quaternion blocks
+/// (docs/runtime.md "Hemispheres"): frame j's prediction q of a quaternion
+/// block (its transformed mean) is negated, with the block's rows and columns
+/// of its covariance, when it lies in the hemisphere opposite to ref, the
+/// prediction of the same block by frame 0. q and -q are the same rotation,
+/// but the product averages 4-vectors, so it must never mix q with -q. The
+/// test depends only on q . ref, which a rigid motion of the whole scene
+/// leaves unchanged: the product is then equivariant. A tie (q . ref = 0,
+/// frames 180 degrees apart) keeps the frame.
+template <typename S>
+inline bool opposite_hemisphere(const S* q, const S* ref) noexcept {
+  return q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3] < S(0);
+}
+
 /// Geodesic angle in [0, pi] between the rotations of a and b; sign-invariant
 /// (a and -a are the same rotation). atan2 form keeps precision near 0.
 template <typename S>

@@ -28,6 +28,7 @@ struct Workspace {
   S static_eta[uK][uD];
   bool static_valid = false;
   Pose<S> static_object;  // bimanual key of the cache
+  Quat<S> static_q[uK][2];  // the object frame's predictions of the two quaternion blocks (hemisphere rule)
   // Per-component product (product_then_gmr), conditioned on t in precision
   // form: y_k(t) = comp_a - comp_g t (= Lambda_yy^-1 (eta_y - Lambda_yt t)),
   // marginal of t: mean comp_mut, 1/Sigma_tt = comp_inv_s0, and
@@ -96,8 +97,58 @@ struct BimanualFrameBlocks {
     pa = for_left.p;
     pb = for_right.p;
   }
+  /// The frame with its left (bit 0) and/or right (bit 1) quaternion block
+  /// negated (the hemisphere rule: E(-q) = -E(q), R(-q) = R(q)).
+  void negate_quaternion_blocks(int flips) noexcept {
+    if (flips & 1) Ea = -Ea;
+    if (flips & 2) Eb = -Eb;
+  }
   BlockRotations<S> rotations() const noexcept { return make_block_rotations(Ra.data(), Ea.data(), Rb.data(), Eb.data()); }
 };
+
+/// E mu of both arms' quaternion blocks for frame blocks f and a frame-local
+/// mean mu (D = 15, time first): the frame's prediction of the quaternions.
+template <class S>
+inline void transformed_quaternion_means(const BimanualFrameBlocks<S>& f, const S* mu, Quat<S>* out) noexcept {
+  out[0] = f.Ea * Eigen::Map<const Quat<S>>(mu + bimanual::kLeftQuat);
+  out[1] = f.Eb * Eigen::Map<const Quat<S>>(mu + bimanual::kRightQuat);
+}
+
+/// The hemisphere rule (opposite_hemisphere) between two frames' predictions
+/// of the two quaternion blocks (a[0], a[1] against b[0], b[1], each a
+/// contiguous 4-vector): bit 0 set if the left blocks lie in opposite
+/// hemispheres, bit 1 for the right. Symmetric in a and b.
+template <class S>
+inline int hemisphere_flips(const S* a_left, const S* a_right, const S* b_left, const S* b_right) noexcept {
+  return (opposite_hemisphere(a_left, b_left) ? 1 : 0) | (opposite_hemisphere(a_right, b_right) ? 2 : 0);
+}
+
+/// Hemisphere rule of the generic path: for each of the model's quaternion
+/// blocks (start s in D-space, s - shift in the vectors here) where frame j's
+/// transformed mean tm lies opposite to frame 0's m0, the frame's precision
+/// contribution Lt becomes F Lt F and its information vector F e (F = -1 on
+/// the block): the product of the frame's Gaussian with the block negated.
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Mat, class Vec>
+inline void align_frame_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, int shift, const S* m0, const S* tm,
+                                          Mat& Lt, Vec& e) noexcept {
+  for (int q = 0; q < m.Q; ++q) {
+    const int o = m.quat_start[q] - shift;
+    if (m.quat_start[q] == 0 || o < 0 || o + 4 > e.size()) continue;
+    if (!opposite_hemisphere(tm + o, m0 + o)) continue;
+    for (int c = 0; c < 4; ++c) e[o + c] = -e[o + c];
+    Lt.middleRows(o, 4) = -Lt.middleRows(o, 4);
+    Lt.middleCols(o, 4) = -Lt.middleCols(o, 4);
+  }
+}
+
+/// Negates the left (bit 0) / right (bit 1) quaternion block of a 14-output vector.
+template <class S>
+inline void negate_quaternion_outputs(int flips, S* out) noexcept {
+  for (int c = 0; c < 4; ++c) {
+    if (flips & 1) out[bimanual::kLeftQuat - 1 + c] = -out[bimanual::kLeftQuat - 1 + c];
+    if (flips & 2) out[bimanual::kRightQuat - 1 + c] = -out[bimanual::kRightQuat - 1 + c];
+  }
+}
 
 /// M += A L A^T on the UPPER block triangle of the column-major 14 x 14 M,
 /// for the block-diagonal orthogonal A = blkdiag(Ra, Ea, Rb, Eb) (the output
@@ -317,10 +368,21 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
   if (m.order == ReproductionOrder::product_then_gmr) {
     // Packed lower storage throughout (bimanual_kernels.hpp): the cached
     // object-frame sum, the per-component product in ws.M, its factor.
-    const rt::BlockRotations<S> partner_b = partner.rotations(), obj_b = obj.rotations();
     constexpr int kP = rt::packed_size(N);
+    // Hemisphere rule (docs/runtime.md "Hemispheres"): per component, the
+    // partner frame's quaternion blocks are negated where its prediction lies
+    // opposite to the object frame's; the object frame's predictions are
+    // cached with its sum. When the partner is frame 0 (the reference), the
+    // rule negates the object frame instead: the same product with the
+    // component's output quaternion negated.
+    int jp = -1, jo = -1;
+    for (int j = 0; j < P; ++j) {
+      if (m.kind[j] == FrameKind::partner && jp < 0) jp = j;
+      if (m.kind[j] == FrameKind::object && jo < 0) jo = j;
+    }
     const bool same_object = ws.static_valid && ws.static_object.p == object.p && ws.static_object.q == object.q;
     if (!same_object) {
+      const rt::BlockRotations<S> obj_b = obj.rotations();
       for (int k = 0; k < K; ++k) {
         for (int i = 0; i < kP; ++i) ws.static_lam[k][i] = S(0);
         for (int i = 0; i < N; ++i) ws.static_eta[k][i] = S(0);
@@ -329,6 +391,7 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
           rt::packed_block_congruence_acc(obj_b, m.mat[j][k], ws.static_lam[k], ws.static_lam[k]);
           rt::packed_block_information_acc(obj_b, obj.pa, obj.pb, m.lam_mu[j][k], m.mat[j][k], ws.static_eta[k]);
         }
+        if (jo >= 0) rt::transformed_quaternion_means(obj, m.mu[jo][k], ws.static_q[k]);
       }
       ws.static_valid = true;
       ws.static_object = object;
@@ -340,7 +403,24 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       // Without one, the products are cached as y_k(t) = a_k - g_k t.
       ws.comp_valid = false;
       rt::ConditionedComponent<S> cc;
+      // The partner frame as the current component needs it (flips: the
+      // negated quaternion blocks); rebuilt only when the flips change.
+      rt::BimanualFrameBlocks<S> pf = partner;
+      rt::BlockRotations<S> partner_b = pf.rotations();
+      int cur_flips = 0;
       for (int k = 0; k < K; ++k) {
+        int flips = 0;
+        if (has_partner && jo >= 0) {
+          Quat<S> qp[2];
+          rt::transformed_quaternion_means(partner, m.mu[jp][k], qp);
+          flips = rt::hemisphere_flips(qp[0].data(), qp[1].data(), ws.static_q[k][0].data(), ws.static_q[k][1].data());
+        }
+        if (flips != cur_flips) {
+          pf = partner;
+          pf.negate_quaternion_blocks(flips);
+          partner_b = pf.rotations();
+          cur_flips = flips;
+        }
         // ws.M = cached object-frame sum + each partner frame's A L A^T: the
         // first congruence reads the cache directly (no copy), later ones add.
         const S* base = ws.static_lam[k];
@@ -348,19 +428,24 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         for (int j = 0; j < P; ++j) {
           if (m.kind[j] != FrameKind::partner) continue;
           rt::packed_block_congruence_acc(partner_b, m.mat[j][k], base, ws.M);
-          rt::packed_block_information_acc(partner_b, partner.pa, partner.pb, m.lam_mu[j][k], m.mat[j][k], ws.eta);
+          rt::packed_block_information_acc(partner_b, pf.pa, pf.pb, m.lam_mu[j][k], m.mat[j][k], ws.eta);
           base = ws.M;
         }
         if (base != ws.M)
           for (int i = 0; i < kP; ++i) ws.M[i] = base[i];
         if (!rt::packed_condition_on_time(ws.M, ws.eta, cc)) return Status::numerical_failure;
-        ws.comp_inv_s0[k] = cc.inv_stt;
-        ws.comp_mut[k] = cc.mu_t;
-        ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(cc.inv_stt));
+        // Time weights (docs/runtime.md): t is observed, so the weight of
+        // component k is its marginal of t (frame 0's; the frames of a
+        // bimanual model share t), not the product's, which would also weigh
+        // how well the frames' outputs agree.
+        ws.comp_inv_s0[k] = m.inv_stt[0][k];
+        ws.comp_mut[k] = m.mu[0][k][0];
+        ws.comp_lw0[k] = m.lw0[0][k];
         S* a = ws.comp_a[k];
         if (has_partner) {
           for (int i = 0; i < O; ++i) a[i] = cc.v[i] - cc.u[i] * t;
           rt::packed_back_substitute(ws.M, cc, a);
+          if (jp == 0) rt::negate_quaternion_outputs(flips, a);
         } else {
           S* g = ws.comp_g[k];
           for (int i = 0; i < O; ++i) {
@@ -378,14 +463,25 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
     // Bimanual P <= 2: the product in covariance form, no inverse at all:
     //   P = 1: mu = A m + b;  P = 2: mu = mu_0 + S_0 (S_0 + S_1)^-1 (mu_1 - mu_0),
     // S_j = A_j Sigma_j A_j^T (upper block triangle), one Cholesky per tick.
+    // Hemisphere rule (docs/runtime.md "Hemispheres"): frame 1's output
+    // quaternion blocks are negated where they lie opposite to frame 0's.
+    rt::BimanualFrameBlocks<S> flipped;
     for (int j = 0; j < P; ++j) {
-      const rt::BimanualFrameBlocks<S>& f = m.kind[j] == FrameKind::partner ? partner : obj;
+      const rt::BimanualFrameBlocks<S>* f = m.kind[j] == FrameKind::partner ? &partner : &obj;
       rt::gmr_in_frame<O>(m, ws, j, t);
       S* Sj = j == 0 ? ws.T : ws.M;
       S* mw = j == 0 ? ws.x : ws.eta;
+      rt::block_affine<O, 0>(*f, ws.m, mw);
+      constexpr int qL = bimanual::kLeftQuat - 1, qR = bimanual::kRightQuat - 1;
+      const int flips = j == 0 ? 0 : rt::hemisphere_flips(mw + qL, mw + qR, ws.x + qL, ws.x + qR);
+      if (flips != 0) {
+        flipped = *f;
+        flipped.negate_quaternion_blocks(flips);
+        f = &flipped;
+        rt::negate_quaternion_outputs(flips, mw);
+      }
       for (int i = 0; i < O * O; ++i) Sj[i] = S(0);
-      rt::block_congruence_upper_acc(f, ws.X, Sj);
-      rt::block_affine<O, 0>(f, ws.m, mw);
+      rt::block_congruence_upper_acc(*f, ws.X, Sj);
     }
     if (P == 2) {
       for (int c = 0; c < O; ++c)
@@ -447,11 +543,19 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     ws.frame_valid[j] = true;
   }
   using Map = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
+  // Time weights (docs/runtime.md): when every frame leaves the input apart
+  // (A_0c = A_c0 = 0), the input is observed and each component's weight is
+  // its marginal of the input in frame 0; otherwise the product's marginal.
+  bool input_decoupled = true;
+  for (int j = 0; j < P && input_decoupled; ++j) {
+    input_decoupled = ws.A[j](0, 0) != S(0);
+    for (int c = 1; c < D && input_decoupled; ++c) input_decoupled = ws.A[j](0, c) == S(0) && ws.A[j](c, 0) == S(0);
+  }
   if (!gmr_first) {
     if (changed || !ws.comp_valid) {
       ws.comp_valid = false;
       MatN<S, D_MAX> Lam(D, D), acc(D, D);
-      VecN<S, D_MAX> eta(D), lm(D);
+      VecN<S, D_MAX> eta(D), lm(D), mloc(D), tm(D), m0(D);
       for (int k = 0; k < K; ++k) {
         acc.setZero(D, D);
         eta.setZero(D);
@@ -461,33 +565,56 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
           // Lambda' = A^-T Lambda A^-1; eta' = A^-T Lambda mu + Lambda' b.
           // Coefficient-based (lazy) products: no GEMM blocking buffers, no heap.
           const MatN<S, D_MAX> tmp = ws.Ainv[j].transpose().lazyProduct(Lam);
-          const MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
+          MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
+          VecN<S, D_MAX> ej = ws.Ainv[j].transpose().lazyProduct(lm);
+          ej += Lt.lazyProduct(ws.b[j]);
+          // Hemisphere rule on the transformed means A mu + b of the quaternion blocks.
+          if (m.Q > 0) {
+            for (int i = 0; i < D; ++i) mloc[i] = m.mu[j][k][i];
+            VecN<S, D_MAX>& out_j = j == 0 ? m0 : tm;
+            out_j = ws.A[j].lazyProduct(mloc);
+            out_j += ws.b[j];
+            if (j > 0) rt::align_frame_quaternion_blocks(m, 0, m0.data(), tm.data(), Lt, ej);
+          }
           acc += Lt;
-          eta += ws.Ainv[j].transpose().lazyProduct(lm);
-          eta += Lt.lazyProduct(ws.b[j]);
+          eta += ej;
         }
         Map(ws.M, D, D) = S(0.5) * (acc + acc.transpose());
         for (int i = 0; i < D; ++i) ws.eta[i] = eta[i];
         if (!rt::finish_component(m, ws, k, D)) return Status::numerical_failure;
+        if (input_decoupled) {  // time weights: frame 0's marginal of the input, in world units
+          const S a00 = ws.A[0](0, 0);
+          ws.comp_mut[k] = a00 * m.mu[0][k][0] + ws.b[0][0];
+          ws.comp_inv_s0[k] = m.inv_stt[0][k] / (a00 * a00);
+          ws.comp_lw0[k] = m.lw0[0][k] - std::log(std::fabs(a00));
+        }
       }
       ws.comp_valid = true;
     }
     rt::gmr_from_components(m, ws, t, out);
   } else {
     MatN<S, D_MAX> acc = MatN<S, D_MAX>::Zero(O, O), Lam(O, O);
-    VecN<S, D_MAX> eta = VecN<S, D_MAX>::Zero(O), mj(O);
+    VecN<S, D_MAX> eta = VecN<S, D_MAX>::Zero(O), mj(O), tm(O), m0(O);
     for (int j = 0; j < P; ++j) {
       rt::gmr_in_frame<0>(m, ws, j, (t - ws.b[j][0]) / ws.A[j](0, 0));  // frame-local input
       if (!rt::cholesky_inplace<0>(ws.X, O, O, ws.inv_diag)) return Status::numerical_failure;
       rt::cholesky_inverse<0>(ws.X, ws.inv_diag, O, O, Lam.data(), ws.y);
       for (int i = 0; i < O; ++i) mj[i] = ws.m[i];
       const MatN<S, D_MAX> tmp = ws.Ainv[j].transpose().lazyProduct(Lam);
-      const MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
+      MatN<S, D_MAX> Lt = tmp.lazyProduct(ws.Ainv[j]);
       const VecN<S, D_MAX> lmj = Lam.lazyProduct(mj);
-      acc += Lt;
-      eta += ws.Ainv[j].transpose().lazyProduct(lmj);
       const VecN<S, D_MAX> bo = ws.b[j].tail(O);
-      eta += Lt.lazyProduct(bo);
+      VecN<S, D_MAX> ej = ws.Ainv[j].transpose().lazyProduct(lmj);
+      ej += Lt.lazyProduct(bo);
+      // Hemisphere rule on the transformed outputs A_o m + b_o of the quaternion blocks.
+      if (m.Q > 0) {
+        VecN<S, D_MAX>& out_j = j == 0 ? m0 : tm;
+        out_j = ws.A[j].bottomRightCorner(O, O).lazyProduct(mj);
+        out_j += bo;
+        if (j > 0) rt::align_frame_quaternion_blocks(m, 1, m0.data(), tm.data(), Lt, ej);
+      }
+      acc += Lt;
+      eta += ej;
     }
     Map(ws.M, O, O) = S(0.5) * (acc + acc.transpose());
     if (!rt::cholesky_inplace<0>(ws.M, O, O, ws.inv_diag)) return Status::numerical_failure;

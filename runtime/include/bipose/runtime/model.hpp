@@ -21,9 +21,9 @@ namespace bipose {
 ///  - product_then_gmr: precision Lambda = Sigma^-1 (packed LOWER triangle,
 ///    row-major, D x D: rt::pidx) in `mat`, Lambda mu in `lam_mu`;
 ///  - gmr_then_product: conditional covariance Sigma_yy - Sigma_yt Sigma_ty / Sigma_tt
-///    (packed UPPER triangle, row-major, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`,
-///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`;
-///  - both: mu, log det Sigma.
+///    (packed UPPER triangle, row-major, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`;
+///  - both: mu, log det Sigma, and the marginal of the input t:
+///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 class Model {
   static_assert(D_MAX >= 2 && K_MAX >= 1 && P_MAX >= 1 && P_MAX <= kMaxFramesInFile, "capacities");
@@ -80,6 +80,12 @@ class Model {
         S logdet = S(0);
         for (int d = 0; d < D; ++d) logdet += std::log(fac.data()[d * ld + d]);
         logdet_sigma[j][k] = S(2) * logdet;
+        // The component's marginal of the input (time), both orders: the GMR
+        // weights of product_then_gmr come from it too (docs/runtime.md
+        // "Time weights").
+        const S stt = sig(0, 0);
+        inv_stt[j][k] = S(1) / stt;
+        lw0[j][k] = log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(stt));
         if (ord == ReproductionOrder::product_then_gmr) {
           rt::cholesky_inverse<0>(fac.data(), inv_diag, D, ld, lam.data(), col);  // symmetric
           rt::pack_lower(lam.data(), D, ld, mat[j][k]);
@@ -89,9 +95,6 @@ class Model {
             lam_mu[j][k][r] = s;
           }
         } else {
-          const S stt = sig(0, 0);
-          inv_stt[j][k] = S(1) / stt;
-          lw0[j][k] = log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(stt));
           for (int r = 0; r < O; ++r) gain_t[j][k][r] = sig(r + 1, 0) / stt;
           // Conditional covariance, packed (D-1) x (D-1).
           int i = 0;

@@ -39,18 +39,30 @@ struct Reproduction {
 };
 
 /// Product of the linearly transformed frame Gaussians for every state
-/// (global frame): mu[k] (D), sigma[k] (D x D).
+/// (global frame): mu[k] (D), sigma[k] (D x D). quat_blocks: the first index
+/// (in 0..D-1) of each quaternion block; frame j's transformed Gaussian is put
+/// in frame 0's hemisphere per block before the product
+/// (bipose::opposite_hemisphere, docs/runtime.md "Hemispheres").
 void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames, std::vector<Eigen::VectorXd>& mu,
-                       std::vector<Eigen::MatrixXd>& sigma);
+                       std::vector<Eigen::MatrixXd>& sigma, const std::vector<int>& quat_blocks = {});
 
 /// GMR on variable 0 of a joint mixture at `input`; covariance by the law of
 /// total covariance + reg I.
 Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::VectorXd>& mu,
                  const std::vector<Eigen::MatrixXd>& sigma, double input, double reg);
 
+/// Mixture weights of product-then-gmr (docs/training.md "Reproduction"):
+/// input_marginal (default): each component's marginal of the input in frame 0
+/// (the input is observed; needs frames that leave the input apart,
+/// A_0c = A_c0 = 0, else the product's marginal is used); product_marginal:
+/// the marginal of the product of the frames, as pbdlib-matlab's
+/// productTPGMM0 + GMR (`--compat pbdlib`), which also weighs how well the
+/// frames' outputs agree.
+enum class TimeWeights { input_marginal, product_marginal };
+
 /// One reproduction step (see the header comment). frames.size() == model.P.
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
-                       const std::vector<int>& quat_blocks = {});
+                       const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal);
 
 /// Bimanual model: the measured left/right end-effector poses and the object
 /// frame of one step, aligned to the model's hemisphere references
@@ -59,7 +71,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
 /// quaternions normalised. `t` is the GMR input (time since the start).
 Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
                                 const bipose::Pose<double>& left, const bipose::Pose<double>& right,
-                                const bipose::Pose<double>& object, Order order);
+                                const bipose::Pose<double>& object, Order order, TimeWeights weights = TimeWeights::input_marginal);
 
 /// The task frames reproduce_bimanual uses (after hemisphere alignment).
 std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipose::Pose<double>& left,

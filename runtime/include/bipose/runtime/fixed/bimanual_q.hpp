@@ -254,6 +254,28 @@ inline void align_q(const i32* q, const i32* ref, i32* out) noexcept {
   for (int c = 0; c < 4; ++c) out[c] = flip ? neg_sat(q[c]) : q[c];
 }
 
+/// opposite_hemisphere (core/quaternion.hpp) in fixed point: q . ref < 0 for
+/// two quaternion blocks of any one Q format (|entries| < 2^31; each product of
+/// the entries shifted by 2 fits 2^58, the sum of four 2^60).
+inline bool opposite_hemisphere_q(const i32* q, const i32* ref) noexcept {
+  i64 d = 0;
+  for (int c = 0; c < 4; ++c) d += i64(q[c] >> 2) * i64(ref[c] >> 2);
+  return d < 0;
+}
+
+/// The hemisphere rule (docs/runtime.md "Hemispheres"): frame f's world
+/// output mean (Q26) is negated on each quaternion block that lies opposite to
+/// frame 0's mean0, and with it the block's E, so that the congruence gives
+/// the covariance of the negated block.
+inline void align_frame_quaternion_blocks_q(FrameQ& f, i32* mean, const i32* mean0) noexcept {
+  for (int a = 0; a < 2; ++a) {
+    const int s = kBlockStart[2 * a + 1];
+    if (!opposite_hemisphere_q(mean + s, mean0 + s)) continue;
+    for (int c = 0; c < 4; ++c) mean[s + c] = neg_sat(mean[s + c]);
+    for (int i = 0; i < 16; ++i) f.E[a][i] = neg_sat(f.E[a][i]);
+  }
+}
+
 /// GMR on t in frame j: means into ws.mk, mixture mean (frame-local, Q26)
 /// into mloc, covariance (Q40 scaled, upper triangle of row-major) into ws.X[xi].
 template <int K_MAX, int P_MAX>
@@ -416,6 +438,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     else set_frame(fr[j], object, object);
     gmr_frame_q(m, ws, j, t, mloc, j, P == 2);
     affine_q(fr[j], mloc, ws.mean[j]);
+    if (j > 0) align_frame_quaternion_blocks_q(fr[j], ws.mean[j], ws.mean[0]);
   }
   if (P == 1) return normalise_quats_q(ws.mean[0], out) ? Status::ok : Status::numerical_failure;
   BIPOSE_FX_STAGE(1);

@@ -1,0 +1,255 @@
+// Rigid-motion equivariance of the bimanual regression (docs/runtime.md
+// "Hemispheres"): moving and turning the whole scene (both end-effectors and
+// the object) by any rigid motion g = (R, p) moves and turns the attractors
+// the same way, x' = p + R x and e' = q_g e (up to the sign of e), in every
+// path: the host reproduction (`bipose regress`), the runtime in double and
+// float, both orders, and the fixed-point runtime (gmr-then-product).
+// Scenes come from the trained model with its recorded demonstration trace,
+// and from random models with random poses. Draws: --prop-count (default
+// 200 per source; CI runs a few thousand in all), e.g.
+//   build/release/tests/runtime/test_equivariance --prop-count 1000000
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "bipose/runtime/evaluate.hpp"
+#include "bipose/runtime/fixed/bimanual_q.hpp"
+#include "bipose/runtime/model.hpp"
+#include "bipose/train/model_io.hpp"
+#include "bipose/train/reproduce.hpp"
+#include "model_factory.hpp"
+#include "property.hpp"
+#include "trace.hpp"
+
+extern const std::uint8_t bipose_replay_model[];
+extern const std::size_t bipose_replay_model_size;
+
+using namespace bipose;
+
+namespace {
+
+constexpr int KM = 16, PM = 2;
+using QModel = fx::BimanualModelQ<KM, PM>;
+
+struct Scene {
+  double t = 0;
+  Pose<double> left, right, object;
+};
+
+struct Rigid {
+  Quat<double> q;
+  Vec3<double> p;
+  Pose<double> apply(const Pose<double>& a) const {
+    Pose<double> r;
+    r.p = p + qrotate(q, a.p);
+    r.q = qmul(q, a.q);
+    return r;
+  }
+};
+
+Rigid random_motion(std::mt19937_64& g) {
+  std::normal_distribution<double> n(0.0, 0.5);
+  Rigid m;
+  m.q = bipose_test::factory_quat(g);  // uniform on SO(3)
+  m.p = Vec3<double>(n(g), n(g), n(g));
+  return m;
+}
+
+/// Largest position error [m] and rotation error [rad] of the moved scene's
+/// attractors x1 against the unmoved ones x0 moved by g.
+void compare(const Rigid& g, const double* x0, const double* x1, double& pos, double& ang) {
+  pos = ang = 0;
+  for (int a = 0; a < 2; ++a) {
+    const int b = a * 7;
+    const Vec3<double> p0(x0[b], x0[b + 1], x0[b + 2]), p1(x1[b], x1[b + 1], x1[b + 2]);
+    const Quat<double> q0(x0[b + 3], x0[b + 4], x0[b + 5], x0[b + 6]), q1(x1[b + 3], x1[b + 4], x1[b + 5], x1[b + 6]);
+    pos = std::fmax(pos, (p1 - (g.p + qrotate(g.q, p0))).norm());
+    ang = std::fmax(ang, quat_angle(q1, qmul(g.q, q0)));  // sign-invariant
+  }
+}
+
+/// Every path's attractors for one model file and order.
+struct Paths {
+  bipose_train::HostModel host;
+  ReproductionOrder order;
+  std::unique_ptr<Model<double, 15, KM, PM>> md = std::make_unique<Model<double, 15, KM, PM>>();
+  std::unique_ptr<Model<float, 15, KM, PM>> mf = std::make_unique<Model<float, 15, KM, PM>>();
+  std::unique_ptr<Workspace<double, 15, KM, PM>> wd = std::make_unique<Workspace<double, 15, KM, PM>>();
+  std::unique_ptr<Workspace<float, 15, KM, PM>> wf = std::make_unique<Workspace<float, 15, KM, PM>>();
+  std::unique_ptr<QModel> mq = std::make_unique<QModel>();
+  std::unique_ptr<fx::WorkspaceQ<KM>> wq = std::make_unique<fx::WorkspaceQ<KM>>();
+  bool fixed = false;
+
+  Paths(const std::vector<std::uint8_t>& bytes, ReproductionOrder o)
+      : host(bipose_train::parse_model("model", bytes)), order(o) {
+    REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
+    REQUIRE(mf->load(bytes.data(), bytes.size(), o) == Status::ok);
+    fixed = o == ReproductionOrder::gmr_then_product && mq->convert(*md) == Status::ok;
+  }
+  void host_x(const Scene& s, double* x) const {
+    const auto r = bipose_train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
+                                                    order == ReproductionOrder::product_then_gmr
+                                                        ? bipose_train::Order::product_then_gmr
+                                                        : bipose_train::Order::gmr_then_product);
+    for (int i = 0; i < 14; ++i) x[i] = r.mu[i];
+  }
+  bool double_x(const Scene& s, double* x) {
+    wd->reset();
+    return regress_bimanual(*md, *wd, s.t, s.left, s.right, s.object, x) == Status::ok;
+  }
+  bool float_x(const Scene& s, double* x) {
+    auto cast = [](const Pose<double>& p) {
+      Pose<float> r;
+      r.p = p.p.cast<float>();
+      r.q = p.q.cast<float>();
+      return r;
+    };
+    wf->reset();
+    float xf[14];
+    if (regress_bimanual(*mf, *wf, float(s.t), cast(s.left), cast(s.right), cast(s.object), xf) != Status::ok)
+      return false;
+    for (int i = 0; i < 14; ++i) x[i] = xf[i];
+    return true;
+  }
+  bool fixed_x(const Scene& s, double* x) {
+    auto to_q = [](const Pose<double>& p) {
+      fx::PoseQ r;
+      for (int i = 0; i < 3; ++i) r.p[i] = QModel::q_of(p.p[i], fx::kPFrac);
+      for (int i = 0; i < 4; ++i) r.q[i] = QModel::q_of(p.q[i], fx::kQFrac);
+      return r;
+    };
+    std::int32_t xq[14];
+    if (fx::regress_bimanual_q(*mq, *wq, QModel::q_of(s.t, fx::kTFrac), to_q(s.left), to_q(s.right), to_q(s.object),
+                               xq) != Status::ok)
+      return false;
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < 3; ++i) x[a * 7 + i] = std::ldexp(double(xq[a * 7 + i]), -fx::kPFrac);
+      for (int i = 0; i < 4; ++i) x[a * 7 + 3 + i] = std::ldexp(double(xq[a * 7 + 3 + i]), -fx::kQFrac);
+    }
+    return true;
+  }
+};
+
+struct Worst {
+  double pos = 0, ang = 0;
+  int n = 0;
+  void add(double p, double a) {
+    pos = std::fmax(pos, p);
+    ang = std::fmax(ang, a);
+    ++n;
+  }
+};
+
+/// Checks one scene and motion on every path; tolerances: 1e-9 (m, rad) in
+/// double, 1e-4 in float, the fixed point's documented accuracy
+/// (docs/fixed-point.md: 0.05 mm and 0.01 degree, five times its measured worst).
+void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w) {
+  Scene m;
+  m.t = s.t;
+  m.left = g.apply(s.left);
+  m.right = g.apply(s.right);
+  m.object = g.apply(s.object);
+  double x0[14], x1[14], pos, ang;
+  p.host_x(s, x0);
+  p.host_x(m, x1);
+  compare(g, x0, x1, pos, ang);
+  w[0].add(pos, ang);
+  CHECK(pos <= 1e-9);
+  CHECK(ang <= 1e-9);
+  REQUIRE(p.double_x(s, x0));
+  REQUIRE(p.double_x(m, x1));
+  compare(g, x0, x1, pos, ang);
+  w[1].add(pos, ang);
+  CHECK(pos <= 1e-9);
+  CHECK(ang <= 1e-9);
+  if (p.float_x(s, x0) && p.float_x(m, x1)) {
+    compare(g, x0, x1, pos, ang);
+    w[2].add(pos, ang);
+    CHECK(pos <= 1e-4);
+    CHECK(ang <= 1e-4);
+  }
+  if (p.fixed && p.fixed_x(s, x0) && p.fixed_x(m, x1)) {
+    compare(g, x0, x1, pos, ang);
+    w[3].add(pos, ang);
+    CHECK(pos <= 5e-5);
+    CHECK(ang <= 0.01 * M_PI / 180);
+  }
+}
+
+Scene trace_scene(int row) {
+  const float* r = bipose_target::kTrace + row * bipose_target::kTraceCols;
+  Scene s;
+  s.t = r[0];
+  s.left.p = Vec3<double>(r[1], r[2], r[3]);
+  s.left.q = Quat<double>(r[4], r[5], r[6], r[7]).normalized();
+  s.right.p = Vec3<double>(r[14], r[15], r[16]);
+  s.right.q = Quat<double>(r[17], r[18], r[19], r[20]).normalized();
+  s.object.p = Vec3<double>(r[27], r[28], r[29]);
+  s.object.q = Quat<double>(r[30], r[31], r[32], r[33]).normalized();
+  return s;
+}
+
+void report(const char* what, const Worst* w) {
+  const char* names[4] = {"host", "double", "float", "fixed"};
+  for (int i = 0; i < 4; ++i)
+    if (w[i].n > 0)
+      std::printf("equivariance %s %s: %d draws, worst %.3g m, %.3g rad\n", what, names[i], w[i].n, w[i].pos,
+                  w[i].ang);
+}
+
+}  // namespace
+
+TEST_CASE("rigid motions of the whole scene move the attractors alike: trained model, demonstration poses",
+          "[runtime][equivariance][property]") {
+  const std::vector<std::uint8_t> bytes(bipose_replay_model, bipose_replay_model + bipose_replay_model_size);
+  auto g = bipose_test::rng(0xE9);
+  std::uniform_int_distribution<int> row(0, bipose_target::kTraceRows - 1);
+  std::normal_distribution<double> off(0.0, 0.03);
+  for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    Paths p(bytes, o);
+    Worst w[4];
+    for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
+      Scene s = trace_scene(row(g));
+      // Hands off the demonstrated pose (a push): the frames disagree.
+      s.right.p += Vec3<double>(off(g), off(g), off(g));
+      s.right.q = qmul(qexp(Vec3<double>(4 * off(g), 4 * off(g), 4 * off(g))), s.right.q);
+      check_scene(p, s, random_motion(g), w);
+    }
+    report(o == ReproductionOrder::product_then_gmr ? "trained product-then-gmr" : "trained gmr-then-product", w);
+  }
+}
+
+TEST_CASE("rigid motions of the whole scene move the attractors alike: random models and poses, P = 1 and 2",
+          "[runtime][equivariance][property]") {
+  auto g = bipose_test::rng(0xEA);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), ut(0.0, 8.0);
+  for (int P : {2, 1}) {
+    bipose_test::FactoryOptions fo;
+    fo.K = 6;
+    fo.P = P;
+    const std::vector<std::uint8_t> bytes = bipose_test::make_model_file(g, fo);
+    REQUIRE(!bytes.empty());
+    for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+      Paths p(bytes, o);
+      Worst w[4];
+      for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
+        Scene s;
+        s.t = ut(g);
+        Pose<double>* ps[3] = {&s.left, &s.right, &s.object};
+        for (Pose<double>* q : ps) {
+          q->p = Vec3<double>(u(g), u(g), u(g));
+          q->q = bipose_test::factory_quat(g);
+        }
+        check_scene(p, s, random_motion(g), w);
+      }
+      report(P == 2 ? (o == ReproductionOrder::product_then_gmr ? "random P=2 product-then-gmr"
+                                                                 : "random P=2 gmr-then-product")
+                    : (o == ReproductionOrder::product_then_gmr ? "random P=1 product-then-gmr"
+                                                                 : "random P=1 gmr-then-product"),
+             w);
+    }
+  }
+}
