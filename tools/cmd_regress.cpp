@@ -9,6 +9,7 @@
 
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/files.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
@@ -33,6 +34,12 @@ int run_regress(const bipose_cli::Args& args) {
   const bipose_train::Order order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError(kUsage);
+  bipose_train::OutputFiles outputs;
+  if (have_out) {
+    outputs.add(out, "-o");
+    for (const std::string* in : std::initializer_list<const std::string*>{&pos[0], &input, &frames, &poses})
+      if (!in->empty()) outputs.not_input(*in);
+  }
   const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
   const bipose_train::TPGMM& g = m.gmm;
   std::string csv;
@@ -78,7 +85,7 @@ int run_regress(const bipose_cli::Args& args) {
       row(r.input[n], bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb).mu);
   }
   if (have_out)
-    bipose_train::write_file_atomic(out, csv);
+    outputs.commit({csv});
   else
     std::fwrite(csv.data(), 1, csv.size(), stdout);
   return 0;

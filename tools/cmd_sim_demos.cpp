@@ -8,10 +8,12 @@
 #include <cstdio>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "bipose/sim/demos.hpp"
+#include "bipose/train/files.hpp"
 #include "cli.hpp"
 
 namespace {
@@ -61,15 +63,27 @@ int run_demos(const bipose_cli::Args& args) {
   const bool quiet = ap.flag("--quiet");
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
   make_dir(out);
-  const auto demos = bipose::sim::generate_demos(cfg);
-  for (size_t k = 0; k < demos.size(); ++k) {
+  // Every file is checked before the (slow) generation and written together.
+  bipose_train::OutputFiles outputs;
+  std::vector<std::string> paths;
+  for (int k = 0; k < cfg.count; ++k) {
     char name[32];
-    std::snprintf(name, sizeof name, "/demo_%02zu.csv", k + 1);
-    const std::string path = out + name;
-    std::ofstream f(path);
-    if (!f) throw std::runtime_error("cannot write " + path);
-    bipose::sim::write_demo_csv(f, demos[k]);
-    if (!f) throw std::runtime_error("write failed: " + path);
+    std::snprintf(name, sizeof name, "/demo_%02d.csv", k + 1);
+    paths.push_back(out + name);
+    outputs.add(paths.back(), "-o");
+  }
+  const auto demos = bipose::sim::generate_demos(cfg);
+  if (demos.size() != outputs.size()) throw std::runtime_error("demos: generated " + std::to_string(demos.size()) +
+                                                               " demonstrations, expected " + std::to_string(cfg.count));
+  std::vector<std::string> contents;
+  for (const auto& d : demos) {
+    std::ostringstream f;
+    bipose::sim::write_demo_csv(f, d);
+    contents.push_back(f.str());
+  }
+  outputs.commit(contents);
+  for (size_t k = 0; k < demos.size(); ++k) {
+    const std::string& path = paths[k];
     if (!quiet) {
       const auto& o = demos[k].object;
       std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg, stance %.2f deg, tracking err %.2g m, grip err %.2g m\n",

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bipose/port/sim_reproduction.hpp"
+#include "bipose/train/files.hpp"
 #include "cli.hpp"
 
 namespace {
@@ -70,6 +71,10 @@ int run_sim(const bipose_cli::Args& args) {
   const bool quiet = ap.flag("--quiet");
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one MODEL file");
+  // The log is written like every output: checked first, temporary + rename.
+  bipose_train::OutputFiles outputs;
+  outputs.add(out, "-o");
+  outputs.not_input(pos[0]);
   std::ifstream f(pos[0], std::ios::binary);
   if (!f) throw UsageError(pos[0] + ": cannot open");
   const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -77,10 +82,9 @@ int run_sim(const bipose_cli::Args& args) {
   const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
   if (res.load_status != bipose::Status::ok)
     throw UsageError(pos[0] + ": model refused: " + bipose::status_name(res.load_status));
-  std::ofstream o(out);
-  if (!o) throw std::runtime_error("cannot write " + out);
+  std::ostringstream o;
   bipose::port::write_sim_log_csv(o, res);
-  if (!o) throw std::runtime_error("write failed: " + out);
+  outputs.commit({o.str()});
   if (!quiet)
     std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "
                 "max grip error %.2g m%s\n",

@@ -8,6 +8,7 @@
 
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/files.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/tpgmm.hpp"
@@ -99,6 +100,9 @@ int run_train(const bipose_cli::Args& args) {
     if (ap.option("--kw" + sfx, v)) g[a]->kw = parse_gain("--kw" + sfx, v);
   }
   const std::vector<std::string> pos = ap.positionals();
+  // Where the model goes is checked before any work (docs/reliability.md).
+  bipose_train::OutputFiles outputs;
+  outputs.add(out, "-o");
 
   // States: K, A:B, or auto (1:15, capped where time bins run out of samples).
   int kmin = 0, kmax = 0;
@@ -122,6 +126,7 @@ int run_train(const bipose_cli::Args& args) {
   bipose_train::Warnings warnings;
   if (generic) {
     if (pos.size() != 2) throw UsageError("--generic needs samples.csv and frames.csv\n" + std::string(kUsage));
+    for (const auto& p : pos) outputs.not_input(p);
     const bipose_train::GenericData gd = bipose_train::load_generic(pos[0], pos[1]);
     data = bipose_train::generic_tpdata(gd);
     info.schema = bipose::Schema::generic;
@@ -129,6 +134,7 @@ int run_train(const bipose_cli::Args& args) {
   } else {
     if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));
     std::vector<bipose_train::BimanualDemo> demos = bipose_train::load_bimanual_dir(pos[0], warnings);
+    for (const auto& d : demos) outputs.not_input(d.file);
     bipose_train::HemisphereRefs refs;
     data = bipose_train::preprocess_bimanual(demos, bo, refs, warnings);
     info = bipose_train::bimanual_info(bo, refs);
@@ -171,7 +177,8 @@ int run_train(const bipose_cli::Args& args) {
   info.iterations = static_cast<std::uint32_t>(r.iterations);
   info.loglik = r.loglik;
   info.bic = bipose_train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
-  bipose_train::save_model(out, r.model, info);
+  const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(r.model, info);
+  outputs.commit({std::string(bytes.begin(), bytes.end())});
   if (!quiet)
     std::fprintf(stderr, "bipose train: wrote %s (D = %d, K = %d, P = %d, %d iterations, avg-loglik %.10g, BIC %.10g)\n",
                  out.c_str(), r.model.D, r.model.K, r.model.P, r.iterations, r.loglik, info.bic);

@@ -3,6 +3,7 @@
 # throw (std::runtime_error with a one-line, file:line:column message).
 add_library(bipose_train STATIC
   src/csv.cpp
+  src/files.cpp
   src/bimanual.cpp
   src/generic.cpp
   src/tpgmm.cpp

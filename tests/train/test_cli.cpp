@@ -1,9 +1,14 @@
 // The built `bipose` binary end to end: train (bimanual and generic), inspect,
-// regress, determinism, progress lines, BIC table, gain flags, refusals.
+// regress, determinism, progress lines, BIC table, gain flags, refusals, and
+// where the tools write (symbolic links, special files, inputs, failures).
+#include <sys/resource.h>
+#include <sys/stat.h>
+
 #include <catch2/catch.hpp>
 
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/files.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
 #include "train_helpers.hpp"
@@ -280,4 +285,169 @@ TEST_CASE("generic training with k-means init is deterministic through the CLI",
   const RunResult p = run_bipose("regress " + d.str("a.bin") + " --poses " + D + "/samples.csv");
   CHECK(p.code != 0);
   CHECK(p.err.find("--input FILE --frames FILE") != std::string::npos);
+}
+
+// ---- where we write (docs/reliability.md, "Where we write") ---------------
+
+namespace {
+// A model trained once per test case, for the cheap regress/export/sim runs.
+struct Written : Fixture {
+  std::string model;
+  Written() {
+    model = out.str("m.bin");
+    REQUIRE(train("m.bin", "--quiet --states 3").code == 0);
+  }
+  RunResult regress(const std::string& o) { return run_bipose("regress " + model + " --poses " + demos.str("demo0.csv") + " -o " + o); }
+};
+
+// Files in `dir` other than `keep` (a temporary left behind shows up here).
+std::vector<std::string> extra_files(const TempDir& dir, const std::vector<std::string>& keep) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir.path)) {
+    const std::string n = e.path().filename().string();
+    if (std::find(keep.begin(), keep.end(), n) == keep.end()) out.push_back(n);
+  }
+  return out;
+}
+
+bool have_sim() { return run_bipose("sim").err.find("unknown subcommand") == std::string::npos; }
+}  // namespace
+
+TEST_CASE("outputs: a FIFO or a directory as -o is refused, a symbolic link is written through", "[cli][output][bad]") {
+  Written w;
+  const std::string fifo = w.out.str("fifo");
+  REQUIRE(::mkfifo(fifo.c_str(), 0644) == 0);
+  RunResult r = w.regress(fifo);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is a FIFO; bipose writes only regular files") != std::string::npos);
+  CHECK(fs::is_fifo(fifo));
+  fs::create_directory(w.out.str("sub"));
+  r = w.train("sub", "--quiet --states 3");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is a directory") != std::string::npos);
+  CHECK(fs::is_directory(w.out.str("sub")));
+  CHECK(run_bipose("export " + w.model + " --cpp " + w.out.str("sub") + "/").code == 2);
+  // Through a link: the link stays, the file it names is replaced.
+  write_text(w.out.str("real.csv"), "old\n");
+  fs::create_symlink("real.csv", w.out.str("link.csv"));
+  r = w.regress(w.out.str("link.csv"));
+  INFO(r.err);
+  CHECK(r.code == 0);
+  CHECK(fs::is_symlink(w.out.str("link.csv")));
+  CHECK(read_text(w.out.str("real.csv")).rfind("t,l_att_px", 0) == 0);
+  // A dangling link: its target is created.
+  fs::create_symlink("new.csv", w.out.str("dangling.csv"));
+  CHECK(w.regress(w.out.str("dangling.csv")).code == 0);
+  CHECK(fs::is_symlink(w.out.str("dangling.csv")));
+  CHECK(read_text(w.out.str("new.csv")).rfind("t,l_att_px", 0) == 0);
+  CHECK(extra_files(w.out, {"m.bin", "fifo", "sub", "real.csv", "link.csv", "dangling.csv", "new.csv"}).empty());
+}
+
+TEST_CASE("outputs: an output that is an input, or two outputs that are one file, are refused", "[cli][output][bad]") {
+  Written w;
+  const std::string demo = read_text(w.demos.str("demo0.csv"));
+  const std::string model = read_text(w.model);
+  // The same file under another spelling and through a hard link.
+  fs::create_hard_link(w.demos.str("demo1.csv"), w.out.str("hard.csv"));
+  for (const std::string& o : {w.demos.str("demo0.csv"), w.demos.str(".") + "/demo0.csv", w.out.str("hard.csv")}) {
+    const RunResult r = run_bipose("train " + w.demos.str() + " -o " + o + " --quiet --states 3");
+    INFO(o << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("is the input file") != std::string::npos);
+  }
+  CHECK(read_text(w.demos.str("demo0.csv")) == demo);
+  CHECK(read_text(w.out.str("hard.csv")) == read_text(w.demos.str("demo1.csv")));
+  RunResult r = w.regress(w.demos.str("demo0.csv"));
+  CHECK(r.code == 2);
+  CHECK(read_text(w.demos.str("demo0.csv")) == demo);
+  r = run_bipose("export " + w.model + " --cpp " + w.model);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is the input file") != std::string::npos);
+  CHECK(read_text(w.model) == model);
+  r = run_bipose("export " + w.model + " --cpp " + w.out.str("x.cpp") + " --header " + w.out.str(".") + "/x.cpp");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("are the same file") != std::string::npos);
+  CHECK_FALSE(fs::exists(w.out.str("x.cpp")));
+  CHECK(extra_files(w.out, {"m.bin", "hard.csv"}).empty());
+}
+
+TEST_CASE("outputs: a missing directory is refused before any work, nothing left behind", "[cli][output][bad]") {
+  Fixture f;
+  const RunResult r = f.train("missing/m.bin", "--states 3");  // not --quiet: no EM line may appear
+  CHECK(r.code == 2);
+  CHECK(r.err.find("directory " + f.out.str("missing") + " does not exist") != std::string::npos);
+  CHECK(r.err.find("em: iter") == std::string::npos);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK(fs::is_empty(f.out.path));
+  // export checks both outputs before writing either: the .cpp stays as it was.
+  REQUIRE(f.train("m.bin", "--quiet --states 3").code == 0);
+  write_text(f.out.str("m.cpp"), "old");
+  const RunResult e = run_bipose("export " + f.out.str("m.bin") + " --cpp " + f.out.str("m.cpp") + " --header " +
+                                 f.out.str("missing/m.hpp"));
+  CHECK(e.code == 2);
+  CHECK(read_text(f.out.str("m.cpp")) == "old");
+  CHECK(extra_files(f.out, {"m.bin", "m.cpp"}).empty());
+}
+
+TEST_CASE("outputs: a failed write (file-size limit, vanished directory) keeps every target and no temporary",
+          "[cli][output][bad]") {
+  TempDir d("out_fail");
+  write_text(d.str("a.txt"), "old a");
+  write_text(d.str("b.txt"), "old b");
+  // ulimit -f: the temporary cannot be completed (SIGXFSZ must not kill us).
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    struct rlimit lim {4096, 4096};
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    try {
+      write_file_atomic(d.str("a.txt"), std::string(65536, 'x'));
+    } catch (const std::runtime_error& e) {
+      std::_Exit(std::string(e.what()).find("File too large") != std::string::npos ? 0 : 3);
+    }
+    std::_Exit(4);
+  }
+  int status = -1;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(read_text(d.str("a.txt")) == "old a");
+  CHECK(extra_files(d, {"a.txt", "b.txt"}).empty());
+  // Two outputs: the second temporary fails, so neither target is replaced.
+  fs::create_directory(d.str("sub"));
+  write_text(d.str("sub/c.txt"), "old c");
+  OutputFiles out;
+  out.add(d.str("b.txt"), "first");
+  out.add(d.str("sub/c.txt"), "second");
+  fs::remove_all(d.str("sub"));
+  CHECK_THROWS_WITH(out.commit({"new b", "new c"}), Catch::Contains("sub/c.txt: cannot create the temporary file"));
+  CHECK(read_text(d.str("b.txt")) == "old b");
+  CHECK(extra_files(d, {"a.txt", "b.txt"}).empty());
+  out = OutputFiles();
+  out.add(d.str("a.txt"), "first");
+  out.add(d.str("b.txt"), "second");
+  out.commit({"new a", "new b"});
+  CHECK(read_text(d.str("a.txt")) == "new a");
+  CHECK(read_text(d.str("b.txt")) == "new b");
+}
+
+TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][output][bad]") {
+  Written w;
+  if (!have_sim()) {
+    WARN("bipose built without the simulation: skipped");
+    return;
+  }
+  const std::string log = w.out.str("log.csv");
+  write_text(log, "old log\n");
+  const std::string sim = bipose_bin() + " sim " + w.model + " --duration 0.05 --quiet -o " + log;
+  const int st = std::system(("sh -c 'ulimit -f 8; exec " + sim + "' 2> " + w.out.str("err.txt")).c_str());
+  CHECK(WIFEXITED(st));
+  CHECK(WEXITSTATUS(st) == 2);
+  CHECK(read_text(w.out.str("err.txt")).find("log.csv: write failed (File too large)") != std::string::npos);
+  CHECK(read_text(log) == "old log\n");
+  fs::remove(w.out.str("err.txt"));
+  CHECK(extra_files(w.out, {"m.bin", "log.csv"}).empty());
+  const RunResult r = run_bipose("sim " + w.model + " --duration 0.05 --quiet -o " + w.model);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is the input file") != std::string::npos);
 }

@@ -69,15 +69,22 @@ HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& 
   return h;
 }
 
-HostModel load_model(const std::string& path) {
-  std::vector<std::uint8_t> bytes;
-  try {
-    bytes = read_file_bytes(path);
-  } catch (const InputError&) {
-    throw std::runtime_error(path + ": cannot open model file");
-  }
-  return parse_model(path, bytes);
+std::size_t host_max_model_bytes() {
+  bipose::ModelInfo in;
+  in.scalar = bipose::PayloadScalar::f64;
+  in.D = kHostDMax;
+  in.K = kHostKMax;
+  in.P = kHostPMax;
+  return bipose::model_file_size(in);
 }
+
+std::vector<std::uint8_t> read_model_bytes(const std::string& path) {
+  const std::vector<std::uint8_t> bytes = read_file_bytes(path, host_max_model_bytes(), "model file");
+  if (bytes.empty()) throw InputError(path + ": empty file, not a bipose model");
+  return bytes;
+}
+
+HostModel load_model(const std::string& path) { return parse_model(path, read_model_bytes(path)); }
 
 namespace {
 const char* kind_name(bipose::FrameKind k) {

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "bipose/train/files.hpp"  // write_file_atomic, read_file_bytes
+
 namespace bipose_train {
 
 /// Thrown for every bad-input condition; what() is the one-line reason.
@@ -51,14 +53,5 @@ class CsvTable {
 
 /// Shortest text that reads back as exactly `v` ("%.17g").
 std::string format_double(double v);
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
-/// flushed, then renamed over `path`. On any failure the temporary is removed,
-/// `path` is untouched, and std::runtime_error is thrown.
-void write_file_atomic(const std::string& path, const std::string& bytes);
-void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes);
-
-/// Reads a whole file as bytes; throws InputError "FILE: cannot open".
-std::vector<std::uint8_t> read_file_bytes(const std::string& path);
 
 }  // namespace bipose_train

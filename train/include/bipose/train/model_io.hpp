@@ -26,7 +26,13 @@ struct HostModel {
 std::vector<std::uint8_t> model_bytes(const TPGMM& model, bipose::ModelInfo info);
 /// model_bytes + atomic write (temporary file, rename).
 void save_model(const std::string& path, const TPGMM& model, const bipose::ModelInfo& info);
-/// Reads and validates; throws std::runtime_error "PATH: not a valid bipose model (<status>)".
+/// The largest model file the host capacities allow (the most any tool reads).
+std::size_t host_max_model_bytes();
+/// The bytes of a model file, bounded by host_max_model_bytes(); throws
+/// std::runtime_error "PATH: reason" (cannot open, a directory, empty, too large).
+std::vector<std::uint8_t> read_model_bytes(const std::string& path);
+/// read_model_bytes + parse_model: the one validity rule every tool applies.
+/// Throws std::runtime_error "PATH: not a valid bipose model (<status>)".
 HostModel load_model(const std::string& path);
 HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& bytes);
 
