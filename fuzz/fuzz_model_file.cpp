@@ -35,26 +35,6 @@ using namespace bipose;
   std::abort();
 }
 
-bool is_reader_status(Status s) {
-  switch (s) {
-    case Status::ok:
-    case Status::bad_magic:
-    case Status::unknown_version:
-    case Status::bad_schema:
-    case Status::dims_exceed_capacity:
-    case Status::size_mismatch:
-    case Status::crc_mismatch:
-    case Status::non_finite_value:
-    case Status::covariance_not_spd:
-    case Status::priors_not_normalised:
-    case Status::bad_header_field:
-    case Status::bad_argument:
-      return true;
-    default:
-      return false;
-  }
-}
-
 template <int DMAX, int KMAX, int PMAX, class V>
 bool check_reader(const std::uint8_t* data, std::size_t size) {
   ModelView v;

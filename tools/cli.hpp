@@ -2,6 +2,7 @@
 // registers itself here, so the tool stays thin (argument parsing + wiring).
 #pragma once
 
+#include <climits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -42,8 +43,12 @@ class ArgParser {
   std::vector<bool> used_;
 };
 
+/// A finite number (strtod, the whole text); "nan", "inf" and overflow refused.
 double parse_double(const std::string& what, const std::string& s);
-long parse_long(const std::string& what, const std::string& s);
+/// The one integer parser of every subcommand: a decimal integer in [lo, hi]
+/// (no wrap-around: "4294967297" is refused where it does not fit, never
+/// taken modulo 2^32). Throws UsageError "WHAT: ...".
+long long parse_int(const std::string& what, const std::string& s, long long lo, long long hi);
 
 }  // namespace bipose_cli
 

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "bipose/train/model_io.hpp"
 #include "cli.hpp"
 
 #ifndef BIPOSE_SCRIPTS_DIR
@@ -50,8 +51,10 @@ int run_experiments(const bipose_cli::Args& args) {
   std::string cmd = python + " " + quote(find_script()) + " --bipose " + quote(self_path()) + " -o " + quote(out);
   std::string v;
   if (ap.option("--results-md", v)) cmd += " --results-md " + quote(v);
-  if (ap.option("--seed", v)) cmd += " --seed " + quote(v);
-  if (ap.option("--states", v)) cmd += " --states " + quote(v);
+  // Checked here with the same parser as demos/train, before the long run.
+  if (ap.option("--seed", v)) cmd += " --seed " + std::to_string(bipose_cli::parse_int("--seed", v, 0, LLONG_MAX));
+  if (ap.option("--states", v))
+    cmd += " --states " + std::to_string(bipose_cli::parse_int("--states", v, 1, bipose_train::kHostKMax));
   if (!ap.positionals().empty()) throw bipose_cli::UsageError("unexpected argument");
   const int rc = std::system(cmd.c_str());
   return rc == 0 ? 0 : 1;

@@ -7,7 +7,6 @@
 //   extern const std::uint8_t SYMBOL[];      // the model file's bytes, 8-byte aligned
 //   extern const std::size_t SYMBOL_size;    // its length
 // and, with --header, writes a header declaring both.
-#include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -23,11 +22,32 @@ namespace {
 
 constexpr const char* kUsage = "usage: bipose export MODEL --cpp FILE [--name SYMBOL] [--header FILE]";
 
-bool is_identifier(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
+// C++ keywords and alternative tokens (C++20, so a newer compiler reads the
+// generated file too): none can name the array.
+constexpr const char* kCppKeywords[] = {
+    "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
+    "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
+    "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
+    "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
+    "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
+    "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
+    "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
+    "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
+    "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
+
+// Why `s` cannot name the generated array (and `s`_size), or "" when it can:
+// an identifier of ASCII letters, digits and '_', not a keyword, not reserved
+// to the implementation (a leading '_' + capital, or "__" anywhere).
+std::string bad_symbol(const std::string& s) {
+  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
+  if (s.empty() || !alpha(s[0])) return "not a C++ identifier (a letter or '_' first)";
   for (char c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  return true;
+    if (!alpha(c) && !(c >= '0' && c <= '9')) return "not a C++ identifier (letters, digits and '_' only)";
+  for (const char* k : kCppKeywords)
+    if (s == k) return "a C++ keyword";
+  if (s.find("__") != std::string::npos || (s[0] == '_' && s.size() > 1 && s[1] >= 'A' && s[1] <= 'Z'))
+    return "reserved to the C++ implementation ('__' or '_' + capital)";
+  return "";
 }
 
 int run_export(const bipose_cli::Args& args) {
@@ -38,7 +58,8 @@ int run_export(const bipose_cli::Args& args) {
   ap.option("--header", header);
   const auto pos = ap.positionals();
   if (pos.size() != 1 || !have_cpp) throw bipose_cli::UsageError(kUsage);
-  if (!is_identifier(name)) throw bipose_cli::UsageError("--name: not a C identifier: '" + name + "'");
+  const std::string why = bad_symbol(name);
+  if (!why.empty()) throw bipose_cli::UsageError("--name: '" + name + "' is " + why);
   const std::string& path = pos[0];
   // Both outputs are checked before anything is read, and written together:
   // both temporaries complete, then both renames (docs/reliability.md).

@@ -43,7 +43,13 @@ int run_regress(const bipose_cli::Args& args) {
   const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
   const bipose_train::TPGMM& g = m.gmm;
   std::string csv;
-  auto row = [&csv](double first, const Eigen::VectorXd& rest) {
+  // No output row with a NaN or Inf: a model or an input outside what GMR can
+  // evaluate in double (e.g. covariances near the floating-point limit) is
+  // refused, naming the input row.
+  auto row = [&csv](const std::string& where, double first, const Eigen::VectorXd& rest) {
+    if (!rest.allFinite())
+      throw std::runtime_error(where + "the regression is not finite at input " + bipose_train::format_double(first) +
+                               " (the model cannot be evaluated there); nothing written");
     csv += bipose_train::format_double(first);
     for (Eigen::Index i = 0; i < rest.size(); ++i) csv += "," + bipose_train::format_double(rest[i]);
     csv += "\n";
@@ -68,7 +74,7 @@ int run_regress(const bipose_cli::Args& args) {
         mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
         mu[mu.size() - 1] = raw.segment<4>(bipose::bimanual::kRightQuat - 1).norm();
       }
-      row(d.t[n], mu);
+      row(poses + ":" + std::to_string(d.line[n]) + ": ", d.t[n], mu);
     }
   } else {
     if (raw_norms) throw UsageError("--raw-quat-norms is for bimanual models");
@@ -82,7 +88,8 @@ int run_regress(const bipose_cli::Args& args) {
     for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
     csv += "\n";
     for (std::size_t n = 0; n < r.input.size(); ++n)
-      row(r.input[n], bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb).mu);
+      row(input + ":" + std::to_string(r.line[n]) + ": ", r.input[n],
+          bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb).mu);
   }
   if (have_out)
     outputs.commit({csv});

@@ -37,14 +37,10 @@ int run_demos(const bipose_cli::Args& args) {
     throw UsageError("usage: bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]");
   bipose::sim::DemoConfig cfg;
   if (ap.option("--seed", v)) {
-    const long s = parse_long("--seed", v);
-    if (s < 0) throw UsageError("--seed must be >= 0");
-    cfg.seed = static_cast<std::uint64_t>(s);
+    cfg.seed = static_cast<std::uint64_t>(parse_int("--seed", v, 0, LLONG_MAX));
   }
   if (ap.option("--count", v)) {
-    const long n = parse_long("--count", v);
-    if (n < 1 || n > 99) throw UsageError("--count must be 1..99");
-    cfg.count = static_cast<int>(n);
+    cfg.count = static_cast<int>(parse_int("--count", v, 1, 99));
   }
   if (ap.option("--noise", v)) {
     cfg.noise = parse_double("--noise", v);

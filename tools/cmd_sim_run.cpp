@@ -59,9 +59,7 @@ int run_sim(const bipose_cli::Args& args) {
     if (!(cfg.duration > 0 && cfg.duration < 3600)) throw UsageError("--duration must be in (0, 3600) s");
   }
   if (ap.option("--log-every", v)) {
-    const long n = parse_long("--log-every", v);
-    if (n < 1) throw UsageError("--log-every must be >= 1");
-    cfg.log_every = static_cast<int>(n);
+    cfg.log_every = static_cast<int>(parse_int("--log-every", v, 1, 1000000));
   }
   if (ap.option("--integrator", v)) {
     if (v == "rk-merson") cfg.plant.integrator = bipose::sim::IntegratorKind::runge_kutta_merson;

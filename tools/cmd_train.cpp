@@ -25,7 +25,10 @@ const char* kUsage =
     "         --min-iter N  --max-iter N  --tol T  --compat pbdlib  --quiet\n"
     "         --smooth W [--smooth-order O]  --{kp,kv,ko,kw}-{left,right} V|VX,VY,VZ";
 
-bipose::Vec3<double> parse_gain(const std::string& flag, const std::string& s) {
+// Gain flag `g` (0 kp, 1 kv, 2 ko, 3 kw): one value or three, each inside
+// the physical range the model reader enforces (bipose::GainRange).
+bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::string& s) {
+  using Range = bipose::GainRange<double>;
   std::vector<double> v;
   std::size_t start = 0;
   for (;;) {
@@ -35,11 +38,20 @@ bipose::Vec3<double> parse_gain(const std::string& flag, const std::string& s) {
     start = c + 1;
   }
   if (v.size() != 1 && v.size() != 3) throw UsageError(flag + ": give one value or three (x,y,z)");
-  bipose::Vec3<double> g = v.size() == 1 ? bipose::Vec3<double>::Constant(v[0]) : bipose::Vec3<double>(v[0], v[1], v[2]);
+  bipose::Vec3<double> gain = v.size() == 1 ? bipose::Vec3<double>::Constant(v[0]) : bipose::Vec3<double>(v[0], v[1], v[2]);
   for (int i = 0; i < 3; ++i)
-    if (!(g[i] > 0.0) || !std::isfinite(g[i])) throw UsageError(flag + ": gains must be positive and finite");
-  return g;
+    if (!Range::contains(g, gain[i])) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, ": %g is outside the physical range [%g, %g] %s (docs/training.md)", gain[i],
+                    Range::lo[g], Range::hi[g], Range::unit[g]);
+      throw UsageError(flag + buf);
+    }
+  return gain;
 }
+
+// Iteration counts beyond this are a typo, not a training plan.
+constexpr long long kMaxIterations = 1000000;
+constexpr long long kMaxSmoothWindow = 100001;
 
 int run_train(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
@@ -58,10 +70,10 @@ int run_train(const bipose_cli::Args& args) {
   const std::string compat = ap.option_or("--compat", "none");
   std::string v;
   if (ap.option("--reg", v)) em.reg = bipose_cli::parse_double("--reg", v);
-  if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose_cli::parse_long("--min-iter", v));
-  if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose_cli::parse_long("--max-iter", v));
+  if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose_cli::parse_int("--min-iter", v, 0, kMaxIterations));
+  if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose_cli::parse_int("--max-iter", v, 1, kMaxIterations));
   if (ap.option("--tol", v)) em.tol = bipose_cli::parse_double("--tol", v);
-  if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose_cli::parse_long("--seed", v));
+  if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose_cli::parse_int("--seed", v, 0, LLONG_MAX));
   if (!(em.reg >= 0.0) || !std::isfinite(em.reg)) throw UsageError("--reg must be a finite number >= 0");
   if (em.max_iter < 1) throw UsageError("--max-iter must be at least 1");
   if (em.min_iter < 0) throw UsageError("--min-iter must be >= 0");
@@ -84,8 +96,9 @@ int run_train(const bipose_cli::Args& args) {
     bo.frames = frames == "1" ? 1 : 2;
   else
     throw UsageError("--frames must be 1 or 2");
-  if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose_cli::parse_long("--smooth", v));
-  if (ap.option("--smooth-order", v)) bo.smooth_order = static_cast<int>(bipose_cli::parse_long("--smooth-order", v));
+  if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose_cli::parse_int("--smooth", v, 0, kMaxSmoothWindow));
+  if (ap.option("--smooth-order", v))
+    bo.smooth_order = static_cast<int>(bipose_cli::parse_int("--smooth-order", v, 0, kMaxSmoothWindow - 1));
   if (bo.smooth_window != 0 && (bo.smooth_window < 3 || bo.smooth_window % 2 == 0))
     throw UsageError("--smooth must be an odd window length >= 3");
   if (bo.smooth_window != 0 && (bo.smooth_order < 0 || bo.smooth_order >= bo.smooth_window))
@@ -94,10 +107,11 @@ int run_train(const bipose_cli::Args& args) {
   bipose::ArmGains<double>* g[2] = {&bo.left, &bo.right};
   for (int a = 0; a < 2; ++a) {
     const std::string sfx = std::string("-") + arms[a];
-    if (ap.option("--kp" + sfx, v)) g[a]->kp = parse_gain("--kp" + sfx, v);
-    if (ap.option("--kv" + sfx, v)) g[a]->kv = parse_gain("--kv" + sfx, v);
-    if (ap.option("--ko" + sfx, v)) g[a]->ko = parse_gain("--ko" + sfx, v);
-    if (ap.option("--kw" + sfx, v)) g[a]->kw = parse_gain("--kw" + sfx, v);
+    bipose::Vec3<double>* dst[4] = {&g[a]->kp, &g[a]->kv, &g[a]->ko, &g[a]->kw};
+    for (int k = 0; k < 4; ++k) {
+      const std::string flag = std::string("--") + bipose::GainRange<double>::name[k] + sfx;
+      if (ap.option(flag, v)) *dst[k] = parse_gain(flag, k, v);
+    }
   }
   const std::vector<std::string> pos = ap.positionals();
   // Where the model goes is checked before any work (docs/reliability.md).
@@ -113,10 +127,10 @@ int run_train(const bipose_cli::Args& args) {
     autoK = true;
   } else if (states.find(':') != std::string::npos) {
     const std::size_t c = states.find(':');
-    kmin = static_cast<int>(bipose_cli::parse_long("--states", states.substr(0, c)));
-    kmax = static_cast<int>(bipose_cli::parse_long("--states", states.substr(c + 1)));
+    kmin = static_cast<int>(bipose_cli::parse_int("--states", states.substr(0, c), 1, bipose_train::kHostKMax));
+    kmax = static_cast<int>(bipose_cli::parse_int("--states", states.substr(c + 1), 1, bipose_train::kHostKMax));
   } else {
-    kmin = kmax = static_cast<int>(bipose_cli::parse_long("--states", states));
+    kmin = kmax = static_cast<int>(bipose_cli::parse_int("--states", states, 1, bipose_train::kHostKMax));
   }
   if (kmin < 1 || kmax < kmin || kmax > bipose_train::kHostKMax)
     throw UsageError("--states: need 1 <= A <= B <= " + std::to_string(bipose_train::kHostKMax));

@@ -1,5 +1,8 @@
 // `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on a
 // usage or input error (one line with the reason), 1 on an internal failure.
+#include <cctype>
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -66,15 +69,22 @@ std::vector<std::string> ArgParser::positionals() {
 
 double parse_double(const std::string& what, const std::string& s) {
   char* end = nullptr;
+  errno = 0;
   const double v = std::strtod(s.c_str(), &end);
   if (s.empty() || end != s.c_str() + s.size()) throw UsageError(what + ": not a number: '" + s + "'");
+  if (!std::isfinite(v) || (errno == ERANGE && std::fabs(v) > 1.0))
+    throw UsageError(what + ": not a finite number: '" + s + "'");
   return v;
 }
 
-long parse_long(const std::string& what, const std::string& s) {
+long long parse_int(const std::string& what, const std::string& s, long long lo, long long hi) {
+  const std::string range = std::to_string(lo) + ".." + std::to_string(hi);
   char* end = nullptr;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || end != s.c_str() + s.size()) throw UsageError(what + ": not an integer: '" + s + "'");
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || end != s.c_str() + s.size() || std::isspace(static_cast<unsigned char>(s[0])))
+    throw UsageError(what + ": not an integer: '" + s + "' (expected " + range + ")");
+  if (errno == ERANGE || v < lo || v > hi) throw UsageError(what + ": " + s + " is outside " + range);
   return v;
 }
 

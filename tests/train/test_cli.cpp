@@ -174,7 +174,7 @@ TEST_CASE("gain flags reach the model file", "[train][cli]") {
   CHECK(m.info.gains[1][0][0] == 250.0);  // untouched: paper default
   const RunResult bad = f.train("x.bin", "--quiet --kp-left -3");
   CHECK(bad.code != 0);
-  CHECK(bad.err.find("gains must be positive") != std::string::npos);
+  CHECK(bad.err.find("--kp-left: -3 is outside the physical range [1, 10000] 1/s^2") != std::string::npos);
   CHECK_FALSE(fs::exists(f.out.str("x.bin")));
 }
 
@@ -450,4 +450,142 @@ TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][o
   const RunResult r = run_bipose("sim " + w.model + " --duration 0.05 --quiet -o " + w.model);
   CHECK(r.code == 2);
   CHECK(r.err.find("is the input file") != std::string::npos);
+}
+
+// ---- values that pass a parser and then break something -------------------
+
+TEST_CASE("gains outside their physical range are refused by train and by the model reader", "[cli][bad]") {
+  Fixture f;
+  for (const std::string flags : {"--kp-left 1e6", "--kv-right 1e4", "--ko-left 0.5", "--kw-right 1,1,0.01",
+                                  "--kp-right 1e300"}) {
+    const RunResult r = f.train("x.bin", "--quiet --states 3 " + flags);
+    INFO(flags << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("is outside the physical range") != std::string::npos);
+    CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+  }
+  // The edges themselves are gains.
+  REQUIRE(f.train("edge.bin", "--quiet --states 3 --kp-left 10000 --kv-left 1000 --ko-right 1 --kw-right 0.1").code == 0);
+  // A file with an out-of-range gain (CRC fixed) is refused by every tool.
+  std::string b = read_text(f.out.str("edge.bin"));
+  std::vector<std::uint8_t> bytes(b.begin(), b.end());
+  bipose::detail::put_f64(bytes.data() + 300, 1e6);  // left kp x
+  bipose::detail::put_u32(bytes.data() + bytes.size() - 4, bipose::crc32(bytes.data(), bytes.size() - 4));
+  write_text(f.out.str("stiff.bin"), std::string(bytes.begin(), bytes.end()));
+  for (const std::string& cmd : {"inspect " + f.out.str("stiff.bin"),
+                                "regress " + f.out.str("stiff.bin") + " --poses " + f.demos.str("demo0.csv")}) {
+    const RunResult r = run_bipose(cmd);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("not a valid bipose model (gain_out_of_range)") != std::string::npos);
+  }
+}
+
+namespace {
+// A one-frame generic model D = 2 (t, x) written by the library.
+void write_generic_model(const std::string& path, double mu_t, double var_t, std::vector<std::string> vars = {"t", "x"}) {
+  TPGMM g = TPGMM::zeros(2, 1, 1);
+  g.vars = std::move(vars);
+  g.priors[0] = 1.0;
+  g.m(0, 0) << mu_t, 0.5;
+  g.s(0, 0) << var_t, 0.0, 0.0, 1.0;
+  bipose::ModelInfo info;
+  write_file_atomic(path, model_bytes(g, info));
+}
+void write_repro(const TempDir& d, const std::string& t) {
+  write_text(d.str("in.csv"), "t\n" + t + "\n");
+  write_text(d.str("fr.csv"), "step,frame,A00,A01,A10,A11,b0,b1\n-1,0,1,0,0,1,0,0\n");
+}
+}  // namespace
+
+TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e12 refused", "[cli][bad]") {
+  TempDir d("nan");
+  write_repro(d, "0.5");
+  // A mean near the floating-point limit: every GMR weight underflows.
+  write_generic_model(d.str("far.bin"), 1e300, 1.0);
+  RunResult r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv") +
+                           " -o " + d.str("out.csv"));
+  INFO(r.err);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("in.csv:2: the regression is not finite at input 0.5") != std::string::npos);
+  CHECK_FALSE(fs::exists(d.str("out.csv")));
+  r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 2);
+  CHECK(r.out.find("nan") == std::string::npos);
+  // A time of 1e300 for an ordinary model: outside the documented input range.
+  write_generic_model(d.str("ok.bin"), 0.5, 0.1);
+  write_repro(d, "1e300");
+  r = run_bipose("regress " + d.str("ok.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 2);
+  CHECK(r.err.find("in.csv:2:1: value 1e300 in column 't' is outside the input range +-1e12") != std::string::npos);
+  write_repro(d, "1e12");  // the edge is read, and the regression is finite
+  r = run_bipose("regress " + d.str("ok.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 0);
+  CHECK(r.out == "t,x\n1000000000000,0.5\n");
+}
+
+TEST_CASE("inspect --json is valid JSON: names escaped, non-finite numbers null; names obey the file's rule",
+          "[cli][bad]") {
+  TempDir d("json");
+  write_generic_model(d.str("q.bin"), 0.5, 0.1, {"t", "say \"hi\" \\ ok"});
+  const RunResult r = run_bipose("inspect --json " + d.str("q.bin"));
+  REQUIRE(r.code == 0);
+  const Json js = parse_json(r.out);
+  CHECK(js["vars"][1].str == "say \"hi\" \\ ok");
+  // The writer's rule for numbers, on a model no reader would accept.
+  HostModel h = load_model(d.str("q.bin"));
+  h.info.loglik = std::numeric_limits<double>::quiet_NaN();
+  h.info.bic = -std::numeric_limits<double>::infinity();
+  h.gmm.vars[1] = std::string("a\x01\x7f\xc3\xa9");
+  const std::string s = model_json(h);
+  CHECK(s.find("\"loglik\": null") != std::string::npos);
+  CHECK(s.find("\"bic\": null") != std::string::npos);
+  CHECK(s.find("\"a\\u0001\\u007f\\u00c3\\u00a9\"") != std::string::npos);
+  CHECK_NOTHROW(parse_json(s));
+  CHECK_THROWS(parse_json("{\"x\": nan}"));
+  CHECK_THROWS(parse_json("[\"a\x01\"]"));
+  // Control characters, over-long or duplicate names never reach a model file.
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "x\ty"}), Catch::Contains("bad_var_name"));
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "sixteen_bytes_xx"}), Catch::Contains("bad_var_name"));
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"x", "x"}), Catch::Contains("bad_var_name"));
+  CHECK_FALSE(fs::exists(d.str("c.bin")));
+  // The generic loader names the column of a name the file cannot keep.
+  write_text(d.str("s.csv"), "demo,t,position_left_x1,position_left_x2\n0,0,1,2\n0,1,2,3\n");
+  write_text(d.str("f.csv"), "demo,step,frame,A00,A01,A02,A10,A11,A12,A20,A21,A22,b0,b1,b2\n0,-1,0,1,0,0,0,1,0,0,0,1,0,0,0\n");
+  const RunResult t = run_bipose("train --generic " + d.str("s.csv") + " " + d.str("f.csv") + " --states 1 --quiet -o " +
+                                 d.str("g.bin"));
+  CHECK(t.code == 2);
+  CHECK(t.err.find("s.csv:1:3: variable name 'position_left_x1' is 16 bytes; a model keeps at most 15") != std::string::npos);
+  CHECK_FALSE(fs::exists(d.str("g.bin")));
+}
+
+TEST_CASE("integer options are range-checked by one parser, never wrapped", "[cli][bad]") {
+  Fixture f;
+  for (const std::string flags : {"--states 4294967297", "--states 1:4294967297", "--max-iter 4294967297",
+                                  "--min-iter -1", "--smooth 4294967299", "--seed -1", "--seed 18446744073709551617",
+                                  "--states 3x", "--max-iter ' 7'"}) {
+    const RunResult r = f.train("x.bin", "--quiet " + flags);
+    INFO(flags << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK((r.err.find("is outside") != std::string::npos || r.err.find("not an integer") != std::string::npos));
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+  }
+  if (have_sim()) {
+    const RunResult d = run_bipose("demos -o " + f.out.str("d") + " --count 4294967297");
+    CHECK(d.err.find("--count: 4294967297 is outside 1..99") != std::string::npos);
+  }
+}
+
+TEST_CASE("export --name refuses C++ keywords, reserved names and non-identifiers", "[cli][bad]") {
+  Written w;
+  for (const std::string name : {"class", "and", "co_await", "char8_t", "__model", "_Model", "9lives", "x-y", "caf\xc3\xa9"}) {
+    const RunResult r = run_bipose("export " + w.model + " --cpp " + w.out.str("m.cpp") + " --name '" + name + "'");
+    INFO(name << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("--name: '" + name + "' is ") != std::string::npos);
+    CHECK_FALSE(fs::exists(w.out.str("m.cpp")));
+  }
+  const RunResult ok = run_bipose("export " + w.model + " --cpp " + w.out.str("m.cpp") + " --name _model_k3");
+  CHECK(ok.code == 0);
+  CHECK(read_text(w.out.str("m.cpp")).find("const std::uint8_t _model_k3[") != std::string::npos);
 }

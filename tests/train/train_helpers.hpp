@@ -137,7 +137,8 @@ inline void write_synth_demos(const std::string& dir, int n, const SynthOptions&
   for (int d = 0; d < n; ++d) write_text(dir + "/demo" + std::to_string(d) + ".csv", synth_demo_csv(d, o));
 }
 
-// ---- tiny JSON reader -----------------------------------------------------
+// ---- tiny JSON reader (strict: refuses what is not JSON, e.g. nan, raw
+// control characters in strings) --------------------------------------------
 
 struct Json {
   enum Kind { null, number, string, array, object } kind = null;
@@ -217,10 +218,22 @@ class JsonParser {
     if (c == '"') {
       v.kind = Json::string;
       ++i_;
-      while (s_[i_] != '"') {
-        if (s_[i_] == '\\') ++i_;
+      while (i_ < s_.size() && s_[i_] != '"') {
+        if (static_cast<unsigned char>(s_[i_]) < 0x20) throw std::runtime_error("json: raw control character in a string");
+        if (s_[i_] == '\\') {
+          ++i_;
+          if (i_ < s_.size() && s_[i_] == 'u') {  // \u00XX only (what bipose writes)
+            if (i_ + 4 >= s_.size()) throw std::runtime_error("json: bad \\u escape");
+            v.str += static_cast<char>(std::stoi(s_.substr(i_ + 1, 4), nullptr, 16));
+            i_ += 5;
+            continue;
+          }
+          if (i_ >= s_.size() || std::string("\"\\/bfnrt").find(s_[i_]) == std::string::npos)
+            throw std::runtime_error("json: bad escape");
+        }
         v.str += s_[i_++];
       }
+      if (i_ >= s_.size()) throw std::runtime_error("json: unterminated string");
       ++i_;
       return v;
     }
@@ -229,6 +242,23 @@ class JsonParser {
       return v;
     }
     v.kind = Json::number;
+    // JSON's number grammar only (strtod alone would take nan, inf, hex).
+    {
+      std::size_t j = i_;
+      auto digits = [&] {
+        const std::size_t k = j;
+        while (j < s_.size() && std::isdigit(static_cast<unsigned char>(s_[j]))) ++j;
+        return j > k;
+      };
+      if (j < s_.size() && s_[j] == '-') ++j;
+      if (!digits()) throw std::runtime_error("json: bad value at " + std::to_string(i_));
+      if (j < s_.size() && s_[j] == '.' && (++j, !digits())) throw std::runtime_error("json: bad fraction");
+      if (j < s_.size() && (s_[j] == 'e' || s_[j] == 'E')) {
+        ++j;
+        if (j < s_.size() && (s_[j] == '+' || s_[j] == '-')) ++j;
+        if (!digits()) throw std::runtime_error("json: bad exponent");
+      }
+    }
     const char* b = s_.c_str() + i_;
     char* e = nullptr;
     v.num = std::strtod(b, &e);

@@ -125,6 +125,8 @@ double CsvTable::number(std::size_t row, int col) const {
   if (end != s.c_str() + s.size())
     throw InputError(where(row, col) + "not a number in column '" + cname + "': '" + s + "'");
   if (!std::isfinite(v)) throw InputError(where(row, col) + "non-finite value in column '" + cname + "': '" + s + "'");
+  if (std::fabs(v) > kMaxInputMagnitude)
+    throw InputError(where(row, col) + "value " + s + " in column '" + cname + "' is outside the input range +-1e12");
   return v;
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "bipose/core/model_file.hpp"
 #include "bipose/train/csv.hpp"
 
 namespace bipose_train {
@@ -77,7 +78,17 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
   std::vector<int> vcol;
   for (std::size_t c = 0; c < s.header().size(); ++c)
     if (static_cast<int>(c) != dcol) {
-      g.vars.push_back(s.header()[c]);
+      const std::string& name = s.header()[c];
+      // The model file's rule for names (bipose::kVarNameMax): refused here,
+      // with the column, instead of cut to a name another column may have.
+      const std::string at = samples_csv + ":1:" + std::to_string(c + 1) + ": variable name '";
+      if (name.size() > std::size_t(bipose::kVarNameMax))
+        throw InputError(at + name + "' is " + std::to_string(name.size()) + " bytes; a model keeps at most " +
+                         std::to_string(bipose::kVarNameMax));
+      for (char ch : name)
+        if (!bipose::var_name_char(ch))
+          throw InputError(at + name + "' has a byte outside printable ASCII (0x20..0x7E)");
+      g.vars.push_back(name);
       vcol.push_back(static_cast<int>(c));
     }
   const int D = static_cast<int>(g.vars.size());
@@ -195,7 +206,10 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
   ReproInput r;
   r.input_name = in.header()[0];
   const int N = static_cast<int>(in.rows());
-  for (int n = 0; n < N; ++n) r.input.push_back(in.number(std::size_t(n), 0));
+  for (int n = 0; n < N; ++n) {
+    r.input.push_back(in.number(std::size_t(n), 0));
+    r.line.push_back(in.line(std::size_t(n)));
+  }
   const CsvTable f = CsvTable::read(frames_csv);
   const int fs = f.require("step"), ff = f.require("frame");
   std::vector<int> acol, bcol;

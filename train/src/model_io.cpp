@@ -1,5 +1,6 @@
 #include "bipose/train/model_io.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
@@ -94,14 +95,29 @@ const char* kind_name(bipose::FrameKind k) {
     default: return "generic";
   }
 }
+// A JSON string: quote and backslash escaped, every byte outside printable
+// ASCII as \u00XX (the reader admits printable ASCII names only, so this is
+// a guard: the output is valid JSON whatever the bytes).
 std::string jstr(const std::string& s) {
   std::string o = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (u < 0x20 || u >= 0x7F) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", unsigned(u));
+      o += buf;
+    } else {
+      o += c;
+    }
   }
   return o + "\"";
 }
+// A JSON number: 17 significant digits; a non-finite value is null (JSON has
+// no NaN or Inf; the reader refuses non-finite values, so this is a guard).
+std::string jnum(double v) { return std::isfinite(v) ? format_double(v) : std::string("null"); }
 }  // namespace
 
 std::string model_json(const HostModel& m) {
@@ -121,7 +137,7 @@ std::string model_json(const HostModel& m) {
   o << "],\n  \"quat_ref\": [";
   for (int q = 0; q < in.Q; ++q) {
     o << (q ? ", " : "") << "[";
-    for (int c = 0; c < 4; ++c) o << (c ? ", " : "") << format_double(in.quat_ref[q][c]);
+    for (int c = 0; c < 4; ++c) o << (c ? ", " : "") << jnum(in.quat_ref[q][c]);
     o << "]";
   }
   o << "],\n  \"gains\": {";
@@ -131,24 +147,24 @@ std::string model_json(const HostModel& m) {
     o << (a ? ", " : "") << '"' << arm[a] << "\": {";
     for (int k = 0; k < 4; ++k) {
       o << (k ? ", " : "") << '"' << gn[k] << "\": [";
-      for (int i = 0; i < 3; ++i) o << (i ? ", " : "") << format_double(in.gains[a][k][i]);
+      for (int i = 0; i < 3; ++i) o << (i ? ", " : "") << jnum(in.gains[a][k][i]);
       o << "]";
     }
     o << "}";
   }
   o << "},\n";
   o << "  \"em_iterations\": " << in.iterations << ",\n";
-  o << "  \"loglik\": " << format_double(in.loglik) << ",\n";
-  o << "  \"bic\": " << format_double(in.bic) << ",\n";
-  o << "  \"reg\": " << format_double(in.reg) << ",\n";
+  o << "  \"loglik\": " << jnum(in.loglik) << ",\n";
+  o << "  \"bic\": " << jnum(in.bic) << ",\n";
+  o << "  \"reg\": " << jnum(in.reg) << ",\n";
   o << "  \"priors\": [";
-  for (int k = 0; k < g.K; ++k) o << (k ? ", " : "") << format_double(g.priors[std::size_t(k)]);
+  for (int k = 0; k < g.K; ++k) o << (k ? ", " : "") << jnum(g.priors[std::size_t(k)]);
   o << "],\n  \"mu\": [";
   for (int j = 0; j < g.P; ++j) {
     o << (j ? ",\n    [" : "\n    [");
     for (int k = 0; k < g.K; ++k) {
       o << (k ? ", [" : "[");
-      for (int d = 0; d < g.D; ++d) o << (d ? ", " : "") << format_double(g.m(j, k)[d]);
+      for (int d = 0; d < g.D; ++d) o << (d ? ", " : "") << jnum(g.m(j, k)[d]);
       o << "]";
     }
     o << "]";
@@ -160,7 +176,7 @@ std::string model_json(const HostModel& m) {
       o << (k ? ",\n     [" : "\n     [");
       for (int r = 0; r < g.D; ++r) {
         o << (r ? ", [" : "[");
-        for (int c = 0; c < g.D; ++c) o << (c ? ", " : "") << format_double(g.s(j, k)(r, c));
+        for (int c = 0; c < g.D; ++c) o << (c ? ", " : "") << jnum(g.s(j, k)(r, c));
         o << "]";
       }
       o << "]";

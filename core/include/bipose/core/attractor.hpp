@@ -35,6 +35,26 @@ struct ArmGains {
   Vec3<S> kw = Vec3<S>::Constant(S(35));
 };
 
+/// The physical range of every gain, the one place it is defined: the
+/// trainer's gain flags and the model-file reader (model_file.hpp) both check
+/// it. Index g as in the model file: 0 Kp, 1 Kv, 2 Ko, 3 Kw. The systems (5)
+/// and (7) are unit mass / unit inertia closed by a 1 kHz control loop:
+/// stiffness Kp, Ko in [1, 1e4] 1/s^2 (natural frequency 1..100 rad/s, at
+/// most 1/60 of the loop rate), damping Kv, Kw in [0.1, 1e3] 1/s (Kv dt <= 1
+/// at 1 ms, half the limit of an explicit update). Outside it the simulated
+/// plant's integrator fails or stalls (`bipose sim` with Kp 1e6 or Kv 1e4:
+/// "Unable to advance time"). The bounds are S constants, so a float reader
+/// compares in float (no double arithmetic).
+template <typename S>
+struct GainRange {
+  static constexpr S lo[4] = {S(1), S(0.1), S(1), S(0.1)};
+  static constexpr S hi[4] = {S(1e4), S(1e3), S(1e4), S(1e3)};
+  static constexpr const char* name[4] = {"kp", "kv", "ko", "kw"};
+  static constexpr const char* unit[4] = {"1/s^2", "1/s", "1/s^2", "1/s"};
+  /// False for NaN.
+  static constexpr bool contains(int g, S v) noexcept { return v >= lo[g] && v <= hi[g]; }
+};
+
 /// The paper's gains: left Kp 500, Kv 45; right Kp 250, Kv 35; both Ko 250, Kw 35.
 template <typename S>
 inline ArmGains<S> paper_gains_left() noexcept {

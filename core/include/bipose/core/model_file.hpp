@@ -35,6 +35,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "bipose/core/attractor.hpp"
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/status.hpp"
 
@@ -46,6 +47,13 @@ constexpr int kMaxFramesInFile = 8;
 constexpr int kVarNameLen = 16;
 constexpr std::size_t kModelHeaderSize = 524;
 constexpr double kPriorSumTolerance = 1e-6;
+
+/// A variable name: 1..kVarNameMax printable ASCII bytes (0x20..0x7E), stored
+/// NUL padded in kVarNameLen bytes; the D names of a model are distinct. The
+/// writer refuses (bad_var_name) rather than cut a longer name, so two names
+/// can never collide by truncation, and every name prints as-is (JSON, CSV).
+constexpr int kVarNameMax = kVarNameLen - 1;
+constexpr bool var_name_char(char c) noexcept { return c >= 0x20 && c <= 0x7E; }
 
 enum class Schema : std::uint8_t { bimanual = 1, generic = 2 };
 enum class PayloadScalar : std::uint8_t { f32 = 1, f64 = 2 };
@@ -191,7 +199,8 @@ inline std::size_t model_file_size(const ModelInfo& m) noexcept {
 /// Public CRC-32 (IEEE) of a byte range.
 inline std::uint32_t crc32(const std::uint8_t* p, std::size_t n) noexcept { return detail::crc32_update(0u, p, n); }
 
-/// Writes a model: names[D] (may be null: "v0", "v1", ...), priors[K],
+/// Writes a model: names[D] (may be null: "v0", "v1", ...; a name that breaks
+/// the rule above is refused with bad_var_name, uniqueness is the reader's), priors[K],
 /// mu[(p*K + k)*D + d], sigma[((p*K + k)*D + r)*D + c]. `info.payload_len` is
 /// ignored (computed). Returns buffer_too_small if cap < model_file_size(info).
 inline Status write_model(const ModelInfo& info, const char* const* names, const double* priors, const double* mu,
@@ -228,7 +237,12 @@ inline Status write_model(const ModelInfo& info, const char* const* names, const
   std::uint8_t* p = out + kModelHeaderSize;
   for (int d = 0; d < info.D; ++d, p += kVarNameLen) {
     if (names && names[d]) {
-      for (int c = 0; c < kVarNameLen - 1 && names[d][c] != '\0'; ++c) p[c] = static_cast<std::uint8_t>(names[d][c]);
+      int c = 0;
+      for (; c < kVarNameLen && names[d][c] != '\0'; ++c) {
+        if (c == kVarNameMax || !var_name_char(names[d][c])) return Status::bad_var_name;
+        p[c] = static_cast<std::uint8_t>(names[d][c]);
+      }
+      if (c == 0) return Status::bad_var_name;
     } else {
       p[0] = 'v';
       int v = d, n = 1;
@@ -434,7 +448,8 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
         const std::uint64_t bits = get_u64(data + 300 + 96 * a + 24 * g + 8 * i);
         if (!f64_bits_finite(bits)) return Status::non_finite_value;
         m.gains[a][g][i] = bits_f64(bits);
-        if (m.schema == Schema::bimanual && !(decode_f64<V>(bits) > V(0))) return Status::bad_header_field;
+        if (m.schema == Schema::bimanual && !GainRange<V>::contains(g, decode_f64<V>(bits)))
+          return Status::gain_out_of_range;
       }
   // Training summary: informational, not validated.
   m.iterations = get_u32(data + 492);
@@ -447,6 +462,22 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
     if ((bits >> 63) != 0 && (bits << 1) != 0) return Status::bad_header_field;  // negative
   }
   v.info = m;
+  // Names: the rule of kVarNameMax, NUL padding, distinct.
+  for (int d = 0; d < m.D; ++d) {
+    const std::uint8_t* nd = data + kModelHeaderSize + std::size_t(d) * kVarNameLen;
+    if (nd[0] == 0) return Status::bad_var_name;
+    bool ended = false;
+    for (int c = 0; c < kVarNameLen; ++c) {
+      if (nd[c] == 0) ended = true;
+      else if (ended || c == kVarNameMax || !var_name_char(static_cast<char>(nd[c]))) return Status::bad_var_name;
+    }
+    for (int e = 0; e < d; ++e) {
+      const std::uint8_t* ne = data + kModelHeaderSize + std::size_t(e) * kVarNameLen;
+      bool same = true;
+      for (int c = 0; c < kVarNameLen && same; ++c) same = nd[c] == ne[c];
+      if (same) return Status::bad_var_name;
+    }
+  }
   // Values: finite, priors positive and summing to 1, covariances symmetric SPD.
   const std::size_t nscal = payload_scalars(m);
   for (std::size_t i = 0; i < nscal; ++i)

@@ -30,6 +30,9 @@ enum class Status : std::uint8_t {
   numerical_failure,
   bad_argument,
   time_jump,  // t advanced by more than FaultLimits::max_time_step since the last ok tick
+  // Model-file reader, meaning of the fields (appended: the values above are logged as numbers).
+  gain_out_of_range,  // a bimanual gain outside GainRange (core/attractor.hpp)
+  bad_var_name,       // a variable name not 1..15 printable ASCII bytes, NUL padded, or not unique
 };
 
 /// Short stable name of a status (for logs and tools).
@@ -55,8 +58,33 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::numerical_failure: return "numerical_failure";
     case Status::bad_argument: return "bad_argument";
     case Status::time_jump: return "time_jump";
+    case Status::gain_out_of_range: return "gain_out_of_range";
+    case Status::bad_var_name: return "bad_var_name";
   }
   return "unknown";
+}
+
+/// The statuses read_model (core/model_file.hpp) may return.
+constexpr bool is_reader_status(Status s) noexcept {
+  switch (s) {
+    case Status::ok:
+    case Status::bad_argument:
+    case Status::bad_magic:
+    case Status::unknown_version:
+    case Status::bad_schema:
+    case Status::dims_exceed_capacity:
+    case Status::size_mismatch:
+    case Status::crc_mismatch:
+    case Status::non_finite_value:
+    case Status::covariance_not_spd:
+    case Status::priors_not_normalised:
+    case Status::bad_header_field:
+    case Status::gain_out_of_range:
+    case Status::bad_var_name:
+      return true;
+    default:
+      return false;
+  }
 }
 
 /// The statuses a runtime tick may return (runtime/reproducer.hpp,

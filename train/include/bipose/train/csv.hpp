@@ -21,6 +21,12 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The documented range of every number the tools read from a CSV file
+/// (docs/data-formats.md): |x| <= 1e12. Squares and products of such numbers
+/// stay far from overflow in training and regression (a time of 1e300 made
+/// the GMR weights NaN).
+constexpr double kMaxInputMagnitude = 1e12;
+
 /// A parsed CSV file: header names and raw fields of each data row.
 class CsvTable {
  public:
@@ -37,8 +43,8 @@ class CsvTable {
   int find(const std::string& name) const;
   /// Column index of `name`; throws "FILE:1: missing column 'name'".
   int require(const std::string& name) const;
-  /// The finite number at (row, col); throws FILE:LINE:COL on parse errors,
-  /// NaN and infinities.
+  /// The finite number at (row, col) with |value| <= kMaxInputMagnitude;
+  /// throws FILE:LINE:COL on parse errors, NaN, infinities and larger values.
   double number(std::size_t row, int col) const;
   const std::string& field(std::size_t row, int col) const { return rows_[row][std::size_t(col)]; }
   /// "FILE:LINE:COL: " prefix for messages about one cell (col -1: no column).

@@ -37,6 +37,7 @@ TPData generic_tpdata(const GenericData& g);
 struct ReproInput {
   std::string input_name;
   std::vector<double> input;                  // per step
+  std::vector<int> line;                      // per step: its line in the input CSV
   std::vector<std::vector<TaskFrame>> frames; // per step, P frames
 };
 /// `D` and `P` are the model's (checked against the files).
