@@ -12,6 +12,7 @@ int run_inspect(const bipose_cli::Args& args) {
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw bipose_cli::UsageError("usage: bipose inspect MODEL [--json]");
   const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
+  if (m.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose inspect", pos[0], m);
   const std::string s = json ? bipose_train::model_json(m) : bipose_train::model_summary(m, pos[0]);
   std::fwrite(s.data(), 1, s.size(), stdout);
   return 0;

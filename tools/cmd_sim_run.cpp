@@ -7,14 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "bipose/port/sim_reproduction.hpp"
 #include "bipose/train/files.hpp"
+#include "bipose/train/model_io.hpp"
 #include "cli.hpp"
 
 namespace {
@@ -73,13 +72,18 @@ int run_sim(const bipose_cli::Args& args) {
   bipose_train::OutputFiles outputs;
   outputs.add(out, "-o");
   outputs.not_input(pos[0]);
-  std::ifstream f(pos[0], std::ios::binary);
-  if (!f) throw UsageError(pos[0] + ": cannot open");
-  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  // The one validity rule every tool applies (bipose_train::parse_model); the
+  // runtime's load below then only adds its capacities (K <= kSimMaxStates).
+  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(pos[0]);
+  (void)bipose_train::parse_model(pos[0], bytes);
 
   const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
+  if (res.load_status == bipose::Status::dims_exceed_capacity)
+    throw UsageError(pos[0] + ": the simulation's runtime holds at most K = " +
+                     std::to_string(bipose::port::kSimMaxStates) + " states and P = " +
+                     std::to_string(bipose::port::kSimMaxFrames) + " frames (dims_exceed_capacity)");
   if (res.load_status != bipose::Status::ok)
-    throw UsageError(pos[0] + ": model refused: " + bipose::status_name(res.load_status));
+    throw UsageError(pos[0] + ": model refused by the runtime: " + bipose::status_name(res.load_status));
   std::ostringstream o;
   bipose::port::write_sim_log_csv(o, res);
   outputs.commit({o.str()});

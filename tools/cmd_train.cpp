@@ -74,7 +74,12 @@ int run_train(const bipose_cli::Args& args) {
   if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose_cli::parse_int("--max-iter", v, 1, kMaxIterations));
   if (ap.option("--tol", v)) em.tol = bipose_cli::parse_double("--tol", v);
   if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose_cli::parse_int("--seed", v, 0, LLONG_MAX));
-  if (!(em.reg >= 0.0) || !std::isfinite(em.reg)) throw UsageError("--reg must be a finite number >= 0");
+  if (!(em.reg >= 0.0 && em.reg <= bipose::kMaxReg)) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "--reg: %g is outside [0, %g], the range a model file may carry", em.reg,
+                  bipose::kMaxReg);
+    throw UsageError(buf);
+  }
   if (em.max_iter < 1) throw UsageError("--max-iter must be at least 1");
   if (em.min_iter < 0) throw UsageError("--min-iter must be >= 0");
   if (!(em.tol >= 0.0)) throw UsageError("--tol must be >= 0");
@@ -192,6 +197,8 @@ int run_train(const bipose_cli::Args& args) {
   info.loglik = r.loglik;
   info.bic = bipose_train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
   const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(r.model, info);
+  const bipose_train::HostModel written = bipose_train::parse_model(out, bytes);  // the rule every tool applies
+  if (written.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose train", out, written);
   outputs.commit({std::string(bytes.begin(), bytes.end())});
   if (!quiet)
     std::fprintf(stderr, "bipose train: wrote %s (D = %d, K = %d, P = %d, %d iterations, avg-loglik %.10g, BIC %.10g)\n",

@@ -80,7 +80,7 @@ inline std::vector<std::uint8_t> random_bimanual_model(std::mt19937_64& g, const
   info.quat_start[1] = 11;
   info.quat_start[2] = 0;
   for (int q = 0; q < 3; ++q) {
-    const Quat<double> r = random_quat(g);
+    const Quat<double> r = canonical_sign(random_quat(g));  // the reader requires the trainer's sign
     for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
   }
   if (spec.P == 2) {

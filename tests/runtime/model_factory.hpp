@@ -66,7 +66,7 @@ inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const Facto
     info.quat_start[1] = 11;
     info.quat_start[2] = 0;
     for (int q = 0; q < 3; ++q) {
-      const Quat<double> r = factory_quat(g);
+      const Quat<double> r = canonical_sign(factory_quat(g));  // the reader requires the trainer's sign
       for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
     }
     if (P == 2) {

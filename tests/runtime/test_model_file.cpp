@@ -185,7 +185,9 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
       {"Q 9", [](auto& b) { detail::put_u16(b.data() + 18, 9); }, Status::bad_header_field, true},
       {"Q 2 (bimanual needs 3)", [](auto& b) { detail::put_u16(b.data() + 18, 2); }, Status::bad_header_field, true},
       {"frame kind 3", [](auto& b) { b[21] = 3; }, Status::bad_header_field, true},
-      {"frame kind generic in bimanual", [](auto& b) { b[20] = 0; }, Status::bad_header_field, true},
+      {"frame kind generic in bimanual", [](auto& b) { b[20] = 0; }, Status::bad_frame_kinds, true},
+      {"frame kinds swapped (object, partner)", [](auto& b) { b[20] = 2; b[21] = 1; }, Status::bad_frame_kinds, true},
+      {"frame kinds (partner, partner)", [](auto& b) { b[21] = 1; }, Status::bad_frame_kinds, true},
       {"frame kind beyond P", [](auto& b) { b[25] = 1; }, Status::bad_header_field, true},
       {"quat start beyond D", [](auto& b) { detail::put_u16(b.data() + 28, 12); }, Status::bad_header_field, true},
       {"quat start moved", [](auto& b) { detail::put_u16(b.data() + 30, 10); }, Status::bad_header_field, true},
@@ -207,7 +209,25 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
       {"name with bytes after its NUL", [](auto& b) { b[kModelHeaderSize + 16 * 4 + 12] = 'x'; }, Status::bad_var_name, true},
       {"two names equal", [](auto& b) { for (int c = 0; c < 16; ++c) b[kModelHeaderSize + 16 + std::size_t(c)] = b[kModelHeaderSize + 32 + std::size_t(c)]; },
        Status::bad_var_name, true},
-      {"reg negative", [](auto& b) { detail::put_f64(b.data() + 512, -1e-6); }, Status::bad_header_field, true},
+      {"reg negative", [](auto& b) { detail::put_f64(b.data() + 512, -1e-6); }, Status::reg_out_of_range, true},
+      {"reg 1e50", [](auto& b) { detail::put_f64(b.data() + 512, 1e50); }, Status::reg_out_of_range, true},
+      {"reg -0 (zero)", [](auto& b) { detail::put_f64(b.data() + 512, -0.0); }, Status::ok, true},
+      {"hemisphere reference negated", [](auto& b) {
+         for (int c = 0; c < 4; ++c) detail::put_f64(b.data() + 44 + 32 + 8 * c, -detail::get_f64(b.data() + 44 + 32 + 8 * c));
+       }, Status::bad_quat_ref, true},
+      {"hemisphere reference (-0, 0, 0, -1)", [](auto& b) {
+         const double q[4] = {-0.0, 0.0, 0.0, -1.0};
+         for (int c = 0; c < 4; ++c) detail::put_f64(b.data() + 44 + 64 + 8 * c, q[c]);
+       }, Status::bad_quat_ref, true},
+      {"hemisphere reference (-0, 0, 0, 1) is the trainer's sign", [](auto& b) {
+         const double q[4] = {-0.0, 0.0, 0.0, 1.0};
+         for (int c = 0; c < 4; ++c) detail::put_f64(b.data() + 44 + 64 + 8 * c, q[c]);
+       }, Status::ok, true},
+      {"unused quaternion block (beyond Q) is not read", [](auto& b) { detail::put_f64(b.data() + 44 + 32 * 5, -1.0); },
+       Status::ok, true},
+      {"loglik NaN", [=](auto& b) { detail::put_f64(b.data() + 496, nan); }, Status::non_finite_value, true},
+      {"BIC -inf", [](auto& b) { detail::put_f64(b.data() + 504, -std::numeric_limits<double>::infinity()); },
+       Status::non_finite_value, true},
       {"reg inf", [](auto& b) { detail::put_f64(b.data() + 512, std::numeric_limits<double>::infinity()); },
        Status::non_finite_value, true},
       {"payload length", [](auto& b) { detail::put_u32(b.data() + 520, 1000); }, Status::size_mismatch, true},
@@ -220,6 +240,8 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
        Status::non_finite_value, true},
       {"sigma NaN", [=](auto& b) { detail::put_f64(b.data() + sigma0 + 8 * 17, nan); }, Status::non_finite_value, true},
       {"sigma asymmetric", [=](auto& b) { detail::put_f64(b.data() + sigma0 + 8 * 1, 0.5); },
+       Status::covariance_not_spd, true},
+      {"sigma pivot 3e38 (the runtime's Cholesky refuses it)", [=](auto& b) { detail::put_f64(b.data() + sigma0, 3e38); },
        Status::covariance_not_spd, true},
       {"sigma negative diagonal", [=](auto& b) { detail::put_f64(b.data() + sigma0 + 8 * (16 * 3), -1.0); },
        Status::covariance_not_spd, true},

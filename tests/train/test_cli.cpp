@@ -589,3 +589,122 @@ TEST_CASE("export --name refuses C++ keywords, reserved names and non-identifier
   CHECK(ok.code == 0);
   CHECK(read_text(w.out.str("m.cpp")).find("const std::uint8_t _model_k3[") != std::string::npos);
 }
+
+// ---- one validity rule for a model file: the reader's, in every tool -------
+
+namespace {
+std::string recrc(std::string b) {
+  std::vector<std::uint8_t> v(b.begin(), b.end());
+  bipose::detail::put_u32(v.data() + v.size() - 4, bipose::crc32(v.data(), v.size() - 4));
+  return std::string(v.begin(), v.end());
+}
+// The tools refuse `path` with the reader's `status`: every tool that reads
+// a model (`all`), else inspect and the one named by `also`.
+void tools_refuse(const Fixture& f, const std::string& path, const std::string& status, bool all,
+                  const std::string& also = "") {
+  const std::string sim = "sim " + path + " --duration 0.01 -o " + f.out.str("log.csv");
+  const std::string exp = "export " + path + " --cpp " + f.out.str("x.cpp");
+  std::vector<std::string> cmds = {"inspect " + path};
+  if (all) {
+    cmds.push_back("inspect --json " + path);
+    cmds.push_back("regress " + path + " --poses " + f.demos.str("demo0.csv"));
+    cmds.push_back(exp);
+    if (have_sim()) cmds.push_back(sim);
+  } else if (also == "sim" && have_sim()) {
+    cmds.push_back(sim);
+  } else if (also == "export") {
+    cmds.push_back(exp);
+  }
+  for (const std::string& c : cmds) {
+    const RunResult r = run_bipose(c);
+    INFO(c << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("not a valid bipose model (" + status + ")") != std::string::npos);
+    CHECK(r.out.empty());
+  }
+  CHECK_FALSE(fs::exists(f.out.str("x.cpp")));
+  CHECK_FALSE(fs::exists(f.out.str("log.csv")));
+}
+}  // namespace
+
+TEST_CASE("every tool applies the reader's rule: a model with reg 1e50", "[cli][bad]") {
+  Fixture f;
+  // --reg 1e50 passed inspect and was refused by sim; now train refuses it,
+  // and every tool refuses such a file with the reader's status.
+  const RunResult r = f.train("x.bin", "--quiet --states 3 --reg 1e50");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("--reg: 1e+50 is outside [0, 1e+06]") != std::string::npos);
+  REQUIRE(f.train("p2.bin", "--quiet --states 3 --max-iter 2").code == 0);
+  std::string b = read_text(f.out.str("p2.bin"));
+  std::vector<std::uint8_t> v(b.begin(), b.end());
+  bipose::detail::put_f64(v.data() + 512, 1e50);
+  write_text(f.out.str("bad.bin"), recrc(std::string(v.begin(), v.end())));
+  tools_refuse(f, f.out.str("bad.bin"), "reg_out_of_range", true);
+}
+
+TEST_CASE("the reader refuses swapped frame kinds, a negated reference, K = 100, a pivot the runtime refuses",
+          "[cli][bad]") {
+  Fixture f;
+  REQUIRE(f.train("p2.bin", "--quiet --states 3 --max-iter 2").code == 0);
+  REQUIRE(f.train("p1.bin", "--quiet --states 3 --max-iter 2 --frames 1").code == 0);
+  const std::string p2 = read_text(f.out.str("p2.bin")), p1 = read_text(f.out.str("p1.bin"));
+  struct Case {
+    const char* name;
+    std::string bytes;
+    const char* status;
+  };
+  std::vector<Case> cases;
+  {
+    std::string b = p2;
+    std::swap(b[20], b[21]);
+    cases.push_back({"frame kinds swapped", recrc(b), "bad_frame_kinds"});
+  }
+  {
+    std::string b = p1;
+    b[20] = 1;
+    cases.push_back({"P = 1 labelled partner", recrc(b), "bad_frame_kinds"});
+  }
+  {
+    std::vector<std::uint8_t> v(p2.begin(), p2.end());
+    for (int c = 0; c < 4; ++c) bipose::detail::put_f64(v.data() + 44 + 8 * c, -bipose::detail::get_f64(v.data() + 44 + 8 * c));
+    cases.push_back({"left hemisphere reference negated", recrc(std::string(v.begin(), v.end())), "bad_quat_ref"});
+  }
+  {
+    // A covariance pivot the runtime's Cholesky refuses (the reader passed it in double).
+    std::vector<std::uint8_t> v(p2.begin(), p2.end());
+    const std::size_t sigma0 = bipose::kModelHeaderSize + 15 * bipose::kVarNameLen + 8 * (3 + 2 * 3 * 15);
+    bipose::detail::put_f64(v.data() + sigma0, 1e39);
+    cases.push_back({"covariance pivot 1e39", recrc(std::string(v.begin(), v.end())), "covariance_not_spd"});
+  }
+  {
+    // K = 100 (a generic model no runtime and no trainer makes): export took it.
+    TPGMM g = TPGMM::zeros(2, 100, 1);
+    g.vars = {"t", "x"};
+    for (int k = 0; k < 100; ++k) {
+      g.priors[std::size_t(k)] = 0.01;
+      g.m(0, k) << k, 0.0;
+      g.s(0, k) = Eigen::Matrix2d::Identity();
+    }
+    bipose::ModelInfo info;
+    info.D = 2;
+    info.K = 100;
+    info.P = 1;
+    std::vector<std::uint8_t> v(bipose::model_file_size(info));
+    std::vector<double> mu, sigma;
+    for (int k = 0; k < 100; ++k) {
+      mu.insert(mu.end(), {double(k), 0.0});
+      sigma.insert(sigma.end(), {1.0, 0.0, 0.0, 1.0});
+    }
+    const char* names[2] = {"t", "x"};
+    REQUIRE(bipose::write_model(info, names, g.priors.data(), mu.data(), sigma.data(), v.data(), v.size(), nullptr) ==
+            bipose::Status::ok);
+    cases.push_back({"K = 100", std::string(v.begin(), v.end()), "dims_exceed_capacity"});
+  }
+  for (const Case& c : cases) {
+    INFO(c.name);
+    write_text(f.out.str("bad.bin"), c.bytes);
+    const std::string name = c.name;
+    tools_refuse(f, f.out.str("bad.bin"), c.status, false,
+                 name == "K = 100" ? "export" : name.rfind("covariance", 0) == 0 ? "sim" : "");
+  }
+}

@@ -144,13 +144,9 @@ Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const 
   int flipped = 0;
   for (auto& d : demos)
     for (const auto& p : get(d)) flipped += p.q.dot(ref) < 0.0 ? 1 : 0;
-  // Canonical sign (w >= 0, then the first non-zero component positive), so
-  // sign-flipped input gives bit-identical data.
-  for (int c = 0; c < 4; ++c)
-    if (ref[c] != 0.0) {
-      if (ref[c] < 0.0) ref = -ref;
-      break;
-    }
+  // Canonical sign (the first non-zero component positive), so sign-flipped
+  // input gives bit-identical data; the model reader requires it.
+  ref = bipose::canonical_sign(ref);
   for (auto& d : demos)
     for (auto& p : get(d)) p.q = bipose::align_hemisphere(p.q, ref);
   if (flipped > 0)

@@ -52,6 +52,8 @@ HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& 
     throw std::runtime_error(name + ": not a valid bipose model (" + bipose::status_name(st) + ")");
   HostModel h;
   h.info = v.info;
+  bipose::ModelView vf;
+  h.float_status = bipose::read_model<kHostDMax, kHostKMax, kHostPMax, float>(bytes.data(), bytes.size(), vf);
   TPGMM& g = h.gmm;
   g = TPGMM::zeros(v.info.D, v.info.K, v.info.P);
   g.reg = v.info.reg;
@@ -83,6 +85,11 @@ std::vector<std::uint8_t> read_model_bytes(const std::string& path) {
   const std::vector<std::uint8_t> bytes = read_file_bytes(path, host_max_model_bytes(), "model file");
   if (bytes.empty()) throw InputError(path + ": empty file, not a bipose model");
   return bytes;
+}
+
+void warn_float(std::FILE* f, const std::string& tool, const std::string& path, const HostModel& m) {
+  std::fprintf(f, "%s: warning: %s is refused in float arithmetic (%s); a float runtime cannot load it\n", tool.c_str(),
+               path.c_str(), bipose::status_name(m.float_status));
 }
 
 HostModel load_model(const std::string& path) { return parse_model(path, read_model_bytes(path)); }

@@ -303,6 +303,8 @@ EMResult run_em(const TPData& data, TPGMM model, const EMOptions& opt) {
     }
   }
   r.loglik = e_step(data, model, nullptr);
+  if (!std::isfinite(r.loglik))
+    throw std::runtime_error("EM: the log-likelihood of the final model is not finite; increase --reg or use fewer states");
   r.model = std::move(model);
   return r;
 }

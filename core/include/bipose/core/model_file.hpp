@@ -47,6 +47,16 @@ constexpr int kMaxFramesInFile = 8;
 constexpr int kVarNameLen = 16;
 constexpr std::size_t kModelHeaderSize = 524;
 constexpr double kPriorSumTolerance = 1e-6;
+/// The regularisation a model may carry: a variance added to every covariance
+/// in training and to the GMR output covariance, 0 <= reg <= kMaxReg (train
+/// --reg is checked against the same bound). Beyond it the regularisation,
+/// not the data, is the model.
+constexpr double kMaxReg = 1e6;
+/// Largest Cholesky pivot of a covariance, in double and float alike: the
+/// runtime's factorisation (runtime/include/bipose/runtime/linalg.hpp,
+/// cholesky_inplace) refuses pivots from 3e38 on, so the reader does too and no
+/// file passes the reader only to be refused by the runtime's load.
+constexpr double kMaxCovariancePivot = 3.0e38;
 
 /// A variable name: 1..kVarNameMax printable ASCII bytes (0x20..0x7E), stored
 /// NUL padded in kVarNameLen bytes; the D names of a model are distinct. The
@@ -353,7 +363,7 @@ inline bool spd_cholesky(V* a, int n) noexcept {
       if (j < i) {
         ai[j] = s / aj[j];
       } else {
-        if (!(s > V(0)) || !(s < std::numeric_limits<V>::max())) return false;
+        if (!(s > V(0)) || !(s < V(kMaxCovariancePivot))) return false;
         ai[i] = std::sqrt(s);
       }
     }
@@ -423,24 +433,44 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   for (int q = 0; q < kMaxQuatBlocks; ++q) {
     m.quat_start[q] = get_u16(data + 28 + 2 * q);
     V n2 = V(0);
+    int lead_sign = 0;  // sign bit of the first component that is not +-0
     for (int c = 0; c < 4; ++c) {
       const std::uint64_t bits = get_u64(data + 44 + 32 * q + 8 * c);
       if (!f64_bits_finite(bits)) return Status::non_finite_value;
       m.quat_ref[q][c] = bits_f64(bits);
       const V x = decode_f64<V>(bits);
       n2 += x * x;
+      if (lead_sign == 0 && (bits << 1) != 0) lead_sign = (bits >> 63) != 0 ? -1 : 1;
     }
+    if (q >= m.Q) continue;  // unused (finite, like every binary64 field)
     // quat_start 0 marks a reference that is not a block of xi (the bimanual
-    // object frame's); any other start must leave room for 4 entries.
+    // object frame's); any other start is past the input (index 0) and leaves
+    // room for 4 entries.
     const V dev = n2 - V(1);
-    if (q < m.Q && (m.quat_start[q] + 4 > m.D || dev > Tol::unit || dev < -Tol::unit)) return Status::bad_header_field;
+    if (m.quat_start[q] + 4 > m.D || dev > Tol::unit || dev < -Tol::unit) return Status::bad_header_field;
+    // Blocks of xi do not overlap.
+    for (int e = 0; e < q; ++e)
+      if (m.quat_start[q] != 0 && m.quat_start[e] != 0 && m.quat_start[q] < m.quat_start[e] + 4 &&
+          m.quat_start[e] < m.quat_start[q] + 4)
+        return Status::bad_header_field;
+    // The sign the trainer writes (the first non-zero component positive):
+    // q and -q are one rotation but opposite hemispheres, and the runtime
+    // aligns every measured quaternion to this one; a negated reference puts
+    // the measurements in the hemisphere the model was not trained in.
+    if (lead_sign < 0) return Status::bad_quat_ref;
   }
+  // The frames the schema defines, in its order: bimanual {partner, object}
+  // (P = 2) or {object} (P = 1); generic frames are the caller's.
   if (m.schema == Schema::bimanual) {
     if (m.D != 15 || m.Q != 3 || m.quat_start[0] != 4 || m.quat_start[1] != 11 || m.quat_start[2] != 0)
       return Status::bad_header_field;
     if (m.P > 2) return Status::bad_header_field;
+    const bool kinds_ok = m.P == 2 ? m.frame_kind[0] == FrameKind::partner && m.frame_kind[1] == FrameKind::object
+                                   : m.frame_kind[0] == FrameKind::object;
+    if (!kinds_ok) return Status::bad_frame_kinds;
+  } else {
     for (int j = 0; j < m.P; ++j)
-      if (m.frame_kind[j] == FrameKind::generic) return Status::bad_header_field;
+      if (m.frame_kind[j] != FrameKind::generic) return Status::bad_frame_kinds;
   }
   for (int a = 0; a < 2; ++a)
     for (int g = 0; g < 4; ++g)
@@ -451,15 +481,18 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
         if (m.schema == Schema::bimanual && !GainRange<V>::contains(g, decode_f64<V>(bits)))
           return Status::gain_out_of_range;
       }
-  // Training summary: informational, not validated.
+  // Training summary: informational, but a number (finite) like every other.
   m.iterations = get_u32(data + 492);
+  for (int f = 0; f < 2; ++f)
+    if (!f64_bits_finite(get_u64(data + 496 + 8 * f))) return Status::non_finite_value;
   m.loglik = bits_f64(get_u64(data + 496));
   m.bic = bits_f64(get_u64(data + 504));
   {
     const std::uint64_t bits = get_u64(data + 512);
     m.reg = bits_f64(bits);
     if (!f64_bits_finite(bits)) return Status::non_finite_value;
-    if ((bits >> 63) != 0 && (bits << 1) != 0) return Status::bad_header_field;  // negative
+    const V r = decode_f64<V>(bits);
+    if (!(r >= V(0) && r <= V(kMaxReg))) return Status::reg_out_of_range;
   }
   v.info = m;
   // Names: the rule of kVarNameMax, NUL padding, distinct.

@@ -157,6 +157,16 @@ inline Quat<S> align_hemisphere(const Quat<S>& q, const Quat<S>& ref) noexcept {
 
 /// Geodesic angle in [0, pi] between the rotations of a and b; sign-invariant
 /// (a and -a are the same rotation). atan2 form keeps precision near 0.
+/// q or -q, whichever has its first non-zero component positive: the sign
+/// the trainer writes hemisphere references in, and the one the model reader
+/// requires of them (model_file.hpp, bad_quat_ref).
+template <typename S>
+inline Quat<S> canonical_sign(const Quat<S>& q) noexcept {
+  for (int c = 0; c < 4; ++c)
+    if (q[c] != S(0)) return q[c] < S(0) ? Quat<S>(-q) : q;
+  return q;
+}
+
 template <typename S>
 inline S quat_angle(const Quat<S>& a, const Quat<S>& b) noexcept {
   const Quat<S> d = qmul(qconj(a), b);

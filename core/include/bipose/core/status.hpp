@@ -33,6 +33,9 @@ enum class Status : std::uint8_t {
   // Model-file reader, meaning of the fields (appended: the values above are logged as numbers).
   gain_out_of_range,  // a bimanual gain outside GainRange (core/attractor.hpp)
   bad_var_name,       // a variable name not 1..15 printable ASCII bytes, NUL padded, or not unique
+  reg_out_of_range,   // the regularisation outside [0, kMaxReg]
+  bad_frame_kinds,    // frame kinds not the schema's: bimanual {partner, object} or {object}, generic all generic
+  bad_quat_ref,       // a hemisphere reference not in the trainer's sign (first non-zero component positive)
 };
 
 /// Short stable name of a status (for logs and tools).
@@ -60,6 +63,9 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::time_jump: return "time_jump";
     case Status::gain_out_of_range: return "gain_out_of_range";
     case Status::bad_var_name: return "bad_var_name";
+    case Status::reg_out_of_range: return "reg_out_of_range";
+    case Status::bad_frame_kinds: return "bad_frame_kinds";
+    case Status::bad_quat_ref: return "bad_quat_ref";
   }
   return "unknown";
 }
@@ -81,6 +87,9 @@ constexpr bool is_reader_status(Status s) noexcept {
     case Status::bad_header_field:
     case Status::gain_out_of_range:
     case Status::bad_var_name:
+    case Status::reg_out_of_range:
+    case Status::bad_frame_kinds:
+    case Status::bad_quat_ref:
       return true;
     default:
       return false;

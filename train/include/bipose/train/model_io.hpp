@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,9 @@ constexpr int kHostPMax = 8;
 struct HostModel {
   bipose::ModelInfo info;
   TPGMM gmm;
+  /// The same reader in float arithmetic (what a float runtime applies): a
+  /// file SPD in double may not be in float. Tools warn when it is not ok.
+  bipose::Status float_status = bipose::Status::ok;
 };
 
 /// Serialises: info's D, K, P are taken from the model; names from model.vars.
@@ -35,6 +39,8 @@ std::vector<std::uint8_t> read_model_bytes(const std::string& path);
 /// Throws std::runtime_error "PATH: not a valid bipose model (<status>)".
 HostModel load_model(const std::string& path);
 HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& bytes);
+/// "TOOL: warning: PATH is refused in float arithmetic (STATUS); a float runtime cannot load it".
+void warn_float(std::FILE* f, const std::string& tool, const std::string& path, const HostModel& m);
 
 /// JSON: D, K, P, vars, priors, mu[P][K][D], sigma[P][K][D][D] (frame-local),
 /// plus schema, scalar, frame_kind, quat_start/quat_ref, gains, em_iterations,
