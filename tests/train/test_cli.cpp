@@ -708,3 +708,26 @@ TEST_CASE("the reader refuses swapped frame kinds, a negated reference, K = 100,
                  name == "K = 100" ? "export" : name.rfind("covariance", 0) == 0 ? "sim" : "");
   }
 }
+
+TEST_CASE("model files: empty, a directory, a device, larger than any model: one clear line each", "[cli][bad]") {
+  TempDir d("model_in");
+  write_text(d.str("empty.bin"), "");
+  fs::create_directory(d.str("dir.bin"));
+  write_text(d.str("huge.bin"), "");
+  fs::resize_file(d.str("huge.bin"), host_max_model_bytes() + 1);  // sparse
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {d.str("empty.bin"), "empty file, not a bipose model"},
+      {d.str("dir.bin"), "is a directory, not a model file"},
+      {"/dev/zero", "is a character device, not a model file"},
+      {d.str("huge.bin"), "larger than " + std::to_string(host_max_model_bytes()) + " bytes, the largest model file"}};
+  for (const auto& c : cases)
+    for (const char* cmd_c : {"inspect ", "export "}) {
+      const std::string cmd = cmd_c;
+      const RunResult r = run_bipose(cmd + c.first + (cmd == "export " ? " --cpp " + d.str("x.cpp") : ""));
+      INFO(cmd << c.first << ": " << r.err);
+      CHECK(r.code == 2);
+      CHECK(r.err.find(c.first + ": " + c.second) != std::string::npos);
+      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    }
+  CHECK_FALSE(fs::exists(d.str("x.cpp")));
+}

@@ -1,7 +1,9 @@
 // Step 1: loading and validation. Every bad-input class is checked twice: the
 // library's message (file:line:column) and the CLI's non-zero exit with that
 // message and no model written.
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <functional>
 
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
@@ -98,7 +100,8 @@ TEST_CASE("unparsable numbers name the cell", "[train][input][bad]") {
 TEST_CASE("a missing column is refused", "[train][input][bad]") {
   TempDir d("col");
   write_text(d.str("a.csv"), set_field(kDemo, 0, 4, "l_qW"));
-  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ":1: missing column 'l_qw'");
+  CHECK(load_error(d.str("a.csv")) ==
+        d.str("a.csv") + ":1: missing column 'l_qw' (there is 'l_qW'; column names are case-sensitive)");
   cli_refuses(d, "missing column 'l_qw'");
 }
 
@@ -402,4 +405,124 @@ TEST_CASE("quaternion norms off by print rounding only are renormalised silently
   const BimanualDemo demo = load_bimanual_csv(d.str("a.csv"), w);
   CHECK(w.empty());
   CHECK(demo.left[9].q.norm() == Approx(1.0).epsilon(1e-15));
+}
+
+// ---- input that used to be read wrongly without a word (docs/reliability.md)
+
+namespace {
+// Applies f to the fields (0-based columns) of every data row of a CSV text.
+std::string map_rows(const std::string& text, const std::function<void(std::vector<std::string>&)>& f) {
+  auto l = lines_of(text);
+  for (std::size_t i = 1; i < l.size(); ++i) {
+    std::vector<std::string> v;
+    std::stringstream ss(l[i]);
+    std::string x;
+    while (std::getline(ss, x, ',')) v.push_back(x);
+    f(v);
+    std::string r;
+    for (std::size_t c = 0; c < v.size(); ++c) r += (c ? "," : "") + v[c];
+    l[i] = r;
+  }
+  return join(l);
+}
+std::vector<std::string> warnings_of(const std::string& path) {
+  Warnings w;
+  load_bimanual_csv(path, w);
+  return w;
+}
+bool has(const std::vector<std::string>& w, const std::string& needle) {
+  for (const auto& s : w)
+    if (s.find(needle) != std::string::npos) return true;
+  return false;
+}
+}  // namespace
+
+TEST_CASE("a duplicated column name is refused, not read as its first copy", "[train][input][bad]") {
+  TempDir d("dup");
+  auto l = lines_of(kDemo);
+  l[0] += ",l_px";  // the extra column (23rd) becomes a second l_px
+  l[0].replace(l[0].find(",extra"), 6, "");
+  write_text(d.str("a.csv"), join(l));
+  CHECK(load_error(d.str("a.csv")) == d.str("a.csv") + ":1:23: duplicate column name 'l_px' (also column 2): which one is meant is ambiguous");
+  cli_refuses(d, "duplicate column name 'l_px'");
+  // Generic samples: every variable is read by name.
+  write_text(d.str("s.csv"), "demo,t,x,x\n0,0,1,2\n0,1,2,3\n");
+  write_text(d.str("f.csv"), "demo,step,frame,A00,A01,A02,A10,A11,A12,A20,A21,A22,b0,b1,b2\n0,-1,0,1,0,0,0,1,0,0,0,1,0,0,0\n");
+  CHECK_THROWS_WITH(load_generic(d.str("s.csv"), d.str("f.csv")), Catch::Contains("s.csv:1:4: duplicate column name 'x'"));
+}
+
+TEST_CASE("a demonstration folder: *.CSV and broken links are refused, other files left alone", "[train][input][bad]") {
+  TempDir d("folder");
+  write_text(d.str("a.csv"), kDemo);
+  write_text(d.str("README.txt"), "notes\n");
+  write_text(d.str("model.bpm"), "not a demonstration");
+  Warnings w;
+  CHECK(load_bimanual_dir(d.str(), w).size() == 1);
+  write_text(d.str("B.CSV"), kDemo);
+  CHECK_THROWS_WITH(load_bimanual_dir(d.str(), w), Catch::Contains("B.CSV: extension '.CSV'") && Catch::Contains("rename it to B.csv"));
+  cli_refuses(d, "B.CSV: extension '.CSV'");
+  fs::remove(d.str("B.CSV"));
+  fs::create_symlink("gone.csv", d.str("c.csv"));
+  CHECK_THROWS_WITH(load_bimanual_dir(d.str(), w), Catch::Contains("c.csv: a broken symbolic link (to gone.csv)"));
+  cli_refuses(d, "c.csv: a broken symbolic link");
+  fs::remove(d.str("c.csv"));
+  fs::create_directory(d.str("old.csv"));
+  CHECK_THROWS_WITH(load_bimanual_dir(d.str(), w), Catch::Contains("old.csv: named like a demonstration but not a regular file"));
+  fs::remove(d.str("old.csv"));
+  fs::create_symlink("a.csv", d.str("b.csv"));  // a link to a demonstration is one
+  CHECK(load_bimanual_dir(d.str(), w).size() == 2);
+}
+
+TEST_CASE("implausible units warn with the file and a hint: mm, ms, x,y,z,w, mixed rates", "[train][input]") {
+  TempDir d("units");
+  CHECK(warnings_of((write_text(d.str("ok.csv"), kDemo), d.str("ok.csv"))).empty());
+  // Positions in millimetres.
+  write_text(d.str("mm.csv"), map_rows(kDemo, [](std::vector<std::string>& v) {
+               for (int c : {1, 2, 3, 8, 9, 10, 15, 16, 17}) v[std::size_t(c)] = fmt(1000.0 * std::stod(v[std::size_t(c)]));
+             }));
+  std::vector<std::string> w = warnings_of(d.str("mm.csv"));
+  CHECK(has(w, d.str("mm.csv") + ":"));
+  CHECK(has(w, "m from the origin: positions are in metres; is the file in millimetres?"));
+  // Time in milliseconds.
+  write_text(d.str("ms.csv"), map_rows(kDemo, [](std::vector<std::string>& v) { v[0] = fmt(1000.0 * std::stod(v[0])); }));
+  w = warnings_of(d.str("ms.csv"));
+  CHECK(has(w, d.str("ms.csv") + ": sampled every 10 s (0.1 Hz): t is in seconds; is it in milliseconds?"));
+  // Quaternions stored x,y,z,w.
+  write_text(d.str("xyzw.csv"), map_rows(kDemo, [](std::vector<std::string>& v) {
+               for (std::size_t b : {4u, 11u, 18u}) std::rotate(v.begin() + std::ptrdiff_t(b), v.begin() + std::ptrdiff_t(b + 1), v.begin() + std::ptrdiff_t(b + 4));
+             }));
+  w = warnings_of(d.str("xyzw.csv"));
+  CHECK(has(w, d.str("xyzw.csv") + ": in no row is w the largest component of a quaternion"));
+  CHECK(has(w, "is the file x,y,z,w?"));
+  // One demonstration at 10x the others' rate.
+  TempDir r("rates");
+  write_text(r.str("a.csv"), kDemo);
+  write_text(r.str("b.csv"), kDemo);
+  write_text(r.str("c.csv"), map_rows(kDemo, [](std::vector<std::string>& v) { v[0] = fmt(0.1 * std::stod(v[0])); }));
+  Warnings wr;
+  load_bimanual_dir(r.str(), wr);
+  CHECK(has(wr, r.str("c.csv") + ": sampled at 1000 Hz, " + r.str("a.csv") + " at 100 Hz"));
+  CHECK(has(wr, "counts 10 times as much; resample to one rate?"));
+  // On the command line: warnings on stderr, the model is trained.
+  TempDir out("units_out");
+  const RunResult cli = run_bipose("train " + r.str() + " -o " + out.str("m.bin") + " --quiet --states 2 --max-iter 2");
+  CHECK(cli.code == 0);
+  CHECK(cli.err.find("bipose train: warning: " + r.str("c.csv") + ": sampled at 1000 Hz") != std::string::npos);
+}
+
+TEST_CASE("clear messages: a byte-order mark, a comment line, ';' separators with decimal commas", "[train][input][bad]") {
+  TempDir d("format");
+  write_text(d.str("a.csv"), "\xEF\xBB\xBF" + kDemo);
+  CHECK(load_error(d.str("a.csv")) ==
+        d.str("a.csv") + ":1:1: the file starts with a UTF-8 byte-order mark (bytes EF BB BF); save it as UTF-8 without BOM (or ASCII)");
+  cli_refuses(d, "byte-order mark");
+  write_text(d.str("a.csv"), "# recorded on the left WAM\n" + kDemo);
+  CHECK(load_error(d.str("a.csv")).find(d.str("a.csv") + ":1: a comment line ('# recorded on the left WAM') above the header") == 0);
+  cli_refuses(d, "a comment line");
+  std::string semi = kDemo;
+  for (char& c : semi) c = c == ',' ? ';' : c == '.' ? ',' : c;
+  write_text(d.str("a.csv"), semi);
+  CHECK(load_error(d.str("a.csv")).find(d.str("a.csv") + ":1:1: ';' in the header name 't;l_px;") == 0);
+  CHECK(load_error(d.str("a.csv")).find("fields are separated by ',' and numbers use '.' as the decimal point") != std::string::npos);
+  cli_refuses(d, "';' in the header name");
 }

@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -35,6 +36,10 @@ const std::vector<std::string>& bimanual_vars() {
                                              "r_att_pz", "r_att_qw", "r_att_qx", "r_att_qy", "r_att_qz"};
   return v;
 }
+
+namespace {
+void plausibility(const BimanualDemo& d, const CsvTable& tab, const std::vector<int>& col, Warnings& warnings);
+}  // namespace
 
 BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows) {
   const CsvTable tab = CsvTable::read(path);
@@ -84,6 +89,7 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
   if (renorm > 0)
     warnings.push_back(path + ": renormalised " + std::to_string(renorm) +
                        " quaternion(s) with a norm within 1e-3 of 1 (first at line " + std::to_string(first_renorm) + ")");
+  plausibility(d, tab, col, warnings);
   // Uniform sampling against the median step (a single row has no step).
   if (N < 2) return d;
   std::vector<double> dt(N - 1);
@@ -95,21 +101,78 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
     if (std::fabs(dt[r - 1] - med) > kUniformDtTol * med)
       throw InputError(tab.where(r, col[0]) + "non-uniform sampling: step " + g6(dt[r - 1]) + " s, nominal " + g6(med) +
                        " s (tolerance 1%)");
+  d.step = med;
+  if (med > kPlausibleStepMax || med < kPlausibleStepMin)
+    warnings.push_back(path + ": sampled every " + g6(med) + " s (" + g6(1.0 / med) + " Hz): t is in seconds" +
+                       (med > kPlausibleStepMax ? "; is it in milliseconds?" : "; is it in microseconds?"));
   return d;
 }
+
+namespace {
+// Warnings about values that read fine but are unlikely in metres and
+// w-first quaternions (the sampling step is checked with the sampling).
+void plausibility(const BimanualDemo& d, const CsvTable& tab, const std::vector<int>& col, Warnings& warnings) {
+  double far = 0.0;
+  std::size_t far_row = 0;
+  int far_col = 0;
+  std::size_t w_largest = 0;
+  const std::vector<Pose<double>>* streams[3] = {&d.left, &d.right, &d.object};
+  for (std::size_t r = 0; r < d.size(); ++r)
+    for (int a = 0; a < 3; ++a) {
+      const Pose<double>& p = (*streams[a])[r];
+      if (p.p.norm() > far) {
+        far = p.p.norm();
+        far_row = r;
+        far_col = col[std::size_t(1 + 7 * a)];
+      }
+      const Quat<double> q = p.q.cwiseAbs();
+      w_largest += q[0] >= q[1] && q[0] >= q[2] && q[0] >= q[3];
+    }
+  if (far > kPlausibleReach)
+    warnings.push_back(tab.where(far_row, far_col) + "a position " + g6(far) + " m from the origin: positions are in " +
+                       "metres; is the file in millimetres?");
+  if (w_largest == 0)
+    warnings.push_back(d.file + ": in no row is w the largest component of a quaternion (l_q, r_q, o_q): quaternions "
+                       "are w,x,y,z, scalar first; is the file x,y,z,w?");
+}
+}  // namespace
 
 std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(dir + ": not a directory");
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path().string());
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string ext = e.path().extension().string();
+    std::string lower = ext;
+    for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (lower != ".csv") continue;  // not a demonstration
+    const std::string path = e.path().string();
+    // Would be read as a demonstration but is not, or looks like one and would not be read:
+    // refused, so no demonstration is ever dropped without a word.
+    if (ext != ".csv")
+      throw InputError(path + ": extension '" + ext + "': demonstrations are the *.csv files (lower case); rename it to " +
+                       e.path().stem().string() + ".csv, or move it out of " + dir);
+    std::error_code sec;
+    const fs::file_status st = fs::status(e.path(), sec);
+    if (e.is_symlink(sec) && !fs::exists(st))
+      throw InputError(path + ": a broken symbolic link (to " + fs::read_symlink(e.path(), sec).string() +
+                       "); fix it or remove it from " + dir);
+    if (!fs::is_regular_file(st))
+      throw InputError(path + ": named like a demonstration but not a regular file; rename it or move it out of " + dir);
+    files.push_back(path);
+  }
   if (ec) throw InputError(dir + ": cannot list directory");
   std::sort(files.begin(), files.end());
   if (files.empty()) throw InputError(dir + ": no demonstration files (*.csv)");
   std::vector<BimanualDemo> demos;
   for (const auto& f : files) demos.push_back(load_bimanual_csv(f, warnings));
+  // Every sample weighs the same in EM: a demonstration sampled faster counts more.
+  for (const auto& d : demos)
+    if (std::fabs(d.step - demos[0].step) > kRateMismatchWarn * demos[0].step)
+      warnings.push_back(d.file + ": sampled at " + g6(1.0 / d.step) + " Hz, " + demos[0].file + " at " +
+                         g6(1.0 / demos[0].step) + " Hz: every sample weighs the same in training, so this " +
+                         "demonstration counts " + g6(demos[0].step / d.step) + " times as much; resample to one rate?");
   double lo = demos[0].t.back(), hi = lo;
   for (const auto& d : demos) {
     lo = std::min(lo, d.t.back());

@@ -1,5 +1,6 @@
 #include "bipose/train/csv.hpp"
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -43,6 +44,9 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
   for (char ch : text)
     if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') any = true;
   if (!any) throw InputError(name + ": empty file");
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0)
+    throw InputError(name + ":1:1: the file starts with a UTF-8 byte-order mark (bytes EF BB BF); save it as "
+                            "UTF-8 without BOM (or ASCII)");
   // Binary data: NUL or control bytes other than tab/CR/LF.
   {
     int line = 1, col = 1;
@@ -76,13 +80,24 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
       if (nl >= text.size()) break;
       continue;
     }
+    const std::string at = name + ":" + std::to_string(lineno) + ":";
+    if (trim(line)[0] == '#')
+      throw InputError(at + " a comment line ('" + trim(line).substr(0, 40) + "')" +
+                       (have_header ? "" : " above the header") +
+                       "; these CSV files have no comments: the first line is the header, every other line a row");
     std::vector<std::string> f = split(line);
     if (!have_header) {
       t.header_ = f;
-      for (std::size_t i = 0; i < f.size(); ++i)
-        if (f[i].empty())
-          throw InputError(name + ":" + std::to_string(lineno) + ":" + std::to_string(i + 1) +
-                           ": empty column name in header");
+      t.header_line_ = lineno;
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        const std::string col = at + std::to_string(i + 1) + ": ";
+        if (f[i].empty()) throw InputError(col + "empty column name in header");
+        for (char sep : {';', '\t'})
+          if (f[i].find(sep) != std::string::npos)
+            throw InputError(col + (sep == ';' ? "';'" : "a tab") + " in the header name '" + f[i].substr(0, 40) +
+                             "': fields are separated by ',' and numbers use '.' as the decimal point (a file "
+                             "written with ';' and decimal commas must be converted)");
+      }
       have_header = true;
     } else {
       if (f.size() != t.header_.size())
@@ -98,15 +113,29 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
 }
 
 int CsvTable::find(const std::string& name) const {
+  int found = -1;
   for (std::size_t i = 0; i < header_.size(); ++i)
-    if (header_[i] == name) return static_cast<int>(i);
-  return -1;
+    if (header_[i] == name) {
+      if (found >= 0)
+        throw InputError(file_ + ":" + std::to_string(header_line_) + ":" + std::to_string(i + 1) +
+                         ": duplicate column name '" + name + "' (also column " + std::to_string(found + 1) +
+                         "): which one is meant is ambiguous");
+      found = static_cast<int>(i);
+    }
+  return found;
 }
 
 int CsvTable::require(const std::string& name) const {
   const int c = find(name);
-  if (c < 0) throw InputError(file_ + ":1: missing column '" + name + "'");
-  return c;
+  if (c >= 0) return c;
+  std::string msg = file_ + ":" + std::to_string(header_line_) + ": missing column '" + name + "'";
+  auto lower = [](std::string x) {
+    for (char& ch : x) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return x;
+  };
+  for (const std::string& h : header_)
+    if (lower(h) == lower(name)) msg += " (there is '" + h + "'; column names are case-sensitive)";
+  throw InputError(msg);
 }
 
 std::string CsvTable::where(std::size_t row, int col) const {

@@ -203,10 +203,12 @@ void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>&
 std::vector<std::uint8_t> read_file_bytes(const std::string& path, std::size_t max_bytes, const std::string& what) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw InputError(path + ": cannot open " + what + " (" + why() + ")");
+  // A directory or a device (/dev/zero never ends, /dev/tty waits) is never
+  // an input; pipes are read, bounded.
   struct stat st;
-  if (::fstat(fd, &st) == 0 && S_ISDIR(st.st_mode)) {
+  if (::fstat(fd, &st) == 0 && (S_ISDIR(st.st_mode) || S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode))) {
     ::close(fd);
-    throw InputError(path + ": is a directory, not a " + what);
+    throw InputError(path + ": is " + kind_of(st.st_mode) + ", not a " + what);
   }
   std::vector<std::uint8_t> out;
   std::uint8_t buf[65536];

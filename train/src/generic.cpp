@@ -88,6 +88,7 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
       for (char ch : name)
         if (!bipose::var_name_char(ch))
           throw InputError(at + name + "' has a byte outside printable ASCII (0x20..0x7E)");
+      (void)s.find(name);  // every variable is read by name: a duplicate is refused there
       g.vars.push_back(name);
       vcol.push_back(static_cast<int>(c));
     }

@@ -38,6 +38,7 @@ struct BimanualDemo {
   std::vector<int> line;  // source line of each row
   std::vector<double> t;  // seconds since the first row
   std::vector<bipose::Pose<double>> left, right, object;
+  double step = 0.0;  // nominal (median) sampling step [s]; 0 with one row
   std::size_t size() const { return t.size(); }
 };
 
@@ -46,10 +47,24 @@ constexpr double kQuatNormQuiet = 1e-7;    // renormalised without a warning: th
                                            // CSV written with 9 significant digits (bipose's own logs)
 constexpr double kUniformDtTol = 0.01;     // |dt - median dt| <= 1% of median dt
 constexpr double kDurationWarnRatio = 1.2;  // longest / shortest demonstration
+// Plausibility (a warning on stderr with the file and a hint, training goes on;
+// docs/data-formats.md): what reads one way but is unlikely in metres, seconds
+// and w-first quaternions.
+constexpr double kPlausibleReach = 10.0;     // m: a position farther from the origin (millimetres?)
+constexpr double kPlausibleStepMax = 1.0;    // s: a longer sampling step, below 1 Hz (milliseconds?)
+constexpr double kPlausibleStepMin = 1e-4;   // s: a shorter one, above 10 kHz
+constexpr double kRateMismatchWarn = 0.05;   // demonstrations whose sampling steps differ by more than 5%
 
-/// Loads one demonstration (or poses) file; `min_rows` rows at least.
+/// Loads one demonstration (or poses) file; `min_rows` rows at least. Warns
+/// on implausible units (a position beyond kPlausibleReach, a sampling step
+/// outside [kPlausibleStepMin, kPlausibleStepMax], no row whose quaternions
+/// have w as their largest component).
 BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows = 3);
-/// Every *.csv in `dir`, sorted by name.
+/// Every *.csv in `dir`, sorted by name. Refuses entries that look like
+/// demonstrations but would not be read as one: a name ending in .csv in
+/// another case (.CSV), a broken symbolic link, a directory or other
+/// non-regular file named *.csv. Other files are not demonstrations and are
+/// left alone. Warns when sampling rates differ between demonstrations.
 std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings);
 
 struct HemisphereRefs {

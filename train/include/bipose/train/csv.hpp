@@ -3,8 +3,9 @@
 // A file is read whole and refused with a one-line std::runtime_error whose
 // text starts with "FILE:LINE:COLUMN: " (LINE 1-based, COLUMN = 1-based field
 // number) or "FILE: " when the whole file is at fault: empty files, binary
-// data (NUL or other control bytes), header-only files, rows with the wrong
-// number of fields, unparsable or non-finite numbers.
+// data (NUL or other control bytes), a UTF-8 byte-order mark, comment lines,
+// ';' or tab separators, duplicate column names, header-only files, rows with
+// the wrong number of fields, unparsable, non-finite or out-of-range numbers.
 #pragma once
 
 #include <cstdint>
@@ -39,9 +40,12 @@ class CsvTable {
   const std::vector<std::string>& header() const { return header_; }
   std::size_t rows() const { return rows_.size(); }
   int line(std::size_t row) const { return lines_[row]; }
-  /// Column index of `name`, or -1.
+  /// Column index of `name`, or -1; throws "FILE:LINE:COL: duplicate column
+  /// name" when the header has it twice (a column read by name is never a
+  /// silent first copy; columns read by position, as generic A/b for D > 10,
+  /// may repeat names).
   int find(const std::string& name) const;
-  /// Column index of `name`; throws "FILE:1: missing column 'name'".
+  /// Column index of `name`; throws "FILE:LINE: missing column 'name'" (LINE of the header).
   int require(const std::string& name) const;
   /// The finite number at (row, col) with |value| <= kMaxInputMagnitude;
   /// throws FILE:LINE:COL on parse errors, NaN, infinities and larger values.
@@ -53,6 +57,7 @@ class CsvTable {
  private:
   std::string file_;
   std::vector<std::string> header_;
+  int header_line_ = 1;
   std::vector<std::vector<std::string>> rows_;
   std::vector<int> lines_;
 };

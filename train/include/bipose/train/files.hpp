@@ -57,9 +57,9 @@ class OutputFiles {
 void write_file_atomic(const std::string& path, const std::string& bytes);
 void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes);
 
-/// Reads a whole file as bytes, at most `max_bytes` (a device such as
-/// /dev/zero never ends). Throws InputError "FILE: reason" (cannot open WHAT,
-/// a directory, not a WHAT; larger than max_bytes).
+/// Reads a whole file (or pipe) as bytes, at most `max_bytes`. Throws
+/// InputError "FILE: reason": cannot open WHAT; a directory or a device
+/// (/dev/zero never ends) is not a WHAT; larger than max_bytes.
 std::vector<std::uint8_t> read_file_bytes(const std::string& path, std::size_t max_bytes,
                                           const std::string& what = "file");
 
