@@ -1,43 +1,53 @@
 // `bipose export MODEL --cpp FILE [--name SYMBOL] [--header FILE]`: the model
 // file as a C++ source with a const byte array (flash-resident models in
-// firmware). The model is validated first (core's reader, double and float
-// arithmetic: a firmware float runtime must be able to load it).
+// firmware). The model is validated first, like in every tool (core's reader
+// at the host capacities; a warning when the float reader refuses it: a
+// firmware float runtime could not load it).
 //
 // The generated source defines
 //   extern const std::uint8_t SYMBOL[];      // the model file's bytes, 8-byte aligned
 //   extern const std::size_t SYMBOL_size;    // its length
 // and, with --header, writes a header declaring both.
-#include <cctype>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "bipose/core/model_file.hpp"
+#include "bipose/train/files.hpp"
+#include "bipose/train/model_io.hpp"
 #include "cli.hpp"
 
 namespace {
 
 constexpr const char* kUsage = "usage: bipose export MODEL --cpp FILE [--name SYMBOL] [--header FILE]";
 
-bool is_identifier(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  for (char c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  return true;
-}
+// C++ keywords and alternative tokens (C++20, so a newer compiler reads the
+// generated file too): none can name the array.
+constexpr const char* kCppKeywords[] = {
+    "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
+    "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
+    "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
+    "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
+    "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
+    "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
+    "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
+    "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
+    "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
 
-void write_file(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error(path + ": cannot open for writing");
-    f << text;
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": cannot rename " + tmp);
+// Why `s` cannot name the generated array (and `s`_size), or "" when it can:
+// an identifier of ASCII letters, digits and '_', not a keyword, not reserved
+// to the implementation (a leading '_' + capital, or "__" anywhere).
+std::string bad_symbol(const std::string& s) {
+  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
+  if (s.empty() || !alpha(s[0])) return "not a C++ identifier (a letter or '_' first)";
+  for (char c : s)
+    if (!alpha(c) && !(c >= '0' && c <= '9')) return "not a C++ identifier (letters, digits and '_' only)";
+  for (const char* k : kCppKeywords)
+    if (s == k) return "a C++ keyword";
+  if (s.find("__") != std::string::npos || (s[0] == '_' && s.size() > 1 && s[1] >= 'A' && s[1] <= 'Z'))
+    return "reserved to the C++ implementation ('__' or '_' + capital)";
+  return "";
 }
 
 int run_export(const bipose_cli::Args& args) {
@@ -48,22 +58,20 @@ int run_export(const bipose_cli::Args& args) {
   ap.option("--header", header);
   const auto pos = ap.positionals();
   if (pos.size() != 1 || !have_cpp) throw bipose_cli::UsageError(kUsage);
-  if (!is_identifier(name)) throw bipose_cli::UsageError("--name: not a C identifier: '" + name + "'");
+  const std::string why = bad_symbol(name);
+  if (!why.empty()) throw bipose_cli::UsageError("--name: '" + name + "' is " + why);
   const std::string& path = pos[0];
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open");
-  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  bipose::ModelView v;
-  const bipose::Status st = bipose::read_model<64, 65535, bipose::kMaxFramesInFile>(bytes.data(), bytes.size(), v);
-  if (st != bipose::Status::ok)
-    throw std::runtime_error(path + ": not a valid bipose model (" + bipose::status_name(st) + ")");
-  bipose::ModelView vf;
-  const bipose::Status sf =
-      bipose::read_model<64, 65535, bipose::kMaxFramesInFile, float>(bytes.data(), bytes.size(), vf);
-  if (sf != bipose::Status::ok)
-    std::fprintf(stderr, "bipose export: warning: %s is refused in float arithmetic (%s); a float runtime cannot load it\n",
-                 path.c_str(), bipose::status_name(sf));
-  const auto& in = v.info;
+  // Both outputs are checked before anything is read, and written together:
+  // both temporaries complete, then both renames (docs/reliability.md).
+  bipose_train::OutputFiles outputs;
+  outputs.add(cpp, "--cpp");
+  if (!header.empty()) outputs.add(header, "--header");
+  outputs.not_input(path);
+  // The one validity rule every tool applies (host capacities, bipose_train::parse_model).
+  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(path);
+  const bipose_train::HostModel m = bipose_train::parse_model(path, bytes);
+  if (m.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose export", path, m);
+  const auto& in = m.info;
   std::ostringstream o;
   o << "// Generated by `bipose export " << path << " --cpp " << cpp << " --name " << name << "`.\n"
     << "// bipose model file (format " << bipose::kModelFormatVersion << "): schema "
@@ -81,15 +89,16 @@ int run_export(const bipose_cli::Args& args) {
     o << buf;
   }
   o << "\n};\nconst std::size_t " << name << "_size = " << bytes.size() << ";\n";
-  write_file(cpp, o.str());
+  std::vector<std::string> contents{o.str()};
   if (!header.empty()) {
     std::ostringstream h;
     h << "// Generated by `bipose export` (model " << path << "). Do not edit.\n#pragma once\n"
       << "#include <cstddef>\n#include <cstdint>\n\n"
       << "extern const std::uint8_t " << name << "[];\n"
       << "extern const std::size_t " << name << "_size;\n";
-    write_file(header, h.str());
+    contents.push_back(h.str());
   }
+  outputs.commit(contents);
   std::printf("%s: %zu bytes -> %s (symbol %s)\n", path.c_str(), bytes.size(), cpp.c_str(), name.c_str());
   return 0;
 }

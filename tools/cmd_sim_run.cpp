@@ -7,13 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "bipose/port/sim_reproduction.hpp"
+#include "bipose/train/files.hpp"
+#include "bipose/train/model_io.hpp"
 #include "cli.hpp"
 
 namespace {
@@ -58,9 +58,7 @@ int run_sim(const bipose_cli::Args& args) {
     if (!(cfg.duration > 0 && cfg.duration < 3600)) throw UsageError("--duration must be in (0, 3600) s");
   }
   if (ap.option("--log-every", v)) {
-    const long n = parse_long("--log-every", v);
-    if (n < 1) throw UsageError("--log-every must be >= 1");
-    cfg.log_every = static_cast<int>(n);
+    cfg.log_every = static_cast<int>(parse_int("--log-every", v, 1, 1000000));
   }
   if (ap.option("--integrator", v)) {
     if (v == "rk-merson") cfg.plant.integrator = bipose::sim::IntegratorKind::runge_kutta_merson;
@@ -70,17 +68,25 @@ int run_sim(const bipose_cli::Args& args) {
   const bool quiet = ap.flag("--quiet");
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one MODEL file");
-  std::ifstream f(pos[0], std::ios::binary);
-  if (!f) throw UsageError(pos[0] + ": cannot open");
-  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  // The log is written like every output: checked first, temporary + rename.
+  bipose_train::OutputFiles outputs;
+  outputs.add(out, "-o");
+  outputs.not_input(pos[0]);
+  // The one validity rule every tool applies (bipose_train::parse_model); the
+  // runtime's load below then only adds its capacities (K <= kSimMaxStates).
+  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(pos[0]);
+  (void)bipose_train::parse_model(pos[0], bytes);
 
   const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
+  if (res.load_status == bipose::Status::dims_exceed_capacity)
+    throw UsageError(pos[0] + ": the simulation's runtime holds at most K = " +
+                     std::to_string(bipose::port::kSimMaxStates) + " states and P = " +
+                     std::to_string(bipose::port::kSimMaxFrames) + " frames (dims_exceed_capacity)");
   if (res.load_status != bipose::Status::ok)
-    throw UsageError(pos[0] + ": model refused: " + bipose::status_name(res.load_status));
-  std::ofstream o(out);
-  if (!o) throw std::runtime_error("cannot write " + out);
+    throw UsageError(pos[0] + ": model refused by the runtime: " + bipose::status_name(res.load_status));
+  std::ostringstream o;
   bipose::port::write_sim_log_csv(o, res);
-  if (!o) throw std::runtime_error("write failed: " + out);
+  outputs.commit({o.str()});
   if (!quiet)
     std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "
                 "max grip error %.2g m%s\n",

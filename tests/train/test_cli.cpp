@@ -1,9 +1,14 @@
 // The built `bipose` binary end to end: train (bimanual and generic), inspect,
-// regress, determinism, progress lines, BIC table, gain flags, refusals.
+// regress, determinism, progress lines, BIC table, gain flags, refusals, and
+// where the tools write (symbolic links, special files, inputs, failures).
+#include <sys/resource.h>
+#include <sys/stat.h>
+
 #include <catch2/catch.hpp>
 
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/files.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
 #include "train_helpers.hpp"
@@ -169,7 +174,7 @@ TEST_CASE("gain flags reach the model file", "[train][cli]") {
   CHECK(m.info.gains[1][0][0] == 250.0);  // untouched: paper default
   const RunResult bad = f.train("x.bin", "--quiet --kp-left -3");
   CHECK(bad.code != 0);
-  CHECK(bad.err.find("gains must be positive") != std::string::npos);
+  CHECK(bad.err.find("--kp-left: -3 is outside the physical range [1, 10000] 1/s^2") != std::string::npos);
   CHECK_FALSE(fs::exists(f.out.str("x.bin")));
 }
 
@@ -280,4 +285,449 @@ TEST_CASE("generic training with k-means init is deterministic through the CLI",
   const RunResult p = run_bipose("regress " + d.str("a.bin") + " --poses " + D + "/samples.csv");
   CHECK(p.code != 0);
   CHECK(p.err.find("--input FILE --frames FILE") != std::string::npos);
+}
+
+// ---- where we write (docs/reliability.md, "Where we write") ---------------
+
+namespace {
+// A model trained once per test case, for the cheap regress/export/sim runs.
+struct Written : Fixture {
+  std::string model;
+  Written() {
+    model = out.str("m.bin");
+    REQUIRE(train("m.bin", "--quiet --states 3").code == 0);
+  }
+  RunResult regress(const std::string& o) { return run_bipose("regress " + model + " --poses " + demos.str("demo0.csv") + " -o " + o); }
+};
+
+// Files in `dir` other than `keep` (a temporary left behind shows up here).
+std::vector<std::string> extra_files(const TempDir& dir, const std::vector<std::string>& keep) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir.path)) {
+    const std::string n = e.path().filename().string();
+    if (std::find(keep.begin(), keep.end(), n) == keep.end()) out.push_back(n);
+  }
+  return out;
+}
+
+bool have_sim() { return run_bipose("sim").err.find("unknown subcommand") == std::string::npos; }
+}  // namespace
+
+TEST_CASE("outputs: a FIFO or a directory as -o is refused, a symbolic link is written through", "[cli][output][bad]") {
+  Written w;
+  const std::string fifo = w.out.str("fifo");
+  REQUIRE(::mkfifo(fifo.c_str(), 0644) == 0);
+  RunResult r = w.regress(fifo);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is a FIFO; bipose writes only regular files") != std::string::npos);
+  CHECK(fs::is_fifo(fifo));
+  fs::create_directory(w.out.str("sub"));
+  r = w.train("sub", "--quiet --states 3");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is a directory") != std::string::npos);
+  CHECK(fs::is_directory(w.out.str("sub")));
+  CHECK(run_bipose("export " + w.model + " --cpp " + w.out.str("sub") + "/").code == 2);
+  // Through a link: the link stays, the file it names is replaced.
+  write_text(w.out.str("real.csv"), "old\n");
+  fs::create_symlink("real.csv", w.out.str("link.csv"));
+  r = w.regress(w.out.str("link.csv"));
+  INFO(r.err);
+  CHECK(r.code == 0);
+  CHECK(fs::is_symlink(w.out.str("link.csv")));
+  CHECK(read_text(w.out.str("real.csv")).rfind("t,l_att_px", 0) == 0);
+  // A dangling link: its target is created.
+  fs::create_symlink("new.csv", w.out.str("dangling.csv"));
+  CHECK(w.regress(w.out.str("dangling.csv")).code == 0);
+  CHECK(fs::is_symlink(w.out.str("dangling.csv")));
+  CHECK(read_text(w.out.str("new.csv")).rfind("t,l_att_px", 0) == 0);
+  CHECK(extra_files(w.out, {"m.bin", "fifo", "sub", "real.csv", "link.csv", "dangling.csv", "new.csv"}).empty());
+}
+
+TEST_CASE("outputs: an output that is an input, or two outputs that are one file, are refused", "[cli][output][bad]") {
+  Written w;
+  const std::string demo = read_text(w.demos.str("demo0.csv"));
+  const std::string model = read_text(w.model);
+  // The same file under another spelling and through a hard link.
+  fs::create_hard_link(w.demos.str("demo1.csv"), w.out.str("hard.csv"));
+  for (const std::string& o : {w.demos.str("demo0.csv"), w.demos.str(".") + "/demo0.csv", w.out.str("hard.csv")}) {
+    const RunResult r = run_bipose("train " + w.demos.str() + " -o " + o + " --quiet --states 3");
+    INFO(o << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("is the input file") != std::string::npos);
+  }
+  CHECK(read_text(w.demos.str("demo0.csv")) == demo);
+  CHECK(read_text(w.out.str("hard.csv")) == read_text(w.demos.str("demo1.csv")));
+  RunResult r = w.regress(w.demos.str("demo0.csv"));
+  CHECK(r.code == 2);
+  CHECK(read_text(w.demos.str("demo0.csv")) == demo);
+  r = run_bipose("export " + w.model + " --cpp " + w.model);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is the input file") != std::string::npos);
+  CHECK(read_text(w.model) == model);
+  r = run_bipose("export " + w.model + " --cpp " + w.out.str("x.cpp") + " --header " + w.out.str(".") + "/x.cpp");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("are the same file") != std::string::npos);
+  CHECK_FALSE(fs::exists(w.out.str("x.cpp")));
+  CHECK(extra_files(w.out, {"m.bin", "hard.csv"}).empty());
+}
+
+TEST_CASE("outputs: a missing directory is refused before any work, nothing left behind", "[cli][output][bad]") {
+  Fixture f;
+  const RunResult r = f.train("missing/m.bin", "--states 3");  // not --quiet: no EM line may appear
+  CHECK(r.code == 2);
+  CHECK(r.err.find("directory " + f.out.str("missing") + " does not exist") != std::string::npos);
+  CHECK(r.err.find("em: iter") == std::string::npos);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK(fs::is_empty(f.out.path));
+  // export checks both outputs before writing either: the .cpp stays as it was.
+  REQUIRE(f.train("m.bin", "--quiet --states 3").code == 0);
+  write_text(f.out.str("m.cpp"), "old");
+  const RunResult e = run_bipose("export " + f.out.str("m.bin") + " --cpp " + f.out.str("m.cpp") + " --header " +
+                                 f.out.str("missing/m.hpp"));
+  CHECK(e.code == 2);
+  CHECK(read_text(f.out.str("m.cpp")) == "old");
+  CHECK(extra_files(f.out, {"m.bin", "m.cpp"}).empty());
+}
+
+TEST_CASE("outputs: a failed write (file-size limit, vanished directory) keeps every target and no temporary",
+          "[cli][output][bad]") {
+  TempDir d("out_fail");
+  write_text(d.str("a.txt"), "old a");
+  write_text(d.str("b.txt"), "old b");
+  // ulimit -f: the temporary cannot be completed (SIGXFSZ must not kill us).
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    struct rlimit lim {4096, 4096};
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    try {
+      write_file_atomic(d.str("a.txt"), std::string(65536, 'x'));
+    } catch (const std::runtime_error& e) {
+      std::_Exit(std::string(e.what()).find("File too large") != std::string::npos ? 0 : 3);
+    }
+    std::_Exit(4);
+  }
+  int status = -1;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(read_text(d.str("a.txt")) == "old a");
+  CHECK(extra_files(d, {"a.txt", "b.txt"}).empty());
+  // Two outputs: the second temporary fails, so neither target is replaced.
+  fs::create_directory(d.str("sub"));
+  write_text(d.str("sub/c.txt"), "old c");
+  OutputFiles out;
+  out.add(d.str("b.txt"), "first");
+  out.add(d.str("sub/c.txt"), "second");
+  fs::remove_all(d.str("sub"));
+  CHECK_THROWS_WITH(out.commit({"new b", "new c"}), Catch::Contains("sub/c.txt: cannot create the temporary file"));
+  CHECK(read_text(d.str("b.txt")) == "old b");
+  CHECK(extra_files(d, {"a.txt", "b.txt"}).empty());
+  out = OutputFiles();
+  out.add(d.str("a.txt"), "first");
+  out.add(d.str("b.txt"), "second");
+  out.commit({"new a", "new b"});
+  CHECK(read_text(d.str("a.txt")) == "new a");
+  CHECK(read_text(d.str("b.txt")) == "new b");
+}
+
+TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][output][bad]") {
+  Written w;
+  if (!have_sim()) {
+    WARN("bipose built without the simulation: skipped");
+    return;
+  }
+  const std::string log = w.out.str("log.csv");
+  write_text(log, "old log\n");
+  const std::string sim = bipose_bin() + " sim " + w.model + " --duration 0.05 --quiet -o " + log;
+  const int st = std::system(("sh -c 'ulimit -f 8; exec " + sim + "' 2> " + w.out.str("err.txt")).c_str());
+  CHECK(WIFEXITED(st));
+  CHECK(WEXITSTATUS(st) == 2);
+  CHECK(read_text(w.out.str("err.txt")).find("log.csv: write failed (File too large)") != std::string::npos);
+  CHECK(read_text(log) == "old log\n");
+  fs::remove(w.out.str("err.txt"));
+  CHECK(extra_files(w.out, {"m.bin", "log.csv"}).empty());
+  const RunResult r = run_bipose("sim " + w.model + " --duration 0.05 --quiet -o " + w.model);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("is the input file") != std::string::npos);
+}
+
+// ---- values that pass a parser and then break something -------------------
+
+TEST_CASE("gains outside their physical range are refused by train and by the model reader", "[cli][bad]") {
+  Fixture f;
+  for (const std::string flags : {"--kp-left 1e6", "--kv-right 1e4", "--ko-left 0.5", "--kw-right 1,1,0.01",
+                                  "--kp-right 1e300"}) {
+    const RunResult r = f.train("x.bin", "--quiet --states 3 " + flags);
+    INFO(flags << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("is outside the physical range") != std::string::npos);
+    CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+  }
+  // The edges themselves are gains.
+  REQUIRE(f.train("edge.bin", "--quiet --states 3 --kp-left 10000 --kv-left 1000 --ko-right 1 --kw-right 0.1").code == 0);
+  // A file with an out-of-range gain (CRC fixed) is refused by every tool.
+  std::string b = read_text(f.out.str("edge.bin"));
+  std::vector<std::uint8_t> bytes(b.begin(), b.end());
+  bipose::detail::put_f64(bytes.data() + 300, 1e6);  // left kp x
+  bipose::detail::put_u32(bytes.data() + bytes.size() - 4, bipose::crc32(bytes.data(), bytes.size() - 4));
+  write_text(f.out.str("stiff.bin"), std::string(bytes.begin(), bytes.end()));
+  for (const std::string& cmd : {"inspect " + f.out.str("stiff.bin"),
+                                "regress " + f.out.str("stiff.bin") + " --poses " + f.demos.str("demo0.csv")}) {
+    const RunResult r = run_bipose(cmd);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("not a valid bipose model (gain_out_of_range)") != std::string::npos);
+  }
+}
+
+namespace {
+// A one-frame generic model D = 2 (t, x) written by the library.
+void write_generic_model(const std::string& path, double mu_t, double var_t, std::vector<std::string> vars = {"t", "x"}) {
+  TPGMM g = TPGMM::zeros(2, 1, 1);
+  g.vars = std::move(vars);
+  g.priors[0] = 1.0;
+  g.m(0, 0) << mu_t, 0.5;
+  g.s(0, 0) << var_t, 0.0, 0.0, 1.0;
+  bipose::ModelInfo info;
+  write_file_atomic(path, model_bytes(g, info));
+}
+void write_repro(const TempDir& d, const std::string& t) {
+  write_text(d.str("in.csv"), "t\n" + t + "\n");
+  write_text(d.str("fr.csv"), "step,frame,A00,A01,A10,A11,b0,b1\n-1,0,1,0,0,1,0,0\n");
+}
+}  // namespace
+
+TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e12 refused", "[cli][bad]") {
+  TempDir d("nan");
+  write_repro(d, "0.5");
+  // A mean near the floating-point limit: every GMR weight underflows.
+  write_generic_model(d.str("far.bin"), 1e300, 1.0);
+  RunResult r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv") +
+                           " -o " + d.str("out.csv"));
+  INFO(r.err);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("in.csv:2: the regression is not finite at input 0.5") != std::string::npos);
+  CHECK_FALSE(fs::exists(d.str("out.csv")));
+  r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 2);
+  CHECK(r.out.find("nan") == std::string::npos);
+  // A time of 1e300 for an ordinary model: outside the documented input range.
+  write_generic_model(d.str("ok.bin"), 0.5, 0.1);
+  write_repro(d, "1e300");
+  r = run_bipose("regress " + d.str("ok.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 2);
+  CHECK(r.err.find("in.csv:2:1: value 1e300 in column 't' is outside the input range +-1e12") != std::string::npos);
+  write_repro(d, "1e12");  // the edge is read, and the regression is finite
+  r = run_bipose("regress " + d.str("ok.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv"));
+  CHECK(r.code == 0);
+  CHECK(r.out == "t,x\n1000000000000,0.5\n");
+}
+
+TEST_CASE("inspect --json is valid JSON: names escaped, non-finite numbers null; names obey the file's rule",
+          "[cli][bad]") {
+  TempDir d("json");
+  write_generic_model(d.str("q.bin"), 0.5, 0.1, {"t", "say \"hi\" \\ ok"});
+  const RunResult r = run_bipose("inspect --json " + d.str("q.bin"));
+  REQUIRE(r.code == 0);
+  const Json js = parse_json(r.out);
+  CHECK(js["vars"][1].str == "say \"hi\" \\ ok");
+  // The writer's rule for numbers, on a model no reader would accept.
+  HostModel h = load_model(d.str("q.bin"));
+  h.info.loglik = std::numeric_limits<double>::quiet_NaN();
+  h.info.bic = -std::numeric_limits<double>::infinity();
+  h.gmm.vars[1] = std::string("a\x01\x7f\xc3\xa9");
+  const std::string s = model_json(h);
+  CHECK(s.find("\"loglik\": null") != std::string::npos);
+  CHECK(s.find("\"bic\": null") != std::string::npos);
+  CHECK(s.find("\"a\\u0001\\u007f\\u00c3\\u00a9\"") != std::string::npos);
+  CHECK_NOTHROW(parse_json(s));
+  CHECK_THROWS(parse_json("{\"x\": nan}"));
+  CHECK_THROWS(parse_json("[\"a\x01\"]"));
+  // Control characters, over-long or duplicate names never reach a model file.
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "x\ty"}), Catch::Contains("bad_var_name"));
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "sixteen_bytes_xx"}), Catch::Contains("bad_var_name"));
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"x", "x"}), Catch::Contains("bad_var_name"));
+  CHECK_FALSE(fs::exists(d.str("c.bin")));
+  // The generic loader names the column of a name the file cannot keep.
+  write_text(d.str("s.csv"), "demo,t,position_left_x1,position_left_x2\n0,0,1,2\n0,1,2,3\n");
+  write_text(d.str("f.csv"), "demo,step,frame,A00,A01,A02,A10,A11,A12,A20,A21,A22,b0,b1,b2\n0,-1,0,1,0,0,0,1,0,0,0,1,0,0,0\n");
+  const RunResult t = run_bipose("train --generic " + d.str("s.csv") + " " + d.str("f.csv") + " --states 1 --quiet -o " +
+                                 d.str("g.bin"));
+  CHECK(t.code == 2);
+  CHECK(t.err.find("s.csv:1:3: variable name 'position_left_x1' is 16 bytes; a model keeps at most 15") != std::string::npos);
+  CHECK_FALSE(fs::exists(d.str("g.bin")));
+}
+
+TEST_CASE("integer options are range-checked by one parser, never wrapped", "[cli][bad]") {
+  Fixture f;
+  for (const std::string flags : {"--states 4294967297", "--states 1:4294967297", "--max-iter 4294967297",
+                                  "--min-iter -1", "--smooth 4294967299", "--seed -1", "--seed 18446744073709551617",
+                                  "--states 3x", "--max-iter ' 7'"}) {
+    const RunResult r = f.train("x.bin", "--quiet " + flags);
+    INFO(flags << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK((r.err.find("is outside") != std::string::npos || r.err.find("not an integer") != std::string::npos));
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_FALSE(fs::exists(f.out.str("x.bin")));
+  }
+  if (have_sim()) {
+    const RunResult d = run_bipose("demos -o " + f.out.str("d") + " --count 4294967297");
+    CHECK(d.err.find("--count: 4294967297 is outside 1..99") != std::string::npos);
+  }
+}
+
+TEST_CASE("export --name refuses C++ keywords, reserved names and non-identifiers", "[cli][bad]") {
+  Written w;
+  for (const std::string name : {"class", "and", "co_await", "char8_t", "__model", "_Model", "9lives", "x-y", "caf\xc3\xa9"}) {
+    const RunResult r = run_bipose("export " + w.model + " --cpp " + w.out.str("m.cpp") + " --name '" + name + "'");
+    INFO(name << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("--name: '" + name + "' is ") != std::string::npos);
+    CHECK_FALSE(fs::exists(w.out.str("m.cpp")));
+  }
+  const RunResult ok = run_bipose("export " + w.model + " --cpp " + w.out.str("m.cpp") + " --name _model_k3");
+  CHECK(ok.code == 0);
+  CHECK(read_text(w.out.str("m.cpp")).find("const std::uint8_t _model_k3[") != std::string::npos);
+}
+
+// ---- one validity rule for a model file: the reader's, in every tool -------
+
+namespace {
+std::string recrc(std::string b) {
+  std::vector<std::uint8_t> v(b.begin(), b.end());
+  bipose::detail::put_u32(v.data() + v.size() - 4, bipose::crc32(v.data(), v.size() - 4));
+  return std::string(v.begin(), v.end());
+}
+// The tools refuse `path` with the reader's `status`: every tool that reads
+// a model (`all`), else inspect and the one named by `also`.
+void tools_refuse(const Fixture& f, const std::string& path, const std::string& status, bool all,
+                  const std::string& also = "") {
+  const std::string sim = "sim " + path + " --duration 0.01 -o " + f.out.str("log.csv");
+  const std::string exp = "export " + path + " --cpp " + f.out.str("x.cpp");
+  std::vector<std::string> cmds = {"inspect " + path};
+  if (all) {
+    cmds.push_back("inspect --json " + path);
+    cmds.push_back("regress " + path + " --poses " + f.demos.str("demo0.csv"));
+    cmds.push_back(exp);
+    if (have_sim()) cmds.push_back(sim);
+  } else if (also == "sim" && have_sim()) {
+    cmds.push_back(sim);
+  } else if (also == "export") {
+    cmds.push_back(exp);
+  }
+  for (const std::string& c : cmds) {
+    const RunResult r = run_bipose(c);
+    INFO(c << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find("not a valid bipose model (" + status + ")") != std::string::npos);
+    CHECK(r.out.empty());
+  }
+  CHECK_FALSE(fs::exists(f.out.str("x.cpp")));
+  CHECK_FALSE(fs::exists(f.out.str("log.csv")));
+}
+}  // namespace
+
+TEST_CASE("every tool applies the reader's rule: a model with reg 1e50", "[cli][bad]") {
+  Fixture f;
+  // --reg 1e50 passed inspect and was refused by sim; now train refuses it,
+  // and every tool refuses such a file with the reader's status.
+  const RunResult r = f.train("x.bin", "--quiet --states 3 --reg 1e50");
+  CHECK(r.code == 2);
+  CHECK(r.err.find("--reg: 1e+50 is outside [0, 1e+06]") != std::string::npos);
+  REQUIRE(f.train("p2.bin", "--quiet --states 3 --max-iter 2").code == 0);
+  std::string b = read_text(f.out.str("p2.bin"));
+  std::vector<std::uint8_t> v(b.begin(), b.end());
+  bipose::detail::put_f64(v.data() + 512, 1e50);
+  write_text(f.out.str("bad.bin"), recrc(std::string(v.begin(), v.end())));
+  tools_refuse(f, f.out.str("bad.bin"), "reg_out_of_range", true);
+}
+
+TEST_CASE("the reader refuses swapped frame kinds, a negated reference, K = 100, a pivot the runtime refuses",
+          "[cli][bad]") {
+  Fixture f;
+  REQUIRE(f.train("p2.bin", "--quiet --states 3 --max-iter 2").code == 0);
+  REQUIRE(f.train("p1.bin", "--quiet --states 3 --max-iter 2 --frames 1").code == 0);
+  const std::string p2 = read_text(f.out.str("p2.bin")), p1 = read_text(f.out.str("p1.bin"));
+  struct Case {
+    const char* name;
+    std::string bytes;
+    const char* status;
+  };
+  std::vector<Case> cases;
+  {
+    std::string b = p2;
+    std::swap(b[20], b[21]);
+    cases.push_back({"frame kinds swapped", recrc(b), "bad_frame_kinds"});
+  }
+  {
+    std::string b = p1;
+    b[20] = 1;
+    cases.push_back({"P = 1 labelled partner", recrc(b), "bad_frame_kinds"});
+  }
+  {
+    std::vector<std::uint8_t> v(p2.begin(), p2.end());
+    for (int c = 0; c < 4; ++c) bipose::detail::put_f64(v.data() + 44 + 8 * c, -bipose::detail::get_f64(v.data() + 44 + 8 * c));
+    cases.push_back({"left hemisphere reference negated", recrc(std::string(v.begin(), v.end())), "bad_quat_ref"});
+  }
+  {
+    // A covariance pivot the runtime's Cholesky refuses (the reader passed it in double).
+    std::vector<std::uint8_t> v(p2.begin(), p2.end());
+    const std::size_t sigma0 = bipose::kModelHeaderSize + 15 * bipose::kVarNameLen + 8 * (3 + 2 * 3 * 15);
+    bipose::detail::put_f64(v.data() + sigma0, 1e39);
+    cases.push_back({"covariance pivot 1e39", recrc(std::string(v.begin(), v.end())), "covariance_not_spd"});
+  }
+  {
+    // K = 100 (a generic model no runtime and no trainer makes): export took it.
+    TPGMM g = TPGMM::zeros(2, 100, 1);
+    g.vars = {"t", "x"};
+    for (int k = 0; k < 100; ++k) {
+      g.priors[std::size_t(k)] = 0.01;
+      g.m(0, k) << k, 0.0;
+      g.s(0, k) = Eigen::Matrix2d::Identity();
+    }
+    bipose::ModelInfo info;
+    info.D = 2;
+    info.K = 100;
+    info.P = 1;
+    std::vector<std::uint8_t> v(bipose::model_file_size(info));
+    std::vector<double> mu, sigma;
+    for (int k = 0; k < 100; ++k) {
+      mu.insert(mu.end(), {double(k), 0.0});
+      sigma.insert(sigma.end(), {1.0, 0.0, 0.0, 1.0});
+    }
+    const char* names[2] = {"t", "x"};
+    REQUIRE(bipose::write_model(info, names, g.priors.data(), mu.data(), sigma.data(), v.data(), v.size(), nullptr) ==
+            bipose::Status::ok);
+    cases.push_back({"K = 100", std::string(v.begin(), v.end()), "dims_exceed_capacity"});
+  }
+  for (const Case& c : cases) {
+    INFO(c.name);
+    write_text(f.out.str("bad.bin"), c.bytes);
+    const std::string name = c.name;
+    tools_refuse(f, f.out.str("bad.bin"), c.status, false,
+                 name == "K = 100" ? "export" : name.rfind("covariance", 0) == 0 ? "sim" : "");
+  }
+}
+
+TEST_CASE("model files: empty, a directory, a device, larger than any model: one clear line each", "[cli][bad]") {
+  TempDir d("model_in");
+  write_text(d.str("empty.bin"), "");
+  fs::create_directory(d.str("dir.bin"));
+  write_text(d.str("huge.bin"), "");
+  fs::resize_file(d.str("huge.bin"), host_max_model_bytes() + 1);  // sparse
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {d.str("empty.bin"), "empty file, not a bipose model"},
+      {d.str("dir.bin"), "is a directory, not a model file"},
+      {"/dev/zero", "is a character device, not a model file"},
+      {d.str("huge.bin"), "larger than " + std::to_string(host_max_model_bytes()) + " bytes, the largest model file"}};
+  for (const auto& c : cases)
+    for (const char* cmd_c : {"inspect ", "export "}) {
+      const std::string cmd = cmd_c;
+      const RunResult r = run_bipose(cmd + c.first + (cmd == "export " ? " --cpp " + d.str("x.cpp") : ""));
+      INFO(cmd << c.first << ": " << r.err);
+      CHECK(r.code == 2);
+      CHECK(r.err.find(c.first + ": " + c.second) != std::string::npos);
+      CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    }
+  CHECK_FALSE(fs::exists(d.str("x.cpp")));
 }

@@ -1,14 +1,11 @@
 #include "bipose/train/csv.hpp"
 
-#include <unistd.h>
-
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 namespace bipose_train {
 
@@ -36,11 +33,8 @@ std::vector<std::string> split(const std::string& line) {
 }  // namespace
 
 CsvTable CsvTable::read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse(path, ss.str());
+  const std::vector<std::uint8_t> bytes = read_file_bytes(path, kMaxCsvBytes);
+  return parse(path, std::string(bytes.begin(), bytes.end()));
 }
 
 CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
@@ -50,6 +44,9 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
   for (char ch : text)
     if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') any = true;
   if (!any) throw InputError(name + ": empty file");
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0)
+    throw InputError(name + ":1:1: the file starts with a UTF-8 byte-order mark (bytes EF BB BF); save it as "
+                            "UTF-8 without BOM (or ASCII)");
   // Binary data: NUL or control bytes other than tab/CR/LF.
   {
     int line = 1, col = 1;
@@ -83,13 +80,24 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
       if (nl >= text.size()) break;
       continue;
     }
+    const std::string at = name + ":" + std::to_string(lineno) + ":";
+    if (trim(line)[0] == '#')
+      throw InputError(at + " a comment line ('" + trim(line).substr(0, 40) + "')" +
+                       (have_header ? "" : " above the header") +
+                       "; these CSV files have no comments: the first line is the header, every other line a row");
     std::vector<std::string> f = split(line);
     if (!have_header) {
       t.header_ = f;
-      for (std::size_t i = 0; i < f.size(); ++i)
-        if (f[i].empty())
-          throw InputError(name + ":" + std::to_string(lineno) + ":" + std::to_string(i + 1) +
-                           ": empty column name in header");
+      t.header_line_ = lineno;
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        const std::string col = at + std::to_string(i + 1) + ": ";
+        if (f[i].empty()) throw InputError(col + "empty column name in header");
+        for (char sep : {';', '\t'})
+          if (f[i].find(sep) != std::string::npos)
+            throw InputError(col + (sep == ';' ? "';'" : "a tab") + " in the header name '" + f[i].substr(0, 40) +
+                             "': fields are separated by ',' and numbers use '.' as the decimal point (a file "
+                             "written with ';' and decimal commas must be converted)");
+      }
       have_header = true;
     } else {
       if (f.size() != t.header_.size())
@@ -105,15 +113,29 @@ CsvTable CsvTable::parse(const std::string& name, const std::string& text) {
 }
 
 int CsvTable::find(const std::string& name) const {
+  int found = -1;
   for (std::size_t i = 0; i < header_.size(); ++i)
-    if (header_[i] == name) return static_cast<int>(i);
-  return -1;
+    if (header_[i] == name) {
+      if (found >= 0)
+        throw InputError(file_ + ":" + std::to_string(header_line_) + ":" + std::to_string(i + 1) +
+                         ": duplicate column name '" + name + "' (also column " + std::to_string(found + 1) +
+                         "): which one is meant is ambiguous");
+      found = static_cast<int>(i);
+    }
+  return found;
 }
 
 int CsvTable::require(const std::string& name) const {
   const int c = find(name);
-  if (c < 0) throw InputError(file_ + ":1: missing column '" + name + "'");
-  return c;
+  if (c >= 0) return c;
+  std::string msg = file_ + ":" + std::to_string(header_line_) + ": missing column '" + name + "'";
+  auto lower = [](std::string x) {
+    for (char& ch : x) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return x;
+  };
+  for (const std::string& h : header_)
+    if (lower(h) == lower(name)) msg += " (there is '" + h + "'; column names are case-sensitive)";
+  throw InputError(msg);
 }
 
 std::string CsvTable::where(std::size_t row, int col) const {
@@ -132,6 +154,8 @@ double CsvTable::number(std::size_t row, int col) const {
   if (end != s.c_str() + s.size())
     throw InputError(where(row, col) + "not a number in column '" + cname + "': '" + s + "'");
   if (!std::isfinite(v)) throw InputError(where(row, col) + "non-finite value in column '" + cname + "': '" + s + "'");
+  if (std::fabs(v) > kMaxInputMagnitude)
+    throw InputError(where(row, col) + "value " + s + " in column '" + cname + "' is outside the input range +-1e12");
   return v;
 }
 
@@ -139,34 +163,6 @@ std::string format_double(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
-}
-
-void write_file_atomic(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp." + std::to_string(static_cast<long>(::getpid()));
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw std::runtime_error(path + ": cannot create (" + std::strerror(errno) + ")");
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
-                  ::fsync(::fileno(f)) == 0;
-  const bool closed = std::fclose(f) == 0;
-  if (!ok || !closed) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename temporary file into place (" + why + ")");
-  }
-}
-
-void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes) {
-  write_file_atomic(path, std::string(bytes.begin(), bytes.end()));
-}
-
-std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file");
-  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 }  // namespace bipose_train

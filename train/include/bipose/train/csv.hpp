@@ -3,8 +3,9 @@
 // A file is read whole and refused with a one-line std::runtime_error whose
 // text starts with "FILE:LINE:COLUMN: " (LINE 1-based, COLUMN = 1-based field
 // number) or "FILE: " when the whole file is at fault: empty files, binary
-// data (NUL or other control bytes), header-only files, rows with the wrong
-// number of fields, unparsable or non-finite numbers.
+// data (NUL or other control bytes), a UTF-8 byte-order mark, comment lines,
+// ';' or tab separators, duplicate column names, header-only files, rows with
+// the wrong number of fields, unparsable, non-finite or out-of-range numbers.
 #pragma once
 
 #include <cstdint>
@@ -12,12 +13,20 @@
 #include <string>
 #include <vector>
 
+#include "bipose/train/files.hpp"  // write_file_atomic, read_file_bytes
+
 namespace bipose_train {
 
 /// Thrown for every bad-input condition; what() is the one-line reason.
 struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// The documented range of every number the tools read from a CSV file
+/// (docs/data-formats.md): |x| <= 1e12. Squares and products of such numbers
+/// stay far from overflow in training and regression (a time of 1e300 made
+/// the GMR weights NaN).
+constexpr double kMaxInputMagnitude = 1e12;
 
 /// A parsed CSV file: header names and raw fields of each data row.
 class CsvTable {
@@ -31,12 +40,15 @@ class CsvTable {
   const std::vector<std::string>& header() const { return header_; }
   std::size_t rows() const { return rows_.size(); }
   int line(std::size_t row) const { return lines_[row]; }
-  /// Column index of `name`, or -1.
+  /// Column index of `name`, or -1; throws "FILE:LINE:COL: duplicate column
+  /// name" when the header has it twice (a column read by name is never a
+  /// silent first copy; columns read by position, as generic A/b for D > 10,
+  /// may repeat names).
   int find(const std::string& name) const;
-  /// Column index of `name`; throws "FILE:1: missing column 'name'".
+  /// Column index of `name`; throws "FILE:LINE: missing column 'name'" (LINE of the header).
   int require(const std::string& name) const;
-  /// The finite number at (row, col); throws FILE:LINE:COL on parse errors,
-  /// NaN and infinities.
+  /// The finite number at (row, col) with |value| <= kMaxInputMagnitude;
+  /// throws FILE:LINE:COL on parse errors, NaN, infinities and larger values.
   double number(std::size_t row, int col) const;
   const std::string& field(std::size_t row, int col) const { return rows_[row][std::size_t(col)]; }
   /// "FILE:LINE:COL: " prefix for messages about one cell (col -1: no column).
@@ -45,20 +57,12 @@ class CsvTable {
  private:
   std::string file_;
   std::vector<std::string> header_;
+  int header_line_ = 1;
   std::vector<std::vector<std::string>> rows_;
   std::vector<int> lines_;
 };
 
 /// Shortest text that reads back as exactly `v` ("%.17g").
 std::string format_double(double v);
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
-/// flushed, then renamed over `path`. On any failure the temporary is removed,
-/// `path` is untouched, and std::runtime_error is thrown.
-void write_file_atomic(const std::string& path, const std::string& bytes);
-void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>& bytes);
-
-/// Reads a whole file as bytes; throws InputError "FILE: cannot open".
-std::vector<std::uint8_t> read_file_bytes(const std::string& path);
 
 }  // namespace bipose_train

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -20,15 +21,26 @@ constexpr int kHostPMax = 8;
 struct HostModel {
   bipose::ModelInfo info;
   TPGMM gmm;
+  /// The same reader in float arithmetic (what a float runtime applies): a
+  /// file SPD in double may not be in float. Tools warn when it is not ok.
+  bipose::Status float_status = bipose::Status::ok;
 };
 
 /// Serialises: info's D, K, P are taken from the model; names from model.vars.
 std::vector<std::uint8_t> model_bytes(const TPGMM& model, bipose::ModelInfo info);
 /// model_bytes + atomic write (temporary file, rename).
 void save_model(const std::string& path, const TPGMM& model, const bipose::ModelInfo& info);
-/// Reads and validates; throws std::runtime_error "PATH: not a valid bipose model (<status>)".
+/// The largest model file the host capacities allow (the most any tool reads).
+std::size_t host_max_model_bytes();
+/// The bytes of a model file, bounded by host_max_model_bytes(); throws
+/// std::runtime_error "PATH: reason" (cannot open, a directory, empty, too large).
+std::vector<std::uint8_t> read_model_bytes(const std::string& path);
+/// read_model_bytes + parse_model: the one validity rule every tool applies.
+/// Throws std::runtime_error "PATH: not a valid bipose model (<status>)".
 HostModel load_model(const std::string& path);
 HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& bytes);
+/// "TOOL: warning: PATH is refused in float arithmetic (STATUS); a float runtime cannot load it".
+void warn_float(std::FILE* f, const std::string& tool, const std::string& path, const HostModel& m);
 
 /// JSON: D, K, P, vars, priors, mu[P][K][D], sigma[P][K][D][D] (frame-local),
 /// plus schema, scalar, frame_kind, quat_start/quat_ref, gains, em_iterations,
