@@ -6,8 +6,9 @@
 //     per-iteration cost varies: versus the number of demonstrations (4 s
 //     each), the samples per demonstration (4 demos, 2..16 s at 100 Hz) and
 //     K; preprocessing is measured separately (BM_Preprocess);
-//   - one EM iteration, and one host reproduction step (pbdlib-matlab in
-//     Octave: ~3 ms per step).
+//   - one EM iteration, also against the number of samples up to 10^6
+//     (BM_EMIteration_vs_samples: linear, sample-iterations per second), and
+//     one host reproduction step (pbdlib-matlab in Octave: ~3 ms per step).
 // Every benchmark reports the median and the max over the repetitions:
 //   build/h-bench/bench/bench_train --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // Demonstrations: bench/synthetic_demos.hpp (shared with gate_train.cpp).
@@ -94,6 +95,27 @@ void BM_EMIteration_K10_P2(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
+
+/// One EM iteration (E-step + M-step) against the number of samples, K = 10,
+/// P = 2: 4 demonstrations at 100 Hz of 8 s (3200 samples) up to 2500 s (10^6
+/// samples). The cost must be linear in the samples (counter
+/// sample_iterations_per_s: samples x iterations per second, goal >= 10^6).
+void BM_EMIteration_vs_samples(benchmark::State& state) {
+  const Prepared& p = prepared(4, int(state.range(0)));
+  bipose_train::TPGMM m = bipose_train::init_time_based(p.data, 10, 1e-4);
+  Eigen::MatrixXd gamma;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(bipose_train::e_step(p.data, m, &gamma));
+    bipose_train::m_step(p.data, gamma, 1e-4, m);
+  }
+  state.counters["samples"] = p.data.N();
+  state.counters["sample_iterations_per_s"] =
+      benchmark::Counter(double(p.data.N()), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_EMIteration_vs_samples)
+    ->ArgName("seconds_x4_demos")
+    ->Arg(8)->Arg(80)->Arg(800)->Arg(2500)
+    ->Unit(benchmark::kMillisecond)->Apply(add_max);
 
 /// Preprocessing (differentiation, attractors, task frames). args: demos, seconds.
 void BM_Preprocess(benchmark::State& state) {

@@ -382,3 +382,31 @@ TEST_CASE("model selection reports a K that cannot be trained and keeps the othe
   CHECK(sel.best.model.K < 7);
   CHECK_THROWS_WITH(select_states(rc.data, 7, 8, o), Catch::StartsWith("no number of states in 7:8 could be trained"));
 }
+
+TEST_CASE("blocked E- and M-steps: several blocks, a partial tile, odd and even D agree with the simple EM",
+          "[train][em][crosscheck]") {
+  // 3 x 175 = 525 samples: two blocks of 256 and one of 13 (a tile of 8 and a
+  // padded one); D = 15 (the bimanual size: an odd last row) and D = 10.
+  auto g = bipose_test::rng(410);
+  for (int D : {15, 10}) {
+    const RandomCase rc = random_case(g, D, 2, 3, 175);
+    const double reg = 1e-3;
+    EMOptions o;
+    o.K = 3;
+    o.reg = reg;
+    o.min_iter = o.max_iter = 4;
+    o.tol = 0.0;
+    const EMResult r = train_tpgmm(rc.data, o);
+    Simple s = simple_init(rc.data, o.K, reg);
+    std::vector<double> ll;
+    REQUIRE(simple_em(rc.data, s, reg, o.min_iter, o.max_iter, o.tol, ll) == 4);
+    INFO("D = " << D);
+    CHECK(model_diff(r.model, s) < 1e-9);
+    for (std::size_t i = 0; i < ll.size(); ++i) CHECK(std::fabs(ll[i] - r.ll_history[i]) < 1e-9);
+    // The responsibilities of one E-step sum to 1 for every sample, padding excluded.
+    Eigen::MatrixXd gam;
+    e_step(rc.data, r.model, &gam);
+    REQUIRE(gam.cols() == 525);
+    for (Eigen::Index n = 0; n < gam.cols(); ++n) CHECK(gam.col(n).sum() == Approx(1.0).epsilon(1e-13));
+  }
+}

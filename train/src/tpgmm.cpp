@@ -2,10 +2,12 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "bipose/train/csv.hpp"
 
@@ -13,6 +15,149 @@ namespace bipose_train {
 
 namespace {
 constexpr double kLog2Pi = 1.8378770664093454835606594728112;
+
+// ---- blocked E- and M-step kernels ----------------------------------------
+// The samples are processed in blocks of kBlock: a block's data (transposed,
+// so that each variable's samples are contiguous) and scratch stay in cache,
+// so the cost per sample does not grow with N, and the scratch memory is
+// O(kBlock (K + D)) instead of several D x N temporaries per state and frame.
+// Inside a block the arithmetic runs on tiles of kTile samples in two-double
+// vectors (GCC/Clang vector extension: SSE2 on x86-64, NEON on AArch64,
+// scalar code elsewhere). Deterministic: fixed blocks, tiles and order.
+constexpr Eigen::Index kBlock = 256;
+constexpr int kTile = 8;
+constexpr int kVecs = kTile / 2;
+typedef double v2d __attribute__((vector_size(16)));
+inline v2d vload(const double* p) {
+  v2d v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void vstore(double* p, v2d v) { __builtin_memcpy(p, &v, sizeof v); }
+inline v2d vbroadcast(double x) { return v2d{x, x}; }
+
+// A responsibility at or below this contributes nothing a double can hold to
+// a state's sums (a term gamma |x - mu|^2 / N_k <= 1e-300 * 1e24 for inputs
+// within +-1e12): the M-step skips tiles whose eight responsibilities all are.
+constexpr double kNegligibleResponsibility = 1e-300;
+
+/// One block of one frame, transposed: Xt(n, d) for n < rows (b rounded up to
+/// kTile; the padding repeats the last sample, so every value stays finite).
+struct Block {
+  Eigen::MatrixXd Xt;
+  Eigen::Index b = 0, rows = 0;
+  Block(int D) : Xt(kBlock, D) {}
+  void load(const Eigen::MatrixXd& X, Eigen::Index n0, Eigen::Index count) {
+    b = count;
+    rows = (count + kTile - 1) / kTile * kTile;
+    Xt.topRows(b) = X.middleCols(n0, b).transpose();
+    for (Eigen::Index n = b; n < rows; ++n) Xt.row(n) = Xt.row(b - 1);
+  }
+};
+
+/// q[n] = |L^-1 (x_n - mu)|^2 over a block, by forward substitution
+/// y_r = (x_r - mu_r - sum_{c<r} L_rc y_c) / L_rr on tiles of kTile samples.
+/// Lp: L's lower triangle packed by rows; inv_diag = 1 / L_rr; y: D * kVecs scratch.
+void mahalanobis(const Block& blk, const double* mu, const double* Lp, const double* inv_diag, v2d* y, double* q) {
+  const int D = static_cast<int>(blk.Xt.cols());
+  const Eigen::Index ld = blk.Xt.outerStride();
+  // Rows are taken two at a time (r, r + 1), so each y_c loaded serves both.
+  auto start = [&](int r, Eigen::Index t, v2d* s) {
+    const double* xr = blk.Xt.data() + r * ld + t;
+    const v2d m = vbroadcast(mu[r]);
+    for (int i = 0; i < kVecs; ++i) s[i] = vload(xr + 2 * i) - m;
+  };
+  auto finish = [&](int r, const v2d* s, v2d* acc) {
+    const v2d id = vbroadcast(inv_diag[r]);
+    for (int i = 0; i < kVecs; ++i) {
+      y[r * kVecs + i] = s[i] * id;
+      acc[i] += y[r * kVecs + i] * y[r * kVecs + i];
+    }
+  };
+  for (Eigen::Index t = 0; t < blk.rows; t += kTile) {
+    v2d acc[kVecs] = {};
+    int r = 0;
+    for (; r + 1 < D; r += 2) {
+      const double* l0 = Lp + r * (r + 1) / 2;  // row r, then row r + 1
+      const double* l1 = l0 + r + 1;
+      v2d s0[kVecs], s1[kVecs];
+      start(r, t, s0);
+      start(r + 1, t, s1);
+      for (int c = 0; c < r; ++c) {
+        const v2d a0 = vbroadcast(l0[c]), a1 = vbroadcast(l1[c]);
+        for (int i = 0; i < kVecs; ++i) {
+          const v2d yc = y[c * kVecs + i];
+          s0[i] -= a0 * yc;
+          s1[i] -= a1 * yc;
+        }
+      }
+      finish(r, s0, acc);
+      const v2d a1 = vbroadcast(l1[r]);
+      for (int i = 0; i < kVecs; ++i) s1[i] -= a1 * y[r * kVecs + i];
+      finish(r + 1, s1, acc);
+    }
+    if (r < D) {
+      const double* l0 = Lp + r * (r + 1) / 2;
+      v2d s0[kVecs];
+      start(r, t, s0);
+      for (int c = 0; c < r; ++c) {
+        const v2d a0 = vbroadcast(l0[c]);
+        for (int i = 0; i < kVecs; ++i) s0[i] -= a0 * y[c * kVecs + i];
+      }
+      finish(r, s0, acc);
+    }
+    for (int i = 0; i < kVecs; ++i) vstore(q + t + 2 * i, acc[i]);
+  }
+}
+
+/// S (lower triangle) += sum_n w_n (x_n - mu)(x_n - mu)^T over a block, on
+/// the tiles with a non-negligible weight: they are centred and weighted into
+/// U, W (kBlock x D, compacted), then 2 x 4 entries of S at a time run over
+/// the compacted samples in registers.
+void scatter(const Block& blk, const double* mu, const double* w, double gamma_scale, Eigen::MatrixXd& U,
+             Eigen::MatrixXd& W, Eigen::MatrixXd& S) {
+  const int D = static_cast<int>(blk.Xt.cols());
+  Eigen::Index a = 0;  // compacted samples
+  for (Eigen::Index t = 0; t < blk.rows; t += kTile) {
+    bool any = false;
+    for (int i = 0; i < kTile; ++i) any = any || w[t + i] * gamma_scale > kNegligibleResponsibility;
+    if (!any) continue;
+    v2d wt[kVecs];
+    for (int i = 0; i < kVecs; ++i) wt[i] = vload(w + t + 2 * i);
+    for (int d = 0; d < D; ++d) {
+      const double* x = blk.Xt.col(d).data() + t;
+      double* u = U.col(d).data() + a;
+      double* wu = W.col(d).data() + a;
+      const v2d m = vbroadcast(mu[d]);
+      for (int i = 0; i < kVecs; ++i) {
+        const v2d ui = vload(x + 2 * i) - m;
+        vstore(u + 2 * i, ui);
+        vstore(wu + 2 * i, ui * wt[i]);
+      }
+    }
+    a += kTile;
+  }
+  if (a == 0) return;
+  for (int r0 = 0; r0 < D; r0 += 2) {
+    const int rn = std::min(2, D - r0);
+    const double* wr[2] = {W.col(r0).data(), W.col(std::min(r0 + 1, D - 1)).data()};
+    for (int c0 = 0; c0 < r0 + rn; c0 += 4) {
+      const double* uc[4];
+      for (int j = 0; j < 4; ++j) uc[j] = U.col(std::min(c0 + j, D - 1)).data();
+      v2d acc[2][4] = {};
+      for (Eigen::Index n = 0; n < a; n += 2) {
+        const v2d w0 = vload(wr[0] + n), w1 = vload(wr[1] + n);
+        for (int j = 0; j < 4; ++j) {
+          const v2d u = vload(uc[j] + n);
+          acc[0][j] += w0 * u;
+          acc[1][j] += w1 * u;
+        }
+      }
+      for (int i = 0; i < rn; ++i)
+        for (int j = 0; j < 4 && c0 + j <= r0 + i; ++j) S(r0 + i, c0 + j) += acc[i][j][0] + acc[i][j][1];
+    }
+  }
+}
 
 std::string num(double v) {
   char b[32];
@@ -202,78 +347,135 @@ TPGMM init_kmeans(const TPData& data, int K, double reg, std::uint64_t seed) {
 }
 
 double e_step(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
-  const int N = data.N(), K = model.K, D = model.D;
-  Eigen::MatrixXd L(K, N);
-  Eigen::MatrixXd diff(D, N);
-  for (int k = 0; k < K; ++k) {
-    L.row(k).setConstant(std::log(model.priors[std::size_t(k)]));
-    for (int j = 0; j < model.P; ++j) {
+  const int N = data.N(), K = model.K, D = model.D, P = model.P;
+  // Per state and frame: the Cholesky factor (lower rows packed, reciprocal
+  // diagonal) and D log 2pi + log det Sigma.
+  const std::size_t packed = std::size_t(D) * std::size_t(D + 1) / 2;
+  std::vector<double> Lp(std::size_t(K * P) * packed), inv_diag(std::size_t(K * P * D)), cst(std::size_t(K * P));
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < P; ++j) {
+      const std::size_t kj = std::size_t(k * P + j);
       const auto llt = factor(model.s(j, k), j, k, "E-step");
+      const Eigen::MatrixXd& f = llt.matrixLLT();
       double logdet = 0.0;
-      for (int d = 0; d < D; ++d) logdet += std::log(llt.matrixLLT()(d, d));
-      logdet *= 2.0;
-      diff = data.X[std::size_t(j)].colwise() - model.m(j, k);
-      llt.matrixL().solveInPlace(diff);
-      L.row(k).array() -= 0.5 * (diff.colwise().squaredNorm().array() + (D * kLog2Pi + logdet));
+      for (int d = 0; d < D; ++d) logdet += std::log(f(d, d));
+      std::size_t i = kj * packed;
+      for (int r = 0; r < D; ++r) {
+        for (int c = 0; c <= r; ++c) Lp[i++] = f(r, c);
+        inv_diag[kj * std::size_t(D) + std::size_t(r)] = 1.0 / f(r, r);
+      }
+      cst[kj] = D * kLog2Pi + 2.0 * logdet;
     }
-  }
-  double ll = 0.0;
   if (gamma) gamma->resize(K, N);
-  for (int n = 0; n < N; ++n) {
-    const double mx = L.col(n).maxCoeff();
-    const double lse = mx + std::log((L.col(n).array() - mx).exp().sum());
-    ll += lse;
-    if (gamma) gamma->col(n) = (L.col(n).array() - lse).exp().matrix();
+  std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
+  std::vector<v2d> y(std::size_t(D) * kVecs);
+  Eigen::MatrixXd L(kBlock, K);  // log rho, sample-major within the block
+  Eigen::VectorXd q(kBlock);
+  Eigen::ArrayXd mx(kBlock), lse(kBlock);
+  double ll = 0.0;
+  for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
+    const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
+    for (int j = 0; j < P; ++j) blk[std::size_t(j)].load(data.X[std::size_t(j)], n0, b);
+    for (int k = 0; k < K; ++k) {
+      auto lk = L.col(k);
+      lk.setConstant(std::log(model.priors[std::size_t(k)]));
+      for (int j = 0; j < P; ++j) {
+        const std::size_t kj = std::size_t(k * P + j);
+        mahalanobis(blk[std::size_t(j)], model.m(j, k).data(), &Lp[kj * packed], &inv_diag[kj * std::size_t(D)], y.data(),
+                    q.data());
+        lk.head(blk[0].rows).array() -= 0.5 * (q.head(blk[0].rows).array() + cst[kj]);
+      }
+    }
+    // Log-sum-exp per sample, vectorised across the block's samples.
+    const auto Lb = L.topRows(b).array();
+    mx.head(b) = Lb.rowwise().maxCoeff();
+    lse.head(b) = mx.head(b) + (Lb.colwise() - mx.head(b)).exp().rowwise().sum().log();
+    for (Eigen::Index n = 0; n < b; ++n) ll += lse[n];
+    if (gamma) gamma->middleCols(n0, b) = (Lb.colwise() - lse.head(b)).exp().matrix().transpose();
   }
   return ll / N;
 }
 
 double e_step_pbdlib(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
-  const int N = data.N(), K = model.K, D = model.D;
-  Eigen::MatrixXd L = Eigen::MatrixXd::Ones(K, N);
-  for (int k = 0; k < K; ++k) {
-    for (int j = 0; j < model.P; ++j) {
-      const Eigen::MatrixXd& S = model.s(j, k);
-      Eigen::PartialPivLU<Eigen::MatrixXd> lu(S);
-      const Eigen::MatrixXd diff = data.X[std::size_t(j)].colwise() - model.m(j, k);
-      const Eigen::MatrixXd sol = lu.solve(diff);
-      const double det = std::fabs(lu.determinant());
-      const double norm = std::sqrt(std::pow(2.0 * M_PI, D) * det + DBL_MIN);
-      for (int n = 0; n < N; ++n) L(k, n) *= std::exp(-0.5 * sol.col(n).dot(diff.col(n))) / norm;
+  const int N = data.N(), K = model.K, D = model.D, P = model.P;
+  std::vector<Eigen::PartialPivLU<Eigen::MatrixXd>> lu;
+  std::vector<double> norm;
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < P; ++j) {
+      lu.emplace_back(model.s(j, k));
+      const double det = std::fabs(lu.back().determinant());
+      norm.push_back(std::sqrt(std::pow(2.0 * M_PI, D) * det + DBL_MIN));
     }
-    L.row(k) *= model.priors[std::size_t(k)];
-  }
-  double ll = 0.0;
   if (gamma) gamma->resize(K, N);
-  for (int n = 0; n < N; ++n) {
-    const double s = L.col(n).sum();
-    ll += std::log(s);
-    if (gamma) gamma->col(n) = L.col(n) / (s + DBL_MIN);
+  // Block by block (the same arithmetic per sample as one pass over all N).
+  Eigen::MatrixXd L(K, kBlock), diff(D, kBlock), sol(D, kBlock);
+  double ll = 0.0;
+  for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
+    const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
+    L.leftCols(b).setOnes();
+    for (int k = 0; k < K; ++k) {
+      for (int j = 0; j < P; ++j) {
+        const std::size_t kj = std::size_t(k * P + j);
+        diff.leftCols(b) = data.X[std::size_t(j)].middleCols(n0, b).colwise() - model.m(j, k);
+        sol.leftCols(b) = lu[kj].solve(diff.leftCols(b));
+        for (Eigen::Index n = 0; n < b; ++n) L(k, n) *= std::exp(-0.5 * sol.col(n).dot(diff.col(n))) / norm[kj];
+      }
+      L.row(k).head(b) *= model.priors[std::size_t(k)];
+    }
+    for (Eigen::Index n = 0; n < b; ++n) {
+      const double s = L.col(n).sum();
+      ll += std::log(s);
+      if (gamma) gamma->col(n0 + n) = L.col(n) / (s + DBL_MIN);
+    }
   }
   return ll / N;
 }
 
 void m_step(const TPData& data, const Eigen::MatrixXd& gamma, double reg, TPGMM& model) {
-  const int N = data.N(), D = model.D;
-  Eigen::MatrixXd Xc(D, N);
-  for (int k = 0; k < model.K; ++k) {
+  const int N = data.N(), D = model.D, K = model.K, P = model.P;
+  // Weights w_nk = gamma_nk / N_k (priors N_k / N).
+  Eigen::VectorXd inv_nk(K);
+  for (int k = 0; k < K; ++k) {
     const double nk = gamma.row(k).sum();
     if (!(nk > 0.0) || !std::isfinite(nk))
       throw std::runtime_error("EM: state " + std::to_string(k) +
                                " lost all its samples; use fewer states, another init or a larger --reg");
     model.priors[std::size_t(k)] = nk / N;
-    const Eigen::RowVectorXd w = gamma.row(k) / nk;
-    for (int j = 0; j < model.P; ++j) {
-      const Eigen::MatrixXd& X = data.X[std::size_t(j)];
-      Eigen::VectorXd mu = X * w.transpose();
-      Xc = X.colwise() - mu;
-      Eigen::MatrixXd S = (Xc.array().rowwise() * w.array()).matrix() * Xc.transpose();
-      S = 0.5 * (S + S.transpose()).eval();
-      S += reg * Eigen::MatrixXd::Identity(D, D);
-      model.m(j, k) = mu;
-      model.s(j, k) = S;
+    inv_nk[k] = 1.0 / nk;
+  }
+  // Means: sum over blocks of X w^T, every state at once (D x K per frame).
+  std::vector<Eigen::MatrixXd> M(std::size_t(P), Eigen::MatrixXd::Zero(D, K));
+  Eigen::MatrixXd Wt(kBlock, K);
+  for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
+    const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
+    Wt.topRows(b) = gamma.middleCols(n0, b).transpose() * inv_nk.asDiagonal();
+    for (int j = 0; j < P; ++j) M[std::size_t(j)].noalias() += data.X[std::size_t(j)].middleCols(n0, b) * Wt.topRows(b);
+  }
+  // Covariances: the weighted ML scatter about the new means, block by block
+  // (lower triangle), then mirrored, + reg I.
+  std::vector<Eigen::MatrixXd> S(std::size_t(K * P), Eigen::MatrixXd::Zero(D, D));
+  std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
+  Eigen::MatrixXd U(kBlock, D), W(kBlock, D);
+  Eigen::VectorXd w(kBlock);
+  for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
+    const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
+    for (int j = 0; j < P; ++j) blk[std::size_t(j)].load(data.X[std::size_t(j)], n0, b);
+    for (int k = 0; k < K; ++k) {
+      w.head(b) = gamma.row(k).segment(n0, b).transpose() * inv_nk[k];
+      w.segment(b, blk[0].rows - b).setZero();  // padding
+      for (int j = 0; j < P; ++j)
+        scatter(blk[std::size_t(j)], M[std::size_t(j)].col(k).data(), w.data(), 1.0 / inv_nk[k], U, W,
+                S[std::size_t(k * P + j)]);
     }
   }
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < P; ++j) {
+      Eigen::MatrixXd& Skj = S[std::size_t(k * P + j)];
+      Skj.triangularView<Eigen::StrictlyUpper>() = Skj.transpose();
+      Skj += reg * Eigen::MatrixXd::Identity(D, D);
+      model.m(j, k) = M[std::size_t(j)].col(k);
+      model.s(j, k) = Skj;
+    }
 }
 
 EMResult run_em(const TPData& data, TPGMM model, const EMOptions& opt) {
