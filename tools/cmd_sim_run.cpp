@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "bipose/port/sim_reproduction.hpp"
+#include "bipose/train/csv.hpp"
 #include "bipose/train/files.hpp"
 #include "bipose/train/model_io.hpp"
 #include "cli.hpp"
@@ -86,6 +87,9 @@ int run_sim(const bipose_cli::Args& args) {
     throw UsageError(pos[0] + ": model refused by the runtime: " + bipose::status_name(res.load_status));
   std::ostringstream o;
   bipose::port::write_sim_log_csv(o, res);
+  if (const int line = bipose_train::first_non_finite_line(o.str()))
+    throw std::runtime_error(out + ": line " + std::to_string(line) +
+                             " of the log would hold a non-finite value (the simulation diverged); nothing written");
   outputs.commit({o.str()});
   if (!quiet)
     std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "

@@ -450,6 +450,12 @@ TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][o
   const RunResult r = run_bipose("sim " + w.model + " --duration 0.05 --quiet -o " + w.model);
   CHECK(r.code == 2);
   CHECK(r.err.find("is the input file") != std::string::npos);
+  // A log is checked for non-finite values before it is written.
+  CHECK(run_bipose("sim " + w.model + " --duration 0.05 --quiet -o " + log).code == 0);
+  CHECK(first_non_finite_line(read_text(log)) == 0);
+  CHECK(first_non_finite_line("t,x\n0,1\n0.1,-nan\n") == 3);
+  CHECK(first_non_finite_line("t,x\n0,inf\n") == 2);
+  CHECK(first_non_finite_line("t,x\n0,1e-320\n1,2\n") == 0);
 }
 
 // ---- values that pass a parser and then break something -------------------

@@ -159,6 +159,24 @@ double CsvTable::number(std::size_t row, int col) const {
   return v;
 }
 
+int first_non_finite_line(const std::string& csv) {
+  int line = 0;
+  std::size_t pos = 0;
+  while (pos < csv.size()) {
+    std::size_t nl = csv.find('\n', pos);
+    if (nl == std::string::npos) nl = csv.size();
+    ++line;
+    if (line > 1)
+      for (const std::string& f : split(csv.substr(pos, nl - pos))) {
+        char* end = nullptr;
+        const double v = std::strtod(f.c_str(), &end);
+        if (f.empty() || end != f.c_str() + f.size() || !std::isfinite(v)) return line;
+      }
+    pos = nl + 1;
+  }
+  return 0;
+}
+
 std::string format_double(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);

@@ -65,4 +65,9 @@ class CsvTable {
 /// Shortest text that reads back as exactly `v` ("%.17g").
 std::string format_double(double v);
 
+/// The 1-based line of the first data row of a CSV text whose fields are not
+/// all finite numbers (e.g. a "nan" a writer printed), or 0 when there is none:
+/// the last check before a tool writes a numeric CSV.
+int first_non_finite_line(const std::string& csv);
+
 }  // namespace bipose_train
