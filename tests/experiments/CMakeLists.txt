@@ -1,4 +1,4 @@
-# The paper's experiments end to end (issue 6): demonstrations -> training ->
+# The paper's experiments end to end: demonstrations -> training ->
 # Simbody reproductions -> metrics.json, then the goals are checked. About
 # 1.5 minutes of wall time; runs in parallel with the other suites.
 if(TARGET bipose AND BIPOSE_BUILD_SIM)
@@ -10,4 +10,9 @@ if(TARGET bipose AND BIPOSE_BUILD_SIM)
   add_test(NAME experiments:goals
            COMMAND sh -c "$<TARGET_FILE:bipose> experiments -o ${dir} && ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_goals.py ${dir}/metrics.json")
   set_tests_properties(experiments:goals PROPERTIES TIMEOUT 900 LABELS experiments)
+  # Every default in closed loop (demos, train with no option, sim with no
+  # order option and with the other order), two seeds; about 50 s.
+  add_test(NAME experiments:defaults
+           COMMAND ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_defaults.py $<TARGET_FILE:bipose> ${CMAKE_CURRENT_BINARY_DIR}/defaults 1 2)
+  set_tests_properties(experiments:defaults PROPERTIES TIMEOUT 600 LABELS experiments)
 endif()

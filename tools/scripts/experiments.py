@@ -124,6 +124,35 @@ def in_object(p, q, op, oq):
     return qrot(oqc, p - op), qmul(oqc, q)
 
 
+# Nominal goal: a reproduction tracks the demonstration that shares its object
+# pose within these (this project's numbers; the paper shows the result only as
+# figures). Used by GOALS and tests/experiments/check_defaults.py.
+NOMINAL_POS_RMSE_MAX_M = 0.01
+NOMINAL_ANG_MAX_DEG = 2.0
+
+
+def nominal_metrics(log, demo):
+    """Tracking of one demonstration by a reproduction log over the
+    demonstration's duration: position RMSE in the demonstration's object
+    frame [m] and RMS angle [deg], per hand."""
+    if log is None:
+        return {"failed": True}
+    t = log["t"]
+    mask = t <= demo["t"][-1]
+    res = {}
+    op, oq = object_pose(demo)
+    for arm, name in (("l", "left"), ("r", "right")):
+        p, q = pose(log, arm)
+        dp, dqq = pose(demo, arm)
+        dpi = interp(demo["t"], dp, t[mask])
+        dqi = interp_quat(demo["t"], dqq, t[mask])
+        lp, _ = in_object(p[mask], q[mask], op, oq)
+        rp, _ = in_object(dpi, dqi, op, oq)
+        res[f"{name}_pos_rmse_m"] = float(np.sqrt(np.mean(np.sum((lp - rp) ** 2, axis=-1))))
+        res[f"{name}_ang_err_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(q[mask], dqi) ** 2))))
+    return res
+
+
 # ---------------------------------------------------------------- pipeline
 
 # Perturbation of experiment 2 (right end-effector, force along -x2, torque
@@ -142,12 +171,9 @@ MAIN_ORDER = "product-then-gmr"
 # pose nearly fixed.
 DEMO_ARGS = ""
 
-# Training: K = 10 (the paper's), the paper's gains (the trainer's defaults),
-# regularisation 1e-3: with the trainer's default 1e-4 the paper's
-# product-then-gmr order jumps between components in closed loop on these
-# demonstrations (centimetres of error); 1e-3 removes that and costs the
-# gmr-then-product order nothing (docs/results.md).
-TRAIN_ARGS = "--reg 1e-3"
+# Training: K = 10 (the paper's) and every other trainer default, including the
+# paper's gains and the regularisation (docs/training.md "Defaults").
+TRAIN_ARGS = ""
 ORDERS = ("product-then-gmr", "gmr-then-product")
 
 
@@ -318,24 +344,6 @@ def main():
 
     # ------------------------------------------------------------ metrics
     M = {}
-
-    def nominal_metrics(log, demo):
-        if log is None:
-            return {"failed": True}
-        t = log["t"]
-        mask = t <= demo["t"][-1]
-        res = {}
-        op, oq = object_pose(demo)
-        for arm, name in (("l", "left"), ("r", "right")):
-            p, q = pose(log, arm)
-            dp, dqq = pose(demo, arm)
-            dpi = interp(demo["t"], dp, t[mask])
-            dqi = interp_quat(demo["t"], dqq, t[mask])
-            lp, _ = in_object(p[mask], q[mask], op, oq)
-            rp, _ = in_object(dpi, dqi, op, oq)
-            res[f"{name}_pos_rmse_m"] = float(np.sqrt(np.mean(np.sum((lp - rp) ** 2, axis=-1))))
-            res[f"{name}_ang_err_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(q[mask], dqi) ** 2))))
-        return res
 
     M["order"] = main_order
     M["nominal"] = {"P2": nominal_metrics(logs[f"nominal_P2_{main_order}"], ref)}
@@ -612,10 +620,10 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
 # ---------------------------------------------------------------- results.md
 
 GOALS = [
-    ("nominal.P2.left_pos_rmse_m", "<= 0.01", lambda v: v <= 0.01),
-    ("nominal.P2.right_pos_rmse_m", "<= 0.01", lambda v: v <= 0.01),
-    ("nominal.P2.left_ang_err_deg", "<= 2", lambda v: v <= 2),
-    ("nominal.P2.right_ang_err_deg", "<= 2", lambda v: v <= 2),
+    ("nominal.P2.left_pos_rmse_m", f"<= {NOMINAL_POS_RMSE_MAX_M:g}", lambda v: v <= NOMINAL_POS_RMSE_MAX_M),
+    ("nominal.P2.right_pos_rmse_m", f"<= {NOMINAL_POS_RMSE_MAX_M:g}", lambda v: v <= NOMINAL_POS_RMSE_MAX_M),
+    ("nominal.P2.left_ang_err_deg", f"<= {NOMINAL_ANG_MAX_DEG:g}", lambda v: v <= NOMINAL_ANG_MAX_DEG),
+    ("nominal.P2.right_ang_err_deg", f"<= {NOMINAL_ANG_MAX_DEG:g}", lambda v: v <= NOMINAL_ANG_MAX_DEG),
     ("nominal_loo.P2.left_pos_rmse_m", "reported", None),
     ("nominal_loo.P2.right_pos_rmse_m", "reported", None),
     ("nominal_loo.P2.left_ang_err_deg", "reported", None),
