@@ -44,10 +44,17 @@ endfunction()
 # Host twin of the firmware replay image (compared with its QEMU output).
 add_subdirectory(target/replay)
 
+# Debian's interpreter, where python3-numpy/matplotlib are installed (a PATH
+# python3, e.g. pyenv's, may lack them): the Python checks of tools/ and experiments/.
+find_program(BIPOSE_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT BIPOSE_DEBIAN_PYTHON)
+  find_program(BIPOSE_DEBIAN_PYTHON python3 REQUIRED)
+endif()
+
 foreach(room core runtime train sim port tools experiments reliability)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()
 endforeach()
-# Prototype fixed-point kernels (issue 10, docs/fixed-point.md).
+# Fixed-point runtime tests (docs/fixed-point.md).
 add_subdirectory(fixed_point)

@@ -11,16 +11,20 @@ namespace bipose_cli {
 
 using Args = std::vector<std::string>;  // arguments after the subcommand name
 using Handler = int (*)(const Args&);
+/// `bipose NAME --help`: usage, then every option with its default and unit.
+/// A function, so the defaults are printed from the code's own defaults.
+using Help = std::string (*)();
 
 struct Subcommand {
   const char* name;
   const char* summary;
   Handler run;
+  Help help;
 };
 
 /// Registers a subcommand at static-initialisation time.
 struct Registration {
-  Registration(const char* name, const char* summary, Handler run);
+  Registration(const char* name, const char* summary, Handler run, Help help);
 };
 
 const std::vector<Subcommand>& subcommands();
@@ -49,8 +53,10 @@ double parse_double(const std::string& what, const std::string& s);
 /// (no wrap-around: "4294967297" is refused where it does not fit, never
 /// taken modulo 2^32). Throws UsageError "WHAT: ...".
 long long parse_int(const std::string& what, const std::string& s, long long lo, long long hi);
+/// printf-style formatting into a std::string (help texts with defaults).
+std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 
 }  // namespace bipose_cli
 
-#define BIPOSE_SUBCOMMAND(ident, name, summary, fn) \
-  static const ::bipose_cli::Registration bipose_subcommand_##ident{name, summary, fn}
+#define BIPOSE_SUBCOMMAND(ident, name, summary, fn, help) \
+  static const ::bipose_cli::Registration bipose_subcommand_##ident{name, summary, fn, help}

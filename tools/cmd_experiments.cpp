@@ -41,6 +41,16 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
+std::string help() {
+  return "usage: bipose experiments -o DIR [--results-md PATH] [--seed S] [--states K]\n\n"
+         "The paper's experiments end to end (demos, training, Simbody reproductions, metrics.json,\n"
+         "figures, results.md; docs/results.md). Needs python3 with numpy and matplotlib.\n\noptions:\n"
+         "  -o DIR                output directory (required)\n"
+         "  --results-md PATH     where to write results.md (default DIR/results.md)\n"
+         "  --seed S              demonstrations' seed, 0..2^63-1 (default 1)\n"
+         "  --states K            states of every model (default 10, the paper's)\n";
+}
+
 int run_experiments(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
   std::string out;
@@ -62,4 +72,4 @@ int run_experiments(const bipose_cli::Args& args) {
 
 }  // namespace
 BIPOSE_SUBCOMMAND(experiments, "experiments", "run the paper's experiments end to end (figures, metrics.json, results.md)",
-                  run_experiments);
+                  run_experiments, help);

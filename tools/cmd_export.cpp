@@ -50,6 +50,15 @@ std::string bad_symbol(const std::string& s) {
   return "";
 }
 
+std::string help() {
+  return std::string(kUsage) +
+         "\n\nThe model file as a C++ source with a const byte array, for flash-resident models\n"
+         "(docs/porting.md). The model is validated first.\n\noptions:\n"
+         "  --cpp FILE | -o FILE  the generated source (required)\n"
+         "  --name SYMBOL         the array's C++ identifier; SYMBOL_size holds its length (default bipose_model)\n"
+         "  --header FILE         also write a header declaring both (default: none)\n";
+}
+
 int run_export(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
   std::string cpp, name = "bipose_model", header;
@@ -104,4 +113,4 @@ int run_export(const bipose_cli::Args& args) {
 }
 
 }  // namespace
-BIPOSE_SUBCOMMAND(export_cpp, "export", "a model file as a C++ source with a const byte array (--cpp FILE)", run_export);
+BIPOSE_SUBCOMMAND(export_cpp, "export", "a model file as a C++ source with a const byte array (--cpp FILE)", run_export, help);

@@ -6,6 +6,13 @@
 #include "cli.hpp"
 
 namespace {
+std::string help() {
+  return "usage: bipose inspect MODEL [--json]\n\n"
+         "Validates a model file with the reader every tool applies (docs/model-format.md) and prints\n"
+         "its header, training summary and components.\n\noptions:\n"
+         "  --json                the whole model as JSON (non-finite numbers as null; default: a text summary)\n";
+}
+
 int run_inspect(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
   const bool json = ap.flag("--json");
@@ -18,4 +25,4 @@ int run_inspect(const bipose_cli::Args& args) {
   return 0;
 }
 }  // namespace
-BIPOSE_SUBCOMMAND(inspect, "inspect", "validate a model file and print it (--json for JSON)", run_inspect);
+BIPOSE_SUBCOMMAND(inspect, "inspect", "validate a model file and print it (--json for JSON)", run_inspect, help);

@@ -20,10 +20,20 @@ using bipose_cli::UsageError;
 
 const char* kUsage =
     "usage: bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]\n"
-    "       bipose regress MODEL --poses FILE [--order O] [-o OUT]\n"
-    "       O: product-then-gmr (default) | gmr-then-product\n"
-    "       --compat pbdlib: product-then-gmr weights from the product's marginal of t, as pbdlib-matlab\n"
-    "       (default none: from each component's marginal of t; docs/training.md)";
+    "       bipose regress MODEL --poses FILE [--order O] [-o OUT]";
+
+std::string help() {
+  return std::string(kUsage) +
+         "\n\nOpen-loop reproduction of a model as CSV (docs/training.md \"Reproduction\").\n\noptions:\n"
+         "  --poses FILE          bimanual model (required for one): a demonstration CSV (t [s], poses [m, unit quaternion])\n"
+         "  --input FILE          generic model (required for one): the GMR input per row\n"
+         "  --frames FILE         generic model (required for one): the task frames (A, b) per row\n"
+         "  --order O             product-then-gmr | gmr-then-product (default product-then-gmr)\n"
+         "  --compat pbdlib       product-then-gmr weights from the product's marginal of t, as pbdlib-matlab\n"
+         "                        (default none: from each component's own marginal of t)\n"
+         "  --raw-quat-norms      bimanual: append the quaternion blocks' norms before normalisation\n"
+         "  -o OUT                output CSV (default: stdout)\n";
+}
 
 int run_regress(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
@@ -105,4 +115,4 @@ int run_regress(const bipose_cli::Args& args) {
   return 0;
 }
 }  // namespace
-BIPOSE_SUBCOMMAND(regress, "regress", "open-loop GMR of a model as CSV (--input/--frames or --poses)", run_regress);
+BIPOSE_SUBCOMMAND(regress, "regress", "open-loop GMR of a model as CSV (--input/--frames or --poses)", run_regress, help);

@@ -29,6 +29,27 @@ void make_dir(const std::string& dir) {
   }
 }
 
+std::string help() {
+  using bipose_cli::format;
+  const bipose::sim::DemoConfig d;
+  return format("usage: bipose demos -o DIR [options]\n\n"
+                "Kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual CSV per\n"
+                "demonstration (DIR/demo_01.csv, ...; docs/simulation.md). A seed reproduces a set exactly.\n\n"
+                "options:\n"
+                "  -o DIR                output directory, created (required)\n"
+                "  --seed S              0..2^63-1 (default %llu)\n"
+                "  --count N             demonstrations, 1..99 (default %d)\n"
+                "  --noise SIGMA         sensor noise: positions SIGMA [m], orientations 5 SIGMA [rad], >= 0 "
+                "(default %g)\n"
+                "  --rate HZ             recorded samples per second, (0, 1000] (default %g)\n"
+                "  --offset-var M        sigma of the sweep's offset [m] (default %g)\n"
+                "  --amplitude-var S     sigma of the swing-amplitude scale [1] (default %g)\n"
+                "  --stance-yaw-var DEG  sigma of the whole stance's yaw [deg], [0, 30] (default %g)\n"
+                "  --quiet               no progress lines\n",
+                static_cast<unsigned long long>(d.seed), d.count, d.noise, d.rate, d.offset_var, d.amplitude_var,
+                d.stance_yaw_var);
+}
+
 int run_demos(const bipose_cli::Args& args) {
   using namespace bipose_cli;
   ArgParser ap(args);
@@ -93,4 +114,4 @@ int run_demos(const bipose_cli::Args& args) {
 }
 
 }  // namespace
-BIPOSE_SUBCOMMAND(sim_demos, "demos", "generate sweep demonstrations in the Simbody plant (-o DIR)", run_demos);
+BIPOSE_SUBCOMMAND(sim_demos, "demos", "generate sweep demonstrations in the Simbody plant (-o DIR)", run_demos, help);

@@ -27,6 +27,35 @@ std::vector<double> parse_list(const std::string& what, const std::string& s) {
   return out;
 }
 
+constexpr double kMaxDuration = 3600.0;  // [s]
+
+std::string help() {
+  using bipose_cli::format;
+  const bipose::port::SimRunConfig d;
+  return format("usage: bipose sim MODEL -o LOG.csv [options]\n\n"
+                "Closed-loop reproduction in the Simbody plant with the runtime in the loop at 1 kHz\n"
+                "(docs/simulation.md). The log's first 22 columns are a demonstration CSV.\n\noptions:\n"
+                "  -o LOG.csv            the log (required)\n"
+                "  --object-pose px,py,pz,qw,qx,qy,qz\n"
+                "                        sweep-area frame in the world [m, unit quaternion]\n"
+                "                        (default the nominal area %.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g)\n"
+                "  --perturb SPEC        arm=left|right,t0=S,t1=S,fx=N,fy=N,fz=N,tx=NM,ty=NM,tz=NM\n"
+                "                        [,mode=controller|physical]: a force [N] and torque [N m] in the world\n"
+                "                        frame over [t0, t1) [s]; keys in any order, missing ones 0 / right /\n"
+                "                        controller; repeatable (default none)\n"
+                "  --order O             product-then-gmr | gmr-then-product (default %s)\n"
+                "  --duration T          simulated time [s], (0, %g) (default %g)\n"
+                "  --log-every N         ticks per log row, 1..1000000 (default %d: every 1 ms tick)\n"
+                "  --integrator I        rk-merson | semi-explicit-euler2 (default %s)\n"
+                "  --quiet               no summary line\n",
+                d.object.p.x(), d.object.p.y(), d.object.p.z(), d.object.q.w(), d.object.q.x(), d.object.q.y(),
+                d.object.q.z(),
+                d.order == bipose::ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product",
+                kMaxDuration, d.duration, d.log_every,
+                d.plant.integrator == bipose::sim::IntegratorKind::runge_kutta_merson ? "rk-merson"
+                                                                                       : "semi-explicit-euler2");
+}
+
 int run_sim(const bipose_cli::Args& args) {
   using namespace bipose_cli;
   ArgParser ap(args);
@@ -56,7 +85,7 @@ int run_sim(const bipose_cli::Args& args) {
   }
   if (ap.option("--duration", v)) {
     cfg.duration = parse_double("--duration", v);
-    if (!(cfg.duration > 0 && cfg.duration < 3600)) throw UsageError("--duration must be in (0, 3600) s");
+    if (!(cfg.duration > 0 && cfg.duration < kMaxDuration)) throw UsageError("--duration must be in (0, 3600) s");
   }
   if (ap.option("--log-every", v)) {
     cfg.log_every = static_cast<int>(parse_int("--log-every", v, 1, 1000000));
@@ -102,4 +131,4 @@ int run_sim(const bipose_cli::Args& args) {
 
 }  // namespace
 BIPOSE_SUBCOMMAND(sim_run, "sim", "closed-loop reproduction in the Simbody plant (bipose sim MODEL -o LOG.csv)",
-                  run_sim);
+                  run_sim, help);

@@ -20,10 +20,52 @@ using bipose_cli::UsageError;
 
 const char* kUsage =
     "usage: bipose train DIR -o MODEL [options]\n"
-    "       bipose train --generic samples.csv frames.csv -o MODEL [options]\n"
-    "options: --states K|auto|A:B  --frames 1|2  --init time|kmeans  --seed S  --reg R\n"
-    "         --min-iter N  --max-iter N  --tol T  --compat pbdlib  --quiet\n"
-    "         --smooth W [--smooth-order O]  --{kp,kv,ko,kw}-{left,right} V|VX,VY,VZ";
+    "       bipose train --generic samples.csv frames.csv -o MODEL [options]";
+
+// Iteration counts beyond this are a typo, not a training plan.
+constexpr long long kMaxIterations = 1000000;
+constexpr long long kMaxSmoothWindow = 100001;
+constexpr int kAutoStatesMax = 15;
+
+std::string help() {
+  using bipose_cli::format;
+  const bipose_train::EMOptions em;
+  const bipose_train::BimanualOptions bo;
+  using Range = bipose::GainRange<double>;
+  std::string h = std::string(kUsage) + "\n\n" +
+      "Demonstrations (docs/data-formats.md) -> TP-GMM model file (docs/training.md).\n\noptions:\n" +
+      "  -o MODEL              output model file (required; written only when training succeeds)\n" +
+      "  --generic             generic samples.csv + frames.csv instead of a bimanual directory\n" +
+      format("  --states K|A:B|auto   number of states 1..%d, or a range / auto (1:%d) chosen by lowest BIC "
+             "(default %d)\n", bipose_train::kHostKMax, kAutoStatesMax, em.K) +
+      format("  --frames 1|2          bimanual task frames: 2 = {partner, object}, 1 = {object} (default %d)\n",
+             bo.frames) +
+      "  --init time|kmeans    initialisation (default time)\n" +
+      format("  --seed S              k-means seed, 0..2^63-1 (default %llu)\n",
+             static_cast<unsigned long long>(em.seed)) +
+      format("  --reg R               variance added to every covariance, [0, %g] (m^2 for positions, "
+             "quaternion units^2 for orientations; default %g)\n", bipose::kMaxReg, em.reg) +
+      format("  --min-iter N          no convergence test before iteration N+1, 0..%lld (default %d)\n",
+             kMaxIterations, em.min_iter) +
+      format("  --max-iter N          EM iteration cap, 1..%lld (default %d; a warning when reached "
+             "with --tol unmet)\n", kMaxIterations, em.max_iter) +
+      format("  --tol T               stop when |change of the average log-likelihood per sample| < T, "
+             ">= 0; 0 runs exactly --max-iter (default %g)\n", em.tol) +
+      "  --compat pbdlib       pbdlib-matlab's init, E-step and stopping rule (default off)\n" +
+      format("  --smooth W            Savitzky-Golay window in samples, odd, 3..%lld (default off)\n",
+             kMaxSmoothWindow) +
+      format("  --smooth-order O      its polynomial order, 0..W-1 (default %d)\n", bo.smooth_order) +
+      "  --quiet               no progress lines (warnings are still printed)\n";
+  for (int a = 0; a < 2; ++a) {
+    const bipose::ArmGains<double>& g = a == 0 ? bo.left : bo.right;
+    const bipose::Vec3<double>* v[4] = {&g.kp, &g.kv, &g.ko, &g.kw};
+    for (int k = 0; k < 4; ++k)
+      h += format("  --%s-%-5s V|VX,VY,VZ  %s gain of the %s arm, [%g, %g] %s (default %g, the paper's)\n",
+                  Range::name[k], a == 0 ? "left" : "right", Range::name[k], a == 0 ? "left" : "right",
+                  Range::lo[k], Range::hi[k], Range::unit[k], (*v[k])[0]);
+  }
+  return h;
+}
 
 // Gain flag `g` (0 kp, 1 kv, 2 ko, 3 kw): one value or three, each inside
 // the physical range the model reader enforces (bipose::GainRange).
@@ -49,23 +91,15 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
   return gain;
 }
 
-// Iteration counts beyond this are a typo, not a training plan.
-constexpr long long kMaxIterations = 1000000;
-constexpr long long kMaxSmoothWindow = 100001;
-
 int run_train(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
-  if (ap.flag("--help") || ap.flag("-h")) {
-    std::puts(kUsage);
-    return 0;
-  }
   const bool generic = ap.flag("--generic");
   const bool quiet = ap.flag("--quiet");
   std::string out;
   if (!ap.option("-o", out)) throw UsageError("missing -o MODEL\n" + std::string(kUsage));
   bipose_train::EMOptions em;
-  const std::string states = ap.option_or("--states", "10");
-  const std::string frames = ap.option_or("--frames", "2");
+  const std::string states = ap.option_or("--states", std::to_string(em.K));
+  const std::string frames = ap.option_or("--frames", std::to_string(bipose_train::BimanualOptions{}.frames));
   const std::string init = ap.option_or("--init", "time");
   const std::string compat = ap.option_or("--compat", "none");
   std::string v;
@@ -123,12 +157,12 @@ int run_train(const bipose_cli::Args& args) {
   bipose_train::OutputFiles outputs;
   outputs.add(out, "-o");
 
-  // States: K, A:B, or auto (1:15, capped where time bins run out of samples).
+  // States: K, A:B, or auto (1:kAutoStatesMax, capped where time bins run out of samples).
   int kmin = 0, kmax = 0;
   bool autoK = false;
   if (states == "auto") {
     kmin = 1;
-    kmax = 15;
+    kmax = kAutoStatesMax;
     autoK = true;
   } else if (states.find(':') != std::string::npos) {
     const std::size_t c = states.find(':');
@@ -183,17 +217,29 @@ int run_train(const bipose_cli::Args& args) {
   } else {
     bipose_train::EMOptions sel_opt = em;
     bipose_train::Selection sel = bipose_train::select_states(data, kmin, kmax, sel_opt);
-    std::printf("%6s %10s %18s %8s %18s\n", "states", "iterations", "avg-loglik", "params", "BIC");
+    std::printf("%6s %10s %9s %18s %8s %18s\n", "states", "iterations", "converged", "avg-loglik", "params", "BIC");
     for (const auto& row : sel.table) {
       if (!row.error.empty())
-        std::printf("%6d %10s %18s %8zu %18s  (failed: %s)\n", row.K, "-", "-", row.params, "-", row.error.c_str());
+        std::printf("%6d %10s %9s %18s %8zu %18s  (failed: %s)\n", row.K, "-", "-", "-", row.params, "-",
+                    row.error.c_str());
       else
-        std::printf("%6d %10d %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.loglik, row.params, row.bic,
-                    row.K == sel.best.model.K ? "  <- lowest BIC" : "");
+        std::printf("%6d %10d %9s %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.capped ? "no" : "yes",
+                    row.loglik, row.params, row.bic, row.K == sel.best.model.K ? "  <- lowest BIC" : "");
     }
     r = std::move(sel.best);
   }
+  if (r.capped) {
+    const std::size_t n = r.ll_history.size();
+    const double last = n >= 2 ? r.ll_history[n - 1] - r.ll_history[n - 2] : 0.0;
+    // Printed even with --quiet: the model is usable but not the EM fixed point.
+    std::fprintf(stderr,
+                 "bipose train: warning: EM did not converge: it stopped at --max-iter %d with the last "
+                 "change of the average log-likelihood %.3g, not below --tol %g; the model is recorded as "
+                 "not converged (bipose inspect). Raise --max-iter, or --tol\n",
+                 r.iterations, last, em.tol);
+  }
   info.iterations = static_cast<std::uint32_t>(r.iterations);
+  info.em_capped = r.capped;
   info.loglik = r.loglik;
   info.bic = bipose_train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
   const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(r.model, info);
@@ -207,4 +253,4 @@ int run_train(const bipose_cli::Args& args) {
 }
 
 }  // namespace
-BIPOSE_SUBCOMMAND(train, "train", "train a TP-GMM from demonstrations (bimanual DIR or --generic)", run_train);
+BIPOSE_SUBCOMMAND(train, "train", "train a TP-GMM from demonstrations (bimanual DIR or --generic)", run_train, help);

@@ -5,9 +5,11 @@
 #include "cli.hpp"
 
 namespace {
+std::string help() { return "usage: bipose version\n\nPrints the tool and model-format versions.\n"; }
+
 int run_version(const bipose_cli::Args&) {
   std::printf("bipose 0.1.0 (model format %u)\n", unsigned(bipose::kModelFormatVersion));
   return 0;
 }
 }  // namespace
-BIPOSE_SUBCOMMAND(version, "version", "print the tool and model-format versions", run_version);
+BIPOSE_SUBCOMMAND(version, "version", "print the tool and model-format versions", run_version, help);

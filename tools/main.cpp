@@ -1,8 +1,10 @@
-// `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on a
-// usage or input error (one line with the reason), 1 on an internal failure.
+// `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on any
+// error (one line with the reason). `bipose NAME --help` (or -h) prints the
+// subcommand's options with their defaults and units, exit 0.
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -19,8 +21,21 @@ std::vector<Subcommand>& registry() {
 }
 }  // namespace
 
-Registration::Registration(const char* name, const char* summary, Handler run) {
-  registry().push_back({name, summary, run});
+Registration::Registration(const char* name, const char* summary, Handler run, Help help) {
+  registry().push_back({name, summary, run, help});
+}
+
+std::string format(const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  va_list copy;
+  va_copy(copy, ap);
+  const int n = std::vsnprintf(nullptr, 0, fmt, copy);
+  va_end(copy);
+  std::string out(n > 0 ? std::size_t(n) : 0u, '\0');
+  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, fmt, ap);
+  va_end(ap);
+  return out;
 }
 const std::vector<Subcommand>& subcommands() { return registry(); }
 
@@ -94,6 +109,7 @@ namespace {
 void usage(std::FILE* f) {
   std::fprintf(f, "usage: bipose <subcommand> [options]\n\nsubcommands:\n");
   for (const auto& s : bipose_cli::subcommands()) std::fprintf(f, "  %-12s %s\n", s.name, s.summary);
+  std::fprintf(f, "\n`bipose SUBCOMMAND --help` lists its options with their defaults and units.\n");
 }
 }  // namespace
 
@@ -105,6 +121,11 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   for (const auto& s : bipose_cli::subcommands()) {
     if (cmd != s.name) continue;
+    for (int i = 2; i < argc; ++i)
+      if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+        std::fputs(s.help().c_str(), stdout);
+        return 0;
+      }
     try {
       return s.run(bipose_cli::Args(argv + 2, argv + argc));
     } catch (const bipose_cli::UsageError& e) {

@@ -2,10 +2,6 @@
 # Simbody reproductions -> metrics.json, then the goals are checked. About
 # 1.5 minutes of wall time; runs in parallel with the other suites.
 if(TARGET bipose AND BIPOSE_BUILD_SIM)
-  find_program(BIPOSE_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-  if(NOT BIPOSE_DEBIAN_PYTHON)
-    find_program(BIPOSE_DEBIAN_PYTHON python3 REQUIRED)
-  endif()
   set(dir ${CMAKE_CURRENT_BINARY_DIR}/run)
   add_test(NAME experiments:goals
            COMMAND sh -c "$<TARGET_FILE:bipose> experiments -o ${dir} && ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_goals.py ${dir}/metrics.json")

@@ -83,6 +83,32 @@ TEST_CASE("binary64 bits -> binary32 by integer rounding equals the FPU's conver
   for (double d : specials) check(d);
 }
 
+TEST_CASE("training summary: the EM cap flag shares the iterations field", "[model_file]") {
+  auto g = bipose_test::rng(703);
+  bipose_test::FactoryOptions o;
+  o.K = 4;
+  std::vector<std::uint8_t> b = bipose_test::make_model_file(g, o);
+  REQUIRE(!b.empty());
+  b[495] = static_cast<std::uint8_t>(b[495] | 0x80u);  // bit 31 of the u32 at 492
+  recrc(b);
+  ModelView v;
+  REQUIRE(read_model<DM, KM, PM>(b.data(), b.size(), v) == Status::ok);
+  CHECK(v.info.iterations == 42);
+  CHECK(v.info.em_capped);
+  // The writer sets the same bit, and refuses a count that would reach it.
+  std::vector<std::uint8_t> out(b.size());
+  std::size_t n = 0;
+  ModelInfo info = v.info;
+  std::vector<double> mu(std::size_t(info.P * info.K * info.D)), sigma(std::size_t(info.P * info.K * info.D * info.D));
+  std::vector<double> priors(std::size_t(info.K), 1.0 / double(info.K));
+  info.iterations = kEmIterationsMask + 1u;
+  CHECK(write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), out.data(), out.size(), &n) ==
+        Status::bad_header_field);
+  info.iterations = 42;
+  REQUIRE(write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), out.data(), out.size(), &n) == Status::ok);
+  CHECK(detail::get_u32(out.data() + 492) == (42u | kEmCappedBit));
+}
+
 TEST_CASE("writer/reader round trip, float reader, training summary", "[model_file]") {
   auto g = bipose_test::rng(702);
   for (auto sc : {PayloadScalar::f64, PayloadScalar::f32}) {
@@ -94,6 +120,7 @@ TEST_CASE("writer/reader round trip, float reader, training summary", "[model_fi
     REQUIRE(read_model<DM, KM, PM>(b.data(), b.size(), vd) == Status::ok);
     REQUIRE(read_model<DM, KM, PM, float>(b.data(), b.size(), vf) == Status::ok);
     CHECK(vd.info.iterations == 42);
+    CHECK_FALSE(vd.info.em_capped);
     CHECK(vd.info.loglik == 12.5);
     CHECK(vd.info.bic == -300.0);
     CHECK(vd.info.reg == 1e-4);

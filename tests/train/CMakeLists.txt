@@ -1,4 +1,4 @@
-# Training tests (issue 3): library steps, bad input, EM cross-check,
+# Training tests: library steps, bad input, EM cross-check,
 # pbdlib conformance (skips without ../shared), CLI end to end.
 if(TARGET bipose_train)
   bipose_add_test(test_train

@@ -252,6 +252,21 @@ TEST_CASE("states auto, tol 0, smoothing and frames 1 through the CLI", "[train]
   r = f.train("tol0.bin", "--quiet --states 4 --tol 0 --max-iter 13");
   REQUIRE(r.code == 0);
   CHECK(load_model(f.out.str("tol0.bin")).info.iterations == 13);
+  CHECK_FALSE(load_model(f.out.str("tol0.bin")).info.em_capped);
+  CHECK(r.err.find("did not converge") == std::string::npos);
+  // Stopped by the cap with the tolerance unmet: a warning (also with --quiet),
+  // the model's flag, and inspect's record of it.
+  r = f.train("capped.bin", "--quiet --states 4 --tol 1e-300 --max-iter 7");
+  REQUIRE(r.code == 0);
+  CHECK(r.err.find("warning: EM did not converge: it stopped at --max-iter 7") != std::string::npos);
+  CHECK(load_model(f.out.str("capped.bin")).info.iterations == 7);
+  CHECK(load_model(f.out.str("capped.bin")).info.em_capped);
+  r = run_bipose("inspect " + f.out.str("capped.bin") + " --json");
+  CHECK(r.out.find("\"em_converged\": false") != std::string::npos);
+  r = run_bipose("inspect " + f.out.str("capped.bin"));
+  CHECK(r.out.find("7 EM iterations (stopped at --max-iter, not converged)") != std::string::npos);
+  r = run_bipose("inspect " + f.out.str("tol0.bin") + " --json");
+  CHECK(r.out.find("\"em_converged\": true") != std::string::npos);
   r = f.train("minit.bin", "--quiet --states 4 --tol 1e300 --min-iter 9");
   REQUIRE(r.code == 0);
   CHECK(load_model(f.out.str("minit.bin")).info.iterations == 10);

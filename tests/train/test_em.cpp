@@ -265,6 +265,19 @@ TEST_CASE("EM: log-likelihood never decreases, tol 0 runs exactly max-iter", "[t
   CHECK(s.iterations >= 8);
   CHECK(s.iterations <= 25);
   if (s.iterations < 25) CHECK(std::fabs(s.ll_history.back() - s.ll_history[s.ll_history.size() - 2]) < 1e-2);
+  CHECK(s.capped == (s.iterations == 25 &&
+                     !(std::fabs(s.ll_history.back() - s.ll_history[s.ll_history.size() - 2]) < 1e-2)));
+  CHECK_FALSE(r.capped);  // tol 0: exactly max-iter iterations were asked for
+  // A tolerance no iteration meets: stopped by the cap, and says so.
+  o.tol = 1e-300;
+  const EMResult c = train_tpgmm(rc.data, o);
+  CHECK(c.iterations == 25);
+  CHECK(c.capped);
+  // One that every iteration meets: converged after min-iter.
+  o.tol = 1e300;
+  const EMResult m = train_tpgmm(rc.data, o);
+  CHECK(m.iterations == 8);
+  CHECK_FALSE(m.capped);
 }
 
 TEST_CASE("pbdlib stopping rule: stops at max-iter - 1 or on a small/negative gain", "[train][em]") {
@@ -276,9 +289,13 @@ TEST_CASE("pbdlib stopping rule: stops at max-iter - 1 or on a small/negative ga
   o.tol = -1e300;  // never satisfied: only the iteration rule stops it
   o.max_iter = 12;
   o.min_iter = 5;
-  CHECK(train_tpgmm(rc.data, o).iterations == 11);
+  const EMResult capped = train_tpgmm(rc.data, o);
+  CHECK(capped.iterations == 11);
+  CHECK(capped.capped);
   o.tol = 1e300;  // always satisfied: stops at min-iter + 1
-  CHECK(train_tpgmm(rc.data, o).iterations == 6);
+  const EMResult met = train_tpgmm(rc.data, o);
+  CHECK(met.iterations == 6);
+  CHECK_FALSE(met.capped);
 }
 
 TEST_CASE("k-means init is deterministic for a seed", "[train][em]") {

@@ -141,7 +141,8 @@ inline void write_synth_demos(const std::string& dir, int n, const SynthOptions&
 // control characters in strings) --------------------------------------------
 
 struct Json {
-  enum Kind { null, number, string, array, object } kind = null;
+  enum Kind { null, boolean, number, string, array, object } kind = null;
+  bool b = false;
   double num = 0.0;
   std::string str;
   std::vector<Json> arr;
@@ -240,6 +241,16 @@ class JsonParser {
     if (s_.compare(i_, 4, "null") == 0) {
       i_ += 4;
       return v;
+    }
+    for (const bool t : {true, false}) {
+      const char* word = t ? "true" : "false";
+      const std::size_t n = t ? 4 : 5;
+      if (s_.compare(i_, n, word) == 0) {
+        v.kind = Json::boolean;
+        v.b = t;
+        i_ += n;
+        return v;
+      }
     }
     v.kind = Json::number;
     // JSON's number grammar only (strtod alone would take nan, inf, hex).

@@ -161,6 +161,7 @@ std::string model_json(const HostModel& m) {
   }
   o << "},\n";
   o << "  \"em_iterations\": " << in.iterations << ",\n";
+  o << "  \"em_converged\": " << (in.em_capped ? "false" : "true") << ",\n";
   o << "  \"loglik\": " << jnum(in.loglik) << ",\n";
   o << "  \"bic\": " << jnum(in.bic) << ",\n";
   o << "  \"reg\": " << jnum(in.reg) << ",\n";
@@ -206,8 +207,9 @@ std::string model_summary(const HostModel& m, const std::string& path) {
   for (const auto& v : g.vars) o << " " << v;
   o << "\n  K = " << g.K << " states, P = " << g.P << " frames:";
   for (int j = 0; j < g.P; ++j) o << " " << kind_name(in.frame_kind[j]);
-  std::snprintf(buf, sizeof buf, "\n  training: %u EM iterations, average log-likelihood %.6g, BIC %.6g, reg %.3g\n",
-                unsigned(in.iterations), in.loglik, in.bic, in.reg);
+  std::snprintf(buf, sizeof buf, "\n  training: %u EM iterations%s, average log-likelihood %.6g, BIC %.6g, reg %.3g\n",
+                unsigned(in.iterations), in.em_capped ? " (stopped at --max-iter, not converged)" : "", in.loglik,
+                in.bic, in.reg);
   o << buf;
   for (int q = 0; q < in.Q; ++q) {
     std::snprintf(buf, sizeof buf, "  hemisphere reference %d (xi[%u]): [%.6f, %.6f, %.6f, %.6f]\n", q,

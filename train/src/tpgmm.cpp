@@ -489,6 +489,7 @@ EMResult run_em(const TPData& data, TPGMM model, const EMOptions& opt) {
   model.reg = opt.reg;
   model.vars = data.vars;
   Eigen::MatrixXd gamma;
+  bool met = false;
   for (int it = 1; it <= opt.max_iter; ++it) {
     const double ll = pb ? e_step_pbdlib(data, model, &gamma) : e_step(data, model, &gamma);
     if (!std::isfinite(ll))
@@ -499,11 +500,15 @@ EMResult run_em(const TPData& data, TPGMM model, const EMOptions& opt) {
     const double dll = it > 1 ? ll - r.ll_history[std::size_t(it - 2)] : std::numeric_limits<double>::quiet_NaN();
     if (opt.progress) opt.progress(it, ll, dll);
     if (pb) {
-      if (it > opt.min_iter && (dll < opt.tol || it == opt.max_iter - 1)) break;
+      met = it > opt.min_iter && dll < opt.tol;
+      if (met || (it > opt.min_iter && it == opt.max_iter - 1)) break;
     } else {
-      if (opt.tol > 0.0 && it > opt.min_iter && std::fabs(dll) < opt.tol) break;
+      met = opt.tol > 0.0 && it > opt.min_iter && std::fabs(dll) < opt.tol;
+      if (met) break;
     }
   }
+  // tol = 0 asks for exactly max_iter iterations: nothing was left unmet.
+  r.capped = !met && (pb || opt.tol > 0.0);
   r.loglik = e_step(data, model, nullptr);
   if (!std::isfinite(r.loglik))
     throw std::runtime_error("EM: the log-likelihood of the final model is not finite; increase --reg or use fewer states");
@@ -549,6 +554,7 @@ Selection select_states(const TPData& data, int kmin, int kmax, EMOptions opt) {
       continue;
     }
     row.iterations = r.iterations;
+    row.capped = r.capped;
     row.loglik = r.loglik;
     row.bic = bic(r.loglik, data.N(), K, data.P(), data.D());
     sel.table.push_back(row);

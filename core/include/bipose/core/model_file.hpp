@@ -19,7 +19,8 @@
 //    28    16  first index in xi of each quaternion block (u16 x 8; 0 = not in xi)
 //    44   256  hemisphere reference of each quaternion block (f64 x 4 x 8, [w,x,y,z])
 //   300   192  gains, f64: left {kp, kv, ko, kw} x 3, then right
-//   492     4  training iterations (u32)
+//   492     4  training iterations (u32, bits 0..30) and bit 31 set when EM
+//                 stopped at its iteration cap with the tolerance unmet
 //   496     8  training average log-likelihood (f64)
 //   504     8  BIC (f64)
 //   512     8  regularisation used in training (f64; GMR output covariance)
@@ -57,6 +58,11 @@ constexpr double kMaxReg = 1e6;
 /// cholesky_inplace) refuses pivots from 3e38 on, so the reader does too and no
 /// file passes the reader only to be refused by the runtime's load.
 constexpr double kMaxCovariancePivot = 3.0e38;
+/// The training-iterations field (offset 492): the count in the low 31 bits,
+/// and kEmCappedBit when EM stopped at --max-iter while --tol was not met.
+/// Files written before the flag existed never set it (--max-iter <= 10^6).
+constexpr std::uint32_t kEmIterationsMask = 0x7FFFFFFFu;
+constexpr std::uint32_t kEmCappedBit = 0x80000000u;
 
 /// A variable name: 1..kVarNameMax printable ASCII bytes (0x20..0x7E), stored
 /// NUL padded in kVarNameLen bytes; the D names of a model are distinct. The
@@ -78,7 +84,8 @@ struct ModelInfo {
   std::uint16_t quat_start[kMaxQuatBlocks] = {};
   double quat_ref[kMaxQuatBlocks][4] = {};
   double gains[2][4][3] = {};
-  std::uint32_t iterations = 0;
+  std::uint32_t iterations = 0;  // <= kEmIterationsMask
+  bool em_capped = false;         // EM stopped at its iteration cap, tolerance unmet
   double loglik = 0.0;
   double bic = 0.0;
   double reg = 0.0;
@@ -217,7 +224,8 @@ inline Status write_model(const ModelInfo& info, const char* const* names, const
                           const double* sigma, std::uint8_t* out, std::size_t cap,
                           std::size_t* written) noexcept {
   using namespace detail;
-  if (info.D == 0 || info.K == 0 || info.P == 0 || info.P > kMaxFramesInFile || info.Q > kMaxQuatBlocks)
+  if (info.D == 0 || info.K == 0 || info.P == 0 || info.P > kMaxFramesInFile || info.Q > kMaxQuatBlocks ||
+      info.iterations > kEmIterationsMask)
     return Status::bad_header_field;
   const std::size_t total = model_file_size(info);
   if (cap < total) return Status::buffer_too_small;
@@ -239,7 +247,7 @@ inline Status write_model(const ModelInfo& info, const char* const* names, const
   for (int a = 0; a < 2; ++a)
     for (int g = 0; g < 4; ++g)
       for (int i = 0; i < 3; ++i) put_f64(out + 300 + 96 * a + 24 * g + 8 * i, info.gains[a][g][i]);
-  put_u32(out + 492, info.iterations);
+  put_u32(out + 492, info.iterations | (info.em_capped ? kEmCappedBit : 0u));
   put_f64(out + 496, info.loglik);
   put_f64(out + 504, info.bic);
   put_f64(out + 512, info.reg);
@@ -482,7 +490,8 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
           return Status::gain_out_of_range;
       }
   // Training summary: informational, but a number (finite) like every other.
-  m.iterations = get_u32(data + 492);
+  m.iterations = get_u32(data + 492) & kEmIterationsMask;
+  m.em_capped = (get_u32(data + 492) & kEmCappedBit) != 0;
   for (int f = 0; f < 2; ++f)
     if (!f64_bits_finite(get_u64(data + 496 + 8 * f))) return Status::non_finite_value;
   m.loglik = bits_f64(get_u64(data + 496));

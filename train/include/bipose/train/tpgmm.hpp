@@ -72,6 +72,8 @@ struct EMOptions {
 struct EMResult {
   TPGMM model;
   int iterations = 0;
+  /// EM stopped at max_iter while tol > 0 was not met (the model may still move).
+  bool capped = false;
   double loglik = 0.0;              // average log-likelihood of the final model
   std::vector<double> ll_history;   // LL_i of every iteration
 };
@@ -106,6 +108,7 @@ double bic(double avg_loglik, int N, int K, int P, int D);
 struct SelectionRow {
   int K = 0;
   int iterations = 0;
+  bool capped = false;
   double loglik = 0.0;
   std::size_t params = 0;
   double bic = 0.0;
