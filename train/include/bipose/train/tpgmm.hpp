@@ -62,7 +62,7 @@ struct EMOptions {
   Compat compat = Compat::none;
   double reg = 1e-4;
   int min_iter = 5;
-  int max_iter = 100;
+  int max_iter = 1000;  // the default task converges in about 200 (docs/training.md)
   double tol = 1e-5;
   std::uint64_t seed = 1;
   /// Called after every iteration: (iteration, LL_i, LL_i - LL_{i-1}; NaN for i = 1).
