@@ -1,5 +1,4 @@
-// `bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]
-//               [--offset-var M] [--amplitude-var S] [--stance-yaw-var DEG] [--quiet]`:
+// `bipose demos -o DIR [options]` (`bipose demos --help`):
 // kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual
 // demonstration CSV per demonstration (DIR/demo_01.csv, ...).
 #include <sys/stat.h>
@@ -29,33 +28,80 @@ void make_dir(const std::string& dir) {
   }
 }
 
+// Defaults are DemoConfig's (sim/include/bipose/sim/demos.hpp), printed from it.
+void print_help(const bipose::sim::DemoConfig& d) {
+  std::printf(
+      "usage: bipose demos -o DIR [options]\n"
+      "Kinesthetic-like sweep demonstrations from the Simbody plant (docs/simulation.md).\n"
+      "  --seed S               seed of every draw (default %llu); the same seed gives the same files\n"
+      "  --count N              demonstrations, 1..99 (default %d)\n"
+      "  --rate HZ              recorded samples per second, (0, 1000] (default %g)\n"
+      "  --noise SIGMA          sensor noise: SIGMA m on positions, 5 SIGMA rad on orientations, >= 0 (default %g)\n"
+      "The demonstrator's variability, each spread evenly over +-VALUE across the demonstrations:\n"
+      "  --stroke-length F      swing amplitude, relative, [0, 0.5] (default +-%g)\n"
+      "  --stroke-direction DEG stroke direction: the broom and both hands turned about the vertical\n"
+      "                         through the Cardan between the marks, [0, 30] deg (default +-%g)\n"
+      "  --stroke-centre DEG    swing angle the stroke is centred on, [0, 20] deg (default +-%g)\n"
+      "  --stroke-curvature DEG bow of the stroke at full swing, [0, 15] deg (default +-%g)\n"
+      "  --placement M          formation offset along the area's x1, x2, [0, 0.1] m (default +-%g)\n"
+      "  --duration-var F       duration, relative, [0, 0.3] (default +-%g)\n"
+      "  --mark-ramp S          placement variations blend in after the start mark and out before\n"
+      "                         the end mark over S seconds, [0.1, 3] s (default %g)\n"
+      "  --time-align scale|none  scale: t is the nominal time axis (real time / duration scale);\n"
+      "                         none: real time (default scale)\n"
+      "  --stance-yaw-var DEG   sigma of a turn of the whole sweep about the vertical through the\n"
+      "                         Cardan's start, [0, 30] deg (default %g)\n"
+      "  --quiet                no per-demonstration lines\n",
+      static_cast<unsigned long long>(d.seed), d.count, d.rate, d.noise, d.stroke_length, d.stroke_direction,
+      d.stroke_centre, d.stroke_curvature, d.placement, d.duration_var, d.plant.geometry.mark_ramp,
+      d.stance_yaw_var);
+}
+
+double ranged(bipose_cli::ArgParser& ap, const char* name, double lo, double hi, double current, const char* unit) {
+  std::string v;
+  if (!ap.option(name, v)) return current;
+  const double x = bipose_cli::parse_double(name, v);
+  if (!(x >= lo && x <= hi)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s must be in [%g, %g]%s%s, got %s", name, lo, hi, *unit ? " " : "", unit, v.c_str());
+    throw bipose_cli::UsageError(buf);
+  }
+  return x;
+}
+
 int run_demos(const bipose_cli::Args& args) {
   using namespace bipose_cli;
   ArgParser ap(args);
   std::string out, v;
-  if (!ap.option("-o", out))
-    throw UsageError("usage: bipose demos -o DIR [--seed S] [--count N] [--noise SIGMA] [--rate HZ]");
   bipose::sim::DemoConfig cfg;
+  if (ap.flag("--help") || ap.flag("-h")) {
+    print_help(cfg);
+    return 0;
+  }
+  if (!ap.option("-o", out)) throw UsageError("usage: bipose demos -o DIR [options] (bipose demos --help)");
   if (ap.option("--seed", v)) {
     cfg.seed = static_cast<std::uint64_t>(parse_int("--seed", v, 0, LLONG_MAX));
   }
   if (ap.option("--count", v)) {
     cfg.count = static_cast<int>(parse_int("--count", v, 1, 99));
   }
-  if (ap.option("--noise", v)) {
-    cfg.noise = parse_double("--noise", v);
-    if (!(cfg.noise >= 0)) throw UsageError("--noise must be >= 0");
-  }
+  cfg.noise = ranged(ap, "--noise", 0.0, 1.0, cfg.noise, "m");
   if (ap.option("--rate", v)) {
     cfg.rate = parse_double("--rate", v);
-    if (!(cfg.rate > 0 && cfg.rate <= 1000)) throw UsageError("--rate must be in (0, 1000]");
+    if (!(cfg.rate > 0 && cfg.rate <= 1000)) throw UsageError("--rate must be in (0, 1000] Hz");
   }
-  if (ap.option("--offset-var", v)) cfg.offset_var = parse_double("--offset-var", v);
-  if (ap.option("--amplitude-var", v)) cfg.amplitude_var = parse_double("--amplitude-var", v);
-  if (ap.option("--stance-yaw-var", v)) {
-    cfg.stance_yaw_var = parse_double("--stance-yaw-var", v);
-    if (!(cfg.stance_yaw_var >= 0 && cfg.stance_yaw_var <= 30)) throw UsageError("--stance-yaw-var must be in [0, 30] degrees");
+  cfg.stroke_length = ranged(ap, "--stroke-length", 0.0, 0.5, cfg.stroke_length, "");
+  cfg.stroke_direction = ranged(ap, "--stroke-direction", 0.0, 30.0, cfg.stroke_direction, "deg");
+  cfg.stroke_centre = ranged(ap, "--stroke-centre", 0.0, 20.0, cfg.stroke_centre, "deg");
+  cfg.stroke_curvature = ranged(ap, "--stroke-curvature", 0.0, 15.0, cfg.stroke_curvature, "deg");
+  cfg.placement = ranged(ap, "--placement", 0.0, 0.1, cfg.placement, "m");
+  cfg.duration_var = ranged(ap, "--duration-var", 0.0, 0.3, cfg.duration_var, "");
+  cfg.plant.geometry.mark_ramp = ranged(ap, "--mark-ramp", 0.1, 3.0, cfg.plant.geometry.mark_ramp, "s");
+  if (ap.option("--time-align", v)) {
+    if (v != "scale" && v != "none") throw UsageError("--time-align must be scale or none, got " + v);
+    cfg.time_align = v == "scale";
   }
+  cfg.stance_yaw_var = ranged(ap, "--stance-yaw-var", 0.0, 30.0, cfg.stance_yaw_var, "deg");
   const bool quiet = ap.flag("--quiet");
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
   make_dir(out);
@@ -82,10 +128,14 @@ int run_demos(const bipose_cli::Args& args) {
     const std::string& path = paths[k];
     if (!quiet) {
       const auto& o = demos[k].object;
-      std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg, stance %.2f deg, tracking err %.2g m, grip err %.2g m\n",
-                  path.c_str(), demos[k].samples.size(), o.p[0], o.p[1], o.p[2],
-                  2.0 * std::atan2(o.q[3], o.q[0]) * 180.0 / 3.14159265358979,
-                  demos[k].stance_yaw * 180.0 / 3.14159265358979, demos[k].max_tracking_error,
+      const auto& var = demos[k].variation;
+      constexpr double deg = 180.0 / 3.14159265358979;
+      std::printf("%s: %zu samples, object p=(%.3f, %.3f, %.3f) yaw=%.1f deg; stroke length x%.3f, direction %.1f deg, "
+                  "centre %.1f deg, curvature %.1f deg, placement (%.3f, %.3f) m, duration x%.3f, stance %.2f deg; "
+                  "tracking err %.2g m, grip err %.2g m\n",
+                  path.c_str(), demos[k].samples.size(), o.p[0], o.p[1], o.p[2], 2.0 * std::atan2(o.q[3], o.q[0]) * deg,
+                  var.amplitude_scale, var.direction * deg, var.centre * deg, var.curvature * deg, var.offset[0],
+                  var.offset[1], var.time_scale, demos[k].stance_yaw * deg, demos[k].max_tracking_error,
                   demos[k].max_constraint_error);
     }
   }

@@ -1,6 +1,7 @@
 // Demonstration generator; see demos.hpp.
 #include "bipose/sim/demos.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ostream>
@@ -33,7 +34,37 @@ ArmCommand guide(const PoseRef& r, const ArmState& s, double kp, double kv) {
   return c;
 }
 
+// n values evenly spread over [-1, 1], in a seeded order.
+std::vector<double> spread(Rng& rng, int n) {
+  std::vector<double> v(size_t(n), 0.0);
+  for (int k = 0; k < n; ++k) v[size_t(k)] = n > 1 ? 2.0 * double(k) / double(n - 1) - 1.0 : 0.0;
+  for (int k = n - 1; k > 0; --k) {  // Fisher-Yates with the portable draw
+    const int j = std::min(k, int(rng.uniform() * double(k + 1)));
+    std::swap(v[size_t(k)], v[size_t(j)]);
+  }
+  return v;
+}
+
 }  // namespace
+
+std::vector<SweepVariation> demo_variations(const DemoConfig& config) {
+  Rng rng(config.seed ^ 0xD3A05ull);
+  const int n = config.count;
+  const double deg = kPi / 180.0;
+  const std::vector<double> length = spread(rng, n), direction = spread(rng, n), lateral = spread(rng, n),
+                            forward = spread(rng, n), bow = spread(rng, n), tempo = spread(rng, n);
+  std::vector<SweepVariation> out(static_cast<size_t>(n));
+  for (size_t k = 0; k < size_t(n); ++k) {
+    SweepVariation& v = out[k];
+    v.amplitude_scale = 1.0 + config.stroke_length * length[k];
+    v.direction = config.stroke_direction * deg * direction[k];
+    v.centre = config.stroke_centre * deg * lateral[k];
+    v.offset = Vec3<double>(config.placement * forward[k], config.placement * lateral[k], 0.0);
+    v.curvature = config.stroke_curvature * deg * bow[k];
+    v.time_scale = 1.0 + config.duration_var * tempo[k];
+  }
+  return out;
+}
 
 std::vector<Pose<double>> demo_object_frames(const DemoConfig& config) {
   Rng rng(config.seed);
@@ -52,19 +83,24 @@ std::vector<Pose<double>> demo_object_frames(const DemoConfig& config) {
 
 std::vector<Demo> generate_demos(const DemoConfig& config) {
   const std::vector<Pose<double>> objects = demo_object_frames(config);
-  Rng rng(config.seed ^ 0xD3A05ull);
+  const std::vector<SweepVariation> variations = demo_variations(config);
+  Rng rng(config.seed ^ 0x0015EDull);  // sensor noise
   // A separate stream, so the other draws do not depend on stance_yaw_var.
   Rng stance_rng(config.seed ^ 0x57A9CEull);
   std::vector<Demo> demos;
   const double tick = config.plant.tick;
-  const long every = std::lround(1.0 / (config.rate * tick));
-  if (every < 1) throw std::runtime_error("demos: rate above the control rate");
+  if (config.rate * tick > 1.0 + 1e-12) throw std::runtime_error("demos: rate above the control rate");
   for (int k = 0; k < config.count; ++k) {
     Demo d;
     d.object = objects[size_t(k)];
-    d.variation.amplitude_scale = 1.0 + config.amplitude_var * rng.normal();
-    d.variation.offset = Vec3<double>(rng.normal(), rng.normal(), rng.normal()) * config.offset_var;
+    d.variation = variations[size_t(k)];
     const SweepTask task(config.plant.geometry, d.variation);
+    // Sample n is taken at real time n * step and written at n / rate (time
+    // aligned) or at its real time; between two ticks the measured pose is
+    // interpolated (1 ms apart: linear position, normalised linear quaternion).
+    const double scale = config.time_align ? d.variation.time_scale : 1.0;
+    const double step = scale / config.rate;
+    const long n_samples = std::lround(std::floor(task.duration() / step + 1e-9));
     // The stance: the sweep is performed in `guided` = object * S, S a turn
     // about the object's x3 through the Cardan's start point C; the recorded
     // object frame stays d.object.
@@ -79,19 +115,24 @@ std::vector<Demo> generate_demos(const DemoConfig& config) {
     Vec7 ql, qr;
     if (!task.start_configuration(guided, ql, qr) || !plant.set_configuration(ql, qr))
       throw std::runtime_error("demos: start of demonstration " + std::to_string(k + 1) + " out of reach");
-    const long n_ticks = std::lround(task.duration() / tick);
+    const long n_ticks = std::lround(std::ceil(task.duration() / tick - 1e-9));
     Quat<double> prev[2] = {plant.arm(ArmId::left).q, plant.arm(ArmId::right).q};
+    ArmState last[2] = {plant.arm(ArmId::left), plant.arm(ArmId::right)};
+    long next = 0;
     for (long i = 0; i <= n_ticks; ++i) {
       const double t = double(i) * tick;
       const ArmState s[2] = {plant.arm(ArmId::left), plant.arm(ArmId::right)};
       const PoseRef r[2] = {task.reference(0, guided, t), task.reference(1, guided, t)};
       for (int a = 0; a < 2; ++a) d.max_tracking_error = std::max(d.max_tracking_error, (r[a].p - s[a].p).norm());
-      if (i % every == 0) {
+      while (next <= n_samples && double(next) * step <= t + 1e-9) {
+        const double alpha = i == 0 ? 1.0 : std::clamp((double(next) * step - (t - tick)) / tick, 0.0, 1.0);
         DemoSample smp;
-        smp.t = t;
+        smp.t = config.time_align ? double(next) / config.rate : double(next) * step;
+        ++next;
         Pose<double>* dst[2] = {&smp.left, &smp.right};
         for (int a = 0; a < 2; ++a) {
-          Pose<double> m{s[a].p, s[a].q};
+          const Quat<double> q0 = align_hemisphere<double>(last[a].q, s[a].q);
+          Pose<double> m{(1 - alpha) * last[a].p + alpha * s[a].p, ((1 - alpha) * q0 + alpha * s[a].q).normalized()};
           if (config.noise > 0) {
             m.p += config.noise * Vec3<double>(rng.normal(), rng.normal(), rng.normal());
             const Vec3<double> rv = 5.0 * config.noise * Vec3<double>(rng.normal(), rng.normal(), rng.normal());
@@ -103,6 +144,8 @@ std::vector<Demo> generate_demos(const DemoConfig& config) {
         }
         d.samples.push_back(smp);
       }
+      last[0] = s[0];
+      last[1] = s[1];
       if (i == n_ticks) break;
       plant.set_command(guide(r[0], s[0], config.guide_kp, config.guide_kv),
                         guide(r[1], s[1], config.guide_kp, config.guide_kv));

@@ -7,11 +7,6 @@ namespace bipose::sim {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-
-Quat<double> axis_angle(const Vec3<double>& axis, double angle) {
-  return qexp<double>(0.5 * angle * axis);
-}
-
 }  // namespace
 
 double smoothstep5(double x) noexcept {
@@ -28,6 +23,8 @@ SweepTask::SweepTask(const SweepGeometry& g, const SweepVariation& v) : g_(g), v
   d0_ = (-C0).normalized();
   // Swing axis: normal to the handle and to the object's x2, so the head moves along x2.
   axis_ = cross3<double>(d0_, Vec3<double>(0, 1, 0)).normalized();
+  // Turning about d0 x axis moves the head forward/back: the stroke's bow.
+  bow_axis_ = cross3<double>(d0_, axis_).normalized();
   const Vec3<double> L0 = C0 + g_.grip * d0_;
   // Start orientations: what the arms take reaching the start positions from
   // their rest postures (expressed in the nominal object frame).
@@ -49,21 +46,40 @@ double SweepTask::swing(double t) const noexcept {
   return var_.amplitude_scale * g_.swing_amplitude * env * std::sin(2 * kPi * s / g_.swing_period);
 }
 
+double SweepTask::placement_blend(double t) const noexcept {
+  const double s = t / var_.time_scale;  // nominal time
+  return smoothstep5(s / g_.mark_ramp) * smoothstep5((g_.duration - s) / g_.mark_ramp);
+}
+
+namespace {
+// Rotation of the broom (and both hands) about the Cardan centre at t: the
+// stroke's direction (a turn about the vertical), its bow, the swing.
+Quat<double> broom_turn(const Vec3<double>& axis, const Vec3<double>& bow_axis, double phi, double u, double bow,
+                        double yaw) {
+  return qmul(qexp<double>(Vec3<double>(0, 0, 0.5 * yaw)),
+              qmul(qexp<double>(0.5 * bow * u * u * bow_axis), qexp<double>(0.5 * phi * axis)));
+}
+}  // namespace
+
 Vec3<double> SweepTask::handle_in_object(double t) const noexcept {
-  return qrotate(axis_angle(axis_, swing(t)), d0_);
+  const double phi = swing(t);
+  const double u = phi / g_.swing_amplitude;
+  const double b = placement_blend(t);
+  return qrotate(broom_turn(axis_, bow_axis_, phi + b * var_.centre, u, var_.curvature, b * var_.direction), d0_);
 }
 
 Pose<double> SweepTask::pose_in_object(int arm, double t) const noexcept {
   const double phi = swing(t);
   const double u = phi / g_.swing_amplitude;  // normalised swing
-  Vec3<double> C = g_.cardan_in_object + var_.offset;
+  const double b = placement_blend(t);
+  Vec3<double> C = g_.cardan_in_object + b * var_.offset;
   C += Vec3<double>(g_.advance * smoothstep5(t / duration()), g_.right_follow * u, 0.01 * u * u);
+  const Quat<double> sw = broom_turn(axis_, bow_axis_, phi + b * var_.centre, u, var_.curvature, b * var_.direction);
   Pose<double> out;
   if (arm == 1) {
     out.p = C;
-    out.q = qmul(axis_angle(Vec3<double>(0, 0, 1), g_.right_yaw_follow * phi), qR0_);
+    out.q = qmul(sw, qR0_);
   } else {
-    const Quat<double> sw = axis_angle(axis_, phi);
     out.p = C + g_.grip * qrotate(sw, d0_);
     out.q = qmul(sw, qL0_);
   }

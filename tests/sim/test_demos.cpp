@@ -1,6 +1,6 @@
 // The generated demonstrations: valid bimanual CSVs (finite, unit quaternions,
-// uniform t), smooth, a fixed function of time in the object frame,
-// deterministic for a seed.
+// uniform t), smooth, strokes that vary in the object frame between common
+// marks with a rigid grip, time aligned, deterministic for a seed.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -64,32 +64,80 @@ TEST_CASE("default demonstrations", "[sim][demos]") {
   CHECK(span > 20.0 * M_PI / 180.0);
   CHECK(span < 40.0 * M_PI / 180.0);
   }
-  SECTION("one motion in the object frame, with a consistent coordination") {
-  double max_w = 0, max_obj = 0, max_rel = 0, max_rel_ang = 0, sweep = 0;
-  for (size_t i = 0; i < demos[0].samples.size(); ++i) {
+  SECTION("strokes that differ in the object frame, a rigid grip, common marks") {
+  double max_w = 0, max_obj = 0, max_obj_marks = 0, max_rel = 0, max_rel_ang = 0, sweep = 0;
+  const size_t n = demos[0].samples.size();
+  for (size_t i = 0; i < n; ++i) {
     const Pose<double> inv0 = inverse(demos[0].object);
     const Pose<double> l0 = compose(inv0, demos[0].samples[i].left);
-    const Pose<double> rel0 = compose(inverse(demos[0].samples[i].right), demos[0].samples[i].left);
+    const Pose<double> rel0 = compose(inverse(demos[0].samples[0].right), demos[0].samples[0].left);
     sweep = std::max(sweep, (l0.p - compose(inv0, demos[0].samples[0].left).p).norm());
-    for (size_t k = 1; k < demos.size(); ++k) {
+    for (size_t k = 0; k < demos.size(); ++k) {
       const DemoSample& s = demos[k].samples[i];
       max_w = std::max(max_w, (s.left.p - demos[0].samples[i].left.p).norm());
       const Pose<double> lk = compose(inverse(demos[k].object), s.left);
       max_obj = std::max(max_obj, (lk.p - l0.p).norm());
+      // The start and end marks: the first and last 0.2 s.
+      if (i < 20 || i + 20 >= n) max_obj_marks = std::max(max_obj_marks, (lk.p - l0.p).norm());
       const Pose<double> rel = compose(inverse(s.right), s.left);
       max_rel = std::max(max_rel, (rel.p - rel0.p).norm());
       max_rel_ang = std::max(max_rel_ang, quat_angle(rel.q, rel0.q));
     }
   }
-  WARN("left hand: demos differ by up to " << max_w * 100 << " cm in W but " << max_obj * 100
-                                           << " cm in the object frame; relative pose within " << max_rel * 100
-                                           << " cm, " << max_rel_ang << " rad; sweep reach " << sweep * 100 << " cm");
-  CHECK(max_w > 0.05);     // the frames matter
-  CHECK(max_obj < 0.015);  // the task is fixed in the object frame (up to human variability)
-  CHECK(max_rel < 0.02);
-  CHECK(max_rel_ang < 0.05);
+  WARN("left hand: demos differ by up to " << max_w * 100 << " cm in W, " << max_obj * 100
+                                           << " cm in the object frame (" << max_obj_marks * 100
+                                           << " cm at the marks); relative pose within " << max_rel * 1000
+                                           << " mm, " << max_rel_ang << " rad; sweep reach " << sweep * 100 << " cm");
+  CHECK(max_w > 0.05);          // the frames matter
+  CHECK(max_obj > 0.08);        // the strokes differ in the object frame
+  CHECK(max_obj_marks < 0.01);  // but start and end at the marks
+  CHECK(max_rel < 0.002);       // the grip is rigid
+  CHECK(max_rel_ang < 0.01);
   CHECK(sweep > 0.05);  // and it does sweep
   }
+  SECTION("the variations span their ranges") {
+    const auto v = demo_variations(DemoConfig{});
+    double lo = 1e9, hi = -1e9, tlo = 1e9, thi = -1e9;
+    for (const auto& x : v) {
+      lo = std::min(lo, x.centre);
+      hi = std::max(hi, x.centre);
+      tlo = std::min(tlo, x.time_scale);
+      thi = std::max(thi, x.time_scale);
+      CHECK(x.offset[1] / DemoConfig{}.placement == Approx(x.centre / (DemoConfig{}.stroke_centre * M_PI / 180)));
+    }
+    CHECK(hi == Approx(DemoConfig{}.stroke_centre * M_PI / 180));
+    CHECK(lo == Approx(-DemoConfig{}.stroke_centre * M_PI / 180));
+    CHECK(thi == Approx(1 + DemoConfig{}.duration_var));
+    CHECK(tlo == Approx(1 - DemoConfig{}.duration_var));
+  }
+}
+
+TEST_CASE("without time alignment a demonstration keeps its real duration", "[sim][demos]") {
+  DemoConfig c;
+  c.count = 2;
+  c.plant.geometry.duration = 1.0;
+  c.plant.geometry.ramp = 0.3;
+  c.plant.geometry.mark_ramp = 0.3;
+  c.time_align = false;
+  const auto d = generate_demos(c);
+  for (const Demo& x : d) {
+    CHECK(std::abs(x.samples.back().t - std::floor(100 * x.variation.time_scale + 1e-9) / 100) < 1e-9);
+    CHECK(std::abs(x.samples[1].t - 0.01) < 1e-12);
+  }
+  CHECK(d[0].samples.size() != d[1].samples.size());  // +-10 %: 91 and 111 samples
+  c.time_align = true;
+  const auto a = generate_demos(c);
+  CHECK(a[0].samples.size() == 101);
+  CHECK(a[1].samples.size() == 101);
+  // The aligned recording of the slower demonstration is its real recording resampled.
+  const size_t slow = d[0].variation.time_scale > 1 ? 0 : 1;
+  const double s = a[slow].variation.time_scale;
+  const size_t i = 50;  // phase 0.5 s = real 0.5 s; between real samples j and j + 1
+  const double treal = 0.5 * s;
+  const size_t j = size_t(std::floor(treal / 0.01));
+  const double alpha = (treal - 0.01 * double(j)) / 0.01;
+  const Vec3<double> p = (1 - alpha) * d[slow].samples[j].left.p + alpha * d[slow].samples[j + 1].left.p;
+  CHECK((a[slow].samples[i].left.p - p).norm() < 2e-4);
 }
 
 TEST_CASE("demonstrations are deterministic for a seed", "[sim][demos]") {
@@ -134,7 +182,9 @@ TEST_CASE("the trainer loads the generated demonstrations", "[sim][demos]") {
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-TEST_CASE("closed loop: a model trained on the demos reproduces demo 1 in the plant", "[sim][closed_loop]") {
+// The strokes differ, so the reproduction in demonstration 1's area is held
+// against the demonstrations' mean in the object frame.
+TEST_CASE("closed loop: a model trained on the demos reproduces their mean in the plant", "[sim][closed_loop]") {
   const std::string dir = std::string(BIPOSE_BINARY_DIR) + "/test_sim_demos_cl";
   ::mkdir(dir.c_str(), 0755);
   const auto& demos = default_demos();
@@ -164,19 +214,23 @@ TEST_CASE("closed loop: a model trained on the demos reproduces demo 1 in the pl
   const Pose<double> inv = inverse(demos[0].object);
   for (size_t i = 0; i < res.rows.size(); ++i) {
     const auto& r = res.rows[i];
-    const auto& d = demos[0].samples[i];
-    REQUIRE(std::abs(r.t - d.t) < 1e-9);
+    REQUIRE(std::abs(r.t - demos[0].samples[i].t) < 1e-9);
     const Pose<double> sim_l = compose(inv, r.left), sim_r = compose(inv, r.right);
-    const Pose<double> dem_l = compose(inv, d.left), dem_r = compose(inv, d.right);
-    se[0] += (sim_l.p - dem_l.p).squaredNorm();
-    se[1] += (sim_r.p - dem_r.p).squaredNorm();
-    ang[0] = std::max(ang[0], quat_angle(sim_l.q, dem_l.q));
-    ang[1] = std::max(ang[1], quat_angle(sim_r.q, dem_r.q));
+    Vec3<double> mean_l = Vec3<double>::Zero(), mean_r = Vec3<double>::Zero();
+    for (const Demo& d : demos) {
+      mean_l += compose(inverse(d.object), d.samples[i].left).p / double(demos.size());
+      mean_r += compose(inverse(d.object), d.samples[i].right).p / double(demos.size());
+    }
+    se[0] += (sim_l.p - mean_l).squaredNorm();
+    se[1] += (sim_r.p - mean_r).squaredNorm();
+    const auto& d = demos[0].samples[i];
+    ang[0] = std::max(ang[0], quat_angle(sim_l.q, compose(inv, d.left).q));
+    ang[1] = std::max(ang[1], quat_angle(sim_r.q, compose(inv, d.right).q));
   }
   const double n = double(res.rows.size());
   const double rmse_l = std::sqrt(se[0] / n), rmse_r = std::sqrt(se[1] / n);
-  WARN("closed loop (P = 2, K = 10, reg 1e-3, product-then-gmr): RMSE left " << rmse_l * 1e3 << " mm, right "
-                                                                              << rmse_r * 1e3 << " mm; max angle "
+  WARN("closed loop (P = 2, K = 10, reg 1e-3, product-then-gmr): RMSE to the demonstrations' mean, left " << rmse_l * 1e3 << " mm, right "
+                                                                              << rmse_r * 1e3 << " mm; max angle to demonstration 1 "
                                                                               << ang[0] * 57.3 << " / " << ang[1] * 57.3
                                                                               << " deg; " << res.sim_seconds << " s in "
                                                                               << res.wall_seconds << " s wall ("

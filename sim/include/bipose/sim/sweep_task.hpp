@@ -6,14 +6,20 @@
 // whose centre is the right end-effector point; the left hand grips the handle
 // (sliding grip) `grip` metres down the handle. The sweep: the broom swings
 // pendulum-like about the Cardan (angle phi(t) about an axis normal to the
-// handle, so the head moves across the area, along the object's x2), the left
-// hand riding on the handle and turning with it; the right end-effector
-// follows the swing a little (a few cm along x2 and a yaw of 0.25 phi) and
+// handle, so the head moves across the area, along the object's x2), both
+// hands holding it rigidly: the left hand rides on the handle, the right
+// end-effector turns with the broom about the Cardan centre, so the hands'
+// relative pose is the same at every time of every demonstration (the grip).
+// The Cardan point shifts a little with the swing (a few cm along x2) and
 // both hands advance towards the area over the sweep (C2 profile). Two
 // swing cycles in `duration` seconds with C2 ramps at both ends (demos start
-// and end at rest). Everything is attached rigidly to the object frame O, so
-// the poses in W are compose(O, pose_in_object(t)): a rotated/shifted area
-// gives a rotated/shifted sweep (what the extrapolation experiment checks).
+// and end at rest). The nominal sweep is a fixed function of time in the
+// object frame O, so the poses in W are compose(O, pose_in_object(t)): a
+// rotated/shifted area gives a rotated/shifted sweep (what the extrapolation
+// experiment checks). A SweepVariation changes the sweep itself in O, the way
+// a person's strokes differ; the stroke starts and ends at marks in the area
+// (the placement variations blend in after the start and out before the end
+// over `mark_ramp`), so O is the relevant frame there and the grip in between.
 #pragma once
 
 #include "bipose/core/frames.hpp"
@@ -40,8 +46,8 @@ struct SweepGeometry {
   double swing_period = 4.0;    // [s]
   double swing_amplitude = 0.35;  // [rad]
   double ramp = 1.2;            // C2 ramp-in / ramp-out [s]
-  double right_follow = 0.04;   // right end-effector shift along x2 per unit swing [m]
-  double right_yaw_follow = 0.25;  // right yaw per swing angle
+  double right_follow = 0.04;   // Cardan shift along x2 per unit swing [m]
+  double mark_ramp = 1.5;       // [s] placement variations blend in/out (C2) at the marks
   double advance = 0.06;  // both hands move this far along the object's x1 over the sweep [m]
   // Preferred postures (IK seeds and null-space targets); the start
   // orientations of both hands are those the arms take when they reach the
@@ -53,11 +59,16 @@ struct SweepGeometry {
   WamArm right_arm() const { return WamArm{right_base, right_tool}; }
 };
 
-/// Per-demonstration human variability (all zero = the nominal sweep).
+/// Per-demonstration human variability (all zero = the nominal sweep). The
+/// broom is rigid in both hands, so every variation moves the formation as
+/// one body: the relative pose of the hands never changes.
 struct SweepVariation {
-  double amplitude_scale = 1.0;
-  double time_scale = 1.0;  // > 1: slower
-  Vec3<double> offset = Vec3<double>::Zero();  // of the whole motion, object frame [m]
+  double amplitude_scale = 1.0;  // stroke length: scale of the swing amplitude
+  double time_scale = 1.0;       // duration scale, > 1: slower
+  Vec3<double> offset = Vec3<double>::Zero();  // placement of the formation between the marks, object frame [m]
+  double direction = 0.0;  // [rad] stroke direction between the marks: the formation turned about the vertical through the Cardan
+  double centre = 0.0;     // [rad] swing angle the stroke is centred on between the marks (sweeping further left/right)
+  double curvature = 0.0;  // [rad] bow of the stroke: turn about the second normal of the handle at full swing (x u^2)
 };
 
 /// Reference pose of one end-effector with its derivatives (W, angular in W).
@@ -76,8 +87,10 @@ class SweepTask {
   const Vec7& left_posture() const noexcept { return restL_; }
   const Vec7& right_posture() const noexcept { return restR_; }
   double duration() const noexcept { return g_.duration * var_.time_scale; }
-  /// Swing angle phi(t) [rad].
+  /// Swing angle phi(t) [rad], without the centre offset.
   double swing(double t) const noexcept;
+  /// Weight of the placement variations at t: 0 at the marks (start, end), 1 between.
+  double placement_blend(double t) const noexcept;
   /// arm 0 = left, 1 = right; pose in the object frame.
   Pose<double> pose_in_object(int arm, double t) const noexcept;
   /// Pose in W for object frame `object`, with derivatives (finite differences).
@@ -91,7 +104,7 @@ class SweepTask {
  private:
   SweepGeometry g_;
   SweepVariation var_;
-  Vec3<double> d0_, axis_;
+  Vec3<double> d0_, axis_, bow_axis_;
   Quat<double> qL0_, qR0_;
   Vec7 restL_, restR_;  // start postures in the nominal area
 };
