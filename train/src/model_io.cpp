@@ -94,14 +94,16 @@ void warn_float(std::FILE* f, const std::string& tool, const std::string& path, 
 
 HostModel load_model(const std::string& path) { return parse_model(path, read_model_bytes(path)); }
 
-namespace {
-const char* kind_name(bipose::FrameKind k) {
+const char* frame_kind_name(bipose::FrameKind k) {
   switch (k) {
     case bipose::FrameKind::partner: return "partner";
     case bipose::FrameKind::object: return "object";
     default: return "generic";
   }
 }
+
+namespace {
+const char* kind_name(bipose::FrameKind k) { return frame_kind_name(k); }
 // A JSON string: quote and backslash escaped, every byte outside printable
 // ASCII as \u00XX (the reader admits printable ASCII names only, so this is
 // a guard: the output is valid JSON whatever the bytes).

@@ -42,6 +42,9 @@ HostModel parse_model(const std::string& name, const std::vector<std::uint8_t>& 
 /// "TOOL: warning: PATH is refused in float arithmetic (STATUS); a float runtime cannot load it".
 void warn_float(std::FILE* f, const std::string& tool, const std::string& path, const HostModel& m);
 
+/// "partner", "object" or "generic": the frame kind's name in every tool output.
+const char* frame_kind_name(bipose::FrameKind k);
+
 /// JSON: D, K, P, vars, priors, mu[P][K][D], sigma[P][K][D][D] (frame-local),
 /// plus schema, scalar, frame_kind, quat_start/quat_ref, gains, em_iterations,
 /// loglik, bic, reg. Numbers printed with 17 significant digits.
