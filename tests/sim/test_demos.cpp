@@ -238,8 +238,8 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
                                                                               << "x real time); runtime faults "
                                                                               << res.stats.runtime_faults
                                                                               << ", max grip error " << res.max_grip_error);
-  CHECK(rmse_l < 0.015);
-  CHECK(rmse_r < 0.015);
+  CHECK(rmse_l < 0.01);  // the demonstrations' spread is 7 cm (left), 2.6 cm (right)
+  CHECK(rmse_r < 0.01);
   CHECK(res.max_grip_error < 1e-6);
   CHECK(res.stats.runtime_faults < 20);  // only the runtime's object-settle ticks at the start
 }

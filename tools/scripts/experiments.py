@@ -148,52 +148,46 @@ DEMO_ARGS = ""
 # demonstrations (centimetres of error); 1e-3 removes that and costs the
 # gmr-then-product order nothing (docs/results.md).
 TRAIN_ARGS = "--reg 1e-3"
+
+# Where the demonstrations coincide (at the start and end marks) their +-2
+# sigma envelope has no width; the nominal comparison allows at least the
+# project's former tolerances against one demonstration there.
+ENVELOPE_FLOOR_M = 0.01
+ENVELOPE_FLOOR_DEG = 2.0
+# The frame relevance "at the marks" is averaged over the first and last
+# MARK_WINDOW_S seconds, where every demonstration is at the same place in the area.
+MARK_WINDOW_S = 0.3
 ORDERS = ("product-then-gmr", "gmr-then-product")
 
 
-BLOCKS = {"left_pos": (1, 4), "left_quat": (4, 8), "right_pos": (8, 11), "right_quat": (11, 15)}
+# The model's output blocks as `bipose inspect --frame-relevance` names them
+# (stems of the bimanual variable names), and how results.md calls them.
+BLOCK_LABELS = {"l_att_p": "left position", "l_att_q": "left orientation",
+                "r_att_p": "right position", "r_att_q": "right orientation"}
 
 
-def frame_weights(R, model, t0, t1):
-    """Partner-frame (frame 1) weight of each block in the product, from the
-    trained model (`bipose inspect --json`): for the components whose time mean
-    lies in [t0, t1], the covariance of the block conditioned on t in each frame
-    (frame-local; A is orthogonal on these blocks, so traces are those in W),
-    w = tr(Lambda_1) / (tr(Lambda_1) + tr(Lambda_2)), prior-weighted over the
-    components. With isotropic covariances w is exactly the share of the
-    partner frame's prediction in the fused attractor. Also the share of the
-    conditional variance that is the training regularisation (reg I).
-    Quasi-static prediction for the torque (yaw of the right hand d, left
-    following with wL, right's attractor following the left with wR):
-    relative drift / d = (1 - wL) / (1 - wL wR)."""
-    r = subprocess.run([R.bipose, "inspect", model, "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if r.returncode != 0:
+def frame_relevance(R, model):
+    """Each frame's weight for each output block over time, computed by
+    `bipose inspect MODEL --frame-relevance json` (definition in
+    docs/training.md "Frame relevance"); None for a one-frame model."""
+    r = R.run("inspect", model, "--frame-relevance", "json", what="frame relevance of the P = 2 model",
+              allow_failure=True)
+    if r is None:
         return None
-    m = json.loads(r.stdout)
-    mu, S, pri = np.array(m["mu"]), np.array(m["sigma"]), np.array(m["priors"])
-    if mu.shape[0] != 2:
-        return None
-    reg = float(m.get("reg", 0.0) or 0.0)
-    ks = [k for k in range(mu.shape[1]) if t0 <= mu[0, k, 0] <= t1] or \
-        [int(np.argmin(np.abs(mu[0, :, 0] - 0.5 * (t0 + t1))))]
-    out = {"components": ks}
-    for name, (a, b) in BLOCKS.items():
-        w_sum, share_sum, p_sum = 0.0, 0.0, 0.0
-        for k in ks:
-            tr_prec, tr_cov = [], []
-            for j in range(2):
-                s = S[j, k]
-                c = s[a:b, a:b] - np.outer(s[a:b, 0], s[0, a:b]) / s[0, 0]
-                tr_prec.append(float(np.trace(np.linalg.inv(c))))
-                tr_cov.append(float(np.trace(c)))
-            w_sum += pri[k] * tr_prec[0] / (tr_prec[0] + tr_prec[1])
-            share_sum += pri[k] * min(reg * (b - a) / tr_cov[0], reg * (b - a) / tr_cov[1])
-            p_sum += pri[k]
-        out[f"{name}_partner_weight"] = w_sum / p_sum
-        out[f"{name}_reg_share_min"] = share_sum / p_sum if reg > 0 else None
-    wl, wr = out["left_quat_partner_weight"], out["right_quat_partner_weight"]
-    out["predicted_drift_ratio"] = (1 - wl) / (1 - wl * wr)
-    out["reg"] = reg
+    return json.loads(r.stdout)
+
+
+def relevance_over(rel, t0, t1):
+    """Mean weights per block and frame over [t0, t1], and the mean share of
+    the regularisation in the conditional variance."""
+    t = np.array(rel["t"])
+    m = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    out = {}
+    for b in rel["blocks"]:
+        name = b["name"]
+        out[name] = {f: float(np.mean(np.array(rel["weight"][name][f])[m])) for f in rel["frames"]}
+        out[name]["reg_share"] = float(np.mean([np.mean(np.array(rel["reg_share"][name][f])[m])
+                                                for f in rel["frames"]]))
     return out
 
 
@@ -337,9 +331,52 @@ def main():
             res[f"{name}_ang_err_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(q[mask], dqi) ** 2))))
         return res
 
+    def demos_in_object(group, arm):
+        """The demonstrations `group` in their own object frames on their
+        common (time-aligned) axis: t, positions (N, n, 3), quaternions
+        (N, n, 4, one hemisphere), their mean position and standard deviation,
+        mean orientation (normalised mean quaternion) and RMS angle to it."""
+        n = min(len(d["t"]) for d in group)
+        P, Q = [], []
+        for d in group:
+            dp, dq = in_object(*pose(d, arm), *object_pose(d))
+            P.append(dp[:n])
+            Q.append(continuous(dq[:n]))
+        P, Q = np.array(P), np.array(Q)
+        Q = np.array([hemi(q, Q[0, 0]) for q in Q])
+        mu_q = Q.mean(axis=0)
+        mu_q /= np.linalg.norm(mu_q, axis=-1, keepdims=True)
+        sd_a = np.sqrt(np.sum([qangle(q, mu_q) ** 2 for q in Q], axis=0) / max(1, len(group) - 1))
+        return group[0]["t"][:n], P, Q, P.mean(axis=0), P.std(axis=0, ddof=1), mu_q, sd_a
+
+    def spread_metrics(log, op, oq, group):
+        """The reproduction in the object frame (op, oq) against the spread of
+        the demonstrations `group`: share of time inside the +-2 sigma
+        envelope (every position coordinate, and the angle to the mean
+        orientation), RMS distance and angle to their mean; and the
+        demonstrations' own RMS distance to that mean, for scale."""
+        if log is None:
+            return {"failed": True}
+        res = {}
+        for arm, name in (("l", "left"), ("r", "right")):
+            t, P, _, mu_p, sd_p, mu_q, sd_a = demos_in_object(group, arm)
+            m = t <= log["t"][-1]
+            p, q = pose(log, arm)
+            lp, lq = in_object(interp(log["t"], p, t[m]), interp_quat(log["t"], q, t[m]), op, oq)
+            inside_p = np.all(np.abs(lp - mu_p[m]) <= np.maximum(2 * sd_p[m], ENVELOPE_FLOOR_M), axis=-1)
+            ang = qangle(lq, mu_q[m])
+            inside_q = ang <= np.maximum(2 * sd_a[m], np.radians(ENVELOPE_FLOOR_DEG))
+            res[f"{name}_in_envelope_share"] = float(np.mean(inside_p & inside_q))
+            res[f"{name}_to_mean_rmse_m"] = float(np.sqrt(np.mean(np.sum((lp - mu_p[m]) ** 2, axis=-1))))
+            res[f"{name}_to_mean_ang_deg"] = float(np.degrees(np.sqrt(np.mean(ang ** 2))))
+            res[f"{name}_demos_to_mean_rmse_m"] = float(np.sqrt(np.mean(np.sum((P - mu_p) ** 2, axis=-1))))
+        return res
+
     M["order"] = main_order
     M["nominal"] = {"P2": nominal_metrics(logs[f"nominal_P2_{main_order}"], ref)}
+    M["nominal"]["P2"].update(spread_metrics(logs[f"nominal_P2_{main_order}"], op0, oq0, demos))
     M["nominal_loo"] = {"P2": nominal_metrics(logs["nominal_loo_P2"], held)}
+    M["nominal_loo"]["P2"].update(spread_metrics(logs["nominal_loo_P2"], oph, oqh, demos[:-1]))
 
     def perturbation_metrics(P):
         a, b = logs[f"unperturbed_P{P}"], logs[f"perturbed_P{P}"]
@@ -369,36 +406,53 @@ def main():
                 "torque_window_s": [t0r, t1r]}
 
     M["perturbation"] = {f"P{P}": perturbation_metrics(P) for P in (2, 1)}
-    # Why P = 2 follows / keeps the relative orientation only so much: how the
-    # trained model weighs the partner frame against the object frame in the
-    # torque window (diagnostic, reported; see frame_weights()).
-    fw = frame_weights(R, models[2], t0r, t1r)
-    if fw is not None and "failed" not in M["perturbation"]["P2"]:
-        M["perturbation"]["P2"]["frame_weights"] = fw
+    # How the P = 2 model weighs its frames over the task (bipose inspect
+    # --frame-relevance), summarised at the marks and in the perturbation
+    # windows (where the formation holds); the quasi-static drift prediction
+    # from the orientation weights in the torque window.
+    rel = frame_relevance(R, models[2])
+    if rel is not None:
+        with open(os.path.join(out, "frame_relevance.json"), "w") as f:
+            json.dump(rel, f)
+        phases = {"start_mark": (0.0, MARK_WINDOW_S), "force_window": (t0p, t1p), "torque_window": (t0r, t1r),
+                  "end_mark": (t_end - MARK_WINDOW_S, t_end)}
+        M["frame_relevance"] = {ph: relevance_over(rel, a, b) for ph, (a, b) in phases.items()}
+        M["frame_relevance"]["phases_s"] = {ph: [a, b] for ph, (a, b) in phases.items()}
+        tw = M["frame_relevance"]["torque_window"]
+        wl, wr = tw["l_att_q"]["partner"], tw["r_att_q"]["partner"]
+        M["frame_relevance"]["predicted_drift_ratio"] = (1 - wl) / (1 - wl * wr)
+    p1, p2 = M["perturbation"]["P1"], M["perturbation"]["P2"]
+    if "failed" not in p1 and "failed" not in p2 and p1["rel_orient_drift_rad"] > 0:
+        M["perturbation"]["drift_ratio_P2_P1"] = p2["rel_orient_drift_rad"] / p1["rel_orient_drift_rad"]
+        if "frame_relevance" in M:
+            M["perturbation"]["drift_ratio_error"] = (M["perturbation"]["drift_ratio_P2_P1"]
+                                                      - M["frame_relevance"]["predicted_drift_ratio"])
 
     def extrapolation_metrics(log):
+        """The reproduction in the new area against the demonstrations' mean
+        orientation in O: its yaw in W relative to that mean placed in the
+        nominal area (the area's -45 degree turn), and the angle in the new
+        area's frame (zero if it generalises)."""
         if log is None:
             return {"failed": True}
-        t = log["t"]
-        m = t <= ref["t"][-1]
         res = {}
         for arm, name in (("l", "left"), ("r", "right")):
+            t, _, _, _, _, mu_q, _ = demos_in_object(demos, arm)
+            m = t <= log["t"][-1]
             p, q = pose(log, arm)
-            _, dqq = pose(ref, arm)
-            dqi = interp_quat(ref["t"], dqq, t[m])
-            rel = qmul(q[m], qconj(dqi))
-            rel = hemi(rel, np.array([1.0, 0, 0, 0]))
+            q = interp_quat(log["t"], q, t[m])
+            ref_w = qmul(np.broadcast_to(oq0, mu_q[m].shape), mu_q[m])
+            rel = hemi(qmul(q, qconj(ref_w)), np.array([1.0, 0, 0, 0]))
             res[f"{name}_yaw_offset_rad"] = float(np.mean(yaw_of(rel)))
-            _, lq = in_object(p[m], q[m], opx, oqx)
-            _, rq = in_object(np.zeros((m.sum(), 3)), dqi, op0, oq0)
-            res[f"{name}_ang_err_obj_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(lq, rq) ** 2))))
+            _, lq = in_object(np.zeros((m.sum(), 3)), q, opx, oqx)
+            res[f"{name}_ang_err_obj_deg"] = float(np.degrees(np.sqrt(np.mean(qangle(lq, mu_q[m]) ** 2))))
         return res
 
     M["extrapolation"] = {"P2": extrapolation_metrics(logs[f"extrapolation_P2_{main_order}"])}
 
     M["orders"] = {}
     for order in ORDERS:
-        M["orders"][order] = {"nominal": nominal_metrics(logs[f"nominal_P2_{order}"], ref),
+        M["orders"][order] = {"nominal": spread_metrics(logs[f"nominal_P2_{order}"], op0, oq0, demos),
                               "extrapolation": extrapolation_metrics(logs[f"extrapolation_P2_{order}"])}
 
     # Unit-norm violation of the GMR quaternions before normalisation, over the
@@ -423,7 +477,7 @@ def main():
     print(f"[experiments] metrics -> {os.path.join(out, 'metrics.json')}", flush=True)
 
     # ------------------------------------------------------------ figures
-    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p, t0r, t1r), main_order)
+    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p, t0r, t1r), main_order, rel)
 
     # ------------------------------------------------------------ results.md
     md = args.results_md or os.path.join(out, "results.md")
@@ -437,7 +491,7 @@ def main():
 GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
 
 
-def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_order):
+def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_order, rel):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -507,30 +561,31 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
         save(fig, "fig3_nominal_orientation.png", "Nominal reproduction: end-effector quaternions in the object frame")
 
     def fig_2():
-        # Fig. 4: perturbation, positions along x2 + force.
-        fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-        for P, ls in ((2, "-"), (1, "--")):
-            b = logs[f"perturbed_P{P}"]
-            ax[0].plot(b["t"], pose(b, "r")[0][:, 1], color=BLUE, ls=ls, label=f"right x2, P = {P}")
-            ax[1].plot(b["t"], attractor(b, "l")[0][:, 1], color=RED, ls=ls, label=f"left attractor x2, P = {P}")
-            ax[1].plot(b["t"], pose(b, "l")[0][:, 1], color=BLUE, ls=ls, lw=0.8, label=f"left x2, P = {P}")
-        for d in demos[:1]:
-            ax[0].plot(d["t"], pose(d, "r")[0][:, 1], color=GREY, lw=1, label="demonstration")
-            ax[1].plot(d["t"], pose(d, "l")[0][:, 1], color=GREY, lw=1)
+        # Fig. 4: perturbation; positions and attractors of both arms along x2, force.
+        fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for r, (arm, name) in enumerate((("r", "right"), ("l", "left"))):
+            for d in demos[:1]:
+                ax[r].plot(d["t"], pose(d, arm)[0][:, 1], color=GREY, lw=1, label="demonstration 1")
+            for P, ls in ((2, "-"), (1, "--")):
+                b = logs[f"perturbed_P{P}"]
+                ax[r].plot(b["t"], pose(b, arm)[0][:, 1], color=BLUE, ls=ls, label=f"{name} x2, P = {P}")
+                ax[r].plot(b["t"], attractor(b, arm)[0][:, 1], color=RED, ls=ls, lw=0.8,
+                           label=f"{name} attractor x2, P = {P}")
+            ax[r].set_ylabel(f"{name} EE x2 [m]")
         b = logs["perturbed_P2"]
         for c, name in ((0, "fx"), (1, "fy"), (2, "fz")):
             col = f"pert_f{'xyz'[c]}"
             if col in b:
                 ax[2].plot(b["t"], b[col], label=name)
-        ax[0].set_ylabel("right EE x2 [m]")
-        ax[1].set_ylabel("left x2 [m]")
         ax[2].set_ylabel("force on right EE [N]")
         ax[2].set_xlabel("t [s]")
         for a in ax:
             a.axvspan(t0p, t1p, color="0.92")
             a.legend(fontsize=7)
-        fig.suptitle("Perturbation of the right end-effector: P = 2 (solid) follows, P = 1 (dashed) keeps its course")
-        save(fig, "fig4_perturbation_position.png", "Perturbation: right end-effector and left attractor along x2, applied force")
+        fig.suptitle("Perturbation of the right end-effector: with P = 2 (solid) the left attractor follows it, "
+                     "with P = 1 (dashed) not", fontsize=10)
+        save(fig, "fig4_perturbation_position.png",
+             "Perturbation (Fig. 4): both end-effectors and their attractors along x2, applied force")
 
     def fig_3():
         # Fig. 5: relative orientation as Euler angles + torque.
@@ -560,7 +615,7 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
         save(fig, "fig5_perturbation_orientation.png", "Perturbation: relative orientation (Euler angles) and applied torque")
 
     def fig_4():
-        # Fig. 6: extrapolation, top view.
+        # Extrapolation, top view.
         fig, ax = plt.subplots(1, 1, figsize=(7, 6))
         for d in demos:
             for arm in ("l", "r"):
@@ -585,25 +640,111 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
         ax.set_ylabel("x2 [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title("Extrapolation: new sweep area (dashed axes), demonstrations grey")
-        save(fig, "fig6_extrapolation_topview.png", "Extrapolation: end-effector paths seen from above, old and new sweep-area frames")
+        save(fig, "extrapolation_topview.png", "Extrapolation: end-effector paths seen from above, old and new sweep-area frames")
+
+    def euler_figure(in_area, name, caption, title):
+        # Fig. 6 / 7: the three Euler angles (about x3, x2, x1) of each
+        # end-effector, unwrapped; demonstrations (each in its own area)
+        # against the reproduction in the new area, in W or in the area frame.
+        fig, ax = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+
+        def angles(q, op, oq):
+            if in_area:
+                _, q = in_object(np.zeros((len(q), 3)), q, op, oq)
+            return np.unwrap(euler_zyx(continuous(q)), axis=0)
+
+        for r, (arm, aname) in enumerate((("l", "left"), ("r", "right"))):
+            for d in demos:
+                e = angles(pose(d, arm)[1], *object_pose(d))
+                for c in range(3):
+                    ax[r, c].plot(d["t"], e[:, c], color=GREY, lw=1, label="demonstrations" if d is demos[0] else None)
+            e = angles(pose(ex, arm)[1], opx, oqx)
+            ea = angles(attractor(ex, arm)[1], opx, oqx)
+            for c, lab in enumerate(("alpha (x3)", "beta (x2)", "gamma (x1)")):
+                ax[r, c].plot(ex["t"], ea[:, c], color=RED, lw=0.8, label="attractor, new area")
+                ax[r, c].plot(ex["t"], e[:, c], color=BLUE, lw=1.5, label="reproduction, new area")
+                ax[r, c].set_ylabel(f"{aname} {lab} [rad]")
+        ax[0, 0].legend(fontsize=7)
+        for c in range(3):
+            ax[1, c].set_xlabel("t [s]")
+        fig.suptitle(title, fontsize=10)
+        save(fig, name, caption)
 
     def fig_5():
-        # Fig. 7: extrapolation, yaw of the end-effectors in W.
-        fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-        for r, (arm, name) in enumerate((("l", "left"), ("r", "right"))):
-            for d in demos:
-                ax[r].plot(d["t"], np.unwrap(yaw_of(pose(d, arm)[1])), color=GREY, lw=1)
-            ax[r].plot(ex["t"], np.unwrap(yaw_of(pose(ex, arm)[1])), color=BLUE, lw=1.5)
-            ax[r].plot(ex["t"], np.unwrap(yaw_of(attractor(ex, arm)[1])), color=RED, lw=0.8)
-            ax[r].set_ylabel(f"{name} yaw in W [rad]")
-        ax[1].set_xlabel("t [s]")
-        fig.suptitle("Extrapolation: the end-effectors turn with the sweep area (-45 degrees)")
-        save(fig, "fig7_extrapolation_orientation.png", "Extrapolation: yaw of each end-effector in the world frame")
+        euler_figure(False, "fig6_extrapolation_euler_base.png",
+                     "Extrapolation (Fig. 6): Euler angles of each end-effector in the base frame",
+                     "Extrapolation, base frame: the reproduction in the new area (turned -45 deg) leaves the "
+                     "demonstrations' band by the area's turn")
+        euler_figure(True, "fig7_extrapolation_euler_area.png",
+                     "Extrapolation (Fig. 7): Euler angles of each end-effector in its area frame",
+                     "Extrapolation, area frame: the reproduction in the new area lies in the demonstrations' band")
 
-    for f in (fig_0, fig_1, fig_2, fig_3, fig_4, fig_5):
+    def fig_relevance():
+        if rel is None:
+            return
+        fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True, sharey=True)
+        t = np.array(rel["t"])
+        for i, b in enumerate(rel["blocks"]):
+            a = ax[i // 2, i % 2]
+            for f, col in zip(rel["frames"], (BLUE, RED)):
+                a.plot(t, rel["weight"][b["name"]][f], color=col, lw=1.5, label=f"{f} frame")
+            a.plot(t, np.mean([rel["reg_share"][b["name"]][f] for f in rel["frames"]], axis=0), color=GREY, lw=1,
+                   ls=":", label="share of reg in the variance")
+            a.axvspan(t0p, t1p, color="0.92")
+            a.axvspan(t0r, t1r, color="0.85")
+            a.set_title(BLOCK_LABELS.get(b["name"], b["name"]), fontsize=9)
+            a.set_ylim(0, 1)
+        ax[0, 0].legend(fontsize=7)
+        for a in ax[1]:
+            a.set_xlabel("t [s]")
+        for a in ax[:, 0]:
+            a.set_ylabel("weight")
+        fig.suptitle("Frame relevance of the P = 2 model (bipose inspect --frame-relevance); "
+                     "force and torque windows shaded", fontsize=10)
+        save(fig, "fig_frame_relevance.png", "Frame relevance over the task: each frame's weight per output block")
+
+    def fig_snapshots():
+        # The nominal reproduction in the plant, seen obliquely: both
+        # end-effector frames (x1 red, x2 green, x3 blue) and the broom, the
+        # handle from the Cardan (right end-effector) through the left hand
+        # down to the floor. Drawn from the logged poses; the arm links are
+        # not logged and are left out.
+        from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
+        times = np.linspace(0.0, ref["t"][-1], 6)
+        fig = plt.figure(figsize=(16, 4.4))
+        pl, ql = pose(nom, "l")
+        pr, qr = pose(nom, "r")
+        for i, ts in enumerate(times):
+            a = fig.add_subplot(1, len(times), i + 1, projection="3d")
+            k = int(np.argmin(np.abs(nom["t"] - ts)))
+            a.plot(pl[:k + 1, 0], pl[:k + 1, 1], pl[:k + 1, 2], color=GREY, lw=0.8)
+            a.plot(pr[:k + 1, 0], pr[:k + 1, 1], pr[:k + 1, 2], color=GREY, lw=0.8)
+            c, l = pr[k], pl[k]
+            u = (l - c) / np.linalg.norm(l - c)
+            head = c + u * (c[2] / max(1e-6, -u[2]))
+            a.plot([c[0], head[0]], [c[1], head[1]], [c[2], head[2]], color="saddlebrown", lw=3)
+            for p, q in ((pl[k], ql[k]), (pr[k], qr[k])):
+                for e, col in ((0, "r"), (1, "g"), (2, "b")):
+                    v = np.zeros(3)
+                    v[e] = 0.08
+                    tip = p + qrot(q, v)
+                    a.plot([p[0], tip[0]], [p[1], tip[1]], [p[2], tip[2]], color=col, lw=1.5)
+            o = op0 + qrot(oq0, np.array([0.25, 0, 0]))
+            a.plot([op0[0], o[0]], [op0[1], o[1]], [op0[2], o[2]], "k--", lw=1)
+            a.set_xlim(0.3, 0.9)
+            a.set_ylim(-0.4, 0.2)
+            a.set_zlim(0.0, 0.7)
+            a.view_init(elev=20, azim=-120)
+            a.set_title(f"t = {ts:.1f} s", fontsize=9)
+            a.tick_params(labelsize=6)
+        fig.suptitle("Nominal reproduction (P = 2) in the Simbody plant: end-effector frames and broom; "
+                     "paths so far grey, area x1 dashed", fontsize=10)
+        save(fig, "fig_snapshots.png", "Snapshots of the sweep in the Simbody reproduction (end-effector frames and broom)")
+
+    for f in (fig_0, fig_1, fig_2, fig_3, fig_5, fig_relevance, fig_snapshots, fig_4):
         try:
             f()
-        except (TypeError, KeyError, IndexError, ValueError) as e:  # a failed run has no log
+        except (TypeError, KeyError, IndexError, ValueError, AttributeError) as e:  # a failed run has no log
             print(f"[experiments] figure skipped ({f.__name__}): {e!r}", flush=True)
             plt.close("all")
     return figs
@@ -611,24 +752,48 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
 
 # ---------------------------------------------------------------- results.md
 
+# The goals: (metric in metrics.json, goal, check or None for reported, where
+# the threshold comes from). The paper's claims are qualitative; every number
+# is this project's. tests/experiments/check_goals.py asserts these same rows.
 GOALS = [
-    ("nominal.P2.left_pos_rmse_m", "<= 0.01", lambda v: v <= 0.01),
-    ("nominal.P2.right_pos_rmse_m", "<= 0.01", lambda v: v <= 0.01),
-    ("nominal.P2.left_ang_err_deg", "<= 2", lambda v: v <= 2),
-    ("nominal.P2.right_ang_err_deg", "<= 2", lambda v: v <= 2),
-    ("nominal_loo.P2.left_pos_rmse_m", "reported", None),
-    ("nominal_loo.P2.right_pos_rmse_m", "reported", None),
-    ("nominal_loo.P2.left_ang_err_deg", "reported", None),
-    ("nominal_loo.P2.right_ang_err_deg", "reported", None),
-    ("perturbation.P2.left_shift_ratio", ">= 0.5", lambda v: v >= 0.5),
-    ("perturbation.P1.left_shift_ratio", "<= 0.2", lambda v: abs(v) <= 0.2),
-    ("perturbation.P2.rel_orient_drift_rad", "<= 0.5 x P1 (paper; the fusion bound, reached only at reg 0)", None),
-    ("perturbation.P1.rel_orient_drift_rad", "reported", None),
-    ("extrapolation.P2.left_yaw_offset_rad", "-0.785 +- 0.1", lambda v: abs(v + 0.785) <= 0.1),
-    ("extrapolation.P2.right_yaw_offset_rad", "-0.785 +- 0.1", lambda v: abs(v + 0.785) <= 0.1),
-    ("extrapolation.P2.left_ang_err_obj_deg", "<= 3", lambda v: v <= 3),
-    ("extrapolation.P2.right_ang_err_obj_deg", "<= 3", lambda v: v <= 3),
-    ("quat_norm_violation_max", "reported", None),
+    ("nominal.P2.left_to_mean_rmse_m", "<= 0.01", lambda v: v <= 0.01,
+     "project: the former 1 cm nominal tolerance, now against the demonstrations' mean (their own spread is several cm)"),
+    ("nominal.P2.right_to_mean_rmse_m", "<= 0.01", lambda v: v <= 0.01, "as above"),
+    ("nominal.P2.left_to_mean_ang_deg", "<= 2", lambda v: v <= 2, "project: the former 2 degree tolerance, against the mean"),
+    ("nominal.P2.right_to_mean_ang_deg", "<= 2", lambda v: v <= 2, "as above"),
+    ("nominal.P2.left_in_envelope_share", ">= 0.9", lambda v: v >= 0.9,
+     "project: a demonstration lies inside its +-2 sigma band 95% of the time (normal spread); 0.9 leaves room "
+     "for 4 demonstrations' noisy sigma"),
+    ("nominal.P2.right_in_envelope_share", ">= 0.9", lambda v: v >= 0.9, "as above"),
+    ("nominal.P2.left_pos_rmse_m", "reported", None, "against demonstration 1 alone: includes its own stroke variation"),
+    ("nominal.P2.right_pos_rmse_m", "reported", None, "as above"),
+    ("nominal.P2.left_ang_err_deg", "reported", None, "as above"),
+    ("nominal.P2.right_ang_err_deg", "reported", None, "as above"),
+    ("nominal.P2.left_demos_to_mean_rmse_m", "reported", None, "the demonstrations' own spread, for scale"),
+    ("nominal_loo.P2.left_to_mean_rmse_m", "reported", None, "model without the last demonstration, in its area"),
+    ("nominal_loo.P2.right_to_mean_rmse_m", "reported", None, "as above"),
+    ("nominal_loo.P2.left_in_envelope_share", "reported", None, "as above"),
+    ("perturbation.P2.left_shift_ratio", ">= 0.8", lambda v: v >= 0.8,
+     "paper (Fig. 4): with P = 2 the left arm follows the pushed right arm; 0.8 is this project's 'follows'"),
+    ("perturbation.P1.left_shift_ratio", "<= 0.2 (abs)", lambda v: abs(v) <= 0.2,
+     "paper: with P = 1 it keeps its course; 0.2 is this project's 'does not follow'"),
+    ("perturbation.drift_ratio_P2_P1", "<= 0.7", lambda v: v <= 0.7,
+     "paper (Fig. 5): P = 2 keeps the relative orientation better; with a rigid grip both hands weigh the "
+     "partner alike and the quasi-static bound is 1 / (1 + w) >= 0.5; 0.7 is this project's"),
+    ("perturbation.drift_ratio_error", "<= 0.1 (abs)", lambda v: abs(v) <= 0.1,
+     "project: measured minus the frame relevance's quasi-static prediction; the model explains the drift"),
+    ("perturbation.P2.rel_orient_drift_rad", "reported", None, ""),
+    ("perturbation.P1.rel_orient_drift_rad", "reported", None, "= T / Ko when nothing follows"),
+    ("extrapolation.P2.left_yaw_offset_rad", "-0.785 +- 0.1", lambda v: abs(v + 0.785) <= 0.1,
+     "paper (Fig. 6): the orientation turns with the area (-45 degrees); 0.1 rad is this project's"),
+    ("extrapolation.P2.right_yaw_offset_rad", "-0.785 +- 0.1", lambda v: abs(v + 0.785) <= 0.1, "as above"),
+    ("extrapolation.P2.left_ang_err_obj_deg", "<= 3", lambda v: v <= 3,
+     "paper (Fig. 7): in the new area frame the motion is the demonstrated one; 3 degrees is this project's"),
+    ("extrapolation.P2.right_ang_err_obj_deg", "<= 3", lambda v: v <= 3, "as above"),
+    ("frame_relevance.torque_window.l_att_p.partner", "reported", None, "partner weight, left position, formation phase"),
+    ("frame_relevance.start_mark.l_att_p.partner", "reported", None, "the same at the start mark"),
+    ("quat_norm_violation_max", "(0, 0.05)", lambda v: 0.0 < v < 0.05,
+     "project: measured at all, and the GMR quaternions stay near unit norm"),
 ]
 
 
@@ -654,24 +819,15 @@ def write_results(md, out, M, figs, commands):
              f"`bash scripts/run.sh` (= `bipose experiments -o {os.path.relpath(out)}`), "
              f"{M['demonstrations']} demonstrations, K = {M['states']}, in {M['wall_time_s']:.0f} s. "
              f"Headline experiments use the **{M['order']}** order (both orders side by side below).", "",
-             "| metric | value | goal | met |", "|---|---|---|---|"]
-    for name, goal, check in GOALS:
+             "| metric | value | goal | met | where the threshold comes from |", "|---|---|---|---|---|"]
+    for name, goal, check, source in GOALS:
         v = get(M, name)
         if v is None:
-            lines.append(f"| `{name}` | n/a | {goal} | |")
+            lines.append(f"| `{name}` | n/a | {goal} | | {source} |")
             continue
-        met = ""
-        if check is not None:
-            met = "yes" if check(v) else "**no**"
-        if name == "perturbation.P2.rel_orient_drift_rad" and p1 is not None:
-            met = "yes" if p2 <= 0.5 * p1 else "**no**"
-        lines.append(f"| `{name}` | {v:.4g} | {goal} | {met} |")
-    fw = get(M, "perturbation.P2.frame_weights")
-    if fw is not None and p1 and p2 is not None:
-        r, pred = p2 / p1, fw["predicted_drift_ratio"]
-        lines.append(f"| drift ratio P2 / P1 | {r:.3g} | the frame weights' prediction {pred:.3g} +- 0.1, and <= 0.85 "
-                     f"| {'yes' if abs(r - pred) <= 0.1 and r <= 0.85 else '**no**'} |")
-    lines += ["", "## Both reproduction orders", "", "| order | nominal L/R pos RMSE [m] | nominal L/R ang [deg] | "
+        met = "" if check is None else ("yes" if check(v) else "**no**")
+        lines.append(f"| `{name}` | {v:.4g} | {goal} | {met} | {source} |")
+    lines += ["", "## Both reproduction orders", "", "| order | nominal L/R pos RMSE to the demonstrations' mean [m] | nominal L/R ang to the mean [deg] | "
               "extrapolation L/R yaw offset [rad] | extrapolation L/R ang in object [deg] |", "|---|---|---|---|---|"]
     def cell(r, key, fmt):
         v = r.get(key)
@@ -679,8 +835,8 @@ def write_results(md, out, M, figs, commands):
 
     for order, r in M["orders"].items():
         n, e = r["nominal"], r["extrapolation"]
-        lines.append(f"| {order} | {cell(n, 'left_pos_rmse_m', '.4f')} / {cell(n, 'right_pos_rmse_m', '.4f')} | "
-                     f"{cell(n, 'left_ang_err_deg', '.2f')} / {cell(n, 'right_ang_err_deg', '.2f')} | "
+        lines.append(f"| {order} | {cell(n, 'left_to_mean_rmse_m', '.4f')} / {cell(n, 'right_to_mean_rmse_m', '.4f')} | "
+                     f"{cell(n, 'left_to_mean_ang_deg', '.2f')} / {cell(n, 'right_to_mean_ang_deg', '.2f')} | "
                      f"{cell(e, 'left_yaw_offset_rad', '.3f')} / {cell(e, 'right_yaw_offset_rad', '.3f')} | "
                      f"{cell(e, 'left_ang_err_obj_deg', '.2f')} / {cell(e, 'right_ang_err_obj_deg', '.2f')} |")
     a = M["orders"]["product-then-gmr"]["extrapolation"]
@@ -710,18 +866,36 @@ def write_results(md, out, M, figs, commands):
               f"it by F/Kp = {PERTURB_FORCE_N / 250 * 100:.0f} cm and turn it by T/Ko = {PERTURB_TORQUE_NM / 250:.2f} rad "
               f"when nothing else reacts (the paper's Fig. 4 and 5 show perturbations of this size). "
               f"Applied through the controller (the virtual unit mass and inertia), as the paper does.", ""]
-    fw = get(M, "perturbation.P2.frame_weights")
-    if fw is not None and p1 is not None and p2 is not None:
-        lines += [f"How the P = 2 model weighs the partner frame against the object frame in the torque window "
-                  f"(components {', '.join(str(k) for k in fw['components'])}; trace of the precision of each block "
-                  f"conditioned on t, `perturbation.P2.frame_weights` in metrics.json): left position "
-                  f"{fw['left_pos_partner_weight']:.2f}, left quaternion {fw['left_quat_partner_weight']:.2f}, right "
-                  f"position {fw['right_pos_partner_weight']:.2f}, right quaternion {fw['right_quat_partner_weight']:.2f}; "
-                  f"the regularisation reg I = {fw['reg']:g} I is at least {100 * min(fw[k] for k in fw if k.endswith('_reg_share_min')):.0f}% "
-                  f"of these conditional variances in either frame. With these weights a quasi-static "
-                  f"loop (the left follows the right's turn with wL, the right's attractor follows the left with wR) "
-                  f"predicts a relative drift of (1 - wL) / (1 - wL wR) = {fw['predicted_drift_ratio']:.2f} of P = 1's; "
-                  f"measured {p2 / p1:.2f} (max over the whole run). See the notes below.", ""]
+    fr = M.get("frame_relevance")
+    if fr is not None:
+        names = list(BLOCK_LABELS)
+        lines += ["## Frame relevance", "",
+                  "Partner-frame weight of each output block of the P = 2 model (`bipose inspect --frame-relevance`, "
+                  "definition in docs/training.md \"Frame relevance\"; the object frame's weight is 1 minus it), "
+                  "averaged over each phase, with the share of the training regularisation in the conditional "
+                  "variance (mean over the two frames); `frame_relevance` in metrics.json, figure below.", "",
+                  "| phase | t [s] | " + " | ".join(BLOCK_LABELS[n] for n in names) + " |",
+                  "|---|---|" + "---|" * len(names)]
+        for ph in ("start_mark", "force_window", "torque_window", "end_mark"):
+            a, b = fr["phases_s"][ph]
+            lines.append(f"| {ph.replace('_', ' ')} | {a:.1f}-{b:.1f} | " + " | ".join(
+                f"{fr[ph][n]['partner']:.2f} (reg {100 * fr[ph][n]['reg_share']:.0f}%)" for n in names) + " |")
+        lines.append("")
+        tw = fr["torque_window"]
+        wl, wr = tw["l_att_q"]["partner"], tw["r_att_q"]["partner"]
+        r = get(M, "perturbation.drift_ratio_P2_P1")
+        lines += [f"At the marks every demonstration is at the same place in the area, so the object frame is as "
+                  f"precise as the grip and both weigh about half. Between them the strokes differ in the area "
+                  f"while the grip is rigid, and the partner frame takes over. **Quasi-static drift.** Under the "
+                  f"torque on the right hand the left attractor turns with the right hand by wL (partner weight of "
+                  f"the left orientation) and the right attractor with the left hand by wR; at rest the relative "
+                  f"drift is (1 - wL) / (1 - wL wR) of P = 1's. With the torque window's weights wL = {wl:.2f}, "
+                  f"wR = {wr:.2f}: predicted {fr['predicted_drift_ratio']:.2f}, measured "
+                  f"{r if r is None else format(r, '.2f')} (max over the run). The grip is rigid, so both hands vary "
+                  f"alike in the area and wL = wR = w: the prediction is 1 / (1 + w), at best 1/2. The measurement "
+                  f"lies above it because the pair is not at rest: with both attractors following the other hand, "
+                  f"the common turn is held only by the object frame's weight, keeps growing over the 1.5 s window, "
+                  f"and each hand lags its attractor by Kw/Ko times that speed (notes below).", ""]
     lines += ["## Figures", ""]
     md_dir = os.path.dirname(os.path.abspath(md))
     fig_dir = out
