@@ -16,11 +16,7 @@ using bipose::Quat;
 using bipose::Vec3;
 
 namespace {
-std::string g6(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
+std::string g6(double v) { return bipose_train::format_g6(v); }
 }  // namespace
 
 const std::vector<std::string>& bimanual_columns() {

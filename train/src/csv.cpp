@@ -183,4 +183,10 @@ std::string format_double(double v) {
   return buf;
 }
 
+std::string format_g6(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
 }  // namespace bipose_train

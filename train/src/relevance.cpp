@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
 
 namespace bipose_train {
@@ -87,11 +88,7 @@ FrameRelevance frame_relevance(const TPGMM& m, const bipose::ModelInfo& info, co
 }
 
 namespace {
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return format_g6(v); }
 }  // namespace
 
 std::string relevance_json(const FrameRelevance& r) {

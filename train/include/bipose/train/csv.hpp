@@ -64,6 +64,8 @@ class CsvTable {
 
 /// Shortest text that reads back as exactly `v` ("%.17g").
 std::string format_double(double v);
+/// Six significant digits ("%.6g"): numbers in messages and reports.
+std::string format_g6(double v);
 
 /// The 1-based line of the first data row of a CSV text whose fields are not
 /// all finite numbers (e.g. a "nan" a writer printed), or 0 when there is none:
