@@ -76,7 +76,7 @@ int run_regress(const bipose_cli::Args& args) {
         // Same frames, no normalisation of the quaternion blocks.
         const auto tf = bipose_train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
         const Eigen::VectorXd raw = bipose_train::reproduce(
-            g, d.t[n], tf, order, {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights).mu;
+            g, d.t[n], tf, order, {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights, false).mu;
         mu.conservativeResize(mu.size() + 2);
         mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
         mu[mu.size() - 1] = raw.segment<4>(bipose::bimanual::kRightQuat - 1).norm();

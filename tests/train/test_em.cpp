@@ -411,3 +411,24 @@ TEST_CASE("blocked E- and M-steps: several blocks, a partial tile, odd and even 
     for (Eigen::Index n = 0; n < gam.cols(); ++n) CHECK(gam.col(n).sum() == Approx(1.0).epsilon(1e-13));
   }
 }
+
+TEST_CASE("reproduce: normalise = false leaves the GMR quaternion's norm", "[train][reproduce]") {
+  // One frame (identity), two states whose quaternion means differ by 90 degrees
+  // about z; midway in time GMR averages them to a norm of cos(45 deg / 2)... < 1.
+  TPGMM m = TPGMM::zeros(5, 2, 1);
+  m.vars = {"t", "qw", "qx", "qy", "qz"};
+  m.priors = {0.5, 0.5};
+  m.reg = 1e-4;
+  const double c = std::cos(M_PI / 4), s = std::sin(M_PI / 4);
+  m.m(0, 0) << 0.0, 1.0, 0.0, 0.0, 0.0;
+  m.m(0, 1) << 1.0, c, 0.0, 0.0, s;
+  for (int k = 0; k < 2; ++k) m.s(0, k) = Eigen::MatrixXd::Identity(5, 5) * 1e-3;
+  TaskFrame f;
+  f.A = Eigen::MatrixXd::Identity(5, 5);
+  f.b = Eigen::VectorXd::Zero(5);
+  const Reproduction raw = reproduce(m, 0.5, {f}, Order::product_then_gmr, {1}, TimeWeights::input_marginal, false);
+  const Reproduction unit = reproduce(m, 0.5, {f}, Order::product_then_gmr, {1});
+  CHECK(raw.mu.head(4).norm() == Approx(std::sqrt((1 + c) * (1 + c) + s * s) / 2).epsilon(1e-6));
+  CHECK(raw.mu.head(4).norm() < 0.95);
+  CHECK(unit.mu.head(4).norm() == Approx(1.0));
+}

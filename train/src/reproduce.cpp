@@ -110,7 +110,7 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
 }
 
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
-                       const std::vector<int>& quat_blocks, TimeWeights weights) {
+                       const std::vector<int>& quat_blocks, TimeWeights weights, bool normalise) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
   Reproduction r;
   if (order == Order::product_then_gmr) {
@@ -167,7 +167,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
     }
     product(mo, so, r.mu, r.sigma);
   }
-  normalise_blocks(r.mu, quat_blocks);
+  if (normalise) normalise_blocks(r.mu, quat_blocks);
   return r;
 }
 

@@ -61,8 +61,11 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
 enum class TimeWeights { input_marginal, product_marginal };
 
 /// One reproduction step (see the header comment). frames.size() == model.P.
+/// normalise = false leaves the quaternion blocks' norms as GMR gives them
+/// (still hemisphere-aligned): what `bipose regress --raw-quat-norms` reports.
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
-                       const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal);
+                       const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal,
+                       bool normalise = true);
 
 /// Bimanual model: the measured left/right end-effector poses and the object
 /// frame of one step, aligned to the model's hemisphere references
