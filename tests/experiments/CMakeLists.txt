@@ -1,6 +1,7 @@
 # The paper's experiments end to end (issue 6): demonstrations -> training ->
-# Simbody reproductions -> metrics.json, then the goals are checked. About
-# 1.5 minutes of wall time; runs in parallel with the other suites.
+# Simbody reproductions -> metrics.json, then the goals of GOALS in
+# tools/scripts/experiments.py are checked. About 1 minute of wall time;
+# runs in parallel with the other suites.
 if(TARGET bipose AND BIPOSE_BUILD_SIM)
   find_program(BIPOSE_DEBIAN_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
   if(NOT BIPOSE_DEBIAN_PYTHON)
