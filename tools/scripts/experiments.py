@@ -648,18 +648,23 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
         # against the reproduction in the new area, in W or in the area frame.
         fig, ax = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
 
-        def angles(q, op, oq):
+        def angles(q, op, oq, ref=None):
+            # Unwrapped in time, and on the branch (2 pi) nearest to `ref` at t = 0.
             if in_area:
                 _, q = in_object(np.zeros((len(q), 3)), q, op, oq)
-            return np.unwrap(euler_zyx(continuous(q)), axis=0)
+            e = np.unwrap(euler_zyx(continuous(q)), axis=0)
+            if ref is not None:
+                e -= 2 * np.pi * np.round((e[0] - ref) / (2 * np.pi))
+            return e
 
         for r, (arm, aname) in enumerate((("l", "left"), ("r", "right"))):
+            ref0 = angles(pose(demos[0], arm)[1], *object_pose(demos[0]))[0]
             for d in demos:
-                e = angles(pose(d, arm)[1], *object_pose(d))
+                e = angles(pose(d, arm)[1], *object_pose(d), ref0)
                 for c in range(3):
                     ax[r, c].plot(d["t"], e[:, c], color=GREY, lw=1, label="demonstrations" if d is demos[0] else None)
-            e = angles(pose(ex, arm)[1], opx, oqx)
-            ea = angles(attractor(ex, arm)[1], opx, oqx)
+            e = angles(pose(ex, arm)[1], opx, oqx, ref0)
+            ea = angles(attractor(ex, arm)[1], opx, oqx, ref0)
             for c, lab in enumerate(("alpha (x3)", "beta (x2)", "gamma (x1)")):
                 ax[r, c].plot(ex["t"], ea[:, c], color=RED, lw=0.8, label="attractor, new area")
                 ax[r, c].plot(ex["t"], e[:, c], color=BLUE, lw=1.5, label="reproduction, new area")
