@@ -1,8 +1,9 @@
 """Every default, in closed loop: `bipose demos --seed S -o D`, `bipose train D -o M`
 with no other option, then `bipose sim M` on the first demonstration's object pose,
-once with no order option and once with the other order. Each hand must track that
-demonstration within the nominal goal of docs/results.md (1 cm RMSE, 2 degrees RMS
-angle), for every seed.
+once with no order option and once with the other order. Each hand must reproduce the
+demonstrations (their mean in the object frame; the strokes differ like a person's)
+within the nominal goal of docs/results.md (1 cm RMSE, 2 degrees RMS angle), for
+every seed.
 
 usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
 """
@@ -29,20 +30,21 @@ def main():
         model = os.path.join(out, f"model_{seed}.bpm")
         R.run("demos", "--seed", seed, "-o", demos, what=f"demonstrations, seed {seed}")
         R.run("train", demos, "--quiet", "-o", model, what=f"training with the defaults, seed {seed}")
-        ref = E.load_csv(os.path.join(demos, sorted(f for f in os.listdir(demos) if f.endswith(".csv"))[0]))
-        pose = E.fmt_pose(*E.object_pose(ref))
+        group = [E.load_csv(os.path.join(demos, f)) for f in sorted(os.listdir(demos)) if f.endswith(".csv")]
+        op, oq = E.object_pose(group[0])
+        pose = E.fmt_pose(op, oq)
         other = [o for o in E.ORDERS if o != E.MAIN_ORDER]
         # The sim's default order is the headline order (E.MAIN_ORDER).
         for label, extra in [("default order", [])] + [(o, ["--order", o]) for o in other]:
             log = os.path.join(out, f"sim_{seed}_{label.replace(' ', '_')}.csv")
             R.run("sim", model, "--object-pose", pose, *extra, "--quiet", "-o", log, what=f"sim, {label}")
-            m = E.nominal_metrics(E.load_csv(log), ref)
+            m = E.spread_metrics(E.load_csv(log), op, oq, group)
             for hand in ("left", "right"):
-                pos, ang = m[f"{hand}_pos_rmse_m"], m[f"{hand}_ang_err_deg"]
+                pos, ang = m[f"{hand}_to_mean_rmse_m"], m[f"{hand}_to_mean_ang_deg"]
                 ok = pos <= POS_RMSE_MAX_M and ang <= ANG_RMS_MAX_DEG
                 failed += not ok
                 print(f"seed {seed}, {label}, {hand}: {pos * 1000:.2f} mm RMSE (<= {POS_RMSE_MAX_M * 1000:g}), "
-                      f"{ang:.2f} deg RMS (<= {ANG_RMS_MAX_DEG:g}): {'ok' if ok else 'FAILED'}")
+                      f"{ang:.2f} deg RMS (<= {ANG_RMS_MAX_DEG:g}) from the demonstrations' mean: {'ok' if ok else 'FAILED'}")
     print(f"{failed} failed")
     sys.exit(1 if failed else 0)
 
