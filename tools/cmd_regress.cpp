@@ -97,10 +97,10 @@ int run_regress(const bipose_cli::Args& args) {
     if (raw_norms) throw UsageError("--raw-quat-norms is for bimanual models");
     if (!have_in || !have_fr || have_poses)
       throw UsageError("a generic model takes --input FILE --frames FILE\n" + std::string(kUsage));
-    const bipose_train::ReproInput r = bipose_train::load_repro(input, frames, g.D, g.P);
     std::vector<int> qb;
     for (int q = 0; q < m.info.Q; ++q)
       if (m.info.quat_start[q] > 0) qb.push_back(m.info.quat_start[q]);
+    const bipose_train::ReproInput r = bipose_train::load_repro(input, frames, g.D, g.P, qb);
     csv = r.input_name;
     for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
     csv += "\n";

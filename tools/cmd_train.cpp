@@ -36,6 +36,9 @@ std::string help() {
       "Demonstrations (docs/data-formats.md) -> TP-GMM model file (docs/training.md).\n\noptions:\n" +
       "  -o MODEL              output model file (required; written only when training succeeds)\n" +
       "  --generic             generic samples.csv + frames.csv instead of a bimanual directory\n" +
+      "  --quat W[,W...]       generic: the w variable of each quaternion block [w, x, y, z]: unit\n"
+      "                        quaternions, hemisphere-consistent, normalised in reproduction\n"
+      "                        (docs/data-formats.md; default: none)\n" +
       format("  --states K|A:B|auto   number of states 1..%d, or a range / auto (1:%d) chosen by lowest BIC "
              "(default %d)\n", bipose_train::kHostKMax, kAutoStatesMax, em.K) +
       format("  --frames 1|2          bimanual task frames: 2 = {partner, object}, 1 = {object} (default %d)\n",
@@ -94,6 +97,21 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
 int run_train(const bipose_cli::Args& args) {
   bipose_cli::ArgParser ap(args);
   const bool generic = ap.flag("--generic");
+  std::vector<std::string> quat_names;
+  {
+    std::string q;
+    if (ap.option("--quat", q)) {
+      if (!generic) throw UsageError("--quat declares quaternion blocks of --generic data (bimanual data have theirs)");
+      std::size_t start = 0;
+      for (;;) {
+        const std::size_t c = q.find(',', start);
+        quat_names.push_back(q.substr(start, c == std::string::npos ? std::string::npos : c - start));
+        if (quat_names.back().empty()) throw UsageError("--quat: an empty variable name in '" + q + "'");
+        if (c == std::string::npos) break;
+        start = c + 1;
+      }
+    }
+  }
   const bool quiet = ap.flag("--quiet");
   std::string out;
   if (!ap.option("-o", out)) throw UsageError("missing -o MODEL\n" + std::string(kUsage));
@@ -180,9 +198,14 @@ int run_train(const bipose_cli::Args& args) {
   if (generic) {
     if (pos.size() != 2) throw UsageError("--generic needs samples.csv and frames.csv\n" + std::string(kUsage));
     for (const auto& p : pos) outputs.not_input(p);
-    const bipose_train::GenericData gd = bipose_train::load_generic(pos[0], pos[1]);
+    const bipose_train::GenericData gd = bipose_train::load_generic(pos[0], pos[1], quat_names, &warnings);
     data = bipose_train::generic_tpdata(gd);
     info.schema = bipose::Schema::generic;
+    info.Q = static_cast<std::uint16_t>(gd.quats.size());
+    for (std::size_t q = 0; q < gd.quats.size(); ++q) {
+      info.quat_start[q] = static_cast<std::uint16_t>(gd.quats[q].start);
+      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = gd.quats[q].ref[c];
+    }
     if (data.D() > bipose_train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds 64");
   } else {
     if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));

@@ -179,39 +179,50 @@ std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& wa
   return demos;
 }
 
-namespace {
-// Continuity, cross-demo alignment, reference, then every sample into the
-// reference's hemisphere. `get` selects the stream.
-template <typename Get>
-Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const char* name, Warnings& warnings) {
-  for (auto& d : demos) {
-    auto& s = get(d);
-    for (std::size_t n = 1; n < s.size(); ++n) s[n].q = bipose::align_hemisphere(s[n].q, s[n - 1].q);
-  }
-  const Quat<double> first = get(demos[0])[0].q;
-  for (auto& d : demos) {
-    auto& s = get(d);
-    if (s[0].q.dot(first) < 0.0)
-      for (auto& p : s) p.q = -p.q;
-  }
+Quat<double> consistent_quaternion_streams(std::vector<std::vector<Quat<double>>>& streams, const std::string& name,
+                                           Warnings& warnings) {
+  if (streams.empty() || streams[0].empty()) return bipose::quat_identity<double>();
+  for (auto& s : streams)
+    for (std::size_t n = 1; n < s.size(); ++n) s[n] = bipose::align_hemisphere(s[n], s[n - 1]);
+  const Quat<double> first = streams[0][0];
+  for (auto& s : streams)
+    if (!s.empty() && s[0].dot(first) < 0.0)
+      for (auto& q : s) q = -q;
   Quat<double> sum = Quat<double>::Zero();
-  for (auto& d : demos)
-    for (const auto& p : get(d)) sum += p.q;
+  for (const auto& s : streams)
+    for (const auto& q : s) sum += q;
   Quat<double> ref = sum.norm() > 1e-9 ? Quat<double>(sum.normalized()) : first;
   // Samples outside the mean's hemisphere: the orientations really span more
   // than a hemisphere of S^3 (some are > 180 degrees from the mean rotation).
   int flipped = 0;
-  for (auto& d : demos)
-    for (const auto& p : get(d)) flipped += p.q.dot(ref) < 0.0 ? 1 : 0;
+  for (const auto& s : streams)
+    for (const auto& q : s) flipped += q.dot(ref) < 0.0 ? 1 : 0;
   // Canonical sign (the first non-zero component positive), so sign-flipped
   // input gives bit-identical data; the model reader requires it.
   ref = bipose::canonical_sign(ref);
-  for (auto& d : demos)
-    for (auto& p : get(d)) p.q = bipose::align_hemisphere(p.q, ref);
+  for (auto& s : streams)
+    for (auto& q : s) q = bipose::align_hemisphere(q, ref);
   if (flipped > 0)
-    warnings.push_back(std::string(name) + " quaternions span more than a hemisphere around their reference: " +
+    warnings.push_back(name + " quaternions span more than a hemisphere around their reference: " +
                        std::to_string(flipped) + " sample(s) flipped into it (some orientations are more than " +
                        "180 degrees from the mean orientation; the model may be discontinuous there)");
+  return ref;
+}
+
+namespace {
+// One measured stream (`get` selects it) through consistent_quaternion_streams.
+template <typename Get>
+Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const char* name, Warnings& warnings) {
+  std::vector<std::vector<Quat<double>>> streams;
+  for (auto& d : demos) {
+    streams.emplace_back();
+    for (const auto& p : get(d)) streams.back().push_back(p.q);
+  }
+  const Quat<double> ref = consistent_quaternion_streams(streams, name, warnings);
+  for (std::size_t i = 0; i < demos.size(); ++i) {
+    auto& s = get(demos[i]);
+    for (std::size_t n = 0; n < s.size(); ++n) s[n].q = streams[i][n];
+  }
   return ref;
 }
 }  // namespace

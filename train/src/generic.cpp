@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -71,7 +72,27 @@ void check_invertible(const Eigen::MatrixXd& A, const std::string& where) {
   }
 }
 
-GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv) {
+void check_quat_frame(const TaskFrame& f, int start, const std::string& block_name, const std::string& where) {
+  const Eigen::Index D = f.A.rows(), q0 = start;
+  double coupling = 0.0;
+  for (Eigen::Index r = 0; r < D; ++r)
+    for (Eigen::Index c = 0; c < D; ++c)
+      if ((r >= q0 && r < q0 + 4) != (c >= q0 && c < q0 + 4)) coupling = std::max(coupling, std::fabs(f.A(r, c)));
+  const Eigen::Matrix4d E = f.A.block<4, 4>(q0, q0);
+  const double orth = (E.transpose() * E - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff();
+  const double offset = f.b.segment<4>(q0).cwiseAbs().maxCoeff();
+  if (coupling > 1e-9 || !(orth <= 1e-6) || offset > 1e-9) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " (coupling %.3g, deviation from orthogonal %.3g, |b| %.3g)", coupling, orth, offset);
+    throw InputError(where + "this frame does not rotate quaternion block '" + block_name + "' (variables " +
+                     std::to_string(start) + ".." + std::to_string(start + 3) + ") by itself" + buf +
+                     ": a declared quaternion block needs A's rows and columns of the block apart from the other "
+                     "variables, that 4x4 block orthogonal, and b zero there");
+  }
+}
+
+GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv,
+                         const std::vector<std::string>& quat_names, Warnings* warnings) {
   const CsvTable s = CsvTable::read(samples_csv);
   const int dcol = s.require("demo");
   GenericData g;
@@ -94,6 +115,23 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
     }
   const int D = static_cast<int>(g.vars.size());
   if (D < 2) throw InputError(samples_csv + ":1: need the demo column and at least 2 variables (input + output)");
+  for (const std::string& qn : quat_names) {
+    const std::string at = samples_csv + ":1: --quat '" + qn + "': ";
+    const auto it = std::find(g.vars.begin(), g.vars.end(), qn);
+    if (it == g.vars.end()) throw InputError(at + "no such variable");
+    const int start = static_cast<int>(it - g.vars.begin());
+    if (start == 0) throw InputError(at + "the first variable is the GMR input, not a quaternion");
+    if (start + 4 > D)
+      throw InputError(at + "a quaternion block is four variables [w, x, y, z]; only " + std::to_string(D - start) +
+                       " from '" + qn + "' on");
+    for (const GenericQuat& o : g.quats)
+      if (start < o.start + 4 && o.start < start + 4)
+        throw InputError(at + "overlaps the block at '" + g.vars[std::size_t(o.start)] + "'");
+    if (static_cast<int>(g.quats.size()) == bipose::kMaxQuatBlocks)
+      throw InputError(at + "a model holds at most " + std::to_string(bipose::kMaxQuatBlocks) + " quaternion blocks");
+    g.quats.push_back({start, bipose::quat_identity<double>()});
+  }
+  std::sort(g.quats.begin(), g.quats.end(), [](const GenericQuat& a, const GenericQuat& b) { return a.start < b.start; });
   const int N = static_cast<int>(s.rows());
   g.xi.resize(D, N);
   std::map<long, int> demo_index;
@@ -113,6 +151,17 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
     g.demo_of.push_back(it->second);
     step[std::size_t(n)] = count[std::size_t(it->second)]++;
     for (int d = 0; d < D; ++d) g.xi(d, n) = s.number(std::size_t(n), vcol[std::size_t(d)]);
+    for (const GenericQuat& q : g.quats) {
+      const double norm = g.xi.col(n).segment<4>(q.start).norm();
+      if (!(std::fabs(norm - 1.0) <= kQuatNormTol)) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.6g", norm);
+        throw InputError(s.where(std::size_t(n), vcol[std::size_t(q.start)]) + "quaternion block '" +
+                         g.vars[std::size_t(q.start)] + "' has norm " + buf + "; a unit quaternion is needed (within " +
+                         bipose_train::format_double(kQuatNormTol) + ")");
+      }
+      g.xi.col(n).segment<4>(q.start) /= norm;
+    }
   }
   for (std::size_t i = 0; i < count.size(); ++i)
     if (count[i] < 2)
@@ -142,6 +191,7 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
     P = std::max(P, static_cast<int>(fr) + 1);
     const auto key = std::make_pair(di, static_cast<int>(fr));
     TaskFrame tf = frame_at(f, r, D, acol, bcol);
+    for (const GenericQuat& q : g.quats) check_quat_frame(tf, q.start, g.vars[std::size_t(q.start)], f.where(r));
     if (st == -1) {
       if (stat.count(key) || per.count(key))
         throw InputError(f.where(r) + "duplicate frame " + std::to_string(fr) + " of demo " + std::to_string(id));
@@ -178,6 +228,19 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
       g.frames[std::size_t(n)].push_back(*tf);
     }
   }
+  // Hemispheres: one stream per demo (rows of a demo are contiguous, in order).
+  Warnings local;
+  for (GenericQuat& q : g.quats) {
+    std::vector<std::vector<bipose::Quat<double>>> streams(g.demo_ids.size());
+    for (int n = 0; n < N; ++n)
+      streams[std::size_t(g.demo_of[std::size_t(n)])].push_back(g.xi.col(n).segment<4>(q.start));
+    q.ref = consistent_quaternion_streams(streams, "'" + g.vars[std::size_t(q.start)] + "'", warnings ? *warnings : local);
+    std::vector<std::size_t> next(g.demo_ids.size(), 0);
+    for (int n = 0; n < N; ++n) {
+      const std::size_t di = std::size_t(g.demo_of[std::size_t(n)]);
+      g.xi.col(n).segment<4>(q.start) = streams[di][next[di]++];
+    }
+  }
   return g;
 }
 
@@ -202,7 +265,8 @@ TPData generic_tpdata(const GenericData& g) {
   return d;
 }
 
-ReproInput load_repro(const std::string& input_csv, const std::string& frames_csv, int D, int P) {
+ReproInput load_repro(const std::string& input_csv, const std::string& frames_csv, int D, int P,
+                      const std::vector<int>& quat_starts) {
   const CsvTable in = CsvTable::read(input_csv);
   ReproInput r;
   r.input_name = in.header()[0];
@@ -230,6 +294,7 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
       throw InputError(f.where(row, fs) + "step " + std::to_string(st) + " outside " + input_csv + " (0.." +
                        std::to_string(N - 1) + ", or -1)");
     storage.push_back(frame_at(f, row, D, acol, bcol));
+    for (const int q : quat_starts) check_quat_frame(storage.back(), q, "xi[" + std::to_string(q) + "]", f.where(row));
     const std::size_t j = std::size_t(fr);
     if (have_static[j] || (st == -1 && !per[j].empty()) || (st >= 0 && per[j].count(static_cast<int>(st))))
       throw InputError(f.where(row) + "duplicate frame " + std::to_string(fr));

@@ -73,6 +73,12 @@ struct HemisphereRefs {
   bipose::Quat<double> object = bipose::quat_identity<double>();
 };
 HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings);
+/// Step 2 for one quaternion stream per demonstration (docs/training.md): each
+/// made continuous in time, whole streams aligned to the first, the reference =
+/// the normalised mean in its canonical sign, every sample put in its
+/// hemisphere (a warning naming `name` if some had to flip). Returns the reference.
+bipose::Quat<double> consistent_quaternion_streams(std::vector<std::vector<bipose::Quat<double>>>& streams,
+                                                   const std::string& name, Warnings& warnings);
 
 /// d/dt of x: central differences inside, one-sided at both ends.
 std::vector<bipose::Vec3<double>> differentiate(const std::vector<double>& t, const std::vector<bipose::Vec3<double>>& x);
