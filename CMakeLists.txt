@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(bipose VERSION 0.1.0 LANGUAGES C CXX)
 
-# Layout and dependency arrows: see DESIGN.md. Each folder is one room:
+# Layout and dependency arrows: see docs/architecture.md. Each folder is one room:
 #   core <- runtime <- port ; core <- train ; core <- sim ; tools -> everything.
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -1,4 +1,4 @@
-// Runtime benchmarks (issues 4 and 8), float and double, both orders:
+// Runtime benchmarks, float and double, both orders:
 //   BM_tick             one tick, D = 15, K = 10, P = 2, the object frame static
 //                       (the common case: frame 2 cached) and moving every tick;
 //   BM_straightforward  in the same run the straightforward tick

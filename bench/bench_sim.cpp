@@ -1,4 +1,4 @@
-// One control tick of the Simbody plant (sim/, issue 8): control law
+// One control tick of the Simbody plant (sim/): control law
 // (damped pseudo-inverse, null-space posture PD, loop-consistent inverse
 // dynamics of the closed chain with the broom) plus the error-controlled
 // integration of 1 ms, for both integrators. The arms hold their start poses

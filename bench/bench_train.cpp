@@ -1,4 +1,4 @@
-// Training speed (issues 3 and 8), host, wall clock (Google Benchmark):
+// Training speed, host, wall clock (Google Benchmark):
 //   - EM to convergence on 4 demonstrations x 8 s at 100 Hz, K = 10, P = 2
 //     (the paper's setting, default semantics);
 //   - the cost of training versus the data and the model size, with a FIXED

@@ -1,4 +1,4 @@
-# libFuzzer harnesses (issue 9; docs/reliability.md). Built only with clang:
+# libFuzzer harnesses (docs/reliability.md). Built only with clang:
 #   CC=clang CXX=clang++ cmake -S . -B build/fuzz -G Ninja -DBIPOSE_BUILD_FUZZ=ON \
 #     -DBIPOSE_BUILD_SIM=OFF -DBIPOSE_BUILD_TESTS=OFF -DBIPOSE_BUILD_BENCH=OFF
 #   cmake --build build/fuzz --target bipose_fuzz -j2

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Host half of the benchmark gate (issue 8): deterministic instruction counts.
+"""Host half of the benchmark gate: deterministic instruction counts.
 
 Runs the gate drivers (bench/gate_tick.cpp, bench/gate_train.cpp) under
 `valgrind --tool=callgrind --collect-atstart=no`; the drivers switch collection
@@ -49,8 +49,8 @@ CASES["train.2x4s.K10.it10"] = ("gate_train", ["2", "4", "10", "10"], 1, "insn")
 # Baselines, not budgets: the same ticks written the straightforward way
 # (tests/runtime/straightforward.hpp; no cache, so 100 ticks are representative).
 # Their counts divided by the runtime's are the deterministic speed-up ratios;
-# product-then-gmr, the default order, must keep at least MIN_RATIO (issue 4's
-# goal of 20x, counted in instructions instead of noisy wall time).
+# product-then-gmr, the default order, must keep at least MIN_RATIO (the
+# runtime's goal of 20x, counted in instructions instead of noisy wall time).
 BASELINE_TICKS = 100
 BASELINES = {}
 for _s in ("float", "double"):

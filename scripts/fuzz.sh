@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Bounded libFuzzer run of every harness in fuzz/ (issue 9; docs/reliability.md).
+# Bounded libFuzzer run of every harness in fuzz/ (docs/reliability.md).
 #
 #   scripts/fuzz.sh                 60 s per harness, 2 harnesses at a time (CI, README command 2)
 #   scripts/fuzz.sh --long          1 h per harness, corpus kept between runs in build/fuzz/work/

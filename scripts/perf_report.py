@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Generates docs/performance.md and docs/figures/perf_*.png (issue 8).
+"""Generates docs/performance.md and docs/figures/perf_*.png.
 
 One command, re-runnable after any runtime/training change (it configures and
 builds what it needs in BUILD_DIR, -j2, only the bench targets):

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""The Cortex-M gates of README command (2) (issue 7), against a committed budget.
+"""The Cortex-M gates of README command (2), against a committed budget.
 
 For each target build (cortex-m4f on QEMU mps2-an386, cortex-m7 on mps2-an500,
-cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float, issue 10):
+cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float):
   1. runs the firmware replay image (trained K = 10, P = 2 model as a const array, a
      recorded trace through port/'s ControlLoop, float runtime) under QEMU -icount;
   2. compares its attractors with the host twin's (same sources, host float runtime):
@@ -121,7 +121,7 @@ def main():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max") or k in (
                     "stack_high_water_bytes", "runtime_bytes_k16_p2", "runtime_bytes_k10_p2"):
                 m[k] = v
-        # (f) the fixed-point runtime image (issue 10, docs/fixed-point.md), when built:
+        # (f) the fixed-point runtime image (docs/fixed-point.md), when built:
         #     fixed tick vs float tick on the same trace, agreement checked by the image.
         fixed = os.path.join(ROOT, "build", target, "tests", "target", "fixed_point", "fixed_runtime_target.elf")
         if os.path.exists(fixed):

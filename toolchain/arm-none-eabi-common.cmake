@@ -1,6 +1,6 @@
 # Shared part of the arm-none-eabi toolchain files. The including file sets
 # BIPOSE_CPU_FLAGS (core, FPU, float ABI) and BIPOSE_QEMU_MACHINE (the MPS2
-# board QEMU runs its images on). Freestanding flags of DESIGN.md: no
+# board QEMU runs its images on). Freestanding flags (DEVELOPERS.md): no
 # exceptions, no RTTI.
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)

@@ -1,4 +1,4 @@
-# Host training library (DESIGN.md "train/"): CSV I/O, preprocessing, task
+# Host training library (docs/architecture.md, docs/training.md): CSV I/O, preprocessing, task
 # parameters, TP-GMM EM, BIC, model export, host reproduction. May allocate and
 # throw (std::runtime_error with a one-line, file:line:column message).
 add_library(bipose_train STATIC

@@ -1,5 +1,5 @@
 // Accuracy of the fixed-point gmr-then-product regression
-// (runtime/include/bipose/runtime/fixed/bimanual_q.hpp, issue 10) against the
+// (runtime/include/bipose/runtime/fixed/bimanual_q.hpp) against the
 // double runtime (regress_bimanual, same order), SNR-style as CMSIS-DSP's tests
 // against float references. Inputs: the paper's nominal reproduction (object
 // frame of the recorded trace, the robot tracking the attractor: measured pose

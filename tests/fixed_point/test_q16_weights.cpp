@@ -1,5 +1,5 @@
 // Accuracy of the Q16.16 prototype of the GMR weight normalisation
-// (q16_weights.hpp, issue 10) against double, SNR-style as CMSIS-DSP's tests
+// (q16_weights.hpp) against double, SNR-style as CMSIS-DSP's tests
 // against float references.
 #include <catch2/catch.hpp>
 

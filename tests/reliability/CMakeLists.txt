@@ -1,4 +1,4 @@
-# Reliability tests (issue 9, docs/reliability.md): runtime property test,
+# Reliability tests (docs/reliability.md): runtime property test,
 # fuzz-corpus replay, regressions of found bugs, fault injection, long run.
 get_filename_component(BIPOSE_FUZZ_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../fuzz" ABSOLUTE)
 

@@ -1,4 +1,4 @@
-// Fault-injection rig of the reliability tests (issue 9): the real control
+// Fault-injection rig of the reliability tests: the real control
 // loop (port/control_loop.hpp) and runtime, a plant behind a HAL that injects
 // faults on schedule, and a per-tick record of what the loop commanded.
 //

@@ -1,4 +1,4 @@
-// Helpers of the reliability tests (issue 9, docs/reliability.md): random valid
+// Helpers of the reliability tests (docs/reliability.md): random valid
 // bimanual models with wide parameter ranges (near-singular covariances,
 // random gains, K and P drawn), random tick inputs from nominal to hostile,
 // and output checks. Independent of the other rooms' test helpers.

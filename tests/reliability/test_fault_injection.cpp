@@ -1,4 +1,4 @@
-// Fault injection through the real control loop and runtime (issue 9) on the
+// Fault injection through the real control loop and runtime on the
 // ideal unit-mass plant (fault_rig.hpp): fast and deterministic, so it also
 // runs under ASan+UBSan. The same scenarios run in the Simbody plant in
 // test_fault_injection_sim.cpp.

@@ -10,7 +10,7 @@ using namespace bipose;
 using namespace bipose_rel;
 
 namespace {
-constexpr double kGripTol = 1e-6;  // m (issue 5: the closed chain stays assembled)
+constexpr double kGripTol = 1e-6;  // m (the closed chain stays assembled)
 }
 
 TEST_CASE("fault injection (Simbody): sensor dropout", "[reliability][faults][sim]") {

@@ -1,4 +1,4 @@
-// The long run (issue 9; not in CI: hidden tag [.long]):
+// The long run (not in CI: hidden tag [.long]):
 //   test_reliability_sim "[long]"            10 simulated minutes
 //   BIPOSE_LONG_MINUTES=1 test_reliability_sim "[long]" --prop-seed 7
 // Repeated 8 s sweeps of the trained K = 10, P = 2 model in the Simbody plant,

@@ -1,4 +1,4 @@
-// Property test of the runtime (issue 9): seeded random ticks over random valid
+// Property test of the runtime: seeded random ticks over random valid
 // bimanual models and random inputs, from nominal to hostile. Per input:
 //  - every output finite, every status one of the documented tick statuses;
 //  - the status means what it says (non-finite input -> non_finite_input,

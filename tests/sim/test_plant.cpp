@@ -1,4 +1,4 @@
-// Done-when tests of the plant (issue 5): gravity compensation holds still,
+// Done-when tests of the plant (docs/simulation.md): gravity compensation holds still,
 // the free-space step follows the ideal unit-mass system, the closed chain
 // stays assembled through a perturbation.
 #include <catch2/catch.hpp>

@@ -3,7 +3,7 @@
 the firmware replay image: per row t, left p q v w, right p q v w, object p q
 (34 floats). Twists by central differences (one-sided at the ends), the
 angular velocity as 2 log(q[n+1] q[n-1]^-1) / (t[n+1] - t[n-1]) in the world
-frame, as the trainer's preprocessing does (DESIGN.md)."""
+frame, as the trainer's preprocessing does (docs/conventions.md)."""
 import argparse
 
 import numpy as np

@@ -1,4 +1,4 @@
-# Target test of the Q16.16 prototype kernel (issue 10, docs/fixed-point.md):
+# Target test of the Q16.16 prototype kernel (docs/fixed-point.md):
 # instruction counts of float vs Q16.16 GMR weight normalisation, and agreement.
 bipose_add_target_image(fixed_point_bench_target SOURCES fixed_point_bench.cpp ../replay/io_target.cpp
                         LIBS bipose_runtime bipose_port)

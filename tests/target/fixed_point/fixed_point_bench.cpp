@@ -1,5 +1,5 @@
 // Target test of the Q16.16 prototype kernel (tests/fixed_point/q16_weights.hpp,
-// issue 10): instructions per call of the runtime's float normalise_weights
+// docs/fixed-point.md): instructions per call of the runtime's float normalise_weights
 // (soft-float on the Cortex-M3) vs the Q16.16 GMR weight normalisation, K = 10,
 // under QEMU -icount (SysTick, calibrated; the timer reads are included), and
 // agreement of the two (exit 1 if any weight differs by more than 1e-4).

@@ -1,4 +1,4 @@
-// Target image of the fixed-point runtime (issue 10, docs/fixed-point.md):
+// Target image of the fixed-point runtime (docs/fixed-point.md):
 // the trained K = 10, P = 2 model (const array) loaded by the float Model in
 // gmr-then-product order and converted once to BimanualModelQ; the recorded
 // 300-tick trace replayed through

@@ -1,6 +1,6 @@
-# The firmware replay image (issue 7): trained model as a const array +
+# The firmware replay image: trained model as a const array +
 # recorded trace through port/'s ControlLoop with the float runtime. Built as
-# a target image (run under QEMU by CTest and by scripts/target-gates.sh) and
+# a target image (run under QEMU by CTest and by scripts/target_gates.py) and
 # as a host twin (bipose_replay_host) whose output the gate compares.
 set(_data ${CMAKE_CURRENT_SOURCE_DIR}/../data)
 set(_src replay.cpp ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp)

@@ -1,6 +1,6 @@
 // Unit-quaternion algebra of the paper (Silverio et al., IROS 2015, section IV-B).
 //
-// Conventions (DESIGN.md):
+// Conventions (docs/conventions.md):
 //  - A quaternion eps = [v, u] = [w, x, y, z] is stored SCALAR FIRST in an
 //    Eigen 4-vector (Quat<S>). Eigen::Quaternion stores x,y,z,w: never memcpy
 //    between the two.

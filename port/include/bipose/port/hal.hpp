@@ -1,5 +1,5 @@
 // The hardware abstraction layer (HAL): the few things a board provides to the
-// control loop (DESIGN.md, docs/porting.md). Static dispatch: a HAL is any
+// control loop (docs/conventions.md, docs/porting.md). Static dispatch: a HAL is any
 // class with the members below (a template policy of ControlLoop); no virtual
 // functions, no heap, no exceptions: every member is noexcept.
 //
@@ -7,7 +7,7 @@
 //   // Clock: seconds since an arbitrary origin (monotonic; the time stamp of
 //   // the measurements read in this tick).
 //   Scalar now() noexcept;
-//   // Measured end-effector states of both arms, world frame W (DESIGN.md):
+//   // Measured end-effector states of both arms, world frame W (docs/conventions.md):
 //   // position [m], unit quaternion [w,x,y,z] (end-effector -> W), linear
 //   // velocity [m/s], angular velocity in W [rad/s]. false = sensor failure.
 //   bool read_arms(ArmMeasurement<Scalar>& left, ArmMeasurement<Scalar>& right) noexcept;

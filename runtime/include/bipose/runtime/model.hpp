@@ -1,5 +1,5 @@
 // Model: the read-only, load-time-precomputed form of a model file
-// (DESIGN.md "Runtime shape"). Parsed and validated once by load(); every
+// (docs/conventions.md "Runtime shape"). Parsed and validated once by load(); every
 // array has compile-time capacity (D_MAX, K_MAX, P_MAX), nothing allocates.
 // All arithmetic is in S (float or double); with S = float no double
 // arithmetic is involved, so a single-precision FPU suffices.

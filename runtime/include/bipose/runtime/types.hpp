@@ -1,4 +1,4 @@
-// Input/output types of the reproducer. Conventions (DESIGN.md): SI units,
+// Input/output types of the reproducer. Conventions (docs/conventions.md): SI units,
 // quaternions [w, x, y, z] (scalar first, Hamilton), world frame W, angular
 // velocity w in W, t = time since the reproduction started [s].
 #pragma once

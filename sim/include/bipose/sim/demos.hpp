@@ -1,4 +1,4 @@
-// Kinesthetic-like demonstrations of the sweeping task (issue 5).
+// Kinesthetic-like demonstrations of the sweeping task (docs/simulation.md).
 //
 // Each demonstration has its own object (sweep-area) frame: yaws evenly spread
 // over `yaw_span_deg` (symmetric about the nominal area, so their mean is the
@@ -81,7 +81,7 @@ std::vector<Pose<double>> demo_object_frames(const DemoConfig& config);
 /// Runs the plant; throws std::runtime_error when a demo's start is out of reach.
 std::vector<Demo> generate_demos(const DemoConfig& config);
 
-/// The bimanual demonstration CSV header (DESIGN.md), without newline.
+/// The bimanual demonstration CSV header (docs/data-formats.md), without newline.
 const char* demo_csv_header() noexcept;
 void write_demo_csv(std::ostream& os, const Demo& demo);
 

@@ -4,7 +4,7 @@
 // Kinematics: standard DH (a, alpha, d, theta = q_i), link frame i is DH frame i:
 //   T_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
 // (a, alpha, d) = (0,-pi/2,0) (0,pi/2,0) (0.045,-pi/2,0.55) (-0.045,pi/2,0)
-//                 (0,-pi/2,0.3) (0,pi/2,0) (0,-pi/2,0.0609)       [DESIGN.md]
+//                 (0,-pi/2,0.3) (0,pi/2,0) (0,-pi/2,0.0609)       [docs/conventions.md]
 // DH frame 0 is the shoulder, with the orientation of W (x1 forward, x3 up);
 // at q = 0 the arm points straight up.
 //
@@ -37,7 +37,7 @@ struct JointLimit {
   double lo, hi;
 };
 
-/// DH table of DESIGN.md.
+/// DH table of docs/conventions.md.
 const std::array<DhRow, 7>& wam_dh() noexcept;
 /// wam7w.conf masses and inertias.
 const std::array<LinkInertia, 7>& wam_inertia() noexcept;

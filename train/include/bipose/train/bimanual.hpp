@@ -1,4 +1,4 @@
-// Bimanual preprocessing (paper section V; DESIGN.md conventions):
+// Bimanual preprocessing (paper section V; docs/conventions.md):
 //   1. load_bimanual_csv / load_bimanual_dir: header names, numbers, t strictly
 //      increasing and uniformly sampled, quaternion norms (renormalised with a
 //      warning within 1e-3 of unit, refused beyond), durations (warning > 20%).

@@ -1,5 +1,5 @@
 // Task-parameterized GMM: data, model, initialisation, EM and BIC
-// (DESIGN.md "Reference semantics of training"; docs/training.md).
+// (docs/training.md "EM semantics").
 //
 // Data: N samples seen from P frames; X[j] (D x N) holds the frame-local
 // samples X^(j) = A_j^-1 (xi - b_j). Variable 0 is the GMR input (time) and

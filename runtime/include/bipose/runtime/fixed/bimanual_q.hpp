@@ -1,5 +1,5 @@
-// Fixed-point bimanual regression, order gmr-then-product (issue 10,
-// docs/fixed-point.md). Same semantics as regress_bimanual of
+// Fixed-point bimanual regression, order gmr-then-product
+// (docs/fixed-point.md). Same semantics as regress_bimanual of
 // runtime/evaluate.hpp with ReproductionOrder::gmr_then_product: hemisphere
 // alignment of the measured quaternions to the model references, GMR on t per
 // frame (law of total covariance + reg I), rotation by the block-orthogonal A,

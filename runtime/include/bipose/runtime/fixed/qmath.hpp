@@ -1,4 +1,4 @@
-// Integer kernels of the fixed-point runtime (issue 10, docs/fixed-point.md).
+// Integer kernels of the fixed-point runtime (docs/fixed-point.md).
 // Freestanding: int32 storage, int64 accumulation, no libm, no heap, noexcept,
 // bounded loops. Arithmetic right shifts of negative values are floor
 // divisions (GCC / C++20 semantics). Q-format notation: Qn = value * 2^n.

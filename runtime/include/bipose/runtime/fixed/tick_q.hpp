@@ -1,5 +1,5 @@
 // Fixed-point attractors and commanded accelerations (eqs. 5, 7) of one tick
-// (issue 10, docs/fixed-point.md): regress_bimanual_q (gmr-then-product) then
+// (docs/fixed-point.md): regress_bimanual_q (gmr-then-product) then
 //   (5) acc_lin = Kp (x^ - x) - Kv v
 //   (7) acc_ang = Ko 2 log(e^ * conj(e)) - Kw w   (shortest path: e^ * conj(e) with w >= 0)
 // Scaling: measured p Q26 m, q Q30, v Q16 m/s, w Q16 rad/s; gains Q16;
