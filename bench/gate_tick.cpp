@@ -51,28 +51,9 @@ using namespace bipose;
 namespace {
 
 template <class S>
-void read_arm(const float* v, ArmMeasurement<S>& a) {
-  a.p = Vec3<S>(S(v[0]), S(v[1]), S(v[2]));
-  a.q = Quat<S>(S(v[3]), S(v[4]), S(v[5]), S(v[6]));
-  a.v = Vec3<S>(S(v[7]), S(v[8]), S(v[9]));
-  a.w = Vec3<S>(S(v[10]), S(v[11]), S(v[12]));
-}
-
-template <class S>
 std::vector<TickInput<S>> trace_inputs() {
-  using bipose_target::kTrace;
-  using bipose_target::kTraceCols;
-  using bipose_target::kTraceRows;
-  std::vector<TickInput<S>> in(static_cast<std::size_t>(kTraceRows));
-  for (int i = 0; i < kTraceRows; ++i) {
-    const float* v = kTrace + static_cast<long>(i) * kTraceCols;
-    TickInput<S>& x = in[static_cast<std::size_t>(i)];
-    x.t = S(v[0]);
-    read_arm(v + 1, x.left);
-    read_arm(v + 14, x.right);
-    x.object.p = Vec3<S>(S(v[27]), S(v[28]), S(v[29]));
-    x.object.q = Quat<S>(S(v[30]), S(v[31]), S(v[32]), S(v[33]));
-  }
+  std::vector<TickInput<S>> in;
+  for (int i = 0; i < bipose_target::kTraceRows; ++i) in.push_back(bipose_target::trace_input<S>(i));
   return in;
 }
 

@@ -131,13 +131,10 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
 }
 
 void initial(Pose<double>& l, Pose<double>& r, Pose<double>& o) {
-  const float* row = bipose_target::kTrace;
-  l.p = Vec3<double>(row[1], row[2], row[3]);
-  l.q = Quat<double>(row[4], row[5], row[6], row[7]).normalized();
-  r.p = Vec3<double>(row[14], row[15], row[16]);
-  r.q = Quat<double>(row[17], row[18], row[19], row[20]).normalized();
-  o.p = Vec3<double>(row[27], row[28], row[29]);
-  o.q = Quat<double>(row[30], row[31], row[32], row[33]).normalized();
+  const TickInput<double> in = bipose_target::trace_input<double>(0);
+  l = Pose<double>{in.left.p, in.left.q.normalized()};
+  r = Pose<double>{in.right.p, in.right.q.normalized()};
+  o = Pose<double>{in.object.p, in.object.q.normalized()};
 }
 
 double t_end_of(const DModel& m) {

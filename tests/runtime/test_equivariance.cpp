@@ -180,15 +180,12 @@ void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w) {
 }
 
 Scene trace_scene(int row) {
-  const float* r = bipose_target::kTrace + row * bipose_target::kTraceCols;
+  const TickInput<double> in = bipose_target::trace_input<double>(row);
   Scene s;
-  s.t = r[0];
-  s.left.p = Vec3<double>(r[1], r[2], r[3]);
-  s.left.q = Quat<double>(r[4], r[5], r[6], r[7]).normalized();
-  s.right.p = Vec3<double>(r[14], r[15], r[16]);
-  s.right.q = Quat<double>(r[17], r[18], r[19], r[20]).normalized();
-  s.object.p = Vec3<double>(r[27], r[28], r[29]);
-  s.object.q = Quat<double>(r[30], r[31], r[32], r[33]).normalized();
+  s.t = in.t;
+  s.left = Pose<double>{in.left.p, in.left.q.normalized()};
+  s.right = Pose<double>{in.right.p, in.right.q.normalized()};
+  s.object = Pose<double>{in.object.p, in.object.q.normalized()};
   return s;
 }
 

@@ -47,19 +47,16 @@ struct Row {
 };
 
 Row read_row(int i) {
-  const float* v = bipose_target::kTrace + i * bipose_target::kTraceCols;
+  const TickInput<float> in = bipose_target::trace_input<float>(i);
   Row r;
-  r.t = v[0];
-  r.l.p = Vec3<float>(v[1], v[2], v[3]);
-  r.l.q = Quat<float>(v[4], v[5], v[6], v[7]).normalized();
-  r.lv = Vec3<float>(v[8], v[9], v[10]);
-  r.lw = Vec3<float>(v[11], v[12], v[13]);
-  r.r.p = Vec3<float>(v[14], v[15], v[16]);
-  r.r.q = Quat<float>(v[17], v[18], v[19], v[20]).normalized();
-  r.rv = Vec3<float>(v[21], v[22], v[23]);
-  r.rw = Vec3<float>(v[24], v[25], v[26]);
-  r.o.p = Vec3<float>(v[27], v[28], v[29]);
-  r.o.q = Quat<float>(v[30], v[31], v[32], v[33]).normalized();
+  r.t = in.t;
+  r.l = Pose<float>{in.left.p, in.left.q.normalized()};
+  r.r = Pose<float>{in.right.p, in.right.q.normalized()};
+  r.o = Pose<float>{in.object.p, in.object.q.normalized()};
+  r.lv = in.left.v;
+  r.lw = in.left.w;
+  r.rv = in.right.v;
+  r.rw = in.right.w;
   return r;
 }
 

@@ -23,17 +23,15 @@ class ReplayHal {
   void seek(int row) noexcept { row_ = row; }
   int row() const noexcept { return row_; }
 
-  Scalar now() noexcept { return trace_row(row_)[0]; }
+  Scalar now() noexcept { return trace_input<S>(row_).t; }
   bool read_arms(bipose::ArmMeasurement<S>& l, bipose::ArmMeasurement<S>& r) noexcept {
-    const float* v = trace_row(row_);
-    read_arm(v + 1, l);
-    read_arm(v + 14, r);
+    const bipose::TickInput<S> in = trace_input<S>(row_);
+    l = in.left;
+    r = in.right;
     return true;
   }
   bool read_object(bipose::Pose<S>& o) noexcept {
-    const float* v = trace_row(row_) + 27;
-    o.p = bipose::Vec3<S>(v[0], v[1], v[2]);
-    o.q = bipose::Quat<S>(v[3], v[4], v[5], v[6]);
+    o = trace_input<S>(row_).object;
     return true;
   }
   void write_command(const bipose::TickOutput<S>& c) noexcept { last_ = c; }
@@ -45,14 +43,6 @@ class ReplayHal {
   std::uint32_t faults() const noexcept { return faults_; }
 
  private:
-  static void read_arm(const float* v, bipose::ArmMeasurement<S>& a) noexcept {
-    a.p = bipose::Vec3<S>(v[0], v[1], v[2]);
-    a.q = bipose::Quat<S>(v[3], v[4], v[5], v[6]);
-    a.v = bipose::Vec3<S>(v[7], v[8], v[9]);
-    a.w = bipose::Vec3<S>(v[10], v[11], v[12]);
-  }
-  static const float* trace_row(int i) noexcept { return kTrace + static_cast<long>(i) * kTraceCols; }
-
   std::uint32_t budget_;
   int row_ = 0;
   bipose::TickOutput<S> last_{};
