@@ -62,13 +62,22 @@ bg_start() {
   mkdir -p build
   bg_t0[$name]=$(date +%s)
   printf '\n== %s: started beside the next steps (log build/%s.log) ==\n' "$name" "${name// /-}"
-  ("$@") >"build/${name// /-}.log" 2>&1 &
+  # The subshell writes its own end time, so the table shows how long the
+  # step ran, not how long the foreground made it wait.
+  (
+    rc=0
+    "$@" || rc=$?
+    date +%s >"build/${name// /-}.end"
+    exit "$rc"
+  ) >"build/${name// /-}.log" 2>&1 &
   bg_pid[$name]=$!
 }
 bg_wait() {
   local name=$1 rc=0
   wait "${bg_pid[$name]}" || rc=$?
-  local d=$(( $(date +%s) - bg_t0[$name] ))
+  local t1
+  t1=$(cat "build/${name// /-}.end" 2>/dev/null || date +%s)
+  local d=$(( t1 - bg_t0[$name] ))
   printf '\n== %s (ran beside the steps above) ==\n' "$name"
   cat "build/${name// /-}.log"
   steps+=("$name (beside)")
