@@ -38,6 +38,7 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/gaussian.hpp"
+#include "bipose/core/limits.hpp"
 #include "bipose/core/status.hpp"
 
 namespace bipose {
@@ -53,11 +54,6 @@ constexpr double kPriorSumTolerance = 1e-6;
 /// --reg is checked against the same bound). Beyond it the regularisation,
 /// not the data, is the model.
 constexpr double kMaxReg = 1e6;
-/// Largest Cholesky pivot of a covariance, in double and float alike: the
-/// runtime's factorisation (runtime/include/bipose/runtime/linalg.hpp,
-/// cholesky_inplace) refuses pivots from 3e38 on, so the reader does too and no
-/// file passes the reader only to be refused by the runtime's load.
-constexpr double kMaxCovariancePivot = 3.0e38;
 /// The training-iterations field (offset 492): the count in the low 31 bits,
 /// and kEmCappedBit when EM stopped at --max-iter while --tol was not met.
 /// Files written before the flag existed never set it (--max-iter <= 10^6).

@@ -5,6 +5,7 @@
 // docs/runtime.md "Compile time").
 #pragma once
 
+#include "bipose/core/limits.hpp"
 #include "bipose/runtime/bimanual_kernels.hpp"
 
 namespace bipose {
@@ -139,7 +140,7 @@ BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedCo
     const S s = ai[i] - dot<i>(ai, ai);
     const S su = M[pidx(1 + i, 0)] - dot<i>(ai, c.u);
     const S sv = eta[1 + i] - dot<i>(ai, c.v);
-    ok = ok && s > S(0) && s < S(3.0e38);
+    ok = ok && s > S(0) && s < S(kMaxCovariancePivot);
     const S d = std::sqrt(ok ? s : S(1));
     ai[i] = d;
     const S id = S(1) / d;

@@ -8,6 +8,8 @@
 
 #include <cmath>
 
+#include "bipose/core/limits.hpp"
+
 namespace bipose {
 namespace rt {
 
@@ -53,7 +55,7 @@ inline bool cholesky_inplace(S* a, int n_rt, int ld_rt, S* inv_diag) noexcept {
     }
     S s = ai[i];
     for (int p = 0; p < i; ++p) s -= ai[p] * ai[p];
-    if (!(s > S(0)) || !(s < S(3.0e38))) return false;
+    if (!(s > S(0)) || !(s < S(kMaxCovariancePivot))) return false;
     const S d = std::sqrt(s);
     ai[i] = d;
     inv_diag[i] = S(1) / d;
