@@ -1,5 +1,6 @@
-// `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on any
-// error (one line with the reason). `bipose NAME --help` (or -h) prints the
+// `bipose <subcommand> ...`: dispatch only. Exit code 0 on success, 2 on a
+// usage or input error (one line with the reason); `experiments` exits 1 when
+// its pipeline fails. `bipose NAME --help` (or -h) prints the
 // subcommand's options with their defaults and units, exit 0.
 #include <cctype>
 #include <cerrno>
