@@ -197,9 +197,7 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
   bipose_train::BimanualOptions opt;
   bipose_train::HemisphereRefs refs;
   const auto data = bipose_train::preprocess_bimanual(loaded, opt, refs, w);
-  bipose_train::EMOptions em;
-  em.K = 10;
-  em.reg = 1e-3;
+  const bipose_train::EMOptions em;  // every default (K = 10, the paper's)
   const auto trained = bipose_train::train_tpgmm(data, em);
   const auto bytes = bipose_train::model_bytes(trained.model, bipose_train::bimanual_info(opt, refs));
 
@@ -229,7 +227,7 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
   }
   const double n = double(res.rows.size());
   const double rmse_l = std::sqrt(se[0] / n), rmse_r = std::sqrt(se[1] / n);
-  WARN("closed loop (P = 2, K = 10, reg 1e-3, product-then-gmr): RMSE to the demonstrations' mean, left " << rmse_l * 1e3 << " mm, right "
+  WARN("closed loop (P = 2, K = 10, every trainer default, product-then-gmr): RMSE to the demonstrations' mean, left " << rmse_l * 1e3 << " mm, right "
                                                                               << rmse_r * 1e3 << " mm; max angle to demonstration 1 "
                                                                               << ang[0] * 57.3 << " / " << ang[1] * 57.3
                                                                               << " deg; " << res.sim_seconds << " s in "
