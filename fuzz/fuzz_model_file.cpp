@@ -120,10 +120,10 @@ void check_generic(const std::uint8_t* data, std::size_t size) {
     }
     double out[DM];
     const Status es = evaluate(model, ws, frames, 0.25, out);
-    if (es != Status::ok && es != Status::numerical_failure && es != Status::bad_argument) fail("evaluate status");
+    if (!outputs_valid(es) && es != Status::numerical_failure && es != Status::bad_argument) fail("evaluate status");
     // A valid file with a huge time mean once made evaluate() return ok with
     // NaN outputs (R7, fixed; docs/reliability.md).
-    if (es == Status::ok)
+    if (outputs_valid(es))
       for (int i = 0; i < model.D - 1; ++i)
         if (!std::isfinite(out[i])) fail("evaluate returned ok with a non-finite output (R7)");
   }

@@ -66,6 +66,7 @@ struct Stats {
       not_damping, invariance;
   // Known runtime bug R2 (docs/reliability.md): ok with a non-unit attractor quaternion.
   Violation ok_non_unit_attractor;
+  Violation clamp_status;  // time_clamped on a valid tick iff t is outside the model's trained range
 };
 
 template <class S>
@@ -149,7 +150,10 @@ void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol
     }
     const ArmOutput<S>* arms[2] = {&oa.left, &oa.right};
     const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
-    if (sa == Status::ok) {
+    if (outputs_valid(sa) && (sa == Status::time_clamped) != (in.t < model->input_range.begin ||
+                                                               in.t > model->input_range.end))
+      st.clamp_status.add(where("time_clamped does not match t against the trained range"));
+    if (outputs_valid(sa)) {
       for (int a = 0; a < 2; ++a) {
         const S n = arms[a]->attractor_q.norm();
         if (!(std::fabs(double(n) - 1.0) < (sizeof(S) == 4 ? 1e-5 : 1e-9)))
@@ -174,7 +178,7 @@ void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol
     }
     // q / -q invariance.
     const double d = scaled_diff(oa, ob, false);
-    if (sa == Status::ok || have_ok) {
+    if (outputs_valid(sa) || have_ok) {
       st.worst_invariance = std::max(st.worst_invariance, d);
       if (!(d <= inv_tol)) st.invariance.add(where("sign flip changed an output"));
     } else {
@@ -187,7 +191,7 @@ void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol
     // 100 such ticks without an ok tick the test resets the workspaces, as a
     // supervisor would.
     if (gen.kind == InputGen::time_glitch) ++st.time_glitches;
-    if (sa == Status::ok) stuck_run = 0;
+    if (outputs_valid(sa)) stuck_run = 0;
     if (sa == Status::time_backwards && gen.kind != InputGen::backwards) {
       ++st.stuck_ticks;
       if (++stuck_run >= 100) {
@@ -221,7 +225,8 @@ void report(const char* name, const Stats& st, double secs) {
 
 void check_hard(const Stats& st) {
   const Violation* v[] = {&st.bad_status, &st.non_finite_output, &st.twin_status, &st.nan_not_reported,
-                          &st.non_unit_not_reported, &st.eq5, &st.not_held, &st.not_damping, &st.invariance};
+                          &st.non_unit_not_reported, &st.eq5, &st.not_held, &st.not_damping, &st.invariance,
+                          &st.clamp_status};
   for (const Violation* x : v) {
     INFO(x->count << " x " << x->first);
     CHECK(x->count == 0);
@@ -249,7 +254,7 @@ TEST_CASE("runtime property: random models x random inputs, finite outputs, mean
   // Every hostile kind was actually tried, and most ticks were valid.
   if (bipose_test::prop_count() >= 50) {
     for (int k = 0; k < 8; ++k) CHECK(st.by_kind[k] > 0);
-    CHECK(st.by_status[int(Status::ok)] > st.inputs / 2);
+    CHECK(st.by_status[int(Status::ok)] + st.by_status[int(Status::time_clamped)] > st.inputs / 2);
     CHECK(st.by_status[int(Status::object_frame_jump)] > 0);
     CHECK(st.by_status[int(Status::time_backwards)] > 0);
   }

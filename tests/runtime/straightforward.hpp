@@ -2,7 +2,8 @@
 // Eigen matrices, every frame's A Sigma A^T and an inverse per frame and
 // component every tick, then the product and GMR. Heap-allocating on purpose.
 // Used as the dense reference of the runtime tests and as the baseline of
-// bench/bench_runtime.cpp. Independent of runtime/ (shares only core's frames).
+// bench/bench_runtime.cpp. Independent of runtime/ (shares only core's frames
+// and core's rule for an input outside the trained range, core/gmr.hpp).
 #pragma once
 
 #include <Eigen/Dense>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "bipose/core/frames.hpp"
+#include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 
@@ -116,6 +118,13 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
   using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
   using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
   const int D = m.D, K = m.K, P = m.P, O = D - 1;
+  // Outside the trained range the input is clamped into it (frame 0's range,
+  // mapped by its input row), as every reproduction path does.
+  bool clamped = false;
+  const bipose::InputRange<S> range = bipose::trained_input_range<S>(
+      K, [&m](int k) { return m.priors[std::size_t(k)]; }, [&m](int k) { return m.mu[0][std::size_t(k)][0]; },
+      [&m](int k) { return m.sigma[0][std::size_t(k)](0, 0); });
+  t = bipose::clamp_input(t, bipose::map_input_range(range, A[0](0, 0), b[0][0]), clamped);
   Vec out;
   if (!gmr_first) {
     std::vector<Vec> mus(static_cast<std::size_t>(K));

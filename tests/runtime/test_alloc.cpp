@@ -31,7 +31,7 @@ std::size_t run(R& rep, const std::vector<std::uint8_t>& bytes, ReproductionOrde
     in.left.v[0] = S(0.01);
     if (n == ticks / 2) in.object.p[1] += S(0.001);  // one object move: recompute the cache
     rep.tick(in, out);
-    if (out.status != Status::ok) return 888888;
+    if (!outputs_valid(out.status)) return 888888;
   }
   return scope.count();
 }
@@ -68,7 +68,7 @@ TEST_CASE("generic evaluate allocates nothing", "[runtime][alloc]") {
     for (int n = 0; n < 10000; ++n) {
       frames[0].b[1] = 1e-4 * n;  // frame 0 moves every call
       if (n % 1000 == 0) frames[1].A(2, 3) = 1e-3 * n;  // frame 1's A changes now and then: new A^-1
-      bad += evaluate(g_gmodel, g_gws, frames, 1e-3 * n, out) != Status::ok;
+      bad += !outputs_valid(evaluate(g_gmodel, g_gws, frames, 1e-3 * n, out));
     }
     const std::size_t allocs = scope.count();
     CHECK(bad == 0);

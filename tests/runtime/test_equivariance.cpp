@@ -98,7 +98,7 @@ struct Paths {
   }
   bool double_x(const Scene& s, double* x) {
     wd->reset();
-    return regress_bimanual(*md, *wd, s.t, s.left, s.right, s.object, x) == Status::ok;
+    return outputs_valid(regress_bimanual(*md, *wd, s.t, s.left, s.right, s.object, x));
   }
   bool float_x(const Scene& s, double* x) {
     auto cast = [](const Pose<double>& p) {
@@ -109,7 +109,7 @@ struct Paths {
     };
     wf->reset();
     float xf[14];
-    if (regress_bimanual(*mf, *wf, float(s.t), cast(s.left), cast(s.right), cast(s.object), xf) != Status::ok)
+    if (!outputs_valid(regress_bimanual(*mf, *wf, float(s.t), cast(s.left), cast(s.right), cast(s.object), xf)))
       return false;
     for (int i = 0; i < 14; ++i) x[i] = xf[i];
     return true;
@@ -122,8 +122,8 @@ struct Paths {
       return r;
     };
     std::int32_t xq[14];
-    if (fx::regress_bimanual_q(*mq, *wq, QModel::q_of(s.t, fx::kTFrac), to_q(s.left), to_q(s.right), to_q(s.object),
-                               xq) != Status::ok)
+    if (!outputs_valid(fx::regress_bimanual_q(*mq, *wq, QModel::q_of(s.t, fx::kTFrac), to_q(s.left), to_q(s.right),
+                                              to_q(s.object), xq)))
       return false;
     for (int a = 0; a < 2; ++a) {
       for (int i = 0; i < 3; ++i) x[a * 7 + i] = std::ldexp(double(xq[a * 7 + i]), -fx::kPFrac);

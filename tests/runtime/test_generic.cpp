@@ -62,7 +62,7 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
           }
           const double t = 8.0 * std::uniform_real_distribution<double>(0, 1)(g);
           double out[DM];
-          REQUIRE(evaluate(*m, *ws, frames, t, out) == Status::ok);
+          REQUIRE(outputs_valid(evaluate(*m, *ws, frames, t, out)));
           const Eigen::VectorXd ref =
               bipose_test::straightforward_eval<double>(dm, order == ReproductionOrder::gmr_then_product, A, b, t);
           for (int i = 0; i < D - 1; ++i) worst = std::max(worst, std::abs(out[i] - ref[i]) / (1 + std::abs(ref[i])));
@@ -122,7 +122,7 @@ TEST_CASE("bimanual fast path equals the generic path on the same frames", "[run
       o.q = bipose_test::factory_quat(g);
       const double t = 0.15 * c;
       double xb[14], xg[DM];
-      REQUIRE(regress_bimanual(rep->model(), rep->workspace(), t, l, r, o, xb) == Status::ok);
+      REQUIRE(outputs_valid(regress_bimanual(rep->model(), rep->workspace(), t, l, r, o, xb)));
       // Generic frames built from the aligned poses, as the runtime aligns them.
       const Quat<double>* refs = rep->model().quat_ref;
       l.q = align_hemisphere(l.q, refs[0]);
@@ -134,7 +134,7 @@ TEST_CASE("bimanual fast path equals the generic path on the same frames", "[run
       fr[0].b = f1.b;
       fr[1].A = f2.A;
       fr[1].b = f2.b;
-      REQUIRE(evaluate(*gm, *gws, fr, t, xg) == Status::ok);
+      REQUIRE(outputs_valid(evaluate(*gm, *gws, fr, t, xg)));
       for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xb[i] - xg[i]));
     }
     INFO("worst " << worst);

@@ -91,7 +91,7 @@ TEST_CASE("regress_bimanual equals the straightforward dense reproduction", "[ru
         const TickInput<double> in = random_input(g, std::uniform_real_distribution<double>(-1.0, 9.0)(g));
         Pose<double> l{in.left.p, in.left.q}, r{in.right.p, in.right.q};
         double xi[14];
-        REQUIRE(regress_bimanual(rep->model(), rep->workspace(), in.t, l, r, in.object, xi) == Status::ok);
+        REQUIRE(outputs_valid(regress_bimanual(rep->model(), rep->workspace(), in.t, l, r, in.object, xi)));
         const Eigen::VectorXd ref = bipose_test::straightforward_bimanual<double>(
             dm, order == ReproductionOrder::gmr_then_product, in.t, l, r, in.object);
         for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xi[i] - ref[i]));
@@ -116,12 +116,12 @@ TEST_CASE("flipping the sign of any input quaternion changes no output by more t
     for (std::uint64_t c = 0; c < bipose_test::prop_count(); ++c) {
       TickInput<double> in = random_input(g, 0.01 * double(c));
       TickOutput<double> oa, ob;
-      REQUIRE(a->tick(in, oa) == Status::ok);
+      REQUIRE(outputs_valid(a->tick(in, oa)));
       const int mask = int(c % 7) + 1;  // every non-empty subset of {left, right, object}
       if (mask & 1) in.left.q = -in.left.q;
       if (mask & 2) in.right.q = -in.right.q;
       if (mask & 4) in.object.q = -in.object.q;
-      REQUIRE(b->tick(in, ob) == Status::ok);
+      REQUIRE(outputs_valid(b->tick(in, ob)));
       worst = std::max(worst, max_diff(oa, ob));
     }
     INFO("worst " << worst);
@@ -142,9 +142,9 @@ TEST_CASE("object frame cache: a moved object gives the same result as a fresh w
       Pose<double> obj = in.object;
       double x1[14], x2[14];
       for (int rep = 0; rep < 3; ++rep) {
-        REQUIRE(regress_bimanual(a->model(), a->workspace(), in.t + rep, l, r, obj, x1) == Status::ok);
+        REQUIRE(outputs_valid(regress_bimanual(a->model(), a->workspace(), in.t + rep, l, r, obj, x1)));
         Workspace<double, 15, 16, 2> fresh;
-        REQUIRE(regress_bimanual(a->model(), fresh, in.t + rep, l, r, obj, x2) == Status::ok);
+        REQUIRE(outputs_valid(regress_bimanual(a->model(), fresh, in.t + rep, l, r, obj, x2)));
         for (int i = 0; i < 14; ++i) CHECK(x1[i] == x2[i]);
       }
     }
@@ -358,8 +358,8 @@ TEST_CASE("float agrees with double over a whole closed-loop reproduction", "[ru
                    in.right.w.cast<float>()};
       inf.object.p = in.object.p.cast<float>();
       inf.object.q = in.object.q.cast<float>();
-      REQUIRE(d->tick(in, od) == Status::ok);
-      REQUIRE(f->tick(inf, of) == Status::ok);
+      REQUIRE(outputs_valid(d->tick(in, od)));
+      REQUIRE(outputs_valid(f->tick(inf, of)));
       const ArmOutput<double>* ad[2] = {&od.left, &od.right};
       const ArmOutput<float>* af[2] = {&of.left, &of.right};
       for (int a = 0; a < 2; ++a) {

@@ -30,7 +30,7 @@ bool start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, 
     in.right.q = r.q;
     in.object = object;
     TickOutput<double> out;
-    if (rt.tick(in, out) == Status::ok) {
+    if (outputs_valid(rt.tick(in, out))) {
       l = Pose<double>{out.left.attractor_p, out.left.attractor_q.normalized()};
       r = Pose<double>{out.right.attractor_p, out.right.attractor_q.normalized()};
       rt.reset();

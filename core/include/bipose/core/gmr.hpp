@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 
 #include "bipose/core/gaussian.hpp"
 
@@ -71,6 +72,62 @@ inline bool gmr_on_first(int K, const S* priors, const VecN<S, DMAX>* mus, const
   sigma_out.noalias() -= mu_out * mu_out.transpose();
   sigma_out += reg * MatN<S, DMAX>::Identity(O, O);
   return true;
+}
+
+/// The input (time) range a mixture was trained on, [begin, end]
+/// (docs/runtime.md "Past the trained time range").
+template <typename S>
+struct InputRange {
+  S begin = -std::numeric_limits<S>::infinity();
+  S end = std::numeric_limits<S>::infinity();
+};
+
+/// Trained range from the mixture's marginal of its input, sum_k pi_k
+/// N(mu_k, var_k): mean m and variance v, range m -+ sqrt(3 v), the support of
+/// the uniform distribution with those two moments. Every M-step gives the
+/// mixture exactly the data's mean and variance of t (plus reg), and
+/// demonstrations sampled at a fixed rate from 0 to T have t uniform on
+/// [0, T]: the range is then [-dt/2, T + dt/2] to within reg. prior(k),
+/// mean(k), var(k) read component k. A range that is not finite in S (absurd
+/// models) is the whole line: nothing is clamped.
+template <typename S, class Prior, class Mean, class Var>
+inline InputRange<S> trained_input_range(int K, const Prior& prior, const Mean& mean, const Var& var) noexcept {
+  S m = S(0);
+  for (int k = 0; k < K; ++k) m += prior(k) * mean(k);
+  S v = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S d = mean(k) - m;
+    v += prior(k) * (var(k) + d * d);
+  }
+  const S h = std::sqrt(S(3) * v);
+  InputRange<S> r;
+  if (std::isfinite(m - h) && std::isfinite(m + h)) {
+    r.begin = m - h;
+    r.end = m + h;
+  }
+  return r;
+}
+
+/// Frame-local range mapped to the world by the input row x = a00 x' + b0 of
+/// a frame that leaves the input apart.
+template <typename S>
+inline InputRange<S> map_input_range(const InputRange<S>& local, S a00, S b0) noexcept {
+  if (!std::isfinite(local.begin) || !std::isfinite(local.end)) return InputRange<S>{};
+  const S x0 = a00 * local.begin + b0, x1 = a00 * local.end + b0;
+  InputRange<S> r;
+  if (std::isfinite(x0) && std::isfinite(x1)) {
+    r.begin = x0 < x1 ? x0 : x1;
+    r.end = x0 < x1 ? x1 : x0;
+  }
+  return r;
+}
+
+/// t clamped into the range (GMR holds the end of the range instead of
+/// extrapolating linearly past it); `clamped` tells whether t moved.
+template <typename S>
+inline S clamp_input(S t, const InputRange<S>& r, bool& clamped) noexcept {
+  clamped = t < r.begin || t > r.end;
+  return t < r.begin ? r.begin : (t > r.end ? r.end : t);
 }
 
 }  // namespace bipose

@@ -36,6 +36,8 @@ enum class Status : std::uint8_t {
   reg_out_of_range,   // the regularisation outside [0, kMaxReg]
   bad_frame_kinds,    // frame kinds not the schema's: bimanual {partner, object} or {object}, generic all generic
   bad_quat_ref,       // a hemisphere reference not in the trainer's sign (first non-zero component positive)
+  // Informational, not a fault: the outputs are valid (see outputs_valid).
+  time_clamped,  // t outside the model's trained range: regressed at the nearest end of the range
 };
 
 /// Short stable name of a status (for logs and tools).
@@ -66,6 +68,7 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::reg_out_of_range: return "reg_out_of_range";
     case Status::bad_frame_kinds: return "bad_frame_kinds";
     case Status::bad_quat_ref: return "bad_quat_ref";
+    case Status::time_clamped: return "time_clamped";
   }
   return "unknown";
 }
@@ -96,11 +99,17 @@ constexpr bool is_reader_status(Status s) noexcept {
   }
 }
 
+/// Whether a regression or tick status comes with valid outputs: ok, or
+/// time_clamped (the input was outside the trained range and was clamped into
+/// it; the caller is told, nothing is held). Everything else is a fault.
+constexpr bool outputs_valid(Status s) noexcept { return s == Status::ok || s == Status::time_clamped; }
+
 /// The statuses a runtime tick may return (runtime/reproducer.hpp,
-/// docs/runtime.md): ok or a tick fault; never a reader status.
+/// docs/runtime.md): ok, time_clamped or a tick fault; never a reader status.
 constexpr bool is_tick_status(Status s) noexcept {
   switch (s) {
     case Status::ok:
+    case Status::time_clamped:
     case Status::no_model:
     case Status::non_finite_input:
     case Status::non_unit_quaternion:

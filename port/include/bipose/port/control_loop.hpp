@@ -46,7 +46,8 @@ struct LoopConfig {
 struct LoopStats {
   std::uint32_t ticks = 0;
   std::uint32_t overruns = 0;
-  std::uint32_t runtime_faults = 0;  // ticks whose runtime status was not ok
+  std::uint32_t runtime_faults = 0;  // ticks whose runtime status was a fault (not ok, not time_clamped)
+  std::uint32_t time_clamped = 0;    // ticks past (or before) the model's trained time range: goal held, no fault
   std::uint32_t sensor_faults = 0;   // failed read_arms()
   std::uint32_t object_faults = 0;   // failed read_object()
   std::uint32_t consecutive_faults = 0;
@@ -112,7 +113,8 @@ class ControlLoop {
     if (state_ != LoopState::faulted && arms_ok && have_object_) {
       const Status st = rt_.tick(in_, out_);
       stats_.last_status = st;
-      if (st != Status::ok) {
+      if (st == Status::time_clamped) ++stats_.time_clamped;
+      if (!outputs_valid(st)) {
         ++stats_.runtime_faults;
         hal_.report_fault(FaultEvent{FaultKind::runtime_status, st, n});
         fault = true;

@@ -344,15 +344,19 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_
 /// of the attractors, quaternions unit. Frame 2 (object) is cached in ws until
 /// the object pose changes (exact comparison). Returns numerical_failure if a
 /// product is not SPD in working precision (out untouched), bad_schema for a
-/// non-bimanual model, no_model if none is loaded.
+/// non-bimanual model, no_model if none is loaded. A t outside the model's
+/// trained range (Model::input_range) is regressed at the nearest end of the
+/// range and returns time_clamped, with valid outputs (docs/runtime.md).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, S t,
-                               const Pose<S>& left_in, const Pose<S>& right_in, const Pose<S>& object_in,
+inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                               S t_in, const Pose<S>& left_in, const Pose<S>& right_in, const Pose<S>& object_in,
                                S* out) noexcept {
   static_assert(D_MAX >= bimanual::D, "bimanual models need D_MAX >= 15");
   constexpr int N = bimanual::D, O = N - 1;
   if (!m.loaded()) return Status::no_model;
   if (m.info.schema != Schema::bimanual) return Status::bad_schema;
+  bool clamped = false;
+  const S t = clamp_input(t_in, m.input_range, clamped);
   // Hemisphere alignment to the model's references (left block, right block, object).
   Pose<S> left = left_in, right = right_in, object = object_in;
   left.q = rt::align_to_reference(left.q, m.quat_ref[0]);
@@ -498,7 +502,7 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
   }
   if (!rt::normalise_quaternion_blocks(m, ws.x)) return Status::numerical_failure;
   for (int i = 0; i < O; ++i) out[i] = ws.x[i];
-  return Status::ok;
+  return clamped ? Status::time_clamped : Status::ok;
 }
 
 /// Generic evaluation: the GMR mean (D-1 outputs, quaternion blocks
@@ -509,10 +513,12 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
 /// each frame on the frame-local input (t - b_0) / A_00 and transforms the
 /// outputs with A[1:,1:], b[1:] (pbdlib-matlab v1.0; needs A_0c = A_c0 = 0).
 /// Returns bad_argument for a singular or mis-sized A, numerical_failure when a
-/// product is not SPD in working precision.
+/// product is not SPD in working precision. An input outside the trained range
+/// (Model::input_range mapped by frame 0's input row, t = A_00 t' + b_0) is
+/// evaluated at the nearest end of it and returns time_clamped (docs/runtime.md).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
-                       const TaskFrame<S, D_MAX>* frames, S t, S* out) noexcept {
+                       const TaskFrame<S, D_MAX>* frames, S t_in, S* out) noexcept {
   if (!m.loaded()) return Status::no_model;
   if (frames == nullptr || out == nullptr) return Status::bad_argument;
   const int D = m.D, K = m.K, P = m.P, O = D - 1;
@@ -542,6 +548,8 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     }
     ws.frame_valid[j] = true;
   }
+  bool clamped = false;
+  const S t = clamp_input(t_in, map_input_range(m.input_range, ws.A[0](0, 0), ws.b[0][0]), clamped);
   using Map = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
   // Time weights (docs/runtime.md): when every frame leaves the input apart
   // (A_0c = A_c0 = 0), the input is observed and each component's weight is
@@ -622,7 +630,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     rt::cholesky_solve<0>(ws.M, ws.inv_diag, O, O, out);
   }
   if (!rt::normalise_quaternion_blocks(m, out)) return Status::numerical_failure;
-  return Status::ok;
+  return clamped ? Status::time_clamped : Status::ok;
 }
 
 }  // namespace bipose

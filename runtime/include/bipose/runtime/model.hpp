@@ -10,6 +10,7 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/gaussian.hpp"
+#include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/runtime/linalg.hpp"
 #include "bipose/runtime/types.hpp"
@@ -23,7 +24,8 @@ namespace bipose {
 ///  - gmr_then_product: conditional covariance Sigma_yy - Sigma_yt Sigma_ty / Sigma_tt
 ///    (packed UPPER triangle, row-major, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`;
 ///  - both: mu, log det Sigma, and the marginal of the input t:
-///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`.
+///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`;
+///  - the trained range of the input (frame 0, frame-local) in `input_range`.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 class Model {
   static_assert(D_MAX >= 2 && K_MAX >= 1 && P_MAX >= 1 && P_MAX <= kMaxFramesInFile, "capacities");
@@ -103,6 +105,11 @@ class Model {
               mat[j][k][i++] = S(0.5) * (sig(r + 1, c + 1) + sig(c + 1, r + 1)) - sig(r + 1, 0) * sig(0, c + 1) / stt;
         }
       }
+    // Trained range of the input, frame 0's (frame-local: a bimanual frame
+    // leaves t as it is); past it the regression holds the end of the range.
+    input_range = trained_input_range<S>(
+        K, [&v](int k) { return v.template prior_as<S>(k); }, [this](int k) { return mu[0][k][0]; },
+        [&v](int k) { return v.template sigma_as<S>(0, k, 0, 0); });
     is_loaded = true;
     return Status::ok;
   }
@@ -127,6 +134,7 @@ class Model {
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};
   S inv_stt[uP][uK] = {};
+  InputRange<S> input_range;  ///< trained_input_range of frame 0 (core/gmr.hpp)
 };
 
 }  // namespace bipose

@@ -84,8 +84,10 @@ inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<
 
 /// One control tick (see the file comment). Fault precedence when several
 /// apply: no_model, non_finite_input, non_unit_quaternion, time_backwards,
-/// time_jump, object_frame_jump, numerical_failure. The time base (last
-/// accepted t) advances only on an ok tick.
+/// time_jump, object_frame_jump, numerical_failure. Without a fault: ok, or
+/// time_clamped when t is outside the model's trained range (attractors at the
+/// nearest end of the range; valid outputs, not a fault). The time base (last
+/// accepted t) advances only on an ok or time_clamped tick.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
                    const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{}) noexcept {
@@ -136,11 +138,13 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     return out.status;
   }
   S xi[bimanual::D - 1];
+  // Past the trained time range the attractors are the range's end (the task
+  // finished: hold the goal); time_clamped is not a fault.
   const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi);
-  bool ok = st == Status::ok;
+  bool ok = outputs_valid(st);
   for (int i = 0; ok && i < bimanual::D - 1; ++i) ok = std::isfinite(xi[i]);
   if (!ok) {
-    rt::safe_output(m, ws, in, out, st == Status::ok ? Status::numerical_failure : st);
+    rt::safe_output(m, ws, in, out, outputs_valid(st) ? Status::numerical_failure : st);
     return out.status;
   }
   ArmOutput<S>* arm[2] = {&out.left, &out.right};
@@ -160,7 +164,8 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     rt::safe_output(m, ws, in, out, Status::numerical_failure);
     return out.status;
   }
-  // The time base advances only with a successful tick.
+  // The time base (the measured t, not the clamped one) advances only with a
+  // successful tick.
   ws.have_t = true;
   ws.last_t = in.t;
   ws.have_hold = true;
@@ -168,8 +173,8 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     ws.hold_p[a] = arm[a]->attractor_p;
     ws.hold_q[a] = arm[a]->attractor_q;
   }
-  out.status = Status::ok;
-  return Status::ok;
+  out.status = st;
+  return st;
 }
 
 /// Model + Workspace + fault limits for one bimanual reproduction (D = 15).
