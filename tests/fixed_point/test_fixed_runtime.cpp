@@ -58,12 +58,14 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
   auto qws = std::make_unique<fx::WorkspaceQ<KM>>();
   for (double t = 0; t <= t_end; t += 0.01) {
     double xd[14];
-    REQUIRE(regress_bimanual(dm, *dws, t, left, right, object, xd) == Status::ok);
+    // Past the trained range both regress at its end (time_clamped).
+    const Status sd = regress_bimanual(dm, *dws, t, left, right, object, xd);
+    REQUIRE(outputs_valid(sd));
     std::int32_t xq[14];
     const Status s = fx::regress_bimanual_q(qm, *qws, QModel::q_of(t, fx::kTFrac), to_q(left), to_q(right),
                                             to_q(object), xq);
     ++st.n;
-    if (s != Status::ok) {
+    if (s != sd) {
       ++st.fails;
       continue;
     }
@@ -101,7 +103,7 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
         }
       }
       fx::ArmCommandQ cq[2];
-      REQUIRE(fx::tick_q(qm, *qws, QModel::q_of(t, fx::kTFrac), as[0], as[1], to_q(object), cq) == Status::ok);
+      REQUIRE(outputs_valid(fx::tick_q(qm, *qws, QModel::q_of(t, fx::kTFrac), as[0], as[1], to_q(object), cq)));
       for (int a = 0; a < 2; ++a) {
         const int b = a * 7;
         const Vec3<double> xh(xd[b], xd[b + 1], xd[b + 2]);

@@ -93,6 +93,7 @@ struct BimanualModelQ {
   int e[4] = {};                   ///< per-block exponents
   i64 reg40[4] = {};               ///< reg scaled, Q40
   i32 kp[2][3] = {}, kv[2][3] = {}, ko[2][3] = {}, kw[2][3] = {};  ///< gains, Q16
+  i32 t_begin = INT32_MIN, t_end = INT32_MAX;  ///< trained time range (Model::input_range), Q16
 
   /// Converts a bimanual Model loaded with ReproductionOrder::gmr_then_product.
   template <class S, int D_MAX>
@@ -113,6 +114,9 @@ struct BimanualModelQ {
         ko[a][i] = q_of(S(m.gains[a].ko[i]), 16);
         kw[a][i] = q_of(S(m.gains[a].kw[i]), 16);
       }
+    // Saturating: an unbounded range (absurd model) becomes the whole Q16 line.
+    t_begin = q_of(S(m.input_range.begin), kTFrac);
+    t_end = q_of(S(m.input_range.end), kTFrac);
     // Per-block exponents from the largest diagonal (+ reg) over frames and components.
     const S reg = m.reg;
     for (int b = 0; b < 4; ++b) {
@@ -420,11 +424,17 @@ inline bool normalise_quats_q(const i32* x, i32* out) noexcept {
 
 /// The fixed-point regress_bimanual (gmr-then-product): out[14] = attractor
 /// [xL Q26, qL Q30, xR Q26, qR Q30]. Inputs as PoseQ (unit quaternions).
+/// t (Q16; BimanualModelQ::q_of saturates any finite time into +-32768 s)
+/// outside the trained range [t_begin, t_end] is regressed at the nearest end
+/// and returns time_clamped (valid outputs), as the float runtime.
 template <int K_MAX, int P_MAX>
-inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, i32 t,
+inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, i32 t_in,
                                  const PoseQ& left_in, const PoseQ& right_in, const PoseQ& object_in,
                                  i32* out) noexcept {
   if (!m.loaded) return Status::no_model;
+  const bool clamped = t_in < m.t_begin || t_in > m.t_end;
+  const i32 t = t_in < m.t_begin ? m.t_begin : (t_in > m.t_end ? m.t_end : t_in);
+  const Status done = clamped ? Status::time_clamped : Status::ok;
   PoseQ left = left_in, right = right_in, object = object_in;
   align_q(left_in.q, m.quat_ref[0], left.q);
   align_q(right_in.q, m.quat_ref[1], right.q);
@@ -440,7 +450,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     affine_q(fr[j], mloc, ws.mean[j]);
     if (j > 0) align_frame_quaternion_blocks_q(fr[j], ws.mean[j], ws.mean[0]);
   }
-  if (P == 1) return normalise_quats_q(ws.mean[0], out) ? Status::ok : Status::numerical_failure;
+  if (P == 1) return normalise_quats_q(ws.mean[0], out) ? done : Status::numerical_failure;
   BIPOSE_FX_STAGE(1);
   // Per-block shift common to both frames.
   int sb[4];
@@ -513,7 +523,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     }
   }
   BIPOSE_FX_STAGE(4);
-  return normalise_quats_q(x, out) ? Status::ok : Status::numerical_failure;
+  return normalise_quats_q(x, out) ? done : Status::numerical_failure;
 }
 
 }  // namespace fx

@@ -68,14 +68,15 @@ inline void quat_error_q(const i32* a, const i32* b, i32* r) noexcept {
   for (int c = 0; c < 3; ++c) r[c] = sat32((f * q[c + 1]) >> 31);  // 2 f u: Q30 * Q30 >> 31 = Q28
 }
 
-/// Regression + commands for both arms (0 left, 1 right). On a non-ok status
-/// out is untouched.
+/// Regression + commands for both arms (0 left, 1 right). Returns the
+/// regression's status: ok or time_clamped with out written, else a fault and
+/// out untouched.
 template <int K_MAX, int P_MAX>
 inline Status tick_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, i32 t, const ArmStateQ& left,
                      const ArmStateQ& right, const PoseQ& object, ArmCommandQ* out) noexcept {
   i32 xi[kO];
   const Status st = regress_bimanual_q(m, ws, t, left.pose, right.pose, object, xi);
-  if (st != Status::ok) return st;
+  if (!outputs_valid(st)) return st;
   BIPOSE_FX_STAGE(5);
   const ArmStateQ* meas[2] = {&left, &right};
   for (int a = 0; a < 2; ++a) {
@@ -93,7 +94,7 @@ inline Status tick_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& w
       o.acc_ang[i] = sat32(ang);
     }
   }
-  return Status::ok;
+  return st;
 }
 
 }  // namespace fx
