@@ -52,6 +52,18 @@ int run_regress(const bipose_cli::Args& args) {
   // No output row with a NaN or Inf: a model or an input outside what GMR can
   // evaluate in double (e.g. covariances near the floating-point limit) is
   // refused, naming the input row.
+  // Inputs outside the trained range are evaluated at its nearest end (as the
+  // runtime does); counted and named once on stderr, the output keeps the input.
+  std::size_t clamped = 0, rows = 0;
+  std::string first_where;
+  double first_input = 0;
+  auto count = [&](const std::string& where, double first, const bipose_train::Reproduction& rep) {
+    ++rows;
+    if (rep.input_clamped && clamped++ == 0) {
+      first_where = where;
+      first_input = first;
+    }
+  };
   auto row = [&csv](const std::string& where, double first, const Eigen::VectorXd& rest) {
     if (!rest.allFinite())
       throw std::runtime_error(where + "the regression is not finite at input " + bipose_train::format_double(first) +
@@ -70,8 +82,11 @@ int run_regress(const bipose_cli::Args& args) {
     if (raw_norms) csv += ",l_att_qnorm_raw,r_att_qnorm_raw";
     csv += "\n";
     for (std::size_t n = 0; n < d.size(); ++n) {
-      Eigen::VectorXd mu =
-          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights).mu;
+      const std::string where = poses + ":" + std::to_string(d.line[n]) + ": ";
+      const bipose_train::Reproduction rep =
+          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights);
+      count(where, d.t[n], rep);
+      Eigen::VectorXd mu = rep.mu;
       if (raw_norms) {
         // Same frames, no normalisation of the quaternion blocks.
         const auto tf = bipose_train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
@@ -81,7 +96,7 @@ int run_regress(const bipose_cli::Args& args) {
         mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
         mu[mu.size() - 1] = raw.segment<4>(bipose::bimanual::kRightQuat - 1).norm();
       }
-      row(poses + ":" + std::to_string(d.line[n]) + ": ", d.t[n], mu);
+      row(where, d.t[n], mu);
     }
   } else {
     if (raw_norms) throw UsageError("--raw-quat-norms is for bimanual models");
@@ -94,9 +109,21 @@ int run_regress(const bipose_cli::Args& args) {
     csv = r.input_name;
     for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
     csv += "\n";
-    for (std::size_t n = 0; n < r.input.size(); ++n)
-      row(input + ":" + std::to_string(r.line[n]) + ": ", r.input[n],
-          bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb, weights).mu);
+    for (std::size_t n = 0; n < r.input.size(); ++n) {
+      const std::string where = input + ":" + std::to_string(r.line[n]) + ": ";
+      const bipose_train::Reproduction rep = bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb, weights);
+      count(where, r.input[n], rep);
+      row(where, r.input[n], rep.mu);
+    }
+  }
+  if (clamped > 0) {
+    const bipose::InputRange<double> tr = bipose_train::trained_range(g);
+    std::fprintf(stderr,
+                 "bipose regress: warning: %zu of %zu row(s) outside the model's trained range of '%s' [%.6g, %.6g] "
+                 "(frame 0; first %sinput %.6g): evaluated at the nearest end of the range, as the runtime does "
+                 "(status time_clamped)\n",
+                 clamped, rows, g.vars.empty() ? "t" : g.vars[0].c_str(), tr.begin, tr.end, first_where.c_str(),
+                 first_input);
   }
   if (have_out)
     outputs.commit({csv});

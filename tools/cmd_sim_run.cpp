@@ -97,6 +97,12 @@ int run_sim(const bipose_cli::Args& args) {
                 out.c_str(), res.sim_seconds, res.wall_seconds, res.sim_seconds / std::max(res.wall_seconds, 1e-9),
                 res.stats.ticks, res.stats.runtime_faults, res.stats.overruns, res.max_grip_error,
                 res.start_reached ? "" : " (start pose NOT reached exactly)");
+  // Not a fault, but the user should know the run outlasted the demonstrations.
+  if (res.stats.time_clamped > 0)
+    std::fprintf(stderr,
+                 "bipose sim: note: %u tick(s) past the model's trained time range: the attractors hold the "
+                 "range's end (status time_clamped)\n",
+                 res.stats.time_clamped);
   return 0;
 }
 

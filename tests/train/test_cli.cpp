@@ -143,6 +143,58 @@ TEST_CASE("host reproduction: library call equals the CLI, and aligns incoming q
   }
 }
 
+TEST_CASE("regress past the trained time range: rows clamped as the runtime does, counted on stderr",
+          "[train][cli][time_range]") {
+  Fixture f;
+  REQUIRE(f.train("m.bin", "--quiet --states 4").code == 0);
+  // demo0 (0..3.98 s at 50 Hz), then 8 s more holding its last pose.
+  const std::string demo = read_text(f.demos.str("demo0.csv"));
+  std::vector<std::string> lines;
+  for (std::size_t a = 0, b; a < demo.size(); a = b + 1) {
+    b = demo.find('\n', a);
+    if (b == std::string::npos) b = demo.size();
+    if (b > a) lines.push_back(demo.substr(a, b - a));
+  }
+  const std::string last = lines.back();
+  const std::string rest = last.substr(last.find(','));
+  const double t_file = std::stod(last.substr(0, last.find(',')));
+  const double t_last = t_file - std::stod(lines[1].substr(0, lines[1].find(',')));  // time is relative to row 1
+  std::string text = demo;
+  const int extra = 400;
+  for (int n = 1; n <= extra; ++n) text += fmt(t_file + 0.02 * n) + rest + "\n";
+  write_text(f.out.str("long.csv"), text);
+  const HostModel m = load_model(f.out.str("m.bin"));
+  const bipose::InputRange<double> range = trained_range(m.gmm);
+  CHECK(range.begin == Approx(-0.01).margin(1e-3));
+  CHECK(range.end == Approx(t_last + 0.01).margin(1e-3));
+  for (const char* order : {"product-then-gmr", "gmr-then-product"}) {
+    const RunResult in_range = run_bipose("regress " + f.out.str("m.bin") + " --poses " + f.demos.str("demo0.csv") +
+                                          " --order " + order);
+    REQUIRE(in_range.code == 0);
+    CHECK(in_range.err.find("trained range") == std::string::npos);
+    const RunResult r = run_bipose("regress " + f.out.str("m.bin") + " --poses " + f.out.str("long.csv") + " --order " +
+                                   order + " -o " + f.out.str("r.csv"));
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(r.err.find("warning: " + std::to_string(extra) + " of " + std::to_string(lines.size() - 1 + extra) +
+                     " row(s) outside the model's trained range of 't'") != std::string::npos);
+    CHECK(r.err.find("long.csv:" + std::to_string(lines.size() + 1) + ": input") != std::string::npos);
+    // Every row past the range is the end of the range: identical outputs, given t kept.
+    const CsvTable t = CsvTable::read(f.out.str("r.csv"));
+    REQUIRE(t.rows() == lines.size() - 1 + extra);
+    const std::size_t first = lines.size() - 1;
+    CHECK(t.number(t.rows() - 1, 0) == Approx(t_last + 0.02 * extra));
+    double spread = 0;
+    for (std::size_t n = first; n < t.rows(); ++n)
+      for (int c = 1; c < 15; ++c) spread = std::max(spread, std::fabs(t.number(n, c) - t.number(first, c)));
+    CHECK(spread == 0.0);
+    // ... and the last in-range row is within the step's motion of it.
+    double step = 0;
+    for (int c = 1; c < 4; ++c) step = std::max(step, std::fabs(t.number(first, c) - t.number(first - 1, c)));
+    CHECK(step < 0.01);
+  }
+}
+
 TEST_CASE("a states range A:B prints the BIC table and keeps the lowest", "[train][cli]") {
   Fixture f;
   const RunResult r = f.train("m.bin", "--quiet --states 2:4");
@@ -497,6 +549,19 @@ void write_generic_model(const std::string& path, double mu_t, double var_t, std
   bipose::ModelInfo info;
   write_file_atomic(path, model_bytes(g, info));
 }
+// Two components with time means -+1e300: the trained range overflows (nothing
+// is clamped) and every GMR weight underflows at an ordinary input.
+void write_far_model(const std::string& path) {
+  TPGMM g = TPGMM::zeros(2, 2, 1);
+  g.vars = {"t", "x"};
+  for (int k = 0; k < 2; ++k) {
+    g.priors[std::size_t(k)] = 0.5;
+    g.m(0, k) << (k == 0 ? -1e300 : 1e300), 0.5;
+    g.s(0, k) << 1.0, 0.0, 0.0, 1.0;
+  }
+  bipose::ModelInfo info;
+  write_file_atomic(path, model_bytes(g, info));
+}
 void write_repro(const TempDir& d, const std::string& t) {
   write_text(d.str("in.csv"), "t\n" + t + "\n");
   write_text(d.str("fr.csv"), "step,frame,A00,A01,A10,A11,b0,b1\n-1,0,1,0,0,1,0,0\n");
@@ -506,8 +571,8 @@ void write_repro(const TempDir& d, const std::string& t) {
 TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e12 refused", "[cli][bad]") {
   TempDir d("nan");
   write_repro(d, "0.5");
-  // A mean near the floating-point limit: every GMR weight underflows.
-  write_generic_model(d.str("far.bin"), 1e300, 1.0);
+  // Means near the floating-point limit: every GMR weight underflows.
+  write_far_model(d.str("far.bin"));
   RunResult r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv") +
                            " -o " + d.str("out.csv"));
   INFO(r.err);

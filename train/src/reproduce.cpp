@@ -109,9 +109,18 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
   return r;
 }
 
-Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
+bipose::InputRange<double> trained_range(const TPGMM& model) {
+  return bipose::trained_input_range<double>(
+      model.K, [&model](int k) { return model.priors[std::size_t(k)]; },
+      [&model](int k) { return model.m(0, k)[0]; }, [&model](int k) { return model.s(0, k)(0, 0); });
+}
+
+Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<TaskFrame>& frames, Order order,
                        const std::vector<int>& quat_blocks, TimeWeights weights) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
+  bool clamped = false;
+  const double input = bipose::clamp_input(
+      input_in, bipose::map_input_range(trained_range(model), frames[0].A(0, 0), frames[0].b[0]), clamped);
   Reproduction r;
   if (order == Order::product_then_gmr) {
     std::vector<Eigen::VectorXd> mu;
@@ -168,6 +177,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
     product(mo, so, r.mu, r.sigma);
   }
   normalise_blocks(r.mu, quat_blocks);
+  r.input_clamped = clamped;
   return r;
 }
 

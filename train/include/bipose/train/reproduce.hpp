@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bipose/core/frames.hpp"
+#include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/tpgmm.hpp"
@@ -32,11 +33,17 @@ enum class Order { product_then_gmr, gmr_then_product };
 Order parse_order(const std::string& s);
 const char* order_name(Order o);
 
-/// GMR output: mean and covariance of variables 1..D-1.
+/// GMR output: mean and covariance of variables 1..D-1. input_clamped: the
+/// input was outside the trained range and was evaluated at its nearest end.
 struct Reproduction {
   Eigen::VectorXd mu;
   Eigen::MatrixXd sigma;
+  bool input_clamped = false;
 };
+
+/// The trained range of the input, frame-local in frame 0
+/// (bipose::trained_input_range, core/gmr.hpp; the runtime's Model::input_range).
+bipose::InputRange<double> trained_range(const TPGMM& model);
 
 /// Product of the linearly transformed frame Gaussians for every state
 /// (global frame): mu[k] (D), sigma[k] (D x D). quat_blocks: the first index
@@ -61,6 +68,8 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
 enum class TimeWeights { input_marginal, product_marginal };
 
 /// One reproduction step (see the header comment). frames.size() == model.P.
+/// An input outside trained_range (mapped by frame 0's input row,
+/// A_00 t' + b_0) is clamped into it, as in the runtime (docs/runtime.md).
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
                        const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal);
 
