@@ -204,6 +204,7 @@ inline Status start_attractors(Runtime& rt, const Pose<double>& object, Pose<dou
 
 /// One loop tick and one plant step; what the loop did in that tick.
 struct TickRecord {
+  double t = 0;  // the runtime's input time
   LoopState state = LoopState::idle;
   Status status = Status::ok;
   TickOutput<double> cmd;
@@ -226,6 +227,7 @@ struct Rig {
     r.state = loop.tick();
     r.cmd = loop.last_output();
     r.status = r.cmd.status;
+    r.t = loop.last_input().t;
     r.meas[0] = loop.last_input().left;
     r.meas[1] = loop.last_input().right;
     plant.step();

@@ -12,6 +12,8 @@
 #pragma once
 
 #include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <vector>
@@ -260,6 +262,49 @@ void scenario_frozen(Session<P>& s, double& max_err_after) {
   for (int i = kFault; i < kFault + 20; ++i) s.expect_ok(i);
   max_err_after = s.max_track(kFault + 300, kFault + 500);
   CHECK(max_err_after < 0.05);
+  s.expect_never_nan();
+}
+
+/// The task takes longer than the demonstration: past the model's trained
+/// time range the runtime regresses at the range's end (time_clamped, not a
+/// fault): the loop keeps running with nothing held or latched, the attractors
+/// stop at the demonstrated end pose and the arms come to rest on them.
+/// Measured on the last `settle_s` seconds: attractor motion, arm speed and
+/// tracking error must stay below `tol` (m, m/s).
+template <class P>
+void scenario_past_the_demonstration(Session<P>& s, double duration, double settle_s, double tol) {
+  const double end = s.model().input_range.end;
+  s.run(int(std::lround(duration * 1000.0)));
+  REQUIRE(s.rec.back().t > end + settle_s);
+  std::uint32_t clamped = 0, not_running = 0, wrong_status = 0;
+  double att_move = 0, speed = 0, track = 0;
+  const TickRecord& last = s.rec.back();
+  for (const TickRecord& r : s.rec) {
+    const bool past = r.t > end;
+    clamped += past;
+    not_running += r.state != LoopState::running;
+    wrong_status += r.status != (past ? Status::time_clamped : Status::ok);
+    if (r.t > last.t - settle_s) {
+      att_move = std::max({att_move, (r.cmd.left.attractor_p - last.cmd.left.attractor_p).norm(),
+                           (r.cmd.right.attractor_p - last.cmd.right.attractor_p).norm()});
+      speed = std::max({speed, r.meas[0].v.norm(), r.meas[1].v.norm()});
+      track = std::max(track, r.track_err);
+    }
+  }
+  INFO("range end " << end << " s, ticks past it " << clamped << ", last " << settle_s << " s: attractor motion "
+                    << att_move << " m, arm speed " << speed << " m/s, tracking " << track << " m");
+  std::printf("past the demonstration (%.1f s, range end %.4f s): %u ticks time_clamped; last %.1f s: attractor "
+              "motion %.3g m, arm speed %.3g m/s, tracking error %.3g m\n",
+              duration, end, clamped, settle_s, att_move, speed, track);
+  CHECK(clamped > 0);
+  CHECK(not_running == 0);
+  CHECK(wrong_status == 0);
+  CHECK(s.rig.loop.stats().time_clamped == clamped);
+  CHECK(s.rig.loop.stats().runtime_faults == 0);
+  CHECK(s.rig.hal.faults[int(FaultKind::runtime_status)] == 0);
+  CHECK(att_move < tol);
+  CHECK(speed < tol);
+  CHECK(track < tol);
   s.expect_never_nan();
 }
 

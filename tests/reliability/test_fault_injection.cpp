@@ -80,3 +80,9 @@ TEST_CASE("fault injection (unit-mass plant): NaN readings while latched: accele
   scenario_nan_while_latched(*k.s, nan_att);
   CHECK(nan_att == 0);  // finding R5
 }
+
+TEST_CASE("fault injection (unit-mass plant): a task longer than the demonstration holds the end pose, no fault",
+          "[reliability][faults][time_range]") {
+  KinSession k;
+  scenario_past_the_demonstration(*k.s, 20.0, 5.0, 1e-9);
+}

@@ -55,3 +55,10 @@ TEST_CASE("fault injection (Simbody): frozen sensor values", "[reliability][faul
   scenario_frozen(*k.s, err);
   CHECK(k.max_grip() < kGripTol);
 }
+
+TEST_CASE("fault injection (Simbody): a task longer than the demonstration holds the end pose, grip held",
+          "[reliability][faults][sim][time_range]") {
+  SimSession k;
+  scenario_past_the_demonstration(*k.s, 10.0, 1.0, 1e-3);
+  CHECK(k.max_grip() < kGripTol);
+}

@@ -13,6 +13,13 @@ if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp
             ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
     LIBS bipose_core bipose_runtime bipose_train)
   target_include_directories(test_equivariance PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data)
+  # Past the trained time range: double, float, fixed point and the host.
+  bipose_add_test(test_time_range
+    SOURCES test_time_range.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
+            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
+    LIBS bipose_core bipose_runtime bipose_train)
+  target_include_directories(test_time_range PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data
+                             ${PROJECT_SOURCE_DIR}/tests/reliability)
 endif()
 # The reproducer tests again with the runtime's x86-64 vector kernels switched
 # off: the scalar kernels the Cortex-M targets run, checked on the host against
