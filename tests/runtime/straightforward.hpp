@@ -119,12 +119,19 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
   using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
   const int D = m.D, K = m.K, P = m.P, O = D - 1;
   // Outside the trained range the input is clamped into it (frame 0's range,
-  // mapped by its input row), as every reproduction path does.
+  // mapped by its input row), as every reproduction path does, when every
+  // frame leaves the input apart.
+  bool decoupled = true;
+  for (int j = 0; j < P; ++j) {
+    decoupled = decoupled && A[std::size_t(j)](0, 0) != S(0);
+    for (int c = 1; c < D; ++c)
+      decoupled = decoupled && A[std::size_t(j)](0, c) == S(0) && A[std::size_t(j)](c, 0) == S(0);
+  }
   bool clamped = false;
   const bipose::InputRange<S> range = bipose::trained_input_range<S>(
       K, [&m](int k) { return m.priors[std::size_t(k)]; }, [&m](int k) { return m.mu[0][std::size_t(k)][0]; },
       [&m](int k) { return m.sigma[0][std::size_t(k)](0, 0); });
-  t = bipose::clamp_input(t, bipose::map_input_range(range, A[0](0, 0), b[0][0]), clamped);
+  if (decoupled) t = bipose::clamp_input(t, bipose::map_input_range(range, A[0](0, 0), b[0][0]), clamped);
   Vec out;
   if (!gmr_first) {
     std::vector<Vec> mus(static_cast<std::size_t>(K));
@@ -147,9 +154,6 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
       sigmas[std::size_t(k)] = lam.inverse();
       mus[std::size_t(k)] = sigmas[std::size_t(k)] * eta;
     }
-    bool decoupled = true;
-    for (int j = 0; j < P; ++j)
-      for (int c = 1; c < D; ++c) decoupled = decoupled && A[std::size_t(j)](0, c) == S(0) && A[std::size_t(j)](c, 0) == S(0);
     if (!decoupled) {
       dense_gmr<S>(m.priors, mus, sigmas, t, S(0), out, nullptr);
     } else {

@@ -320,5 +320,12 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(h.mu[i] - out[i]) < 1e-9);
     }
     CHECK(evaluate(*m, *ws, f, 0.5 * (end + 2.0 * m->input_range.begin + 1.0), out) == Status::ok);
+    if (order == ReproductionOrder::product_then_gmr) {
+      // A coupled input has no world range of its own: not clamped.
+      f[0].A(1, 0) = 0.3;
+      CHECK(evaluate(*m, *ws, f, end + 1.0, out) == Status::ok);
+      hf[0] = bipose_train::TaskFrame{f[0].A, f[0].b};
+      CHECK(!bipose_train::reproduce(hm.gmm, end + 1.0, hf, bipose_train::Order::product_then_gmr).input_clamped);
+    }
   }
 }

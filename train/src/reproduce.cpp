@@ -118,19 +118,24 @@ bipose::InputRange<double> trained_range(const TPGMM& model) {
 Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<TaskFrame>& frames, Order order,
                        const std::vector<int>& quat_blocks, TimeWeights weights) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
+  bool decoupled = true;
+  for (const TaskFrame& f : frames) {
+    decoupled = decoupled && f.A(0, 0) != 0.0;
+    for (Eigen::Index c = 1; c < model.D; ++c) decoupled = decoupled && f.A(0, c) == 0.0 && f.A(c, 0) == 0.0;
+  }
+  // Clamped into the trained range as the runtime does (only an input the
+  // frames leave apart has a world range).
   bool clamped = false;
   const double input = bipose::clamp_input(
-      input_in, bipose::map_input_range(trained_range(model), frames[0].A(0, 0), frames[0].b[0]), clamped);
+      input_in,
+      decoupled ? bipose::map_input_range(trained_range(model), frames[0].A(0, 0), frames[0].b[0])
+                : bipose::InputRange<double>{},
+      clamped);
   Reproduction r;
   if (order == Order::product_then_gmr) {
     std::vector<Eigen::VectorXd> mu;
     std::vector<Eigen::MatrixXd> sigma;
     product_of_frames(model, frames, mu, sigma, quat_blocks);
-    bool decoupled = true;
-    for (const TaskFrame& f : frames) {
-      decoupled = decoupled && f.A(0, 0) != 0.0;
-      for (Eigen::Index c = 1; c < model.D; ++c) decoupled = decoupled && f.A(0, c) == 0.0 && f.A(c, 0) == 0.0;
-    }
     if (weights == TimeWeights::input_marginal && decoupled) {
       // Keep each product's conditional of the outputs on the input, and give
       // it frame 0's marginal of the input (mapped by A_00, b_0).

@@ -513,9 +513,10 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
 /// each frame on the frame-local input (t - b_0) / A_00 and transforms the
 /// outputs with A[1:,1:], b[1:] (pbdlib-matlab v1.0; needs A_0c = A_c0 = 0).
 /// Returns bad_argument for a singular or mis-sized A, numerical_failure when a
-/// product is not SPD in working precision. An input outside the trained range
-/// (Model::input_range mapped by frame 0's input row, t = A_00 t' + b_0) is
-/// evaluated at the nearest end of it and returns time_clamped (docs/runtime.md).
+/// product is not SPD in working precision. With frames that leave the input
+/// apart, an input outside the trained range (Model::input_range mapped by
+/// frame 0's input row, t = A_00 t' + b_0) is evaluated at the nearest end of
+/// it and returns time_clamped (docs/runtime.md).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
                        const TaskFrame<S, D_MAX>* frames, S t_in, S* out) noexcept {
@@ -548,8 +549,6 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     }
     ws.frame_valid[j] = true;
   }
-  bool clamped = false;
-  const S t = clamp_input(t_in, map_input_range(m.input_range, ws.A[0](0, 0), ws.b[0][0]), clamped);
   using Map = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
   // Time weights (docs/runtime.md): when every frame leaves the input apart
   // (A_0c = A_c0 = 0), the input is observed and each component's weight is
@@ -559,6 +558,11 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     input_decoupled = ws.A[j](0, 0) != S(0);
     for (int c = 1; c < D && input_decoupled; ++c) input_decoupled = ws.A[j](0, c) == S(0) && ws.A[j](c, 0) == S(0);
   }
+  // The trained range in world units needs the same condition (a coupled
+  // input has no range of its own): otherwise nothing is clamped.
+  bool clamped = false;
+  const S t = clamp_input(
+      t_in, input_decoupled ? map_input_range(m.input_range, ws.A[0](0, 0), ws.b[0][0]) : InputRange<S>{}, clamped);
   if (!gmr_first) {
     if (changed || !ws.comp_valid) {
       ws.comp_valid = false;

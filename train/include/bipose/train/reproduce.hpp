@@ -68,8 +68,9 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
 enum class TimeWeights { input_marginal, product_marginal };
 
 /// One reproduction step (see the header comment). frames.size() == model.P.
-/// An input outside trained_range (mapped by frame 0's input row,
-/// A_00 t' + b_0) is clamped into it, as in the runtime (docs/runtime.md).
+/// With frames that leave the input apart, an input outside trained_range
+/// (mapped by frame 0's input row, A_00 t' + b_0) is clamped into it, as in
+/// the runtime (docs/runtime.md).
 Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
                        const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal);
 
