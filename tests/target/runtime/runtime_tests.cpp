@@ -47,7 +47,7 @@ int main() {
       in.t = S(n) * 0.04f;
       in.left.p[0] = 0.5f + 0.001f * S(n);
       in.left.q = qexp<S>(Vec3<S>(0.01f * S(n), 0.2f, 0.0f));
-      ok += g_rep.tick(in, out) == Status::ok;
+      ok += outputs_valid(g_rep.tick(in, out));  // time_clamped near the ends of the model's range
       finite_n += finite(out);
       TickInput<S> flipped = in;
       flipped.left.q = -flipped.left.q;
