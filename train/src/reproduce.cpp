@@ -109,19 +109,33 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
   return r;
 }
 
-Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
+bipose::InputRange<double> trained_range(const TPGMM& model) {
+  return bipose::trained_input_range<double>(
+      model.K, [&model](int k) { return model.priors[std::size_t(k)]; },
+      [&model](int k) { return model.m(0, k)[0]; }, [&model](int k) { return model.s(0, k)(0, 0); });
+}
+
+Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<TaskFrame>& frames, Order order,
                        const std::vector<int>& quat_blocks, TimeWeights weights, bool normalise) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
+  bool decoupled = true;
+  for (const TaskFrame& f : frames) {
+    decoupled = decoupled && f.A(0, 0) != 0.0;
+    for (Eigen::Index c = 1; c < model.D; ++c) decoupled = decoupled && f.A(0, c) == 0.0 && f.A(c, 0) == 0.0;
+  }
+  // Clamped into the trained range as the runtime does (only an input the
+  // frames leave apart has a world range).
+  bool clamped = false;
+  const double input = bipose::clamp_input(
+      input_in,
+      decoupled ? bipose::map_input_range(trained_range(model), frames[0].A(0, 0), frames[0].b[0])
+                : bipose::InputRange<double>{},
+      clamped);
   Reproduction r;
   if (order == Order::product_then_gmr) {
     std::vector<Eigen::VectorXd> mu;
     std::vector<Eigen::MatrixXd> sigma;
     product_of_frames(model, frames, mu, sigma, quat_blocks);
-    bool decoupled = true;
-    for (const TaskFrame& f : frames) {
-      decoupled = decoupled && f.A(0, 0) != 0.0;
-      for (Eigen::Index c = 1; c < model.D; ++c) decoupled = decoupled && f.A(0, c) == 0.0 && f.A(c, 0) == 0.0;
-    }
     if (weights == TimeWeights::input_marginal && decoupled) {
       // Keep each product's conditional of the outputs on the input, and give
       // it frame 0's marginal of the input (mapped by A_00, b_0).
@@ -168,6 +182,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
     product(mo, so, r.mu, r.sigma);
   }
   if (normalise) normalise_blocks(r.mu, quat_blocks);
+  r.input_clamped = clamped;
   return r;
 }
 
