@@ -238,6 +238,38 @@ TEST_CASE("the log-domain E-step survives densities that underflow", "[train][em
   CHECK(gam.allFinite());
 }
 
+TEST_CASE("M-step: tiny responsibilities of far samples count to rounding", "[train][em]") {
+  // State 0 owns the first 300 samples; the other 700 are 1e3 away with
+  // responsibilities from 1e-8 (must count: ~1e-5 of the covariance) down to
+  // 1e-300 (droppable): the result equals a dense weighted scatter of every
+  // sample to rounding.
+  auto g = bipose_test::rng(404);
+  const int D = 4, P = 2, N = 1000;
+  RandomCase rc = random_case(g, D, P, 1, N);
+  Eigen::MatrixXd gam(2, N);
+  const double levels[] = {1e-8, 1e-12, 1e-20, 1e-40, 1e-301};
+  for (int n = 0; n < N; ++n) {
+    gam(0, n) = n < 300 ? 1.0 : levels[n % 5];
+    gam(1, n) = 1.0 - gam(0, n);
+    if (n >= 300)
+      for (int j = 0; j < P; ++j) rc.data.X[std::size_t(j)].col(n).array() += 1e3;
+  }
+  const double reg = 1e-4;
+  TPGMM m = init_time_based(rc.data, 2, reg);
+  m_step(rc.data, gam, reg, m);
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < P; ++j) {
+      const Eigen::MatrixXd& X = rc.data.X[std::size_t(j)];
+      const double nk = gam.row(k).sum();
+      const Eigen::VectorXd mu = X * gam.row(k).transpose() / nk;
+      const Eigen::MatrixXd U = X.colwise() - mu;
+      const Eigen::MatrixXd S = U * (gam.row(k).transpose() / nk).asDiagonal() * U.transpose() +
+                                reg * Eigen::MatrixXd::Identity(D, D);
+      CHECK((m.m(j, k) - mu).cwiseAbs().maxCoeff() <= 1e-12 * mu.cwiseAbs().maxCoeff());
+      CHECK((m.s(j, k) - S).cwiseAbs().maxCoeff() <= 1e-12 * S.cwiseAbs().maxCoeff());
+    }
+}
+
 TEST_CASE("EM: log-likelihood never decreases, tol 0 runs exactly max-iter", "[train][em]") {
   auto g = bipose_test::rng(404);
   const RandomCase rc = random_case(g, 4, 2, 3, 50);

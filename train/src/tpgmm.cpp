@@ -25,6 +25,10 @@ constexpr double kLog2Pi = 1.8378770664093454835606594728112;
 // vectors (GCC/Clang vector extension: SSE2 on x86-64, NEON on AArch64,
 // scalar code elsewhere). Deterministic: fixed blocks, tiles and order.
 constexpr Eigen::Index kBlock = 256;
+// Leading dimension of the sample-major scratch: 256 doubles (2 KiB) would put
+// every column of a tile in the same few L1 sets (conflict misses); one cache
+// line more spreads them.
+constexpr Eigen::Index kLd = kBlock + 8;
 constexpr int kTile = 8;
 constexpr int kVecs = kTile / 2;
 typedef double v2d __attribute__((vector_size(16)));
@@ -40,18 +44,43 @@ inline v2d vbroadcast(double x) { return v2d{x, x}; }
 // a state's sums (a term gamma |x - mu|^2 / N_k <= 1e-300 * 1e24 for inputs
 // within +-1e12): the M-step skips tiles whose eight responsibilities all are.
 constexpr double kNegligibleResponsibility = 1e-300;
+// With reg > 0 every covariance is >= reg I, so the M-step also drops a term
+// w_n (x_n - mu)(x_n - mu)^T whose norm, bounded by w_n 2 (|x_n|^2 + |mu|^2),
+// is at most kDropped reg / N: all N of them together change a covariance by
+// at most 2^-60 reg, far below the rounding of its sums. In long overlapping
+// demonstrations this skips most tiles (responsibilities of 1e-30 and less).
+constexpr double kDropped = 0x1p-60;
 
 /// One block of one frame, transposed: Xt(n, d) for n < rows (b rounded up to
 /// kTile; the padding repeats the last sample, so every value stays finite).
 struct Block {
   Eigen::MatrixXd Xt;
+  Eigen::VectorXd xx;  // |x_n|^2, after norms()
   Eigen::Index b = 0, rows = 0;
-  Block(int D) : Xt(kBlock, D) {}
+  Block(int D) : Xt(kLd, D), xx(kBlock) {}
+  void norms() { xx.head(rows) = Xt.topRows(rows).rowwise().squaredNorm(); }
   void load(const Eigen::MatrixXd& X, Eigen::Index n0, Eigen::Index count) {
     b = count;
     rows = (count + kTile - 1) / kTile * kTile;
-    Xt.topRows(b) = X.middleCols(n0, b).transpose();
-    for (Eigen::Index n = b; n < rows; ++n) Xt.row(n) = Xt.row(b - 1);
+    // 2 x 2 transposes in registers (Eigen's transposed copy goes one scalar
+    // at a time).
+    const Eigen::Index D = X.rows(), ld = Xt.outerStride();
+    const double* src = X.data() + n0 * D;
+    double* dst = Xt.data();
+    Eigen::Index n = 0;
+    for (; n + 1 < b; n += 2) {
+      const double* a = src + n * D;
+      Eigen::Index d = 0;
+      for (; d + 1 < D; d += 2) {
+        const v2d p = vload(a + d), q = vload(a + D + d);
+        vstore(dst + d * ld + n, v2d{p[0], q[0]});
+        vstore(dst + (d + 1) * ld + n, v2d{p[1], q[1]});
+      }
+      if (d < D) vstore(dst + d * ld + n, v2d{a[d], a[D + d]});
+    }
+    for (; n < b; ++n)
+      for (Eigen::Index d = 0; d < D; ++d) dst[d * ld + n] = src[n * D + d];
+    for (n = b; n < rows; ++n) Xt.row(n) = Xt.row(b - 1);
   }
 };
 
@@ -111,16 +140,22 @@ void mahalanobis(const Block& blk, const double* mu, const double* Lp, const dou
 }
 
 /// S (lower triangle) += sum_n w_n (x_n - mu)(x_n - mu)^T over a block, on
-/// the tiles with a non-negligible weight: they are centred and weighted into
+/// the tiles with a non-negligible term (a responsibility above
+/// kNegligibleResponsibility and a bound on the term's norm above tau, see
+/// kDropped; blk.norms() done): they are centred and weighted into
 /// U, W (kBlock x D, compacted), then 2 x 4 entries of S at a time run over
 /// the compacted samples in registers.
-void scatter(const Block& blk, const double* mu, const double* w, double gamma_scale, Eigen::MatrixXd& U,
-             Eigen::MatrixXd& W, Eigen::MatrixXd& S) {
+void scatter(const Block& blk, const double* mu, const double* w, double gamma_scale, double tau,
+             Eigen::MatrixXd& U, Eigen::MatrixXd& W, Eigen::MatrixXd& S) {
   const int D = static_cast<int>(blk.Xt.cols());
+  double mm = 0.0;
+  for (int d = 0; d < D; ++d) mm += mu[d] * mu[d];
+  const double* xx = blk.xx.data();
   Eigen::Index a = 0;  // compacted samples
   for (Eigen::Index t = 0; t < blk.rows; t += kTile) {
     bool any = false;
-    for (int i = 0; i < kTile; ++i) any = any || w[t + i] * gamma_scale > kNegligibleResponsibility;
+    for (int i = 0; i < kTile; ++i)
+      any = any || (w[t + i] * gamma_scale > kNegligibleResponsibility && w[t + i] * 2.0 * (xx[t + i] + mm) > tau);
     if (!any) continue;
     v2d wt[kVecs];
     for (int i = 0; i < kVecs; ++i) wt[i] = vload(w + t + 2 * i);
@@ -369,9 +404,9 @@ double e_step(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
   if (gamma) gamma->resize(K, N);
   std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
   std::vector<v2d> y(std::size_t(D) * kVecs);
-  Eigen::MatrixXd L(kBlock, K);  // log rho, sample-major within the block
+  Eigen::MatrixXd L(kLd, K);  // log rho, sample-major within the block
   Eigen::VectorXd q(kBlock);
-  Eigen::ArrayXd mx(kBlock), lse(kBlock);
+  Eigen::ArrayXd mx(kBlock), lse(kBlock), sum(kBlock);
   double ll = 0.0;
   for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
     const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
@@ -386,12 +421,21 @@ double e_step(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
         lk.head(blk[0].rows).array() -= 0.5 * (q.head(blk[0].rows).array() + cst[kj]);
       }
     }
-    // Log-sum-exp per sample, vectorised across the block's samples.
-    const auto Lb = L.topRows(b).array();
+    // Log-sum-exp per sample, vectorised across the block's samples; the
+    // exponentials are taken once, in place (column by column: the transposed
+    // copy into gamma would evaluate them one scalar call at a time), and
+    // serve both the log-likelihood and the responsibilities.
+    auto Lb = L.topRows(b).array();
     mx.head(b) = Lb.rowwise().maxCoeff();
-    lse.head(b) = mx.head(b) + (Lb.colwise() - mx.head(b)).exp().rowwise().sum().log();
+    Lb.colwise() -= mx.head(b);
+    Lb = Lb.exp();
+    sum.head(b) = Lb.rowwise().sum();
+    lse.head(b) = mx.head(b) + sum.head(b).log();
     for (Eigen::Index n = 0; n < b; ++n) ll += lse[n];
-    if (gamma) gamma->middleCols(n0, b) = (Lb.colwise() - lse.head(b)).exp().matrix().transpose();
+    if (gamma) {
+      sum.head(b) = sum.head(b).inverse();
+      gamma->middleCols(n0, b) = (Lb.colwise() * sum.head(b)).matrix().transpose();
+    }
   }
   return ll / N;
 }
@@ -455,16 +499,20 @@ void m_step(const TPData& data, const Eigen::MatrixXd& gamma, double reg, TPGMM&
   // (lower triangle), then mirrored, + reg I.
   std::vector<Eigen::MatrixXd> S(std::size_t(K * P), Eigen::MatrixXd::Zero(D, D));
   std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
-  Eigen::MatrixXd U(kBlock, D), W(kBlock, D);
+  Eigen::MatrixXd U(kLd, D), W(kLd, D);
   Eigen::VectorXd w(kBlock);
+  const double tau = kDropped * reg / N;
   for (Eigen::Index n0 = 0; n0 < N; n0 += kBlock) {
     const Eigen::Index b = std::min<Eigen::Index>(kBlock, N - n0);
-    for (int j = 0; j < P; ++j) blk[std::size_t(j)].load(data.X[std::size_t(j)], n0, b);
+    for (int j = 0; j < P; ++j) {
+      blk[std::size_t(j)].load(data.X[std::size_t(j)], n0, b);
+      blk[std::size_t(j)].norms();
+    }
     for (int k = 0; k < K; ++k) {
       w.head(b) = gamma.row(k).segment(n0, b).transpose() * inv_nk[k];
       w.segment(b, blk[0].rows - b).setZero();  // padding
       for (int j = 0; j < P; ++j)
-        scatter(blk[std::size_t(j)], M[std::size_t(j)].col(k).data(), w.data(), 1.0 / inv_nk[k], U, W,
+        scatter(blk[std::size_t(j)], M[std::size_t(j)].col(k).data(), w.data(), 1.0 / inv_nk[k], tau, U, W,
                 S[std::size_t(k * P + j)]);
     }
   }
