@@ -99,7 +99,9 @@ BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
 /// One EM iteration (E-step + M-step) against the number of samples, K = 10,
 /// P = 2: 4 demonstrations at 100 Hz of 8 s (3200 samples) up to 2500 s (10^6
 /// samples). The cost must be linear in the samples (counter
-/// sample_iterations_per_s: samples x iterations per second, goal >= 10^6).
+/// sample_iterations_per_s: samples x iterations per CPU second, goal >= 10^6;
+/// measured figures and the command in docs/training.md "Performance"). The
+/// 10^6 case overlaps every state, so few M-step tiles are skipped there.
 void BM_EMIteration_vs_samples(benchmark::State& state) {
   const Prepared& p = prepared(4, int(state.range(0)));
   bipose_train::TPGMM m = bipose_train::init_time_based(p.data, 10, 1e-4);
