@@ -51,6 +51,7 @@ bipose_add_fuzzer(fuzz_model_file SOURCE fuzz_model_file.cpp LIBS bipose_core bi
 if(TARGET bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_bimanual_csv SOURCE fuzz_bimanual_csv.cpp LIBS bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_generic_csv SOURCE fuzz_generic_csv.cpp LIBS bipose_fuzz_train)
+  bipose_add_fuzzer(fuzz_cli_files SOURCE fuzz_cli_files.cpp LIBS bipose_fuzz_train)
 endif()
 
 # Seed-corpus generator for the model-file harness (plain executable, not fuzzed):

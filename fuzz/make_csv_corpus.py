@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Writes the committed CSV seed corpora of fuzz_bimanual_csv and fuzz_generic_csv
-(small valid files and a few near-misses). Deterministic. Usage:
+(small valid files and a few near-misses) and the file layouts of fuzz_cli_files
+(demonstrations from here, a model file from corpus/model_file/). Deterministic. Usage:
     python3 fuzz/make_csv_corpus.py fuzz/corpus
 """
 import math
@@ -95,6 +96,24 @@ def main(out):
     write(os.path.join(g, "singular_frame.txt"), s2 + sep + f3)
     s4 = csv(["demo", "t", "y"], [[1, 0.0, 1.0], [2, 0.5, 2.0], [1, 1.0, 1.5]])
     write(os.path.join(g, "noncontiguous.txt"), s4 + sep + f2)
+
+    # fuzz_cli_files: layout byte, file-size limit / 16, name, then
+    # demo %% demo %% model %% output's previous bytes %% output's new bytes
+    # (the layout bits are documented in fuzz/fuzz_cli_files.cpp).
+    c = os.path.join(out, "cli_files")
+    os.makedirs(c, exist_ok=True)
+    with open(os.path.join(out, "model_file", "bimanual_k1_p1_f64.bpm"), "rb") as f:
+        model = f.read()
+    demo = csv(COLS, demo_rows(5)).encode()
+    demo2 = csv(COLS, demo_rows(4, flip=True)).encode()
+    seeds = {"new": (0x00, 0, b"x"), "existing": (0x01, 0, b"x"), "link_existing": (0x02, 0, b"x"),
+             "full_disk": (0x21, 1, b"x"), "demo_via_link_alias": (0x18, 0, b"x"),
+             "model_hard_link": (0x09, 0, b"x"), "odd_name_dir_extras": (0x4A, 0, b"\x01 odd\xff.bpm"),
+             "rename_over_dir": (0x83, 0, b"x"), "dot_dot": (0x0B, 0, b"x")}
+    for name, (flags, limit, fname) in seeds.items():
+        parts = [demo, demo2, model, b"previous bytes\n", b"new bytes, longer than sixteen\n"]
+        with open(os.path.join(c, name + ".bin"), "wb") as f:
+            f.write(bytes([flags, limit]) + fname + b"\n" + b"\n%%\n".join(parts))
 
 
 if __name__ == "__main__":

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Bounded libFuzzer run of every harness in fuzz/ (issue 9; docs/reliability.md).
 #
-#   scripts/fuzz.sh                 60 s per harness, 2 harnesses at a time (CI, README command 2)
+#   scripts/fuzz.sh                 60 s per harness (fuzz_cli_files half), 2 harnesses at a time (CI, README command 2)
 #   scripts/fuzz.sh --long          1 h per harness, corpus kept between runs in build/fuzz/work/
 #   scripts/fuzz.sh --time 600 fuzz_model_file     one harness, 10 min
 #   scripts/fuzz.sh --merge         afterwards, minimise the grown corpus into fuzz/corpus/<harness>/
 #
 # Options: --time S (seconds per harness), --jobs J (harnesses in parallel,
 # default 2), --long, --merge, then optional harness names (fuzz_model_file,
-# fuzz_bimanual_csv, fuzz_generic_csv). Builds build/fuzz with clang
+# fuzz_bimanual_csv, fuzz_generic_csv, fuzz_cli_files). Builds build/fuzz with clang
 # (-fsanitize=fuzzer,address,undefined) first. Exits non-zero when a harness
 # crashed; the reproducer is in build/fuzz/artifacts/<harness>/ and the log in
 # build/fuzz/logs/<harness>.log. Reproduce one: build/fuzz/fuzz/<harness> FILE.
@@ -31,7 +31,7 @@ while [ $# -gt 0 ]; do
     *) echo "fuzz.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(fuzz_model_file fuzz_bimanual_csv fuzz_generic_csv)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(fuzz_model_file fuzz_bimanual_csv fuzz_generic_csv fuzz_cli_files)
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
 B=build/fuzz
@@ -42,6 +42,12 @@ fi
 cmake --build "$B" --target "${harnesses[@]}" -j "${BIPOSE_JOBS:-2}"
 
 mkdir -p "$B/logs" "$B/artifacts" "$B/work"
+# Seconds for one harness: fuzz_cli_files has few paths to find and gets half
+# (in the bounded run it takes the slot the first CSV harness frees, so the
+# run's wall time stays that of two rounds).
+budget() {
+  if [ "$1" = fuzz_cli_files ] && [ "$long" = 0 ]; then echo $(( (time_per + 1) / 2 )); else echo "$time_per"; fi
+}
 run_one() {
   local h=$1 name=${1#fuzz_}
   local work="$B/work/$name" art="$B/artifacts/$name/"
@@ -49,10 +55,11 @@ run_one() {
   mkdir -p "$work" "$art"
   local dict=()
   [ -f "fuzz/$name.dict" ] && dict=(-dict="fuzz/$name.dict")
-  local maxlen=4096
-  [ "$name" = model_file ] && maxlen=16384
+  local maxlen=4096 secs
+  secs=$(budget "$h")
+  if [ "$name" = model_file ] || [ "$name" = cli_files ]; then maxlen=16384; fi
   # -timeout: an input slower than 10 s is a finding; -rss_limit_mb bounds memory.
-  "$B/fuzz/$h" -max_total_time="$time_per" -max_len="$maxlen" -timeout=10 -rss_limit_mb=2048 \
+  "$B/fuzz/$h" -max_total_time="$secs" -max_len="$maxlen" -timeout=10 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$art" "${dict[@]}" "$work" "fuzz/corpus/$name" \
     >"$B/logs/$name.log" 2>&1
 }
@@ -78,7 +85,7 @@ for h in "${harnesses[@]}"; do
   corp=$(find "$B/work/$name" -type f | wc -l)
   res=ok
   [ "${rc[$h]}" = 0 ] || res="CRASH (see $log, $B/artifacts/$name/)"
-  printf '%-20s %10s %12s %8s %10s  %s\n' "$h" "$time_per" "${execs:-?}" "${eps:-?}" "$corp" "$res"
+  printf '%-20s %10s %12s %8s %10s  %s\n' "$h" "$(budget "$h")" "${execs:-?}" "${eps:-?}" "$corp" "$res"
 done
 
 if [ "$merge" = 1 ]; then

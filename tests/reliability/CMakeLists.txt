@@ -27,6 +27,7 @@ endif()
 if(TARGET bipose_runtime AND TARGET bipose_train)
   bipose_add_test(test_reliability_fuzz_replay
     SOURCES test_fuzz_replay.cpp replay_model_file.cpp replay_bimanual_csv.cpp replay_generic_csv.cpp
+            replay_cli_files.cpp
     LIBS bipose_core bipose_runtime bipose_train)
   target_compile_definitions(test_reliability_fuzz_replay PRIVATE BIPOSE_FUZZ_DIR="${BIPOSE_FUZZ_DIR}")
   bipose_add_test(test_reliability_regressions

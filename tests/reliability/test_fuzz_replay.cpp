@@ -18,6 +18,7 @@
 extern "C" int bipose_replay_model_file(const std::uint8_t* data, std::size_t size);
 extern "C" int bipose_replay_bimanual_csv(const std::uint8_t* data, std::size_t size);
 extern "C" int bipose_replay_generic_csv(const std::uint8_t* data, std::size_t size);
+extern "C" int bipose_replay_cli_files(const std::uint8_t* data, std::size_t size);
 
 namespace {
 
@@ -103,4 +104,8 @@ TEST_CASE("fuzz corpus replay: bimanual demonstration CSV reader", "[reliability
 
 TEST_CASE("fuzz corpus replay: generic samples/frames/repro CSV readers", "[reliability][fuzz]") {
   replay("generic_csv", bipose_replay_generic_csv, true, 9103);
+}
+
+TEST_CASE("fuzz corpus replay: the tools' file handling (inputs, OutputFiles)", "[reliability][fuzz]") {
+  replay("cli_files", bipose_replay_cli_files, false, 9104);
 }
