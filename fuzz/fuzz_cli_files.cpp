@@ -73,6 +73,8 @@ void put(const std::string& path, const std::string& bytes) {
 }
 
 bool get(const std::string& path, std::string& out) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return false;  // reading a directory throws
   std::ifstream f(path, std::ios::binary);
   if (!f) return false;
   out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
@@ -93,10 +95,16 @@ std::vector<std::string> split(const std::string& in, std::size_t n) {
   return parts;
 }
 
+bool ends_with(const std::string& s, const std::string& tail) {
+  return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+// OutputFiles' temporaries are TARGET.tmp.<pid> (an odd name may hold ".tmp." itself).
 bool any_tmp_left(const std::string& dir) {
+  static const std::string tmp_suffix = ".tmp." + std::to_string(static_cast<long>(getpid()));
   std::error_code ec;
   for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (it->path().filename().string().find(".tmp.") != std::string::npos) return true;
+    if (ends_with(it->path().filename().string(), tmp_suffix)) return true;
   return false;
 }
 
@@ -215,8 +223,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     default: break;
   }
   std::string before;
-  const bool existed = get(target, before) && fs::is_regular_file(target, ec);
-  if (!existed) before.clear();
+  const bool existed = get(target, before);
 
   bipose_train::OutputFiles outputs;
   const bool refused = throws_std([&] {
