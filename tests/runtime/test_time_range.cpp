@@ -190,7 +190,7 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
       // Q16 rounding of the double range.
       CHECK(std::fabs(std::ldexp(double(qm->t_end), -fx::kTFrac) - md->input_range.end) < 1e-4);
       CHECK(std::fabs(std::ldexp(double(qm->t_begin), -fx::kTFrac) - md->input_range.begin) < 1e-4);
-      const TickInput<double> in = trace_input<double>(0.0);
+      const TickInput<double> in = last_row_at<double>(0.0);
       fx::ArmStateQ arm[2];
       const ArmMeasurement<double>* meas[2] = {&in.left, &in.right};
       for (int a = 0; a < 2; ++a) {
@@ -242,7 +242,7 @@ TEST_CASE("time past the trained range: the host reproduction clamps as the runt
     REQUIRE(!bytes.empty());
     const bipose_train::HostModel hm = bipose_train::parse_model("model", bytes);
     const InputRange<double> r = bipose_train::trained_range(hm.gmm);
-    const TickInput<double> in = trace_input<double>(0.0);
+    const TickInput<double> in = last_row_at<double>(0.0);
     const Pose<double> l{in.left.p, in.left.q}, rr{in.right.p, in.right.q};
     for (bipose_train::Order o : {bipose_train::Order::product_then_gmr, bipose_train::Order::gmr_then_product}) {
       const auto end = bipose_train::reproduce_bimanual(hm.gmm, hm.info, r.end, l, rr, in.object, o);
