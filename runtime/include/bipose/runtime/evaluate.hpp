@@ -9,6 +9,7 @@
 
 #include "bipose/core/frames.hpp"
 #include "bipose/runtime/bimanual_kernels.hpp"
+#include "bipose/runtime/covariance.hpp"
 #include "bipose/runtime/linalg.hpp"
 #include "bipose/runtime/model.hpp"
 #include "bipose/runtime/types.hpp"
@@ -344,13 +345,16 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_
 /// of the attractors, quaternions unit. Frame 2 (object) is cached in ws until
 /// the object pose changes (exact comparison). Returns numerical_failure if a
 /// product is not SPD in working precision (out untouched), bad_schema for a
-/// non-bimanual model, no_model if none is loaded.
+/// non-bimanual model, no_model if none is loaded. With cov (opt-in) it also
+/// computes the attractors' covariance (covariance.hpp); cov->valid says
+/// whether it did.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws, S t,
                                const Pose<S>& left_in, const Pose<S>& right_in, const Pose<S>& object_in,
-                               S* out) noexcept {
+                               S* out, CovarianceWorkspace<S, K_MAX>* cov = nullptr) noexcept {
   static_assert(D_MAX >= bimanual::D, "bimanual models need D_MAX >= 15");
   constexpr int N = bimanual::D, O = N - 1;
+  if (cov != nullptr) cov->valid = false;
   if (!m.loaded()) return Status::no_model;
   if (m.info.schema != Schema::bimanual) return Status::bad_schema;
   // Hemisphere alignment to the model's references (left block, right block, object).
@@ -397,7 +401,9 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       ws.static_object = object;
       ws.comp_valid = false;
     }
-    if (has_partner || !ws.comp_valid) {
+    // The covariance needs every component's factor: with cov the cached
+    // components (no partner frame) are rebuilt.
+    if (has_partner || !ws.comp_valid || cov != nullptr) {
       // With a partner frame every component changes every tick: condition it
       // and evaluate its mean at this t at once (one back substitution).
       // Without one, the products are cached as y_k(t) = a_k - g_k t.
@@ -434,6 +440,7 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         if (base != ws.M)
           for (int i = 0; i < kP; ++i) ws.M[i] = base[i];
         if (!rt::packed_condition_on_time(ws.M, ws.eta, cc)) return Status::numerical_failure;
+        if (cov != nullptr) rt::conditional_covariance_blocks(ws.M, cc.inv_diag, cov->Z, cov->comp[k]);
         // Time weights (docs/runtime.md): t is observed, so the weight of
         // component k is its marginal of t (frame 0's; the frames of a
         // bimanual model share t), not the product's, which would also weigh
@@ -459,6 +466,9 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
       ws.comp_valid = !has_partner;
     }
     rt::gmr_from_components(m, ws, t, ws.x, /*time_slope=*/!has_partner);
+    if (cov != nullptr)
+      rt::mixture_covariance_blocks(K, ws.logw, ws.comp_a[0], std::size_t(D_MAX), ws.comp_g[0], !has_partner, t, ws.x,
+                                    m.reg, *cov);
   } else {
     // Bimanual P <= 2: the product in covariance form, no inverse at all:
     //   P = 1: mu = A m + b;  P = 2: mu = mu_0 + S_0 (S_0 + S_1)^-1 (mu_1 - mu_0),
@@ -495,9 +505,12 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
         ws.x[r] += acc;
       }
     }
+    if (cov != nullptr) rt::product_covariance_blocks(ws.T, P == 2 ? ws.M : nullptr, ws.inv_diag, *cov);
   }
+  if (cov != nullptr && !rt::project_rotation_covariance(ws.x, *cov)) return Status::numerical_failure;
   if (!rt::normalise_quaternion_blocks(m, ws.x)) return Status::numerical_failure;
   for (int i = 0; i < O; ++i) out[i] = ws.x[i];
+  if (cov != nullptr) cov->valid = true;
   return Status::ok;
 }
 

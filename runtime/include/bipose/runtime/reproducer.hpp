@@ -85,11 +85,14 @@ inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<
 /// One control tick (see the file comment). Fault precedence when several
 /// apply: no_model, non_finite_input, non_unit_quaternion, time_backwards,
 /// time_jump, object_frame_jump, numerical_failure. The time base (last
-/// accepted t) advances only on an ok tick.
+/// accepted t) advances only on an ok tick. With cov (opt-in) the attractors'
+/// covariance too (covariance.hpp); cov->valid only after an ok tick.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
-                   const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{}) noexcept {
+                   const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{},
+                   CovarianceWorkspace<S, K_MAX>* cov = nullptr) noexcept {
   ++ws.ticks;
+  if (cov != nullptr) cov->valid = false;
   if (!m.loaded() || m.info.schema != Schema::bimanual) {
     rt::safe_output(m, ws, in, out, Status::no_model);
     return out.status;
@@ -136,7 +139,7 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     return out.status;
   }
   S xi[bimanual::D - 1];
-  const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi);
+  const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi, cov);
   bool ok = st == Status::ok;
   for (int i = 0; ok && i < bimanual::D - 1; ++i) ok = std::isfinite(xi[i]);
   if (!ok) {
@@ -157,6 +160,7 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K
     ok = ok && arm[a]->acc_lin.allFinite() && arm[a]->acc_ang.allFinite();
   }
   if (!ok) {
+    if (cov != nullptr) cov->valid = false;
     rt::safe_output(m, ws, in, out, Status::numerical_failure);
     return out.status;
   }
@@ -215,6 +219,10 @@ class Reproducer {
     ws_.reset();
   }
   Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept { return bipose::tick(model_, ws_, in, out, limits_); }
+  /// The same tick, plus the attractors' covariance into cov (covariance.hpp).
+  Status tick(const TickInput<S>& in, TickOutput<S>& out, CovarianceWorkspace<S, K_MAX>& cov) noexcept {
+    return bipose::tick(model_, ws_, in, out, limits_, &cov);
+  }
   /// New reproduction (time restarts, caches and held attractor forgotten).
   void reset() noexcept { ws_.reset(); }
   bool loaded() const noexcept { return model_.loaded(); }

@@ -1,0 +1,200 @@
+// The regressed uncertainty of the attractors (opt-in; docs/runtime.md
+// "Attractor covariance"). Pass a CovarianceWorkspace to tick() (or
+// regress_bimanual) and it holds, after an ok tick, for each arm:
+//
+//   pos   3 x 3  covariance of the position attractor x^ [m^2];
+//   quat  4 x 4  covariance of the raw GMR quaternion block (before its
+//                normalisation; the hemisphere of the attractor) [1];
+//   rot   3 x 3  the orientation covariance in the tangent space at the
+//                attractor quaternion q^ = m / |m| (m the raw GMR block) [rad^2]:
+//                rot = J quat J^T / |m|^2,  J = 2 [ -v | w I + [v]x ],  q^ = [w, v].
+//
+// J is the Jacobian of delta = 2 log(q * q^-bar) at q = q^: the world-frame
+// rotation vector by which a quaternion q differs from the attractor, the
+// same error the orientation command (7) multiplies by Ko. J q^ = 0, so the
+// radial part (the norm the attractor discards) drops out and 1/|m| is the
+// delta method of the normalisation m -> m / |m|.
+//
+// Both orders, from the model's full covariances:
+//  - product_then_gmr: per component k the product conditioned on t has
+//    covariance Lambda_yy,k^-1 (from the Cholesky factor the tick already
+//    computes); GMR by the law of total covariance,
+//    Sigma = sum_k h_k (Lambda_yy,k^-1 + (y_k - y)(y_k - y)^T) + reg I
+//    (the reg the host reproduction adds, bipose_train::gmr);
+//  - gmr_then_product: per frame the GMR covariance (law of total covariance
+//    + reg I, as the tick computes it) mapped to W, S_j = A_j Sigma_j A_j^T;
+//    P = 1: S_0; P = 2: the product's S_0 - S_0 (S_0 + S_1)^-1 S_0.
+// Only the four diagonal blocks (position and quaternion of each arm) are
+// formed. No heap, bounded loops, noexcept; float or double.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+
+#include "bipose/core/frames.hpp"
+#include "bipose/core/quaternion.hpp"
+#include "bipose/runtime/types.hpp"
+
+namespace bipose {
+
+/// One arm's attractor covariance (see the file comment).
+template <class S>
+struct ArmCovariance {
+  Mat3<S> pos = Mat3<S>::Zero();
+  Mat4<S> quat = Mat4<S>::Zero();
+  Mat3<S> rot = Mat3<S>::Zero();
+};
+
+/// Caller-owned storage of the covariance computation: per-component blocks
+/// and scratch (K_MAX as the Reproducer's), the result in arm[0] (left) and
+/// arm[1] (right). valid is true after an ok tick that computed it.
+template <class S, int K_MAX>
+struct CovarianceWorkspace {
+  static constexpr int kBlocks = 4;  // xL, eL, xR, eR of the 14 outputs
+  static constexpr std::size_t uK = std::size_t(K_MAX);
+  S comp[uK][kBlocks][16];  // component k's block b, entry (r, c) at r * 4 + c
+  S Z[14 * 14];             // scratch: L^-1, or L^-1 S_0
+  ArmCovariance<S> arm[2];
+  bool valid = false;
+};
+
+/// The orientation covariance in the tangent space at the unit quaternion q
+/// (the file comment): scale J Sigma_q J^T, J = 2 [-v | w I + [v]x].
+template <class S>
+inline Mat3<S> rotation_covariance(const Quat<S>& q, const Mat4<S>& sigma_q, S scale) noexcept {
+  Eigen::Matrix<S, 3, 4> J;
+  const S w = q[0], x = q[1], y = q[2], z = q[3];
+  J << -x, w, -z, y,  //
+      -y, z, w, -x,   //
+      -z, -y, x, w;
+  J *= S(2);
+  const Mat3<S> r = scale * (J * sigma_q * J.transpose());
+  return S(0.5) * (r + r.transpose());
+}
+
+namespace rt {
+
+/// Offsets and sizes of the four output blocks among the 14 outputs.
+constexpr int kCovOff[4] = {0, 3, 7, 10};
+constexpr int kCovLen[4] = {3, 4, 3, 4};
+
+/// The four diagonal blocks of Lambda_yy^-1 = L^-T L^-1 from the factor L that
+/// packed_condition_on_time leaves in M (row i of L at M + pidx(1 + i, 1),
+/// entries 0..i) into blk: Z = L^-1 (lower), then Sigma_ab = sum_r Z_ra Z_rb.
+template <class S>
+inline void conditional_covariance_blocks(const S* M, const S* inv_diag, S* Z, S (*blk)[16]) noexcept {
+  constexpr int n = 14;
+  auto row = [M](int i) { return M + (i + 1) * (i + 2) / 2 + 1; };  // pidx(1 + i, 1)
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < j; ++i) Z[i * n + j] = S(0);
+    Z[j * n + j] = inv_diag[j];
+    for (int i = j + 1; i < n; ++i) {
+      const S* li = row(i);
+      S s = S(0);
+      for (int p = j; p < i; ++p) s += li[p] * Z[p * n + j];
+      Z[i * n + j] = -s * inv_diag[i];
+    }
+  }
+  for (int b = 0; b < 4; ++b) {
+    const int o = kCovOff[b], len = kCovLen[b];
+    for (int r = 0; r < len; ++r)
+      for (int c = r; c < len; ++c) {
+        const int a = o + r, bb = o + c;  // bb >= a: Z_qa Z_qb is zero for q < bb
+        S s = S(0);
+        for (int q = bb; q < n; ++q) s += Z[q * n + a] * Z[q * n + bb];
+        blk[b][r * 4 + c] = s;
+        blk[b][c * 4 + r] = s;
+      }
+  }
+}
+
+/// Copies the four blocks into cw.arm[.].pos / quat.
+template <class S, int K_MAX>
+inline void store_blocks(const S (*blk)[16], CovarianceWorkspace<S, K_MAX>& cw) noexcept {
+  for (int a = 0; a < 2; ++a) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) cw.arm[a].pos(r, c) = blk[2 * a][r * 4 + c];
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) cw.arm[a].quat(r, c) = blk[2 * a + 1][r * 4 + c];
+  }
+}
+
+/// GMR covariance blocks over the components (product_then_gmr): weights w
+/// (normalised), component means mean_k = a_k - g_k t (or a_k when
+/// !time_slope), the mixture mean y, reg added on the diagonal.
+template <class S, int K_MAX>
+inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, std::size_t stride,
+                                      const S* comp_g_base, bool time_slope, S t, const S* y, S reg,
+                                      CovarianceWorkspace<S, K_MAX>& cw) noexcept {
+  S acc[4][16];
+  for (int b = 0; b < 4; ++b)
+    for (int i = 0; i < 16; ++i) acc[b][i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S* ak = comp_a_base + std::size_t(k) * stride;
+    const S* gk = comp_g_base + std::size_t(k) * stride;
+    S d[14];
+    for (int i = 0; i < 14; ++i) d[i] = (time_slope ? ak[i] - gk[i] * t : ak[i]) - y[i];
+    for (int b = 0; b < 4; ++b) {
+      const int o = kCovOff[b], len = kCovLen[b];
+      for (int r = 0; r < len; ++r)
+        for (int c = 0; c < len; ++c) acc[b][r * 4 + c] += w[k] * (cw.comp[k][b][r * 4 + c] + d[o + r] * d[o + c]);
+    }
+  }
+  for (int b = 0; b < 4; ++b) {
+    const int len = kCovLen[b];
+    for (int r = 0; r < len; ++r) acc[b][r * 4 + r] += reg;
+  }
+  store_blocks(acc, cw);
+}
+
+/// gmr_then_product: blocks of S_0 (P = 1) or S_0 - W^T W, W = L^-1 S_0 with
+/// L L^T = S_0 + S_1 (P = 2). S_0 upper triangle of the column-major 14 x 14
+/// S0; L from cholesky_inplace on the column-major upper triangle (L(i, j) at
+/// Lf[i * 14 + j], j <= i), inv_diag its reciprocal diagonal; Lf null for P = 1.
+template <class S, int K_MAX>
+inline void product_covariance_blocks(const S* S0, const S* Lf, const S* inv_diag,
+                                      CovarianceWorkspace<S, K_MAX>& cw) noexcept {
+  constexpr int n = 14;
+  auto s0 = [S0](int r, int c) { return r <= c ? S0[r + c * n] : S0[c + r * n]; };
+  S* W = cw.Z;  // W[i * n + c] = (L^-1 S_0)(i, c)
+  if (Lf != nullptr) {
+    for (int c = 0; c < n; ++c)
+      for (int i = 0; i < n; ++i) {
+        S s = s0(i, c);
+        for (int p = 0; p < i; ++p) s -= Lf[i * n + p] * W[p * n + c];
+        W[i * n + c] = s * inv_diag[i];
+      }
+  }
+  S blk[4][16];
+  for (int b = 0; b < 4; ++b) {
+    const int o = kCovOff[b], len = kCovLen[b];
+    for (int r = 0; r < len; ++r)
+      for (int c = r; c < len; ++c) {
+        S s = s0(o + r, o + c);
+        if (Lf != nullptr)
+          for (int q = 0; q < n; ++q) s -= W[q * n + o + r] * W[q * n + o + c];
+        blk[b][r * 4 + c] = s;
+        blk[b][c * 4 + r] = s;
+      }
+  }
+  store_blocks(blk, cw);
+}
+
+/// The tangent-space projection (file comment) of both arms' quaternion
+/// blocks, from the raw (not yet normalised) 14 outputs. False if a block's
+/// norm is zero or non-finite (the tick reports numerical_failure anyway).
+template <class S, int K_MAX>
+inline bool project_rotation_covariance(const S* raw, CovarianceWorkspace<S, K_MAX>& cw) noexcept {
+  for (int a = 0; a < 2; ++a) {
+    const S* m = raw + (a == 0 ? bimanual::kLeftQuat - 1 : bimanual::kRightQuat - 1);
+    const Quat<S> q(m[0], m[1], m[2], m[3]);
+    const S n = q.norm();
+    if (!(n > S(0)) || !std::isfinite(n)) return false;
+    cw.arm[a].rot = rotation_covariance(Quat<S>(q / n), cw.arm[a].quat, S(1) / (n * n));
+  }
+  return true;
+}
+
+}  // namespace rt
+
+}  // namespace bipose
