@@ -1,8 +1,15 @@
 // `bipose inspect MODEL [--json]`: validates a model file and prints it.
 // `bipose inspect MODEL --frame-relevance json|csv [--step DT]`: each frame's
 // weight for each output block over time (bipose/train/relevance.hpp).
+// `bipose inspect MODEL --gain-profile csv [--step DT]`: the variable-impedance
+// policy's stiffness eigenvalues over the trained time range (impedance.hpp).
 #include <cstdio>
+#include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "bipose/runtime/impedance.hpp"
 
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
@@ -19,8 +26,57 @@ std::string help() {
       "  --json                the whole model as JSON (non-finite numbers as null; default: a text summary)\n"
       "  --frame-relevance F   json | csv: each frame's weight for each output block over the trained time\n"
       "                        range (docs/training.md \"Frame relevance\"; default: off)\n"
-      "  --step DT             its time step [s], [0.001, 10] (default %g)\n",
+      "  --gain-profile csv    stiffness eigenvalues [1/s^2] of the variable-gain policy (default parameters,\n"
+      "                        product-then-gmr) per arm over the trained time range, open loop: each arm at\n"
+      "                        its previous attractor, object frame at the origin (docs/runtime.md\n"
+      "                        \"Variable impedance\"; default: off)\n"
+      "  --step DT             time step of --frame-relevance / --gain-profile [s], [0.001, 10] (default %g)\n",
       kDefaultStep);
+}
+
+// Open loop: the eigenvalues do not depend on where the whole scene is (the
+// attractors and their covariances move with it), so the object sits at the origin.
+std::string gain_profile(const std::string& path, const std::vector<double>& times, double step) {
+  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(path);
+  auto rt = std::make_unique<bipose::ImpedanceReproducer<double, 64, 2>>();
+  if (rt->load(bytes.data(), bytes.size()) != bipose::Status::ok)
+    throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= 64, P <= 2, bimanual)");
+  bipose::ImpedanceConfig<double> cfg;
+  cfg.period = step;
+  (void)rt->configure(cfg);
+  bipose::TickInput<double> in;
+  bipose::TickOutput<double> out;
+  for (int i = 0; i < 20; ++i) {  // the start: each arm at its own attractor at t = 0
+    in.t = times.empty() ? 0.0 : times[0];
+    rt->reset();
+    if (rt->tick(in, out) != bipose::Status::ok) break;
+    in.left.p = out.left.attractor_p;
+    in.left.q = out.left.attractor_q;
+    in.right.p = out.right.attractor_p;
+    in.right.q = out.right.attractor_q;
+  }
+  rt->reset();
+  rt->set_variable(true);
+  std::string s = "t,l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source\n";
+  char buf[64];
+  for (double t : times) {
+    in.t = t;
+    rt->tick(in, out);
+    std::snprintf(buf, sizeof buf, "%.6g", t);
+    s += buf;
+    for (int a = 0; a < 2; ++a)
+      for (int p = 0; p < 2; ++p)
+        for (int k = 0; k < 3; ++k) {
+          std::snprintf(buf, sizeof buf, ",%.6g", rt->impedance().part[a][p].k[k]);
+          s += buf;
+        }
+    s += std::string(",") + bipose::gain_source_name(rt->gain_source()) + "\n";
+    in.left.p = out.left.attractor_p;
+    in.left.q = out.left.attractor_q;
+    in.right.p = out.right.attractor_p;
+    in.right.q = out.right.attractor_q;
+  }
+  return s;
 }
 
 int run_inspect(const bipose_cli::Args& args) {
@@ -28,6 +84,11 @@ int run_inspect(const bipose_cli::Args& args) {
   const bool json = ap.flag("--json");
   std::string relevance, v;
   const bool want_relevance = ap.option("--frame-relevance", relevance);
+  std::string profile;
+  const bool want_profile = ap.option("--gain-profile", profile);
+  if (want_profile && profile != "csv") throw bipose_cli::UsageError("--gain-profile must be csv, got " + profile);
+  if (want_profile && (json || want_relevance))
+    throw bipose_cli::UsageError("--gain-profile excludes --json and --frame-relevance");
   double step = kDefaultStep;
   if (ap.option("--step", v)) {
     step = bipose_cli::parse_double("--step", v);
@@ -42,7 +103,9 @@ int run_inspect(const bipose_cli::Args& args) {
   const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
   if (m.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose inspect", pos[0], m);
   std::string s;
-  if (want_relevance) {
+  if (want_profile) {
+    s = gain_profile(pos[0], bipose_train::relevance_times(m.gmm, step), step);
+  } else if (want_relevance) {
     const auto r = bipose_train::frame_relevance(m.gmm, m.info, bipose_train::relevance_times(m.gmm, step));
     s = relevance == "json" ? bipose_train::relevance_json(r) : bipose_train::relevance_csv(r);
   } else {
@@ -52,4 +115,4 @@ int run_inspect(const bipose_cli::Args& args) {
   return 0;
 }
 }  // namespace
-BIPOSE_SUBCOMMAND(inspect, "inspect", "validate a model file and print it (--json; --frame-relevance json|csv)", run_inspect, help);
+BIPOSE_SUBCOMMAND(inspect, "inspect", "validate a model file and print it (--json; --frame-relevance json|csv; --gain-profile csv)", run_inspect, help);

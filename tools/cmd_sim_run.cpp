@@ -1,7 +1,8 @@
 // `bipose sim MODEL [--object-pose px,py,pz,qw,qx,qy,qz] [--perturb SPEC]...
 //              [--order product-then-gmr|gmr-then-product] [--duration T]
 //              [--log-every N] [--integrator rk-merson|semi-explicit-euler2]
-//              [--quiet] -o LOG.csv`
+//              [--gains fixed|variable] [--k-pos MIN,MAX] [--k-rot MIN,MAX] [--sigma-pos M]
+//              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--quiet] -o LOG.csv`
 // Closed-loop reproduction in the Simbody plant with the runtime in the loop
 // (docs/simulation.md). SPEC = arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]
 #include <algorithm>
@@ -47,13 +48,23 @@ std::string help() {
                 "  --duration T          simulated time [s], (0, %g) (default %g)\n"
                 "  --log-every N         ticks per log row, 1..1000000 (default %d: every 1 ms tick)\n"
                 "  --integrator I        rk-merson | semi-explicit-euler2 (default %s)\n"
+                "  --gains G             fixed | variable: the model's gains, or stiffness from the attractor's\n"
+                "                        covariance (docs/runtime.md \"Variable impedance\"; default fixed)\n"
+                "  --k-pos MIN,MAX       variable: translational stiffness range [1/s^2], both arms (default %g,%g)\n"
+                "  --k-rot MIN,MAX       variable: rotational stiffness range [1/s^2], both arms (default %g,%g)\n"
+                "  --sigma-pos M         variable: deviation at which stiffness reaches MAX [m] (default %g)\n"
+                "  --sigma-rot R         variable: the same for rotation [rad] (default %g)\n"
+                "  --zeta Z              variable: damping ratio, (0, 100] (default %g)\n"
+                "  --rate-fraction F     variable: fraction of the derived stiffness-rate bound, (0, 1] (default %g)\n"
                 "  --quiet               no summary line\n",
                 d.object.p.x(), d.object.p.y(), d.object.p.z(), d.object.q.w(), d.object.q.x(), d.object.q.y(),
                 d.object.q.z(),
                 d.order == bipose::ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product",
                 kMaxDuration, d.duration, d.log_every,
                 d.plant.integrator == bipose::sim::IntegratorKind::runge_kutta_merson ? "rk-merson"
-                                                                                       : "semi-explicit-euler2");
+                                                                                       : "semi-explicit-euler2",
+                d.impedance.pos[0].k_min, d.impedance.pos[0].k_max, d.impedance.rot[0].k_min, d.impedance.rot[0].k_max,
+                d.impedance.pos[0].sigma_ref, d.impedance.rot[0].sigma_ref, d.impedance.zeta, d.impedance.rate_fraction);
 }
 
 int run_sim(const bipose_cli::Args& args) {
@@ -95,6 +106,32 @@ int run_sim(const bipose_cli::Args& args) {
     else if (v == "semi-explicit-euler2") cfg.plant.integrator = bipose::sim::IntegratorKind::semi_explicit_euler2;
     else throw UsageError("--integrator must be rk-merson or semi-explicit-euler2");
   }
+  if (ap.option("--gains", v)) {
+    if (v == "fixed") cfg.variable_gains = false;
+    else if (v == "variable") cfg.variable_gains = true;
+    else throw UsageError("--gains must be fixed or variable");
+  }
+  auto range = [&](const char* name, bipose::StiffnessRange<double>* parts) {
+    std::string r;
+    if (!ap.option(name, r)) return;
+    const auto x = parse_list(name, r);
+    if (x.size() != 2) throw UsageError(std::string(name) + " needs MIN,MAX");
+    for (int a = 0; a < 2; ++a) {
+      parts[a].k_min = x[0];
+      parts[a].k_max = x[1];
+    }
+  };
+  range("--k-pos", cfg.impedance.pos);
+  range("--k-rot", cfg.impedance.rot);
+  if (ap.option("--sigma-pos", v))
+    for (auto& p : cfg.impedance.pos) p.sigma_ref = parse_double("--sigma-pos", v);
+  if (ap.option("--sigma-rot", v))
+    for (auto& p : cfg.impedance.rot) p.sigma_ref = parse_double("--sigma-rot", v);
+  if (ap.option("--zeta", v)) cfg.impedance.zeta = parse_double("--zeta", v);
+  if (ap.option("--rate-fraction", v)) cfg.impedance.rate_fraction = parse_double("--rate-fraction", v);
+  if (bipose::validate(cfg.impedance) != bipose::Status::ok)
+    throw UsageError("variable-gain parameters out of range: stiffness in [1, 1e4] 1/s^2 with MIN <= MAX, sigma > 0, "
+                     "zeta in (0, 100], rate fraction in (0, 1]");
   const bool quiet = ap.flag("--quiet");
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one MODEL file");

@@ -17,7 +17,7 @@
 namespace bipose::port {
 
 namespace {
-using Runtime = Reproducer<double, kSimMaxStates, kSimMaxFrames>;
+using Runtime = ImpedanceReproducer<double, kSimMaxStates, kSimMaxFrames>;
 
 // Attractors of the model at t = 0 for the measured rest poses (l, r).
 bool start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, Pose<double>& r) {
@@ -61,6 +61,11 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
   res.start_reached = plant.place(l, r);
 
   SimHal hal(plant, cfg.object);
+  // The policy's rate bound is per tick: its period is the loop's.
+  ImpedanceConfig<double> icfg = cfg.impedance;
+  icfg.period = cfg.plant.tick;
+  if (rt->configure(icfg) != Status::ok) throw std::runtime_error("invalid variable-impedance parameters");
+  rt->set_variable(cfg.variable_gains);
   ControlLoop<SimHal, Runtime> loop(hal, *rt, cfg.loop);
   plant.set_perturbations(cfg.perturbations);
   loop.start();
@@ -98,6 +103,16 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
     row.status = out.status;
     row.state = loop.state();
     row.grip_error = err;
+    row.gains = rt->gain_source();
+    for (int a = 0; a < 2; ++a) {
+      if (rt->variable()) {
+        row.k_pos[a] = rt->impedance().part[a][0].k;
+        row.k_rot[a] = rt->impedance().part[a][1].k;
+      } else {
+        row.k_pos[a] = rt->reproducer().model().gains[a].kp;
+        row.k_rot[a] = rt->reproducer().model().gains[a].ko;
+      }
+    }
     res.rows.push_back(row);
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
@@ -112,7 +127,8 @@ const char* sim_log_header() noexcept {
          "l_att_px,l_att_py,l_att_pz,l_att_qw,l_att_qx,l_att_qy,l_att_qz,"
          "r_att_px,r_att_py,r_att_pz,r_att_qw,r_att_qx,r_att_qy,r_att_qz,"
          "l_acc_x,l_acc_y,l_acc_z,l_dw_x,l_dw_y,l_dw_z,r_acc_x,r_acc_y,r_acc_z,r_dw_x,r_dw_y,r_dw_z,"
-         "pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err";
+         "pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err,"
+         "l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source";
 }
 
 void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
@@ -152,8 +168,13 @@ void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
     for (int i = 0; i < 3; ++i) put(r.force[i]);
     for (int i = 0; i < 3; ++i) put(r.torque[i]);
     os << int(r.status) << ',' << int(r.state) << ',';
-    std::snprintf(buf, sizeof buf, "%.3g", r.grip_error);
-    os << buf << '\n';
+    std::snprintf(buf, sizeof buf, "%.3g,", r.grip_error);
+    os << buf;
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < 3; ++i) put(r.k_pos[a][i]);
+      for (int i = 0; i < 3; ++i) put(r.k_rot[a][i]);
+    }
+    os << int(r.gains) << '\n';
   }
 }
 

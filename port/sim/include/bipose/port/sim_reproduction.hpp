@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "bipose/port/control_loop.hpp"
+#include "bipose/runtime/impedance.hpp"
 #include "bipose/sim/plant.hpp"
 
 namespace bipose::port {
@@ -37,6 +38,8 @@ struct SimRunConfig {
   int start_iterations = 3;
   sim::PlantConfig plant;
   LoopConfig<double> loop;
+  bool variable_gains = false;        // the gain policy of impedance.hpp instead of the model's gains
+  ImpedanceConfig<double> impedance;  // its parameters (used when variable_gains)
   SimRunConfig() { object = plant.geometry.nominal_object; }
 };
 
@@ -50,6 +53,8 @@ struct SimLogRow {
   Status status = Status::ok;
   LoopState state = LoopState::running;
   double grip_error = 0;                   // grip constraint error [m]
+  Vec3<double> k_pos[2], k_rot[2];         // stiffness eigenvalues (ascending) per arm [1/s^2]
+  GainSource gains = GainSource::fixed;
 };
 
 struct SimRunResult {
