@@ -23,6 +23,7 @@
 #include "model_factory.hpp"
 #include "property.hpp"
 #include "trace.hpp"
+#include "trace_scene.hpp"
 
 extern const std::uint8_t bipose_replay_model[];
 extern const std::size_t bipose_replay_model_size;
@@ -34,10 +35,8 @@ namespace {
 constexpr int KM = 16, PM = 2;
 using QModel = fx::BimanualModelQ<KM, PM>;
 
-struct Scene {
-  double t = 0;
-  Pose<double> left, right, object;
-};
+using bipose_test::Scene;
+using bipose_test::trace_scene;
 
 struct Rigid {
   Quat<double> q;
@@ -177,16 +176,6 @@ void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w) {
     CHECK(pos <= 5e-5);
     CHECK(ang <= 0.01 * M_PI / 180);
   }
-}
-
-Scene trace_scene(int row) {
-  const TickInput<double> in = bipose_target::trace_input<double>(row);
-  Scene s;
-  s.t = in.t;
-  s.left = Pose<double>{in.left.p, in.left.q.normalized()};
-  s.right = Pose<double>{in.right.p, in.right.q.normalized()};
-  s.object = Pose<double>{in.object.p, in.object.q.normalized()};
-  return s;
 }
 
 void report(const char* what, const Worst* w) {
