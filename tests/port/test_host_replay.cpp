@@ -50,6 +50,11 @@ TEST_CASE("host replay: reads the demonstration columns, differentiates, runs th
   std::ostringstream os;
   write_replay_csv(os, r);
   CHECK(os.str().rfind("t,l_att_px", 0) == 0);
+  // The status column holds names (the enum's order is not part of the format).
+  const std::string text = os.str();
+  const std::size_t second = text.find('\n') + 1;
+  const std::string row = text.substr(second, text.find('\n', second) - second);
+  CHECK(row.substr(row.rfind(',') + 1) == status_name(r.outputs[0].status));
 }
 
 TEST_CASE("host replay: bad input is refused with line and column", "[port]") {

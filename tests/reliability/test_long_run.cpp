@@ -161,7 +161,7 @@ TEST_CASE("long run: 10 simulated minutes of perturbed sweeps with injected faul
         break;
       }
       ++st.ticks;
-      if (trace) std::fprintf(trace, "%d,%.6g,%d,%d,%.3g\n", i, rec.track_err, int(rec.status), int(rec.state), rec.grip_err);
+      if (trace) std::fprintf(trace, "%d,%.6g,%s,%s,%.3g\n", i, rec.track_err, status_name(rec.status), port::loop_state_name(rec.state), rec.grip_err);
       st.by_status[int(rec.status) & 31] += 1;
       if (rec.state == LoopState::faulted) ++st.latched_ticks;
       if (rec.status == Status::ok && rec.state == LoopState::running) {

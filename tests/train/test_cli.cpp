@@ -523,6 +523,9 @@ TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][o
   CHECK(first_non_finite_line("t,x\n0,1\n0.1,-nan\n") == 3);
   CHECK(first_non_finite_line("t,x\n0,inf\n") == 2);
   CHECK(first_non_finite_line("t,x\n0,1e-320\n1,2\n") == 0);
+  CHECK(first_non_finite_line("t,status\n0,ok\n1,time_clamped\n") == 0);
+  CHECK(first_non_finite_line("t,status\n0,ok\n1,\n") == 3);
+  CHECK(first_non_finite_line("t,status\n0,ok\n1,INF\n") == 3);
 }
 
 // ---- values that pass a parser and then break something -------------------

@@ -84,10 +84,19 @@ def continuous(q):
 
 
 def load_csv(path):
+    """Columns by name: numbers as float arrays, word columns (a sim log's status,
+    loop_state, gain_source names) as string arrays."""
     with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name.strip(): data[:, i] for i, name in enumerate(header)}
+        header = [h.strip() for h in f.readline().strip().split(",")]
+        cells = np.array([line.rstrip("\n").split(",") for line in f if line.strip()], dtype=str)
+    cells = cells.reshape(-1, len(header))
+    out = {}
+    for i, name in enumerate(header):
+        try:
+            out[name] = cells[:, i].astype(float)
+        except ValueError:
+            out[name] = cells[:, i]
+    return out
 
 
 def pose(log, arm):

@@ -8,6 +8,8 @@ import argparse
 
 import numpy as np
 
+from experiments import load_csv  # the one CSV reader (text columns of a sim log)
+
 
 def qmul(a, b):
     aw, ax, ay, az = a.T
@@ -57,10 +59,7 @@ def main():
     ap.add_argument("--rows", type=int, default=300)
     ap.add_argument("-o", "--out", required=True)
     a = ap.parse_args()
-    with open(a.csv) as f:
-        names = f.readline().strip().split(",")
-    data = np.loadtxt(a.csv, delimiter=",", skiprows=1, ndmin=2)
-    col = {n.strip(): data[:, i] for i, n in enumerate(names)}
+    col = load_csv(a.csv)
     t = col["t"] - col["t"][0]
     rows = [t]
     for arm in ("l", "r"):

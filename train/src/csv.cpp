@@ -170,7 +170,8 @@ int first_non_finite_line(const std::string& csv) {
       for (const std::string& f : split(csv.substr(pos, nl - pos))) {
         char* end = nullptr;
         const double v = std::strtod(f.c_str(), &end);
-        if (f.empty() || end != f.c_str() + f.size() || !std::isfinite(v)) return line;
+        // A field that is a whole number must be finite; a word (a status name) is text.
+        if (f.empty() || (end == f.c_str() + f.size() && !std::isfinite(v))) return line;
       }
     pos = nl + 1;
   }

@@ -152,7 +152,7 @@ void write_replay_csv(std::ostream& os, const ReplayResult& r) {
       for (int k = 0; k < 3; ++k) os << ',' << (std::snprintf(buf, sizeof buf, "%.9g", o->acc_lin[k]), buf);
       for (int k = 0; k < 3; ++k) os << ',' << (std::snprintf(buf, sizeof buf, "%.9g", o->acc_ang[k]), buf);
     }
-    os << ',' << int(r.outputs[i].status) << '\n';
+    os << ',' << status_name(r.outputs[i].status) << '\n';
   }
 }
 

@@ -167,14 +167,14 @@ void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
     os << r.pert_arm << ',';
     for (int i = 0; i < 3; ++i) put(r.force[i]);
     for (int i = 0; i < 3; ++i) put(r.torque[i]);
-    os << int(r.status) << ',' << int(r.state) << ',';
+    os << status_name(r.status) << ',' << loop_state_name(r.state) << ',';
     std::snprintf(buf, sizeof buf, "%.3g,", r.grip_error);
     os << buf;
     for (int a = 0; a < 2; ++a) {
       for (int i = 0; i < 3; ++i) put(r.k_pos[a][i]);
       for (int i = 0; i < 3; ++i) put(r.k_rot[a][i]);
     }
-    os << int(r.gains) << '\n';
+    os << gain_source_name(r.gains) << '\n';
   }
 }
 

@@ -71,7 +71,6 @@ class ControlLoop {
     t0_ = hal_.now();
     stats_ = LoopStats{};
     state_ = LoopState::running;
-    have_meas_ = false;
     have_object_ = false;
   }
 
@@ -89,9 +88,7 @@ class ControlLoop {
     bool fault = false;
 
     const bool arms_ok = hal_.read_arms(in_.left, in_.right);
-    if (arms_ok) {
-      have_meas_ = true;
-    } else {
+    if (!arms_ok) {
       ++stats_.sensor_faults;
       hal_.report_fault(FaultEvent{FaultKind::sensor_read, Status::ok, n});
       fault = true;
@@ -180,7 +177,7 @@ class ControlLoop {
   LoopState state_ = LoopState::idle;
   LoopStats stats_;
   S t0_ = S(0);
-  bool have_meas_ = false, have_object_ = false;
+  bool have_object_ = false;
   TickInput<S> in_, last_in_;
   TickOutput<S> out_;
 };

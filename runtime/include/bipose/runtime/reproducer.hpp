@@ -31,11 +31,6 @@ namespace bipose {
 namespace rt {
 
 template <class S>
-inline bool finite3(const Vec3<S>& v) noexcept {
-  return v.allFinite();
-}
-
-template <class S>
 inline Vec3<S> finite_or_zero(const Vec3<S>& v) noexcept {
   Vec3<S> r;
   for (int i = 0; i < 3; ++i) r[i] = std::isfinite(v[i]) ? v[i] : S(0);

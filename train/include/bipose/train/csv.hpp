@@ -67,9 +67,9 @@ std::string format_double(double v);
 /// Six significant digits ("%.6g"): numbers in messages and reports.
 std::string format_g6(double v);
 
-/// The 1-based line of the first data row of a CSV text whose fields are not
-/// all finite numbers (e.g. a "nan" a writer printed), or 0 when there is none:
-/// the last check before a tool writes a numeric CSV.
+/// The 1-based line of the first data row of a CSV text with an empty field or
+/// a non-finite number (e.g. a "nan" a writer printed), or 0 when there is none:
+/// the last check before a tool writes a CSV. Words (status names) are text.
 int first_non_finite_line(const std::string& csv);
 
 }  // namespace bipose_train
