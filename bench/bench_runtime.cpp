@@ -328,7 +328,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
           const std::string sf = std::string("BM_straightforward<") + s + ">/order:" + std::to_string(o);
           if (!times_.count(rt) || !times_.count(sf)) continue;
           std::printf("  %-6s %-16s object %-7s  runtime %8.3f us  straightforward %8.3f us (CPU)  ratio %6.1fx\n", s,
-                      o == 0 ? "product-then-gmr" : "gmr-then-product", mv ? "moving" : "static", times_[rt],
+                      order_name(ReproductionOrder(o)), mv ? "moving" : "static", times_[rt],
                       times_[sf], times_[sf] / times_[rt]);
         }
     std::printf("\nspeed-up of bipose::evaluate (generic path, K = 10, frame 0 moving) over the straightforward evaluation:\n");
@@ -339,7 +339,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
           const std::string sf = std::string("BM_straightforward_generic<") + s + ">/order:" + std::to_string(o) + "/P:" + std::to_string(P);
           if (!times_.count(rt) || !times_.count(sf)) continue;
           std::printf("  %-6s %-16s P %d  runtime %8.3f us  straightforward %8.3f us (CPU)  ratio %6.1fx\n", s,
-                      o == 0 ? "product-then-gmr" : "gmr-then-product", P, times_[rt], times_[sf], times_[sf] / times_[rt]);
+                      order_name(ReproductionOrder(o)), P, times_[rt], times_[sf], times_[sf] / times_[rt]);
         }
   }
 

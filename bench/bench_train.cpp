@@ -145,13 +145,13 @@ void BM_HostReproductionStep_K10_P2(benchmark::State& state) {
   const bipose::ModelInfo info = bipose_train::bimanual_info(bo, p.refs);
   const auto& d = p.demos[1];
   std::size_t n = 0;
-  const auto order = state.range(0) == 0 ? bipose_train::Order::product_then_gmr : bipose_train::Order::gmr_then_product;
+  const auto order = state.range(0) == 0 ? bipose::ReproductionOrder::product_then_gmr : bipose::ReproductionOrder::gmr_then_product;
   for (auto _ : state) {
     const auto y = bipose_train::reproduce_bimanual(r.model, info, d.t[n], d.left[n], d.right[n], d.object[n], order);
     benchmark::DoNotOptimize(y.mu.data());
     n = (n + 1) % d.size();
   }
-  state.SetLabel(bipose_train::order_name(order));
+  state.SetLabel(bipose::order_name(order));
 }
 BENCHMARK(BM_HostReproductionStep_K10_P2)->ArgName("order")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->Apply(add_max);
 

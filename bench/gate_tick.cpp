@@ -174,12 +174,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "gate_tick: scalar must be float or double, got '%s'\n", argv[1]);
     return 2;
   }
-  ReproductionOrder order;
-  if (std::strcmp(argv[2], "product-then-gmr") == 0) {
-    order = ReproductionOrder::product_then_gmr;
-  } else if (std::strcmp(argv[2], "gmr-then-product") == 0) {
-    order = ReproductionOrder::gmr_then_product;
-  } else {
+  ReproductionOrder order{};
+  if (!order_from_name(argv[2], order)) {
     std::fprintf(stderr, "gate_tick: unknown order '%s'\n", argv[2]);
     return 2;
   }

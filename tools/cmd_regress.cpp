@@ -43,7 +43,7 @@ int run_regress(const bipose_cli::Args& args) {
   const bool have_fr = ap.option("--frames", frames);
   const bool have_poses = ap.option("--poses", poses);
   const bool raw_norms = ap.flag("--raw-quat-norms");
-  const bipose_train::Order order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
+  const bipose::ReproductionOrder order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
   const std::string compat = ap.option_or("--compat", "none");
   if (compat != "none" && compat != "pbdlib") throw UsageError("--compat must be none or pbdlib, got '" + compat + "'");
   const bipose_train::TimeWeights weights =

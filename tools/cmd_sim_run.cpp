@@ -59,7 +59,7 @@ std::string help() {
                 "  --quiet               no summary line\n",
                 d.object.p.x(), d.object.p.y(), d.object.p.z(), d.object.q.w(), d.object.q.x(), d.object.q.y(),
                 d.object.q.z(),
-                d.order == bipose::ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product",
+                bipose::order_name(d.order),
                 kMaxDuration, d.duration, d.log_every,
                 d.plant.integrator == bipose::sim::IntegratorKind::runge_kutta_merson ? "rk-merson"
                                                                                        : "semi-explicit-euler2",
@@ -90,9 +90,7 @@ int run_sim(const bipose_cli::Args& args) {
     cfg.perturbations.push_back(p);
   }
   if (ap.option("--order", v)) {
-    if (v == "product-then-gmr") cfg.order = bipose::ReproductionOrder::product_then_gmr;
-    else if (v == "gmr-then-product") cfg.order = bipose::ReproductionOrder::gmr_then_product;
-    else throw UsageError("--order must be product-then-gmr or gmr-then-product");
+    if (!bipose::order_from_name(v.c_str(), cfg.order)) throw UsageError("--order must be product-then-gmr or gmr-then-product");
   }
   if (ap.option("--duration", v)) {
     cfg.duration = parse_double("--duration", v);

@@ -38,7 +38,7 @@ struct HostArm {
   Eigen::Matrix4d quat;
 };
 
-void host_arms(const bipose_train::HostModel& hm, const Scene& s, bipose_train::Order order, HostArm* out) {
+void host_arms(const bipose_train::HostModel& hm, const Scene& s, ReproductionOrder order, HostArm* out) {
   const auto frames = bipose_train::bimanual_frames(hm.info, s.left, s.right, s.object);
   const bipose_train::Reproduction r =
       bipose_train::reproduce(hm.gmm, s.t, frames, order, {bimanual::kLeftQuat, bimanual::kRightQuat},
@@ -87,8 +87,6 @@ void check_model(const std::vector<std::uint8_t>& bytes, const char* what, int n
   std::normal_distribution<double> off(0.0, 0.02);
   std::uniform_real_distribution<double> ut(0.0, 8.0);
   for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-    const auto ho = o == ReproductionOrder::product_then_gmr ? bipose_train::Order::product_then_gmr
-                                                              : bipose_train::Order::gmr_then_product;
     auto rd = std::make_unique<Reproducer<double, 16, 2>>();
     auto rf = std::make_unique<Reproducer<float, 16, 2>>();
     REQUIRE(rd->load(bytes.data(), bytes.size(), o) == Status::ok);
@@ -112,7 +110,7 @@ void check_model(const std::vector<std::uint8_t>& bytes, const char* what, int n
         s.object.q = bipose_test::factory_quat(g);
       }
       HostArm h[2];
-      host_arms(hm, s, ho, h);
+      host_arms(hm, s, o, h);
       double xd[14];
       float xf[14];
       REQUIRE(runtime_arms(*rd, *cd, s, xd));
@@ -129,7 +127,7 @@ void check_model(const std::vector<std::uint8_t>& bytes, const char* what, int n
     const char* names[3] = {"pos", "quat", "rot"};
     for (int b = 0; b < 3; ++b) {
       std::printf("covariance %s %s %s: %d draws, double worst %.3g abs %.3g rel, float %.3g abs %.3g rel\n", what,
-                  o == ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product", names[b], n,
+                  order_name(o), names[b], n,
                   wd[b].abs, wd[b].rel, wf[b].abs, wf[b].rel);
       INFO(what << " order " << int(o) << " block " << names[b]);
       CHECK(wd[b].abs <= 1e-9);

@@ -90,9 +90,7 @@ struct Paths {
   }
   void host_x(const Scene& s, double* x) const {
     const auto r = bipose_train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
-                                                    order == ReproductionOrder::product_then_gmr
-                                                        ? bipose_train::Order::product_then_gmr
-                                                        : bipose_train::Order::gmr_then_product);
+                                                    order);
     for (int i = 0; i < 14; ++i) x[i] = r.mu[i];
   }
   bool double_x(const Scene& s, double* x) {
@@ -204,7 +202,7 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: trained m
       s.right.q = qmul(qexp(Vec3<double>(4 * off(g), 4 * off(g), 4 * off(g))), s.right.q);
       check_scene(p, s, random_motion(g), w);
     }
-    report(o == ReproductionOrder::product_then_gmr ? "trained product-then-gmr" : "trained gmr-then-product", w);
+    report((std::string("trained ") + order_name(o)).c_str(), w);
   }
 }
 
@@ -231,11 +229,7 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: random mo
         }
         check_scene(p, s, random_motion(g), w);
       }
-      report(P == 2 ? (o == ReproductionOrder::product_then_gmr ? "random P=2 product-then-gmr"
-                                                                 : "random P=2 gmr-then-product")
-                    : (o == ReproductionOrder::product_then_gmr ? "random P=1 product-then-gmr"
-                                                                 : "random P=1 gmr-then-product"),
-             w);
+      report((std::string(P == 2 ? "random P=2 " : "random P=1 ") + order_name(o)).c_str(), w);
     }
   }
 }

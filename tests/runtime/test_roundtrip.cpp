@@ -65,8 +65,6 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
     const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(em.model, info);
     const bipose_train::HostModel hm = bipose_train::parse_model("roundtrip", bytes);
     for (auto order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-      const auto horder = order == ReproductionOrder::product_then_gmr ? bipose_train::Order::product_then_gmr
-                                                                        : bipose_train::Order::gmr_then_product;
       auto rd = std::make_unique<Reproducer<double, 16, 2>>();
       auto rf = std::make_unique<Reproducer<float, 16, 2>>();
       REQUIRE(rd->load(bytes.data(), bytes.size(), order) == Status::ok);
@@ -78,7 +76,7 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
           Pose<double> l = demo.left[i], r = demo.right[i], o = demo.object[i];
           if (i % 2) r.q = -r.q;  // the runtime aligns signs itself
           const Eigen::VectorXd host =
-              bipose_train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, horder).mu;
+              bipose_train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, order).mu;
           double xd[14];
           REQUIRE(regress_bimanual(rd->model(), rd->workspace(), demo.t[i], l, r, o, xd) == Status::ok);
           Pose<float> lf{l.p.cast<float>(), l.q.cast<float>()}, rf_{r.p.cast<float>(), r.q.cast<float>()},

@@ -244,13 +244,11 @@ TEST_CASE("time past the trained range: the host reproduction clamps as the runt
     const InputRange<double> r = bipose_train::trained_range(hm.gmm);
     const TickInput<double> in = last_row_at<double>(0.0);
     const Pose<double> l{in.left.p, in.left.q}, rr{in.right.p, in.right.q};
-    for (bipose_train::Order o : {bipose_train::Order::product_then_gmr, bipose_train::Order::gmr_then_product}) {
+    for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
       const auto end = bipose_train::reproduce_bimanual(hm.gmm, hm.info, r.end, l, rr, in.object, o);
       CHECK(!end.input_clamped);
       auto md = std::make_unique<Model<double, 15, KM, PM>>();
-      REQUIRE(md->load(bytes.data(), bytes.size(),
-                       o == bipose_train::Order::product_then_gmr ? ReproductionOrder::product_then_gmr
-                                                                  : ReproductionOrder::gmr_then_product) == Status::ok);
+      REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
       auto ws = std::make_unique<Workspace<double, 15, KM, PM>>();
       for (double t : {60.0, 1e6, -1.0}) {
         const auto rep = bipose_train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
@@ -303,10 +301,7 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       CHECK(evaluate(*m, *ws, f, t, out) == Status::time_clamped);
       CHECK(scope.count() == 0);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(out[i] - at_end[i]) < 1e-12);
-      const auto h = bipose_train::reproduce(hm.gmm, t,
-                                             hf, order == ReproductionOrder::product_then_gmr
-                                                     ? bipose_train::Order::product_then_gmr
-                                                     : bipose_train::Order::gmr_then_product);
+      const auto h = bipose_train::reproduce(hm.gmm, t, hf, order);
       CHECK(h.input_clamped);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(h.mu[i] - out[i]) < 1e-9);
     }
@@ -316,7 +311,7 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       f[0].A(1, 0) = 0.3;
       CHECK(evaluate(*m, *ws, f, end + 1.0, out) == Status::ok);
       hf[0] = bipose_train::TaskFrame{f[0].A, f[0].b};
-      CHECK(!bipose_train::reproduce(hm.gmm, end + 1.0, hf, bipose_train::Order::product_then_gmr).input_clamped);
+      CHECK(!bipose_train::reproduce(hm.gmm, end + 1.0, hf, ReproductionOrder::product_then_gmr).input_clamped);
     }
   }
 }

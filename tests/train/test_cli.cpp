@@ -133,11 +133,11 @@ TEST_CASE("host reproduction: library call equals the CLI, and aligns incoming q
   REQUIRE(r.code == 0);
   const CsvTable t = CsvTable::read(f.out.str("r.csv"));
   for (std::size_t n = 0; n < d.size(); n += 17) {
-    const Reproduction a = reproduce_bimanual(m.gmm, m.info, d.t[n], d.left[n], d.right[n], d.object[n], Order::product_then_gmr);
+    const Reproduction a = reproduce_bimanual(m.gmm, m.info, d.t[n], d.left[n], d.right[n], d.object[n], bipose::ReproductionOrder::product_then_gmr);
     bipose::Pose<double> l = d.left[n], rr = d.right[n], o = d.object[n];
     l.q = -l.q;
     o.q = -o.q;
-    const Reproduction b = reproduce_bimanual(m.gmm, m.info, d.t[n], l, rr, o, Order::product_then_gmr);
+    const Reproduction b = reproduce_bimanual(m.gmm, m.info, d.t[n], l, rr, o, bipose::ReproductionOrder::product_then_gmr);
     CHECK((a.mu - b.mu).cwiseAbs().maxCoeff() == 0.0);
     for (int c = 0; c < 14; ++c) CHECK(std::fabs(t.number(n, 1 + c) - a.mu[c]) < 1e-15 * (1 + std::fabs(a.mu[c])));
   }

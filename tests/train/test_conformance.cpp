@@ -79,7 +79,7 @@ TEST_CASE("pbdlib conformance: regress.csv in both orders (library)", "[train][c
   if (!have_reference()) return;
   const EMResult r = train_reference();
   const ReproInput in = load_repro(pbdlib_dir() + "/repro_input.csv", pbdlib_dir() + "/repro_frames.csv", 3, 2);
-  for (Order o : {Order::product_then_gmr, Order::gmr_then_product}) {
+  for (bipose::ReproductionOrder o : {bipose::ReproductionOrder::product_then_gmr, bipose::ReproductionOrder::gmr_then_product}) {
     const CsvTable ref = CsvTable::read(pbdlib_dir() + "/reference/" + order_name(o) + "/regress.csv");
     REQUIRE(ref.rows() == in.input.size());
     double e = 0.0;

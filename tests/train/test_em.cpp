@@ -395,7 +395,7 @@ TEST_CASE("cross-check: a simple independent EM + GMR agrees to 1e-9", "[train][
       const std::vector<TaskFrame>& fr = rc.frames[std::size_t((n * 7) % rc.data.N())];
       const double t = 0.05 * n;
       // simple_repro is the textbook product then GMR: weights from the product's marginal.
-      const Eigen::VectorXd a = reproduce(r.model, t, fr, Order::product_then_gmr, {}, TimeWeights::product_marginal).mu;
+      const Eigen::VectorXd a = reproduce(r.model, t, fr, bipose::ReproductionOrder::product_then_gmr, {}, TimeWeights::product_marginal).mu;
       const Eigen::VectorXd b = simple_repro(s, fr, t);
       CHECK((a - b).cwiseAbs().maxCoeff() < 1e-9);
     }
@@ -414,7 +414,7 @@ TEST_CASE("gmr-then-product equals product-then-gmr for a single frame up to the
   for (int n = 0; n < 10; ++n) {
     const auto& fr = rc.frames[std::size_t(n)];
     const double t = 0.1 * n;
-    const Reproduction a = reproduce(m, t, fr, Order::product_then_gmr), b = reproduce(m, t, fr, Order::gmr_then_product);
+    const Reproduction a = reproduce(m, t, fr, bipose::ReproductionOrder::product_then_gmr), b = reproduce(m, t, fr, bipose::ReproductionOrder::gmr_then_product);
     CHECK((a.mu - b.mu).cwiseAbs().maxCoeff() < 1e-10);
     CHECK((a.sigma - b.sigma).cwiseAbs().maxCoeff() < 1e-10);
   }
@@ -475,8 +475,8 @@ TEST_CASE("reproduce: normalise = false leaves the GMR quaternion's norm", "[tra
   TaskFrame f;
   f.A = Eigen::MatrixXd::Identity(5, 5);
   f.b = Eigen::VectorXd::Zero(5);
-  const Reproduction raw = reproduce(m, 0.5, {f}, Order::product_then_gmr, {1}, TimeWeights::input_marginal, false);
-  const Reproduction unit = reproduce(m, 0.5, {f}, Order::product_then_gmr, {1});
+  const Reproduction raw = reproduce(m, 0.5, {f}, bipose::ReproductionOrder::product_then_gmr, {1}, TimeWeights::input_marginal, false);
+  const Reproduction unit = reproduce(m, 0.5, {f}, bipose::ReproductionOrder::product_then_gmr, {1});
   CHECK(raw.mu.head(4).norm() == Approx(std::sqrt((1 + c) * (1 + c) + s * s) / 2).epsilon(1e-6));
   CHECK(raw.mu.head(4).norm() < 0.95);
   CHECK(unit.mu.head(4).norm() == Approx(1.0));

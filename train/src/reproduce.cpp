@@ -67,13 +67,12 @@ void normalise_blocks(Eigen::VectorXd& out, const std::vector<int>& quat_blocks)
 }
 }  // namespace
 
-Order parse_order(const std::string& s) {
-  if (s == "product-then-gmr") return Order::product_then_gmr;
-  if (s == "gmr-then-product") return Order::gmr_then_product;
-  throw std::runtime_error("--order must be product-then-gmr or gmr-then-product, got '" + s + "'");
+bipose::ReproductionOrder parse_order(const std::string& s) {
+  bipose::ReproductionOrder o{};
+  if (!bipose::order_from_name(s.c_str(), o))
+    throw std::runtime_error("--order must be product-then-gmr or gmr-then-product, got '" + s + "'");
+  return o;
 }
-
-const char* order_name(Order o) { return o == Order::product_then_gmr ? "product-then-gmr" : "gmr-then-product"; }
 
 void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames, std::vector<Eigen::VectorXd>& mu,
                        std::vector<Eigen::MatrixXd>& sigma, const std::vector<int>& quat_blocks) {
@@ -115,7 +114,7 @@ bipose::InputRange<double> trained_range(const TPGMM& model) {
       [&model](int k) { return model.m(0, k)[0]; }, [&model](int k) { return model.s(0, k)(0, 0); });
 }
 
-Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<TaskFrame>& frames, Order order,
+Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<TaskFrame>& frames, bipose::ReproductionOrder order,
                        const std::vector<int>& quat_blocks, TimeWeights weights, bool normalise) {
   if (static_cast<int>(frames.size()) != model.P) throw std::runtime_error("reproduce: wrong number of task frames");
   bool decoupled = true;
@@ -132,7 +131,7 @@ Reproduction reproduce(const TPGMM& model, double input_in, const std::vector<Ta
                 : bipose::InputRange<double>{},
       clamped);
   Reproduction r;
-  if (order == Order::product_then_gmr) {
+  if (order == bipose::ReproductionOrder::product_then_gmr) {
     std::vector<Eigen::VectorXd> mu;
     std::vector<Eigen::MatrixXd> sigma;
     product_of_frames(model, frames, mu, sigma, quat_blocks);
@@ -211,7 +210,7 @@ std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipo
 
 Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
                                 const bipose::Pose<double>& left, const bipose::Pose<double>& right,
-                                const bipose::Pose<double>& object, Order order, TimeWeights weights) {
+                                const bipose::Pose<double>& object, bipose::ReproductionOrder order, TimeWeights weights) {
   if (model.D != bipose::bimanual::D) throw std::runtime_error("reproduce_bimanual: model is not bimanual (D != 15)");
   return reproduce(model, t, bimanual_frames(info, left, right, object), order,
                    {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights);

@@ -77,8 +77,8 @@ int replay(ReproductionOrder order, const char* tag) {
 
 int main() {
   bipose_target::io_init();
-  int rc = replay(ReproductionOrder::product_then_gmr, "product-then-gmr");
-  if (rc == 0) rc = replay(ReproductionOrder::gmr_then_product, "gmr-then-product");
+  int rc = replay(ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr));
+  if (rc == 0) rc = replay(ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product));
   bipose_target::report_sizes(sizeof(Runtime), sizeof(Reproducer<S, 10, 2>));
   return rc;
 }

@@ -8,16 +8,12 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
 #include "bipose/core/gaussian.hpp"
+#include "bipose/core/order.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"
 
 namespace bipose {
 
-/// product_then_gmr: product of the linearly transformed Gaussians (eq. 4) per
-/// component, then GMR on t (the paper's, the default). gmr_then_product: GMR on t
-/// in every frame, then the product of the transformed per-frame outputs
-/// (pbdlib-matlab v1.0). Chosen at load.
-enum class ReproductionOrder : std::uint8_t { product_then_gmr, gmr_then_product };
 
 /// Measured state of one end-effector, world frame; w = angular velocity (W).
 template <class S>

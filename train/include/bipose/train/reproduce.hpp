@@ -1,12 +1,12 @@
 // Host reproduction of a TP-GMM (dense Eigen, heap allowed): the reference
 // the runtime's no-heap tick is compared against.
 //
-// Order::product_then_gmr (default, the paper's eq. 4 then GMR on the input):
+// ReproductionOrder::product_then_gmr (default, the paper's eq. 4 then GMR on the input):
 //   per state k: N(mu_k, Sigma_k) = prod_j N(A_j mu_k^(j) + b_j, A_j Sigma_k^(j) A_j^T)
 //   (precision A Sigma^-1 A^T when A is orthogonal, as the runtime does; else
 //   the Cholesky inverse of A Sigma A^T, so A may be any invertible matrix),
 //   then GMR on variable 0 at `input`.
-// Order::gmr_then_product (pbdlib-matlab v1.0's demo_TPGMR01): GMR on the
+// ReproductionOrder::gmr_then_product (pbdlib-matlab v1.0's demo_TPGMR01): GMR on the
 //   frame-local input (input - b_j0) / A_j00 in every frame, output covariance
 //   by the law of total covariance + reg I, each output mapped by
 //   A_j(out,out), b_j(out), then the product of the P output Gaussians. Needs
@@ -23,15 +23,14 @@
 #include "bipose/core/frames.hpp"
 #include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
+#include "bipose/core/order.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/tpgmm.hpp"
 
 namespace bipose_train {
 
-enum class Order { product_then_gmr, gmr_then_product };
-/// "product-then-gmr" | "gmr-then-product"; throws std::runtime_error otherwise.
-Order parse_order(const std::string& s);
-const char* order_name(Order o);
+/// bipose::order_from_name that throws std::runtime_error on any other text.
+bipose::ReproductionOrder parse_order(const std::string& s);
 
 /// GMR output: mean and covariance of variables 1..D-1. input_clamped: the
 /// input was outside the trained range and was evaluated at its nearest end.
@@ -73,7 +72,7 @@ enum class TimeWeights { input_marginal, product_marginal };
 /// With frames that leave the input apart, an input outside trained_range
 /// (mapped by frame 0's input row, A_00 t' + b_0) is clamped into it, as in
 /// the runtime (docs/runtime.md).
-Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, Order order,
+Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskFrame>& frames, bipose::ReproductionOrder order,
                        const std::vector<int>& quat_blocks = {}, TimeWeights weights = TimeWeights::input_marginal,
                        bool normalise = true);
 
@@ -84,7 +83,7 @@ Reproduction reproduce(const TPGMM& model, double input, const std::vector<TaskF
 /// quaternions normalised. `t` is the GMR input (time since the start).
 Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& info, double t,
                                 const bipose::Pose<double>& left, const bipose::Pose<double>& right,
-                                const bipose::Pose<double>& object, Order order, TimeWeights weights = TimeWeights::input_marginal);
+                                const bipose::Pose<double>& object, bipose::ReproductionOrder order, TimeWeights weights = TimeWeights::input_marginal);
 
 /// The task frames reproduce_bimanual uses (after hemisphere alignment).
 std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipose::Pose<double>& left,
