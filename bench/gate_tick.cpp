@@ -74,7 +74,7 @@ int run(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::siz
     const std::size_t r = static_cast<std::size_t>(n) % rows;
     if (r == 0) rep.reset();
     const Status s = rep.tick(in[r], out);
-    if (s != Status::ok) worst = s;
+    if (!outputs_valid(s)) worst = s;
   }
   CALLGRIND_TOGGLE_COLLECT;
   if (worst != Status::ok) {
@@ -116,7 +116,7 @@ int run_generic(ReproductionOrder order, long ticks, const std::uint8_t* bytes, 
   for (long n = 0; n < ticks; ++n) {
     const std::size_t r = static_cast<std::size_t>(n) % rows;
     const Status s = evaluate(m, ws, frames.data() + r * PM, in[r].t, out);
-    if (s != Status::ok) worst = s;
+    if (!outputs_valid(s)) worst = s;  // time_clamped: the trace starts before a factory model's range
   }
   CALLGRIND_TOGGLE_COLLECT;
   if (worst != Status::ok) {
