@@ -28,13 +28,13 @@ namespace {
 using bipose_bench::add_max;
 
 struct Prepared {
-  bipose_train::TPData data;
-  bipose_train::HemisphereRefs refs;
-  std::vector<bipose_train::BimanualDemo> demos;
+  bipose::train::TPData data;
+  bipose::train::HemisphereRefs refs;
+  std::vector<bipose::train::BimanualDemo> demos;
   Prepared(int n_demos, double seconds) {
     demos = bipose_bench::synthetic_demos(n_demos, seconds, 100.0);
-    bipose_train::Warnings w;
-    data = bipose_train::preprocess_bimanual(demos, bipose_train::BimanualOptions{}, refs, w);
+    bipose::train::Warnings w;
+    data = bipose::train::preprocess_bimanual(demos, bipose::train::BimanualOptions{}, refs, w);
   }
 };
 
@@ -48,11 +48,11 @@ const Prepared& prepared(int n_demos = 4, int seconds = 8) {
 
 void BM_TrainBimanual_4x8s_100Hz_K10_P2(benchmark::State& state) {
   const Prepared& p = prepared();
-  bipose_train::EMOptions o;
+  bipose::train::EMOptions o;
   o.K = 10;
   int iterations = 0;
   for (auto _ : state) {
-    bipose_train::EMResult r = bipose_train::train_tpgmm(p.data, o);
+    bipose::train::EMResult r = bipose::train::train_tpgmm(p.data, o);
     iterations = r.iterations;
     benchmark::DoNotOptimize(r.loglik);
   }
@@ -65,12 +65,12 @@ BENCHMARK(BM_TrainBimanual_4x8s_100Hz_K10_P2)->Unit(benchmark::kMillisecond)->Ap
 /// args: demos, seconds per demo, K.
 void BM_TrainEM10(benchmark::State& state) {
   const Prepared& p = prepared(int(state.range(0)), int(state.range(1)));
-  bipose_train::EMOptions o;
+  bipose::train::EMOptions o;
   o.K = int(state.range(2));
   o.max_iter = o.min_iter = 10;
   o.tol = 0.0;
   for (auto _ : state) {
-    bipose_train::EMResult r = bipose_train::train_tpgmm(p.data, o);
+    bipose::train::EMResult r = bipose::train::train_tpgmm(p.data, o);
     benchmark::DoNotOptimize(r.loglik);
   }
   state.counters["samples"] = p.data.N();
@@ -87,11 +87,11 @@ BENCHMARK(BM_TrainEM10)
 
 void BM_EMIteration_K10_P2(benchmark::State& state) {
   const Prepared& p = prepared();
-  bipose_train::TPGMM m = bipose_train::init_time_based(p.data, 10, 1e-4);
+  bipose::train::TPGMM m = bipose::train::init_time_based(p.data, 10, 1e-4);
   Eigen::MatrixXd gamma;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(bipose_train::e_step(p.data, m, &gamma));
-    bipose_train::m_step(p.data, gamma, 1e-4, m);
+    benchmark::DoNotOptimize(bipose::train::e_step(p.data, m, &gamma));
+    bipose::train::m_step(p.data, gamma, 1e-4, m);
   }
 }
 BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
@@ -104,11 +104,11 @@ BENCHMARK(BM_EMIteration_K10_P2)->Unit(benchmark::kMillisecond)->Apply(add_max);
 /// 10^6 case overlaps every state, so few M-step tiles are skipped there.
 void BM_EMIteration_vs_samples(benchmark::State& state) {
   const Prepared& p = prepared(4, int(state.range(0)));
-  bipose_train::TPGMM m = bipose_train::init_time_based(p.data, 10, 1e-4);
+  bipose::train::TPGMM m = bipose::train::init_time_based(p.data, 10, 1e-4);
   Eigen::MatrixXd gamma;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(bipose_train::e_step(p.data, m, &gamma));
-    bipose_train::m_step(p.data, gamma, 1e-4, m);
+    benchmark::DoNotOptimize(bipose::train::e_step(p.data, m, &gamma));
+    bipose::train::m_step(p.data, gamma, 1e-4, m);
   }
   state.counters["samples"] = p.data.N();
   state.counters["sample_iterations_per_s"] =
@@ -121,13 +121,13 @@ BENCHMARK(BM_EMIteration_vs_samples)
 
 /// Preprocessing (differentiation, attractors, task frames). args: demos, seconds.
 void BM_Preprocess(benchmark::State& state) {
-  const std::vector<bipose_train::BimanualDemo> demos =
+  const std::vector<bipose::train::BimanualDemo> demos =
       bipose_bench::synthetic_demos(int(state.range(0)), double(state.range(1)), 100.0);
   for (auto _ : state) {
-    std::vector<bipose_train::BimanualDemo> d = demos;
-    bipose_train::HemisphereRefs refs;
-    bipose_train::Warnings w;
-    bipose_train::TPData data = bipose_train::preprocess_bimanual(d, bipose_train::BimanualOptions{}, refs, w);
+    std::vector<bipose::train::BimanualDemo> d = demos;
+    bipose::train::HemisphereRefs refs;
+    bipose::train::Warnings w;
+    bipose::train::TPData data = bipose::train::preprocess_bimanual(d, bipose::train::BimanualOptions{}, refs, w);
     benchmark::DoNotOptimize(data.X[0].data());
   }
 }
@@ -138,16 +138,16 @@ BENCHMARK(BM_Preprocess)
 
 void BM_HostReproductionStep_K10_P2(benchmark::State& state) {
   const Prepared& p = prepared();
-  bipose_train::EMOptions o;
+  bipose::train::EMOptions o;
   o.K = 10;
-  const bipose_train::EMResult r = bipose_train::train_tpgmm(p.data, o);
-  bipose_train::BimanualOptions bo;
-  const bipose::ModelInfo info = bipose_train::bimanual_info(bo, p.refs);
+  const bipose::train::EMResult r = bipose::train::train_tpgmm(p.data, o);
+  bipose::train::BimanualOptions bo;
+  const bipose::ModelInfo info = bipose::train::bimanual_info(bo, p.refs);
   const auto& d = p.demos[1];
   std::size_t n = 0;
   const auto order = state.range(0) == 0 ? bipose::ReproductionOrder::product_then_gmr : bipose::ReproductionOrder::gmr_then_product;
   for (auto _ : state) {
-    const auto y = bipose_train::reproduce_bimanual(r.model, info, d.t[n], d.left[n], d.right[n], d.object[n], order);
+    const auto y = bipose::train::reproduce_bimanual(r.model, info, d.t[n], d.left[n], d.right[n], d.object[n], order);
     benchmark::DoNotOptimize(y.mu.data());
     n = (n + 1) % d.size();
   }

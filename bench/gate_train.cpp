@@ -27,17 +27,17 @@ int main(int argc, char** argv) {
   }
   const int demos = std::atoi(argv[1]);
   const double seconds = std::atof(argv[2]);
-  bipose_train::EMOptions o;
+  bipose::train::EMOptions o;
   o.K = std::atoi(argv[3]);
   o.max_iter = std::atoi(argv[4]);
   o.min_iter = o.max_iter;
   o.tol = 0.0;  // exactly max_iter iterations
-  std::vector<bipose_train::BimanualDemo> d = bipose_bench::synthetic_demos(demos, seconds, 100.0);
+  std::vector<bipose::train::BimanualDemo> d = bipose_bench::synthetic_demos(demos, seconds, 100.0);
   CALLGRIND_TOGGLE_COLLECT;
-  bipose_train::HemisphereRefs refs;
-  bipose_train::Warnings w;
-  const bipose_train::TPData data = bipose_train::preprocess_bimanual(d, bipose_train::BimanualOptions{}, refs, w);
-  const bipose_train::EMResult r = bipose_train::train_tpgmm(data, o);
+  bipose::train::HemisphereRefs refs;
+  bipose::train::Warnings w;
+  const bipose::train::TPData data = bipose::train::preprocess_bimanual(d, bipose::train::BimanualOptions{}, refs, w);
+  const bipose::train::EMResult r = bipose::train::train_tpgmm(data, o);
   CALLGRIND_TOGGLE_COLLECT;
   std::printf("samples %d iterations %d loglik %.6f\n", data.N(), r.iterations, r.loglik);
   return std::isfinite(r.loglik) ? 0 : 1;

@@ -14,16 +14,16 @@
 namespace bipose_bench {
 
 /// `demos` demonstrations of `duration` seconds sampled at `rate` Hz.
-inline std::vector<bipose_train::BimanualDemo> synthetic_demos(int demos = 4, double duration = 8.0,
+inline std::vector<bipose::train::BimanualDemo> synthetic_demos(int demos = 4, double duration = 8.0,
                                                                double rate = 100.0) {
   using bipose::Pose;
   using bipose::Quat;
   using bipose::Vec3;
-  std::vector<bipose_train::BimanualDemo> out;
+  std::vector<bipose::train::BimanualDemo> out;
   const Quat<double> ql0 = bipose::qexp<double>(Vec3<double>(0.0, 0.6, 0.0));
   const Quat<double> qr0 = bipose::qexp<double>(Vec3<double>(0.15, 0.7, 0.0));
   for (int d = 0; d < demos; ++d) {
-    bipose_train::BimanualDemo demo;
+    bipose::train::BimanualDemo demo;
     const int N = static_cast<int>(std::lround(duration * rate));
     Pose<double> obj;
     obj.p = Vec3<double>(0.9 + 0.05 * d, 0.1 - 0.1 * d, 0.0);

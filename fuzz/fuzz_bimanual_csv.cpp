@@ -52,7 +52,7 @@ void write_file(const std::string& path, const std::uint8_t* data, std::size_t s
   std::fclose(f);
 }
 
-void check_demo(const bipose_train::BimanualDemo& d, int min_rows) {
+void check_demo(const bipose::train::BimanualDemo& d, int min_rows) {
   if (static_cast<int>(d.size()) < min_rows || d.size() == 0) fail("accepted fewer rows than min_rows");
   if (d.left.size() != d.size() || d.right.size() != d.size() || d.object.size() != d.size() ||
       d.line.size() != d.size())
@@ -69,19 +69,19 @@ void check_demo(const bipose_train::BimanualDemo& d, int min_rows) {
   }
 }
 
-void check_preprocessed(bipose_train::BimanualDemo d) {
-  std::vector<bipose_train::BimanualDemo> demos;
+void check_preprocessed(bipose::train::BimanualDemo d) {
+  std::vector<bipose::train::BimanualDemo> demos;
   demos.push_back(std::move(d));
-  bipose_train::Warnings w;
+  bipose::train::Warnings w;
   for (int frames : {1, 2}) {
-    bipose_train::BimanualOptions opt;
+    bipose::train::BimanualOptions opt;
     opt.frames = frames;
-    bipose_train::HemisphereRefs refs;
-    std::vector<bipose_train::BimanualDemo> copy = demos;
-    bipose_train::TPData data;
+    bipose::train::HemisphereRefs refs;
+    std::vector<bipose::train::BimanualDemo> copy = demos;
+    bipose::train::TPData data;
     try {
-      data = bipose_train::preprocess_bimanual(copy, opt, refs, w);
-    } catch (const bipose_train::InputError&) {
+      data = bipose::train::preprocess_bimanual(copy, opt, refs, w);
+    } catch (const bipose::train::InputError&) {
       continue;  // a refusal is fine
     }
     if (data.P() != frames || data.N() != static_cast<int>(demos[0].size()) || data.D() != 15) fail("tpdata shape");
@@ -100,19 +100,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data), size);
   // The table parser alone (no file system).
   try {
-    const bipose_train::CsvTable t = bipose_train::CsvTable::parse("fuzz.csv", text);
+    const bipose::train::CsvTable t = bipose::train::CsvTable::parse("fuzz.csv", text);
     if (t.rows() == 0 || t.header().empty()) fail("parse accepted an empty table");
     for (std::size_t r = 0; r < t.rows(); ++r) {
       if (t.line(r) < 2) fail("data row line < 2");
       for (int c = 0; c < static_cast<int>(t.header().size()); ++c) {
         try {
           if (!std::isfinite(t.number(r, c))) fail("number() returned a non-finite value");
-        } catch (const bipose_train::InputError& e) {
+        } catch (const bipose::train::InputError& e) {
           if (std::strncmp(e.what(), "fuzz.csv:", 9) != 0) fail("cell error without FILE:LINE:COL");
         }
       }
     }
-  } catch (const bipose_train::InputError& e) {
+  } catch (const bipose::train::InputError& e) {
     if (std::strncmp(e.what(), "fuzz.csv", 8) != 0) fail("parse error without the file name");
   }
   // The file reader, as `bipose train` (min_rows 3) and `bipose regress` (1) call it.
@@ -120,12 +120,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   write_file(path, data, size);
   for (int min_rows : {3, 1}) {
     // min_rows 1 with a single data row was finding R1 (fixed; docs/reliability.md).
-    bipose_train::Warnings w;
+    bipose::train::Warnings w;
     try {
-      bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(path, w, min_rows);
+      bipose::train::BimanualDemo d = bipose::train::load_bimanual_csv(path, w, min_rows);
       check_demo(d, min_rows);
       if (min_rows == 3) check_preprocessed(std::move(d));
-    } catch (const bipose_train::InputError& e) {
+    } catch (const bipose::train::InputError& e) {
       if (std::strncmp(e.what(), path.c_str(), path.size()) != 0) fail("refusal without the file name");
     }
   }

@@ -161,20 +161,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   // The readers `bipose train` and `regress`/`inspect`/`export` start with.
   std::vector<std::string> inputs{model};
-  bipose_train::Warnings warnings;
+  bipose::train::Warnings warnings;
   throws_std([&] {
-    const auto ds = bipose_train::load_bimanual_dir(demos, warnings);
+    const auto ds = bipose::train::load_bimanual_dir(demos, warnings);
     for (const auto& d : ds) {
       if (d.file.compare(0, demos.size() + 1, demos + "/") != 0) fail("a demonstration outside its directory");
       inputs.push_back(d.file);
     }
   });
-  throws_std([&] { (void)bipose_train::load_generic(demos + "/a.csv", odd_demo); });
+  throws_std([&] { (void)bipose::train::load_generic(demos + "/a.csv", odd_demo); });
   throws_std([&] {
-    const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(model);
-    (void)bipose_train::parse_model(model, bytes);
+    const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(model);
+    (void)bipose::train::parse_model(model, bytes);
   });
-  if (!throws_std([&] { (void)bipose_train::read_model_bytes(demos); })) fail("a directory read as a model");
+  if (!throws_std([&] { (void)bipose::train::read_model_bytes(demos); })) fail("a directory read as a model");
 
   // The output.
   const int kind = static_cast<int>(flags & 0x0F) % kOutKinds;
@@ -225,7 +225,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::string before;
   const bool existed = get(target, before);
 
-  bipose_train::OutputFiles outputs;
+  bipose::train::OutputFiles outputs;
   const bool refused = throws_std([&] {
     outputs.add(path, "-o");
     if (flags & 0x10) {

@@ -70,7 +70,7 @@ bool names_a_file(const char* what, const std::vector<std::string>& paths) {
   return false;
 }
 
-void check_frame(const bipose_train::TaskFrame& f, int D) {
+void check_frame(const bipose::train::TaskFrame& f, int D) {
   if (f.A.rows() != D || f.A.cols() != D || f.b.size() != D) fail("frame shape");
   if (!f.A.allFinite() || !f.b.allFinite()) fail("accepted a non-finite frame");
 }
@@ -85,7 +85,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (int i = 0; i < 4; ++i) write_file(paths[std::size_t(i)], files[std::size_t(i)]);
   int D = 2, P = 1;
   try {
-    const bipose_train::GenericData g = bipose_train::load_generic(paths[0], paths[1]);
+    const bipose::train::GenericData g = bipose::train::load_generic(paths[0], paths[1]);
     D = static_cast<int>(g.vars.size());
     P = g.P;
     const Eigen::Index N = g.xi.cols();
@@ -99,16 +99,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     for (int di : g.demo_of)
       if (di < 0 || std::size_t(di) >= g.demo_ids.size()) fail("demo index");
-    const bipose_train::TPData td = bipose_train::generic_tpdata(g);
+    const bipose::train::TPData td = bipose::train::generic_tpdata(g);
     if (td.P() != P || td.N() != N || td.D() != D) fail("tpdata shape");
     if (strict())
       for (const auto& X : td.X)
         if (!X.allFinite()) fail("[strict] accepted files give non-finite frame-local training data");
-  } catch (const bipose_train::InputError& e) {
+  } catch (const bipose::train::InputError& e) {
     if (!names_a_file(e.what(), paths)) fail("load_generic refusal without a file name");
   }
   try {
-    const bipose_train::ReproInput r = bipose_train::load_repro(paths[2], paths[3], D, P);
+    const bipose::train::ReproInput r = bipose::train::load_repro(paths[2], paths[3], D, P);
     if (r.input.empty() || r.frames.size() != r.input.size()) fail("repro shape");
     for (double v : r.input)
       if (!std::isfinite(v)) fail("accepted a non-finite repro input");
@@ -116,7 +116,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (fs.size() != std::size_t(P)) fail("a repro step without P frames");
       for (const auto& f : fs) check_frame(f, D);
     }
-  } catch (const bipose_train::InputError& e) {
+  } catch (const bipose::train::InputError& e) {
     if (!names_a_file(e.what(), paths)) fail("load_repro refusal without a file name");
   }
   return 0;

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace bipose_cli {
+namespace bipose::cli {
 
 using Args = std::vector<std::string>;  // arguments after the subcommand name
 using Handler = int (*)(const Args&);
@@ -56,7 +56,7 @@ long long parse_int(const std::string& what, const std::string& s, long long lo,
 /// printf-style formatting into a std::string (help texts with defaults).
 std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 
-}  // namespace bipose_cli
+}  // namespace bipose::cli
 
 #define BIPOSE_SUBCOMMAND(ident, name, summary, fn, help) \
-  static const ::bipose_cli::Registration bipose_subcommand_##ident{name, summary, fn, help}
+  static const ::bipose::cli::Registration bipose_subcommand_##ident{name, summary, fn, help}

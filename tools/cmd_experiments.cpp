@@ -51,10 +51,10 @@ std::string help() {
          "  --states K            states of every model (default 10, the paper's)\n";
 }
 
-int run_experiments(const bipose_cli::Args& args) {
-  bipose_cli::ArgParser ap(args);
+int run_experiments(const bipose::cli::Args& args) {
+  bipose::cli::ArgParser ap(args);
   std::string out;
-  if (!ap.option("-o", out)) throw bipose_cli::UsageError("usage: bipose experiments -o DIR [--results-md PATH]");
+  if (!ap.option("-o", out)) throw bipose::cli::UsageError("usage: bipose experiments -o DIR [--results-md PATH]");
   // Debian's interpreter, where python3-numpy/matplotlib are installed (a
   // PATH python3, e.g. pyenv's, may lack them).
   const std::string python = ::access("/usr/bin/python3", X_OK) == 0 ? "/usr/bin/python3" : "python3";
@@ -62,10 +62,10 @@ int run_experiments(const bipose_cli::Args& args) {
   std::string v;
   if (ap.option("--results-md", v)) cmd += " --results-md " + quote(v);
   // Checked here with the same parser as demos/train, before the long run.
-  if (ap.option("--seed", v)) cmd += " --seed " + std::to_string(bipose_cli::parse_int("--seed", v, 0, LLONG_MAX));
+  if (ap.option("--seed", v)) cmd += " --seed " + std::to_string(bipose::cli::parse_int("--seed", v, 0, LLONG_MAX));
   if (ap.option("--states", v))
-    cmd += " --states " + std::to_string(bipose_cli::parse_int("--states", v, 1, bipose_train::kHostKMax));
-  if (!ap.positionals().empty()) throw bipose_cli::UsageError("unexpected argument");
+    cmd += " --states " + std::to_string(bipose::cli::parse_int("--states", v, 1, bipose::train::kHostKMax));
+  if (!ap.positionals().empty()) throw bipose::cli::UsageError("unexpected argument");
   const int rc = std::system(cmd.c_str());
   return rc == 0 ? 0 : 1;
 }

@@ -19,7 +19,7 @@ namespace {
 constexpr double kDefaultStep = 0.05;  // [s]
 
 std::string help() {
-  return bipose_cli::format(
+  return bipose::cli::format(
       "usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT]]\n\n"
       "Validates a model file with the reader every tool applies (docs/model-format.md) and prints\n"
       "its header, training summary and components.\n\noptions:\n"
@@ -37,7 +37,7 @@ std::string help() {
 // Open loop: the eigenvalues do not depend on where the whole scene is (the
 // attractors and their covariances move with it), so the object sits at the origin.
 std::string gain_profile(const std::string& path, const std::vector<double>& times, double step) {
-  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(path);
+  const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(path);
   auto rt = std::make_unique<bipose::ImpedanceReproducer<double, 64, 2>>();
   if (rt->load(bytes.data(), bytes.size()) != bipose::Status::ok)
     throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= 64, P <= 2, bimanual)");
@@ -79,37 +79,37 @@ std::string gain_profile(const std::string& path, const std::vector<double>& tim
   return s;
 }
 
-int run_inspect(const bipose_cli::Args& args) {
-  bipose_cli::ArgParser ap(args);
+int run_inspect(const bipose::cli::Args& args) {
+  bipose::cli::ArgParser ap(args);
   const bool json = ap.flag("--json");
   std::string relevance, v;
   const bool want_relevance = ap.option("--frame-relevance", relevance);
   std::string profile;
   const bool want_profile = ap.option("--gain-profile", profile);
-  if (want_profile && profile != "csv") throw bipose_cli::UsageError("--gain-profile must be csv, got " + profile);
+  if (want_profile && profile != "csv") throw bipose::cli::UsageError("--gain-profile must be csv, got " + profile);
   if (want_profile && (json || want_relevance))
-    throw bipose_cli::UsageError("--gain-profile excludes --json and --frame-relevance");
+    throw bipose::cli::UsageError("--gain-profile excludes --json and --frame-relevance");
   double step = kDefaultStep;
   if (ap.option("--step", v)) {
-    step = bipose_cli::parse_double("--step", v);
-    if (!(step >= 1e-3 && step <= 10)) throw bipose_cli::UsageError("--step must be in [0.001, 10] s, got " + v);
+    step = bipose::cli::parse_double("--step", v);
+    if (!(step >= 1e-3 && step <= 10)) throw bipose::cli::UsageError("--step must be in [0.001, 10] s, got " + v);
   }
   const auto pos = ap.positionals();
   if (pos.size() != 1)
-    throw bipose_cli::UsageError("usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT]]");
+    throw bipose::cli::UsageError("usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT]]");
   if (want_relevance && relevance != "json" && relevance != "csv")
-    throw bipose_cli::UsageError("--frame-relevance must be json or csv, got " + relevance);
-  if (want_relevance && json) throw bipose_cli::UsageError("--json and --frame-relevance exclude each other");
-  const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
-  if (m.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose inspect", pos[0], m);
+    throw bipose::cli::UsageError("--frame-relevance must be json or csv, got " + relevance);
+  if (want_relevance && json) throw bipose::cli::UsageError("--json and --frame-relevance exclude each other");
+  const bipose::train::HostModel m = bipose::train::load_model(pos[0]);
+  if (m.float_status != bipose::Status::ok) bipose::train::warn_float(stderr, "bipose inspect", pos[0], m);
   std::string s;
   if (want_profile) {
-    s = gain_profile(pos[0], bipose_train::relevance_times(m.gmm, step), step);
+    s = gain_profile(pos[0], bipose::train::relevance_times(m.gmm, step), step);
   } else if (want_relevance) {
-    const auto r = bipose_train::frame_relevance(m.gmm, m.info, bipose_train::relevance_times(m.gmm, step));
-    s = relevance == "json" ? bipose_train::relevance_json(r) : bipose_train::relevance_csv(r);
+    const auto r = bipose::train::frame_relevance(m.gmm, m.info, bipose::train::relevance_times(m.gmm, step));
+    s = relevance == "json" ? bipose::train::relevance_json(r) : bipose::train::relevance_csv(r);
   } else {
-    s = json ? bipose_train::model_json(m) : bipose_train::model_summary(m, pos[0]);
+    s = json ? bipose::train::model_json(m) : bipose::train::model_summary(m, pos[0]);
   }
   std::fwrite(s.data(), 1, s.size(), stdout);
   return 0;

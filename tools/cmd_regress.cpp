@@ -16,7 +16,7 @@
 #include "cli.hpp"
 
 namespace {
-using bipose_cli::UsageError;
+using bipose::cli::UsageError;
 
 const char* kUsage =
     "usage: bipose regress MODEL --input repro_input.csv --frames repro_frames.csv [--order O] [-o OUT]\n"
@@ -35,29 +35,29 @@ std::string help() {
          "  -o OUT                output CSV (default: stdout)\n";
 }
 
-int run_regress(const bipose_cli::Args& args) {
-  bipose_cli::ArgParser ap(args);
+int run_regress(const bipose::cli::Args& args) {
+  bipose::cli::ArgParser ap(args);
   std::string out, input, frames, poses;
   const bool have_out = ap.option("-o", out);
   const bool have_in = ap.option("--input", input);
   const bool have_fr = ap.option("--frames", frames);
   const bool have_poses = ap.option("--poses", poses);
   const bool raw_norms = ap.flag("--raw-quat-norms");
-  const bipose::ReproductionOrder order = bipose_train::parse_order(ap.option_or("--order", "product-then-gmr"));
+  const bipose::ReproductionOrder order = bipose::train::parse_order(ap.option_or("--order", "product-then-gmr"));
   const std::string compat = ap.option_or("--compat", "none");
   if (compat != "none" && compat != "pbdlib") throw UsageError("--compat must be none or pbdlib, got '" + compat + "'");
-  const bipose_train::TimeWeights weights =
-      compat == "pbdlib" ? bipose_train::TimeWeights::product_marginal : bipose_train::TimeWeights::input_marginal;
+  const bipose::train::TimeWeights weights =
+      compat == "pbdlib" ? bipose::train::TimeWeights::product_marginal : bipose::train::TimeWeights::input_marginal;
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError(kUsage);
-  bipose_train::OutputFiles outputs;
+  bipose::train::OutputFiles outputs;
   if (have_out) {
     outputs.add(out, "-o");
     for (const std::string* in : std::initializer_list<const std::string*>{&pos[0], &input, &frames, &poses})
       if (!in->empty()) outputs.not_input(*in);
   }
-  const bipose_train::HostModel m = bipose_train::load_model(pos[0]);
-  const bipose_train::TPGMM& g = m.gmm;
+  const bipose::train::HostModel m = bipose::train::load_model(pos[0]);
+  const bipose::train::TPGMM& g = m.gmm;
   std::string csv;
   // No output row with a NaN or Inf: a model or an input outside what GMR can
   // evaluate in double (e.g. covariances near the floating-point limit) is
@@ -67,7 +67,7 @@ int run_regress(const bipose_cli::Args& args) {
   std::size_t clamped = 0, rows = 0;
   std::string first_where;
   double first_input = 0;
-  auto count = [&](const std::string& where, double first, const bipose_train::Reproduction& rep) {
+  auto count = [&](const std::string& where, double first, const bipose::train::Reproduction& rep) {
     ++rows;
     if (rep.input_clamped && clamped++ == 0) {
       first_where = where;
@@ -76,31 +76,31 @@ int run_regress(const bipose_cli::Args& args) {
   };
   auto row = [&csv](const std::string& where, double first, const Eigen::VectorXd& rest) {
     if (!rest.allFinite())
-      throw std::runtime_error(where + "the regression is not finite at input " + bipose_train::format_double(first) +
+      throw std::runtime_error(where + "the regression is not finite at input " + bipose::train::format_double(first) +
                                " (the model cannot be evaluated there); nothing written");
-    csv += bipose_train::format_double(first);
-    for (Eigen::Index i = 0; i < rest.size(); ++i) csv += "," + bipose_train::format_double(rest[i]);
+    csv += bipose::train::format_double(first);
+    for (Eigen::Index i = 0; i < rest.size(); ++i) csv += "," + bipose::train::format_double(rest[i]);
     csv += "\n";
   };
   if (m.info.schema == bipose::Schema::bimanual) {
     if (!have_poses || have_in || have_fr) throw UsageError("a bimanual model takes --poses FILE\n" + std::string(kUsage));
-    bipose_train::Warnings warnings;
-    const bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(poses, warnings, 1);
+    bipose::train::Warnings warnings;
+    const bipose::train::BimanualDemo d = bipose::train::load_bimanual_csv(poses, warnings, 1);
     for (const auto& w : warnings) std::fprintf(stderr, "bipose regress: warning: %s\n", w.c_str());
     csv = "t";
-    for (int i = 1; i < g.D; ++i) csv += "," + bipose_train::bimanual_vars()[std::size_t(i)];
+    for (int i = 1; i < g.D; ++i) csv += "," + bipose::train::bimanual_vars()[std::size_t(i)];
     if (raw_norms) csv += ",l_att_qnorm_raw,r_att_qnorm_raw";
     csv += "\n";
     for (std::size_t n = 0; n < d.size(); ++n) {
       const std::string where = poses + ":" + std::to_string(d.line[n]) + ": ";
-      const bipose_train::Reproduction rep =
-          bipose_train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights);
+      const bipose::train::Reproduction rep =
+          bipose::train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights);
       count(where, d.t[n], rep);
       Eigen::VectorXd mu = rep.mu;
       if (raw_norms) {
         // Same frames, no normalisation of the quaternion blocks.
-        const auto tf = bipose_train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
-        const Eigen::VectorXd raw = bipose_train::reproduce(
+        const auto tf = bipose::train::bimanual_frames(m.info, d.left[n], d.right[n], d.object[n]);
+        const Eigen::VectorXd raw = bipose::train::reproduce(
             g, d.t[n], tf, order, {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights, false).mu;
         mu.conservativeResize(mu.size() + 2);
         mu[mu.size() - 2] = raw.segment<4>(bipose::bimanual::kLeftQuat - 1).norm();
@@ -115,19 +115,19 @@ int run_regress(const bipose_cli::Args& args) {
     std::vector<int> qb;
     for (int q = 0; q < m.info.Q; ++q)
       if (m.info.quat_start[q] > 0) qb.push_back(m.info.quat_start[q]);
-    const bipose_train::ReproInput r = bipose_train::load_repro(input, frames, g.D, g.P, qb);
+    const bipose::train::ReproInput r = bipose::train::load_repro(input, frames, g.D, g.P, qb);
     csv = r.input_name;
     for (int i = 1; i < g.D; ++i) csv += "," + g.vars[std::size_t(i)];
     csv += "\n";
     for (std::size_t n = 0; n < r.input.size(); ++n) {
       const std::string where = input + ":" + std::to_string(r.line[n]) + ": ";
-      const bipose_train::Reproduction rep = bipose_train::reproduce(g, r.input[n], r.frames[n], order, qb, weights);
+      const bipose::train::Reproduction rep = bipose::train::reproduce(g, r.input[n], r.frames[n], order, qb, weights);
       count(where, r.input[n], rep);
       row(where, r.input[n], rep.mu);
     }
   }
   if (clamped > 0) {
-    const bipose::InputRange<double> tr = bipose_train::trained_range(g);
+    const bipose::InputRange<double> tr = bipose::train::trained_range(g);
     std::fprintf(stderr,
                  "bipose regress: warning: %zu of %zu row(s) outside the model's trained range of '%s' [%.6g, %.6g] "
                  "(frame 0; first %sinput %.6g): evaluated at the nearest end of the range, as the runtime does "

@@ -31,7 +31,7 @@ void make_dir(const std::string& dir) {
 // Defaults are DemoConfig's (sim/include/bipose/sim/demos.hpp), printed from it.
 std::string help() {
   const bipose::sim::DemoConfig d;
-  return bipose_cli::format(
+  return bipose::cli::format(
       "usage: bipose demos -o DIR [options]\n\n"
       "Kinesthetic-like sweep demonstrations from the Simbody plant, one bimanual CSV per\n"
       "demonstration (DIR/demo_01.csv, ...; docs/simulation.md).\n\noptions:\n"
@@ -60,20 +60,20 @@ std::string help() {
       d.stance_yaw_var);
 }
 
-double ranged(bipose_cli::ArgParser& ap, const char* name, double lo, double hi, double current, const char* unit) {
+double ranged(bipose::cli::ArgParser& ap, const char* name, double lo, double hi, double current, const char* unit) {
   std::string v;
   if (!ap.option(name, v)) return current;
-  const double x = bipose_cli::parse_double(name, v);
+  const double x = bipose::cli::parse_double(name, v);
   if (!(x >= lo && x <= hi)) {
     char buf[160];
     std::snprintf(buf, sizeof buf, "%s must be in [%g, %g]%s%s, got %s", name, lo, hi, *unit ? " " : "", unit, v.c_str());
-    throw bipose_cli::UsageError(buf);
+    throw bipose::cli::UsageError(buf);
   }
   return x;
 }
 
-int run_demos(const bipose_cli::Args& args) {
-  using namespace bipose_cli;
+int run_demos(const bipose::cli::Args& args) {
+  using namespace bipose::cli;
   ArgParser ap(args);
   std::string out, v;
   bipose::sim::DemoConfig cfg;
@@ -105,7 +105,7 @@ int run_demos(const bipose_cli::Args& args) {
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
   make_dir(out);
   // Every file is checked before the (slow) generation and written together.
-  bipose_train::OutputFiles outputs;
+  bipose::train::OutputFiles outputs;
   std::vector<std::string> paths;
   for (int k = 0; k < cfg.count; ++k) {
     char name[32];

@@ -24,14 +24,14 @@ std::vector<double> parse_list(const std::string& what, const std::string& s) {
   std::vector<double> out;
   std::stringstream ss(s);
   std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(bipose_cli::parse_double(what, item));
+  while (std::getline(ss, item, ',')) out.push_back(bipose::cli::parse_double(what, item));
   return out;
 }
 
 constexpr double kMaxDuration = 3600.0;  // [s]
 
 std::string help() {
-  using bipose_cli::format;
+  using bipose::cli::format;
   const bipose::port::SimRunConfig d;
   return format("usage: bipose sim MODEL -o LOG.csv [options]\n\n"
                 "Closed-loop reproduction in the Simbody plant with the runtime in the loop at 1 kHz\n"
@@ -67,8 +67,8 @@ std::string help() {
                 d.impedance.pos[0].sigma_ref, d.impedance.rot[0].sigma_ref, d.impedance.zeta, d.impedance.rate_fraction);
 }
 
-int run_sim(const bipose_cli::Args& args) {
-  using namespace bipose_cli;
+int run_sim(const bipose::cli::Args& args) {
+  using namespace bipose::cli;
   ArgParser ap(args);
   std::string out, v;
   if (!ap.option("-o", out))
@@ -134,13 +134,13 @@ int run_sim(const bipose_cli::Args& args) {
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one MODEL file");
   // The log is written like every output: checked first, temporary + rename.
-  bipose_train::OutputFiles outputs;
+  bipose::train::OutputFiles outputs;
   outputs.add(out, "-o");
   outputs.not_input(pos[0]);
-  // The one validity rule every tool applies (bipose_train::parse_model); the
+  // The one validity rule every tool applies (bipose::train::parse_model); the
   // runtime's load below then only adds its capacities (K <= kSimMaxStates).
-  const std::vector<std::uint8_t> bytes = bipose_train::read_model_bytes(pos[0]);
-  (void)bipose_train::parse_model(pos[0], bytes);
+  const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(pos[0]);
+  (void)bipose::train::parse_model(pos[0], bytes);
 
   const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
   if (res.load_status == bipose::Status::dims_exceed_capacity)
@@ -151,7 +151,7 @@ int run_sim(const bipose_cli::Args& args) {
     throw UsageError(pos[0] + ": model refused by the runtime: " + bipose::status_name(res.load_status));
   std::ostringstream o;
   bipose::port::write_sim_log_csv(o, res);
-  if (const int line = bipose_train::first_non_finite_line(o.str()))
+  if (const int line = bipose::train::first_non_finite_line(o.str()))
     throw std::runtime_error(out + ": line " + std::to_string(line) +
                              " of the log would hold a non-finite value (the simulation diverged); nothing written");
   outputs.commit({o.str()});

@@ -16,7 +16,7 @@
 
 namespace {
 
-using bipose_cli::UsageError;
+using bipose::cli::UsageError;
 
 const char* kUsage =
     "usage: bipose train DIR -o MODEL [options]\n"
@@ -28,9 +28,9 @@ constexpr long long kMaxSmoothWindow = 100001;
 constexpr int kAutoStatesMax = 15;
 
 std::string help() {
-  using bipose_cli::format;
-  const bipose_train::EMOptions em;
-  const bipose_train::BimanualOptions bo;
+  using bipose::cli::format;
+  const bipose::train::EMOptions em;
+  const bipose::train::BimanualOptions bo;
   using Range = bipose::GainRange<double>;
   std::string h = std::string(kUsage) + "\n\n" +
       "Demonstrations (docs/data-formats.md) -> TP-GMM model file (docs/training.md).\n\noptions:\n" +
@@ -40,7 +40,7 @@ std::string help() {
       "                        quaternions, hemisphere-consistent, normalised in reproduction\n"
       "                        (docs/data-formats.md; default: none)\n" +
       format("  --states K|A:B|auto   number of states 1..%d, or a range / auto (1:%d) chosen by lowest BIC "
-             "(default %d)\n", bipose_train::kHostKMax, kAutoStatesMax, em.K) +
+             "(default %d)\n", bipose::train::kHostKMax, kAutoStatesMax, em.K) +
       format("  --frames 1|2          bimanual task frames: 2 = {partner, object}, 1 = {object} (default %d)\n",
              bo.frames) +
       "  --init time|kmeans    initialisation (default time)\n" +
@@ -78,7 +78,7 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
   std::size_t start = 0;
   for (;;) {
     const std::size_t c = s.find(',', start);
-    v.push_back(bipose_cli::parse_double(flag, s.substr(start, c == std::string::npos ? std::string::npos : c - start)));
+    v.push_back(bipose::cli::parse_double(flag, s.substr(start, c == std::string::npos ? std::string::npos : c - start)));
     if (c == std::string::npos) break;
     start = c + 1;
   }
@@ -94,8 +94,8 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
   return gain;
 }
 
-int run_train(const bipose_cli::Args& args) {
-  bipose_cli::ArgParser ap(args);
+int run_train(const bipose::cli::Args& args) {
+  bipose::cli::ArgParser ap(args);
   const bool generic = ap.flag("--generic");
   std::vector<std::string> quat_names;
   {
@@ -115,17 +115,17 @@ int run_train(const bipose_cli::Args& args) {
   const bool quiet = ap.flag("--quiet");
   std::string out;
   if (!ap.option("-o", out)) throw UsageError("missing -o MODEL\n" + std::string(kUsage));
-  bipose_train::EMOptions em;
+  bipose::train::EMOptions em;
   const std::string states = ap.option_or("--states", std::to_string(em.K));
-  const std::string frames = ap.option_or("--frames", std::to_string(bipose_train::BimanualOptions{}.frames));
+  const std::string frames = ap.option_or("--frames", std::to_string(bipose::train::BimanualOptions{}.frames));
   const std::string init = ap.option_or("--init", "time");
   const std::string compat = ap.option_or("--compat", "none");
   std::string v;
-  if (ap.option("--reg", v)) em.reg = bipose_cli::parse_double("--reg", v);
-  if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose_cli::parse_int("--min-iter", v, 0, kMaxIterations));
-  if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose_cli::parse_int("--max-iter", v, 1, kMaxIterations));
-  if (ap.option("--tol", v)) em.tol = bipose_cli::parse_double("--tol", v);
-  if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose_cli::parse_int("--seed", v, 0, LLONG_MAX));
+  if (ap.option("--reg", v)) em.reg = bipose::cli::parse_double("--reg", v);
+  if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose::cli::parse_int("--min-iter", v, 0, kMaxIterations));
+  if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose::cli::parse_int("--max-iter", v, 1, kMaxIterations));
+  if (ap.option("--tol", v)) em.tol = bipose::cli::parse_double("--tol", v);
+  if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose::cli::parse_int("--seed", v, 0, LLONG_MAX));
   if (!(em.reg >= 0.0 && em.reg <= bipose::kMaxReg)) {
     char buf[128];
     std::snprintf(buf, sizeof buf, "--reg: %g is outside [0, %g], the range a model file may carry", em.reg,
@@ -136,26 +136,26 @@ int run_train(const bipose_cli::Args& args) {
   if (em.min_iter < 0) throw UsageError("--min-iter must be >= 0");
   if (!(em.tol >= 0.0)) throw UsageError("--tol must be >= 0");
   if (init == "time")
-    em.init = bipose_train::Init::time;
+    em.init = bipose::train::Init::time;
   else if (init == "kmeans")
-    em.init = bipose_train::Init::kmeans;
+    em.init = bipose::train::Init::kmeans;
   else
     throw UsageError("--init must be time or kmeans");
   if (compat == "pbdlib")
-    em.compat = bipose_train::Compat::pbdlib;
+    em.compat = bipose::train::Compat::pbdlib;
   else if (compat != "none")
     throw UsageError("--compat must be pbdlib (or none)");
-  if (em.compat == bipose_train::Compat::pbdlib && em.init != bipose_train::Init::time)
+  if (em.compat == bipose::train::Compat::pbdlib && em.init != bipose::train::Init::time)
     throw UsageError("--compat pbdlib uses pbdlib's time-based init; drop --init kmeans");
 
-  bipose_train::BimanualOptions bo;
+  bipose::train::BimanualOptions bo;
   if (frames == "1" || frames == "2")
     bo.frames = frames == "1" ? 1 : 2;
   else
     throw UsageError("--frames must be 1 or 2");
-  if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose_cli::parse_int("--smooth", v, 0, kMaxSmoothWindow));
+  if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose::cli::parse_int("--smooth", v, 0, kMaxSmoothWindow));
   if (ap.option("--smooth-order", v))
-    bo.smooth_order = static_cast<int>(bipose_cli::parse_int("--smooth-order", v, 0, kMaxSmoothWindow - 1));
+    bo.smooth_order = static_cast<int>(bipose::cli::parse_int("--smooth-order", v, 0, kMaxSmoothWindow - 1));
   if (bo.smooth_window != 0 && (bo.smooth_window < 3 || bo.smooth_window % 2 == 0))
     throw UsageError("--smooth must be an odd window length >= 3");
   if (bo.smooth_window != 0 && (bo.smooth_order < 0 || bo.smooth_order >= bo.smooth_window))
@@ -172,7 +172,7 @@ int run_train(const bipose_cli::Args& args) {
   }
   const std::vector<std::string> pos = ap.positionals();
   // Where the model goes is checked before any work (docs/reliability.md).
-  bipose_train::OutputFiles outputs;
+  bipose::train::OutputFiles outputs;
   outputs.add(out, "-o");
 
   // States: K, A:B, or auto (1:kAutoStatesMax, capped where time bins run out of samples).
@@ -184,44 +184,44 @@ int run_train(const bipose_cli::Args& args) {
     autoK = true;
   } else if (states.find(':') != std::string::npos) {
     const std::size_t c = states.find(':');
-    kmin = static_cast<int>(bipose_cli::parse_int("--states", states.substr(0, c), 1, bipose_train::kHostKMax));
-    kmax = static_cast<int>(bipose_cli::parse_int("--states", states.substr(c + 1), 1, bipose_train::kHostKMax));
+    kmin = static_cast<int>(bipose::cli::parse_int("--states", states.substr(0, c), 1, bipose::train::kHostKMax));
+    kmax = static_cast<int>(bipose::cli::parse_int("--states", states.substr(c + 1), 1, bipose::train::kHostKMax));
   } else {
-    kmin = kmax = static_cast<int>(bipose_cli::parse_int("--states", states, 1, bipose_train::kHostKMax));
+    kmin = kmax = static_cast<int>(bipose::cli::parse_int("--states", states, 1, bipose::train::kHostKMax));
   }
-  if (kmin < 1 || kmax < kmin || kmax > bipose_train::kHostKMax)
-    throw UsageError("--states: need 1 <= A <= B <= " + std::to_string(bipose_train::kHostKMax));
+  if (kmin < 1 || kmax < kmin || kmax > bipose::train::kHostKMax)
+    throw UsageError("--states: need 1 <= A <= B <= " + std::to_string(bipose::train::kHostKMax));
 
-  bipose_train::TPData data;
+  bipose::train::TPData data;
   bipose::ModelInfo info;
-  bipose_train::Warnings warnings;
+  bipose::train::Warnings warnings;
   if (generic) {
     if (pos.size() != 2) throw UsageError("--generic needs samples.csv and frames.csv\n" + std::string(kUsage));
     for (const auto& p : pos) outputs.not_input(p);
-    const bipose_train::GenericData gd = bipose_train::load_generic(pos[0], pos[1], quat_names, &warnings);
-    data = bipose_train::generic_tpdata(gd);
+    const bipose::train::GenericData gd = bipose::train::load_generic(pos[0], pos[1], quat_names, &warnings);
+    data = bipose::train::generic_tpdata(gd);
     info.schema = bipose::Schema::generic;
     info.Q = static_cast<std::uint16_t>(gd.quats.size());
     for (std::size_t q = 0; q < gd.quats.size(); ++q) {
       info.quat_start[q] = static_cast<std::uint16_t>(gd.quats[q].start);
       for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = gd.quats[q].ref[c];
     }
-    if (data.D() > bipose_train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds 64");
+    if (data.D() > bipose::train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds 64");
   } else {
     if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));
-    std::vector<bipose_train::BimanualDemo> demos = bipose_train::load_bimanual_dir(pos[0], warnings);
+    std::vector<bipose::train::BimanualDemo> demos = bipose::train::load_bimanual_dir(pos[0], warnings);
     for (const auto& d : demos) outputs.not_input(d.file);
-    bipose_train::HemisphereRefs refs;
-    data = bipose_train::preprocess_bimanual(demos, bo, refs, warnings);
-    info = bipose_train::bimanual_info(bo, refs);
+    bipose::train::HemisphereRefs refs;
+    data = bipose::train::preprocess_bimanual(demos, bo, refs, warnings);
+    info = bipose::train::bimanual_info(bo, refs);
   }
   for (const auto& w : warnings) std::fprintf(stderr, "bipose train: warning: %s\n", w.c_str());
   if (autoK) {
     while (kmax > kmin) {
       try {
-        bipose_train::check_time_bins(data, kmax, em.compat);
+        bipose::train::check_time_bins(data, kmax, em.compat);
         break;
-      } catch (const bipose_train::InputError&) {
+      } catch (const bipose::train::InputError&) {
         --kmax;
       }
     }
@@ -233,13 +233,13 @@ int run_train(const bipose_cli::Args& args) {
       else
         std::fprintf(stderr, "em: iter %3d  avg-loglik %.10g  change %.3e\n", it, ll, dll);
     };
-  bipose_train::EMResult r;
+  bipose::train::EMResult r;
   if (kmin == kmax) {
     em.K = kmin;
-    r = bipose_train::train_tpgmm(data, em);
+    r = bipose::train::train_tpgmm(data, em);
   } else {
-    bipose_train::EMOptions sel_opt = em;
-    bipose_train::Selection sel = bipose_train::select_states(data, kmin, kmax, sel_opt);
+    bipose::train::EMOptions sel_opt = em;
+    bipose::train::Selection sel = bipose::train::select_states(data, kmin, kmax, sel_opt);
     std::printf("%6s %10s %9s %18s %8s %18s\n", "states", "iterations", "converged", "avg-loglik", "params", "BIC");
     for (const auto& row : sel.table) {
       if (!row.error.empty())
@@ -264,10 +264,10 @@ int run_train(const bipose_cli::Args& args) {
   info.iterations = static_cast<std::uint32_t>(r.iterations);
   info.em_capped = r.capped;
   info.loglik = r.loglik;
-  info.bic = bipose_train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
-  const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(r.model, info);
-  const bipose_train::HostModel written = bipose_train::parse_model(out, bytes);  // the rule every tool applies
-  if (written.float_status != bipose::Status::ok) bipose_train::warn_float(stderr, "bipose train", out, written);
+  info.bic = bipose::train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
+  const std::vector<std::uint8_t> bytes = bipose::train::model_bytes(r.model, info);
+  const bipose::train::HostModel written = bipose::train::parse_model(out, bytes);  // the rule every tool applies
+  if (written.float_status != bipose::Status::ok) bipose::train::warn_float(stderr, "bipose train", out, written);
   outputs.commit({std::string(bytes.begin(), bytes.end())});
   if (!quiet)
     std::fprintf(stderr, "bipose train: wrote %s (D = %d, K = %d, P = %d, %d iterations, avg-loglik %.10g, BIC %.10g)\n",

@@ -7,7 +7,7 @@
 namespace {
 std::string help() { return "usage: bipose version\n\nPrints the tool and model-format versions.\n"; }
 
-int run_version(const bipose_cli::Args&) {
+int run_version(const bipose::cli::Args&) {
   std::printf("bipose 0.1.0 (model format %u)\n", unsigned(bipose::kModelFormatVersion));
   return 0;
 }

@@ -13,7 +13,7 @@
 
 #include "cli.hpp"
 
-namespace bipose_cli {
+namespace bipose::cli {
 
 namespace {
 std::vector<Subcommand>& registry() {
@@ -104,12 +104,12 @@ long long parse_int(const std::string& what, const std::string& s, long long lo,
   return v;
 }
 
-}  // namespace bipose_cli
+}  // namespace bipose::cli
 
 namespace {
 void usage(std::FILE* f) {
   std::fprintf(f, "usage: bipose <subcommand> [options]\n\nsubcommands:\n");
-  for (const auto& s : bipose_cli::subcommands()) std::fprintf(f, "  %-12s %s\n", s.name, s.summary);
+  for (const auto& s : bipose::cli::subcommands()) std::fprintf(f, "  %-12s %s\n", s.name, s.summary);
   std::fprintf(f, "\n`bipose SUBCOMMAND --help` lists its options with their defaults and units.\n");
 }
 }  // namespace
@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string cmd = argv[1];
-  for (const auto& s : bipose_cli::subcommands()) {
+  for (const auto& s : bipose::cli::subcommands()) {
     if (cmd != s.name) continue;
     for (int i = 2; i < argc; ++i)
       if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
@@ -128,8 +128,8 @@ int main(int argc, char** argv) {
         return 0;
       }
     try {
-      return s.run(bipose_cli::Args(argv + 2, argv + argc));
-    } catch (const bipose_cli::UsageError& e) {
+      return s.run(bipose::cli::Args(argv + 2, argv + argc));
+    } catch (const bipose::cli::UsageError& e) {
       std::fprintf(stderr, "bipose %s: %s\n", s.name, e.what());
       return 2;
     } catch (const std::exception& e) {

@@ -54,11 +54,11 @@ TEST_CASE("R1: a poses CSV with one data row is read or refused, never a crash",
     f << kHeader << kRow;
   }
   const bool ok = survives([&] {
-    bipose_train::Warnings w;
+    bipose::train::Warnings w;
     try {
-      const bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(path, w, 1);
+      const bipose::train::BimanualDemo d = bipose::train::load_bimanual_csv(path, w, 1);
       if (d.size() != 1) std::_Exit(2);
-    } catch (const bipose_train::InputError&) {
+    } catch (const bipose::train::InputError&) {
       // refusing is acceptable too
     }
   });
@@ -78,8 +78,8 @@ TEST_CASE("R1 neighbours: two and three data rows are read with min_rows 1", "[r
         f << row;
       }
     }
-    bipose_train::Warnings w;
-    const bipose_train::BimanualDemo d = bipose_train::load_bimanual_csv(path, w, 1);
+    bipose::train::Warnings w;
+    const bipose::train::BimanualDemo d = bipose::train::load_bimanual_csv(path, w, 1);
     CHECK(d.size() == std::size_t(rows));
     std::remove(path.c_str());
   }

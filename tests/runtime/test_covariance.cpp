@@ -1,5 +1,5 @@
 // The runtime's attractor covariance (covariance.hpp) against the training
-// library's dense host reproduction (bipose_train::reproduce, its full GMR
+// library's dense host reproduction (bipose::train::reproduce, its full GMR
 // covariance), both orders, P = 2 (the trained model on its demonstration
 // trace) and P = 1 (random factory models): 1e-9 in double, a stated
 // tolerance in float. The tangent-space projection is checked against a
@@ -38,11 +38,11 @@ struct HostArm {
   Eigen::Matrix4d quat;
 };
 
-void host_arms(const bipose_train::HostModel& hm, const Scene& s, ReproductionOrder order, HostArm* out) {
-  const auto frames = bipose_train::bimanual_frames(hm.info, s.left, s.right, s.object);
-  const bipose_train::Reproduction r =
-      bipose_train::reproduce(hm.gmm, s.t, frames, order, {bimanual::kLeftQuat, bimanual::kRightQuat},
-                              bipose_train::TimeWeights::input_marginal, /*normalise=*/false);
+void host_arms(const bipose::train::HostModel& hm, const Scene& s, ReproductionOrder order, HostArm* out) {
+  const auto frames = bipose::train::bimanual_frames(hm.info, s.left, s.right, s.object);
+  const bipose::train::Reproduction r =
+      bipose::train::reproduce(hm.gmm, s.t, frames, order, {bimanual::kLeftQuat, bimanual::kRightQuat},
+                              bipose::train::TimeWeights::input_marginal, /*normalise=*/false);
   for (int a = 0; a < 2; ++a) {
     const int op = a == 0 ? 0 : 7, oq = op + 3;
     out[a].pos = r.sigma.block<3, 3>(op, op);
@@ -82,7 +82,7 @@ bool runtime_arms(Reproducer<S, K, P>& rp, CovarianceWorkspace<S, K>& cw, const 
 }
 
 void check_model(const std::vector<std::uint8_t>& bytes, const char* what, int n, std::mt19937_64& g, bool trace) {
-  const bipose_train::HostModel hm = bipose_train::parse_model(what, bytes);
+  const bipose::train::HostModel hm = bipose::train::parse_model(what, bytes);
   std::uniform_int_distribution<int> row(0, bipose_target::kTraceRows - 1);
   std::normal_distribution<double> off(0.0, 0.02);
   std::uniform_real_distribution<double> ut(0.0, 8.0);

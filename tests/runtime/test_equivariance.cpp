@@ -72,7 +72,7 @@ void compare(const Rigid& g, const double* x0, const double* x1, double& pos, do
 
 /// Every path's attractors for one model file and order.
 struct Paths {
-  bipose_train::HostModel host;
+  bipose::train::HostModel host;
   ReproductionOrder order;
   std::unique_ptr<Model<double, 15, KM, PM>> md = std::make_unique<Model<double, 15, KM, PM>>();
   std::unique_ptr<Model<float, 15, KM, PM>> mf = std::make_unique<Model<float, 15, KM, PM>>();
@@ -83,13 +83,13 @@ struct Paths {
   bool fixed = false;
 
   Paths(const std::vector<std::uint8_t>& bytes, ReproductionOrder o)
-      : host(bipose_train::parse_model("model", bytes)), order(o) {
+      : host(bipose::train::parse_model("model", bytes)), order(o) {
     REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
     REQUIRE(mf->load(bytes.data(), bytes.size(), o) == Status::ok);
     fixed = o == ReproductionOrder::gmr_then_product && mq->convert(*md) == Status::ok;
   }
   void host_x(const Scene& s, double* x) const {
-    const auto r = bipose_train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
+    const auto r = bipose::train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
                                                     order);
     for (int i = 0; i < 14; ++i) x[i] = r.mu[i];
   }

@@ -1,6 +1,6 @@
 // Round trip: a model trained by bipose_train from synthetic demonstrations,
 // written to bytes, read by the runtime and stepped, gives the same attractors
-// as the host reproduction (bipose_train::reproduce_bimanual, what
+// as the host reproduction (bipose::train::reproduce_bimanual, what
 // `bipose regress` prints): 1e-12 in double, a stated tolerance in float.
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -16,10 +16,10 @@ using namespace bipose;
 
 namespace {
 
-std::vector<bipose_train::BimanualDemo> synth_demos(int n) {
-  std::vector<bipose_train::BimanualDemo> demos;
+std::vector<bipose::train::BimanualDemo> synth_demos(int n) {
+  std::vector<bipose::train::BimanualDemo> demos;
   for (int d = 0; d < n; ++d) {
-    bipose_train::BimanualDemo demo;
+    bipose::train::BimanualDemo demo;
     demo.file = "synth" + std::to_string(d);
     const double ph = 0.3 * d;
     for (int i = 0; i < 400; ++i) {
@@ -50,20 +50,20 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
           "[runtime][roundtrip]") {
   for (int P : {2, 1}) {
     auto demos = synth_demos(4);
-    bipose_train::Warnings warnings;
-    bipose_train::HemisphereRefs refs;
-    bipose_train::BimanualOptions opt;
+    bipose::train::Warnings warnings;
+    bipose::train::HemisphereRefs refs;
+    bipose::train::BimanualOptions opt;
     opt.frames = P;
-    const bipose_train::TPData data = bipose_train::preprocess_bimanual(demos, opt, refs, warnings);
-    bipose_train::EMOptions eo;
+    const bipose::train::TPData data = bipose::train::preprocess_bimanual(demos, opt, refs, warnings);
+    bipose::train::EMOptions eo;
     eo.K = 8;
     eo.max_iter = 25;
-    const bipose_train::EMResult em = bipose_train::train_tpgmm(data, eo);
-    ModelInfo info = bipose_train::bimanual_info(opt, refs);
+    const bipose::train::EMResult em = bipose::train::train_tpgmm(data, eo);
+    ModelInfo info = bipose::train::bimanual_info(opt, refs);
     info.iterations = static_cast<std::uint32_t>(em.iterations);
     info.loglik = em.loglik;
-    const std::vector<std::uint8_t> bytes = bipose_train::model_bytes(em.model, info);
-    const bipose_train::HostModel hm = bipose_train::parse_model("roundtrip", bytes);
+    const std::vector<std::uint8_t> bytes = bipose::train::model_bytes(em.model, info);
+    const bipose::train::HostModel hm = bipose::train::parse_model("roundtrip", bytes);
     for (auto order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
       auto rd = std::make_unique<Reproducer<double, 16, 2>>();
       auto rf = std::make_unique<Reproducer<float, 16, 2>>();
@@ -76,7 +76,7 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
           Pose<double> l = demo.left[i], r = demo.right[i], o = demo.object[i];
           if (i % 2) r.q = -r.q;  // the runtime aligns signs itself
           const Eigen::VectorXd host =
-              bipose_train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, order).mu;
+              bipose::train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, order).mu;
           double xd[14];
           REQUIRE(regress_bimanual(rd->model(), rd->workspace(), demo.t[i], l, r, o, xd) == Status::ok);
           Pose<float> lf{l.p.cast<float>(), l.q.cast<float>()}, rf_{r.p.cast<float>(), r.q.cast<float>()},

@@ -155,8 +155,8 @@ TEST_CASE("trained time range: the time marginal's mean -+ sqrt(3) sigma, exact 
     CHECK(std::fabs(double(mf->input_range.begin) - r.begin) < 1e-5);
     CHECK(std::fabs(double(mf->input_range.end) - r.end) < 1e-5);
     // The host's rule is the same computation on the same numbers.
-    const bipose_train::TPGMM g = bipose_train::parse_model("model", bytes).gmm;
-    const InputRange<double> h = bipose_train::trained_range(g);
+    const bipose::train::TPGMM g = bipose::train::parse_model("model", bytes).gmm;
+    const InputRange<double> h = bipose::train::trained_range(g);
     CHECK(h.begin == r.begin);
     CHECK(h.end == r.end);
   }
@@ -240,20 +240,20 @@ TEST_CASE("time past the trained range: the host reproduction clamps as the runt
           "[runtime][time_range][host]") {
   for (const auto& bytes : trained_models()) {
     REQUIRE(!bytes.empty());
-    const bipose_train::HostModel hm = bipose_train::parse_model("model", bytes);
-    const InputRange<double> r = bipose_train::trained_range(hm.gmm);
+    const bipose::train::HostModel hm = bipose::train::parse_model("model", bytes);
+    const InputRange<double> r = bipose::train::trained_range(hm.gmm);
     const TickInput<double> in = last_row_at<double>(0.0);
     const Pose<double> l{in.left.p, in.left.q}, rr{in.right.p, in.right.q};
     for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-      const auto end = bipose_train::reproduce_bimanual(hm.gmm, hm.info, r.end, l, rr, in.object, o);
+      const auto end = bipose::train::reproduce_bimanual(hm.gmm, hm.info, r.end, l, rr, in.object, o);
       CHECK(!end.input_clamped);
       auto md = std::make_unique<Model<double, 15, KM, PM>>();
       REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
       auto ws = std::make_unique<Workspace<double, 15, KM, PM>>();
       for (double t : {60.0, 1e6, -1.0}) {
-        const auto rep = bipose_train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
+        const auto rep = bipose::train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
         CHECK(rep.input_clamped);
-        const auto& ref = t > 0 ? end : bipose_train::reproduce_bimanual(hm.gmm, hm.info, r.begin, l, rr, in.object, o);
+        const auto& ref = t > 0 ? end : bipose::train::reproduce_bimanual(hm.gmm, hm.info, r.begin, l, rr, in.object, o);
         CHECK((rep.mu - ref.mu).lpNorm<Eigen::Infinity>() == 0.0);
         double x[14];
         CHECK(regress_bimanual(*md, *ws, t, l, rr, in.object, x) == Status::time_clamped);
@@ -272,26 +272,26 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
   o.P = 2;
   const auto bytes = bipose_test::make_model_file(g, o, false, 4);
   REQUIRE(!bytes.empty());
-  const bipose_train::HostModel hm = bipose_train::parse_model("generic", bytes);
+  const bipose::train::HostModel hm = bipose::train::parse_model("generic", bytes);
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
     auto m = std::make_unique<Model<double, DM, 4, 2>>();
     auto ws = std::make_unique<GenericWorkspace<double, DM, 4, 2>>();
     REQUIRE(m->load(bytes.data(), bytes.size(), order) == Status::ok);
     TaskFrame<double, DM> f[2];
-    std::vector<bipose_train::TaskFrame> hf;
+    std::vector<bipose::train::TaskFrame> hf;
     for (int j = 0; j < 2; ++j) {
       f[j].A = MatN<double, DM>::Identity(4, 4);
       f[j].b = VecN<double, DM>::Zero(4);
       f[j].b[1] = 0.2 * j;
-      hf.push_back(bipose_train::TaskFrame{f[j].A, f[j].b});
+      hf.push_back(bipose::train::TaskFrame{f[j].A, f[j].b});
     }
     // Frame 0 scales and shifts the input: the world range is 2 [b, e] + 1.
     f[0].A(0, 0) = 2.0;
     f[0].b[0] = 1.0;
     f[1].A(0, 0) = 2.0;
     f[1].b[0] = 1.0;
-    hf[0] = bipose_train::TaskFrame{f[0].A, f[0].b};
-    hf[1] = bipose_train::TaskFrame{f[1].A, f[1].b};
+    hf[0] = bipose::train::TaskFrame{f[0].A, f[0].b};
+    hf[1] = bipose::train::TaskFrame{f[1].A, f[1].b};
     const double end = 2.0 * m->input_range.end + 1.0;
     double at_end[DM], out[DM];
     REQUIRE(evaluate(*m, *ws, f, end, at_end) == Status::ok);
@@ -301,7 +301,7 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       CHECK(evaluate(*m, *ws, f, t, out) == Status::time_clamped);
       CHECK(scope.count() == 0);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(out[i] - at_end[i]) < 1e-12);
-      const auto h = bipose_train::reproduce(hm.gmm, t, hf, order);
+      const auto h = bipose::train::reproduce(hm.gmm, t, hf, order);
       CHECK(h.input_clamped);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(h.mu[i] - out[i]) < 1e-9);
     }
@@ -310,8 +310,8 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       // A coupled input has no world range of its own: not clamped.
       f[0].A(1, 0) = 0.3;
       CHECK(evaluate(*m, *ws, f, end + 1.0, out) == Status::ok);
-      hf[0] = bipose_train::TaskFrame{f[0].A, f[0].b};
-      CHECK(!bipose_train::reproduce(hm.gmm, end + 1.0, hf, ReproductionOrder::product_then_gmr).input_clamped);
+      hf[0] = bipose::train::TaskFrame{f[0].A, f[0].b};
+      CHECK(!bipose::train::reproduce(hm.gmm, end + 1.0, hf, ReproductionOrder::product_then_gmr).input_clamped);
     }
   }
 }

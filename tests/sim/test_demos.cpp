@@ -169,8 +169,8 @@ TEST_CASE("the trainer loads the generated demonstrations", "[sim][demos]") {
     std::ofstream f(dir + "/demo_0" + std::to_string(k + 1) + ".csv");
     write_demo_csv(f, demos[k]);
   }
-  bipose_train::Warnings w;
-  const auto loaded = bipose_train::load_bimanual_dir(dir, w);
+  bipose::train::Warnings w;
+  const auto loaded = bipose::train::load_bimanual_dir(dir, w);
   CHECK(loaded.size() == 4);
 }
 #endif
@@ -192,14 +192,14 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
     std::ofstream f(dir + "/demo_0" + std::to_string(k + 1) + ".csv");
     write_demo_csv(f, demos[k]);
   }
-  bipose_train::Warnings w;
-  auto loaded = bipose_train::load_bimanual_dir(dir, w);
-  bipose_train::BimanualOptions opt;
-  bipose_train::HemisphereRefs refs;
-  const auto data = bipose_train::preprocess_bimanual(loaded, opt, refs, w);
-  const bipose_train::EMOptions em;  // every default (K = 10, the paper's)
-  const auto trained = bipose_train::train_tpgmm(data, em);
-  const auto bytes = bipose_train::model_bytes(trained.model, bipose_train::bimanual_info(opt, refs));
+  bipose::train::Warnings w;
+  auto loaded = bipose::train::load_bimanual_dir(dir, w);
+  bipose::train::BimanualOptions opt;
+  bipose::train::HemisphereRefs refs;
+  const auto data = bipose::train::preprocess_bimanual(loaded, opt, refs, w);
+  const bipose::train::EMOptions em;  // every default (K = 10, the paper's)
+  const auto trained = bipose::train::train_tpgmm(data, em);
+  const auto bytes = bipose::train::model_bytes(trained.model, bipose::train::bimanual_info(opt, refs));
 
   bipose::port::SimRunConfig cfg;
   cfg.object = demos[0].object;

@@ -13,7 +13,7 @@
 #include "bipose/train/reproduce.hpp"
 #include "train_helpers.hpp"
 
-using namespace bipose_train;
+using namespace bipose::train;
 using namespace train_test;
 
 namespace {

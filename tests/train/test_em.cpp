@@ -10,7 +10,7 @@
 #include "property.hpp"
 #include "train_helpers.hpp"
 
-using namespace bipose_train;
+using namespace bipose::train;
 
 namespace {
 

@@ -10,7 +10,7 @@
 #include "bipose/train/generic.hpp"
 #include "train_helpers.hpp"
 
-using namespace bipose_train;
+using namespace bipose::train;
 using namespace train_test;
 
 namespace {

@@ -8,7 +8,7 @@
 #include "property.hpp"
 #include "train_helpers.hpp"
 
-using namespace bipose_train;
+using namespace bipose::train;
 using namespace train_test;
 using bipose::Quat;
 using bipose::Vec3;

@@ -4,7 +4,7 @@
 
 #include "bipose/train/relevance.hpp"
 
-using namespace bipose_train;
+using namespace bipose::train;
 
 namespace {
 // Two states at t = 1 and t = 3, outputs a1, a2 (block "a") and b1 (block "b").

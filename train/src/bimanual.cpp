@@ -9,14 +9,14 @@
 
 #include "bipose/train/csv.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 using bipose::Pose;
 using bipose::Quat;
 using bipose::Vec3;
 
 namespace {
-std::string g6(double v) { return bipose_train::format_g6(v); }
+std::string g6(double v) { return bipose::train::format_g6(v); }
 }  // namespace
 
 const std::vector<std::string>& bimanual_columns() {
@@ -393,4 +393,4 @@ bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs
   return in;
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

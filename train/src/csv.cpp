@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 
-namespace bipose_train {
+namespace bipose::train {
 
 namespace {
 std::string trim(const std::string& s) {
@@ -190,4 +190,4 @@ std::string format_g6(double v) {
   return buf;
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

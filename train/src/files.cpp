@@ -11,7 +11,7 @@
 
 #include "bipose/train/csv.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 namespace {
 
@@ -232,4 +232,4 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path, std::size_t m
   return out;
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

@@ -9,7 +9,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/csv.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 namespace {
 
@@ -158,7 +158,7 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
         std::snprintf(buf, sizeof buf, "%.6g", norm);
         throw InputError(s.where(std::size_t(n), vcol[std::size_t(q.start)]) + "quaternion block '" +
                          g.vars[std::size_t(q.start)] + "' has norm " + buf + "; a unit quaternion is needed (within " +
-                         bipose_train::format_double(kQuatNormTol) + ")");
+                         bipose::train::format_double(kQuatNormTol) + ")");
       }
       g.xi.col(n).segment<4>(q.start) /= norm;
     }
@@ -322,4 +322,4 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
   return r;
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

@@ -7,7 +7,7 @@
 
 #include "bipose/train/csv.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 std::vector<std::uint8_t> model_bytes(const TPGMM& model, bipose::ModelInfo info) {
   if (model.D < 2 || model.D > kHostDMax || model.K < 1 || model.K > kHostKMax || model.P < 1 || model.P > kHostPMax)
@@ -236,4 +236,4 @@ std::string model_summary(const HostModel& m, const std::string& path) {
   return o.str();
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

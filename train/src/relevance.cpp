@@ -12,7 +12,7 @@
 #include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 std::vector<OutputBlock> output_blocks(const TPGMM& m) {
   std::vector<OutputBlock> out;
@@ -136,4 +136,4 @@ std::string relevance_csv(const FrameRelevance& r) {
   return o.str();
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

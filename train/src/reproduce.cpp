@@ -6,7 +6,7 @@
 
 #include "bipose/core/gmr.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 namespace {
 Eigen::MatrixXd spd_inverse(const Eigen::MatrixXd& S, const char* what) {
@@ -216,4 +216,4 @@ Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& inf
                    {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat}, weights);
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

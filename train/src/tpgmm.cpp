@@ -11,7 +11,7 @@
 
 #include "bipose/train/csv.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 namespace {
 constexpr double kLog2Pi = 1.8378770664093454835606594728112;
@@ -617,4 +617,4 @@ Selection select_states(const TPData& data, int kmin, int kmax, EMOptions opt) {
   return sel;
 }
 
-}  // namespace bipose_train
+}  // namespace bipose::train

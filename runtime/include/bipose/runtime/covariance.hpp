@@ -20,7 +20,7 @@
 //    covariance Lambda_yy,k^-1 (from the Cholesky factor the tick already
 //    computes); GMR by the law of total covariance,
 //    Sigma = sum_k h_k (Lambda_yy,k^-1 + (y_k - y)(y_k - y)^T) + reg I
-//    (the reg the host reproduction adds, bipose_train::gmr);
+//    (the reg the host reproduction adds, bipose::train::gmr);
 //  - gmr_then_product: per frame the GMR covariance (law of total covariance
 //    + reg I, as the tick computes it) mapped to W, S_j = A_j Sigma_j A_j^T;
 //    P = 1: S_0; P = 2: the product's S_0 - S_0 (S_0 + S_1)^-1 S_0.

@@ -24,7 +24,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 using Warnings = std::vector<std::string>;
 
@@ -109,4 +109,4 @@ TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptio
 /// Model-file header of a bimanual model (schema, frame kinds, references, gains).
 bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

@@ -15,7 +15,7 @@
 
 #include "bipose/train/files.hpp"  // write_file_atomic, read_file_bytes
 
-namespace bipose_train {
+namespace bipose::train {
 
 /// Thrown for every bad-input condition; what() is the one-line reason.
 struct InputError : std::runtime_error {
@@ -72,4 +72,4 @@ std::string format_g6(double v);
 /// the last check before a tool writes a CSV. Words (status names) are text.
 int first_non_finite_line(const std::string& csv);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

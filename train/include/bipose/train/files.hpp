@@ -26,7 +26,7 @@
 #include <sys/types.h>
 #include <vector>
 
-namespace bipose_train {
+namespace bipose::train {
 
 class OutputFiles {
  public:
@@ -66,4 +66,4 @@ std::vector<std::uint8_t> read_file_bytes(const std::string& path, std::size_t m
 /// The text of a CSV file read by the tools (bounded like read_file_bytes).
 constexpr std::size_t kMaxCsvBytes = std::size_t(1) << 31;  // 2 GiB
 
-}  // namespace bipose_train
+}  // namespace bipose::train

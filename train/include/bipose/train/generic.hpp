@@ -22,7 +22,7 @@
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 struct TaskFrame {
   Eigen::MatrixXd A;
@@ -72,4 +72,4 @@ void check_quat_frame(const TaskFrame& f, int start, const std::string& block_na
 /// invertible (reciprocal condition number below 1e-12 or non-finite).
 void check_invertible(const Eigen::MatrixXd& A, const std::string& where);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

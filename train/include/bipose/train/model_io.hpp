@@ -11,7 +11,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 /// Host reading capacities (any model the trainer writes fits).
 constexpr int kHostDMax = 64;
@@ -52,4 +52,4 @@ std::string model_json(const HostModel& m);
 /// A readable multi-line summary.
 std::string model_summary(const HostModel& m, const std::string& path);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

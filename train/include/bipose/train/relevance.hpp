@@ -22,7 +22,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 struct OutputBlock {
   std::string name;  // the variables' common stem (l_att_p, l_att_q, ...)
@@ -52,4 +52,4 @@ std::string relevance_json(const FrameRelevance& r);
 /// CSV: t, then w_<block>_<frame> for every block and frame.
 std::string relevance_csv(const FrameRelevance& r);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

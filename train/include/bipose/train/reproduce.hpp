@@ -27,7 +27,7 @@
 #include "bipose/train/generic.hpp"
 #include "bipose/train/tpgmm.hpp"
 
-namespace bipose_train {
+namespace bipose::train {
 
 /// bipose::order_from_name that throws std::runtime_error on any other text.
 bipose::ReproductionOrder parse_order(const std::string& s);
@@ -89,4 +89,4 @@ Reproduction reproduce_bimanual(const TPGMM& model, const bipose::ModelInfo& inf
 std::vector<TaskFrame> bimanual_frames(const bipose::ModelInfo& info, const bipose::Pose<double>& left,
                                        const bipose::Pose<double>& right, const bipose::Pose<double>& object);
 
-}  // namespace bipose_train
+}  // namespace bipose::train

@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-namespace bipose_train {
+namespace bipose::train {
 
 struct TPData {
   std::vector<std::string> vars;   // D names
@@ -123,4 +123,4 @@ struct Selection {
 /// its row and skipped; throws if every K fails.
 Selection select_states(const TPData& data, int kmin, int kmax, EMOptions opt);
 
-}  // namespace bipose_train
+}  // namespace bipose::train
