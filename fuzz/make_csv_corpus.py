@@ -8,9 +8,8 @@ import math
 import os
 import sys
 
-COLS = ["t", "l_px", "l_py", "l_pz", "l_qw", "l_qx", "l_qy", "l_qz",
-        "r_px", "r_py", "r_pz", "r_qw", "r_qx", "r_qy", "r_qz",
-        "o_px", "o_py", "o_pz", "o_qw", "o_qx", "o_qy", "o_qz"]
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools", "scripts"))
+from experiments import DEMO_COLUMNS as COLS  # noqa: E402  (the one column list)
 
 
 def quat(angle, axis):

@@ -1,11 +1,15 @@
 // Demonstration generator; see demos.hpp.
 #include "bipose/sim/demos.hpp"
 
+#include "bipose/core/columns.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ostream>
 #include <random>
+#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace bipose::sim {
@@ -158,7 +162,12 @@ std::vector<Demo> generate_demos(const DemoConfig& config) {
 }
 
 const char* demo_csv_header() noexcept {
-  return "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz";
+  static const std::string h = [] {
+    std::ostringstream os;
+    columns::put(os, columns::kDemo);
+    return os.str();
+  }();
+  return h.c_str();
 }
 
 void write_demo_csv(std::ostream& os, const Demo& demo) {

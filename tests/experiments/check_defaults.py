@@ -3,7 +3,8 @@ with no other option, then `bipose sim M` on the first demonstration's object po
 once with no order option and once with the other order. Each hand must reproduce the
 demonstrations (their mean in the object frame; the strokes differ like a person's)
 within the nominal goal of docs/results.md (1 cm RMSE, 2 degrees RMS angle), for
-every seed.
+every seed. The files the tools write start with the columns experiments.py
+mirrors from core/include/bipose/core/columns.hpp.
 
 usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
 """
@@ -15,6 +16,16 @@ import experiments as E  # noqa: E402  (the pipeline's metrics and runner: one d
 
 POS_RMSE_MAX_M = E.NOMINAL_POS_RMSE_MAX_M
 ANG_RMS_MAX_DEG = E.NOMINAL_ANG_MAX_DEG
+
+
+def check_header(path, expected):
+    """1 when the file's first columns are not the Python mirror of core/columns.hpp."""
+    with open(path) as f:
+        head = f.readline().strip().split(",")
+    if head[:len(expected)] == expected:
+        return 0
+    print(f"{path}: columns {head[:len(expected)]} differ from experiments.py's {expected}: FAILED")
+    return 1
 
 
 def main():
@@ -30,7 +41,9 @@ def main():
         model = os.path.join(out, f"model_{seed}.bpm")
         R.run("demos", "--seed", seed, "-o", demos, what=f"demonstrations, seed {seed}")
         R.run("train", demos, "--quiet", "-o", model, what=f"training with the defaults, seed {seed}")
-        group = [E.load_csv(os.path.join(demos, f)) for f in sorted(os.listdir(demos)) if f.endswith(".csv")]
+        files = sorted(os.path.join(demos, f) for f in os.listdir(demos) if f.endswith(".csv"))
+        failed += check_header(files[0], E.DEMO_COLUMNS)
+        group = [E.load_csv(f) for f in files]
         op, oq = E.object_pose(group[0])
         pose = E.fmt_pose(op, oq)
         other = [o for o in E.ORDERS if o != E.MAIN_ORDER]
@@ -38,6 +51,7 @@ def main():
         for label, extra in [("default order", [])] + [(o, ["--order", o]) for o in other]:
             log = os.path.join(out, f"sim_{seed}_{label.replace(' ', '_')}.csv")
             R.run("sim", model, "--object-pose", pose, *extra, "--quiet", "-o", log, what=f"sim, {label}")
+            failed += check_header(log, E.DEMO_COLUMNS + E.ATTRACTOR_COLUMNS[1:])
             m = E.spread_metrics(E.load_csv(log), op, oq, group)
             for hand in ("left", "right"):
                 pos, ang = m[f"{hand}_to_mean_rmse_m"], m[f"{hand}_to_mean_ang_deg"]

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/port/host_replay.hpp"
 
 using namespace bipose;
@@ -22,7 +23,8 @@ struct EchoRuntime {  // passes the measured state through, so the HAL can be ch
 
 std::string recording() {
   std::ostringstream os;
-  os << "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz,extra\n";
+  columns::put(os, columns::kDemo);
+  os << ",extra\n";
   for (int i = 0; i < 5; ++i) {
     const double t = 0.5 + 0.01 * i, yaw = 0.02 * i;  // right yaws at 2 rad/s
     os << t << ',' << 0.1 * i << ",0,0,1,0,0,0,0,0,0," << std::cos(yaw / 2) << ",0,0," << std::sin(yaw / 2)

@@ -11,8 +11,10 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <sstream>
 #include <string>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
 
@@ -35,8 +37,11 @@ std::string scratch(const std::string& name) {
   return std::string(BIPOSE_BINARY_DIR) + "/rel9_" + std::to_string(static_cast<long>(getpid())) + "_" + name;
 }
 
-const char* kHeader =
-    "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz\n";
+const std::string kHeader = [] {
+  std::ostringstream os;
+  bipose::columns::put(os, bipose::columns::kDemo);
+  return os.str() + "\n";
+}();
 const char* kRow = "0,0.5,0.3,0.2,1,0,0,0,0.5,-0.3,0.2,1,0,0,0,0.8,0,-0.5,1,0,0,0\n";
 
 }  // namespace

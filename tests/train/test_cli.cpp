@@ -88,9 +88,7 @@ TEST_CASE("bipose regress on a bimanual model: columns, unit quaternions, sign i
     INFO(r.err);
     REQUIRE(r.code == 0);
     const CsvTable t = CsvTable::read(f.out.str("r.csv"));
-    CHECK(t.header() == std::vector<std::string>{"t", "l_att_px", "l_att_py", "l_att_pz", "l_att_qw", "l_att_qx", "l_att_qy",
-                                                 "l_att_qz", "r_att_px", "r_att_py", "r_att_pz", "r_att_qw", "r_att_qx",
-                                                 "r_att_qy", "r_att_qz"});
+    CHECK(t.header() == bimanual_vars());
     CHECK(t.rows() == 200);
     // Open-loop reproduction of a training demonstration stays near its attractors.
     Warnings w;

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/core/quaternion.hpp"
 
 namespace train_test {
@@ -102,7 +103,8 @@ inline std::string synth_demo_csv(int d, const SynthOptions& o = {}) {
   std::mt19937_64 g(1000u + static_cast<unsigned>(d));
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::ostringstream s;
-  s << "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz,extra\n";
+  bipose::columns::put(s, bipose::columns::kDemo);
+  s << ",extra\n";
   const int N = static_cast<int>(std::lround(o.duration * o.rate));
   const double ph = 0.2 * d;
   const Vec3<double> op(0.9 + 0.05 * d, -0.1 * d + 0.1, 0.0);

@@ -99,16 +99,25 @@ def load_csv(path):
     return out
 
 
+# The bimanual CSV columns, as core/include/bipose/core/columns.hpp defines them
+# (tests/experiments/check_defaults.py checks the files the tools write against these).
+POSE_FIELDS = ("px", "py", "pz", "qw", "qx", "qy", "qz")
+DEMO_COLUMNS = ["t"] + [f"{a}_{f}" for a in ("l", "r", "o") for f in POSE_FIELDS]
+ATTRACTOR_COLUMNS = ["t"] + [f"{a}_att_{f}" for a in ("l", "r") for f in POSE_FIELDS]
+
+
+def pose_columns(log, prefix):
+    """(N, 3) positions and (N, 4) quaternions of the pose whose columns start with prefix."""
+    c = [log[f"{prefix}_{f}"] for f in POSE_FIELDS]
+    return np.stack(c[:3], axis=-1), np.stack(c[3:], axis=-1)
+
+
 def pose(log, arm):
-    p = np.stack([log[f"{arm}_px"], log[f"{arm}_py"], log[f"{arm}_pz"]], axis=-1)
-    q = np.stack([log[f"{arm}_qw"], log[f"{arm}_qx"], log[f"{arm}_qy"], log[f"{arm}_qz"]], axis=-1)
-    return p, q
+    return pose_columns(log, arm)
 
 
 def attractor(log, arm):
-    p = np.stack([log[f"{arm}_att_px"], log[f"{arm}_att_py"], log[f"{arm}_att_pz"]], axis=-1)
-    q = np.stack([log[f"{arm}_att_qw"], log[f"{arm}_att_qx"], log[f"{arm}_att_qy"], log[f"{arm}_att_qz"]], axis=-1)
-    return p, q
+    return pose_columns(log, f"{arm}_att")
 
 
 def interp(t_src, x_src, t):
@@ -122,9 +131,8 @@ def interp_quat(t_src, q_src, t):
 
 
 def object_pose(log, i=0):
-    p = np.array([log["o_px"][i], log["o_py"][i], log["o_pz"][i]])
-    q = np.array([log["o_qw"][i], log["o_qx"][i], log["o_qy"][i], log["o_qz"][i]])
-    return p, q
+    p, q = pose_columns(log, "o")
+    return p[i].copy(), q[i].copy()
 
 
 def in_object(p, q, op, oq):

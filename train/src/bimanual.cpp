@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/train/csv.hpp"
 
 namespace bipose::train {
@@ -20,16 +22,12 @@ std::string g6(double v) { return bipose::train::format_g6(v); }
 }  // namespace
 
 const std::vector<std::string>& bimanual_columns() {
-  static const std::vector<std::string> c = {"t",    "l_px", "l_py", "l_pz", "l_qw", "l_qx", "l_qy", "l_qz",
-                                             "r_px", "r_py", "r_pz", "r_qw", "r_qx", "r_qy", "r_qz", "o_px",
-                                             "o_py", "o_pz", "o_qw", "o_qx", "o_qy", "o_qz"};
+  static const std::vector<std::string> c(std::begin(bipose::columns::kDemo), std::end(bipose::columns::kDemo));
   return c;
 }
 
 const std::vector<std::string>& bimanual_vars() {
-  static const std::vector<std::string> v = {"t",        "l_att_px", "l_att_py", "l_att_pz", "l_att_qw",
-                                             "l_att_qx", "l_att_qy", "l_att_qz", "r_att_px", "r_att_py",
-                                             "r_att_pz", "r_att_qw", "r_att_qx", "r_att_qy", "r_att_qz"};
+  static const std::vector<std::string> v(std::begin(bipose::columns::kAttractor), std::end(bipose::columns::kAttractor));
   return v;
 }
 

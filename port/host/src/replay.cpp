@@ -9,14 +9,13 @@
 #include <ostream>
 #include <sstream>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/runtime/reproducer.hpp"
 
 namespace bipose::port {
 
 bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error) {
-  static const char* names[22] = {"t",    "l_px", "l_py", "l_pz", "l_qw", "l_qx", "l_qy", "l_qz",
-                                  "r_px", "r_py", "r_pz", "r_qw", "r_qx", "r_qy", "r_qz", "o_px",
-                                  "o_py", "o_pz", "o_qw", "o_qx", "o_qy", "o_qz"};
+  const auto& names = columns::kDemo;
   out = RecordedPoses{};
   std::string line;
   if (!std::getline(is, line)) {
@@ -33,8 +32,8 @@ bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error) {
       head.push_back(c);
     }
   }
-  int col[22];
-  for (int k = 0; k < 22; ++k) {
+  int col[columns::kDemoCount];
+  for (int k = 0; k < columns::kDemoCount; ++k) {
     col[k] = -1;
     for (size_t i = 0; i < head.size(); ++i)
       if (head[i] == names[k]) col[k] = int(i);
@@ -57,7 +56,7 @@ bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error) {
       char* end = nullptr;
       const double x = std::strtod(c.c_str(), &end);
       const bool needed = [&] {
-        for (int k = 0; k < 22; ++k)
+        for (int k = 0; k < columns::kDemoCount; ++k)
           if (col[k] == ci - 1) return true;
         return false;
       }();
@@ -67,8 +66,8 @@ bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error) {
       }
       v.push_back(x);
     }
-    double x[22];
-    for (int k = 0; k < 22; ++k) {
+    double x[columns::kDemoCount];
+    for (int k = 0; k < columns::kDemoCount; ++k) {
       if (col[k] >= int(v.size())) {
         error = "line " + std::to_string(ln) + ": too few columns";
         return false;
@@ -136,9 +135,9 @@ ReplayResult replay(const std::uint8_t* model, std::size_t size, const RecordedP
 }
 
 void write_replay_csv(std::ostream& os, const ReplayResult& r) {
-  os << "t,l_att_px,l_att_py,l_att_pz,l_att_qw,l_att_qx,l_att_qy,l_att_qz,"
-        "r_att_px,r_att_py,r_att_pz,r_att_qw,r_att_qx,r_att_qy,r_att_qz,"
-        "l_acc_x,l_acc_y,l_acc_z,l_dw_x,l_dw_y,l_dw_z,r_acc_x,r_acc_y,r_acc_z,r_dw_x,r_dw_y,r_dw_z,status\n";
+  columns::put(os, columns::kAttractor);
+  columns::put(os, columns::kAcceleration, 0, true);
+  os << ",status\n";
   char buf[48];
   for (size_t i = 0; i < r.outputs.size() && i < r.t.size(); ++i) {
     std::snprintf(buf, sizeof buf, "%.9g", r.t[i]);

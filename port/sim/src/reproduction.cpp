@@ -9,7 +9,9 @@
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/port/sim_hal.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/sim/sweep_task.hpp"
@@ -123,12 +125,17 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
 }
 
 const char* sim_log_header() noexcept {
-  return "t,l_px,l_py,l_pz,l_qw,l_qx,l_qy,l_qz,r_px,r_py,r_pz,r_qw,r_qx,r_qy,r_qz,o_px,o_py,o_pz,o_qw,o_qx,o_qy,o_qz,"
-         "l_att_px,l_att_py,l_att_pz,l_att_qw,l_att_qx,l_att_qy,l_att_qz,"
-         "r_att_px,r_att_py,r_att_pz,r_att_qw,r_att_qx,r_att_qy,r_att_qz,"
-         "l_acc_x,l_acc_y,l_acc_z,l_dw_x,l_dw_y,l_dw_z,r_acc_x,r_acc_y,r_acc_z,r_dw_x,r_dw_y,r_dw_z,"
-         "pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err,"
-         "l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source";
+  // A log is a demonstration: its first columns are the demonstration's.
+  static const std::string h = [] {
+    std::ostringstream os;
+    columns::put(os, columns::kDemo);
+    columns::put(os, columns::kAttractor, 1, true);
+    columns::put(os, columns::kAcceleration, 0, true);
+    os << ",pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err,"
+          "l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source";
+    return os.str();
+  }();
+  return h.c_str();
 }
 
 void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {

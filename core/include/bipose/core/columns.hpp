@@ -1,0 +1,40 @@
+// CSV column names of the bimanual files, defined once: a demonstration (and the
+// first columns of a sim log), the bimanual model's variables (the first columns of
+// a regress or replay output) and the commanded accelerations. Readers, writers,
+// tests and fuzz seeds use these arrays; tools/scripts/experiments.py mirrors them
+// (DEMO_COLUMNS, ATTRACTOR_COLUMNS) and tests/experiments/check_defaults.py checks
+// the two against each other. Layout: docs/data-formats.md.
+#pragma once
+
+#include <cstddef>
+
+namespace bipose::columns {
+
+/// t, then the measured left (l), right (r) and object (o) pose: p x y z, q w x y z.
+constexpr int kDemoCount = 22;
+constexpr const char* kDemo[kDemoCount] = {"t",    "l_px", "l_py", "l_pz", "l_qw", "l_qx", "l_qy", "l_qz",
+                                           "r_px", "r_py", "r_pz", "r_qw", "r_qx", "r_qy", "r_qz", "o_px",
+                                           "o_py", "o_pz", "o_qw", "o_qx", "o_qy", "o_qz"};
+
+/// t, then the left and right attractor pose: the model's variables, in xi order.
+constexpr int kAttractorCount = 15;
+constexpr const char* kAttractor[kAttractorCount] = {
+    "t",        "l_att_px", "l_att_py", "l_att_pz", "l_att_qw", "l_att_qx", "l_att_qy", "l_att_qz",
+    "r_att_px", "r_att_py", "r_att_pz", "r_att_qw", "r_att_qx", "r_att_qy", "r_att_qz"};
+
+/// Commanded linear and angular acceleration, left then right arm.
+constexpr int kAccelerationCount = 12;
+constexpr const char* kAcceleration[kAccelerationCount] = {"l_acc_x", "l_acc_y", "l_acc_z", "l_dw_x", "l_dw_y", "l_dw_z",
+                                                           "r_acc_x", "r_acc_y", "r_acc_z", "r_dw_x", "r_dw_y", "r_dw_z"};
+
+/// Writes names[from..N) comma-separated to any stream-like `os` (`os << const char*`),
+/// with a comma before the first one when `lead`.
+template <class Out, std::size_t N>
+void put(Out& os, const char* const (&names)[N], std::size_t from = 0, bool lead = false) noexcept(noexcept(os << "")) {
+  for (std::size_t i = from; i < N; ++i) {
+    if (lead || i > from) os << ",";
+    os << names[i];
+  }
+}
+
+}  // namespace bipose::columns
