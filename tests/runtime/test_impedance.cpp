@@ -8,10 +8,12 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "bipose/runtime/impedance.hpp"
@@ -311,5 +313,108 @@ TEST_CASE("ImpedanceReproducer: zero allocations (load + 1e4 variable ticks, bot
     }
     CHECK(ok == 20000);
     CHECK(scope.count() == 0);
+  }
+}
+
+namespace {
+
+/// An ideal unit-mass, unit-inertia arm, integrated as the policy integrates
+/// its reference (semi-implicit Euler, w in W).
+struct UnitArm {
+  Vec3<double> p = Vec3<double>::Zero(), v = Vec3<double>::Zero(), w = Vec3<double>::Zero();
+  Quat<double> q = quat_identity<double>();
+  void step(const Vec3<double>& acc, const Vec3<double>& alpha, double h) {
+    v += h * acc;
+    p += h * v;
+    w += h * alpha;
+    q = qmul(qexp<double>(0.5 * h * w), q).normalized();
+  }
+};
+
+struct LoopRun {
+  std::vector<Vec3<double>> right_p;
+  int variable_ticks = 0;
+};
+
+/// 2 s of closed loop on ideal arms from the trace's first poses, the object
+/// fixed, a push of `push` m/s^2 on the right arm over [0.5, 1.0) s.
+LoopRun closed_loop(ImpedanceReproducer<double, 16, 2>& rep, const Vec3<double>& push, std::vector<UnitArm>* states) {
+  const bipose_test::Scene s0 = bipose_test::trace_scene(0);
+  UnitArm arm[2];
+  arm[0].p = s0.left.p;
+  arm[0].q = s0.left.q;
+  arm[1].p = s0.right.p;
+  arm[1].q = s0.right.q;
+  const double h = rep.config().period;
+  rep.reset();  // a new reproduction: time starts again
+  LoopRun run;
+  for (int n = 0; n < 2000; ++n) {
+    TickInput<double> in;
+    in.t = s0.t + n * h;
+    ArmMeasurement<double>* m[2] = {&in.left, &in.right};
+    for (int a = 0; a < 2; ++a) {
+      m[a]->p = arm[a].p;
+      m[a]->q = arm[a].q;
+      m[a]->v = arm[a].v;
+      m[a]->w = arm[a].w;
+    }
+    in.object = s0.object;
+    TickOutput<double> out;
+    const Status st = rep.tick(in, out);
+    INFO("tick " << n << ": " << status_name(st));
+    REQUIRE(outputs_valid(st));
+    run.variable_ticks += rep.gain_source() == GainSource::variable;
+    const double t = n * h;
+    const Vec3<double> f = (t >= 0.5 && t < 1.0) ? push : Vec3<double>::Zero();
+    arm[0].step(out.left.acc_lin, out.left.acc_ang, h);
+    arm[1].step(out.right.acc_lin + f, out.right.acc_ang, h);
+    run.right_p.push_back(arm[1].p);
+    if (states != nullptr) {
+      states->push_back(arm[0]);
+      states->push_back(arm[1]);
+    }
+  }
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("variable gains act on the deviation from the fixed-gain reference: undisturbed the arms move as with "
+          "fixed gains, a push meets the variable stiffness",
+          "[runtime][impedance]") {
+  for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    INFO(order_name(o));
+    auto fixed = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+    auto var = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+    REQUIRE(fixed->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+    REQUIRE(var->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+    var->set_variable(true);
+    // Undisturbed: the same motion (the attractors were learned for the fixed gains).
+    std::vector<UnitArm> sf, sv;
+    closed_loop(*fixed, Vec3<double>::Zero(), &sf);
+    const LoopRun v0 = closed_loop(*var, Vec3<double>::Zero(), &sv);
+    CHECK(v0.variable_ticks == 2000);
+    double dp = 0, dq = 0, travel = 0;
+    for (std::size_t i = 0; i < sf.size(); ++i) {
+      dp = std::max(dp, (sf[i].p - sv[i].p).norm());
+      dq = std::max(dq, quat_error(sf[i].q, sv[i].q).norm());
+      travel = std::max(travel, (sf[i].p - sf[i % 2].p).norm());
+    }
+    INFO("max |p_variable - p_fixed| " << dp << " m, angle " << dq << " rad, travel " << travel << " m");
+    CHECK(travel > 0.01);  // the arms do move
+    CHECK(dp <= 1e-9);
+    CHECK(dq <= 1e-9);
+    // A push: both deviate, by amounts of the order F / k of their stiffness.
+    const Vec3<double> push(0, -10, 0);
+    const LoopRun pf = closed_loop(*fixed, push, nullptr);
+    const LoopRun pv = closed_loop(*var, push, nullptr);
+    const LoopRun f0 = closed_loop(*fixed, Vec3<double>::Zero(), nullptr);
+    const std::size_t end_push = 999;
+    const double dev_f = (pf.right_p[end_push] - f0.right_p[end_push]).norm();
+    const double dev_v = (pv.right_p[end_push] - v0.right_p[end_push]).norm();
+    INFO("deviation at the end of the push: fixed " << dev_f << " m, variable " << dev_v << " m");
+    CHECK(dev_f > 1e-3);
+    CHECK(dev_v > 10.0 / 1000.0 * 0.5);  // no stiffer than k_max (with margin for the coupling)
+    CHECK(dev_v < 10.0 / 100.0 * 2.0);   // no softer than k_min
   }
 }

@@ -12,7 +12,14 @@
 //   K_n   = K_{n-1} + s (K* - K_{n-1}),  s in [0, 1] the largest with
 //           K_n <= (1 + r) K_{n-1},  r = rate_fraction gamma h   (the rate bound)
 //   D_n   = U diag(2 zeta sqrt(kappa)) U^T,  K_n = U diag(kappa) U^T
-//   acc_lin = K_pos (x^ - x) - D_pos v,  acc_ang = K_rot 2 log(e^ * e-bar) - D_rot w
+//   reference r: the unit-mass system of eqs. (5), (7) with the model's fixed
+//           gains, driven by the attractors, integrated once per tick from
+//           the measured state (what the arm does with fixed gains, undisturbed)
+//   acc_lin = a_r + K_pos (x_r - x) + D_pos (v_r - v)
+//   acc_ang = alpha_r + K_rot 2 log(e_r * e-bar) + D_rot (w_r - w)
+// The attractors are learned for the fixed gains (eqs. 6, 8), so only the
+// deviation from the reference meets the variable gains; undisturbed, the arm
+// moves exactly as with fixed gains.
 // gamma = 2 zeta sqrt(k_min) / (1 + 2 zeta^2) [1/s] (derivation in
 // docs/runtime.md: a strict Lyapunov function of the error dynamics exists
 // while dK/dt <= gamma K); h the control period. K_n is a convex combination
@@ -160,14 +167,21 @@ struct ImpedanceOutput {
   GainSource source = GainSource::fixed;
 };
 
-/// The policy's memory: the previous tick's stiffness per arm and part.
+/// The policy's memory: the previous tick's stiffness per arm and part, and
+/// the reference motion per arm: the unit-mass system of eqs. (5) and (7)
+/// with the model's fixed gains, driven by the attractors (what the arm does
+/// with fixed gains when nothing disturbs it), integrated once per tick.
 template <class S>
 struct ImpedanceState {
   Mat3<S> K[2][2];
   bool have[2][2] = {{false, false}, {false, false}};
+  Vec3<S> ref_p[2], ref_v[2], ref_w[2];
+  Quat<S> ref_q[2];
+  bool have_ref = false;  ///< false: the next variable tick starts the reference at the measured state
   void reset() noexcept {
     for (auto& a : have)
       for (bool& h : a) h = false;
+    have_ref = false;
   }
 };
 
@@ -273,6 +287,7 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
                                            const ArmGains<S> (&fixed)[2], const CovarianceWorkspace<S, K_MAX>& cov,
                                            const TickInput<S>& in, TickOutput<S>& out, ImpedanceOutput<S>& io) noexcept {
   auto fallback = [&](GainSource src) noexcept {
+    st.have_ref = false;  // the fixed-gain command went out: restart the reference from the arm
     for (int a = 0; a < 2; ++a) {
       io.part[a][0] = rt::fixed_part(fixed[a].kp, fixed[a].kv);
       io.part[a][1] = rt::fixed_part(fixed[a].ko, fixed[a].kw);
@@ -289,7 +304,10 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
   const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
   ArmOutput<S>* arm[2] = {&out.left, &out.right};
   PartGains<S> g[2][2];
-  Vec3<S> acc_lin[2], acc_ang[2];
+  Vec3<S> acc_lin[2], acc_ang[2], ref_a[2], ref_al[2];
+  Vec3<S> ref_p[2] = {st.ref_p[0], st.ref_p[1]}, ref_v[2] = {st.ref_v[0], st.ref_v[1]};
+  Vec3<S> ref_w[2] = {st.ref_w[0], st.ref_w[1]};
+  Quat<S> ref_q[2] = {st.ref_q[0], st.ref_q[1]};
   for (int a = 0; a < 2; ++a) {
     const StiffnessRange<S>* ranges[2] = {&cfg.pos[a], &cfg.rot[a]};
     const Mat3<S>* sig[2] = {&cov.arm[a].pos, &cov.arm[a].rot};
@@ -300,10 +318,32 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
         return fallback(GainSource::fallback_numerical);
     }
     const Quat<S> qm = meas[a]->q.normalized();
-    acc_lin[a] = g[a][0].K * (arm[a]->attractor_p - meas[a]->p) - g[a][0].D * meas[a]->v;
-    acc_ang[a] = g[a][1].K * quat_error(arm[a]->attractor_q, qm) - g[a][1].D * meas[a]->w;
+    if (!st.have_ref) {
+      ref_p[a] = meas[a]->p;
+      ref_v[a] = meas[a]->v;
+      ref_q[a] = qm;
+      ref_w[a] = meas[a]->w;
+    }
+    // The reference's acceleration (fixed gains toward the attractor), plus
+    // the variable impedance on the arm's deviation from the reference: with
+    // no disturbance the arm moves as with fixed gains (the attractors were
+    // learned for them, eqs. 6 and 8); a push meets K and D.
+    ref_a[a] = position_command(fixed[a], arm[a]->attractor_p, ref_p[a], ref_v[a]);
+    ref_al[a] = orientation_command(fixed[a], arm[a]->attractor_q, ref_q[a], ref_w[a]);
+    acc_lin[a] = ref_a[a] + g[a][0].K * (ref_p[a] - meas[a]->p) + g[a][0].D * (ref_v[a] - meas[a]->v);
+    acc_ang[a] = ref_al[a] + g[a][1].K * quat_error(ref_q[a], qm) + g[a][1].D * (ref_w[a] - meas[a]->w);
     if (!acc_lin[a].allFinite() || !acc_ang[a].allFinite()) return fallback(GainSource::fallback_numerical);
   }
+  // Advance the reference by one period (semi-implicit Euler; w in W, so the
+  // rotation multiplies from the left).
+  const S h = cfg.period;
+  for (int a = 0; a < 2; ++a) {
+    st.ref_v[a] = ref_v[a] + h * ref_a[a];
+    st.ref_p[a] = ref_p[a] + h * st.ref_v[a];
+    st.ref_w[a] = ref_w[a] + h * ref_al[a];
+    st.ref_q[a] = qmul(qexp<S>(S(0.5) * h * st.ref_w[a]), ref_q[a]).normalized();
+  }
+  st.have_ref = true;
   for (int a = 0; a < 2; ++a) {
     arm[a]->acc_lin = acc_lin[a];
     arm[a]->acc_ang = acc_ang[a];
