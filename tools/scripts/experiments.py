@@ -300,6 +300,98 @@ class Runner:
         return r
 
 
+# Variable impedance: the push on the right arm in each phase (controller
+# mode, along -x2), its length, and the policy's defaults that the experiment
+# keeps (the translational range; `bipose sim --help`).
+VI_PUSH_N = PERTURB_FORCE_N
+VI_PUSH_S = 0.5
+VI_SIGMA_POS_DEFAULT_M = 0.005
+
+
+def right_spread(demos):
+    """t and the demonstrations' RMS distance to their mean, right hand, object frame."""
+    t, P, _, mu, _, _, _ = demos_in_object(demos, "r")
+    return t, np.sqrt(np.mean(np.sum((P - mu) ** 2, axis=-1), axis=0))
+
+
+def variable_impedance_setup(R, out, model, demos, t_end):
+    """The phases and the policy's calibration. Phases: the VI_PUSH_S window of
+    largest and of smallest mean spread of the right hand (its start in
+    [0.3 s, t_end - VI_PUSH_S - 0.3 s], away from the start transient and the
+    end). Calibration: the translational reference deviation that gives the
+    right arm, over the task, the median stiffness of its fixed gain (k scales
+    with sigma_ref^2 inside [k_min, k_max]), so that the two runs differ in how
+    the stiffness is spread over the task, not in its level."""
+    t, spread = right_spread(demos)
+    dt = t[1] - t[0]
+    n = max(1, int(round(VI_PUSH_S / dt)))
+    mean = np.convolve(spread, np.ones(n) / n, mode="valid")  # mean over [t_i, t_i + VI_PUSH_S)
+    ok = (t[:len(mean)] >= 0.3) & (t[:len(mean)] <= t_end - VI_PUSH_S - 0.3)
+    idx = np.nonzero(ok)[0]
+    i_var, i_agree = idx[np.argmax(mean[idx])], idx[np.argmin(mean[idx])]
+    phases = {"varied": [float(t[i_var]), float(t[i_var]) + VI_PUSH_S],
+              "agreed": [float(t[i_agree]), float(t[i_agree]) + VI_PUSH_S]}
+    r = R.run("inspect", model, "--gain-profile", "csv", what="gain profile (policy defaults)")
+    prof_path = os.path.join(out, "gain_profile_default.csv")
+    with open(prof_path, "w") as f:
+        f.write(r.stdout)
+    prof = load_csv(prof_path)
+    k_right = np.mean([prof[f"r_kp_{i}"] for i in range(3)], axis=0)
+    r = R.run("inspect", model, "--json", what="model gains")
+    kp_fixed = float(json.loads(r.stdout)["gains"]["right"]["kp"][0])
+    sigma = VI_SIGMA_POS_DEFAULT_M * math.sqrt(kp_fixed / float(np.median(k_right)))
+    pushes = [f"arm=right,t0={a:.3f},t1={b:.3f},fx=0,fy={-VI_PUSH_N},fz=0,tx=0,ty=0,tz=0,mode=controller"
+              for a, b in phases.values()]
+    return {"phases": phases, "pushes": pushes, "gains": ["--gains", "variable", "--sigma-pos", f"{sigma:.6g}"],
+            "sigma_pos_m": sigma, "kp_fixed_right": kp_fixed, "spread": (t, spread)}
+
+
+def variable_impedance_metrics(vi, logs, demos, op, oq):
+    """Nominal tracking of both gain policies (to the demonstrations' mean), and
+    per phase the right hand's largest deviation from its unpushed run, the
+    controller's largest reaction to the push (the change of the commanded
+    acceleration on the unit mass, N), the mean stiffness and the demonstrations'
+    spread there."""
+    fixed_a, var_a = logs.get("unperturbed_P2"), logs.get("vi_unperturbed_variable")
+    runs = {"fixed": (fixed_a, logs.get("vi_perturbed_fixed")), "variable": (var_a, logs.get("vi_perturbed_variable"))}
+    if any(a is None or b is None for a, b in runs.values()):
+        return {"failed": True}
+    res = {"sigma_pos_m": vi["sigma_pos_m"], "kp_fixed_right": vi["kp_fixed_right"], "push_N": VI_PUSH_N,
+           "phases_s": vi["phases"], "nominal": {}}
+    nf, nv = spread_metrics(fixed_a, op, oq, demos), spread_metrics(var_a, op, oq, demos)
+    for hand in ("left", "right"):
+        key = f"{hand}_to_mean_rmse_m"
+        res["nominal"][f"{hand}_fixed_m"], res["nominal"][f"{hand}_variable_m"] = nf[key], nv[key]
+        res["nominal"][f"{hand}_ratio"] = nv[key] / nf[key]
+    t_s, spread = vi["spread"]
+    for ph, (t0, t1) in vi["phases"].items():
+        m_s = (t_s >= t0) & (t_s < t1)
+        out = {"demos_spread_m": float(np.mean(spread[m_s]))}
+        for name, (a, b) in runs.items():
+            n = min(len(a["t"]), len(b["t"]))
+            t = b["t"][:n]
+            w = (t >= t0) & (t < t1 + VI_PUSH_S)  # the push and as long again to settle
+            dev = np.linalg.norm(pose(b, "r")[0][:n] - pose(a, "r")[0][:n], axis=-1)
+            acc = np.stack([b[f"r_acc_{c}"][:n] - a[f"r_acc_{c}"][:n] for c in "xyz"], axis=-1)
+            k = np.mean([b[f"r_kp_{i}"][:n] for i in range(3)], axis=0)
+            out[f"{name}_deviation_m"] = float(np.max(dev[w]))
+            out[f"{name}_reaction_N"] = float(np.max(np.linalg.norm(acc[w], axis=-1)))
+            out[f"{name}_stiffness"] = float(np.mean(k[(t >= t0) & (t < t1)]))
+        out["deviation_ratio"] = out["variable_deviation_m"] / out["fixed_deviation_m"]
+        res[ph] = out
+    k = np.mean([var_a[f"r_kp_{i}"] for i in range(3)], axis=0)
+    res["stiffness_right"] = {"min": float(np.min(k)), "median": float(np.median(k)), "max": float(np.max(k))}
+    # The profile over time, every 0.1 s: mean translational and rotational eigenvalue per arm.
+    every = max(1, int(round(0.1 / (var_a["t"][1] - var_a["t"][0]))))
+    res["stiffness_profile"] = {"t": [float(x) for x in var_a["t"][::every]]}
+    for arm in ("l", "r"):
+        for part in ("kp", "ko"):
+            kk = np.mean([var_a[f"{arm}_{part}_{i}"] for i in range(3)], axis=0)
+            res["stiffness_profile"][f"{arm}_{part}_mean"] = [float(x) for x in kk[::every]]
+    res["gain_source_variable_share"] = float(np.mean(var_a["gain_source"] == "variable"))
+    return res
+
+
 def fmt_pose(p, q):
     return ",".join(f"{v:.9g}" for v in list(p) + list(q))
 
@@ -349,9 +441,9 @@ def main():
 
     logs = {}
 
-    def sim(name, model, op, oq, order="product-then-gmr", perturb=None):
+    def sim(name, model, op, oq, order="product-then-gmr", perturb=None, gains=()):
         path = os.path.join(out, f"{name}.csv")
-        extra = []
+        extra = list(gains)
         for spec in perturb or []:
             extra += ["--perturb", spec]
         r = R.run("sim", model, "--object-pose", fmt_pose(op, oq), "--order", order, *extra, "-o", path,
@@ -394,6 +486,16 @@ def main():
     oqx = qmul(dq, oq0)
     for order in ORDERS:
         sim(f"extrapolation_P2_{order}", models[2], opx, oqx, order)
+
+    # 5. Variable impedance (beyond the paper): the same P = 2 model with the
+    #    stiffness from the attractor covariance (docs/runtime.md "Variable
+    #    impedance"), pushed on the right arm in the phase where the
+    #    demonstrations varied most and in the one where they agreed most.
+    vi = variable_impedance_setup(R, out, models[2], demos, t_end)
+    for name, gains in (("fixed", ()), ("variable", vi["gains"])):
+        if name == "variable":
+            sim("vi_unperturbed_variable", models[2], op0, oq0, main_order, gains=gains)
+        sim(f"vi_perturbed_{name}", models[2], op0, oq0, main_order, perturb=vi["pushes"], gains=gains)
 
     # ------------------------------------------------------------ metrics
     M = {}
@@ -492,6 +594,7 @@ def main():
         raw = load_csv(raw_path)
         M["quat_norm_violation_max"] = float(max(np.max(np.abs(raw["l_att_qnorm_raw"] - 1.0)),
                                                  np.max(np.abs(raw["r_att_qnorm_raw"] - 1.0))))
+    M["variable_impedance"] = variable_impedance_metrics(vi, logs, demos, op0, oq0)
     M["perturbation_window_s"] = [t0p, t1p, t0r, t1r]
     M["failed_runs"] = [{"command": c, "reason": r} for c, r in R.failures]
     M["wall_time_s"] = time.time() - t_start
@@ -503,7 +606,7 @@ def main():
     print(f"[experiments] metrics -> {os.path.join(out, 'metrics.json')}", flush=True)
 
     # ------------------------------------------------------------ figures
-    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p, t0r, t1r), main_order, rel)
+    figs = make_figures(out, demos, logs, ref, (op0, oq0), (opx, oqx), (t0p, t1p, t0r, t1r), main_order, rel, vi)
 
     # ------------------------------------------------------------ results.md
     md = args.results_md or os.path.join(out, "results.md")
@@ -517,7 +620,7 @@ def main():
 GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
 
 
-def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_order, rel):
+def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_order, rel, vi):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -734,6 +837,36 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
                      "force and torque windows shaded", fontsize=10)
         save(fig, "fig_frame_relevance.png", "Frame relevance over the task: each frame's weight per output block")
 
+    def fig_variable_impedance():
+        a_f, a_v = logs.get("unperturbed_P2"), logs.get("vi_unperturbed_variable")
+        b_f, b_v = logs.get("vi_perturbed_fixed"), logs.get("vi_perturbed_variable")
+        if any(x is None for x in (a_f, a_v, b_f, b_v)):
+            return
+        fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        ts, spread = vi["spread"]
+        ax[0].plot(ts, spread * 1000, color="k", lw=1.5)
+        ax[0].set_ylabel("demos' spread [mm]")
+        ax[0].set_title("right hand: the demonstrations' RMS distance to their mean (object frame)", fontsize=9)
+        kv = np.mean([b_v[f"r_kp_{i}"] for i in range(3)], axis=0)
+        ax[1].plot(b_v["t"], kv, color=RED, lw=1.5, label="variable (mean eigenvalue)")
+        ax[1].plot(b_f["t"], np.mean([b_f[f"r_kp_{i}"] for i in range(3)], axis=0), color=BLUE, lw=1.5, label="fixed")
+        ax[1].set_ylabel("stiffness [1/s^2]")
+        ax[1].legend(fontsize=7)
+        for name, a, b, col in (("fixed", a_f, b_f, BLUE), ("variable", a_v, b_v, RED)):
+            n = min(len(a["t"]), len(b["t"]))
+            ax[2].plot(b["t"][:n], 1000 * np.linalg.norm(pose(b, "r")[0][:n] - pose(a, "r")[0][:n], axis=-1),
+                       color=col, lw=1.5, label=name)
+        ax[2].set_ylabel("deviation [mm]")
+        ax[2].set_xlabel("t [s]")
+        ax[2].legend(fontsize=7)
+        for a in ax:
+            for ph, (t0, t1) in vi["phases"].items():
+                a.axvspan(t0, t1, color="0.9" if ph == "varied" else "0.8")
+        fig.suptitle(f"Variable impedance: {VI_PUSH_N:g} N pushes on the right arm where the demonstrations varied "
+                     "(light) and agreed (dark)", fontsize=10)
+        save(fig, "fig_variable_impedance.png",
+             "Variable impedance: demonstrations' spread, right-arm stiffness, deviation under the pushes")
+
     def fig_snapshots():
         # The nominal reproduction in the plant, seen obliquely: both
         # end-effector frames (x1 red, x2 green, x3 blue) and the broom, the
@@ -772,7 +905,7 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
                      "paths so far grey, area x1 dashed", fontsize=10)
         save(fig, "fig_snapshots.png", "Snapshots of the sweep in the Simbody reproduction (end-effector frames and broom)")
 
-    for f in (fig_0, fig_1, fig_2, fig_3, fig_5, fig_relevance, fig_snapshots, fig_4):
+    for f in (fig_0, fig_1, fig_2, fig_3, fig_5, fig_relevance, fig_snapshots, fig_4, fig_variable_impedance):
         try:
             f()
         except (TypeError, KeyError, IndexError, ValueError, AttributeError) as e:  # a failed run has no log
@@ -826,6 +959,12 @@ GOALS = [
     ("extrapolation.P2.right_ang_err_obj_deg", "<= 3", lambda v: v <= 3, "as above"),
     ("frame_relevance.torque_window.l_att_p.partner", "reported", None, "partner weight, left position, formation phase"),
     ("frame_relevance.start_mark.l_att_p.partner", "reported", None, "the same at the start mark"),
+    ("variable_impedance.nominal.left_ratio", "1 +- 0.1", lambda v: abs(v - 1) <= 0.1,
+     "issue of the variable gains: nominal tracking (RMSE to the demonstrations' mean) equal within 10%"),
+    ("variable_impedance.nominal.right_ratio", "1 +- 0.1", lambda v: abs(v - 1) <= 0.1, "as above"),
+    ("variable_impedance.varied.deviation_ratio", "reported", None,
+     "variable / fixed deviation of the right hand under the push where the demonstrations varied"),
+    ("variable_impedance.agreed.deviation_ratio", "reported", None, "the same where they agreed"),
     ("quat_norm_violation_max", "(0, 0.05)", lambda v: 0.0 < v < 0.05,
      "project: measured at all, and the GMR quaternions stay near unit norm"),
 ]
@@ -930,6 +1069,42 @@ def write_results(md, out, M, figs, commands):
                   f"lies above it because the pair is not at rest: with both attractors following the other hand, "
                   f"the common turn is held only by the object frame's weight, keeps growing over the 1.5 s window, "
                   f"and each hand lags its attractor by Kw/Ko times that speed (notes below).", ""]
+    vi = M.get("variable_impedance")
+    if vi is not None and "failed" not in vi:
+        nm = vi["nominal"]
+        lines += ["## Variable impedance", "",
+                  f"The P = 2 model with the stiffness from the attractor covariance (`bipose sim --gains variable "
+                  f"--sigma-pos {vi['sigma_pos_m']:.4g}`, policy in docs/runtime.md \"Variable impedance\"; the "
+                  f"other parameters at their defaults) against its fixed gains. The reference deviation is "
+                  f"calibrated so that the right arm's median stiffness over the task equals its fixed gain "
+                  f"({vi['kp_fixed_right']:g} 1/s^2): the runs differ in where the stiffness is, not in its level. "
+                  f"A {vi['push_N']:g} N push (controller mode, along -x2, {VI_PUSH_S:g} s) on the right arm in the "
+                  f"window where the demonstrations' right hands varied most and in the one where they agreed most "
+                  f"(`variable_impedance` in metrics.json).", "",
+                  f"Nominal tracking, RMSE to the demonstrations' mean: left {1000 * nm['left_fixed_m']:.2f} mm fixed, "
+                  f"{1000 * nm['left_variable_m']:.2f} mm variable (ratio {nm['left_ratio']:.2f}); right "
+                  f"{1000 * nm['right_fixed_m']:.2f} / {1000 * nm['right_variable_m']:.2f} mm "
+                  f"(ratio {nm['right_ratio']:.2f}). Right-arm stiffness over the variable run: "
+                  f"{vi['stiffness_right']['min']:.0f} to {vi['stiffness_right']['max']:.0f} 1/s^2 "
+                  f"(median {vi['stiffness_right']['median']:.0f}); the policy's own gains on "
+                  f"{100 * vi['gain_source_variable_share']:.1f}% of the ticks.", "",
+                  "| phase | t [s] | demos' spread [mm] | stiffness fixed / variable [1/s^2] | "
+                  "deviation fixed / variable [mm] | ratio | controller reaction fixed / variable [N] |",
+                  "|---|---|---:|---:|---:|---:|---:|"]
+        for ph in ("varied", "agreed"):
+            r = vi[ph]
+            a, b = vi["phases_s"][ph]
+            lines.append(f"| {ph} | {a:.2f}-{b:.2f} | {1000 * r['demos_spread_m']:.1f} | "
+                         f"{r['fixed_stiffness']:.0f} / {r['variable_stiffness']:.0f} | "
+                         f"{1000 * r['fixed_deviation_m']:.1f} / {1000 * r['variable_deviation_m']:.1f} | "
+                         f"{r['deviation_ratio']:.2f} | {r['fixed_reaction_N']:.1f} / {r['variable_reaction_N']:.1f} |")
+        sv, sa = vi["varied"]["variable_stiffness"], vi["agreed"]["variable_stiffness"]
+        lines += ["", f"The variable stiffness in the agreed phase is {sa / sv:.2f} times that in the varied phase, "
+                  f"while the demonstrations' spread differs by "
+                  f"{vi['varied']['demos_spread_m'] / max(vi['agreed']['demos_spread_m'], 1e-9):.1f} times. "
+                  "The attractor covariance is the product of the two frames' Gaussians: the partner frame (the "
+                  "rigid grip) is precise in every phase, so the fused covariance, and with it the stiffness, "
+                  "follows the area frame's spread only as far as the product lets it (frame relevance above).", ""]
     lines += ["## Figures", ""]
     md_dir = os.path.dirname(os.path.abspath(md))
     fig_dir = out
