@@ -29,6 +29,7 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import bench_gate  # noqa: E402
+from generated_docs import DOCS  # noqa: E402  (what the page describes)
 
 ROOT = bench_gate.ROOT
 D_BI = 15
@@ -179,11 +180,13 @@ def git_rev():
     try:
         rev = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], stdout=subprocess.PIPE,
                              stderr=subprocess.DEVNULL, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--", "runtime", "core", "train", "sim", "bench"],
+        paths = DOCS["docs/performance.md"][1]
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--", *paths],
                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True).stdout.strip()
         if not rev:
             return "(not a git checkout)"
-        return rev + (" + uncommitted changes in runtime/core/train/sim/bench" if dirty else "")
+        described = "/".join(p for p in paths if not p.startswith(":"))
+        return rev + (f" + uncommitted changes in {described}" if dirty else "")
     except OSError:
         return "(unknown)"
 

@@ -51,7 +51,7 @@ if(NOT BIPOSE_DEBIAN_PYTHON)
   find_program(BIPOSE_DEBIAN_PYTHON python3 REQUIRED)
 endif()
 
-foreach(room core runtime train sim port tools experiments reliability)
+foreach(room core runtime train sim port tools experiments reliability docs)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${room}/CMakeLists.txt)
     add_subdirectory(${room})
   endif()
