@@ -39,27 +39,14 @@ std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P
   info.P = static_cast<std::uint16_t>(P);
   std::normal_distribution<double> nd(0.0, 1.0);
   if (bim) {
-    info.Q = 3;
-    info.quat_start[0] = 4;
-    info.quat_start[1] = 11;
-    info.quat_start[2] = 0;
-    for (int q = 0; q < 3; ++q) {
-      Quat<double> r(nd(g), nd(g), nd(g), nd(g));
+    Quat<double> refs[3];
+    for (Quat<double>& r : refs) {
+      r = Quat<double>(nd(g), nd(g), nd(g), nd(g));
       r.normalize();
       if (r[0] < 0) r = -r;
-      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
     }
-    info.frame_kind[0] = P == 2 ? FrameKind::partner : FrameKind::object;
-    if (P == 2) info.frame_kind[1] = FrameKind::object;
-    const ArmGains<double> gl = paper_gains_left<double>(), gr = paper_gains_right<double>();
-    const ArmGains<double>* gs[2] = {&gl, &gr};
-    for (int a = 0; a < 2; ++a)
-      for (int i = 0; i < 3; ++i) {
-        info.gains[a][0][i] = gs[a]->kp[i];
-        info.gains[a][1][i] = gs[a]->kv[i];
-        info.gains[a][2][i] = gs[a]->ko[i];
-        info.gains[a][3][i] = gs[a]->kw[i];
-      }
+    const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
+    set_bimanual_header(info, P, refs, gains);
   }
   info.iterations = 7;
   info.loglik = 1.5;

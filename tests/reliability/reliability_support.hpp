@@ -70,33 +70,21 @@ inline Eigen::MatrixXd random_spd(std::mt19937_64& g, int n, double lo, double h
 /// {partner, object}), random hemisphere references and positive gains.
 inline std::vector<std::uint8_t> random_bimanual_model(std::mt19937_64& g, const ModelSpec& spec) {
   ModelInfo info;
-  info.schema = Schema::bimanual;
   info.scalar = spec.f32 ? PayloadScalar::f32 : PayloadScalar::f64;
-  info.D = 15;
   info.K = static_cast<std::uint16_t>(spec.K);
-  info.P = static_cast<std::uint16_t>(spec.P);
-  info.Q = 3;
-  info.quat_start[0] = 4;
-  info.quat_start[1] = 11;
-  info.quat_start[2] = 0;
-  for (int q = 0; q < 3; ++q) {
-    const Quat<double> r = canonical_sign(random_quat(g));  // the reader requires the trainer's sign
-    for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
-  }
-  if (spec.P == 2) {
-    info.frame_kind[0] = FrameKind::partner;
-    info.frame_kind[1] = FrameKind::object;
-  } else {
-    info.frame_kind[0] = FrameKind::object;
-  }
+  Quat<double> refs[3];
+  for (Quat<double>& r : refs) r = canonical_sign(random_quat(g));  // the reader requires the trainer's sign
   const bool paper = chance(g, 0.5);
-  for (int a = 0; a < 2; ++a)
-    for (int i = 0; i < 3; ++i) {
-      info.gains[a][0][i] = paper ? (a == 0 ? 500.0 : 250.0) : uni(g, 10.0, 1000.0);
-      info.gains[a][1][i] = paper ? (a == 0 ? 45.0 : 35.0) : uni(g, 1.0, 100.0);
-      info.gains[a][2][i] = paper ? 250.0 : uni(g, 10.0, 1000.0);
-      info.gains[a][3][i] = paper ? 35.0 : uni(g, 1.0, 100.0);
-    }
+  ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
+  if (!paper)
+    for (ArmGains<double>& ga : gains)
+      for (int i = 0; i < 3; ++i) {
+        ga.kp[i] = uni(g, 10.0, 1000.0);
+        ga.kv[i] = uni(g, 1.0, 100.0);
+        ga.ko[i] = uni(g, 10.0, 1000.0);
+        ga.kw[i] = uni(g, 1.0, 100.0);
+      }
+  set_bimanual_header(info, spec.P, refs, gains);
   info.iterations = 1;
   info.reg = chance(g, 0.5) ? 1e-4 : 0.0;
   const int D = 15, K = spec.K, P = spec.P;

@@ -54,37 +54,18 @@ inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const Facto
                                                  int D_generic = 5) {
   using namespace bipose;
   ModelInfo info;
-  info.schema = bimanual ? Schema::bimanual : Schema::generic;
+  info.schema = Schema::generic;
   info.scalar = o.scalar;
-  info.D = static_cast<std::uint16_t>(bimanual ? 15 : D_generic);
+  info.D = static_cast<std::uint16_t>(D_generic);
   info.K = static_cast<std::uint16_t>(o.K);
   info.P = static_cast<std::uint16_t>(o.P);
-  const int D = info.D, K = o.K, P = o.P;
   if (bimanual) {
-    info.Q = 3;
-    info.quat_start[0] = 4;
-    info.quat_start[1] = 11;
-    info.quat_start[2] = 0;
-    for (int q = 0; q < 3; ++q) {
-      const Quat<double> r = canonical_sign(factory_quat(g));  // the reader requires the trainer's sign
-      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = r[c];
-    }
-    if (P == 2) {
-      info.frame_kind[0] = FrameKind::partner;
-      info.frame_kind[1] = FrameKind::object;
-    } else {
-      info.frame_kind[0] = FrameKind::object;
-    }
-    const ArmGains<double> gl = paper_gains_left<double>(), gr = paper_gains_right<double>();
-    const ArmGains<double>* gs[2] = {&gl, &gr};
-    for (int a = 0; a < 2; ++a)
-      for (int i = 0; i < 3; ++i) {
-        info.gains[a][0][i] = gs[a]->kp[i];
-        info.gains[a][1][i] = gs[a]->kv[i];
-        info.gains[a][2][i] = gs[a]->ko[i];
-        info.gains[a][3][i] = gs[a]->kw[i];
-      }
+    Quat<double> refs[3];
+    for (Quat<double>& r : refs) r = canonical_sign(factory_quat(g));  // the reader requires the trainer's sign
+    const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
+    set_bimanual_header(info, o.P, refs, gains);
   }
+  const int D = info.D, K = o.K, P = o.P;
   info.iterations = 42;
   info.loglik = 12.5;
   info.bic = -300.0;

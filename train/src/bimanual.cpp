@@ -363,31 +363,10 @@ TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptio
 
 bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs) {
   bipose::ModelInfo in;
-  in.schema = bipose::Schema::bimanual;
   in.scalar = bipose::PayloadScalar::f64;
-  in.D = static_cast<std::uint16_t>(bipose::bimanual::D);
-  in.P = static_cast<std::uint16_t>(opt.frames);
-  in.Q = 3;
-  in.quat_start[0] = bipose::bimanual::kLeftQuat;
-  in.quat_start[1] = bipose::bimanual::kRightQuat;
-  in.quat_start[2] = 0;
   const Quat<double> r[3] = {refs.left, refs.right, refs.object};
-  for (int q = 0; q < 3; ++q)
-    for (int c = 0; c < 4; ++c) in.quat_ref[q][c] = r[q][c];
-  if (opt.frames == 2) {
-    in.frame_kind[0] = bipose::FrameKind::partner;
-    in.frame_kind[1] = bipose::FrameKind::object;
-  } else {
-    in.frame_kind[0] = bipose::FrameKind::object;
-  }
-  const bipose::ArmGains<double>* g[2] = {&opt.left, &opt.right};
-  for (int a = 0; a < 2; ++a)
-    for (int i = 0; i < 3; ++i) {
-      in.gains[a][0][i] = g[a]->kp[i];
-      in.gains[a][1][i] = g[a]->kv[i];
-      in.gains[a][2][i] = g[a]->ko[i];
-      in.gains[a][3][i] = g[a]->kw[i];
-    }
+  const bipose::ArmGains<double> g[2] = {opt.left, opt.right};
+  bipose::set_bimanual_header(in, opt.frames, r, g);
   return in;
 }
 

@@ -37,6 +37,7 @@
 #include <limits>
 
 #include "bipose/core/attractor.hpp"
+#include "bipose/core/frames.hpp"
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/limits.hpp"
 #include "bipose/core/status.hpp"
@@ -87,6 +88,34 @@ struct ModelInfo {
   double reg = 0.0;
   std::uint32_t payload_len = 0;
 };
+
+/// The bimanual schema's header fields, the one place they are set: D = 15,
+/// the arms' quaternion blocks (bimanual::kLeftQuat, kRightQuat) and the
+/// object stream's reference (quat_start 0), the frame kinds ({partner, object}
+/// for P = 2, {object} for P = 1) and the gains. refs: the left, right and
+/// object hemisphere references. The scalar and the training fields are the
+/// caller's.
+inline void set_bimanual_header(ModelInfo& m, int P, const Quat<double> (&refs)[3],
+                                const ArmGains<double> (&gains)[2]) noexcept {
+  m.schema = Schema::bimanual;
+  m.D = static_cast<std::uint16_t>(bimanual::D);
+  m.P = static_cast<std::uint16_t>(P);
+  m.Q = 3;
+  m.quat_start[0] = bimanual::kLeftQuat;
+  m.quat_start[1] = bimanual::kRightQuat;
+  m.quat_start[2] = 0;
+  for (int q = 0; q < 3; ++q)
+    for (int c = 0; c < 4; ++c) m.quat_ref[q][c] = refs[q][c];
+  m.frame_kind[0] = P == 2 ? FrameKind::partner : FrameKind::object;
+  if (P == 2) m.frame_kind[1] = FrameKind::object;
+  for (int a = 0; a < 2; ++a)
+    for (int i = 0; i < 3; ++i) {
+      m.gains[a][0][i] = gains[a].kp[i];
+      m.gains[a][1][i] = gains[a].kv[i];
+      m.gains[a][2][i] = gains[a].ko[i];
+      m.gains[a][3][i] = gains[a].kw[i];
+    }
+}
 
 namespace detail {
 
@@ -466,7 +495,8 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   // The frames the schema defines, in its order: bimanual {partner, object}
   // (P = 2) or {object} (P = 1); generic frames are the caller's.
   if (m.schema == Schema::bimanual) {
-    if (m.D != 15 || m.Q != 3 || m.quat_start[0] != 4 || m.quat_start[1] != 11 || m.quat_start[2] != 0)
+    if (m.D != bimanual::D || m.Q != 3 || m.quat_start[0] != bimanual::kLeftQuat ||
+        m.quat_start[1] != bimanual::kRightQuat || m.quat_start[2] != 0)
       return Status::bad_header_field;
     if (m.P > 2) return Status::bad_header_field;
     const bool kinds_ok = m.P == 2 ? m.frame_kind[0] == FrameKind::partner && m.frame_kind[1] == FrameKind::object
