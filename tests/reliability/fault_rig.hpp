@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "bipose/port/control_loop.hpp"
+#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/reproducer.hpp"
 
 namespace bipose_rel {
@@ -31,6 +32,7 @@ using bipose::port::ControlLoop;
 using bipose::port::FaultEvent;
 using bipose::port::FaultKind;
 using bipose::port::LoopState;
+using bipose::port::start_attractors;
 
 inline std::vector<std::uint8_t> read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -181,26 +183,6 @@ class FaultyHal {
 };
 
 using Runtime = Reproducer<double, 10, 2>;
-
-/// The model's attractors at t = 0 for the given poses, iterated (as port/sim does).
-inline Status start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, Pose<double>& r) {
-  for (int it = 0; it < 5; ++it) {
-    TickInput<double> in;
-    in.left.p = l.p;
-    in.left.q = l.q;
-    in.right.p = r.p;
-    in.right.q = r.q;
-    in.object = object;
-    TickOutput<double> out;
-    rt.reset();
-    const Status st = rt.tick(in, out);
-    if (st != Status::ok) return st;
-    l = Pose<double>{out.left.attractor_p, out.left.attractor_q.normalized()};
-    r = Pose<double>{out.right.attractor_p, out.right.attractor_q.normalized()};
-  }
-  rt.reset();
-  return Status::ok;
-}
 
 /// One loop tick and one plant step; what the loop did in that tick.
 struct TickRecord {

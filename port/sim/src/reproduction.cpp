@@ -13,6 +13,7 @@
 
 #include "bipose/core/columns.hpp"
 #include "bipose/port/sim_hal.hpp"
+#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/sim/sweep_task.hpp"
 
@@ -21,27 +22,6 @@ namespace bipose::port {
 namespace {
 using Runtime = ImpedanceReproducer<double, kSimMaxStates, kSimMaxFrames>;
 
-// Attractors of the model at t = 0 for the measured rest poses (l, r).
-bool start_attractors(Runtime& rt, const Pose<double>& object, Pose<double>& l, Pose<double>& r) {
-  for (int k = 0; k < 40; ++k) {
-    TickInput<double> in;
-    in.t = 0.0;
-    in.left.p = l.p;
-    in.left.q = l.q;
-    in.right.p = r.p;
-    in.right.q = r.q;
-    in.object = object;
-    TickOutput<double> out;
-    if (outputs_valid(rt.tick(in, out))) {
-      l = Pose<double>{out.left.attractor_p, out.left.attractor_q.normalized()};
-      r = Pose<double>{out.right.attractor_p, out.right.attractor_q.normalized()};
-      rt.reset();
-      return true;
-    }
-  }
-  rt.reset();
-  return false;
-}
 }  // namespace
 
 SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& cfg) {
@@ -57,7 +37,7 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
   Pose<double> l = compose(cfg.object, task.pose_in_object(0, 0.0));
   Pose<double> r = compose(cfg.object, task.pose_in_object(1, 0.0));
   for (int i = 0; i < cfg.start_iterations; ++i)
-    if (!start_attractors(*rt, cfg.object, l, r)) break;
+    if (!outputs_valid(start_attractors(*rt, cfg.object, l, r))) break;
   // IK from the rest postures (the plant's place()), then the sweep's start
   // posture for the null space.
   res.start_reached = plant.place(l, r);
