@@ -178,15 +178,8 @@ TEST_CASE("asking for the covariance changes no output bit; cov invalid on a fau
       REQUIRE(b->load(file.data(), file.size(), o) == Status::ok);
       for (int r = 0; r < bipose_target::kTraceRows; ++r) {
         const Scene s = trace_scene(r);
-        TickInput<double> in;
-        in.t = s.t;
-        in.left.p = s.left.p;
-        in.left.q = s.left.q;
-        in.right.p = s.right.p;
-        in.right.q = s.right.q;
-        in.left.v = Vec3<double>(0.01, -0.02, 0.03);
-        in.right.w = Vec3<double>(-0.1, 0.05, 0.2);
-        in.object = s.object;
+        const TickInput<double> in =
+            bipose_test::scene_input(s, Vec3<double>(0.01, -0.02, 0.03), Vec3<double>(-0.1, 0.05, 0.2));
         TickOutput<double> oa, ob;
         const Status sa = a->tick(in, oa);
         const Status sb = b->tick(in, ob, *cw);

@@ -49,16 +49,7 @@ double relative_increase(const Mat3<double>& A, const Mat3<double>& B) {
 }
 
 TickInput<double> input_of(const bipose_test::Scene& s) {
-  TickInput<double> in;
-  in.t = s.t;
-  in.left.p = s.left.p;
-  in.left.q = s.left.q;
-  in.right.p = s.right.p;
-  in.right.q = s.right.q;
-  in.left.v = Vec3<double>(0.02, -0.01, 0.03);
-  in.right.w = Vec3<double>(-0.1, 0.05, 0.2);
-  in.object = s.object;
-  return in;
+  return bipose_test::scene_input(s, Vec3<double>(0.02, -0.01, 0.03), Vec3<double>(-0.1, 0.05, 0.2));
 }
 
 bool finite(const TickOutput<double>& o) {

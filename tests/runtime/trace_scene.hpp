@@ -24,6 +24,22 @@ inline Scene trace_scene(int row) {
   return s;
 }
 
+/// A tick input at the scene, with a left linear and a right angular velocity
+/// (the other velocities zero): the velocities enter only the commands.
+inline bipose::TickInput<double> scene_input(const Scene& s, const bipose::Vec3<double>& left_v,
+                                             const bipose::Vec3<double>& right_w) {
+  bipose::TickInput<double> in;
+  in.t = s.t;
+  in.left.p = s.left.p;
+  in.left.q = s.left.q;
+  in.right.p = s.right.p;
+  in.right.q = s.right.q;
+  in.left.v = left_v;
+  in.right.w = right_w;
+  in.object = s.object;
+  return in;
+}
+
 /// Every attractor, acceleration and the status, bit for bit.
 template <class S>
 inline bool bitwise_equal(const bipose::TickOutput<S>& a, const bipose::TickOutput<S>& b) {
