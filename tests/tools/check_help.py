@@ -1,6 +1,7 @@
 """Every subcommand's `--help`: exits 0, names every option its parser reads
 (found in tools/cmd_*.cpp), and gives a default (or says "required") for every
-option that takes a value.
+option that takes a value. Subcommands this build lacks (demos and sim without
+Simbody) are skipped.
 
 usage: check_help.py BIPOSE TOOLS_DIR
 """
@@ -28,15 +29,27 @@ def entries(text):
     return [" ".join(e) for e in out]
 
 
+def built_subcommands(bipose):
+    """The subcommands this binary has (`bipose --help`): a build without Simbody has no demos or sim."""
+    text = subprocess.run([bipose, "--help"], capture_output=True, text=True).stdout
+    return set(re.findall(r"^  ([a-z]+)  ", text, re.M))
+
+
 def main():
     bipose, tools = sys.argv[1], sys.argv[2]
     failures, checked = [], 0
+    built = built_subcommands(bipose)
+    if not built:
+        failures.append("bipose --help lists no subcommands")
     for path in sorted(glob.glob(os.path.join(tools, "cmd_*.cpp"))):
         src = open(path).read()
         m = NAME.search(src)
         if not m:
             continue
         cmd = m.group(1)
+        if cmd not in built:
+            print(f"skipped: bipose {cmd} is not in this build ({os.path.basename(path)})")
+            continue
         for flag in ("--help", "-h"):
             r = subprocess.run([bipose, cmd, flag], capture_output=True, text=True)
             if r.returncode != 0 or not r.stdout.startswith("usage: bipose " + cmd):
