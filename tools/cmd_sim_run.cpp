@@ -2,7 +2,7 @@
 //              [--order product-then-gmr|gmr-then-product] [--duration T]
 //              [--log-every N] [--integrator rk-merson|semi-explicit-euler2]
 //              [--gains fixed|variable] [--k-pos MIN,MAX] [--k-rot MIN,MAX] [--sigma-pos M]
-//              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--quiet] -o LOG.csv`
+//              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--arm-points FILE] [--quiet] -o LOG.csv`
 // Closed-loop reproduction in the Simbody plant with the runtime in the loop
 // (docs/simulation.md). SPEC = arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]
 #include <algorithm>
@@ -56,6 +56,8 @@ std::string help() {
                 "  --sigma-rot R         variable: the same for rotation [rad] (default %g)\n"
                 "  --zeta Z              variable: damping ratio, (0, 100] (default %g)\n"
                 "  --rate-fraction F     variable: fraction of the derived stiffness-rate bound, (0, 1] (default %g)\n"
+                "  --arm-points FILE     also write the arms as chains of points per log row (base, link\n"
+                "                        frames, end-effector; docs/simulation.md) to FILE (default none)\n"
                 "  --quiet               no summary line\n",
                 d.object.p.x(), d.object.p.y(), d.object.p.z(), d.object.q.w(), d.object.q.x(), d.object.q.y(),
                 d.object.q.z(),
@@ -130,12 +132,15 @@ int run_sim(const bipose::cli::Args& args) {
   if (bipose::validate(cfg.impedance) != bipose::Status::ok)
     throw UsageError("variable-gain parameters out of range: stiffness in [1, 1e4] 1/s^2 with MIN <= MAX, sigma > 0, "
                      "zeta in (0, 100], rate fraction in (0, 1]");
+  std::string points_out;
+  if (ap.option("--arm-points", points_out)) cfg.record_arm_points = true;
   const bool quiet = ap.flag("--quiet");
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one MODEL file");
   // The log is written like every output: checked first, temporary + rename.
   bipose::train::OutputFiles outputs;
   outputs.add(out, "-o");
+  if (cfg.record_arm_points) outputs.add(points_out, "--arm-points");
   outputs.not_input(pos[0]);
   // The one validity rule every tool applies (bipose::train::parse_model); the
   // runtime's load below then only adds its capacities (K <= kSimMaxStates).
@@ -154,7 +159,15 @@ int run_sim(const bipose::cli::Args& args) {
   if (const int line = bipose::train::first_non_finite_line(o.str()))
     throw std::runtime_error(out + ": line " + std::to_string(line) +
                              " of the log would hold a non-finite value (the simulation diverged); nothing written");
-  outputs.commit({o.str()});
+  std::vector<std::string> texts{o.str()};
+  if (cfg.record_arm_points) {
+    std::ostringstream p;
+    bipose::port::write_sim_arm_points_csv(p, res);
+    if (const int line = bipose::train::first_non_finite_line(p.str()))
+      throw std::runtime_error(points_out + ": line " + std::to_string(line) + " would hold a non-finite value; nothing written");
+    texts.push_back(p.str());
+  }
+  outputs.commit(texts);
   if (!quiet)
     std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "
                 "max grip error %.2g m%s\n",

@@ -377,6 +377,17 @@ bipose::Vec3<double> Plant::broom_head() const {
   return to_eigen(impl_->broom.findStationLocationInGround(s, SimTK::Vec3(0, 0, -impl_->cfg.geometry.broom_length)));
 }
 
+std::array<bipose::Vec3<double>, kArmPoints> Plant::arm_points(ArmId a) const {
+  const State& s = impl_->st();
+  impl_->system.realize(s, Stage::Position);
+  const int i = int(a);
+  std::array<bipose::Vec3<double>, kArmPoints> pts;
+  pts[0] = i == 0 ? impl_->cfg.geometry.left_base : impl_->cfg.geometry.right_base;
+  for (int j = 0; j < 7; ++j) pts[std::size_t(j) + 1] = to_eigen(impl_->link[i][j].getBodyOriginLocation(s));
+  pts[8] = to_eigen(impl_->link[i][6].findStationLocationInGround(s, impl_->station[i]));
+  return pts;
+}
+
 bipose::Vec3<double> Plant::cardan_angles() const {
   if (!impl_->cfg.broom) return bipose::Vec3<double>::Zero();
   return bipose::Vec3<double>(impl_->broom.getOneQ(impl_->st(), 0), impl_->broom.getOneQ(impl_->st(), 1), 0.0);

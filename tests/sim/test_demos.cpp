@@ -204,10 +204,31 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
   bipose::port::SimRunConfig cfg;
   cfg.object = demos[0].object;
   cfg.log_every = 10;  // 100 Hz, aligned with the demonstration
+  cfg.record_arm_points = true;
   const auto res = bipose::port::run_sim_reproduction(bytes.data(), bytes.size(), cfg);
   REQUIRE(res.load_status == Status::ok);
   CHECK(res.start_reached);
   REQUIRE(res.rows.size() == demos[0].samples.size());
+  // The drawn arms (arm_points): each chain ends at the logged end-effector,
+  // starts at its fixed base, and its links keep their lengths.
+  REQUIRE(res.arm_points.size() == res.rows.size());
+  double tip_err = 0, base_move = 0, stretch = 0;
+  const auto& first = res.arm_points.front();
+  for (size_t i = 0; i < res.rows.size(); ++i) {
+    const auto& pts = res.arm_points[i];
+    const Vec3<double> tips[2] = {res.rows[i].left.p, res.rows[i].right.p};
+    for (int a = 0; a < 2; ++a) {
+      const size_t o = size_t(a * bipose::sim::kArmPoints);
+      tip_err = std::max(tip_err, (pts[o + bipose::sim::kArmPoints - 1] - tips[a]).norm());
+      base_move = std::max(base_move, (pts[o] - first[o]).norm());
+      for (int k = 1; k < bipose::sim::kArmPoints; ++k)
+        stretch = std::max(stretch, std::abs((pts[o + size_t(k)] - pts[o + size_t(k) - 1]).norm() -
+                                             (first[o + size_t(k)] - first[o + size_t(k) - 1]).norm()));
+    }
+  }
+  CHECK(tip_err < 1e-9);
+  CHECK(base_move == 0.0);
+  CHECK(stretch < 1e-9);
   double se[2] = {0, 0}, ang[2] = {0, 0};
   const Pose<double> inv = inverse(demos[0].object);
   for (size_t i = 0; i < res.rows.size(); ++i) {

@@ -441,9 +441,11 @@ def main():
 
     logs = {}
 
-    def sim(name, model, op, oq, order="product-then-gmr", perturb=None, gains=()):
+    def sim(name, model, op, oq, order="product-then-gmr", perturb=None, gains=(), arm_points=False):
         path = os.path.join(out, f"{name}.csv")
         extra = list(gains)
+        if arm_points:  # the arms as point chains, for the snapshot figure
+            extra += ["--arm-points", os.path.join(out, f"{name}_arm_points.csv")]
         for spec in perturb or []:
             extra += ["--perturb", spec]
         r = R.run("sim", model, "--object-pose", fmt_pose(op, oq), "--order", order, *extra, "-o", path,
@@ -457,7 +459,7 @@ def main():
 
     # 1. Nominal reproduction (object frame of demonstration 0), both orders.
     for order in ORDERS:
-        sim(f"nominal_P2_{order}", models[2], op0, oq0, order)
+        sim(f"nominal_P2_{order}", models[2], op0, oq0, order, arm_points=order == main_order)
     # Leave-one-out: the held-out demonstration's object frame.
     held = demos[-1]
     oph, oqh = object_pose(held)
@@ -868,19 +870,28 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
              "Variable impedance: demonstrations' spread, right-arm stiffness, deviation under the pushes")
 
     def fig_snapshots():
-        # The nominal reproduction in the plant, seen obliquely: both
-        # end-effector frames (x1 red, x2 green, x3 blue) and the broom, the
-        # handle from the Cardan (right end-effector) through the left hand
-        # down to the floor. Drawn from the logged poses; the arm links are
-        # not logged and are left out.
+        # The nominal reproduction in the plant, seen obliquely: both arms as
+        # their chains of link-frame origins (`bipose sim --arm-points`), a
+        # pedestal under each shoulder, the end-effector frames (x1 red, x2
+        # green, x3 blue) and the broom, the handle from the Cardan (right
+        # end-effector) through the left hand down to the floor.
         from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
         times = np.linspace(0.0, ref["t"][-1], 6)
         fig = plt.figure(figsize=(16, 4.4))
         pl, ql = pose(nom, "l")
         pr, qr = pose(nom, "r")
+        pts_path = os.path.join(out, f"nominal_P2_{main_order}_arm_points.csv")
+        chains = load_csv(pts_path) if os.path.exists(pts_path) else None
         for i, ts in enumerate(times):
             a = fig.add_subplot(1, len(times), i + 1, projection="3d")
             k = int(np.argmin(np.abs(nom["t"] - ts)))
+            if chains is not None:
+                j = int(np.argmin(np.abs(chains["t"] - ts)))
+                for arm in ("l", "r"):
+                    n = len([c for c in chains if c.startswith(f"{arm}_pt") and c.endswith("_x")])
+                    c = np.array([[chains[f"{arm}_pt{m}_{x}"][j] for x in "xyz"] for m in range(n)])
+                    a.plot([c[0, 0], c[0, 0]], [c[0, 1], c[0, 1]], [0.0, c[0, 2]], color="0.3", lw=4)
+                    a.plot(c[:, 0], c[:, 1], c[:, 2], color="0.45", lw=3, marker="o", ms=2.5)
             a.plot(pl[:k + 1, 0], pl[:k + 1, 1], pl[:k + 1, 2], color=GREY, lw=0.8)
             a.plot(pr[:k + 1, 0], pr[:k + 1, 1], pr[:k + 1, 2], color=GREY, lw=0.8)
             c, l = pr[k], pl[k]
@@ -895,15 +906,16 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
                     a.plot([p[0], tip[0]], [p[1], tip[1]], [p[2], tip[2]], color=col, lw=1.5)
             o = op0 + qrot(oq0, np.array([0.25, 0, 0]))
             a.plot([op0[0], o[0]], [op0[1], o[1]], [op0[2], o[2]], "k--", lw=1)
-            a.set_xlim(0.3, 0.9)
-            a.set_ylim(-0.4, 0.2)
-            a.set_zlim(0.0, 0.7)
+            a.set_xlim(-0.1, 1.0)
+            a.set_ylim(-0.6, 0.5)
+            a.set_zlim(0.0, 1.2)
+            a.set_box_aspect((1.1, 1.1, 1.2))  # one scale on every axis
             a.view_init(elev=20, azim=-120)
             a.set_title(f"t = {ts:.1f} s", fontsize=9)
             a.tick_params(labelsize=6)
-        fig.suptitle("Nominal reproduction (P = 2) in the Simbody plant: end-effector frames and broom; "
-                     "paths so far grey, area x1 dashed", fontsize=10)
-        save(fig, "fig_snapshots.png", "Snapshots of the sweep in the Simbody reproduction (end-effector frames and broom)")
+        fig.suptitle("Nominal reproduction (P = 2) in the Simbody plant: the two WAM arms, end-effector frames and "
+                     "broom; paths so far light grey, area x1 dashed", fontsize=10)
+        save(fig, "fig_snapshots.png", "Snapshots of the sweep in the Simbody reproduction (arms, end-effector frames, broom)")
 
     for f in (fig_0, fig_1, fig_2, fig_3, fig_5, fig_relevance, fig_snapshots, fig_4, fig_variable_impedance):
         try:

@@ -36,8 +36,7 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
   const sim::SweepTask task(cfg.plant.geometry);
   Pose<double> l = compose(cfg.object, task.pose_in_object(0, 0.0));
   Pose<double> r = compose(cfg.object, task.pose_in_object(1, 0.0));
-  for (int i = 0; i < cfg.start_iterations; ++i)
-    if (!outputs_valid(start_attractors(*rt, cfg.object, l, r))) break;
+  (void)start_attractors(*rt, cfg.object, l, r, cfg.start_iterations);  // on a fault: the nominal start
   // IK from the rest postures (the plant's place()), then the sweep's start
   // posture for the null space.
   res.start_reached = plant.place(l, r);
@@ -96,6 +95,14 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
       }
     }
     res.rows.push_back(row);
+    if (cfg.record_arm_points) {
+      std::array<Vec3<double>, 2 * sim::kArmPoints> pts;
+      for (int a = 0; a < 2; ++a) {
+        const auto arm = plant.arm_points(sim::ArmId(a));
+        for (int k = 0; k < sim::kArmPoints; ++k) pts[std::size_t(a * sim::kArmPoints + k)] = arm[std::size_t(k)];
+      }
+      res.arm_points.push_back(pts);
+    }
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   res.sim_seconds = plant.time();
@@ -162,6 +169,25 @@ void write_sim_log_csv(std::ostream& os, const SimRunResult& res) {
       for (int i = 0; i < 3; ++i) put(r.k_rot[a][i]);
     }
     os << gain_source_name(r.gains) << '\n';
+  }
+}
+
+void write_sim_arm_points_csv(std::ostream& os, const SimRunResult& res) {
+  os << "t";
+  for (const char* a : {"l", "r"})
+    for (int k = 0; k < sim::kArmPoints; ++k)
+      for (const char* c : {"x", "y", "z"}) os << ',' << a << "_pt" << k << '_' << c;
+  os << '\n';
+  char buf[32];
+  for (std::size_t i = 0; i < res.arm_points.size() && i < res.rows.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.9g", res.rows[i].t);
+    os << buf;
+    for (const Vec3<double>& p : res.arm_points[i])
+      for (int c = 0; c < 3; ++c) {
+        std::snprintf(buf, sizeof buf, ",%.6g", p[c]);
+        os << buf;
+      }
+    os << '\n';
   }
 }
 

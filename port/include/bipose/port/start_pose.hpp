@@ -12,14 +12,16 @@ namespace bipose::port {
 
 constexpr int kStartIterations = 5;
 
-/// l, r: a guess in (e.g. the demonstrations' first poses), the start poses out.
-/// Returns the last tick's status; l and r hold the last valid attractors
-/// (unchanged if the first tick is not valid). The runtime is reset before
-/// every tick and at the end, so the reproduction starts afresh.
+/// l, r: a guess in (e.g. the demonstrations' first poses), the start poses out,
+/// after `iterations` evaluations. Returns the last tick's status; l and r hold
+/// the last valid attractors (unchanged if the first tick is not valid). The
+/// runtime is reset before every tick and at the end, so the reproduction
+/// starts afresh.
 template <class Runtime, class S>
-Status start_attractors(Runtime& rt, const Pose<S>& object, Pose<S>& l, Pose<S>& r) noexcept {
+Status start_attractors(Runtime& rt, const Pose<S>& object, Pose<S>& l, Pose<S>& r,
+                        int iterations = kStartIterations) noexcept {
   Status st = Status::ok;
-  for (int it = 0; it < kStartIterations; ++it) {
+  for (int it = 0; it < iterations; ++it) {
     TickInput<S> in;
     in.t = S(0);
     in.left.p = l.p;

@@ -29,6 +29,7 @@
 // or SemiExplicitEuler2), stepped exactly to each tick, constraints projected.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -98,6 +99,9 @@ struct AppliedWrench {
   Vec3<double> torque[2] = {Vec3<double>::Zero(), Vec3<double>::Zero()};
 };
 
+/// Points of Plant::arm_points: base, seven link-frame origins, end-effector.
+constexpr int kArmPoints = 9;
+
 class Plant {
  public:
   explicit Plant(const PlantConfig& config = {});
@@ -140,6 +144,9 @@ class Plant {
   double constraint_error() const;
   /// Broom head (far end of the handle) in W.
   Vec3<double> broom_head() const;
+  /// The arm as a chain of points in W, for drawing: the base, the origins of
+  /// the seven DH link frames, the end-effector point (kArmPoints in all).
+  std::array<Vec3<double>, kArmPoints> arm_points(ArmId a) const;
   /// Cardan angles [rad] (about F's x, then the new y).
   Vec3<double> cardan_angles() const;
   /// Total integrator steps taken (all ticks).

@@ -14,6 +14,7 @@
 // object frame, x <- attractor(x) at t = 0 a few times.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
@@ -35,10 +36,11 @@ struct SimRunConfig {
   ReproductionOrder order = ReproductionOrder::product_then_gmr;
   double duration = 8.0;  // simulated seconds
   int log_every = 1;      // ticks per log row (1 = every tick, 1 kHz)
-  int start_iterations = 3;
+  int start_iterations = 3;  // evaluations of port::start_attractors from the nominal start
   sim::PlantConfig plant;
   LoopConfig<double> loop;
   bool variable_gains = false;        // the gain policy of impedance.hpp instead of the model's gains
+  bool record_arm_points = false;     // SimRunResult::arm_points at every logged row (for drawing the arms)
   ImpedanceConfig<double> impedance;  // its parameters (used when variable_gains)
   SimRunConfig() { object = plant.geometry.nominal_object; }
 };
@@ -61,6 +63,8 @@ struct SimRunResult {
   Status load_status = Status::no_model;
   bool start_reached = false;  // IK reached the start attractors
   std::vector<SimLogRow> rows;
+  /// With record_arm_points, per row: sim::Plant::arm_points of the left, then the right arm.
+  std::vector<std::array<Vec3<double>, 2 * sim::kArmPoints>> arm_points;
   LoopStats stats;
   double sim_seconds = 0, wall_seconds = 0;
   double max_grip_error = 0;
@@ -75,6 +79,10 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
 /// demonstration), then attractors, commands, perturbation, status.
 const char* sim_log_header() noexcept;
 void write_sim_log_csv(std::ostream& os, const SimRunResult& result);
+
+/// Arm points CSV (with record_arm_points): t, then l_pt0_x, l_pt0_y, l_pt0_z .. l_pt8_z,
+/// r_pt0_x .. r_pt8_z in W [m] (sim::Plant::arm_points: base, link-frame origins, end-effector).
+void write_sim_arm_points_csv(std::ostream& os, const SimRunResult& result);
 
 /// Parses "arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]"
 /// (keys in any order, missing ones 0 / right / controller). Returns false with
