@@ -30,7 +30,7 @@ DOCS = {
         "/usr/bin/python3 scripts/perf_report.py"),
     "docs/target-measurements.md": (
         r"measured at git `([0-9a-f]{7,40})`",
-        ["core", "runtime", "port", "tests/target", ":(exclude)tests/target/budgets.json"],
+        ["core", "runtime", "port/include", "tests/target", ":(exclude)tests/target/budgets.json"],
         "/usr/bin/python3 scripts/target_gates.py --update"),
 }
 
