@@ -56,6 +56,13 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
   const auto w0 = std::chrono::steady_clock::now();
   for (long i = 0; i <= n; ++i) {
     loop.tick();
+    // The arms where this tick measured them (before the step), like the row.
+    std::array<Vec3<double>, 2 * sim::kArmPoints> pts;
+    if (cfg.record_arm_points && i % every == 0)
+      for (int a = 0; a < 2; ++a) {
+        const auto arm = plant.arm_points(sim::ArmId(a));
+        for (int k = 0; k < sim::kArmPoints; ++k) pts[std::size_t(a * sim::kArmPoints + k)] = arm[std::size_t(k)];
+      }
     // The command written by this tick acts over [t, t + tick): log it with
     // the measurement it was computed from, and the perturbation of that tick.
     if (i < n) plant.step();
@@ -95,14 +102,7 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
       }
     }
     res.rows.push_back(row);
-    if (cfg.record_arm_points) {
-      std::array<Vec3<double>, 2 * sim::kArmPoints> pts;
-      for (int a = 0; a < 2; ++a) {
-        const auto arm = plant.arm_points(sim::ArmId(a));
-        for (int k = 0; k < sim::kArmPoints; ++k) pts[std::size_t(a * sim::kArmPoints + k)] = arm[std::size_t(k)];
-      }
-      res.arm_points.push_back(pts);
-    }
+    if (cfg.record_arm_points) res.arm_points.push_back(pts);
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   res.sim_seconds = plant.time();
