@@ -100,11 +100,14 @@ bool ends_with(const std::string& s, const std::string& tail) {
 }
 
 // OutputFiles' temporaries are TARGET.tmp.<pid> (an odd name may hold ".tmp." itself).
-bool any_tmp_left(const std::string& dir) {
+/// A file named like a temporary (NAME.tmp.<pid>) under dir, other than `target`
+/// itself: an odd output name may end in .tmp.<pid> too (found by this fuzzer).
+bool any_tmp_left(const std::string& dir, const std::string& target = std::string()) {
   static const std::string tmp_suffix = ".tmp." + std::to_string(static_cast<long>(getpid()));
   std::error_code ec;
+  const fs::path own = target.empty() ? fs::path() : fs::path(target).lexically_normal();
   for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (ends_with(it->path().filename().string(), tmp_suffix)) return true;
+    if (ends_with(it->path().filename().string(), tmp_suffix) && it->path().lexically_normal() != own) return true;
   return false;
 }
 
@@ -237,7 +240,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   });
   if (must_refuse && !refused) fail("accepted an output path that cannot be a regular file");
   if (refused) {
-    if (any_tmp_left(W)) fail("a temporary left behind by add()");
+    if (any_tmp_left(W, target)) fail("a temporary left behind by add()");
     return 0;
   }
   bool caught_input = false;
@@ -266,7 +269,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool failed = throws_std([&] { outputs.commit({content}); });
   if (limited) setrlimit(RLIMIT_FSIZE, &old);
 
-  if (any_tmp_left(W)) fail("a temporary left behind by commit()");
+  if (any_tmp_left(W, target)) fail("a temporary left behind by commit()");
   if (failed) {
     if (!(flags & 0x80) && existed) {
       std::string after;
