@@ -206,7 +206,7 @@ int run_train(const bipose::cli::Args& args) {
       info.quat_start[q] = static_cast<std::uint16_t>(gd.quats[q].start);
       for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = gd.quats[q].ref[c];
     }
-    if (data.D() > bipose::train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds 64");
+    if (data.D() > bipose::train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds " + std::to_string(bipose::train::kHostDMax));
   } else {
     if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));
     std::vector<bipose::train::BimanualDemo> demos = bipose::train::load_bimanual_dir(pos[0], warnings);

@@ -44,6 +44,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "bipose/core/frames.hpp"
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/fixed/qmath.hpp"
 #include "bipose/runtime/model.hpp"
@@ -61,7 +62,7 @@ namespace fx {
 constexpr int kTFrac = 16;  ///< time, Q16 s
 constexpr int kPFrac = 26;  ///< positions and GMR means, Q26
 constexpr int kQFrac = 30;  ///< quaternions, rotation entries, weights, Q30
-constexpr int kO = 14;      ///< outputs of a bimanual model (D - 1)
+constexpr int kO = bimanual::D - 1;  ///< outputs of a bimanual model (xi without t)
 constexpr int kOPacked = kO * (kO + 1) / 2;
 
 /// Variable block of output i: 0 left pos, 1 left quat, 2 right pos, 3 right quat.

@@ -80,10 +80,12 @@ inline Status tick_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& w
   BIPOSE_FX_STAGE(5);
   const ArmStateQ* meas[2] = {&left, &right};
   for (int a = 0; a < 2; ++a) {
-    const int base = a * 7;
+    // xi holds the outputs (the data vector without t): offsets one below the layout's.
+    const int pos = (a == 0 ? bimanual::kLeftPos : bimanual::kRightPos) - 1;
+    const int quat = (a == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat) - 1;
     ArmCommandQ& o = out[a];
-    for (int i = 0; i < 3; ++i) o.attractor.p[i] = xi[base + i];
-    for (int i = 0; i < 4; ++i) o.attractor.q[i] = xi[base + 3 + i];
+    for (int i = 0; i < 3; ++i) o.attractor.p[i] = xi[pos + i];
+    for (int i = 0; i < 4; ++i) o.attractor.q[i] = xi[quat + i];
     i32 r[3];
     quat_error_q(o.attractor.q, meas[a]->pose.q, r);
     for (int i = 0; i < 3; ++i) {
