@@ -24,6 +24,7 @@
 #include "bipose/port/control_loop.hpp"
 #include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "kinematic_plant.hpp"
 
 namespace bipose_rel {
 
@@ -41,44 +42,7 @@ inline std::vector<std::uint8_t> read_bytes(const std::string& path) {
 
 inline std::string rel_data(const char* name) { return std::string(BIPOSE_REL_DATA_DIR) + "/" + name; }
 
-/// Ideal unit-mass end-effectors: v += a dt, p += v dt, w += alpha dt,
-/// q = exp(w dt / 2) q (world-frame angular velocity).
-class KinematicPlant {
- public:
-  static constexpr double kTick = 1e-3;
-  void place(const Pose<double>& l, const Pose<double>& r) {
-    const Pose<double> p[2] = {l, r};
-    for (int a = 0; a < 2; ++a) {
-      arm_[a] = ArmMeasurement<double>{};
-      arm_[a].p = p[a].p;
-      arm_[a].q = p[a].q;
-    }
-  }
-  ArmMeasurement<double> measure(int a) const { return arm_[a]; }
-  void command(const TickOutput<double>& c) {
-    acc_[0] = c.left.acc_lin;
-    alpha_[0] = c.left.acc_ang;
-    acc_[1] = c.right.acc_lin;
-    alpha_[1] = c.right.acc_ang;
-  }
-  void step() {
-    for (int a = 0; a < 2; ++a) {
-      arm_[a].v += kTick * acc_[a];
-      arm_[a].p += kTick * arm_[a].v;
-      arm_[a].w += kTick * alpha_[a];
-      arm_[a].q = qmul(qexp<double>(Vec3<double>(0.5 * kTick * arm_[a].w)), arm_[a].q).normalized();
-    }
-    t_ += kTick;
-  }
-  double time() const { return t_; }
-  double grip_error() const { return 0.0; }
-
- private:
-  ArmMeasurement<double> arm_[2];
-  Vec3<double> acc_[2] = {Vec3<double>::Zero(), Vec3<double>::Zero()};
-  Vec3<double> alpha_[2] = {Vec3<double>::Zero(), Vec3<double>::Zero()};
-  double t_ = 0;
-};
+using bipose_test::KinematicPlant;  // tests/support/kinematic_plant.hpp
 
 /// Faults to inject in the coming tick (set before ControlLoop::tick()).
 struct Inject {

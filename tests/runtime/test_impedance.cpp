@@ -17,6 +17,7 @@
 
 #include "alloc_counter.hpp"
 #include "bipose/runtime/impedance.hpp"
+#include "kinematic_plant.hpp"
 #include "property.hpp"
 #include "trace_scene.hpp"
 
@@ -309,46 +310,28 @@ TEST_CASE("ImpedanceReproducer: zero allocations (load + 1e4 variable ticks, bot
 
 namespace {
 
-/// An ideal unit-mass, unit-inertia arm, integrated as the policy integrates
-/// its reference (semi-implicit Euler, w in W).
-struct UnitArm {
-  Vec3<double> p = Vec3<double>::Zero(), v = Vec3<double>::Zero(), w = Vec3<double>::Zero();
-  Quat<double> q = quat_identity<double>();
-  void step(const Vec3<double>& acc, const Vec3<double>& alpha, double h) {
-    v += h * acc;
-    p += h * v;
-    w += h * alpha;
-    q = qmul(qexp<double>(0.5 * h * w), q).normalized();
-  }
-};
-
 struct LoopRun {
   std::vector<Vec3<double>> right_p;
   int variable_ticks = 0;
 };
 
-/// 2 s of closed loop on ideal arms from the trace's first poses, the object
-/// fixed, a push of `push` m/s^2 on the right arm over [0.5, 1.0) s.
-LoopRun closed_loop(ImpedanceReproducer<double, 16, 2>& rep, const Vec3<double>& push, std::vector<UnitArm>* states) {
+/// 2 s of closed loop on ideal unit-mass arms (kinematic_plant.hpp, integrated
+/// as the policy integrates its reference) from the trace's first poses, the
+/// object fixed, a push of `push` m/s^2 on the right arm over [0.5, 1.0) s.
+LoopRun closed_loop(ImpedanceReproducer<double, 16, 2>& rep, const Vec3<double>& push,
+                    std::vector<ArmMeasurement<double>>* states) {
   const bipose_test::Scene s0 = bipose_test::trace_scene(0);
-  UnitArm arm[2];
-  arm[0].p = s0.left.p;
-  arm[0].q = s0.left.q;
-  arm[1].p = s0.right.p;
-  arm[1].q = s0.right.q;
-  const double h = rep.config().period;
+  bipose_test::KinematicPlant plant;
+  plant.place(s0.left, s0.right);
+  const double h = bipose_test::KinematicPlant::kTick;
+  REQUIRE(rep.config().period == h);
   rep.reset();  // a new reproduction: time starts again
   LoopRun run;
   for (int n = 0; n < 2000; ++n) {
     TickInput<double> in;
     in.t = s0.t + n * h;
-    ArmMeasurement<double>* m[2] = {&in.left, &in.right};
-    for (int a = 0; a < 2; ++a) {
-      m[a]->p = arm[a].p;
-      m[a]->q = arm[a].q;
-      m[a]->v = arm[a].v;
-      m[a]->w = arm[a].w;
-    }
+    in.left = plant.measure(0);
+    in.right = plant.measure(1);
     in.object = s0.object;
     TickOutput<double> out;
     const Status st = rep.tick(in, out);
@@ -356,13 +339,13 @@ LoopRun closed_loop(ImpedanceReproducer<double, 16, 2>& rep, const Vec3<double>&
     REQUIRE(outputs_valid(st));
     run.variable_ticks += rep.gain_source() == GainSource::variable;
     const double t = n * h;
-    const Vec3<double> f = (t >= 0.5 && t < 1.0) ? push : Vec3<double>::Zero();
-    arm[0].step(out.left.acc_lin, out.left.acc_ang, h);
-    arm[1].step(out.right.acc_lin + f, out.right.acc_ang, h);
-    run.right_p.push_back(arm[1].p);
+    if (t >= 0.5 && t < 1.0) out.right.acc_lin += push;
+    plant.command(out);
+    plant.step();
+    run.right_p.push_back(plant.measure(1).p);
     if (states != nullptr) {
-      states->push_back(arm[0]);
-      states->push_back(arm[1]);
+      states->push_back(plant.measure(0));
+      states->push_back(plant.measure(1));
     }
   }
   return run;
@@ -381,7 +364,7 @@ TEST_CASE("variable gains act on the deviation from the fixed-gain reference: un
     REQUIRE(var->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
     var->set_variable(true);
     // Undisturbed: the same motion (the attractors were learned for the fixed gains).
-    std::vector<UnitArm> sf, sv;
+    std::vector<ArmMeasurement<double>> sf, sv;
     closed_loop(*fixed, Vec3<double>::Zero(), &sf);
     const LoopRun v0 = closed_loop(*var, Vec3<double>::Zero(), &sv);
     CHECK(v0.variable_ticks == 2000);
