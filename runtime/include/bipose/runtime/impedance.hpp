@@ -175,9 +175,8 @@ template <class S>
 struct ImpedanceState {
   Mat3<S> K[2][2];
   bool have[2][2] = {{false, false}, {false, false}};
-  Vec3<S> ref_p[2], ref_v[2], ref_w[2];
-  Quat<S> ref_q[2];
-  bool have_ref = false;  ///< false: the next variable tick starts the reference at the measured state
+  ArmMeasurement<S> ref[2];  ///< the reference's p, q, v, w per arm
+  bool have_ref = false;     ///< false: the next variable tick starts the reference at the measured state
   void reset() noexcept {
     for (auto& a : have)
       for (bool& h : a) h = false;
@@ -305,9 +304,7 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
   ArmOutput<S>* arm[2] = {&out.left, &out.right};
   PartGains<S> g[2][2];
   Vec3<S> acc_lin[2], acc_ang[2], ref_a[2], ref_al[2];
-  Vec3<S> ref_p[2] = {st.ref_p[0], st.ref_p[1]}, ref_v[2] = {st.ref_v[0], st.ref_v[1]};
-  Vec3<S> ref_w[2] = {st.ref_w[0], st.ref_w[1]};
-  Quat<S> ref_q[2] = {st.ref_q[0], st.ref_q[1]};
+  ArmMeasurement<S> ref[2] = {st.ref[0], st.ref[1]};
   for (int a = 0; a < 2; ++a) {
     const StiffnessRange<S>* ranges[2] = {&cfg.pos[a], &cfg.rot[a]};
     const Mat3<S>* sig[2] = {&cov.arm[a].pos, &cov.arm[a].rot};
@@ -319,29 +316,28 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
     }
     const Quat<S> qm = meas[a]->q.normalized();
     if (!st.have_ref) {
-      ref_p[a] = meas[a]->p;
-      ref_v[a] = meas[a]->v;
-      ref_q[a] = qm;
-      ref_w[a] = meas[a]->w;
+      ref[a] = *meas[a];
+      ref[a].q = qm;
     }
     // The reference's acceleration (fixed gains toward the attractor), plus
     // the variable impedance on the arm's deviation from the reference: with
     // no disturbance the arm moves as with fixed gains (the attractors were
     // learned for them, eqs. 6 and 8); a push meets K and D.
-    ref_a[a] = position_command(fixed[a], arm[a]->attractor_p, ref_p[a], ref_v[a]);
-    ref_al[a] = orientation_command(fixed[a], arm[a]->attractor_q, ref_q[a], ref_w[a]);
-    acc_lin[a] = ref_a[a] + g[a][0].K * (ref_p[a] - meas[a]->p) + g[a][0].D * (ref_v[a] - meas[a]->v);
-    acc_ang[a] = ref_al[a] + g[a][1].K * quat_error(ref_q[a], qm) + g[a][1].D * (ref_w[a] - meas[a]->w);
+    ref_a[a] = position_command(fixed[a], arm[a]->attractor_p, ref[a].p, ref[a].v);
+    ref_al[a] = orientation_command(fixed[a], arm[a]->attractor_q, ref[a].q, ref[a].w);
+    acc_lin[a] = ref_a[a] + g[a][0].K * (ref[a].p - meas[a]->p) + g[a][0].D * (ref[a].v - meas[a]->v);
+    acc_ang[a] = ref_al[a] + g[a][1].K * quat_error(ref[a].q, qm) + g[a][1].D * (ref[a].w - meas[a]->w);
     if (!acc_lin[a].allFinite() || !acc_ang[a].allFinite()) return fallback(GainSource::fallback_numerical);
   }
   // Advance the reference by one period (semi-implicit Euler; w in W, so the
   // rotation multiplies from the left).
   const S h = cfg.period;
   for (int a = 0; a < 2; ++a) {
-    st.ref_v[a] = ref_v[a] + h * ref_a[a];
-    st.ref_p[a] = ref_p[a] + h * st.ref_v[a];
-    st.ref_w[a] = ref_w[a] + h * ref_al[a];
-    st.ref_q[a] = qmul(qexp<S>(S(0.5) * h * st.ref_w[a]), ref_q[a]).normalized();
+    ArmMeasurement<S>& r = st.ref[a];
+    r.v = ref[a].v + h * ref_a[a];
+    r.p = ref[a].p + h * r.v;
+    r.w = ref[a].w + h * ref_al[a];
+    r.q = qmul(qexp<S>(S(0.5) * h * r.w), ref[a].q).normalized();
   }
   st.have_ref = true;
   for (int a = 0; a < 2; ++a) {
