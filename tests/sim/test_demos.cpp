@@ -217,13 +217,12 @@ TEST_CASE("closed loop: a model trained on the demos reproduces their mean in th
   for (size_t i = 0; i < res.rows.size(); ++i) {
     const auto& pts = res.arm_points[i];
     const Vec3<double> tips[2] = {res.rows[i].left.p, res.rows[i].right.p};
-    for (int a = 0; a < 2; ++a) {
-      const size_t o = size_t(a * bipose::sim::kArmPoints);
-      tip_err = std::max(tip_err, (pts[o + bipose::sim::kArmPoints - 1] - tips[a]).norm());
-      base_move = std::max(base_move, (pts[o] - first[o]).norm());
-      for (int k = 1; k < bipose::sim::kArmPoints; ++k)
-        stretch = std::max(stretch, std::abs((pts[o + size_t(k)] - pts[o + size_t(k) - 1]).norm() -
-                                             (first[o + size_t(k)] - first[o + size_t(k) - 1]).norm()));
+    for (size_t a = 0; a < 2; ++a) {
+      const auto &arm = pts[a], &arm0 = first[a];
+      tip_err = std::max(tip_err, (arm.back() - tips[a]).norm());
+      base_move = std::max(base_move, (arm.front() - arm0.front()).norm());
+      for (size_t k = 1; k < arm.size(); ++k)
+        stretch = std::max(stretch, std::abs((arm[k] - arm[k - 1]).norm() - (arm0[k] - arm0[k - 1]).norm()));
     }
   }
   CHECK(tip_err < 1e-9);

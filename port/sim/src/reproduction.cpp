@@ -57,12 +57,8 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
   for (long i = 0; i <= n; ++i) {
     loop.tick();
     // The arms where this tick measured them (before the step), like the row.
-    std::array<Vec3<double>, 2 * sim::kArmPoints> pts;
     if (cfg.record_arm_points && i % every == 0)
-      for (int a = 0; a < 2; ++a) {
-        const auto arm = plant.arm_points(sim::ArmId(a));
-        for (int k = 0; k < sim::kArmPoints; ++k) pts[std::size_t(a * sim::kArmPoints + k)] = arm[std::size_t(k)];
-      }
+      res.arm_points.push_back({plant.arm_points(sim::ArmId::left), plant.arm_points(sim::ArmId::right)});
     // The command written by this tick acts over [t, t + tick): log it with
     // the measurement it was computed from, and the perturbation of that tick.
     if (i < n) plant.step();
@@ -102,7 +98,6 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
       }
     }
     res.rows.push_back(row);
-    if (cfg.record_arm_points) res.arm_points.push_back(pts);
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   res.sim_seconds = plant.time();
@@ -182,11 +177,12 @@ void write_sim_arm_points_csv(std::ostream& os, const SimRunResult& res) {
   for (std::size_t i = 0; i < res.arm_points.size() && i < res.rows.size(); ++i) {
     std::snprintf(buf, sizeof buf, "%.9g", res.rows[i].t);
     os << buf;
-    for (const Vec3<double>& p : res.arm_points[i])
-      for (int c = 0; c < 3; ++c) {
-        std::snprintf(buf, sizeof buf, ",%.6g", p[c]);
-        os << buf;
-      }
+    for (const auto& arm : res.arm_points[i])
+      for (const Vec3<double>& p : arm)
+        for (int c = 0; c < 3; ++c) {
+          std::snprintf(buf, sizeof buf, ",%.6g", p[c]);
+          os << buf;
+        }
     os << '\n';
   }
 }

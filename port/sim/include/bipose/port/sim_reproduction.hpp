@@ -63,8 +63,8 @@ struct SimRunResult {
   Status load_status = Status::no_model;
   bool start_reached = false;  // IK reached the start attractors
   std::vector<SimLogRow> rows;
-  /// With record_arm_points, per row: sim::Plant::arm_points of the left, then the right arm.
-  std::vector<std::array<Vec3<double>, 2 * sim::kArmPoints>> arm_points;
+  /// With record_arm_points, per row: sim::Plant::arm_points of the left [0] and right [1] arm.
+  std::vector<std::array<std::array<Vec3<double>, sim::kArmPoints>, 2>> arm_points;
   LoopStats stats;
   double sim_seconds = 0, wall_seconds = 0;
   double max_grip_error = 0;
