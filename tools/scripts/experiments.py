@@ -308,6 +308,11 @@ VI_PUSH_S = 0.5
 VI_SIGMA_POS_DEFAULT_M = 0.005
 
 
+def mean_stiffness(log, arm, part="kp"):
+    """Mean of a sim log's (or gain profile's) three stiffness eigenvalues over time, 1/s^2."""
+    return np.mean([log[f"{arm}_{part}_{i}"] for i in range(3)], axis=0)
+
+
 def right_spread(demos):
     """t and the demonstrations' RMS distance to their mean, right hand, object frame."""
     t, P, _, mu, _, _, _ = demos_in_object(demos, "r")
@@ -336,7 +341,7 @@ def variable_impedance_setup(R, out, model, demos, t_end):
     with open(prof_path, "w") as f:
         f.write(r.stdout)
     prof = load_csv(prof_path)
-    k_right = np.mean([prof[f"r_kp_{i}"] for i in range(3)], axis=0)
+    k_right = mean_stiffness(prof, "r")
     r = R.run("inspect", model, "--json", what="model gains")
     kp_fixed = float(json.loads(r.stdout)["gains"]["right"]["kp"][0])
     sigma = VI_SIGMA_POS_DEFAULT_M * math.sqrt(kp_fixed / float(np.median(k_right)))
@@ -373,21 +378,20 @@ def variable_impedance_metrics(vi, logs, demos, op, oq):
             w = (t >= t0) & (t < t1 + VI_PUSH_S)  # the push and as long again to settle
             dev = np.linalg.norm(pose(b, "r")[0][:n] - pose(a, "r")[0][:n], axis=-1)
             acc = np.stack([b[f"r_acc_{c}"][:n] - a[f"r_acc_{c}"][:n] for c in "xyz"], axis=-1)
-            k = np.mean([b[f"r_kp_{i}"][:n] for i in range(3)], axis=0)
+            k = mean_stiffness(b, "r")[:n]
             out[f"{name}_deviation_m"] = float(np.max(dev[w]))
             out[f"{name}_reaction_N"] = float(np.max(np.linalg.norm(acc[w], axis=-1)))
             out[f"{name}_stiffness"] = float(np.mean(k[(t >= t0) & (t < t1)]))
         out["deviation_ratio"] = out["variable_deviation_m"] / out["fixed_deviation_m"]
         res[ph] = out
-    k = np.mean([var_a[f"r_kp_{i}"] for i in range(3)], axis=0)
+    k = mean_stiffness(var_a, "r")
     res["stiffness_right"] = {"min": float(np.min(k)), "median": float(np.median(k)), "max": float(np.max(k))}
     # The profile over time, every 0.1 s: mean translational and rotational eigenvalue per arm.
     every = max(1, int(round(0.1 / (var_a["t"][1] - var_a["t"][0]))))
     res["stiffness_profile"] = {"t": [float(x) for x in var_a["t"][::every]]}
     for arm in ("l", "r"):
         for part in ("kp", "ko"):
-            kk = np.mean([var_a[f"{arm}_{part}_{i}"] for i in range(3)], axis=0)
-            res["stiffness_profile"][f"{arm}_{part}_mean"] = [float(x) for x in kk[::every]]
+            res["stiffness_profile"][f"{arm}_{part}_mean"] = [float(x) for x in mean_stiffness(var_a, arm, part)[::every]]
     res["gain_source_variable_share"] = float(np.mean(var_a["gain_source"] == "variable"))
     return res
 
@@ -493,11 +497,11 @@ def main():
     #    stiffness from the attractor covariance (docs/runtime.md "Variable
     #    impedance"), pushed on the right arm in the phase where the
     #    demonstrations varied most and in the one where they agreed most.
+    #    The fixed-gain unperturbed run is unperturbed_P2 (experiment 2).
     vi = variable_impedance_setup(R, out, models[2], demos, t_end)
-    for name, gains in (("fixed", ()), ("variable", vi["gains"])):
-        if name == "variable":
-            sim("vi_unperturbed_variable", models[2], op0, oq0, main_order, gains=gains)
-        sim(f"vi_perturbed_{name}", models[2], op0, oq0, main_order, perturb=vi["pushes"], gains=gains)
+    sim("vi_unperturbed_variable", models[2], op0, oq0, main_order, gains=vi["gains"])
+    sim("vi_perturbed_fixed", models[2], op0, oq0, main_order, perturb=vi["pushes"])
+    sim("vi_perturbed_variable", models[2], op0, oq0, main_order, perturb=vi["pushes"], gains=vi["gains"])
 
     # ------------------------------------------------------------ metrics
     M = {}
@@ -849,9 +853,8 @@ def make_figures(out, demos, logs, ref, nominal_obj, extra_obj, window, main_ord
         ax[0].plot(ts, spread * 1000, color="k", lw=1.5)
         ax[0].set_ylabel("demos' spread [mm]")
         ax[0].set_title("right hand: the demonstrations' RMS distance to their mean (object frame)", fontsize=9)
-        kv = np.mean([b_v[f"r_kp_{i}"] for i in range(3)], axis=0)
-        ax[1].plot(b_v["t"], kv, color=RED, lw=1.5, label="variable (mean eigenvalue)")
-        ax[1].plot(b_f["t"], np.mean([b_f[f"r_kp_{i}"] for i in range(3)], axis=0), color=BLUE, lw=1.5, label="fixed")
+        ax[1].plot(b_v["t"], mean_stiffness(b_v, "r"), color=RED, lw=1.5, label="variable (mean eigenvalue)")
+        ax[1].plot(b_f["t"], mean_stiffness(b_f, "r"), color=BLUE, lw=1.5, label="fixed")
         ax[1].set_ylabel("stiffness [1/s^2]")
         ax[1].legend(fontsize=7)
         for name, a, b, col in (("fixed", a_f, b_f, BLUE), ("variable", a_v, b_v, RED)):
