@@ -5,10 +5,13 @@
 // policy's stiffness eigenvalues over the trained time range (impedance.hpp).
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "bipose/core/columns.hpp"
+#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/impedance.hpp"
 
 #include "bipose/train/model_io.hpp"
@@ -44,20 +47,20 @@ std::string gain_profile(const std::string& path, const std::vector<double>& tim
   bipose::ImpedanceConfig<double> cfg;
   cfg.period = step;
   (void)rt->configure(cfg);
+  // The start: each arm at its own attractor at t = 0 (the times start at 0).
   bipose::TickInput<double> in;
+  bipose::Pose<double> l, r;
+  (void)bipose::port::start_attractors(*rt, in.object, l, r, 20);
+  in.left.p = l.p;
+  in.left.q = l.q;
+  in.right.p = r.p;
+  in.right.q = r.q;
   bipose::TickOutput<double> out;
-  for (int i = 0; i < 20; ++i) {  // the start: each arm at its own attractor at t = 0
-    in.t = times.empty() ? 0.0 : times[0];
-    rt->reset();
-    if (!bipose::outputs_valid(rt->tick(in, out))) break;
-    in.left.p = out.left.attractor_p;
-    in.left.q = out.left.attractor_q;
-    in.right.p = out.right.attractor_p;
-    in.right.q = out.right.attractor_q;
-  }
-  rt->reset();
   rt->set_variable(true);
-  std::string s = "t,l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source\n";
+  std::ostringstream head;
+  head << "t";
+  bipose::columns::put(head, bipose::columns::kStiffness, 0, true);
+  std::string s = head.str() + "\n";
   char buf[64];
   for (double t : times) {
     in.t = t;

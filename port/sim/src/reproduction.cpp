@@ -113,8 +113,8 @@ const char* sim_log_header() noexcept {
     columns::put(os, columns::kDemo);
     columns::put(os, columns::kAttractor, 1, true);
     columns::put(os, columns::kAcceleration, 0, true);
-    os << ",pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err,"
-          "l_kp_0,l_kp_1,l_kp_2,l_ko_0,l_ko_1,l_ko_2,r_kp_0,r_kp_1,r_kp_2,r_ko_0,r_ko_1,r_ko_2,gain_source";
+    os << ",pert_arm,pert_fx,pert_fy,pert_fz,pert_tx,pert_ty,pert_tz,status,loop_state,grip_err";
+    columns::put(os, columns::kStiffness, 0, true);
     return os.str();
   }();
   return h.c_str();

@@ -1,6 +1,7 @@
 // CSV column names of the bimanual files, defined once: a demonstration (and the
 // first columns of a sim log), the bimanual model's variables (the first columns of
-// a regress or replay output) and the commanded accelerations. Readers, writers,
+// a regress or replay output), the commanded accelerations and the stiffness of
+// the variable-gain policy (a sim log's last columns, inspect --gain-profile). Readers, writers,
 // tests and fuzz seeds use these arrays; tools/scripts/experiments.py mirrors them
 // (DEMO_COLUMNS, ATTRACTOR_COLUMNS) and tests/experiments/check_defaults.py checks
 // the two against each other. Layout: docs/data-formats.md.
@@ -26,6 +27,13 @@ constexpr const char* kAttractor[kAttractorCount] = {
 constexpr int kAccelerationCount = 12;
 constexpr const char* kAcceleration[kAccelerationCount] = {"l_acc_x", "l_acc_y", "l_acc_z", "l_dw_x", "l_dw_y", "l_dw_z",
                                                            "r_acc_x", "r_acc_y", "r_acc_z", "r_dw_x", "r_dw_y", "r_dw_z"};
+
+/// The variable-impedance policy's stiffness eigenvalues (ascending, 1/s^2),
+/// translational (kp) then rotational (ko), left then right arm, and the gains' source.
+constexpr int kStiffnessCount = 13;
+constexpr const char* kStiffness[kStiffnessCount] = {"l_kp_0", "l_kp_1", "l_kp_2", "l_ko_0", "l_ko_1",
+                                                     "l_ko_2", "r_kp_0", "r_kp_1", "r_kp_2", "r_ko_0",
+                                                     "r_ko_1", "r_ko_2", "gain_source"};
 
 /// Writes names[from..N) comma-separated to any stream-like `os` (`os << const char*`),
 /// with a comma before the first one when `lead`.
