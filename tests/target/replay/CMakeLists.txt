@@ -8,6 +8,14 @@ if(CMAKE_CROSSCOMPILING)
   if(COMMAND bipose_add_target_image)
     bipose_add_target_image(replay_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port)
     target_include_directories(replay_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+    # The same image as a debug build compiles it (no NDEBUG, so Eigen's
+    # assertions are live): it runs under QEMU like the release image and must
+    # link no heap and no stdio (core/eigen.hpp, docs/porting.md "Debug builds").
+    bipose_add_target_image(replay_debug_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port)
+    target_include_directories(replay_debug_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+    target_compile_options(replay_debug_target PRIVATE -UNDEBUG)
+    add_test(NAME replay_debug_target:no_heap
+             COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-no-heap.sh $<TARGET_FILE:replay_debug_target>)
   endif()
 else()
   add_executable(bipose_replay_host ${_src} io_host.cpp)
