@@ -73,6 +73,27 @@ def write_doc(measured):
     print(f"target gates: table written to {DOC}")
 
 
+# Goal for the variable-gain tick's cost over the fixed-gain one (docs/runtime.md
+# "Variable impedance"); reported beside the gated absolute counts.
+IMPEDANCE_GOAL = 1.25
+
+
+def extra_image(target, machine, room, elf, label, sym_args, problems):
+    """Runs a further test image of tests/target/<room> under QEMU, when built, with the
+    symbol gate (a), (b) on it; returns its metrics, or None (absent or failed)."""
+    image = os.path.join(ROOT, "build", target, "tests", "target", room, elf)
+    if not os.path.exists(image):
+        return None
+    rc, out = run([os.path.join(ROOT, "toolchain", "qemu-run.sh"), machine, image])
+    if rc != 0:
+        problems.append(f"{target}: {label} image failed under QEMU (exit {rc}):\n{out}")
+        return None
+    rc, sym = run(sym_args + [image])
+    if rc != 0:
+        problems.append(f"{target}: {label} image symbol gate: {sym.strip()}")
+    return parse(out)[1]
+
+
 def main():
     update = "--update" in sys.argv
     budget = json.load(open(BUDGET)) if os.path.exists(BUDGET) else {}
@@ -123,19 +144,20 @@ def main():
                 m[k] = v
         # (f) the fixed-point runtime image (docs/fixed-point.md), when built:
         #     fixed tick vs float tick on the same trace, agreement checked by the image.
-        fixed = os.path.join(ROOT, "build", target, "tests", "target", "fixed_point", "fixed_runtime_target.elf")
-        if os.path.exists(fixed):
-            rc, out = run([os.path.join(ROOT, "toolchain", "qemu-run.sh"), machine, fixed])
-            if rc != 0:
-                problems.append(f"{target}: fixed-point image failed under QEMU (exit {rc}):\n{out}")
-            else:
-                rc, sym = run(args + [fixed])  # (a), (b) on the fixed image too
-                if rc != 0:
-                    problems.append(f"{target}: fixed-point image symbol gate: {sym.strip()}")
-                for k, v in parse(out)[1].items():
-                    if k.endswith("gmr-then-product.insn_per_tick_mean") or k.endswith(
-                            "gmr-then-product.insn_per_tick_max") or k.startswith("fixed_"):
-                        m["fixed_runtime." + k] = v
+        fx = extra_image(target, machine, "fixed_point", "fixed_runtime_target.elf", "fixed-point", args, problems)
+        for k, v in (fx or {}).items():
+            if k.endswith("gmr-then-product.insn_per_tick_mean") or k.endswith(
+                    "gmr-then-product.insn_per_tick_max") or k.startswith("fixed_"):
+                m["fixed_runtime." + k] = v
+        # (g) the variable-impedance image: fixed vs variable gains on the same trace.
+        im = extra_image(target, machine, "impedance", "impedance_target.elf", "impedance", args, problems) or {}
+        for k, v in im.items():
+            if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max"):
+                m[k] = v
+        fixed_k, var_k = "impedance-fixed-gains.insn_per_tick_mean", "impedance-variable-gains.insn_per_tick_mean"
+        if fixed_k in im and var_k in im:
+            print(f"target gates: {target}: variable gains cost {im[var_k] / im[fixed_k]:.2f}x the fixed-gain tick "
+                  f"(mean; goal <= {IMPEDANCE_GOAL:.2f}x, reported, not gated)")
         measured[target] = m
         for k, v in sorted(m.items()):
             b = budget.get(target, {}).get(k)
