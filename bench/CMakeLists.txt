@@ -37,7 +37,8 @@ if(BIPOSE_CALLGRIND_INCLUDE AND TARGET bipose_runtime AND EXISTS ${PROJECT_SOURC
   add_executable(gate_tick gate_tick.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
                            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp)
   target_link_libraries(gate_tick PRIVATE bipose_warnings bipose_core bipose_runtime)
-  target_include_directories(gate_tick PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime ${PROJECT_SOURCE_DIR}/tests/target/data)
+  target_include_directories(gate_tick PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/tests/runtime
+                                            ${PROJECT_SOURCE_DIR}/tests/target/data)
 endif()
 if(BIPOSE_CALLGRIND_INCLUDE AND TARGET bipose_train)
   add_executable(gate_train gate_train.cpp)

@@ -111,7 +111,7 @@ void BM_tick(benchmark::State& state) {
     for (auto _ : state) call();
     state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
   }
-  if (out.status != Status::ok) state.SkipWithError(status_name(out.status));
+  if (!outputs_valid(out.status)) state.SkipWithError(status_name(out.status));
   n = 0;  // worst-call pass from a reset (first tick rebuilds the caches)
   bipose_bench::worst_call(state, 2000, [&](int) { call(); });
 }
@@ -138,7 +138,7 @@ void BM_tick_KP(benchmark::State& state) {
     in.left.p[0] = S(0.5) + d;
     in.right.p[1] = S(-0.3) - d;
     const Status st = rep.tick(in, out);
-    if (st != Status::ok) bad = st;
+    if (!outputs_valid(st)) bad = st;  // time_clamped: valid outputs past the trained range
     benchmark::DoNotOptimize(out);
     ++n;
   };
@@ -188,7 +188,7 @@ void BM_generic_KP(benchmark::State& state) {
     in.right.p[1] = S(-0.3) - d;
     generic_frames(in, P, frames);
     const Status st = evaluate(m, ws, frames, t, out);
-    if (st != Status::ok) bad = st;
+    if (!outputs_valid(st)) bad = st;
     benchmark::DoNotOptimize(out);
     ++n;
   };

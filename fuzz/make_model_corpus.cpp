@@ -11,24 +11,11 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
+#include "random_draws.hpp"
 
 namespace {
 
 using namespace bipose;
-
-Eigen::MatrixXd random_spd(std::mt19937_64& g, int n, double lo, double hi) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  std::uniform_real_distribution<double> ud(lo, hi);
-  Eigen::MatrixXd M(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
-  const Eigen::MatrixXd Q = qr.householderQ();
-  Eigen::VectorXd ev(n);
-  for (int i = 0; i < n; ++i) ev[i] = ud(g);
-  const Eigen::MatrixXd S = Q * ev.asDiagonal() * Q.transpose();
-  return 0.5 * (S + S.transpose());
-}
 
 std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P, PayloadScalar scalar) {
   ModelInfo info;
@@ -41,8 +28,7 @@ std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P
   if (bim) {
     Quat<double> refs[3];
     for (Quat<double>& r : refs) {
-      r = Quat<double>(nd(g), nd(g), nd(g), nd(g));
-      r.normalize();
+      r = bipose_test::random_quat(g);
       if (r[0] < 0) r = -r;
     }
     const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
@@ -62,11 +48,10 @@ std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P
       for (int d = 1; d < D; ++d) m[d] = 0.3 * nd(g);
       if (bim)
         for (int b : {4, 11}) {
-          Quat<double> q(nd(g), nd(g), nd(g), nd(g));
-          q.normalize();
+          const Quat<double> q = bipose_test::random_quat(g);
           for (int c = 0; c < 4; ++c) m[b + c] = q[c];
         }
-      Eigen::MatrixXd S = random_spd(g, D, 2e-3, 5e-2);
+      Eigen::MatrixXd S = bipose_test::random_spd<Eigen::Dynamic>(g, D, 2e-3, 5e-2);
       S(0, 0) += 0.5;
       for (int r = 0; r < D; ++r)
         for (int c = 0; c < D; ++c)

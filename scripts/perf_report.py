@@ -17,7 +17,8 @@ scripts/target_gates.py), next to the command that reproduces it:
     (median and max over repetitions, CPU time): indicative only on a shared
     machine;
   - the multiply-add (MAC) model of the tick: counted analytically from the
-    code path of runtime/include/bipose/runtime/evaluate.hpp and linalg.hpp
+    code path of runtime/include/bipose/runtime/ (bimanual_*.hpp, generic.hpp) and
+    core/include/bipose/core/linalg.hpp
     (functions mac_* below); re-check them when the runtime's algorithm changes.
 """
 import argparse
@@ -43,30 +44,30 @@ TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim
 # ----------------------------------------------------------------------------
 # MAC model (multiply-adds; additions alone, comparisons, exp/log/sqrt/div not counted)
 # ----------------------------------------------------------------------------
-def congr_upper(blocks):
-    """M += A L A^T on the upper block triangle, A block-diagonal (block_congruence_upper_acc)."""
+def congr_lower(blocks):
+    """M += A L A^T on the lower block triangle, A block-diagonal (packed_block_congruence_acc)."""
     return sum(blocks[i] * blocks[j] * (blocks[i] + blocks[j]) for i in range(len(blocks)) for j in range(i, len(blocks)))
 
 
 def chol(n):
-    """cholesky_inplace of n x n: row i does sum_{j<i} j + i MACs."""
+    """la::cholesky of n x n: row i does sum_{j<i} j + i MACs."""
     return sum(i * (i - 1) // 2 + i for i in range(n))
 
 
 def tri(n):
-    """One triangular solve (cholesky_forward or cholesky_backward)."""
+    """One triangular solve (la::forward or la::backward)."""
     return n * (n - 1) // 2
 
 
 def finish_component(D):
-    """finish_component (generic path): Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
+    """condition_component (generic path): Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
     O = D - 1
     return chol(O) + 4 * tri(O) + 2 * O
 
 
 def condition_and_evaluate(D):
     """Bimanual product-then-gmr with a moving frame (packed_condition_on_time + one
-    packed_back_substitute, bimanual_kernels.hpp): Cholesky of Lambda_yy with the two fused
+    packed_back_substitute, bimanual_kernels.hpp): Cholesky of Lambda_yy, the two
     forward solves, 2 dots, v - u t, ONE back substitution (the mean at this t directly)."""
     O = D - 1
     return chol(O) + 2 * tri(O) + 2 * O + O + tri(O)
@@ -78,7 +79,7 @@ def gmr_components(K, D, time_slope=True):
 
 
 def gmr_in_frame(K, D):
-    """gmr_in_frame: weights, means (2 per output), centred covariance (upper triangle, 2 per entry)."""
+    """gmr_in_frame: weights, means (2 per output), centred covariance (packed lower triangle, 2 per entry)."""
     O = D - 1
     return K * (2 + 2 * O + O * (O + 1))
 
@@ -90,17 +91,17 @@ def mac_bimanual(order, K, P, moving_object=False):
     O = D - 1
     if order == "product-then-gmr":
         info = 6 * D + 18 + sum(n * n for n in BLOCKS_IN[1:])  # block_information
-        c = congr_upper(BLOCKS_IN)
+        c = congr_lower(BLOCKS_IN)
         moving = (1 if P == 2 else 0) + (1 if moving_object else 0)
         t = {}
         if moving:
             t["K·P_moving·(A Λ Aᵀ block congruence + η)"] = K * moving * (c + info)
-            t["K·(Cholesky of Λ_yy, 2 fused forward + 1 back substitution)"] = K * condition_and_evaluate(D)
+            t["K·(Cholesky of Λ_yy, 2 forward + 1 back substitution)"] = K * condition_and_evaluate(D)
         t["GMR over K components"] = gmr_components(K, D, time_slope=not moving)
         return sum(t.values()), t
     t = {
         "P·GMR in each frame (means + covariance)": P * gmr_in_frame(K, D),
-        "P·(A Σ Aᵀ block congruence + A μ + b)": P * (congr_upper(BLOCKS_OUT) + sum(n * n for n in BLOCKS_OUT)),
+        "P·(A Σ Aᵀ block congruence + A μ + b)": P * (congr_lower(BLOCKS_OUT) + sum(n * n for n in BLOCKS_OUT)),
     }
     if P == 2:
         t["product: Cholesky of Σ_0 + Σ_1, solve, Σ_0 y"] = chol(O) + 2 * tri(O) + O * O
@@ -108,22 +109,24 @@ def mac_bimanual(order, K, P, moving_object=False):
 
 
 def mac_generic(order, K, P, D=D_BI, changed=1):
-    """One generic evaluate() (dense A), `changed` frames new this call (A^-1 by FullPivLU:
-    ~D^3/3 for LU + D^3 for the inverse, approximate). Returns (total, {term: MAC})."""
+    """One generic evaluate() (dense A, generic.hpp), `changed` frames new this call
+    (A^-1 by Gauss-Jordan, la::invert: n^3 for the elimination on [A | I]).
+    product-then-gmr transforms only the changed frames (the others are cached with
+    their frame). Returns (total, {term: MAC})."""
     O = D - 1
     if order == "product-then-gmr":
         t = {
-            "changed·(LU + inverse of A), ≈4/3·D³": changed * (4 * D ** 3) // 3,
-            "K·P·(A⁻ᵀ Λ A⁻¹ dense: 2D³, η: 2D²)": K * P * (2 * D ** 3 + 2 * D * D),
+            "changed·(Gauss-Jordan inverse of A), ≈2D³": changed * 2 * D ** 3,
+            "K·changed·(A⁻ᵀ Λ A⁻¹: D³ + D²(D+1)/2, A μ + b, η: 2D²)": K * changed * (D ** 3 + D * D * (D + 1) // 2 + 2 * D * D),
             "K·(Cholesky of Λ_yy + 4 triangular solves)": K * finish_component(D),
             "GMR over K components": gmr_components(K, D),
         }
     else:
         t = {
-            "changed·(LU + inverse of A_yy), ≈4/3·O³": changed * (4 * O ** 3) // 3,
+            "changed·(Gauss-Jordan inverse of A_yy), ≈2O³": changed * 2 * O ** 3,
             "P·GMR in each frame": P * gmr_in_frame(K, D),
-            "P·(Cholesky + inverse of Σ_j: O³/6 + O³)": P * (chol(O) + O * 2 * tri(O)),
-            "P·(A⁻ᵀ Λ A⁻¹ dense: 2O³, η: 3O²)": P * (2 * O ** 3 + 3 * O * O),
+            "P·(Cholesky of Σ_j, W = L⁻¹ A⁻¹: O²(O+1)/2, WᵀW: O²(O+1)/2)": P * (chol(O) + O * O * (O + 1)),
+            "P·(A μ + b, η: 2O²)": P * 2 * O * O,
             "product: Cholesky + solve": chol(O) + 2 * tri(O),
         }
     return sum(t.values()), t
@@ -351,8 +354,8 @@ def main():
     w("## Multiply-add model of the tick\n")
     w("Counted analytically from the code path (`mac_bimanual`, `mac_generic` in `scripts/perf_report.py`; additions,")
     w("comparisons, exp/log/sqrt and divisions not counted). Bimanual A = blkdiag(1, R, E, R, E) is block-orthogonal,")
-    w(f"so the congruence A Λ Aᵀ touches only the upper block triangle: Σ_(i≤j) n_i n_j (n_i + n_j) = {congr_upper(BLOCKS_IN)} MAC")
-    w(f"for D = 15 (vs 2·D³ = {2 * 15 ** 3:,} dense), {congr_upper(BLOCKS_OUT)} for the 14 outputs. Cholesky of n×n: Σ_i (i(i−1)/2 + i)")
+    w(f"so the congruence A Λ Aᵀ touches only the lower block triangle: Σ_(i≤j) n_i n_j (n_i + n_j) = {congr_lower(BLOCKS_IN)} MAC")
+    w(f"for D = 15 (vs 2·D³ = {2 * 15 ** 3:,} dense), {congr_lower(BLOCKS_OUT)} for the 14 outputs. Cholesky of n×n: Σ_i (i(i−1)/2 + i)")
     w(f"= {chol(14)} MAC for n = 14; a triangular solve n(n−1)/2 = {tri(14)}.\n")
     w("As a function of K, P, D (O = D − 1, c_A the congruence, P_m the frames that change per tick):\n")
     w("- product-then-gmr, bimanual: K·P_m·(c_A + 6D + 68) + K·(O³/6 + 3O²/2 + …) + K·D — the per-tick work is")
@@ -360,7 +363,8 @@ def main():
     w("  O(K·D) remains (the runtime caches the per-component product).")
     w("- gmr-then-product, bimanual: P·K·(O² + 3O) (GMR with covariance in each frame) + P·c_A(out) + [P = 2]·(O³/6 + 2O²):")
     w("  O(K·P·D²) + O(D³), no per-component Cholesky.")
-    w("- generic path (dense A): K·P·(2D³ + 2D²) + K·(O³/6 + 2O²) for product-then-gmr: O(K·P·D³).\n")
+    w("- generic path (dense A), product-then-gmr: K·P_changed·(D³ + D²(D+1)/2 + 2D²) + K·(O³/6 + 2O²): O(K·P_changed·D³),")
+    w("  only the frames that moved since the last call are transformed (generic.hpp).\n")
     for o in ORDERS:
         tot, terms = mac_bimanual(o, 10, 2)
         w(f"**bimanual {o}, K = 10, P = 2 (partner moving, object static)**\n")
@@ -471,9 +475,10 @@ def main():
         c, d, dev = fitsG[o]
         w(f"| {o} | {c:.2f} | {d:,.0f} | {dev * 100:.1f}% |")
     w("")
-    w("The generic product-then-gmr path transforms every component's D × D precision with a dense A⁻¹ (2·D³ per")
-    w("component and frame): cost linear in K·P with the D³ factor, which the bimanual block-orthogonal path avoids.")
-    w("The generic gmr-then-product path is dominated by the per-frame Cholesky inverse and dense congruence (O(P·D³))")
+    w("The generic product-then-gmr path transforms every component's D × D precision with the dense A⁻¹ of each")
+    w("frame that moved (D³ + D²(D+1)/2 per component; the static frames are cached with their frame): cost linear")
+    w("in K with the D³ factor, nearly flat in P here (one frame moves), which the bimanual block-orthogonal path avoids.")
+    w("The generic gmr-then-product path is dominated by the per-frame Cholesky, L⁻¹A⁻¹ and its Gram matrix (O(P·D³))")
     w("plus the per-frame GMR (O(K·P·D²)), so it grows with P much more than with K.\n")
     w("Bimanual P = 1 → 2 (table above, K = 10): "
       + ", ".join(f"{o} {sweepK[(1, o, 10)]:,} → {sweepK[(2, o, 10)]:,}" for o in ORDERS) + " insn/tick.\n")

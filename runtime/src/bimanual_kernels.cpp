@@ -11,7 +11,8 @@
 namespace bipose {
 namespace rt {
 #define BIPOSE_RT_INSTANTIATE(S)                                                                                   \
-  template void packed_block_congruence_acc<S>(const BlockRotations<S>&, const S*, const S*, S*) noexcept;         \
+  template void packed_block_congruence_acc<0, S>(const BlockRotations<S>&, const S*, const S*, S*) noexcept;      \
+  template void packed_block_congruence_acc<1, S>(const BlockRotations<S>&, const S*, const S*, S*) noexcept;      \
   template void packed_block_information_acc<S>(const BlockRotations<S>&, const Vec3<S>&, const Vec3<S>&, const S*, \
                                                 const S*, S*) noexcept;                                            \
   template bool packed_condition_on_time<S>(S*, const S*, ConditionedComponent<S>&) noexcept;                      \

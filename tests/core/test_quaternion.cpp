@@ -5,7 +5,7 @@
 
 #include "bipose/core/quaternion.hpp"
 #include "property.hpp"
-#include "random_helpers.hpp"
+#include "random_draws.hpp"
 
 using namespace bipose;
 using bipose_test::random_quat;

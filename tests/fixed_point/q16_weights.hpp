@@ -1,5 +1,5 @@
 // PROTOTYPE, not part of the runtime yet: the GMR weight
-// normalisation of runtime/evaluate.hpp (normalise_weights: max-subtraction,
+// normalisation of core/gmr.hpp (normalise_log_weights: max-subtraction,
 // exp, divide by the sum) in fixed point, for boards without an FPU.
 // Freestanding: integer arithmetic only (int32/int64), no heap, no libm.
 //

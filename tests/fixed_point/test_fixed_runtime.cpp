@@ -54,7 +54,7 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
          double t_end, Stats& st, double perturb = 0) {
   std::mt19937 rng(11);
   std::normal_distribution<double> nd;
-  auto dws = std::make_unique<Workspace<double, 15, KM, PM>>();
+  auto dws = std::make_unique<Workspace<double, KM>>();
   auto qws = std::make_unique<fx::WorkspaceQ<KM>>();
   for (double t = 0; t <= t_end; t += 0.01) {
     double xd[14];

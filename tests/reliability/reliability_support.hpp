@@ -15,6 +15,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
+#include "random_draws.hpp"
 
 namespace bipose_rel {
 
@@ -24,11 +25,7 @@ inline double uni(std::mt19937_64& g, double lo, double hi) { return std::unifor
 inline int uint_in(std::mt19937_64& g, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(g); }
 inline bool chance(std::mt19937_64& g, double p) { return uni(g, 0.0, 1.0) < p; }
 
-inline Quat<double> random_quat(std::mt19937_64& g) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  Quat<double> q(n(g), n(g), n(g), n(g));
-  return q.normalized();
-}
+using bipose_test::random_quat;
 
 /// A random rotation by `angle` about a random axis, times q.
 inline Quat<double> rotate_by(std::mt19937_64& g, const Quat<double>& q, double angle) {

@@ -203,7 +203,7 @@ TEST_CASE("R5: a latched loop writes no NaN anywhere in the command", "[reliabil
 // but has a huge finite time mean (mu_t = 8.7e207; data/r7_huge_time_mean.bpm,
 // generic D = 2, K = 1, P = 1) makes the generic evaluate() return ok with a NaN
 // output (product_then_gmr): (t - mu_t)^2 overflows, every log-weight is -inf,
-// and rt::normalise_weights (runtime/include/bipose/runtime/evaluate.hpp)
+// and normalise_log_weights (core/include/bipose/core/gmr.hpp)
 // computes exp(-inf - -inf) = NaN; neither evaluate() nor regress_bimanual()
 // checks its outputs before returning ok (tick() does, for bimanual models).
 // Expected: numerical_failure.

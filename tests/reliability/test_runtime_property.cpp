@@ -86,7 +86,7 @@ bool far_from_unit(const Quat<S>& q, S tol) {
 template <class S>
 void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol) {
   using M = Model<S, bimanual::D, kKMax, kPMax>;
-  using W = Workspace<S, bimanual::D, kKMax, kPMax>;
+  using W = Workspace<S, kKMax>;
   auto model = std::make_unique<M>();
   auto wa = std::make_unique<W>();
   auto wb = std::make_unique<W>();

@@ -11,6 +11,7 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
+#include "random_draws.hpp"
 
 namespace bipose_test {
 
@@ -22,12 +23,6 @@ struct FactoryOptions {
   double eig_lo = 2e-3, eig_hi = 5e-2;             // eigenvalues of the non-time block
   double reg = 1e-4;
 };
-
-inline bipose::Quat<double> factory_quat(std::mt19937_64& g) {
-  std::normal_distribution<double> n(0.0, 1.0);
-  bipose::Quat<double> q(n(g), n(g), n(g), n(g));
-  return q.normalized();
-}
 
 /// Random SPD n x n: Q diag(ev) Q^T, ev in [lo, hi]; entry 0 (time) scaled to var_t.
 inline Eigen::MatrixXd factory_spd(std::mt19937_64& g, int n, double lo, double hi, double var_t) {
@@ -61,7 +56,7 @@ inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const Facto
   info.P = static_cast<std::uint16_t>(o.P);
   if (bimanual) {
     Quat<double> refs[3];
-    for (Quat<double>& r : refs) r = canonical_sign(factory_quat(g));  // the reader requires the trainer's sign
+    for (Quat<double>& r : refs) r = canonical_sign(random_quat(g));  // the reader requires the trainer's sign
     const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
     set_bimanual_header(info, o.P, refs, gains);
   }
@@ -83,7 +78,7 @@ inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const Facto
       for (int d = 1; d < D; ++d) m[d] = pos(g);
       if (bimanual) {
         for (int b : {4, 11}) {
-          const Quat<double> q = factory_quat(g);
+          const Quat<double> q = random_quat(g);
           for (int c = 0; c < 4; ++c) m[b + c] = q[c];
         }
       }

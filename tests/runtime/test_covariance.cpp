@@ -104,10 +104,10 @@ void check_model(const std::vector<std::uint8_t>& bytes, const char* what, int n
         s.t = ut(g);
         s.left.p = Vec3<double>(0.4 + off(g), 0.3 + off(g), 0.2 + off(g));
         s.right.p = Vec3<double>(0.4 + off(g), -0.3 + off(g), 0.2 + off(g));
-        s.left.q = bipose_test::factory_quat(g);
-        s.right.q = bipose_test::factory_quat(g);
+        s.left.q = bipose_test::random_quat(g);
+        s.right.q = bipose_test::random_quat(g);
         s.object.p = Vec3<double>(0.8 + off(g), off(g), -0.1);
-        s.object.q = bipose_test::factory_quat(g);
+        s.object.q = bipose_test::random_quat(g);
       }
       HostArm h[2];
       host_arms(hm, s, o, h);

@@ -52,7 +52,7 @@ struct Rigid {
 Rigid random_motion(std::mt19937_64& g) {
   std::normal_distribution<double> n(0.0, 0.5);
   Rigid m;
-  m.q = bipose_test::factory_quat(g);  // uniform on SO(3)
+  m.q = bipose_test::random_quat(g);  // uniform on SO(3)
   m.p = Vec3<double>(n(g), n(g), n(g));
   return m;
 }
@@ -76,8 +76,8 @@ struct Paths {
   ReproductionOrder order;
   std::unique_ptr<Model<double, 15, KM, PM>> md = std::make_unique<Model<double, 15, KM, PM>>();
   std::unique_ptr<Model<float, 15, KM, PM>> mf = std::make_unique<Model<float, 15, KM, PM>>();
-  std::unique_ptr<Workspace<double, 15, KM, PM>> wd = std::make_unique<Workspace<double, 15, KM, PM>>();
-  std::unique_ptr<Workspace<float, 15, KM, PM>> wf = std::make_unique<Workspace<float, 15, KM, PM>>();
+  std::unique_ptr<Workspace<double, KM>> wd = std::make_unique<Workspace<double, KM>>();
+  std::unique_ptr<Workspace<float, KM>> wf = std::make_unique<Workspace<float, KM>>();
   std::unique_ptr<QModel> mq = std::make_unique<QModel>();
   std::unique_ptr<fx::WorkspaceQ<KM>> wq = std::make_unique<fx::WorkspaceQ<KM>>();
   bool fixed = false;
@@ -225,7 +225,7 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: random mo
         Pose<double>* ps[3] = {&s.left, &s.right, &s.object};
         for (Pose<double>* q : ps) {
           q->p = Vec3<double>(u(g), u(g), u(g));
-          q->q = bipose_test::factory_quat(g);
+          q->q = bipose_test::random_quat(g);
         }
         check_scene(p, s, random_motion(g), w);
       }

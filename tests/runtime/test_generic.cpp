@@ -117,11 +117,11 @@ TEST_CASE("bimanual fast path equals the generic path on the same frames", "[run
       l.p = Vec3<double>::Random();
       r.p = Vec3<double>::Random();
       o.p = Vec3<double>::Random();
-      l.q = bipose_test::factory_quat(g);
-      r.q = bipose_test::factory_quat(g);
-      o.q = bipose_test::factory_quat(g);
+      l.q = bipose_test::random_quat(g);
+      r.q = bipose_test::random_quat(g);
+      o.q = bipose_test::random_quat(g);
       const double t = 0.15 * c;
-      double xb[14], xg[DM];
+      double xb[14] = {}, xg[DM] = {};
       REQUIRE(outputs_valid(regress_bimanual(rep->model(), rep->workspace(), t, l, r, o, xb)));
       // Generic frames built from the aligned poses, as the runtime aligns them.
       const Quat<double>* refs = rep->model().quat_ref;

@@ -25,7 +25,7 @@ Pose<double> random_pose(std::mt19937_64& g, double scale) {
   std::uniform_real_distribution<double> u(-scale, scale);
   Pose<double> p;
   p.p = Vec3<double>(u(g), u(g), u(g));
-  p.q = bipose_test::factory_quat(g);
+  p.q = bipose_test::random_quat(g);
   return p;
 }
 
@@ -143,7 +143,7 @@ TEST_CASE("object frame cache: a moved object gives the same result as a fresh w
       double x1[14], x2[14];
       for (int rep = 0; rep < 3; ++rep) {
         REQUIRE(outputs_valid(regress_bimanual(a->model(), a->workspace(), in.t + rep, l, r, obj, x1)));
-        Workspace<double, 15, 16, 2> fresh;
+        Workspace<double, 16> fresh;
         REQUIRE(outputs_valid(regress_bimanual(a->model(), fresh, in.t + rep, l, r, obj, x2)));
         for (int i = 0; i < 14; ++i) CHECK(x1[i] == x2[i]);
       }
@@ -163,7 +163,7 @@ TEST_CASE("P = 1 object-only model: GMR-only ticks when the object is static", "
   for (int c = 0; c < 100; ++c) {
     in.t = 0.001 * c;
     REQUIRE(a->tick(in, out) == Status::ok);
-    CHECK(a->workspace().comp_valid);
+    CHECK(a->workspace().product.comp.valid);
   }
 }
 

@@ -77,11 +77,11 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
           if (i % 2) r.q = -r.q;  // the runtime aligns signs itself
           const Eigen::VectorXd host =
               bipose::train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, order).mu;
-          double xd[14];
+          double xd[14] = {};
           REQUIRE(regress_bimanual(rd->model(), rd->workspace(), demo.t[i], l, r, o, xd) == Status::ok);
           Pose<float> lf{l.p.cast<float>(), l.q.cast<float>()}, rf_{r.p.cast<float>(), r.q.cast<float>()},
               of{o.p.cast<float>(), o.q.cast<float>()};
-          float xf[14];
+          float xf[14] = {};
           REQUIRE(regress_bimanual(rf->model(), rf->workspace(), float(demo.t[i]), lf, rf_, of, xf) == Status::ok);
           for (int k = 0; k < 14; ++k) worst_d = std::max(worst_d, std::abs(xd[k] - host[k]));
           for (int k : {0, 1, 2, 7, 8, 9}) worst_fp = std::max(worst_fp, std::abs(double(xf[k]) - host[k]));

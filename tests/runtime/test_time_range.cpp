@@ -182,7 +182,7 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
     auto mf = std::make_unique<Model<float, 15, KM, PM>>();
     REQUIRE(md->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
     REQUIRE(mf->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
-    auto ws = std::make_unique<Workspace<double, 15, KM, PM>>();
+    auto ws = std::make_unique<Workspace<double, KM>>();
     auto qws = std::make_unique<fx::WorkspaceQ<KM>>();
     for (int from_float = 0; from_float < 2; ++from_float) {
       auto qm = std::make_unique<QModel>();
@@ -249,7 +249,7 @@ TEST_CASE("time past the trained range: the host reproduction clamps as the runt
       CHECK(!end.input_clamped);
       auto md = std::make_unique<Model<double, 15, KM, PM>>();
       REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
-      auto ws = std::make_unique<Workspace<double, 15, KM, PM>>();
+      auto ws = std::make_unique<Workspace<double, KM>>();
       for (double t : {60.0, 1e6, -1.0}) {
         const auto rep = bipose::train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
         CHECK(rep.input_clamped);

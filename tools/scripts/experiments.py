@@ -285,7 +285,10 @@ class Runner:
 
     def run(self, *args, what="", allow_failure=False):
         cmd = [self.bipose] + [str(a) for a in args]
-        self.commands.append(" ".join(cmd[1:]))
+        # Recorded relative to the working directory (the repository root under
+        # scripts/run.sh), so results.md does not depend on where the clone is.
+        cwd = os.getcwd() + os.sep
+        self.commands.append(" ".join(os.path.relpath(a) if a.startswith(cwd) else a for a in cmd[1:]))
         t0 = time.time()
         print(f"[experiments] {what or args[0]} ...", flush=True)
         r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -1,5 +1,5 @@
 // Target test of the Q16.16 prototype kernel (tests/fixed_point/q16_weights.hpp,
-// docs/fixed-point.md): instructions per call of the runtime's float normalise_weights
+// docs/fixed-point.md): instructions per call of the runtime's float normalise_log_weights
 // (soft-float on the Cortex-M3) vs the Q16.16 GMR weight normalisation, K = 10,
 // under QEMU -icount (SysTick, calibrated; the timer reads are included), and
 // agreement of the two (exit 1 if any weight differs by more than 1e-4).
@@ -24,7 +24,7 @@ int main() {
   for (int r = 0; r < kReps; ++r) {
     for (int k = 0; k < K; ++k) lf[k] = kLw[k] - float(r & 7) * 0.01f;
     const std::uint32_t c0 = bipose_target::cycles_now();
-    rt::normalise_weights<float>(K, lf);
+    normalise_log_weights<float>(K, lf);
     const std::uint32_t u = bipose_target::cycles_now() - c0;
     cyc += u; worst = u > worst ? u : worst;
     g_sink_f = lf[0];

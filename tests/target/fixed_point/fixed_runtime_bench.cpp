@@ -32,7 +32,7 @@ using namespace bipose;
 namespace {
 constexpr int kK = 10, kP = 2;
 using FModel = Model<float, 15, kK, kP>;
-using FWs = Workspace<float, 15, kK, kP>;
+using FWs = Workspace<float, kK>;
 using QModel = fx::BimanualModelQ<kK, kP>;
 using QWs = fx::WorkspaceQ<kK>;
 FModel g_fmodel;

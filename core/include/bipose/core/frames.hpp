@@ -14,7 +14,7 @@
 // what the runtime's fast path relies on (precision A Lambda A^T).
 #pragma once
 
-#include <Eigen/Core>
+#include "bipose/core/eigen.hpp"
 
 #include "bipose/core/quaternion.hpp"
 

@@ -6,8 +6,9 @@
 // Cholesky factor or from a precision matrix Lambda = Sigma^-1.
 #pragma once
 
+#include "bipose/core/eigen.hpp"  // first: configures Eigen
+
 #include <Eigen/Cholesky>
-#include <Eigen/Core>
 #include <cmath>
 
 namespace bipose {

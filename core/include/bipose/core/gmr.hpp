@@ -6,7 +6,7 @@
 // domain with max-subtraction, so no weight underflows to 0/0.
 #pragma once
 
-#include <Eigen/Core>
+#include "bipose/core/eigen.hpp"
 #include <cmath>
 #include <limits>
 
@@ -31,7 +31,8 @@ inline bool condition_on_first(const Eigen::MatrixBase<DM>& mu, const Eigen::Mat
   return true;
 }
 
-/// Normalised mixture weights from log-weights, in place (log-sum-exp).
+/// Normalised mixture weights from log-weights, in place (log-sum-exp; one
+/// reciprocal, then products: the runtime's per-tick form, host and runtime alike).
 template <typename S>
 inline void normalise_log_weights(int K, S* logw) noexcept {
   S m = logw[0];
@@ -41,7 +42,8 @@ inline void normalise_log_weights(int K, S* logw) noexcept {
     logw[k] = std::exp(logw[k] - m);
     sum += logw[k];
   }
-  for (int k = 0; k < K; ++k) logw[k] /= sum;
+  const S inv = S(1) / sum;
+  for (int k = 0; k < K; ++k) logw[k] *= inv;
 }
 
 /// GMR of a K-component joint mixture on the first variable at t.

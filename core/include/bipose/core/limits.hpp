@@ -1,5 +1,5 @@
 // Numerical bounds shared by the model reader (core/model_file.hpp) and the
-// runtime's factorisations (runtime/linalg.hpp, runtime/bimanual_kernels_impl.hpp),
+// runtime's factorisations (the kernel layer, core/linalg.hpp),
 // so no file passes the reader and is then refused by the runtime's load.
 #pragma once
 

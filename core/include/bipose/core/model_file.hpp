@@ -30,7 +30,6 @@
 //   524+L   4  CRC-32
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -40,6 +39,7 @@
 #include "bipose/core/frames.hpp"
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/limits.hpp"
+#include "bipose/core/linalg.hpp"
 #include "bipose/core/status.hpp"
 
 namespace bipose {
@@ -382,28 +382,6 @@ struct ModelView {
 };
 
 namespace detail {
-/// In-place Cholesky of the symmetric n x n matrix a (row-major view, lower
-/// triangle written); false on a non-positive or non-finite pivot. Plain
-/// bounded loops: no Eigen decomposition, so nothing here references the heap.
-template <class V>
-inline bool spd_cholesky(V* a, int n) noexcept {
-  for (int i = 0; i < n; ++i) {
-    V* ai = a + i * n;
-    for (int j = 0; j <= i; ++j) {
-      const V* aj = a + j * n;
-      V s = ai[j];
-      for (int p = 0; p < j; ++p) s -= ai[p] * aj[p];
-      if (j < i) {
-        ai[j] = s / aj[j];
-      } else {
-        if (!(s > V(0)) || !(s < V(kMaxCovariancePivot))) return false;
-        ai[i] = std::sqrt(s);
-      }
-    }
-  }
-  return true;
-}
-
 template <class V>
 struct ReadTolerances;
 template <>
@@ -558,19 +536,19 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   }
   const V ptol = m.scalar == PayloadScalar::f32 ? V(1e-5) : V(kPriorSumTolerance);
   if (!(psum - V(1) <= ptol && V(1) - psum <= ptol)) return Status::priors_not_normalised;
-  MatN<V, DMAX> S(m.D, m.D);
+  // Each covariance must be symmetric and factor (la::cholesky, in V).
+  V fac[std::size_t(la::packed_size(DMAX))], inv_diag[std::size_t(DMAX)];
   for (int p = 0; p < m.P; ++p)
     for (int k = 0; k < m.K; ++k) {
       for (int r = 0; r < m.D; ++r)
-        for (int c = 0; c < m.D; ++c) S(r, c) = v.template sigma_as<V>(p, k, r, c);
-      for (int r = 0; r < m.D; ++r)
-        for (int c = 0; c < r; ++c) {
-          const V a = S(r, c), b = S(c, r);
+        for (int c = 0; c <= r; ++c) {
+          const V a = v.template sigma_as<V>(p, k, r, c), b = v.template sigma_as<V>(p, k, c, r);
           const V diff = a > b ? a - b : b - a;
           const V mag = (a < V(0) ? -a : a) + (b < V(0) ? -b : b);
           if (diff > Tol::sym * mag + Tol::tiny) return Status::covariance_not_spd;
+          fac[la::pidx(r, c)] = a;
         }
-      if (!spd_cholesky(S.data(), m.D)) return Status::covariance_not_spd;
+      if (!la::cholesky<0>(fac, m.D, inv_diag)) return Status::covariance_not_spd;
     }
   view = v;
   return Status::ok;

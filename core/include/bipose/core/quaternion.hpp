@@ -15,7 +15,7 @@
 // Freestanding: no heap, no exceptions; every function is noexcept.
 #pragma once
 
-#include <Eigen/Core>
+#include "bipose/core/eigen.hpp"
 #include <cmath>
 
 namespace bipose {

@@ -48,11 +48,13 @@ BIPOSE_ALWAYS_INLINE void congruence_block_simd(const S* BI, const Lanes4<S>* co
 }
 #endif
 
-template <class S>
+template <int T0, class S>
 BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base, S* M) noexcept {
-  static_for<0, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    static_for<0, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
-      constexpr int oI = kBlockOff[I], nI = kBlockLen[I], oJ = kBlockOff[J], nJ = kBlockLen[J];
+  static_assert(T0 == 0 || T0 == 1, "with (1) or without (0) the time block");
+  constexpr int first = 1 - T0;  // without time: blocks 1..4, shifted down by one
+  static_for<first, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
+      constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
 #if BIPOSE_RT_SIMD
       if constexpr (I > 0 && J > 0) {
         congruence_block_simd<oI, nI, oJ, nJ, I == J>(A.B[I], A.col[J], L, base, M);
@@ -90,8 +92,6 @@ BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, co
   });
 }
 
-/// eta += A (v + L A^T b) (= A L mu + (A L A^T) b for v = L mu), with
-
 template <class S>
 BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
                                                        const Vec3<S>& pb, const S* v, const S* L,
@@ -126,30 +126,14 @@ BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, c
 }
 
 template <class S>
-BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
+BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
   constexpr int n = 14;
-  // Row i of Lambda_yy starts at (i+1)(i+2)/2 + 1 (the entry (1+i, 1)).
-  bool ok = true;
-  S uu = S(0), uv = S(0);
   static_for<0, n>([&](auto i) BIPOSE_LAMBDA_INLINE {
-    S* ai = M + pidx(1 + i, 1);
-    static_for<0, i>([&](auto j) BIPOSE_LAMBDA_INLINE {
-      const S* aj = M + pidx(1 + j, 1);
-      ai[j] = (ai[j] - dot<j>(ai, aj)) * c.inv_diag[j];
-    });
-    const S s = ai[i] - dot<i>(ai, ai);
-    const S su = M[pidx(1 + i, 0)] - dot<i>(ai, c.u);
-    const S sv = eta[1 + i] - dot<i>(ai, c.v);
-    ok = ok && s > S(0) && s < S(kMaxCovariancePivot);
-    const S d = std::sqrt(ok ? s : S(1));
-    ai[i] = d;
-    const S id = S(1) / d;
-    c.inv_diag[i] = id;
-    c.u[i] = su * id;
-    c.v[i] = sv * id;
-    uu += c.u[i] * c.u[i];
-    uv += c.u[i] * c.v[i];
+    c.u[i] = M[pidx(1 + i, 0)];
+    c.v[i] = eta[1 + i];
   });
+  const bool ok = la::cholesky<n, 1>(M, n, c.inv_diag, c.u, c.v);
+  const S uu = la::dot(c.u, c.u, Int<n>{}), uv = la::dot(c.u, c.v, Int<n>{});
   const S schur = M[0] - uu;
   if (!ok || !(schur > S(0))) return false;
   c.inv_stt = schur;
@@ -157,26 +141,9 @@ BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedCo
   return true;
 }
 
-/// x = L^-T z in place (L from packed_condition_on_time in M), by columns of
-
 template <class S>
 BIPOSE_RT_KERNEL void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
-  constexpr int n = 14;
-  static_for<0, n>([&](auto ri) BIPOSE_LAMBDA_INLINE {
-    constexpr int p = n - 1 - ri;
-    const S* lp = M + pidx(1 + p, 1);
-    const S xp = x[p] * c.inv_diag[p];
-    x[p] = xp;
-#if BIPOSE_RT_SIMD
-    constexpr int W = Simd<S>::W;
-    static_for<0, p / W>([&](auto h) BIPOSE_LAMBDA_INLINE {
-      vstore(x + h * W, vload(x + h * W) - vload(lp + h * W) * xp);
-    });
-    static_for<p - p % W, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
-#else
-    static_for<0, p>([&](auto i) BIPOSE_LAMBDA_INLINE { x[i] -= lp[i] * xp; });
-#endif
-  });
+  la::backward<14, 1>(M, c.inv_diag, 14, x);
 }
 
 }  // BIPOSE_RT_KERNEL_NS

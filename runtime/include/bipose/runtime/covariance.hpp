@@ -32,6 +32,7 @@
 #include <cstddef>
 
 #include "bipose/core/frames.hpp"
+#include "bipose/core/linalg.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
 
@@ -53,7 +54,7 @@ struct CovarianceWorkspace {
   static constexpr int kBlocks = 4;  // xL, eL, xR, eR of the 14 outputs
   static constexpr std::size_t uK = std::size_t(K_MAX);
   S comp[uK][kBlocks][16];  // component k's block b, entry (r, c) at r * 4 + c
-  S Z[14 * 14];             // scratch: L^-1, or L^-1 S_0
+  S Z[14 * 14];             // scratch: L^-1 (packed), or L^-1 S_0 (dense)
   ArmCovariance<S> arm[2];
   bool valid = false;
 };
@@ -79,33 +80,25 @@ constexpr int kCovOff[4] = {0, 3, 7, 10};
 constexpr int kCovLen[4] = {3, 4, 3, 4};
 
 /// The four diagonal blocks of Lambda_yy^-1 = L^-T L^-1 from the factor L that
-/// packed_condition_on_time leaves in M (row i of L at M + pidx(1 + i, 1),
-/// entries 0..i) into blk: Z = L^-1 (lower), then Sigma_ab = sum_r Z_ra Z_rb.
+/// packed_condition_on_time leaves in M (the block from (1, 1) on) into blk:
+/// Z = L^-1 (packed lower), then Sigma_ab = sum_q Z_qa Z_qb.
 template <class S>
 inline void conditional_covariance_blocks(const S* M, const S* inv_diag, S* Z, S (*blk)[16]) noexcept {
   constexpr int n = 14;
-  auto row = [M](int i) { return M + (i + 1) * (i + 2) / 2 + 1; };  // pidx(1 + i, 1)
-  for (int j = 0; j < n; ++j) {
-    for (int i = 0; i < j; ++i) Z[i * n + j] = S(0);
-    Z[j * n + j] = inv_diag[j];
-    for (int i = j + 1; i < n; ++i) {
-      const S* li = row(i);
-      S s = S(0);
-      for (int p = j; p < i; ++p) s += li[p] * Z[p * n + j];
-      Z[i * n + j] = -s * inv_diag[i];
-    }
-  }
-  for (int b = 0; b < 4; ++b) {
-    const int o = kCovOff[b], len = kCovLen[b];
-    for (int r = 0; r < len; ++r)
-      for (int c = r; c < len; ++c) {
-        const int a = o + r, bb = o + c;  // bb >= a: Z_qa Z_qb is zero for q < bb
+  // Unrolled (compile-time n): this runs once per component and tick.
+  la::lower_inverse<n, 1>(M, inv_diag, n, Z);
+  la::static_for<0, 4>([&](auto b) BIPOSE_LAMBDA_INLINE {
+    constexpr int o = kCovOff[b], len = kCovLen[b];
+    la::static_for<0, len>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      la::static_for<r, len>([&](auto c) BIPOSE_LAMBDA_INLINE {
+        constexpr int a = o + r, bb = o + c;  // bb >= a: Z_qa Z_qb is zero for q < bb
         S s = S(0);
-        for (int q = bb; q < n; ++q) s += Z[q * n + a] * Z[q * n + bb];
+        la::static_for<bb, n>([&](auto q) BIPOSE_LAMBDA_INLINE { s += Z[la::pidx(q, a)] * Z[la::pidx(q, bb)]; });
         blk[b][r * 4 + c] = s;
         blk[b][c * 4 + r] = s;
-      }
-  }
+      });
+    });
+  });
 }
 
 /// Copies the four blocks into cw.arm[.].pos / quat.
@@ -148,30 +141,25 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
 }
 
 /// gmr_then_product: blocks of S_0 (P = 1) or S_0 - W^T W, W = L^-1 S_0 with
-/// L L^T = S_0 + S_1 (P = 2). S_0 upper triangle of the column-major 14 x 14
-/// S0; L from cholesky_inplace on the column-major upper triangle (L(i, j) at
-/// Lf[i * 14 + j], j <= i), inv_diag its reciprocal diagonal; Lf null for P = 1.
+/// L L^T = S_0 + S_1 (P = 2). S_0 and the factor L (la::cholesky) packed
+/// lower, inv_diag its reciprocal diagonal; L null for P = 1.
 template <class S, int K_MAX>
-inline void product_covariance_blocks(const S* S0, const S* Lf, const S* inv_diag,
+inline void product_covariance_blocks(const S* S0, const S* L, const S* inv_diag,
                                       CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   constexpr int n = 14;
-  auto s0 = [S0](int r, int c) { return r <= c ? S0[r + c * n] : S0[c + r * n]; };
   S* W = cw.Z;  // W[i * n + c] = (L^-1 S_0)(i, c)
-  if (Lf != nullptr) {
-    for (int c = 0; c < n; ++c)
-      for (int i = 0; i < n; ++i) {
-        S s = s0(i, c);
-        for (int p = 0; p < i; ++p) s -= Lf[i * n + p] * W[p * n + c];
-        W[i * n + c] = s * inv_diag[i];
-      }
+  if (L != nullptr) {
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < n; ++c) W[i * n + c] = S0[la::pidx(i, c)];
+    la::forward_rows(L, inv_diag, n, W, n, n);
   }
   S blk[4][16];
   for (int b = 0; b < 4; ++b) {
     const int o = kCovOff[b], len = kCovLen[b];
     for (int r = 0; r < len; ++r)
       for (int c = r; c < len; ++c) {
-        S s = s0(o + r, o + c);
-        if (Lf != nullptr)
+        S s = S0[la::pidx(o + r, o + c)];
+        if (L != nullptr)
           for (int q = 0; q < n; ++q) s -= W[q * n + o + r] * W[q * n + o + c];
         blk[b][r * 4 + c] = s;
         blk[b][c * 4 + r] = s;

@@ -40,7 +40,7 @@
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/covariance.hpp"
-#include "bipose/runtime/linalg.hpp"
+#include "bipose/core/linalg.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/runtime/types.hpp"
 
@@ -75,18 +75,39 @@ inline bool symmetric_eigen3(const Mat3<S>& A, Vec3<S>& l, Mat3<S>& V) noexcept 
       const S theta = (a(q, q) - a(p, p)) / (S(2) * apq);
       const S t = (theta >= S(0) ? S(1) : S(-1)) / (std::fabs(theta) + std::sqrt(theta * theta + S(1)));
       const S c = S(1) / std::sqrt(t * t + S(1)), s = t * c;
-      Mat3<S> G = Mat3<S>::Identity();
-      G(p, p) = c;
-      G(q, q) = c;
-      G(p, q) = s;
-      G(q, p) = -s;
-      a = G.transpose() * a * G;
+      // a <- G^T a G and V <- V G for the plane rotation G (G_pp = G_qq = c,
+      // G_pq = s, G_qp = -s), in place: only rows and columns p, q change.
+      for (int r = 0; r < 3; ++r) {
+        const S arp = a(r, p), arq = a(r, q);
+        a(r, p) = c * arp - s * arq;
+        a(r, q) = s * arp + c * arq;
+        const S vrp = V(r, p), vrq = V(r, q);
+        V(r, p) = c * vrp - s * vrq;
+        V(r, q) = s * vrp + c * vrq;
+      }
+      for (int k = 0; k < 3; ++k) {
+        const S apk = a(p, k), aqk = a(q, k);
+        a(p, k) = c * apk - s * aqk;
+        a(q, k) = s * apk + c * aqk;
+      }
       a(p, q) = S(0);
       a(q, p) = S(0);
-      V = V * G;
     }
   }
   return false;
+}
+
+/// V diag(d) V^T for a 3 x 3 V, exactly symmetric (each entry formed once).
+template <class S>
+inline Mat3<S> from_eigen3(const Mat3<S>& V, const Vec3<S>& d) noexcept {
+  Mat3<S> R;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j <= i; ++j) {
+      const S v = V(i, 0) * d[0] * V(j, 0) + V(i, 1) * d[1] * V(j, 1) + V(i, 2) * d[2] * V(j, 2);
+      R(i, j) = v;
+      R(j, i) = v;
+    }
+  return R;
 }
 
 /// One part's range: stiffness [k_min, k_max] [1/s^2] and the deviation
@@ -217,27 +238,27 @@ inline bool part_gains(const StiffnessRange<S>& r, S zeta, S rate, S max_varianc
     const S ki = l[i] > S(0) ? c / l[i] : r.k_max;
     k[i] = ki < r.k_min ? r.k_min : (ki > r.k_max ? r.k_max : ki);  // NaN-free: l[i] finite, c > 0
   }
-  const Mat3<S> Kt = V * k.asDiagonal() * V.transpose();
+  const Mat3<S> Kt = from_eigen3(V, k);
   Mat3<S> K = Kt;
   g.rate_limited = false;
   if (prev != nullptr) {
     // Largest s with s (K* - K_p) <= r K_p: s mu_max <= r, mu_max the largest
     // eigenvalue of L^-1 (K* - K_p) L^-T, K_p = L L^T.
-    S Lf[9], inv_diag[3];
+    S Lf[la::packed_size(3)], inv_diag[3];
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) Lf[i * 3 + j] = (*prev)(i, j);
-    if (!cholesky_inplace<3>(Lf, 3, 3, inv_diag)) return false;
+      for (int j = 0; j <= i; ++j) Lf[la::pidx(i, j)] = (*prev)(i, j);
+    if (!la::cholesky<3>(Lf, 3, inv_diag)) return false;
     const Mat3<S> dK = Kt - *prev;
     Mat3<S> Y;  // Y = L^-1 dK, then X = L^-1 Y^T (= L^-1 dK L^-T, dK symmetric)
     for (int cidx = 0; cidx < 3; ++cidx) {
       S col[3] = {dK(0, cidx), dK(1, cidx), dK(2, cidx)};
-      cholesky_forward<3>(Lf, inv_diag, 3, 3, col);
+      la::forward<3>(Lf, inv_diag, 3, col);
       for (int i = 0; i < 3; ++i) Y(i, cidx) = col[i];
     }
     Mat3<S> X;
     for (int cidx = 0; cidx < 3; ++cidx) {
       S col[3] = {Y(cidx, 0), Y(cidx, 1), Y(cidx, 2)};
-      cholesky_forward<3>(Lf, inv_diag, 3, 3, col);
+      la::forward<3>(Lf, inv_diag, 3, col);
       for (int i = 0; i < 3; ++i) X(i, cidx) = col[i];
     }
     Vec3<S> mu;
@@ -257,9 +278,8 @@ inline bool part_gains(const StiffnessRange<S>& r, S zeta, S rate, S max_varianc
     kappa[i] = kappa[i] < r.k_min ? r.k_min : (kappa[i] > r.k_max ? r.k_max : kappa[i]);
     d[i] = S(2) * zeta * std::sqrt(kappa[i]);
   }
-  const Mat3<S> Ku = U * kappa.asDiagonal() * U.transpose(), Du = U * d.asDiagonal() * U.transpose();
-  g.K = S(0.5) * (Ku + Ku.transpose());  // exactly symmetric (Ku itself only to rounding)
-  g.D = S(0.5) * (Du + Du.transpose());
+  g.K = from_eigen3(U, kappa);  // exactly symmetric
+  g.D = from_eigen3(U, d);
   g.k = sorted3(kappa);
   return g.K.allFinite() && g.D.allFinite();
 }

@@ -12,17 +12,17 @@
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
-#include "bipose/runtime/linalg.hpp"
+#include "bipose/core/linalg.hpp"
 #include "bipose/runtime/types.hpp"
 
 namespace bipose {
 
 /// Members are public for zero-cost access from the evaluators; treat them as
 /// read-only. Precomputed per frame j and component k (frame-local):
-///  - product_then_gmr: precision Lambda = Sigma^-1 (packed LOWER triangle,
-///    row-major, D x D: rt::pidx) in `mat`, Lambda mu in `lam_mu`;
+///  - product_then_gmr: precision Lambda = Sigma^-1 (D x D) in `mat`, Lambda mu in `lam_mu`;
 ///  - gmr_then_product: conditional covariance Sigma_yy - Sigma_yt Sigma_ty / Sigma_tt
-///    (packed UPPER triangle, row-major, (D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`;
+///    ((D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`;
+///  - `mat` is packed symmetric in the one convention of core/linalg.hpp;
 ///  - both: mu, log det Sigma, and the marginal of the input t:
 ///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`;
 ///  - the trained range of the input (frame 0, frame-local) in `input_range`.
@@ -32,7 +32,7 @@ class Model {
 
  public:
   static constexpr int kDMax = D_MAX, kKMax = K_MAX, kPMax = P_MAX;
-  static constexpr int kPacked = rt::packed_size(D_MAX);
+  static constexpr int kPacked = la::packed_size(D_MAX);
   static constexpr std::size_t uD = std::size_t(D_MAX), uK = std::size_t(K_MAX), uP = std::size_t(P_MAX),
                                uPacked = std::size_t(kPacked);
 
@@ -65,9 +65,8 @@ class Model {
     }
     reg = v.template reg_as<S>();
     for (int k = 0; k < K; ++k) log_prior[k] = std::log(v.template prior_as<S>(k));
-    Eigen::Matrix<S, D_MAX, D_MAX> sig, fac, lam;  // fixed storage, stride D_MAX
-    S inv_diag[uD], col[uD];
-    constexpr int ld = D_MAX;
+    Eigen::Matrix<S, D_MAX, D_MAX> sig;  // fixed storage
+    S fac[uPacked], inv[uPacked], inv_diag[uD];
     const int O = D - 1;
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k) {
@@ -75,34 +74,28 @@ class Model {
           mu[j][k][r] = v.template mu_as<S>(j, k, r);
           for (int c = 0; c < D; ++c) sig(r, c) = v.template sigma_as<S>(j, k, r, c);
         }
-        // Own Cholesky on raw storage (Eigen's dynamic-size decompositions
-        // reference the heap even when they never use it).
-        fac = sig;
-        if (!rt::cholesky_inplace<0>(fac.data(), D, ld, inv_diag)) return Status::covariance_not_spd;
-        S logdet = S(0);
-        for (int d = 0; d < D; ++d) logdet += std::log(fac.data()[d * ld + d]);
-        logdet_sigma[j][k] = S(2) * logdet;
+        for (int r = 0; r < D; ++r)
+          for (int c = 0; c <= r; ++c) fac[la::pidx(r, c)] = sig(r, c);
+        if (!la::cholesky<0>(fac, D, inv_diag)) return Status::covariance_not_spd;
+        logdet_sigma[j][k] = la::log_det(fac, D);
         // The component's marginal of the input (time), both orders: the GMR
         // weights of product_then_gmr come from it too (docs/runtime.md
         // "Time weights").
         const S stt = sig(0, 0);
         inv_stt[j][k] = S(1) / stt;
         lw0[j][k] = log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(stt));
+        S* mat_jk = mat[j][k].data();
         if (ord == ReproductionOrder::product_then_gmr) {
-          rt::cholesky_inverse<0>(fac.data(), inv_diag, D, ld, lam.data(), col);  // symmetric
-          rt::pack_lower(lam.data(), D, ld, mat[j][k]);
-          for (int r = 0; r < D; ++r) {
-            S s = S(0);
-            for (int c = 0; c < D; ++c) s += lam(r, c) * mu[j][k][c];
-            lam_mu[j][k][r] = s;
-          }
+          la::lower_inverse<0>(fac, inv_diag, D, inv);  // L^-1
+          la::lower_gram(inv, D, mat_jk);             // Lambda = L^-T L^-1
+          la::sym_mv(mat_jk, D, mu[j][k], lam_mu[j][k]);
         } else {
           for (int r = 0; r < O; ++r) gain_t[j][k][r] = sig(r + 1, 0) / stt;
           // Conditional covariance, packed (D-1) x (D-1).
-          int i = 0;
           for (int r = 0; r < O; ++r)
-            for (int c = r; c < O; ++c)
-              mat[j][k][i++] = S(0.5) * (sig(r + 1, c + 1) + sig(c + 1, r + 1)) - sig(r + 1, 0) * sig(0, c + 1) / stt;
+            for (int c = 0; c <= r; ++c)
+              mat_jk[la::pidx(r, c)] =
+                  S(0.5) * (sig(r + 1, c + 1) + sig(c + 1, r + 1)) - sig(r + 1, 0) * sig(0, c + 1) / stt;
         }
       }
     // Trained range of the input, frame 0's (frame-local: a bimanual frame
@@ -130,7 +123,7 @@ class Model {
   S mu[uP][uK][uD] = {};
   S lam_mu[uP][uK][uD] = {};
   S gain_t[uP][uK][uD] = {};
-  S mat[uP][uK][uPacked] = {};
+  la::PackedSym<S, D_MAX> mat[uP][uK] = {};
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};
   S inv_stt[uP][uK] = {};

@@ -1,7 +1,7 @@
 // The per-tick reproducer of a bimanual model (docs/runtime.md).
 //
 //   Model<S, D_MAX, K_MAX, P_MAX>      read-only, precomputed at load (model.hpp)
-//   Workspace<S, D_MAX, K_MAX, P_MAX>  caller-owned caches, scratch, fault state (evaluate.hpp)
+//   Workspace<S, K_MAX>  caller-owned caches, scratch, fault state (evaluate.hpp)
 //   tick(model, ws, in, out, limits)   one control tick, noexcept, returns a Status
 //   Reproducer<S, K_MAX, P_MAX>        Model + Workspace + limits bundled
 //
@@ -49,7 +49,7 @@ inline bool input_finite(const TickInput<S>& in) noexcept {
 /// Safe output: hold the last valid attractor (else the measured pose if
 /// usable, else the origin/identity), damping only.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<S, K_MAX>& ws,
                         const TickInput<S>& in, TickOutput<S>& out, Status st) noexcept {
   const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
   ArmOutput<S>* arm[2] = {&out.left, &out.right};
@@ -86,7 +86,7 @@ inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<
 /// the attractors' covariance too (covariance.hpp); cov->valid only after a
 /// tick with valid outputs.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, D_MAX, K_MAX, P_MAX>& ws,
+inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, K_MAX>& ws,
                    const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{},
                    CovarianceWorkspace<S, K_MAX>* cov = nullptr) noexcept {
   ++ws.ticks;
@@ -183,7 +183,7 @@ template <class S, int K_MAX, int P_MAX>
 class Reproducer {
  public:
   using ModelType = Model<S, bimanual::D, K_MAX, P_MAX>;
-  using WorkspaceType = Workspace<S, bimanual::D, K_MAX, P_MAX>;
+  using WorkspaceType = Workspace<S, K_MAX>;
 
   /// Validates and precomputes; refuses non-bimanual files (bad_schema).
   /// Starts a new reproduction; on refusal no model is loaded (ticks:

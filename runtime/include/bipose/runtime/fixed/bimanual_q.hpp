@@ -46,6 +46,7 @@
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/status.hpp"
+#include "bipose/runtime/fixed/linalg_q.hpp"
 #include "bipose/runtime/fixed/qmath.hpp"
 #include "bipose/runtime/model.hpp"
 
@@ -125,7 +126,7 @@ struct BimanualModelQ {
       for (int j = 0; j < P; ++j)
         for (int k = 0; k < K; ++k)
           for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
-            const S c = m.mat[j][k][packed_index(i, i)] + reg;
+            const S c = m.mat[j][k](i, i) + reg;
             cmax = c > cmax ? c : cmax;
           }
       if (!(cmax > S(0)) || !(cmax < S(1e30f))) return Status::covariance_not_spd;
@@ -160,13 +161,12 @@ struct BimanualModelQ {
         int p = 0;
         for (int r = 0; r < kO; ++r)
           for (int c = r; c < kO; ++c, ++p)
-            cov[j][k][p] = q_of(S(m.mat[j][k][p]), 30 + e[block_of(r)] + e[block_of(c)]);
+            cov[j][k][p] = q_of(S(m.mat[j][k](r, c)), 30 + e[block_of(r)] + e[block_of(c)]);
       }
     loaded = true;
     return Status::ok;
   }
 
-  static constexpr int packed_index(int r, int c) noexcept { return r * kO - r * (r - 1) / 2 + (c - r); }
   /// Saturating round-to-nearest of v * 2^frac (load time only), in the
   /// model's own precision (float on an M4F: no double soft-float linked).
   template <class T>
@@ -475,22 +475,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
   i32* L = ws.M;  // upper of S1 -> M = S0 + S1 (upper) -> L (lower, row-major; M(j, i) read from upper)
   for (int r = 0; r < kO; ++r)
     for (int c = r; c < kO; ++c) L[r * kO + c] = sat32(i64(L[r * kO + c]) + ws.S0[r * kO + c]);
-  for (int i = 0; i < kO; ++i) {
-    i32* li = L + i * kO;
-    for (int jj = 0; jj < i; ++jj) {
-      const i32* lj = L + jj * kO;
-      i64 s = i64(L[jj * kO + i]) * (i64(1) << 30);  // M(jj, i) from the upper triangle, Q60
-      for (int p = 0; p < jj; ++p) s -= i64(li[p]) * lj[p];
-      li[jj] = sat32(mul64x32(s >> 30, ws.inv_diag[jj].mant, ws.inv_diag[jj].sh));
-    }
-    i64 piv = i64(li[i]) * (i64(1) << 30);
-    for (int p = 0; p < i; ++p) piv -= i64(li[p]) * li[p];
-    if (piv <= (i64(1) << 30)) return Status::numerical_failure;  // pivot < 2^-30
-    if (piv > (i64(1) << 60)) return Status::numerical_failure;  // pivot > 1: M not as scaled
-    const u32 lii = sqrt_rsqrt_q60(u64(piv), ws.inv_diag[i]);
-    if (lii > u32(INT32_MAX)) return Status::numerical_failure;
-    li[i] = i32(lii);
-  }
+  if (!cholesky_q<kO>(L, ws.inv_diag)) return Status::numerical_failure;
   BIPOSE_FX_STAGE(3);
   // delta = D (mu1 - mu0), normalised by 2^-g.
   i64* v = ws.v;
@@ -506,16 +491,8 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
   if (vmax != 0) {
     const int g = bits64(vmax) - 30;  // max |v| 2^-g in [2^29, 2^30)
     for (int i = 0; i < kO; ++i) v[i] = shift64(v[i], -g);
-    for (int i = 0; i < kO; ++i) {  // z = L^-1 v
-      i64 s = v[i];
-      for (int p = 0; p < i; ++p) s -= mul64x32_q30(v[p], L[i * kO + p]);
-      v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
-    }
-    for (int i = kO - 1; i >= 0; --i) {  // y = L^-T z
-      i64 s = v[i];
-      for (int p = i + 1; p < kO; ++p) s -= mul64x32_q30(v[p], L[p * kO + i]);
-      v[i] = mul64x32(s, ws.inv_diag[i].mant, ws.inv_diag[i].sh);
-    }
+    forward_q<kO>(L, ws.inv_diag, v);   // z = L^-1 v
+    backward_q<kO>(L, ws.inv_diag, v);  // y = L^-T z
     for (int r = 0; r < kO; ++r) {  // mu = mu0 + D^-1 2^g S0 y
       i64 a = 0;
       for (int c = 0; c < kO; ++c) a += mul64x32_q30(v[c], r <= c ? ws.S0[r * kO + c] : ws.S0[c * kO + r]);

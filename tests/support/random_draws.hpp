@@ -1,17 +1,22 @@
-// Random draws shared by the core property tests.
+// Random draws shared by the tests, the fuzz corpus generator and the
+// benches' model factory: unit quaternions, vectors, SPD matrices.
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 #include <random>
 
 #include "bipose/core/quaternion.hpp"
 
 namespace bipose_test {
 
+/// A uniformly random unit quaternion. The components are drawn last first,
+/// in separate statements: the order GCC gave the constructor's arguments
+/// when the seeded tests were written, now the same for every compiler.
 inline bipose::Quat<double> random_quat(std::mt19937_64& g) {
   std::normal_distribution<double> n(0.0, 1.0);
-  bipose::Quat<double> q(n(g), n(g), n(g), n(g));
-  return q.normalized();
+  const double e3 = n(g), e2 = n(g), e1 = n(g), e0 = n(g);
+  return bipose::Quat<double>(e0, e1, e2, e3).normalized();
 }
 
 inline bipose::Vec3<double> random_vec3(std::mt19937_64& g, double scale) {

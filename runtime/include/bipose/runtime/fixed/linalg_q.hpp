@@ -1,0 +1,64 @@
+// The fixed-point mirror of the kernel layer (core/linalg.hpp): the same
+// operations under the same names with a _q suffix, in Q types, on the 14 x 14
+// product of the gmr-then-product tick (docs/fixed-point.md). Storage differs
+// from the float layer on purpose: the matrix enters as the upper triangle
+// of a full row-major array and the factor is written to its lower triangle,
+// because the fixed-point congruence produces rows of the upper triangle.
+// Integer arithmetic only, no heap, bounded loops, noexcept.
+#pragma once
+
+#include <cstdint>
+
+#include "bipose/runtime/fixed/qmath.hpp"
+
+namespace bipose {
+namespace fx {
+
+/// la::cholesky: M = L L^T in place for the symmetric n x n M (upper
+/// triangle, row-major, stride n, Q30, normalised so that 2^-30 < pivot <= 1):
+/// L (Q30 int32) into the lower triangle, sums in Q60 int64 (bounded by M_ii),
+/// L_ii and 1/L_ii (a Recip) by sqrt_rsqrt_q60 (Newton, no division). False
+/// on a pivot below 2^-30 or above 1 (M not as scaled): numerical_failure.
+template <int N>
+inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
+  for (int i = 0; i < N; ++i) {
+    i32* li = L + i * N;
+    for (int jj = 0; jj < i; ++jj) {
+      const i32* lj = L + jj * N;
+      i64 s = i64(L[jj * N + i]) * (i64(1) << 30);  // M(jj, i) from the upper triangle, Q60
+      for (int p = 0; p < jj; ++p) s -= i64(li[p]) * lj[p];
+      li[jj] = sat32(mul64x32(s >> 30, inv_diag[jj].mant, inv_diag[jj].sh));
+    }
+    i64 piv = i64(li[i]) * (i64(1) << 30);
+    for (int p = 0; p < i; ++p) piv -= i64(li[p]) * li[p];
+    if (piv <= (i64(1) << 30)) return false;  // pivot < 2^-30
+    if (piv > (i64(1) << 60)) return false;   // pivot > 1
+    const u32 lii = sqrt_rsqrt_q60(u64(piv), inv_diag[i]);
+    if (lii > u32(INT32_MAX)) return false;
+    li[i] = i32(lii);
+  }
+  return true;
+}
+
+/// la::forward: z = L^-1 v in place (v int64 Q30, L from cholesky_q).
+template <int N>
+inline void forward_q(const i32* L, const Recip* inv_diag, i64* v) noexcept {
+  for (int i = 0; i < N; ++i) {
+    i64 s = v[i];
+    for (int p = 0; p < i; ++p) s -= mul64x32_q30(v[p], L[i * N + p]);
+    v[i] = mul64x32(s, inv_diag[i].mant, inv_diag[i].sh);
+  }
+}
+
+/// la::backward: y = L^-T z in place.
+template <int N>
+inline void backward_q(const i32* L, const Recip* inv_diag, i64* v) noexcept {
+  for (int i = N - 1; i >= 0; --i) {
+    i64 s = v[i];
+    for (int p = i + 1; p < N; ++p) s -= mul64x32_q30(v[p], L[p * N + i]);
+    v[i] = mul64x32(s, inv_diag[i].mant, inv_diag[i].sh);
+  }
+}
+
+}  // namespace fx
+}  // namespace bipose

@@ -1,0 +1,179 @@
+// Steps shared by the reproduction paths (bimanual_product_then_gmr.hpp,
+// bimanual_gmr_then_product.hpp, generic.hpp): the block structure of a
+// bimanual frame, the hemisphere rule's helpers, the GMR weights and the
+// two GMR forms (over conditioned products, and within one frame).
+#pragma once
+
+#include <cmath>
+
+#include "bipose/core/frames.hpp"
+#include "bipose/core/gmr.hpp"
+#include "bipose/core/linalg.hpp"
+#include "bipose/core/quaternion.hpp"
+#include "bipose/runtime/bimanual_kernels.hpp"
+#include "bipose/runtime/model.hpp"
+#include "bipose/runtime/workspace.hpp"
+
+namespace bipose {
+namespace rt {
+
+/// Blocks of a bimanual A (frames.hpp): R, E of the pose used for the left-arm
+/// variables (a) and of the one used for the right-arm variables (b), and b.
+template <class S>
+struct BimanualFrameBlocks {
+  Mat3<S> Ra, Rb;
+  Mat4<S> Ea, Eb;
+  Vec3<S> pa, pb;
+  void set(const Pose<S>& for_left, const Pose<S>& for_right) noexcept {
+    Ra = quat_to_rotation(for_left.q);
+    Ea = qmatrix(for_left.q);
+    Rb = quat_to_rotation(for_right.q);
+    Eb = qmatrix(for_right.q);
+    pa = for_left.p;
+    pb = for_right.p;
+  }
+  /// The frame with its left (bit 0) and/or right (bit 1) quaternion block
+  /// negated (the hemisphere rule: E(-q) = -E(q), R(-q) = R(q)).
+  void negate_quaternion_blocks(int flips) noexcept {
+    if (flips & 1) Ea = -Ea;
+    if (flips & 2) Eb = -Eb;
+  }
+  BlockRotations<S> rotations() const noexcept { return make_block_rotations(Ra.data(), Ea.data(), Rb.data(), Eb.data()); }
+};
+
+/// E mu of both arms' quaternion blocks for frame blocks f and a frame-local
+/// mean mu (D = 15, time first): the frame's prediction of the quaternions.
+template <class S>
+inline void transformed_quaternion_means(const BimanualFrameBlocks<S>& f, const S* mu, Quat<S>* out) noexcept {
+  out[0] = f.Ea * Eigen::Map<const Quat<S>>(mu + bimanual::kLeftQuat);
+  out[1] = f.Eb * Eigen::Map<const Quat<S>>(mu + bimanual::kRightQuat);
+}
+
+/// The hemisphere rule (opposite_hemisphere) between two frames' predictions
+/// of the two quaternion blocks (a[0], a[1] against b[0], b[1], each a
+/// contiguous 4-vector): bit 0 set if the left blocks lie in opposite
+/// hemispheres, bit 1 for the right. Symmetric in a and b.
+template <class S>
+inline int hemisphere_flips(const S* a_left, const S* a_right, const S* b_left, const S* b_right) noexcept {
+  return (opposite_hemisphere(a_left, b_left) ? 1 : 0) | (opposite_hemisphere(a_right, b_right) ? 2 : 0);
+}
+
+/// Negates the left (bit 0) / right (bit 1) quaternion block of a 14-output vector.
+template <class S>
+inline void negate_quaternion_outputs(int flips, S* out) noexcept {
+  for (int c = 0; c < 4; ++c) {
+    if (flips & 1) out[bimanual::kLeftQuat - 1 + c] = -out[bimanual::kLeftQuat - 1 + c];
+    if (flips & 2) out[bimanual::kRightQuat - 1 + c] = -out[bimanual::kRightQuat - 1 + c];
+  }
+}
+
+/// out = A v + b for the block-diagonal A of a bimanual frame and
+/// b = [.., pa, 0, pb, 0]; N entries, O = 1 with time first (left as it is).
+template <int N, int O, class S>
+inline void block_affine(const BimanualFrameBlocks<S>& f, const S* v, S* out) noexcept {
+  using VecNN = Eigen::Matrix<S, N, 1>;
+  Eigen::Map<const VecNN> vv(v);
+  Eigen::Map<VecNN> o(out);
+  if (O == 1) o[0] = vv[0];
+  o.template segment<3>(O).noalias() = f.Ra * vv.template segment<3>(O) + f.pa;
+  o.template segment<4>(O + 3).noalias() = f.Ea * vv.template segment<4>(O + 3);
+  o.template segment<3>(O + 7).noalias() = f.Rb * vv.template segment<3>(O + 7) + f.pb;
+  o.template segment<4>(O + 10).noalias() = f.Eb * vv.template segment<4>(O + 10);
+}
+
+/// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
+/// False if any output is non-finite or a block's norm is zero or overflows
+/// (the caller then reports numerical_failure instead of a bogus "ok").
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool normalise_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, S* out) noexcept {
+  for (int i = 0; i < m.D - 1; ++i)
+    if (!std::isfinite(out[i])) return false;
+  for (int q = 0; q < m.Q; ++q) {
+    if (m.quat_start[q] == 0) continue;
+    S* b = out + (m.quat_start[q] - 1);
+    const S n = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3]);
+    if (!(n > S(0)) || !std::isfinite(n)) return false;
+    for (int c = 0; c < 4; ++c) b[c] /= n;
+  }
+  return true;
+}
+
+/// q or -q, whichever lies in ref's hemisphere; on the boundary (q . ref == 0)
+/// the sign making the first non-zero component positive, so that q and -q
+/// always give the same result.
+template <class S>
+inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept {
+  const S d = q.dot(ref);
+  if (d < S(0)) return -q;
+  if (d > S(0)) return q;
+  for (int c = 0; c < 4; ++c) {
+    if (q[c] < S(0)) return -q;
+    if (q[c] > S(0)) return q;
+  }
+  return q;
+}
+
+/// GMR on t over conditioned products (product_then_gmr): the weights into
+/// w, the mean of the O outputs into out.
+template <class S, int N, int K_MAX>
+inline void gmr_from_components(int K, int O, const ComponentProducts<S, N, K_MAX>& c, S t, S* w, S* out) noexcept {
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - c.mu_t[k];
+    w[k] = c.lw0[k] - S(0.5) * dt * dt * c.inv_stt[k];
+  }
+  normalise_log_weights(K, w);
+  for (int i = 0; i < O; ++i) out[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S wk = w[k], wt = wk * t;
+    const S* a = c.a[k];
+    const S* g = c.g[k];
+    if (c.valid) {
+      for (int i = 0; i < O; ++i) out[i] += wk * a[i] - wt * g[i];
+    } else {  // a already holds y_k(t)
+      for (int i = 0; i < O; ++i) out[i] += wk * a[i];
+    }
+  }
+}
+
+/// GMR on t inside frame j (gmr_then_product): weights, component means, the
+/// mean g.m and the covariance (+ reg I, packed) g.X, frame-local. NC > 0
+/// fixes the number of outputs at compile time.
+template <int NC, class S, int D_MAX, int K_MAX, int P_MAX, int O_MAX>
+inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j,
+                         S t) noexcept {
+  const int K = m.K;
+  const int O = NC > 0 ? NC : m.D - 1;
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - m.mu[j][k][0];
+    g.w[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
+  }
+  normalise_log_weights(K, g.w);
+  for (int i = 0; i < O; ++i) g.m[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S dt = t - m.mu[j][k][0];
+    S* mk = g.mk[k];
+    for (int i = 0; i < O; ++i) {
+      mk[i] = m.mu[j][k][i + 1] + m.gain_t[j][k][i] * dt;
+      g.m[i] += g.w[k] * mk[i];
+    }
+  }
+  // Law of total covariance, centred: sum_k w_k (C_k + (m_k - m)(m_k - m)^T) + reg I,
+  // row by row of the packed lower triangle.
+  const int np = la::packed_size(O);
+  for (int i = 0; i < np; ++i) g.X[i] = S(0);
+  for (int k = 0; k < K; ++k) {
+    const S w = g.w[k];
+    const S* C = m.mat[j][k].data();
+    for (int i = 0; i < O; ++i) g.d[i] = g.mk[k][i] - g.m[i];
+    for (int r = 0; r < O; ++r) {
+      S* xr = g.X + la::pidx(r, 0);
+      const S* cr = C + la::pidx(r, 0);
+      const S wdr = w * g.d[r];
+      for (int c = 0; c <= r; ++c) xr[c] += w * cr[c] + wdr * g.d[c];
+    }
+  }
+  for (int r = 0; r < O; ++r) g.X[la::pidx(r, r)] += m.reg;
+}
+
+}  // namespace rt
+}  // namespace bipose

@@ -1,0 +1,149 @@
+// Caller-owned mutable state of a reproduction (docs/runtime.md "Storage and
+// kernels"): one struct per reproduction path, each member with one meaning,
+// and the fault history of tick(). Symmetric matrices are packed lower
+// (core/linalg.hpp). No heap; reset() starts a new reproduction.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "bipose/core/frames.hpp"
+#include "bipose/core/linalg.hpp"
+#include "bipose/core/order.hpp"
+#include "bipose/runtime/types.hpp"
+
+namespace bipose {
+
+/// Per-component products conditioned on t (product_then_gmr), N variables
+/// with time first: the component's mean output is y_k(t) = a_k - g_k t,
+/// or a_k itself when the products change every tick (evaluated at this t;
+/// g unused). Its marginal of t: mean mu_t, 1/Sigma_tt = inv_stt,
+/// log(pi_k) - 1/2 log(2 pi Sigma_tt) = lw0.
+template <class S, int N, int K_MAX>
+struct ComponentProducts {
+  static constexpr std::size_t uK = std::size_t(K_MAX), uN = std::size_t(N);
+  S a[uK][uN];
+  S g[uK][uN];
+  S mu_t[uK];
+  S lw0[uK];
+  S inv_stt[uK];
+  bool valid = false;  ///< a, g hold y_k(t) = a_k - g_k t for the current frames
+};
+
+/// GMR on t within one frame (gmr_then_product), O outputs: the weights,
+/// the component means, the mixture mean and covariance (+ reg I, packed).
+template <class S, int O, int K_MAX>
+struct FrameRegression {
+  static constexpr std::size_t uK = std::size_t(K_MAX), uO = std::size_t(O);
+  S w[uK];
+  S mk[uK][uO];
+  S m[uO];
+  S X[std::size_t(la::packed_size(O))];
+  S d[uO];
+};
+
+/// Bimanual product_then_gmr (D = 15): the object-frame cache (the summed
+/// transformed precision and information vector of the object frames, their
+/// predictions of the two quaternion blocks, keyed by the object pose), the
+/// conditioned products, and one component's joint precision being built.
+template <class S, int K_MAX>
+struct BimanualProductState {
+  static constexpr int N = bimanual::D, kPacked = la::packed_size(N);
+  static constexpr std::size_t uK = std::size_t(K_MAX), uN = std::size_t(N), uPacked = std::size_t(kPacked);
+  S static_lam[uK][uPacked];
+  S static_eta[uK][uN];
+  Quat<S> static_q[uK][2];
+  Pose<S> static_object;
+  bool static_valid = false;
+  ComponentProducts<S, N, K_MAX> comp;
+  S lam[uPacked];  ///< joint precision of the component, then its factor
+  S eta[uN];       ///< information vector of the component
+  S w[uK];         ///< GMR weights
+};
+
+/// Bimanual gmr_then_product (D = 15, P <= 2): per frame the GMR (frame-local)
+/// and its world mean and covariance S_j = A_j X_j A_j^T; for P = 2 the
+/// factor of S_0 + S_1.
+template <class S, int K_MAX>
+struct BimanualGmrFirstState {
+  static constexpr int O = bimanual::D - 1, kPacked = la::packed_size(O);
+  static constexpr std::size_t uO = std::size_t(O), uPacked = std::size_t(kPacked);
+  FrameRegression<S, O, K_MAX> gmr;
+  S mean[2][uO];       ///< world means of frames 0 and 1
+  S cov[2][uPacked];   ///< S_0, S_1
+  S sum[uPacked];      ///< S_0 + S_1, then its factor
+  S inv_diag[uO];
+  S y[uO];
+};
+
+/// Workspace of a bimanual reproduction (regress_bimanual, tick): the state
+/// of both orders (a model may be swapped for one of the other order) and
+/// the fault history of tick(). Only K_MAX sizes it: a bimanual model has
+/// D = 15, and no state is kept per frame.
+template <class S, int K_MAX>
+struct Workspace {
+  BimanualProductState<S, K_MAX> product;
+  BimanualGmrFirstState<S, K_MAX> gmr_first;
+  S out[std::size_t(bimanual::D - 1)];  ///< the regression's outputs before they are accepted
+  // Fault state of tick().
+  bool have_hold = false;
+  Vec3<S> hold_p[2];
+  Quat<S> hold_q[2];
+  bool have_t = false;
+  S last_t = S(0);
+  bool have_object = false;
+  Pose<S> last_object;
+  int settle = 0x7FFFFFFF;
+  std::uint32_t ticks = 0;
+
+  /// Forgets caches and fault history (a new reproduction, or a new model).
+  void reset() noexcept {
+    product.static_valid = false;
+    product.comp.valid = false;
+    have_hold = false;
+    have_t = false;
+    have_object = false;
+    settle = 0x7FFFFFFF;
+    ticks = 0;
+  }
+};
+
+/// Workspace of the generic path (evaluate, any D <= D_MAX): per frame the
+/// cached A, b, A^-1 and, per frame and component, its transformed precision,
+/// information vector and mean (product_then_gmr: only a frame that changed
+/// is transformed again); the products; scratch. About
+/// P_MAX K_MAX (D_MAX + 3) (D_MAX + 2) / 2 scalars.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+struct GenericWorkspace {
+  static_assert(D_MAX <= la::kMaxKernelN, "the dense kernels of core/linalg.hpp take D <= kMaxKernelN");
+  static constexpr int kPacked = la::packed_size(D_MAX);
+  static constexpr std::size_t uD = std::size_t(D_MAX), uK = std::size_t(K_MAX), uP = std::size_t(P_MAX),
+                               uDD = uD * uD, uPacked = std::size_t(kPacked);
+  S A[uP][uDD];     ///< frame j's A (row-major, stride D)
+  S b[uP][uD];
+  S Ainv[uP][uDD];  ///< A^-1 (stride D), or for gmr_then_product that of A's output block (stride D - 1)
+  bool frame_valid[uP] = {};        ///< A, b, Ainv hold frames[j]
+  bool frame_transformed[uP] = {};  ///< lam, eta, mean hold frame j's transforms (product_then_gmr)
+  ReproductionOrder cache_order = ReproductionOrder::product_then_gmr;
+  S lam[uP][uK][uPacked];  ///< A^-T Lambda_jk A^-1
+  S eta[uP][uK][uD];       ///< its information vector, lam (A mu_jk + b)
+  S mean[uP][uK][uD];      ///< A mu_jk + b
+  ComponentProducts<S, D_MAX, K_MAX> comp;
+  FrameRegression<S, D_MAX, K_MAX> gmr;
+  S w[uK];       ///< GMR weights
+  S M[uPacked];  ///< a product's joint precision, then its factor
+  S v[uD];       ///< its information vector
+  S lt[uPacked];  ///< gmr_then_product: one frame's precision in the world
+  S e[uD];        ///< and its information vector
+  S m0[uD];       ///< frame 0's world mean (the hemisphere reference)
+  S inv_diag[uD];
+  S G[2 * uDD];  ///< scratch: Gauss-Jordan, B^T A B, L^-1 A^-1
+  S x[uD], y[uD];
+
+  void reset() noexcept {
+    comp.valid = false;
+    for (int j = 0; j < P_MAX; ++j) frame_valid[j] = frame_transformed[j] = false;
+  }
+};
+
+}  // namespace bipose
