@@ -73,8 +73,8 @@ def write_doc(measured):
     print(f"target gates: table written to {DOC}")
 
 
-# Goal for the variable-gain tick's cost over the fixed-gain one (docs/runtime.md
-# "Variable impedance"); reported beside the gated absolute counts.
+# Bound on the variable-gain tick's mean cost over the fixed-gain one (docs/runtime.md
+# "Variable impedance": the staged policy), gated beside the absolute counts.
 IMPEDANCE_GOAL = 1.25
 
 
@@ -156,8 +156,12 @@ def main():
                 m[k] = v
         fixed_k, var_k = "impedance-fixed-gains.insn_per_tick_mean", "impedance-variable-gains.insn_per_tick_mean"
         if fixed_k in im and var_k in im:
-            print(f"target gates: {target}: variable gains cost {im[var_k] / im[fixed_k]:.2f}x the fixed-gain tick "
-                  f"(mean; goal <= {IMPEDANCE_GOAL:.2f}x, reported, not gated)")
+            ratio = im[var_k] / im[fixed_k]
+            print(f"target gates: {target}: variable gains (staged) cost {ratio:.3f}x the fixed-gain tick "
+                  f"(mean; gate <= {IMPEDANCE_GOAL:.2f}x)")
+            if ratio > IMPEDANCE_GOAL:
+                problems.append(f"{target}: variable gains cost {ratio:.3f}x the fixed-gain tick (mean), "
+                                f"above {IMPEDANCE_GOAL:.2f}x")
         measured[target] = m
         for k, v in sorted(m.items()):
             b = budget.get(target, {}).get(k)

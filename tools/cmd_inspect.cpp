@@ -46,6 +46,7 @@ std::string gain_profile(const std::string& path, const std::vector<double>& tim
     throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= 64, P <= 2, bimanual)");
   bipose::ImpedanceConfig<double> cfg;
   cfg.period = step;
+  cfg.staged = false;  // every part at every step: the profile at the steps asked for, not staggered
   (void)rt->configure(cfg);
   // The start: each arm at its own attractor at t = 0 (the times start at 0).
   bipose::TickInput<double> in;

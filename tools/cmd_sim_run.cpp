@@ -2,7 +2,8 @@
 //              [--order product-then-gmr|gmr-then-product] [--duration T]
 //              [--log-every N] [--integrator rk-merson|semi-explicit-euler2]
 //              [--gains fixed|variable] [--k-pos MIN,MAX] [--k-rot MIN,MAX] [--sigma-pos M]
-//              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--arm-points FILE] [--quiet] -o LOG.csv`
+//              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--gain-update staged|every-tick]
+//              [--arm-points FILE] [--quiet] -o LOG.csv`
 // Closed-loop reproduction in the Simbody plant with the runtime in the loop
 // (docs/simulation.md). SPEC = arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]
 #include <algorithm>
@@ -56,6 +57,8 @@ std::string help() {
                 "  --sigma-rot R         variable: the same for rotation [rad] (default %g)\n"
                 "  --zeta Z              variable: damping ratio, (0, 100] (default %g)\n"
                 "  --rate-fraction F     variable: fraction of the derived stiffness-rate bound, (0, 1] (default %g)\n"
+                "  --gain-update U       variable: staged (one part per tick, the firmware's cost) | every-tick\n"
+                "                        (every part from the exact covariance at every tick) (default %s)\n"
                 "  --arm-points FILE     also write the arms as chains of points per log row (base, link\n"
                 "                        frames, end-effector; docs/simulation.md) to FILE (default none)\n"
                 "  --quiet               no summary line\n",
@@ -66,7 +69,8 @@ std::string help() {
                 d.plant.integrator == bipose::sim::IntegratorKind::runge_kutta_merson ? "rk-merson"
                                                                                        : "semi-explicit-euler2",
                 d.impedance.pos[0].k_min, d.impedance.pos[0].k_max, d.impedance.rot[0].k_min, d.impedance.rot[0].k_max,
-                d.impedance.pos[0].sigma_ref, d.impedance.rot[0].sigma_ref, d.impedance.zeta, d.impedance.rate_fraction);
+                d.impedance.pos[0].sigma_ref, d.impedance.rot[0].sigma_ref, d.impedance.zeta, d.impedance.rate_fraction,
+                d.impedance.staged ? "staged" : "every-tick");
 }
 
 int run_sim(const bipose::cli::Args& args) {
@@ -129,6 +133,10 @@ int run_sim(const bipose::cli::Args& args) {
     for (auto& p : cfg.impedance.rot) p.sigma_ref = parse_double("--sigma-rot", v);
   if (ap.option("--zeta", v)) cfg.impedance.zeta = parse_double("--zeta", v);
   if (ap.option("--rate-fraction", v)) cfg.impedance.rate_fraction = parse_double("--rate-fraction", v);
+  if (ap.option("--gain-update", v)) {
+    if (v != "staged" && v != "every-tick") throw UsageError("--gain-update must be staged or every-tick, not '" + v + "'");
+    cfg.impedance.staged = v == "staged";
+  }
   if (bipose::validate(cfg.impedance) != bipose::Status::ok)
     throw UsageError("variable-gain parameters out of range: stiffness in [1, 1e4] 1/s^2 with MIN <= MAX, sigma > 0, "
                      "zeta in (0, 100], rate fraction in (0, 1]");

@@ -10,6 +10,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <random>
@@ -213,19 +214,107 @@ TEST_CASE("ImpedanceReproducer: variable off is the default tick bit for bit; on
   }
 }
 
+TEST_CASE("staged policy: one part per update, the rate bound per update, exact covariance and gains on a still scene",
+          "[runtime][impedance][property]") {
+  for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    auto staged = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+    auto exact = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+    REQUIRE(staged->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+    REQUIRE(exact->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+    ImpedanceConfig<double> cfg;
+    REQUIRE(cfg.staged);  // the default
+    cfg.staged = false;
+    REQUIRE(exact->configure(cfg) == Status::ok);
+    staged->set_variable(true);
+    exact->set_variable(true);
+    const ImpedanceConfig<double>& sc = staged->config();
+    // Along the trace: at most one part changes per tick, and a part's
+    // stiffness rises by at most kStagedParts r between its updates.
+    Mat3<double> last[2][2];
+    bool seen[2][2] = {{false, false}, {false, false}};
+    int updates = 0;
+    double worst = 0;
+    for (int row = 0; row < bipose_target::kTraceRows; ++row) {
+      TickOutput<double> out;
+      REQUIRE(outputs_valid(staged->tick(input_of(bipose_test::trace_scene(row)), out)));
+      REQUIRE(staged->gain_source() == GainSource::variable);
+      REQUIRE(finite(out));
+      int changed = 0;
+      for (int a = 0; a < 2; ++a)
+        for (int p = 0; p < 2; ++p) {
+          const Mat3<double>& Kn = staged->impedance().part[a][p].K;
+          if (row > 0 && Kn != last[a][p]) {
+            ++changed;
+            if (seen[a][p]) {  // the first update starts from the clamped fixed gains, unlimited
+              const StiffnessRange<double>& r = p == 0 ? sc.pos[a] : sc.rot[a];
+              const double bound = kStagedParts * sc.rate_fraction * stiffness_rate_bound(r, sc.zeta) * sc.period;
+              const double inc = relative_increase(last[a][p], Kn);
+              worst = std::max(worst, inc / bound);
+              CHECK(inc <= bound * (1 + 1e-6) + 1e-12);
+            }
+            seen[a][p] = true;
+            ++updates;
+          }
+          last[a][p] = Kn;
+        }
+      CHECK(changed <= 1);
+    }
+    CHECK(updates > bipose_target::kTraceRows / 2);
+    std::printf("staged policy (%s): %d part updates in %d ticks, worst increase / bound %.4f\n",
+                o == ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product", updates,
+                bipose_target::kTraceRows, worst);
+    // A still scene: once every component and part has been refreshed, the
+    // staged covariance and gains are the exact policy's.
+    staged->reset();
+    exact->reset();
+    const TickInput<double> in = input_of(bipose_test::trace_scene(100));
+    TickOutput<double> a, b;
+    const int K = staged->reproducer().model().K;
+    for (int i = 0; i < 2000; ++i) {
+      REQUIRE(outputs_valid(staged->tick(in, a)));
+      REQUIRE(outputs_valid(exact->tick(in, b)));
+      if (i == K + kStagedParts)
+        for (int arm = 0; arm < 2; ++arm) {
+          const ArmCovariance<double>& cs = staged->covariance().arm[arm];
+          const ArmCovariance<double>& ce = exact->covariance().arm[arm];
+          CHECK((cs.pos - ce.pos).norm() <= 1e-12 * ce.pos.norm());
+          CHECK((cs.rot - ce.rot).norm() <= 1e-12 * ce.rot.norm());
+        }
+    }
+    for (int arm = 0; arm < 2; ++arm)
+      for (int p = 0; p < 2; ++p) {
+        const Mat3<double>& Ks = staged->impedance().part[arm][p].K;
+        const Mat3<double>& Ke = exact->impedance().part[arm][p].K;
+        CHECK((Ks - Ke).norm() <= 1e-9 * Ke.norm());
+      }
+    CHECK((a.left.acc_lin - b.left.acc_lin).norm() <= 1e-9 * (1 + b.left.acc_lin.norm()));
+    CHECK((a.right.acc_ang - b.right.acc_ang).norm() <= 1e-9 * (1 + b.right.acc_ang.norm()));
+  }
+}
+
 TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted covariance -> fixed-gain fallback, no NaN",
           "[runtime][impedance][property]") {
   auto g = bipose_test::rng(0x1C);
   std::uniform_int_distribution<int> row(0, bipose_target::kTraceRows - 1), pick(0, 9), field(0, 20);
   const double nasty[] = {std::nan(""), std::numeric_limits<double>::infinity(), -1e300, 1e300, 1e30, 0.0};
-  auto var = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
-  REQUIRE(var->load(bipose_replay_model, bipose_replay_model_size) == Status::ok);
-  var->set_variable(true);
-  int runtime_fb = 0, variable = 0;
-  for (std::uint64_t i = 0; i < bipose_test::prop_count() * 5; ++i) {
+  // Every-tick: each garbage tick from a fresh state. Staged: one state over
+  // all its ticks, so faults meet the staged updates, warm-ups and restarts.
+  std::unique_ptr<ImpedanceReproducer<double, 16, 2>> reps[2];
+  for (int m = 0; m < 2; ++m) {
+    reps[m] = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+    REQUIRE(reps[m]->load(bipose_replay_model, bipose_replay_model_size) == Status::ok);
+    ImpedanceConfig<double> c;
+    c.staged = m == 1;
+    REQUIRE(reps[m]->configure(c) == Status::ok);
+    reps[m]->set_variable(true);
+  }
+  int runtime_fb = 0, variable = 0, staged_updates = 0;
+  for (std::uint64_t i = 0; i < bipose_test::prop_count() * 10; ++i) {
+    const bool staged = i % 2 == 1;
+    ImpedanceReproducer<double, 16, 2>* var = reps[staged ? 1 : 0].get();
     TickInput<double> in = input_of(bipose_test::trace_scene(row(g)));
-    var->reset();
-    if (pick(g) < 6) {
+    if (!staged) var->reset();
+    if (pick(g) < (staged ? 2 : 6)) {
       double* fields[21] = {&in.t};
       for (int k = 0; k < 3; ++k) {
         fields[1 + k] = &in.left.p[k];
@@ -248,9 +337,18 @@ TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted cov
       CHECK((var->gain_source() == GainSource::variable || var->gain_source() == GainSource::fallback_numerical));
       variable += var->gain_source() == GainSource::variable ? 1 : 0;
     }
+    if (staged && var->gain_source() == GainSource::variable)
+      for (int a = 0; a < 2; ++a)
+        for (int p = 0; p < 2; ++p) {
+          const PartGains<double>& pg = var->impedance().part[a][p];
+          CHECK(pg.K.allFinite());
+          CHECK(pg.k[0] > 0);
+          staged_updates += pg.rate_limited ? 1 : 0;
+        }
   }
   CHECK(runtime_fb > 0);
   CHECK(variable > 0);
+  CHECK(staged_updates > 0);  // the staged state did reach rate-limited updates between the faults
   // A corrupted covariance straight into the policy: the tick's fixed-gain output stays.
   auto rp = std::make_unique<Reproducer<double, 16, 2>>();
   auto cw = std::make_unique<CovarianceWorkspace<double, 16>>();

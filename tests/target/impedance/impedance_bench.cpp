@@ -1,11 +1,11 @@
 // Target image of the variable-impedance tick (runtime/impedance.hpp,
 // docs/runtime.md "Variable impedance"): the trained K = 10, P = 2 model
 // (const array) and the recorded 300-tick trace through ImpedanceReproducer,
-// once with the model's fixed gains and once with variable gains (the default
-// ImpedanceConfig), product-then-gmr. Instructions per tick of each under
+// with the model's fixed gains, with variable gains (the default ImpedanceConfig:
+// the staged policy) and with the every-tick policy, product-then-gmr. Instructions per tick of each under
 // QEMU -icount (SysTick, calibrated, timer reads included). Exit 1 if a tick's
 // outputs are not valid or not finite, or variable gains fell back.
-// Metrics: impedance-fixed-gains.*, impedance-variable-gains.*.
+// Metrics: impedance-fixed-gains.*, impedance-variable-gains.*, impedance-every-tick.*.
 #include <cstddef>
 #include <cstdint>
 
@@ -22,10 +22,13 @@ using Runtime = ImpedanceReproducer<float, 16, 2>;
 Runtime g_runtime;  // static storage, as in firmware
 
 // One pass over the trace; 0 on success.
-int run(bool variable, const char* tag) {
+int run(bool variable, bool staged, const char* tag) {
   if (g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, ReproductionOrder::product_then_gmr) !=
       Status::ok)
     return 1;
+  ImpedanceConfig<float> cfg;
+  cfg.staged = staged;
+  if (g_runtime.configure(cfg) != Status::ok) return 1;
   g_runtime.set_variable(variable);
   std::uint64_t cycles = 0;
   std::uint32_t worst = 0;
@@ -58,7 +61,8 @@ int run(bool variable, const char* tag) {
 
 int main() {
   bipose_target::io_init();
-  int rc = run(false, "impedance-fixed-gains");
-  if (rc == 0) rc = run(true, "impedance-variable-gains");
+  int rc = run(false, true, "impedance-fixed-gains");
+  if (rc == 0) rc = run(true, true, "impedance-variable-gains");
+  if (rc == 0) rc = run(true, false, "impedance-every-tick");
   return rc;
 }

@@ -97,7 +97,7 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
       if (base != st.lam)
         for (int i = 0; i < kP; ++i) st.lam[i] = base[i];
       if (!packed_condition_on_time(st.lam, st.eta, cc)) return false;
-      if (cov != nullptr) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
+      if (cov != nullptr && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
       // Time weights (docs/runtime.md): t is observed, so the weight of
       // component k is its marginal of t (frame 0's; the frames of a
       // bimanual model share t), not the product's, which would also weigh

@@ -26,6 +26,13 @@
 //    P = 1: S_0; P = 2: the product's S_0 - S_0 (S_0 + S_1)^-1 S_0.
 // Only the four diagonal blocks (position and quaternion of each arm) are
 // formed. No heap, bounded loops, noexcept; float or double.
+//
+// Staged use (ImpedanceReproducer's staged policy, docs/runtime.md "Variable
+// impedance"): `blocks` selects which of the four blocks a tick forms (the
+// others keep their last value), and `component` >= 0 refreshes only that
+// component's conditional blocks in product_then_gmr, reusing the others'
+// from earlier ticks. The defaults (all blocks, every component) give the
+// exact covariance of this tick.
 #pragma once
 
 #include <cmath>
@@ -57,6 +64,10 @@ struct CovarianceWorkspace {
   S Z[14 * 14];             // scratch: L^-1 (packed), or L^-1 S_0 (dense)
   ArmCovariance<S> arm[2];
   bool valid = false;
+  unsigned blocks = 0xFu;  // bit b: form block b (xL, eL, xR, eR); others keep their value
+  int component = -1;      // product_then_gmr: >= 0 refreshes comp[component] only (< K)
+  bool wants(int b) const noexcept { return ((blocks >> b) & 1u) != 0; }
+  bool refreshes(int k) const noexcept { return component < 0 || component == k; }
 };
 
 /// The orientation covariance in the tangent space at the unit quaternion q
@@ -101,14 +112,16 @@ inline void conditional_covariance_blocks(const S* M, const S* inv_diag, S* Z, S
   });
 }
 
-/// Copies the four blocks into cw.arm[.].pos / quat.
+/// Copies the wanted blocks into cw.arm[.].pos / quat.
 template <class S, int K_MAX>
 inline void store_blocks(const S (*blk)[16], CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   for (int a = 0; a < 2; ++a) {
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) cw.arm[a].pos(r, c) = blk[2 * a][r * 4 + c];
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) cw.arm[a].quat(r, c) = blk[2 * a + 1][r * 4 + c];
+    if (cw.wants(2 * a))
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) cw.arm[a].pos(r, c) = blk[2 * a][r * 4 + c];
+    if (cw.wants(2 * a + 1))
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) cw.arm[a].quat(r, c) = blk[2 * a + 1][r * 4 + c];
   }
 }
 
@@ -120,22 +133,24 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
                                       const S* comp_g_base, bool time_slope, S t, const S* y, S reg,
                                       CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   S acc[4][16];
-  for (int b = 0; b < 4; ++b)
-    for (int i = 0; i < 16; ++i) acc[b][i] = S(0);
-  for (int k = 0; k < K; ++k) {
-    const S* ak = comp_a_base + std::size_t(k) * stride;
-    const S* gk = comp_g_base + std::size_t(k) * stride;
-    S d[14];
-    for (int i = 0; i < 14; ++i) d[i] = (time_slope ? ak[i] - gk[i] * t : ak[i]) - y[i];
-    for (int b = 0; b < 4; ++b) {
-      const int o = kCovOff[b], len = kCovLen[b];
-      for (int r = 0; r < len; ++r)
-        for (int c = 0; c < len; ++c) acc[b][r * 4 + c] += w[k] * (cw.comp[k][b][r * 4 + c] + d[o + r] * d[o + c]);
-    }
-  }
   for (int b = 0; b < 4; ++b) {
-    const int len = kCovLen[b];
-    for (int r = 0; r < len; ++r) acc[b][r * 4 + r] += reg;
+    if (!cw.wants(b)) continue;
+    const int o = kCovOff[b], len = kCovLen[b];
+    S* A = acc[b];
+    for (int i = 0; i < 16; ++i) A[i] = S(0);
+    for (int k = 0; k < K; ++k) {
+      const S* ak = comp_a_base + std::size_t(k) * stride + o;
+      const S* gk = comp_g_base + std::size_t(k) * stride + o;
+      const S* ck = cw.comp[k][b];
+      S d[4];
+      for (int r = 0; r < len; ++r) d[r] = (time_slope ? ak[r] - gk[r] * t : ak[r]) - y[o + r];
+      for (int r = 0; r < len; ++r)
+        for (int c = r; c < len; ++c) A[r * 4 + c] += w[k] * (ck[r * 4 + c] + d[r] * d[c]);
+    }
+    for (int r = 0; r < len; ++r) {
+      A[r * 4 + r] += reg;
+      for (int c = r + 1; c < len; ++c) A[c * 4 + r] = A[r * 4 + c];
+    }
   }
   store_blocks(acc, cw);
 }
@@ -147,20 +162,21 @@ template <class S, int K_MAX>
 inline void product_covariance_blocks(const S* S0, const S* L, const S* inv_diag,
                                       CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   constexpr int n = 14;
-  S* W = cw.Z;  // W[i * n + c] = (L^-1 S_0)(i, c)
-  if (L != nullptr) {
-    for (int i = 0; i < n; ++i)
-      for (int c = 0; c < n; ++c) W[i * n + c] = S0[la::pidx(i, c)];
-    la::forward_rows(L, inv_diag, n, W, n, n);
-  }
+  S* W = cw.Z;  // per wanted block: W[i * len + c] = (L^-1 S_0)(i, o + c)
   S blk[4][16];
   for (int b = 0; b < 4; ++b) {
+    if (!cw.wants(b)) continue;
     const int o = kCovOff[b], len = kCovLen[b];
+    if (L != nullptr) {
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < len; ++c) W[i * len + c] = S0[la::pidx(i, o + c)];
+      la::forward_rows(L, inv_diag, n, W, len, len);
+    }
     for (int r = 0; r < len; ++r)
       for (int c = r; c < len; ++c) {
         S s = S0[la::pidx(o + r, o + c)];
         if (L != nullptr)
-          for (int q = 0; q < n; ++q) s -= W[q * n + o + r] * W[q * n + o + c];
+          for (int q = 0; q < n; ++q) s -= W[q * len + r] * W[q * len + c];
         blk[b][r * 4 + c] = s;
         blk[b][c * 4 + r] = s;
       }
@@ -174,6 +190,7 @@ inline void product_covariance_blocks(const S* S0, const S* L, const S* inv_diag
 template <class S, int K_MAX>
 inline bool project_rotation_covariance(const S* raw, CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   for (int a = 0; a < 2; ++a) {
+    if (!cw.wants(2 * a + 1)) continue;
     const S* m = raw + (a == 0 ? bimanual::kLeftQuat - 1 : bimanual::kRightQuat - 1);
     const Quat<S> q(m[0], m[1], m[2], m[3]);
     const S n = q.norm();

@@ -126,7 +126,16 @@ struct ImpedanceConfig {
   S period = S(0.001);        ///< control period h [s]
   S rate_fraction = S(0.9);   ///< fraction of the derived rate bound gamma used, (0, 1]
   S max_variance = S(1e4);    ///< a covariance entry above it [m^2, rad^2] is a numerical fault
+  /// Staged policy (the default): one part's gains per tick, in turn, from a
+  /// covariance whose per-component blocks are refreshed one component per
+  /// tick; false recomputes every part from this tick's exact covariance.
+  bool staged = true;
 };
+
+/// Ticks between two updates of one part's gains in the staged policy (the
+/// four parts take turns: left translation, left rotation, right translation,
+/// right rotation, the order of the covariance blocks).
+constexpr int kStagedParts = 4;
 
 /// The derived rate bound gamma [1/s] of a part (file comment).
 template <class S>
@@ -194,14 +203,24 @@ struct ImpedanceOutput {
 /// with fixed gains when nothing disturbs it), integrated once per tick.
 template <class S>
 struct ImpedanceState {
-  Mat3<S> K[2][2];
+  PartGains<S> g[2][2];  ///< the gains applied last, per arm and part
   bool have[2][2] = {{false, false}, {false, false}};
   ArmMeasurement<S> ref[2];  ///< the reference's p, q, v, w per arm
   bool have_ref = false;     ///< false: the next variable tick starts the reference at the measured state
+  // Staged policy: the next part (0..3) and component (0..K-1) to update,
+  // and whether every component's blocks have been refreshed since the start.
+  int stage_part = 0, stage_component = 0;
+  bool stage_warm = false;
+  void restart_stage() noexcept {
+    stage_part = 0;
+    stage_component = 0;
+    stage_warm = false;
+  }
   void reset() noexcept {
     for (auto& a : have)
       for (bool& h : a) h = false;
     have_ref = false;
+    restart_stage();
   }
 };
 
@@ -219,12 +238,27 @@ inline Vec3<S> sorted3(Vec3<S> v) noexcept {
   return v;
 }
 
+/// g from K = U diag(kappa) U^T: kappa clamped to the range (against
+/// rounding), D = U diag(2 zeta sqrt(kappa)) U^T.
+template <class S>
+inline void set_part(const StiffnessRange<S>& r, S zeta, const Mat3<S>& U, Vec3<S> kappa, PartGains<S>& g) noexcept {
+  Vec3<S> d;
+  for (int i = 0; i < 3; ++i) {
+    kappa[i] = kappa[i] < r.k_min ? r.k_min : (kappa[i] > r.k_max ? r.k_max : kappa[i]);
+    d[i] = S(2) * zeta * std::sqrt(kappa[i]);
+  }
+  g.K = from_eigen3(U, kappa);  // exactly symmetric; finite: U orthogonal, kappa in the range
+  g.D = from_eigen3(U, d);
+  g.k = sorted3(kappa);
+}
+
 /// The policy for one part (file comment): from the covariance sigma and the
 /// previous stiffness (if any) to g. False on any numerical fault.
 template <class S>
 inline bool part_gains(const StiffnessRange<S>& r, S zeta, S rate, S max_variance, const Mat3<S>& sigma,
                        const Mat3<S>* prev, PartGains<S>& g) noexcept {
-  if (!sigma.allFinite() || !(sigma.cwiseAbs().maxCoeff() <= max_variance)) return false;
+  for (int i = 0; i < 9; ++i)  // NaN fails the comparison
+    if (!(std::fabs(sigma.data()[i]) <= max_variance)) return false;
   Vec3<S> l;
   Mat3<S> V;
   if (!symmetric_eigen3(sigma, l, V)) return false;
@@ -239,11 +273,13 @@ inline bool part_gains(const StiffnessRange<S>& r, S zeta, S rate, S max_varianc
     k[i] = ki < r.k_min ? r.k_min : (ki > r.k_max ? r.k_max : ki);  // NaN-free: l[i] finite, c > 0
   }
   const Mat3<S> Kt = from_eigen3(V, k);
-  Mat3<S> K = Kt;
   g.rate_limited = false;
   if (prev != nullptr) {
     // Largest s with s (K* - K_p) <= r K_p: s mu_max <= r, mu_max the largest
-    // eigenvalue of L^-1 (K* - K_p) L^-T, K_p = L L^T.
+    // eigenvalue of X = L^-1 (K* - K_p) L^-T, K_p = L L^T. When r I - X is
+    // positive definite (its Cholesky factor exists), s = 1 and K* goes out
+    // as it is, from its own eigen-decomposition: the rate bound costs one
+    // 3 x 3 factorisation in the common case.
     S Lf[la::packed_size(3)], inv_diag[3];
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j <= i; ++j) Lf[la::pidx(i, j)] = (*prev)(i, j);
@@ -261,27 +297,27 @@ inline bool part_gains(const StiffnessRange<S>& r, S zeta, S rate, S max_varianc
       la::forward<3>(Lf, inv_diag, 3, col);
       for (int i = 0; i < 3; ++i) X(i, cidx) = col[i];
     }
-    Vec3<S> mu;
-    Mat3<S> W;
-    if (!symmetric_eigen3(X, mu, W)) return false;
-    const S mu_max = mu.maxCoeff();
-    if (mu_max > rate) {
-      K = *prev + (rate / mu_max) * dK;
-      g.rate_limited = true;
+    S R[la::packed_size(3)], inv_r[3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j <= i; ++j) R[la::pidx(i, j)] = (i == j ? rate : S(0)) - S(0.5) * (X(i, j) + X(j, i));
+    if (!la::cholesky<3>(R, 3, inv_r)) {
+      Vec3<S> mu;
+      Mat3<S> W;
+      if (!symmetric_eigen3(X, mu, W)) return false;
+      const S mu_max = mu.maxCoeff();
+      if (mu_max > rate) {
+        const Mat3<S> K = *prev + (rate / mu_max) * dK;
+        g.rate_limited = true;
+        Vec3<S> kappa;
+        Mat3<S> U;
+        if (!symmetric_eigen3(K, kappa, U)) return false;
+        set_part(r, zeta, U, kappa, g);
+        return true;
+      }
     }
   }
-  Vec3<S> kappa;
-  Mat3<S> U;
-  if (!symmetric_eigen3(K, kappa, U)) return false;
-  Vec3<S> d;
-  for (int i = 0; i < 3; ++i) {
-    kappa[i] = kappa[i] < r.k_min ? r.k_min : (kappa[i] > r.k_max ? r.k_max : kappa[i]);
-    d[i] = S(2) * zeta * std::sqrt(kappa[i]);
-  }
-  g.K = from_eigen3(U, kappa);  // exactly symmetric
-  g.D = from_eigen3(U, d);
-  g.k = sorted3(kappa);
-  return g.K.allFinite() && g.D.allFinite();
+  set_part(r, zeta, V, k, g);
+  return true;
 }
 
 template <class S>
@@ -293,6 +329,18 @@ inline PartGains<S> fixed_part(const Vec3<S>& k, const Vec3<S>& d) noexcept {
   return g;
 }
 
+/// The staged policy's gains for a part not yet computed: the fixed
+/// stiffness clamped into the part's range, D = 2 zeta sqrt(K).
+template <class S>
+inline PartGains<S> clamped_part(const StiffnessRange<S>& r, S zeta, const Vec3<S>& k_fixed) noexcept {
+  Vec3<S> k, d;
+  for (int i = 0; i < 3; ++i) {
+    k[i] = k_fixed[i] < r.k_min ? r.k_min : (k_fixed[i] > r.k_max ? r.k_max : k_fixed[i]);
+    d[i] = S(2) * zeta * std::sqrt(k[i]);
+  }
+  return fixed_part(k, d);
+}
+
 }  // namespace rt
 
 /// Applies the policy after a tick computed with covariance cov: on success
@@ -301,17 +349,22 @@ inline PartGains<S> fixed_part(const Vec3<S>& k, const Vec3<S>& d) noexcept {
 /// or the safe output) and returns the fallback. io gets the gains that went
 /// out; st the stiffness history (set to the fixed gains on a fallback, so the
 /// next variable tick is rate-limited from what was applied).
+/// update: bit 2a + p recomputes part p of arm a from cov (the covariance
+/// block of the same index); the other parts keep their last gains (the
+/// range-clamped fixed ones before their first update). stride: ticks
+/// between two updates of a part, which scales the per-update rate bound.
 template <class S, int K_MAX>
 inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, ImpedanceState<S>& st,
                                            const ArmGains<S> (&fixed)[2], const CovarianceWorkspace<S, K_MAX>& cov,
-                                           const TickInput<S>& in, TickOutput<S>& out, ImpedanceOutput<S>& io) noexcept {
+                                           const TickInput<S>& in, TickOutput<S>& out, ImpedanceOutput<S>& io,
+                                           unsigned update = 0xFu, int stride = 1) noexcept {
   auto fallback = [&](GainSource src) noexcept {
     st.have_ref = false;  // the fixed-gain command went out: restart the reference from the arm
     for (int a = 0; a < 2; ++a) {
       io.part[a][0] = rt::fixed_part(fixed[a].kp, fixed[a].kv);
       io.part[a][1] = rt::fixed_part(fixed[a].ko, fixed[a].kw);
       for (int p = 0; p < 2; ++p) {
-        st.K[a][p] = io.part[a][p].K;
+        st.g[a][p] = io.part[a][p];
         st.have[a][p] = true;
       }
     }
@@ -322,17 +375,25 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
   if (!cov.valid) return fallback(GainSource::fallback_numerical);
   const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
   ArmOutput<S>* arm[2] = {&out.left, &out.right};
-  PartGains<S> g[2][2];
+  PartGains<S>(&g)[2][2] = st.g;  // updated in place: a fallback overwrites every part
   Vec3<S> acc_lin[2], acc_ang[2], ref_a[2], ref_al[2];
   ArmMeasurement<S> ref[2] = {st.ref[0], st.ref[1]};
   for (int a = 0; a < 2; ++a) {
     const StiffnessRange<S>* ranges[2] = {&cfg.pos[a], &cfg.rot[a]};
     const Mat3<S>* sig[2] = {&cov.arm[a].pos, &cov.arm[a].rot};
+    const Vec3<S>* k_fixed[2] = {&fixed[a].kp, &fixed[a].ko};
     for (int p = 0; p < 2; ++p) {
-      const S rate = cfg.rate_fraction * stiffness_rate_bound(*ranges[p], cfg.zeta) * cfg.period;
-      if (!rt::part_gains(*ranges[p], cfg.zeta, rate, cfg.max_variance, *sig[p], st.have[a][p] ? &st.K[a][p] : nullptr,
-                          g[a][p]))
+      if (((update >> (2 * a + p)) & 1u) == 0) {
+        if (!st.have[a][p]) g[a][p] = rt::clamped_part(*ranges[p], cfg.zeta, *k_fixed[p]);
+        continue;
+      }
+      const S rate = cfg.rate_fraction * stiffness_rate_bound(*ranges[p], cfg.zeta) * cfg.period * S(stride);
+      PartGains<S> ng;
+      if (!rt::part_gains(*ranges[p], cfg.zeta, rate, cfg.max_variance, *sig[p],
+                          st.have[a][p] ? &g[a][p].K : nullptr, ng))
         return fallback(GainSource::fallback_numerical);
+      g[a][p] = ng;
+      st.have[a][p] = true;
     }
     const Quat<S> qm = meas[a]->q.normalized();
     if (!st.have_ref) {
@@ -363,11 +424,7 @@ inline GainSource apply_variable_impedance(const ImpedanceConfig<S>& cfg, Impeda
   for (int a = 0; a < 2; ++a) {
     arm[a]->acc_lin = acc_lin[a];
     arm[a]->acc_ang = acc_ang[a];
-    for (int p = 0; p < 2; ++p) {
-      io.part[a][p] = g[a][p];
-      st.K[a][p] = g[a][p].K;
-      st.have[a][p] = true;
-    }
+    for (int p = 0; p < 2; ++p) io.part[a][p] = g[a][p];
   }
   io.source = GainSource::variable;
   return io.source;
@@ -407,8 +464,34 @@ class ImpedanceReproducer {
       io_.source = GainSource::fixed;
       return rep_.tick(in, out);
     }
+    if (!cfg_.staged) {
+      cov_.blocks = 0xFu;
+      cov_.component = -1;
+      const Status s = rep_.tick(in, out, cov_);
+      apply_variable_impedance(cfg_, state_, rep_.model().gains, cov_, in, out, io_);
+      return s;
+    }
+    // Staged: this tick refreshes one component's conditional blocks
+    // (product_then_gmr; the others' are from the last K - 1 ticks) and
+    // updates one part from its block. Until every component has been
+    // refreshed once, no part is updated.
+    ImpedanceState<S>& st = state_;
+    const bool per_component = rep_.model().order == ReproductionOrder::product_then_gmr;
+    const int K = rep_.model().K;
+    if (!per_component) st.stage_warm = true;
+    const bool warm = st.stage_warm || st.stage_component == K - 1;
+    cov_.component = per_component ? st.stage_component : -1;
+    cov_.blocks = warm ? 1u << st.stage_part : 0u;
     const Status s = rep_.tick(in, out, cov_);
-    apply_variable_impedance(cfg_, state_, rep_.model().gains, cov_, in, out, io_);
+    const GainSource src =
+        apply_variable_impedance(cfg_, st, rep_.model().gains, cov_, in, out, io_, cov_.blocks, kStagedParts);
+    if (src != GainSource::variable) {
+      st.restart_stage();  // the cached component blocks may be from a faulty tick
+    } else {
+      st.stage_component = st.stage_component + 1 == K ? 0 : st.stage_component + 1;
+      st.stage_warm = warm;
+      if (warm) st.stage_part = (st.stage_part + 1) % kStagedParts;
+    }
     return s;
   }
   void reset() noexcept {
