@@ -312,9 +312,11 @@ TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted cov
   for (std::uint64_t i = 0; i < bipose_test::prop_count() * 10; ++i) {
     const bool staged = i % 2 == 1;
     ImpedanceReproducer<double, 16, 2>* var = reps[staged ? 1 : 0].get();
-    TickInput<double> in = input_of(bipose_test::trace_scene(row(g)));
-    if (!staged) var->reset();
-    if (pick(g) < (staged ? 2 : 6)) {
+    // Staged: the trace in order (time may not run backwards), from the start again at its end.
+    const int r = staged ? int((i / 2) % std::uint64_t(bipose_target::kTraceRows)) : row(g);
+    TickInput<double> in = input_of(bipose_test::trace_scene(r));
+    if (!staged || r == 0) var->reset();
+    if (pick(g) < (staged ? 1 : 6)) {
       double* fields[21] = {&in.t};
       for (int k = 0; k < 3; ++k) {
         fields[1 + k] = &in.left.p[k];
@@ -346,6 +348,8 @@ TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted cov
           staged_updates += pg.rate_limited ? 1 : 0;
         }
   }
+  std::printf("impedance fault injection: %d runtime fallbacks, %d variable ticks, %d rate-limited staged parts\n",
+              runtime_fb, variable, staged_updates);
   CHECK(runtime_fb > 0);
   CHECK(variable > 0);
   CHECK(staged_updates > 0);  // the staged state did reach rate-limited updates between the faults
