@@ -2,6 +2,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <cmath>
+#include <limits>
 
 #include "bipose/core/quaternion.hpp"
 #include "property.hpp"
@@ -83,6 +84,36 @@ TEST_CASE("log and exp are safe and accurate at and near the identity", "[quat]"
   const Quat<float> qf = qexp(Vec3<float>(1e-20f, 0.f, 0.f));
   REQUIRE(qf.allFinite());
   REQUIRE(qlog(qf)[0] == Approx(1e-20f).epsilon(1e-6));
+}
+
+template <typename S>
+void check_series_against_long_double() {
+  // Angles swept through the series limits of qexp and qlog (quaternion.hpp):
+  // on both sides the result matches a long-double evaluation of the closed
+  // form to a few ulps, so the limits are where the series are already exact.
+  const S eps = std::numeric_limits<S>::epsilon();
+  const long double ax[3] = {0.6L, -0.48L, 0.64L};  // unit axis
+  for (int i = 0; i <= 200; ++i) {
+    const long double th = 1e-4L * std::pow(1e4L * 0.6L, i / 200.0L);  // 1e-4 .. 0.6 rad
+    const Vec3<S> r(S(th * ax[0]), S(th * ax[1]), S(th * ax[2]));
+    const long double thr = std::sqrt((long double)r[0] * r[0] + (long double)r[1] * r[1] + (long double)r[2] * r[2]);
+    const Quat<S> q = qexp(r);
+    CHECK(std::abs((long double)q[0] - std::cos(thr)) <= 2 * eps);
+    for (int c = 0; c < 3; ++c) CHECK(std::abs((long double)q[1 + c] - std::sin(thr) / thr * r[c]) <= 2 * eps * thr);
+    // qlog of a unit quaternion at half that angle: atan2(|u|, v) u / |u|.
+    const Quat<S> h(S(std::cos(th / 2)), S(std::sin(th / 2) * ax[0]), S(std::sin(th / 2) * ax[1]),
+                    S(std::sin(th / 2) * ax[2]));
+    const long double un =
+        std::sqrt((long double)h[1] * h[1] + (long double)h[2] * h[2] + (long double)h[3] * h[3]);
+    const long double f = std::atan2(un, (long double)h[0]) / un;
+    const Vec3<S> l = qlog(h);
+    for (int c = 0; c < 3; ++c) CHECK(std::abs((long double)l[c] - f * h[1 + c]) <= 2 * eps * thr);
+  }
+}
+
+TEST_CASE("qexp / qlog series limits: float and double match long double on both sides", "[quat]") {
+  check_series_against_long_double<float>();
+  check_series_against_long_double<double>();
 }
 
 TEST_CASE("R(q1 * q2) = R(q1) R(q2) and R matches Eigen", "[quat][property]") {

@@ -229,7 +229,7 @@ TEST_CASE("staged policy: one part per update, the rate bound per update, exact 
     exact->set_variable(true);
     const ImpedanceConfig<double>& sc = staged->config();
     // Along the trace: at most one part changes per tick, and a part's
-    // stiffness rises by at most kStagedParts r between its updates.
+    // stiffness rises by at most kStagedInterval r between its updates.
     Mat3<double> last[2][2];
     bool seen[2][2] = {{false, false}, {false, false}};
     int updates = 0;
@@ -247,7 +247,7 @@ TEST_CASE("staged policy: one part per update, the rate bound per update, exact 
             ++changed;
             if (seen[a][p]) {  // the first update starts from the clamped fixed gains, unlimited
               const StiffnessRange<double>& r = p == 0 ? sc.pos[a] : sc.rot[a];
-              const double bound = kStagedParts * sc.rate_fraction * stiffness_rate_bound(r, sc.zeta) * sc.period;
+              const double bound = kStagedInterval * sc.rate_fraction * stiffness_rate_bound(r, sc.zeta) * sc.period;
               const double inc = relative_increase(last[a][p], Kn);
               worst = std::max(worst, inc / bound);
               CHECK(inc <= bound * (1 + 1e-6) + 1e-12);
@@ -259,7 +259,7 @@ TEST_CASE("staged policy: one part per update, the rate bound per update, exact 
         }
       CHECK(changed <= 1);
     }
-    CHECK(updates > bipose_target::kTraceRows / 2);
+    CHECK(updates > bipose_target::kTraceRows / (2 * kStagedEvery));
     std::printf("staged policy (%s): %d part updates in %d ticks, worst increase / bound %.4f\n",
                 o == ReproductionOrder::product_then_gmr ? "product-then-gmr" : "gmr-then-product", updates,
                 bipose_target::kTraceRows, worst);
@@ -273,7 +273,7 @@ TEST_CASE("staged policy: one part per update, the rate bound per update, exact 
     for (int i = 0; i < 2000; ++i) {
       REQUIRE(outputs_valid(staged->tick(in, a)));
       REQUIRE(outputs_valid(exact->tick(in, b)));
-      if (i == K + kStagedParts)
+      if (i == K + kStagedInterval)
         for (int arm = 0; arm < 2; ++arm) {
           const ArmCovariance<double>& cs = staged->covariance().arm[arm];
           const ArmCovariance<double>& ce = exact->covariance().arm[arm];

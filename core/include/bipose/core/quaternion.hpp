@@ -65,38 +65,50 @@ inline Mat4<S> qmatrix(const Quat<S>& q) noexcept {
   return E;
 }
 
+namespace detail {
+// Below these arguments the truncated series of qlog and qexp are exact to
+// the type's rounding (float or double): the first omitted term stays below
+// eps/2. qlog, r = |u|/v: atan(r)/r = 1 - r^2/3 + r^4/5 - r^6/7..., r^6/7 <
+// eps/2 gives r < 0.077 (float), 0.0030 (double). qexp: cos = 1 - th^2/2 +
+// th^4/24 - th^6/720..., th^6/720 < eps/2 gives th < 0.166 (float), 0.0058
+// (double); sinc's th^6/5040 is smaller. Rounded down.
+template <typename S>
+constexpr S log_series_limit() noexcept { return sizeof(S) <= 4 ? S(0.07) : S(0.0025); }
+template <typename S>
+constexpr S exp_series_limit() noexcept { return sizeof(S) <= 4 ? S(0.15) : S(0.005); }
+}  // namespace detail
+
 /// Logarithmic map of section IV-B: arccos(v) u/|u|, zero for u = 0.
 /// Written as atan2(|u|, v) u/|u| (same value for unit eps, no precision loss
-/// near v = +-1) with a series for tiny |u|, so it never returns NaN.
+/// near v = +-1) with a series for small |u| / v (no 0/0, and no atan2 for
+/// the small rotations a control loop mostly sees), so it never returns NaN.
 template <typename S>
 inline Vec3<S> qlog(const Quat<S>& q) noexcept {
   const Vec3<S> u = q.template tail<3>();
   const S n = u.norm();
   const S v = q[0];
   if (!(n > S(0))) return Vec3<S>::Zero();
-  // For |u| << v, atan2(n, v)/n = (1/v)(1 - n^2/(3 v^2) + ...): avoids 0/0.
-  if (v > S(0) && n < S(1e-4) * v) {
-    const S r = n / v;
-    return u * ((S(1) - r * r / S(3)) / v);
+  if (v > S(0) && n < detail::log_series_limit<S>() * v) {
+    const S r2 = (n / v) * (n / v);
+    return u * ((S(1) - r2 / S(3) + r2 * r2 / S(5)) / v);
   }
   return u * (std::atan2(n, v) / n);
 }
 
 /// Exponential map of section IV-B: [cos|r|, sin|r| r/|r|], identity for r = 0.
-/// Uses the sinc series near |r| = 0.
+/// Uses the cos and sinc series for small |r| (detail::exp_series_limit).
 template <typename S>
 inline Quat<S> qexp(const Vec3<S>& r) noexcept {
   const S th2 = r.squaredNorm();
-  const S th = std::sqrt(th2);
-  S sinc;  // sin(th)/th
-  if (th < S(1e-4)) {
-    sinc = S(1) - th2 / S(6) + th2 * th2 / S(120);
-  } else {
-    sinc = std::sin(th) / th;
-  }
   Quat<S> q;
+  if (th2 < detail::exp_series_limit<S>() * detail::exp_series_limit<S>()) {
+    q[0] = S(1) - th2 / S(2) + th2 * th2 / S(24);
+    q.template tail<3>() = r * (S(1) - th2 / S(6) + th2 * th2 / S(120));
+    return q;
+  }
+  const S th = std::sqrt(th2);
   q[0] = std::cos(th);
-  q.template tail<3>() = r * sinc;
+  q.template tail<3>() = r * (std::sin(th) / th);
   return q;
 }
 

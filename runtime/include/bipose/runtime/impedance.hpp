@@ -132,10 +132,13 @@ struct ImpedanceConfig {
   bool staged = true;
 };
 
-/// Ticks between two updates of one part's gains in the staged policy (the
-/// four parts take turns: left translation, left rotation, right translation,
-/// right rotation, the order of the covariance blocks).
+/// The staged policy updates one part every kStagedEvery ticks, the four
+/// parts in turn (left translation, left rotation, right translation, right
+/// rotation: the order of the covariance blocks), so each part every
+/// kStagedInterval ticks (8 ms at 1 kHz).
 constexpr int kStagedParts = 4;
+constexpr int kStagedEvery = 2;
+constexpr int kStagedInterval = kStagedParts * kStagedEvery;
 
 /// The derived rate bound gamma [1/s] of a part (file comment).
 template <class S>
@@ -209,11 +212,12 @@ struct ImpedanceState {
   bool have_ref = false;     ///< false: the next variable tick starts the reference at the measured state
   // Staged policy: the next part (0..3) and component (0..K-1) to update,
   // and whether every component's blocks have been refreshed since the start.
-  int stage_part = 0, stage_component = 0;
+  int stage_part = 0, stage_component = 0, stage_tick = 0;
   bool stage_warm = false;
   void restart_stage() noexcept {
     stage_part = 0;
     stage_component = 0;
+    stage_tick = 0;
     stage_warm = false;
   }
   void reset() noexcept {
@@ -472,25 +476,27 @@ class ImpedanceReproducer {
       return s;
     }
     // Staged: this tick refreshes one component's conditional blocks
-    // (product_then_gmr; the others' are from the last K - 1 ticks) and
-    // updates one part from its block. Until every component has been
-    // refreshed once, no part is updated.
+    // (product_then_gmr; the others' are from the last K - 1 ticks) and,
+    // every kStagedEvery ticks, updates one part from its block. Until every
+    // component has been refreshed once, no part is updated.
     ImpedanceState<S>& st = state_;
     const bool per_component = rep_.model().order == ReproductionOrder::product_then_gmr;
     const int K = rep_.model().K;
     if (!per_component) st.stage_warm = true;
     const bool warm = st.stage_warm || st.stage_component == K - 1;
     cov_.component = per_component ? st.stage_component : -1;
-    cov_.blocks = warm ? 1u << st.stage_part : 0u;
+    const bool update = warm && st.stage_tick == 0;
+    cov_.blocks = update ? 1u << st.stage_part : 0u;
     const Status s = rep_.tick(in, out, cov_);
     const GainSource src =
-        apply_variable_impedance(cfg_, st, rep_.model().gains, cov_, in, out, io_, cov_.blocks, kStagedParts);
+        apply_variable_impedance(cfg_, st, rep_.model().gains, cov_, in, out, io_, cov_.blocks, kStagedInterval);
     if (src != GainSource::variable) {
       st.restart_stage();  // the cached component blocks may be from a faulty tick
     } else {
       st.stage_component = st.stage_component + 1 == K ? 0 : st.stage_component + 1;
       st.stage_warm = warm;
-      if (warm) st.stage_part = (st.stage_part + 1) % kStagedParts;
+      if (update) st.stage_part = (st.stage_part + 1) % kStagedParts;
+      if (warm) st.stage_tick = (st.stage_tick + 1) % kStagedEvery;
     }
     return s;
   }
