@@ -22,23 +22,20 @@ foreach(src ${BIPOSE_BENCH_SOURCES})
   elseif(name MATCHES "^bench_sim")
     target_link_libraries(${name} PRIVATE bipose_sim_plant)
   endif()
-  # Shared helpers: the allocation counter and the runtime tests' model
-  # factory / straightforward reference (bench_runtime compares against it).
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/tests/runtime)
+  # The test kit (testkit/): model factory, straightforward reference
+  # (bench_runtime compares against it).
+  target_link_libraries(${name} PRIVATE bipose_testkit)
 endforeach()
 if(TARGET bench_runtime)
-  target_sources(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp)
+  target_link_libraries(bench_runtime PRIVATE bipose_alloc_counter)
 endif()
 
 # Drivers of the host instruction-count gate (scripts/bench_gate.py, callgrind).
 # They need <valgrind/callgrind.h> (Debian: valgrind); skipped without it.
 find_path(BIPOSE_CALLGRIND_INCLUDE valgrind/callgrind.h)
-if(BIPOSE_CALLGRIND_INCLUDE AND TARGET bipose_runtime AND EXISTS ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp)
-  add_executable(gate_tick gate_tick.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
-                           ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp)
-  target_link_libraries(gate_tick PRIVATE bipose_warnings bipose_core bipose_runtime)
-  target_include_directories(gate_tick PRIVATE ${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_SOURCE_DIR}/tests/runtime
-                                            ${PROJECT_SOURCE_DIR}/tests/target/data)
+if(BIPOSE_CALLGRIND_INCLUDE AND TARGET bipose_runtime)
+  add_executable(gate_tick gate_tick.cpp)
+  target_link_libraries(gate_tick PRIVATE bipose_warnings bipose_core bipose_runtime bipose_testkit_data)
 endif()
 if(BIPOSE_CALLGRIND_INCLUDE AND TARGET bipose_train)
   add_executable(gate_train gate_train.cpp)

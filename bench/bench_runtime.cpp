@@ -2,7 +2,7 @@
 //   BM_tick             one tick, D = 15, K = 10, P = 2, the object frame static
 //                       (the common case: frame 2 cached) and moving every tick;
 //   BM_straightforward  in the same run the straightforward tick
-//                       (tests/runtime/straightforward.hpp: dynamic Eigen, an
+//                       (testkit/include/bipose/testkit/straightforward.hpp: dynamic Eigen, an
 //                       inverse per frame and component every tick);
 //   BM_tick_KP          the bimanual tick versus K (1..16) and P (1, 2): the
 //                       schema's frames (P = 1: object alone, static);
@@ -28,12 +28,12 @@
 #include <memory>
 #include <string>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bench_common.hpp"
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/reproducer.hpp"
-#include "model_factory.hpp"
-#include "straightforward.hpp"
+#include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/straightforward.hpp"
 
 using namespace bipose;
 
@@ -44,7 +44,7 @@ using bipose_bench::add_max;
 constexpr int kK = 10, kP = 2;
 constexpr int kKMax = 16, kPMaxGeneric = 3;
 
-/// Factory model files (tests/runtime/model_factory.hpp), seed 20150928, per (K, P, generic).
+/// Factory model files (testkit/include/bipose/testkit/model_factory.hpp), seed 20150928, per (K, P, generic).
 const std::vector<std::uint8_t>& factory_bytes(int K, int P, bool generic) {
   static std::map<int, std::vector<std::uint8_t>> cache;
   const int key = (K * 16 + P) * 2 + (generic ? 1 : 0);

@@ -9,9 +9,9 @@
 //     SCALAR  float | double
 //     ORDER   product-then-gmr | gmr-then-product
 //     TICKS   number of ticks (inputs cycle through the 300-row target trace)
-//     K P     optional: a random factory model (tests/runtime/model_factory.hpp,
+//     K P     optional: a random factory model (testkit/include/bipose/testkit/model_factory.hpp,
 //             seed 20150928) with K components and P frames instead of the
-//             trained K = 10, P = 2 model of tests/target/data.
+//             trained K = 10, P = 2 model of testkit/data.
 //     generic optional: a generic D = 15 factory model through the generic
 //             path bipose::evaluate (Model<S, 15, 16, 3>, P = 1..3), frames
 //             (dense A, b) built from the trace before the measured loop:
@@ -21,7 +21,7 @@
 //
 //   gate_tick SCALAR ORDER TICKS straightforward
 //             the same ticks written the straightforward way
-//             (tests/runtime/straightforward.hpp: dynamic Eigen, an inverse
+//             (testkit/include/bipose/testkit/straightforward.hpp: dynamic Eigen, an inverse
 //             per frame and component) on the same trained model and trace,
 //             plus the same commands (eqs. 5, 7): the baseline of the
 //             deterministic instruction ratio in docs/performance.md.
@@ -39,12 +39,10 @@
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/core/attractor.hpp"
-#include "model_factory.hpp"
-#include "straightforward.hpp"
-#include "trace.hpp"
-
-extern const std::uint8_t bipose_replay_model[];
-extern const std::size_t bipose_replay_model_size;
+#include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/straightforward.hpp"
+#include "bipose/testkit/trace.hpp"
+#include "bipose/testkit/replay_model.hpp"
 
 using namespace bipose;
 

@@ -58,5 +58,5 @@ endif()
 #   build/fuzz/fuzz/make_model_corpus fuzz/corpus/model_file
 add_executable(make_model_corpus make_model_corpus.cpp)
 target_link_libraries(make_model_corpus PRIVATE bipose_warnings bipose_core)
-target_include_directories(make_model_corpus PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+target_link_libraries(make_model_corpus PRIVATE bipose_testkit)
 add_dependencies(bipose_fuzz make_model_corpus)

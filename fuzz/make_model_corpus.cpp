@@ -11,7 +11,7 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 namespace {
 

@@ -33,7 +33,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TICKS = 300  # one pass over the 300-row target trace (tests/target/data/trace.cpp)
+TICKS = 300  # one pass over the 300-row target trace (testkit/data/trace.cpp)
 
 # name -> (driver, args, divisor, unit)
 CASES = {}
@@ -47,7 +47,7 @@ for _o in ("product-then-gmr", "gmr-then-product"):
 CASES["train.2x4s.K10.it10"] = ("gate_train", ["2", "4", "10", "10"], 1, "insn")
 
 # Baselines, not budgets: the same ticks written the straightforward way
-# (tests/runtime/straightforward.hpp; no cache, so 100 ticks are representative).
+# (testkit/include/bipose/testkit/straightforward.hpp; no cache, so 100 ticks are representative).
 # Their counts divided by the runtime's are the deterministic speed-up ratios;
 # product-then-gmr, the default order, must keep at least MIN_RATIO (the
 # runtime's goal of 20x, counted in instructions instead of noisy wall time).

@@ -26,11 +26,11 @@ DOCS = {
         "bash scripts/run.sh"),
     "docs/performance.md": (
         r"Measured on: git ([0-9a-f]{7,40})",
-        ["core", "runtime", "train", "sim", "bench", ":(exclude)bench/budgets"],
+        ["core", "runtime", "train", "sim", "bench", "testkit", ":(exclude)bench/budgets"],
         "/usr/bin/python3 scripts/perf_report.py"),
     "docs/target-measurements.md": (
         r"measured at git `([0-9a-f]{7,40})`",
-        ["core", "runtime", "port/include", "tests/target", ":(exclude)tests/target/budgets.json"],
+        ["core", "runtime", "port/include", "tests/target", "testkit", ":(exclude)tests/target/budgets.json"],
         "/usr/bin/python3 scripts/target_gates.py --update"),
 }
 

@@ -396,7 +396,7 @@ def main():
     import matplotlib.pyplot as plt
 
     w("## Cost versus K (bimanual tick, host, double, callgrind)\n")
-    w("Random factory models (`tests/runtime/model_factory.hpp`, seed 20150928), the 300-row target trace (partner frame")
+    w("Random factory models (`testkit/include/bipose/testkit/model_factory.hpp`, seed 20150928), the 300-row target trace (partner frame")
     w(f"moving, object static), 100 ticks: `{rb}/gate_tick double ORDER 100 K P` under")
     w("`valgrind --tool=callgrind --collect-atstart=no` (or `scripts/bench_gate.py`'s `callgrind_count`). Instructions")
     w("per tick; in brackets the MAC model. The fit below is measured ≈ c·MAC + d (least squares over K): the shape of")

@@ -9,9 +9,9 @@ endif()
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-add_library(bipose_test_support STATIC support/test_main.cpp support/alloc_counter.cpp)
+add_library(bipose_test_support STATIC support/test_main.cpp)
 target_include_directories(bipose_test_support PUBLIC support)
-target_link_libraries(bipose_test_support PUBLIC Catch2::Catch2)
+target_link_libraries(bipose_test_support PUBLIC Catch2::Catch2 bipose_alloc_counter bipose_testkit)
 target_compile_features(bipose_test_support PUBLIC cxx_std_17)
 
 # Where the reference data of ../shared lives (tests skip when it is absent).

@@ -41,9 +41,12 @@ std::string help() {
 // attractors and their covariances move with it), so the object sits at the origin.
 std::string gain_profile(const std::string& path, const std::vector<double>& times, double step) {
   const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(path);
-  auto rt = std::make_unique<bipose::ImpedanceReproducer<double, 64, 2>>();
+  constexpr int kFrames = 2;  // a bimanual model's frames: partner and object
+  auto rt = std::make_unique<bipose::ImpedanceReproducer<double, bipose::train::kHostKMax, kFrames>>();
   if (rt->load(bytes.data(), bytes.size()) != bipose::Status::ok)
-    throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= 64, P <= 2, bimanual)");
+    throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= " +
+                             std::to_string(bipose::train::kHostKMax) + ", P <= " + std::to_string(kFrames) +
+                             ", bimanual)");
   bipose::ImpedanceConfig<double> cfg;
   cfg.period = step;
   cfg.staged = false;  // every part at every step: the profile at the steps asked for, not staggered

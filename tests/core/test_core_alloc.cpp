@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
 #include "bipose/core/gaussian.hpp"

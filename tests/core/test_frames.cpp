@@ -2,7 +2,7 @@
 
 #include "bipose/core/frames.hpp"
 #include "property.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 using namespace bipose;
 using bipose_test::random_quat;

@@ -5,7 +5,7 @@
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/gmr.hpp"
 #include "property.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 using namespace bipose;
 constexpr int DM = 16;

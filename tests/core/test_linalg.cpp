@@ -9,7 +9,7 @@
 #include <random>
 
 #include "bipose/core/linalg.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 namespace {
 

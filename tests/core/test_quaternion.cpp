@@ -6,7 +6,7 @@
 
 #include "bipose/core/quaternion.hpp"
 #include "property.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 using namespace bipose;
 using bipose_test::random_quat;

@@ -4,7 +4,4 @@ bipose_add_test(test_fixed_point SOURCES test_q16_weights.cpp LIBS bipose_core)
 target_include_directories(test_fixed_point PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Fixed-point runtime (runtime/include/bipose/runtime/fixed/): accuracy against
 # the double runtime on the trained models (nominal and extrapolation inputs).
-bipose_add_test(test_fixed_runtime SOURCES test_fixed_runtime.cpp
-                ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
-                ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp LIBS bipose_runtime)
-target_include_directories(test_fixed_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data)
+bipose_add_test(test_fixed_runtime SOURCES test_fixed_runtime.cpp LIBS bipose_runtime bipose_testkit_data)

@@ -22,10 +22,8 @@
 #include "bipose/runtime/fixed/tick_q.hpp"
 #include <random>
 #include "bipose/runtime/model.hpp"
-#include "trace.hpp"
-
-extern const std::uint8_t bipose_replay_model[];
-extern const std::size_t bipose_replay_model_size;
+#include "bipose/testkit/trace.hpp"
+#include "bipose/testkit/replay_model.hpp"
 
 using namespace bipose;
 namespace {

@@ -3,7 +3,7 @@
 #include <catch2/catch.hpp>
 #include <limits>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/port/control_loop.hpp"
 
 using namespace bipose;

@@ -15,7 +15,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 namespace bipose_rel {
 
@@ -44,23 +44,14 @@ struct ModelSpec {
 /// Random SPD n x n with eigenvalues log-uniform in [lo, hi] (a few at `tiny`
 /// when near_singular), time variance var_t.
 inline Eigen::MatrixXd random_spd(std::mt19937_64& g, int n, double lo, double hi, double var_t, bool near_singular) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  Eigen::MatrixXd M(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
-  const Eigen::MatrixXd Q = qr.householderQ();
+  const Eigen::MatrixXd Q = bipose_test::random_orthogonal(g, n);
   Eigen::VectorXd ev(n);
   for (int i = 0; i < n; ++i) ev[i] = std::exp(uni(g, std::log(lo), std::log(hi)));
   if (near_singular) {
     const int m = uint_in(g, 1, 3);
     for (int i = 0; i < m; ++i) ev[uint_in(g, 0, n - 1)] = hi * std::pow(10.0, -uni(g, 7.0, 11.0));
   }
-  Eigen::MatrixXd S = Q * ev.asDiagonal() * Q.transpose();
-  const double s = std::sqrt(var_t / S(0, 0));
-  S.row(0) *= s;
-  S.col(0) *= s;
-  return 0.5 * (S + S.transpose());
+  return bipose_test::with_time_variance(Q * ev.asDiagonal() * Q.transpose(), var_t);
 }
 
 /// A valid bimanual model file (D = 15): K components, P frames ({object} or

@@ -9,24 +9,18 @@ if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp
     LIBS bipose_core bipose_runtime bipose_train)
   # Rigid-motion equivariance of every path (host, double, float, fixed point).
   bipose_add_test(test_equivariance
-    SOURCES test_equivariance.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
-            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
-    LIBS bipose_core bipose_runtime bipose_train)
-  target_include_directories(test_equivariance PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data)
+    SOURCES test_equivariance.cpp
+    LIBS bipose_core bipose_runtime bipose_train bipose_testkit_data)
   # Past the trained time range: double, float, fixed point and the host.
   bipose_add_test(test_time_range
-    SOURCES test_time_range.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
-            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
-    LIBS bipose_core bipose_runtime bipose_train)
-  target_include_directories(test_time_range PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data
-                             ${PROJECT_SOURCE_DIR}/tests/reliability)
+    SOURCES test_time_range.cpp
+    LIBS bipose_core bipose_runtime bipose_train bipose_testkit_data)
+  target_include_directories(test_time_range PRIVATE ${PROJECT_SOURCE_DIR}/tests/reliability)
   # The attractor covariance against the host's dense reproduction; the gain
   # policy's properties (range, rate bound, faults, allocations, fixed = default).
   bipose_add_test(test_impedance
-    SOURCES test_covariance.cpp test_impedance.cpp ${PROJECT_SOURCE_DIR}/tests/target/data/model_k10p2_trained.cpp
-            ${PROJECT_SOURCE_DIR}/tests/target/data/trace.cpp
-    LIBS bipose_core bipose_runtime bipose_train)
-  target_include_directories(test_impedance PRIVATE ${PROJECT_SOURCE_DIR}/tests/target/data)
+    SOURCES test_covariance.cpp test_impedance.cpp
+    LIBS bipose_core bipose_runtime bipose_train bipose_testkit_data)
 endif()
 # The reproducer tests again with the runtime's x86-64 vector kernels switched
 # off: the scalar kernels the Cortex-M targets run, checked on the host against

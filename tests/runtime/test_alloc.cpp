@@ -1,10 +1,10 @@
 // Zero heap allocations through load and 1e5 ticks (global operator new and
-// malloc are counted by tests/support/alloc_counter.cpp).
+// malloc are counted by testkit/src/alloc_counter.cpp).
 #include <catch2/catch.hpp>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/runtime/reproducer.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
 
 using namespace bipose;

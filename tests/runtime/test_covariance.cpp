@@ -15,13 +15,11 @@
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
-#include "trace.hpp"
+#include "bipose/testkit/trace.hpp"
+#include "bipose/testkit/replay_model.hpp"
 #include "trace_scene.hpp"
-
-extern const std::uint8_t bipose_replay_model[];
-extern const std::size_t bipose_replay_model_size;
 
 using namespace bipose;
 using bipose_test::Scene;

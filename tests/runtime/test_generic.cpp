@@ -5,9 +5,9 @@
 #include <memory>
 
 #include "bipose/runtime/reproducer.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
-#include "straightforward.hpp"
+#include "bipose/testkit/straightforward.hpp"
 
 using namespace bipose;
 

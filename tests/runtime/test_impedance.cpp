@@ -16,23 +16,19 @@
 #include <random>
 #include <vector>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/runtime/impedance.hpp"
 #include "kinematic_plant.hpp"
 #include "property.hpp"
+#include "bipose/testkit/random_draws.hpp"
 #include "trace_scene.hpp"
-
-extern const std::uint8_t bipose_replay_model[];
-extern const std::size_t bipose_replay_model_size;
+#include "bipose/testkit/replay_model.hpp"
 
 using namespace bipose;
 
 namespace {
 
-Mat3<double> random_rotation(std::mt19937_64& g) {
-  std::normal_distribution<double> n(0, 1);
-  return quat_to_rotation<double>(Quat<double>(n(g), n(g), n(g), n(g)).normalized());
-}
+Mat3<double> random_rotation(std::mt19937_64& g) { return quat_to_rotation<double>(bipose_test::random_quat(g)); }
 
 /// Random SPD covariance, eigenvalues log-uniform over [lo, hi].
 Mat3<double> random_covariance(std::mt19937_64& g, double lo, double hi) {

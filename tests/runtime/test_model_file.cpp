@@ -10,7 +10,7 @@
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/runtime/reproducer.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
 
 using namespace bipose;

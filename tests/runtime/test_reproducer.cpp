@@ -3,9 +3,9 @@
 #include <memory>
 
 #include "bipose/runtime/reproducer.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
-#include "straightforward.hpp"
+#include "bipose/testkit/straightforward.hpp"
 
 // test_runtime_scalar compiles this file with -DBIPOSE_NO_SIMD: make sure that
 // really selects the scalar kernels.

@@ -14,18 +14,16 @@
 #include <string>
 #include <vector>
 
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/runtime/fixed/tick_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
-#include "model_factory.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
 #include "reliability_support.hpp"
-#include "trace.hpp"
-
-extern const std::uint8_t bipose_replay_model[];
-extern const std::size_t bipose_replay_model_size;
+#include "bipose/testkit/trace.hpp"
+#include "bipose/testkit/replay_model.hpp"
 
 using namespace bipose;
 

@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "bipose/runtime/types.hpp"
-#include "trace.hpp"
+#include "bipose/testkit/trace.hpp"
 
 namespace bipose_test {
 

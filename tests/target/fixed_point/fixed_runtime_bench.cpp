@@ -23,10 +23,10 @@ static std::uint32_t g_stage_at[6];
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/fixed/tick_q.hpp"
 #include "bipose/runtime/model.hpp"
-#include "model.hpp"
+#include "bipose/testkit/replay_model.hpp"
 #include "replay_hal.hpp"
 #include "replay_io.hpp"
-#include "trace.hpp"
+#include "bipose/testkit/trace.hpp"
 
 using namespace bipose;
 namespace {

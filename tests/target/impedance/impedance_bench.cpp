@@ -11,9 +11,9 @@
 
 #include "bipose/runtime/impedance.hpp"
 #include "replay_hal.hpp"
-#include "model.hpp"
+#include "bipose/testkit/replay_model.hpp"
 #include "replay_io.hpp"
-#include "trace.hpp"
+#include "bipose/testkit/trace.hpp"
 
 using namespace bipose;
 

@@ -2,24 +2,24 @@
 # recorded trace through port/'s ControlLoop with the float runtime. Built as
 # a target image (run under QEMU by CTest and by scripts/target_gates.py) and
 # as a host twin (bipose_replay_host) whose output the gate compares.
-set(_data ${CMAKE_CURRENT_SOURCE_DIR}/../data)
-set(_src replay.cpp ${_data}/model_k10p2_trained.cpp ${_data}/trace.cpp)
+set(_src replay.cpp)
 if(CMAKE_CROSSCOMPILING)
   if(COMMAND bipose_add_target_image)
-    bipose_add_target_image(replay_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port)
-    target_include_directories(replay_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+    bipose_add_target_image(replay_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port bipose_testkit_data)
+    target_include_directories(replay_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     # The same image as a debug build compiles it (no NDEBUG, so Eigen's
     # assertions are live): it runs under QEMU like the release image and must
     # link no heap and no stdio (core/eigen.hpp, docs/porting.md "Debug builds").
-    bipose_add_target_image(replay_debug_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port)
-    target_include_directories(replay_debug_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+    bipose_add_target_image(replay_debug_target SOURCES ${_src} io_target.cpp LIBS bipose_runtime bipose_port bipose_testkit_data)
+    target_include_directories(replay_debug_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_options(replay_debug_target PRIVATE -UNDEBUG)
     add_test(NAME replay_debug_target:no_heap
              COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-no-heap.sh $<TARGET_FILE:replay_debug_target>)
   endif()
 else()
   add_executable(bipose_replay_host ${_src} io_host.cpp)
-  target_include_directories(bipose_replay_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${_data})
+  target_include_directories(bipose_replay_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # Host twin: the same sources; the kernels compiled once (bipose_runtime_kernels).
-  target_link_libraries(bipose_replay_host PRIVATE bipose_runtime bipose_runtime_kernels bipose_port bipose_warnings)
+  target_link_libraries(bipose_replay_host PRIVATE bipose_runtime bipose_runtime_kernels bipose_port bipose_testkit_data
+                      bipose_warnings)
 endif()

@@ -9,7 +9,7 @@
 
 #include "bipose/port/control_loop.hpp"
 #include "bipose/runtime/reproducer.hpp"
-#include "model.hpp"
+#include "bipose/testkit/replay_model.hpp"
 #include "replay_hal.hpp"
 #include "replay_io.hpp"
 

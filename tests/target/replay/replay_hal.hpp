@@ -1,4 +1,4 @@
-// A HAL that replays a recorded input trace (tests/target/data/trace.hpp)
+// A HAL that replays a recorded input trace (testkit/include/bipose/testkit/trace.hpp)
 // through port/'s control loop, on the target and on the host alike, so the
 // two outputs can be compared line by line.
 #pragma once
@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "bipose/port/hal.hpp"
-#include "trace.hpp"
+#include "bipose/testkit/trace.hpp"
 
 namespace bipose_target {
 

@@ -1,4 +1,4 @@
-#include "alloc_counter.hpp"
+#include "bipose/testkit/alloc_counter.hpp"
 
 #include <atomic>
 #include <cstdlib>

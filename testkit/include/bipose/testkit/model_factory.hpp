@@ -11,7 +11,7 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
-#include "random_draws.hpp"
+#include "bipose/testkit/random_draws.hpp"
 
 namespace bipose_test {
 
@@ -23,24 +23,6 @@ struct FactoryOptions {
   double eig_lo = 2e-3, eig_hi = 5e-2;             // eigenvalues of the non-time block
   double reg = 1e-4;
 };
-
-/// Random SPD n x n: Q diag(ev) Q^T, ev in [lo, hi]; entry 0 (time) scaled to var_t.
-inline Eigen::MatrixXd factory_spd(std::mt19937_64& g, int n, double lo, double hi, double var_t) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  std::uniform_real_distribution<double> ud(lo, hi);
-  Eigen::MatrixXd M(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) M(i, j) = nd(g);
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
-  Eigen::MatrixXd Q = qr.householderQ();
-  Eigen::VectorXd ev(n);
-  for (int i = 0; i < n; ++i) ev[i] = ud(g);
-  Eigen::MatrixXd S = Q * ev.asDiagonal() * Q.transpose();
-  const double s = std::sqrt(var_t / S(0, 0));
-  S.row(0) *= s;
-  S.col(0) *= s;
-  return 0.5 * (S + S.transpose());
-}
 
 /// A generic or bimanual model file in a byte vector. Bimanual: D = 15, frame
 /// kinds {partner, object} (P = 2) or {object} (P = 1), paper gains, random
@@ -82,7 +64,7 @@ inline std::vector<std::uint8_t> make_model_file(std::mt19937_64& g, const Facto
           for (int c = 0; c < 4; ++c) m[b + c] = q[c];
         }
       }
-      const Eigen::MatrixXd S = factory_spd(g, D, o.eig_lo, o.eig_hi, 0.3 * bin * bin);
+      const Eigen::MatrixXd S = with_time_variance(random_spd<Eigen::Dynamic>(g, D, o.eig_lo, o.eig_hi), 0.3 * bin * bin);
       for (int r = 0; r < D; ++r)
         for (int c = 0; c < D; ++c) sigma[std::size_t(((p * K + k) * D + r) * D + c)] = S(r, c);
     }

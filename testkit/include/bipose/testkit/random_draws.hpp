@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/QR>
+#include <cmath>
 #include <random>
 
 #include "bipose/core/quaternion.hpp"
@@ -24,19 +25,34 @@ inline bipose::Vec3<double> random_vec3(std::mt19937_64& g, double scale) {
   return bipose::Vec3<double>(u(g), u(g), u(g));
 }
 
-/// Random SPD matrix with eigenvalues in [lo, hi].
-template <int N>
-inline Eigen::Matrix<double, N, N> random_spd(std::mt19937_64& g, int n, double lo, double hi) {
+/// A random orthogonal n x n matrix: the Q of a Gaussian matrix's QR (n^2 normal draws).
+template <int N = Eigen::Dynamic>
+inline Eigen::Matrix<double, N, N> random_orthogonal(std::mt19937_64& g, int n) {
   std::normal_distribution<double> nd(0.0, 1.0);
-  std::uniform_real_distribution<double> ud(lo, hi);
   Eigen::Matrix<double, N, N> M(n, n);
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) M(i, j) = nd(g);
   Eigen::HouseholderQR<Eigen::Matrix<double, N, N>> qr(M);
-  Eigen::Matrix<double, N, N> Q = qr.householderQ();
+  return qr.householderQ();
+}
+
+/// Random SPD matrix Q diag(ev) Q^T with eigenvalues uniform in [lo, hi].
+template <int N>
+inline Eigen::Matrix<double, N, N> random_spd(std::mt19937_64& g, int n, double lo, double hi) {
+  const Eigen::Matrix<double, N, N> Q = random_orthogonal<N>(g, n);
+  std::uniform_real_distribution<double> ud(lo, hi);
   Eigen::Matrix<double, N, 1> ev(n);
   for (int i = 0; i < n; ++i) ev[i] = ud(g);
   return Q * ev.asDiagonal() * Q.transpose();
+}
+
+/// S with row and column 0 (the time input of a model) scaled so that
+/// S(0, 0) = var_t, symmetrised: still SPD.
+inline Eigen::MatrixXd with_time_variance(Eigen::MatrixXd S, double var_t) {
+  const double s = std::sqrt(var_t / S(0, 0));
+  S.row(0) *= s;
+  S.col(0) *= s;
+  return 0.5 * (S + S.transpose());
 }
 
 }  // namespace bipose_test
