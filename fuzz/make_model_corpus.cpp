@@ -11,6 +11,7 @@
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "bipose/testkit/random_draws.hpp"
 
 namespace {
@@ -38,31 +39,19 @@ std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P
   info.loglik = 1.5;
   info.bic = -20.0;
   info.reg = 1e-4;
-  const std::size_t uK = std::size_t(K), uP = std::size_t(P), uD = std::size_t(D);
-  std::vector<double> priors(uK), mu(uP * uK * uD), sigma(uP * uK * uD * uD);
-  for (int k = 0; k < K; ++k) priors[std::size_t(k)] = 1.0 / K;
+  bipose_test::ModelArrays a(info);
+  for (double& p : a.priors) p = 1.0 / K;
   for (int p = 0; p < P; ++p)
     for (int k = 0; k < K; ++k) {
-      double* m = &mu[(std::size_t(p) * uK + std::size_t(k)) * uD];
+      double* m = a.mean(p, k);
       m[0] = 8.0 * (k + 0.5) / K;
       for (int d = 1; d < D; ++d) m[d] = 0.3 * nd(g);
-      if (bim)
-        for (int b : {4, 11}) {
-          const Quat<double> q = bipose_test::random_quat(g);
-          for (int c = 0; c < 4; ++c) m[b + c] = q[c];
-        }
+      if (bim) bipose_test::random_quaternion_blocks(g, m);
       Eigen::MatrixXd S = bipose_test::random_spd<Eigen::Dynamic>(g, D, 2e-3, 5e-2);
       S(0, 0) += 0.5;
-      for (int r = 0; r < D; ++r)
-        for (int c = 0; c < D; ++c)
-          sigma[((std::size_t(p) * uK + std::size_t(k)) * uD + std::size_t(r)) * uD + std::size_t(c)] = S(r, c);
+      a.set_covariance(p, k, S);
     }
-  std::vector<std::uint8_t> bytes(model_file_size(info));
-  std::size_t written = 0;
-  if (write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), bytes.data(), bytes.size(), &written) !=
-      Status::ok)
-    bytes.clear();
-  return bytes;
+  return a.bytes();
 }
 
 bool save(const std::string& path, const std::vector<std::uint8_t>& b) {

@@ -15,6 +15,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
+#include "bipose/testkit/model_factory.hpp"
 #include "bipose/testkit/random_draws.hpp"
 
 namespace bipose_rel {
@@ -75,35 +76,24 @@ inline std::vector<std::uint8_t> random_bimanual_model(std::mt19937_64& g, const
   set_bimanual_header(info, spec.P, refs, gains);
   info.iterations = 1;
   info.reg = chance(g, 0.5) ? 1e-4 : 0.0;
-  const int D = 15, K = spec.K, P = spec.P;
-  const std::size_t uK = std::size_t(K), uP = std::size_t(P), uD = std::size_t(D);
-  std::vector<double> priors(uK), mu(uP * uK * uD), sigma(uP * uK * uD * uD);
+  bipose_test::ModelArrays a(info);
+  const int D = info.D, K = spec.K, P = spec.P;
   double psum = 0.0;
-  for (auto& p : priors) psum += p = uni(g, 0.05, 1.0);
-  for (auto& p : priors) p /= psum;
+  for (auto& p : a.priors) psum += p = uni(g, 0.05, 1.0);
+  for (auto& p : a.priors) p /= psum;
   const double duration = uni(g, 1.0, 20.0), bin = duration / K;
   for (int p = 0; p < P; ++p)
     for (int k = 0; k < K; ++k) {
-      double* m = &mu[(std::size_t(p) * uK + std::size_t(k)) * uD];
+      double* m = a.mean(p, k);
       m[0] = (k + uni(g, 0.2, 0.8)) * bin;
       for (int d = 1; d < D; ++d) m[d] = uni(g, -0.8, 0.8);
-      for (int b : {4, 11}) {
-        const Quat<double> q = random_quat(g);
-        for (int c = 0; c < 4; ++c) m[b + c] = q[c];
-      }
+      bipose_test::random_quaternion_blocks(g, m);
       const double lo = std::pow(10.0, -uni(g, 2.0, 5.0));
       const Eigen::MatrixXd S =
           random_spd(g, D, lo, 10.0 * lo + 0.05, uni(g, 0.05, 0.5) * bin * bin, spec.near_singular && chance(g, 0.5));
-      for (int r = 0; r < D; ++r)
-        for (int c = 0; c < D; ++c)
-          sigma[((std::size_t(p) * uK + std::size_t(k)) * uD + std::size_t(r)) * uD + std::size_t(c)] = S(r, c);
+      a.set_covariance(p, k, S);
     }
-  std::vector<std::uint8_t> bytes(model_file_size(info));
-  std::size_t written = 0;
-  if (write_model(info, nullptr, priors.data(), mu.data(), sigma.data(), bytes.data(), bytes.size(), &written) !=
-      Status::ok)
-    bytes.clear();
-  return bytes;
+  return a.bytes();
 }
 
 /// Reader statuses (a load may refuse a generated near-singular model).
