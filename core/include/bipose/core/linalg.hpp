@@ -293,6 +293,32 @@ inline bool cholesky(S* a, int n, S* inv_diag, S* x0 = nullptr, S* x1 = nullptr)
   return ok;
 }
 
+/// Conditions a packed symmetric joint precision of (t, y), t its first
+/// variable and y the o others, on t (GMR on the input): factors the y block
+/// Lambda_yy = L L^T in place, u = L^-1 Lambda_yt and v = L^-1 eta_y (eta the
+/// information vector); schur = Lambda_tt - u.u, the marginal precision of t,
+/// and uv = u.v. Unrolled when NC = o > 0. False when Lambda_yy is not SPD in
+/// S or schur <= 0.
+template <int NC, class S>
+BIPOSE_ALWAYS_INLINE bool condition_on_first(S* M, const S* eta, int o, S* inv_diag, S* u, S* v, S& schur,
+                                             S& uv) noexcept {
+  for_n<NC>(o, [&](auto i) BIPOSE_LAMBDA_INLINE {
+    u[i] = M[pidx(1 + i, 0)];
+    v[i] = eta[1 + i];
+  });
+  const bool ok = cholesky<NC, 1>(M, o, inv_diag, u, v);
+  S uu;
+  if constexpr (NC > 0) {
+    uu = dot(u, u, Int<NC>{});
+    uv = dot(u, v, Int<NC>{});
+  } else {
+    uu = dot(u, u, o);
+    uv = dot(u, v, o);
+  }
+  schur = M[0] - uu;
+  return ok && schur > S(0);
+}
+
 /// log det A = 2 sum log L_ii from the factor in a (block SKIP..).
 template <int SKIP = 0, class S>
 inline S log_det(const S* a, int n) noexcept {

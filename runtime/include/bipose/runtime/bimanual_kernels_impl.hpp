@@ -128,14 +128,8 @@ BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, c
 template <class S>
 BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
   constexpr int n = 14;
-  static_for<0, n>([&](auto i) BIPOSE_LAMBDA_INLINE {
-    c.u[i] = M[pidx(1 + i, 0)];
-    c.v[i] = eta[1 + i];
-  });
-  const bool ok = la::cholesky<n, 1>(M, n, c.inv_diag, c.u, c.v);
-  const S uu = la::dot(c.u, c.u, Int<n>{}), uv = la::dot(c.u, c.v, Int<n>{});
-  const S schur = M[0] - uu;
-  if (!ok || !(schur > S(0))) return false;
+  S schur, uv;
+  if (!la::condition_on_first<n>(M, eta, n, c.inv_diag, c.u, c.v, schur, uv)) return false;
   c.inv_stt = schur;
   c.mu_t = (eta[0] - uv) / schur;
   return true;

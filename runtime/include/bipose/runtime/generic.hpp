@@ -75,14 +75,8 @@ inline bool condition_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericW
   const int o = n - 1;
   S* u = ws.comp.g[k];
   S* v = ws.comp.a[k];
-  for (int i = 0; i < o; ++i) {
-    u[i] = ws.M[la::pidx(1 + i, 0)];
-    v[i] = ws.v[1 + i];
-  }
-  if (!la::cholesky<0, 1>(ws.M, o, ws.inv_diag, u, v)) return false;  // and u = L^-1 u, v = L^-1 v
-  const S uu = la::dot(u, u, o), uv = la::dot(u, v, o);
-  const S schur = ws.M[0] - uu;
-  if (!(schur > S(0))) return false;
+  S schur, uv;
+  if (!la::condition_on_first<0>(ws.M, ws.v, o, ws.inv_diag, u, v, schur, uv)) return false;
   la::backward<0, 1>(ws.M, ws.inv_diag, o, u);
   la::backward<0, 1>(ws.M, ws.inv_diag, o, v);
   ws.comp.inv_stt[k] = schur;
