@@ -15,6 +15,7 @@
 #pragma once
 
 #include "bipose/core/eigen.hpp"
+#include "bipose/core/gaussian.hpp"
 
 #include "bipose/core/quaternion.hpp"
 
@@ -52,10 +53,20 @@ constexpr int kRightPos = 8;
 constexpr int kRightQuat = 11;
 }  // namespace bimanual
 
+/// A task frame xi_W = A xi_local + b of fixed size D (the bimanual frames).
 template <typename S, int D>
 struct Frame {
   Eigen::Matrix<S, D, D> A = Eigen::Matrix<S, D, D>::Identity();
   Eigen::Matrix<S, D, 1> b = Eigen::Matrix<S, D, 1>::Zero();
+};
+
+/// A generic task frame xi_W = A xi_local + b, A any invertible D x D matrix,
+/// D chosen at run time up to D_MAX: the runtime's generic path (fixed
+/// capacity, no heap) and, with D_MAX = Eigen::Dynamic, the trainer's.
+template <class S, int D_MAX = Eigen::Dynamic>
+struct TaskFrame {
+  MatN<S, D_MAX> A;
+  VecN<S, D_MAX> b;
 };
 
 /// A = blkdiag(1, R(qa), E(qa), R(qb), E(qb)), b = [0, pa, 0, pb, 0]: the

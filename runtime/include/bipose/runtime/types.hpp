@@ -58,11 +58,4 @@ struct FaultLimits {
   S max_time_step = S(0.5);      ///< s; a larger forward step of t is a time_jump (call reset() to restart)
 };
 
-/// A generic task frame: xi_W = A xi_local + b, A any invertible D x D matrix.
-template <class S, int D_MAX>
-struct TaskFrame {
-  MatN<S, D_MAX> A;
-  VecN<S, D_MAX> b;
-};
-
 }  // namespace bipose

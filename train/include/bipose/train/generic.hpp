@@ -19,15 +19,13 @@
 #include <string>
 #include <vector>
 
+#include "bipose/core/frames.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/tpgmm.hpp"
 
 namespace bipose::train {
 
-struct TaskFrame {
-  Eigen::MatrixXd A;
-  Eigen::VectorXd b;
-};
+using TaskFrame = bipose::TaskFrame<double>;  // run-time size, on the heap
 
 /// A declared quaternion block: its first index in xi and its hemisphere reference.
 struct GenericQuat {
