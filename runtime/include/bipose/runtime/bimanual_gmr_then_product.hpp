@@ -19,10 +19,10 @@ namespace rt {
 
 /// The 14 raw outputs (quaternion blocks not yet normalised) into out; with
 /// cov the product's covariance blocks. False when S_0 + S_1 is not SPD in S.
-template <class S, int D_MAX, int K_MAX, int P_MAX>
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
 inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualGmrFirstState<S, K_MAX>& st,
                                      S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
-                                     S* out, CovarianceWorkspace<S, K_MAX>* cov) noexcept {
+                                     S* out, Cov cov) noexcept {
   constexpr int O = bimanual::D - 1, kP = la::packed_size(O);
   // The product's factorisation runs once per tick: unrolled it saves ~3k
   // instructions on x86-64, but costs ~8 KB of code, so a size-optimised
@@ -63,7 +63,8 @@ inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
     la::sym_mv(st.cov[0], O, st.y, r);  // x += S_0 y
     for (int i = 0; i < O; ++i) out[i] += r[i];
   }
-  if (cov != nullptr) product_covariance_blocks(st.cov[0], P == 2 ? st.sum : nullptr, st.inv_diag, *cov);
+  if constexpr (kWithCovariance<Cov>)
+    if (cov != nullptr) product_covariance_blocks(st.cov[0], P == 2 ? st.sum : nullptr, st.inv_diag, *cov);
   return true;
 }
 

@@ -22,10 +22,13 @@ namespace rt {
 /// The 14 raw outputs (quaternion blocks not yet normalised) into out; with
 /// cov the per-component and mixture covariance blocks. False when a
 /// product is not SPD in S.
-template <class S, int D_MAX, int K_MAX, int P_MAX>
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
 inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualProductState<S, K_MAX>& st,
                                      S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
-                                     const Pose<S>& object, S* out, CovarianceWorkspace<S, K_MAX>* cov) noexcept {
+                                     const Pose<S>& object, S* out, Cov cov) noexcept {
+  constexpr bool kCov = kWithCovariance<Cov>;
+  bool want_cov = false;  // a covariance workspace was passed
+  if constexpr (kCov) want_cov = cov != nullptr;
   constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
   const int K = m.K, P = m.P;
   // Hemisphere rule (docs/runtime.md "Hemispheres"): per component, the
@@ -60,7 +63,7 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
   }
   // The covariance needs every component's factor: with cov the cached
   // components (no partner frame) are rebuilt.
-  if (has_partner || !comp.valid || cov != nullptr) {
+  if (has_partner || !comp.valid || want_cov) {
     // With a partner frame every component changes every tick: condition it
     // and evaluate its mean at this t at once (one back substitution).
     // Without one, the products are cached as y_k(t) = a_k - g_k t.
@@ -97,7 +100,8 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
       if (base != st.lam)
         for (int i = 0; i < kP; ++i) st.lam[i] = base[i];
       if (!packed_condition_on_time(st.lam, st.eta, cc)) return false;
-      if (cov != nullptr && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
+      if constexpr (kCov)
+        if (want_cov && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
       // Time weights (docs/runtime.md): t is observed, so the weight of
       // component k is its marginal of t (frame 0's; the frames of a
       // bimanual model share t), not the product's, which would also weigh
@@ -123,8 +127,9 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
     comp.valid = !has_partner;
   }
   gmr_from_components(K, O, comp, t, st.w, out);
-  if (cov != nullptr)
-    mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
+  if constexpr (kCov)
+    if (want_cov)
+      mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
   return true;
 }
 

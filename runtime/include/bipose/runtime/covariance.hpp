@@ -37,6 +37,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/linalg.hpp"
@@ -44,6 +45,13 @@
 #include "bipose/runtime/types.hpp"
 
 namespace bipose {
+
+/// The covariance argument of the tick functions: a CovarianceWorkspace
+/// pointer (opt-in), or NoCovariance, the plain tick's default, with which the
+/// covariance code is not compiled into the tick at all (flash on a target).
+struct NoCovariance {};
+template <class C>
+constexpr bool kWithCovariance = !std::is_same<C, NoCovariance>::value && !std::is_same<C, std::nullptr_t>::value;
 
 /// One arm's attractor covariance (see the file comment).
 template <class S>

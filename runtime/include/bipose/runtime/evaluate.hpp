@@ -31,13 +31,17 @@ namespace bipose {
 /// range and returns time_clamped, with valid outputs (docs/runtime.md). With
 /// cov (opt-in) it also computes the attractors' covariance (covariance.hpp);
 /// cov->valid says whether it did.
-template <class S, int D_MAX, int K_MAX, int P_MAX>
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov = NoCovariance>
 inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, K_MAX>& ws,
                                S t_in, const Pose<S>& left_in, const Pose<S>& right_in, const Pose<S>& object_in,
-                               S* out, CovarianceWorkspace<S, K_MAX>* cov = nullptr) noexcept {
+                               S* out, Cov cov = Cov{}) noexcept {
   static_assert(D_MAX >= bimanual::D, "bimanual models need D_MAX >= 15");
   constexpr int O = bimanual::D - 1;
-  if (cov != nullptr) cov->valid = false;
+  constexpr bool kCov = kWithCovariance<Cov>;
+  static_assert(!kCov || std::is_same<Cov, CovarianceWorkspace<S, K_MAX>*>::value,
+                "cov: a CovarianceWorkspace<S, K_MAX>* of the model's capacity, or NoCovariance");
+  if constexpr (kCov)
+    if (cov != nullptr) cov->valid = false;
   if (!m.loaded()) return Status::no_model;
   if (m.info.schema != Schema::bimanual) return Status::bad_schema;
   bool clamped = false;
@@ -55,10 +59,12 @@ inline Status regress_bimanual(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace
                       ? rt::regress_product_then_gmr(m, ws.product, t, partner, obj, object, x, cov)
                       : rt::regress_gmr_then_product(m, ws.gmr_first, t, partner, obj, x, cov);
   if (!ok) return Status::numerical_failure;
-  if (cov != nullptr && !rt::project_rotation_covariance(x, *cov)) return Status::numerical_failure;
+  if constexpr (kCov)
+    if (cov != nullptr && !rt::project_rotation_covariance(x, *cov)) return Status::numerical_failure;
   if (!rt::normalise_quaternion_blocks(m, x)) return Status::numerical_failure;
   for (int i = 0; i < O; ++i) out[i] = x[i];
-  if (cov != nullptr) cov->valid = true;
+  if constexpr (kCov)
+    if (cov != nullptr) cov->valid = true;
   return clamped ? Status::time_clamped : Status::ok;
 }
 

@@ -85,12 +85,14 @@ inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<
 /// accepted t) advances only on an ok or time_clamped tick. With cov (opt-in)
 /// the attractors' covariance too (covariance.hpp); cov->valid only after a
 /// tick with valid outputs.
-template <class S, int D_MAX, int K_MAX, int P_MAX>
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov = NoCovariance>
 inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, K_MAX>& ws,
                    const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{},
-                   CovarianceWorkspace<S, K_MAX>* cov = nullptr) noexcept {
+                   Cov cov = Cov{}) noexcept {
   ++ws.ticks;
-  if (cov != nullptr) cov->valid = false;
+  if constexpr (kWithCovariance<Cov>)
+    if constexpr (kWithCovariance<Cov>)
+      if (cov != nullptr) cov->valid = false;
   if (!m.loaded() || m.info.schema != Schema::bimanual) {
     rt::safe_output(m, ws, in, out, Status::no_model);
     return out.status;
@@ -160,7 +162,8 @@ inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, K_MAX>& 
     ok = ok && arm[a]->acc_lin.allFinite() && arm[a]->acc_ang.allFinite();
   }
   if (!ok) {
-    if (cov != nullptr) cov->valid = false;
+    if constexpr (kWithCovariance<Cov>)
+      if (cov != nullptr) cov->valid = false;
     rt::safe_output(m, ws, in, out, Status::numerical_failure);
     return out.status;
   }
