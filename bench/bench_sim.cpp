@@ -34,14 +34,9 @@ void BM_PlantStep(benchmark::State& state) {
   }
   const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
   const ArmState s0[2] = {plant.arm(ArmId::left), plant.arm(ArmId::right)};
+  const Pose<double> hold[2] = {{s0[0].p, s0[0].q}, {s0[1].p, s0[1].q}};
   auto control_tick = [&] {
-    ArmCommand c[2];
-    for (int a = 0; a < 2; ++a) {
-      const ArmState s = plant.arm(ArmId(a));
-      c[a].acc_lin = position_command(gains[a], s0[a].p, s.p, s.v);
-      c[a].acc_ang = orientation_command(gains[a], s0[a].q, s.q, s.w);
-    }
-    plant.set_command(c[0], c[1]);
+    command_toward(plant, gains, hold);
     plant.step();
   };
   for (int i = 0; i < 20; ++i) control_tick();  // warm-up: the first steps realise Simbody's caches

@@ -97,24 +97,20 @@ TEST_CASE("free-space attractor step follows the ideal unit-mass system (paper g
   // Attractor steps: 5 cm along x2 (left) / x1 (right), 0.2 rad about x3 (both).
   const Vec3<double> dir[2] = {Vec3<double>(0, 1, 0), Vec3<double>(1, 0, 0)};
   const double step_p = 0.05, step_a = 0.2;
-  Vec3<double> xh[2];
-  Quat<double> qh[2];
+  Pose<double> step_to[2];
   for (int a = 0; a < 2; ++a) {
-    xh[a] = s0[a].p + step_p * dir[a];
-    qh[a] = qmul(qexp<double>(Vec3<double>(0, 0, 0.5 * step_a)), s0[a].q);
+    step_to[a].p = s0[a].p + step_p * dir[a];
+    step_to[a].q = qmul(qexp<double>(Vec3<double>(0, 0, 0.5 * step_a)), s0[a].q);
   }
   const double T = 1.5, dt = 1e-3;
   std::vector<double> pos[2], ang[2];
   while (plant.time() < T - 1e-9) {
-    ArmCommand c[2];
     for (int a = 0; a < 2; ++a) {
       const ArmState s = plant.arm(ArmId(a));
       pos[a].push_back((s.p - s0[a].p).dot(dir[a]) / step_p);
       ang[a].push_back(quat_error(s.q, s0[a].q)[2] / step_a);
-      c[a].acc_lin = position_command(gains[a], xh[a], s.p, s.v);
-      c[a].acc_ang = orientation_command(gains[a], qh[a], s.q, s.w);
     }
-    plant.set_command(c[0], c[1]);
+    command_toward(plant, gains, step_to);
     plant.step();
   }
   for (int a = 0; a < 2; ++a) {
@@ -157,14 +153,9 @@ TEST_CASE("the closed chain stays assembled through a perturbation", "[sim]") {
   p.mode = PerturbMode::physical;  // a real force on the end-effector body
   plant.set_perturbations({p});
   double max_err = 0, max_disp = 0;
+  const Pose<double> hold[2] = {{s0[0].p, s0[0].q}, {s0[1].p, s0[1].q}};
   while (plant.time() < 1.5 - 1e-9) {
-    ArmCommand c[2];
-    for (int a = 0; a < 2; ++a) {
-      const ArmState s = plant.arm(ArmId(a));
-      c[a].acc_lin = position_command(gains[a], s0[a].p, s.p, s.v);
-      c[a].acc_ang = orientation_command(gains[a], s0[a].q, s.q, s.w);
-    }
-    plant.set_command(c[0], c[1]);
+    command_toward(plant, gains, hold);
     plant.step();
     max_err = std::max(max_err, plant.constraint_error());
     max_disp = std::max(max_disp, (plant.arm(ArmId::right).p - s0[1].p).norm());

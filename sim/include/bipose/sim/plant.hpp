@@ -34,6 +34,7 @@
 #include <memory>
 #include <vector>
 
+#include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
 #include "bipose/sim/sweep_task.hpp"
 #include "bipose/sim/wam.hpp"
@@ -158,5 +159,19 @@ class Plant {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Commands each arm with eqs. (5) and (7) toward the pose (p, q) of
+/// target[a], with the given gains, from the arm's state now (the plant's
+/// own tests and benches hold or step the arms with it; a learned task runs
+/// through the runtime instead).
+inline void command_toward(Plant& plant, const ArmGains<double> (&gains)[2], const Pose<double> (&target)[2]) {
+  ArmCommand c[2];
+  for (int a = 0; a < 2; ++a) {
+    const ArmState s = plant.arm(ArmId(a));
+    c[a].acc_lin = position_command(gains[a], target[a].p, s.p, s.v);
+    c[a].acc_ang = orientation_command(gains[a], target[a].q, s.q, s.w);
+  }
+  plant.set_command(c[0], c[1]);
+}
 
 }  // namespace bipose::sim
