@@ -56,7 +56,7 @@ TEST_CASE("R2: ok ticks always have unit attractor quaternions, even for absurd 
       in.left.p[2] = -mag;
       TickOutput<double> out;
       const Status st = rep->tick(in, out);
-      INFO("order " << int(order) << " |left p| " << mag << " status " << status_name(st) << " |left attractor q| "
+      INFO("order " << order_name(order) << " |left p| " << mag << " status " << status_name(st) << " |left attractor q| "
                     << out.left.attractor_q.norm() << " |right attractor q| " << out.right.attractor_q.norm());
       CHECK(output_finite(out));
       if (st == Status::ok) {
@@ -221,7 +221,7 @@ TEST_CASE("R7: evaluate() never returns ok with a non-finite output", "[reliabil
     }
     double out[16] = {};
     const Status st = evaluate(*m, *ws, fr, 0.25, out);
-    INFO("order " << int(order) << " status " << status_name(st) << " out " << out[0]);
+    INFO("order " << order_name(order) << " status " << status_name(st) << " out " << out[0]);
     CHECK((st != Status::ok || std::isfinite(out[0])));
   }
 }

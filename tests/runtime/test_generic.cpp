@@ -67,7 +67,7 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
               bipose_test::straightforward_eval<double>(dm, order == ReproductionOrder::gmr_then_product, A, b, t);
           for (int i = 0; i < D - 1; ++i) worst = std::max(worst, std::abs(out[i] - ref[i]) / (1 + std::abs(ref[i])));
         }
-        INFO("D " << D << " P " << P << " order " << int(order) << " worst rel " << worst);
+        INFO("D " << D << " P " << P << " order " << order_name(order) << " worst rel " << worst);
         CHECK(worst < 1e-9);
       }
 }

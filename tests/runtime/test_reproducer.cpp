@@ -96,7 +96,7 @@ TEST_CASE("regress_bimanual equals the straightforward dense reproduction", "[ru
             dm, order == ReproductionOrder::gmr_then_product, in.t, l, r, in.object);
         for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xi[i] - ref[i]));
       }
-      INFO("P " << P << " order " << int(order) << " worst " << worst);
+      INFO("P " << P << " order " << order_name(order) << " worst " << worst);
       CHECK(worst < 1e-12);
     }
 }
@@ -377,7 +377,7 @@ TEST_CASE("float agrees with double over a whole closed-loop reproduction", "[ru
         arms[a]->q = qmul(qexp<double>(0.5 * dt * arms[a]->w), arms[a]->q).normalized();
       }
     }
-    INFO("order " << int(order) << " worst position " << worst_p << " m, angle " << worst_q << " rad, rel acc "
+    INFO("order " << order_name(order) << " worst position " << worst_p << " m, angle " << worst_q << " rad, rel acc "
                   << worst_acc);
     // Stated tolerance (docs/runtime.md): 5e-5 m, 5e-4 rad, 1e-3 relative acceleration.
     CHECK(worst_p < 5e-5);

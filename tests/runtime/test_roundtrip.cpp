@@ -87,13 +87,13 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
           for (int k : {0, 1, 2, 7, 8, 9}) worst_fp = std::max(worst_fp, std::abs(double(xf[k]) - host[k]));
           for (int k : {3, 4, 5, 6, 10, 11, 12, 13}) worst_fq = std::max(worst_fq, std::abs(double(xf[k]) - host[k]));
         }
-      INFO("P " << P << " order " << int(order) << " steps " << steps << " double " << worst_d << " float pos "
+      INFO("P " << P << " order " << order_name(order) << " steps " << steps << " double " << worst_d << " float pos "
                 << worst_fp << " m, float quat " << worst_fq);
       CHECK(worst_d < 1e-12);
       // Stated float tolerance (docs/runtime.md): 1e-4 m, 1e-3 per quaternion component.
       CHECK(worst_fp < 1e-4);
       CHECK(worst_fq < 1e-3);
-      WARN("P " << P << " order " << int(order) << " steps " << steps << " double " << worst_d << " float pos "
+      WARN("P " << P << " order " << order_name(order) << " steps " << steps << " double " << worst_d << " float pos "
                 << worst_fp << " m, float quat " << worst_fq);
     }
   }

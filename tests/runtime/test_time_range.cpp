@@ -76,7 +76,7 @@ void check_runtime(const std::vector<std::uint8_t>& bytes, ReproductionOrder ord
   const S far[] = {S(60), S(1e6), S(1e30), std::numeric_limits<S>::max(), S(-1), S(-1e6),
                    std::numeric_limits<S>::lowest()};
   for (const S t : far) {
-    INFO("order " << int(order) << " t " << double(t) << " range [" << double(r.begin) << ", " << double(r.end) << "]");
+    INFO("order " << order_name(order) << " t " << double(t) << " range [" << double(r.begin) << ", " << double(r.end) << "]");
     rep->reset();
     bipose_test::AllocationScope scope;
     const Status st = rep->tick(last_row_at<S>(t), out);
@@ -104,7 +104,7 @@ void check_runtime(const std::vector<std::uint8_t>& bytes, ReproductionOrder ord
     }
     CHECK(scope.count() == 0);
   }
-  INFO("order " << int(order) << " ok " << ok << " clamped " << clamped << " drift " << drift);
+  INFO("order " << order_name(order) << " ok " << ok << " clamped " << clamped << " drift " << drift);
   CHECK(ok > 0);
   CHECK(clamped > 5000);
   CHECK(drift <= tol);
@@ -294,7 +294,7 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
     double at_end[DM], out[DM];
     REQUIRE(evaluate(*m, *ws, f, end, at_end) == Status::ok);
     for (double t : {end + 1.0, 1e6, 1e300}) {
-      INFO("order " << int(order) << " t " << t);
+      INFO("order " << order_name(order) << " t " << t);
       bipose_test::AllocationScope scope;
       CHECK(evaluate(*m, *ws, f, t, out) == Status::time_clamped);
       CHECK(scope.count() == 0);
