@@ -29,6 +29,8 @@
 // non-converged eigen-decomposition, a non-finite command) keeps the tick's
 // fixed-gain output and reports GainSource::fallback_numerical; a runtime
 // fault keeps the tick's safe output (fallback_runtime).
+// The default staged policy spreads this over ticks (ImpedanceConfig::staged;
+// docs/runtime.md "Variable impedance"); staged = false runs it every tick.
 // No heap, no exceptions, bounded loops, noexcept.
 #pragma once
 
@@ -126,9 +128,10 @@ struct ImpedanceConfig {
   S period = S(0.001);        ///< control period h [s]
   S rate_fraction = S(0.9);   ///< fraction of the derived rate bound gamma used, (0, 1]
   S max_variance = S(1e4);    ///< a covariance entry above it [m^2, rad^2] is a numerical fault
-  /// Staged policy (the default): one part's gains per tick, in turn, from a
-  /// covariance whose per-component blocks are refreshed one component per
-  /// tick; false recomputes every part from this tick's exact covariance.
+  /// Staged policy (the default): one part's gains every kStagedEvery ticks,
+  /// in turn, from a covariance whose per-component blocks are refreshed one
+  /// component per tick; false recomputes every part from this tick's exact
+  /// covariance at every tick.
   bool staged = true;
 };
 
