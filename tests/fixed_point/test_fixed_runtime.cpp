@@ -34,8 +34,8 @@ using QModel = fx::BimanualModelQ<KM, PM>;
 
 fx::PoseQ to_q(const Pose<double>& p) {
   fx::PoseQ r;
-  for (int i = 0; i < 3; ++i) r.p[i] = QModel::q_of(p.p[i], fx::kPFrac);
-  for (int i = 0; i < 4; ++i) r.q[i] = QModel::q_of(p.q[i], fx::kQFrac);
+  for (int i = 0; i < 3; ++i) r.p[i] = fx::q_of(p.p[i], fx::kPFrac);
+  for (int i = 0; i < 4; ++i) r.q[i] = fx::q_of(p.q[i], fx::kQFrac);
   return r;
 }
 
@@ -60,7 +60,7 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
     const Status sd = regress_bimanual(dm, *dws, t, left, right, object, xd);
     REQUIRE(outputs_valid(sd));
     std::int32_t xq[14];
-    const Status s = fx::regress_bimanual_q(qm, *qws, QModel::q_of(t, fx::kTFrac), to_q(left), to_q(right),
+    const Status s = fx::regress_bimanual_q(qm, *qws, fx::q_of(t, fx::kTFrac), to_q(left), to_q(right),
                                             to_q(object), xq);
     ++st.n;
     if (s != sd) {
@@ -96,12 +96,12 @@ void run(const DModel& dm, const QModel& qm, const Pose<double>& object, Pose<do
       for (int a = 0; a < 2; ++a) {
         as[a].pose = to_q(*mp[a]);
         for (int i = 0; i < 3; ++i) {
-          as[a].v[i] = QModel::q_of(v[i], 16);
-          as[a].w[i] = QModel::q_of(w[i], 16);
+          as[a].v[i] = fx::q_of(v[i], 16);
+          as[a].w[i] = fx::q_of(w[i], 16);
         }
       }
       fx::ArmCommandQ cq[2];
-      REQUIRE(outputs_valid(fx::tick_q(qm, *qws, QModel::q_of(t, fx::kTFrac), as[0], as[1], to_q(object), cq)));
+      REQUIRE(outputs_valid(fx::tick_q(qm, *qws, fx::q_of(t, fx::kTFrac), as[0], as[1], to_q(object), cq)));
       for (int a = 0; a < 2; ++a) {
         const int b = a * 7;
         const Vec3<double> xh(xd[b], xd[b + 1], xd[b + 2]);
@@ -151,8 +151,8 @@ void check_model(const std::uint8_t* bytes, std::size_t size, const char* name) 
   REQUIRE(fm->load(bytes, size, ReproductionOrder::gmr_then_product) == Status::ok);
   auto qm = std::make_unique<QModel>();
   auto qmf = std::make_unique<QModel>();
-  REQUIRE(qm->convert(*dm) == Status::ok);
-  REQUIRE(qmf->convert(*fm) == Status::ok);  // what the target does (float load)
+  REQUIRE(qm->load<double>(bytes, size) == Status::ok);
+  REQUIRE(qmf->load<float>(bytes, size) == Status::ok);  // what the target does (float load)
   Pose<double> l, r, o;
   initial(l, r, o);
   const double te = t_end_of(*dm);
@@ -178,7 +178,8 @@ void check_model(const std::uint8_t* bytes, std::size_t size, const char* name) 
   auto dm1 = std::make_unique<DModel>(*dm);
   dm1->P = 1;
   auto qm1 = std::make_unique<QModel>();
-  REQUIRE(qm1->convert(*dm1) == Status::ok);
+  *qm1 = *qm;  // its block exponents are those of both frames: a valid scaling of frame 0
+  qm1->P = 1;
   Stats one;
   run(*dm1, *qm1, oe, le, re, te, one);
   // Perturbed: measured poses off the attractor by 5 cm and ~11 degrees (1 sigma), so
@@ -186,7 +187,7 @@ void check_model(const std::uint8_t* bytes, std::size_t size, const char* name) 
   Stats per;
   run(*dm, *qm, o, l, r, te, per, 0.05);
   const Stats* all[5] = {&nom, &nomf, &ext, &one, &per};
-  const char* tags[5] = {"nominal", "nominal (float-converted model)", "extrapolation",
+  const char* tags[5] = {"nominal", "nominal (model loaded in float)", "extrapolation",
                          "extrapolation, P = 1 (frame 0 only)", "perturbed (5 cm, 11 deg tracking errors)"};
   for (int i = 0; i < 5; ++i) {
     std::printf("fixed_point %s %s: %d ticks, %d failures, worst %.4f mm, %.4f deg, SNR %.1f dB, "
@@ -223,7 +224,7 @@ TEST_CASE("fixed-point regression: q and -q give the same output", "[fixed_point
   auto dm = std::make_unique<DModel>();
   REQUIRE(dm->load(bipose_replay_model, bipose_replay_model_size, ReproductionOrder::gmr_then_product) == Status::ok);
   auto qm = std::make_unique<QModel>();
-  REQUIRE(qm->convert(*dm) == Status::ok);
+  REQUIRE(qm->load<double>(bipose_replay_model, bipose_replay_model_size) == Status::ok);
   auto ws = std::make_unique<fx::WorkspaceQ<KM>>();
   Pose<double> l, r, o;
   initial(l, r, o);
@@ -238,11 +239,11 @@ TEST_CASE("fixed-point regression: q and -q give the same output", "[fixed_point
   for (int i = 0; i < 14; ++i) CHECK(a[i] == b[i]);
 }
 
-TEST_CASE("fixed-point model conversion refuses the wrong order", "[fixed_point][runtime]") {
-  auto dm = std::make_unique<DModel>();
-  REQUIRE(dm->load(bipose_replay_model, bipose_replay_model_size, ReproductionOrder::product_then_gmr) == Status::ok);
+TEST_CASE("fixed-point model load refuses product-then-gmr with its own status", "[fixed_point][runtime]") {
   auto qm = std::make_unique<QModel>();
-  CHECK(qm->convert(*dm) == Status::bad_argument);
+  CHECK(qm->load<double>(bipose_replay_model, bipose_replay_model_size, ReproductionOrder::product_then_gmr) ==
+        Status::unsupported_order);
+  CHECK(!qm->loaded);
   auto ws = std::make_unique<fx::WorkspaceQ<KM>>();
   std::int32_t out[14];
   CHECK(fx::regress_bimanual_q(*qm, *ws, 0, fx::PoseQ{}, fx::PoseQ{}, fx::PoseQ{}, out) == Status::no_model);
@@ -260,8 +261,8 @@ TEST_CASE("fixed-point quaternion error 2 log(a conj(b)) matches double", "[fixe
     const Vec3<double> r = quat_error(a, b);
     std::int32_t aq[4], bq[4], rq[3];
     for (int c = 0; c < 4; ++c) {
-      aq[c] = QModel::q_of(a[c], 30);
-      bq[c] = QModel::q_of(b[c], 30);
+      aq[c] = fx::q_of(a[c], 30);
+      bq[c] = fx::q_of(b[c], 30);
     }
     fx::quat_error_q(aq, bq, rq);
     for (int c = 0; c < 3; ++c) worst = std::fmax(worst, std::fabs(std::ldexp(double(rq[c]), -28) - r[c]));

@@ -84,7 +84,7 @@ struct Paths {
       : host(bipose::train::parse_model("model", bytes)), order(o) {
     REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
     REQUIRE(mf->load(bytes.data(), bytes.size(), o) == Status::ok);
-    fixed = o == ReproductionOrder::gmr_then_product && mq->convert(*md) == Status::ok;
+    fixed = o == ReproductionOrder::gmr_then_product && mq->load<double>(bytes.data(), bytes.size()) == Status::ok;
   }
   void host_x(const Scene& s, double* x) const {
     const auto r = bipose::train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
@@ -112,12 +112,12 @@ struct Paths {
   bool fixed_x(const Scene& s, double* x) {
     auto to_q = [](const Pose<double>& p) {
       fx::PoseQ r;
-      for (int i = 0; i < 3; ++i) r.p[i] = QModel::q_of(p.p[i], fx::kPFrac);
-      for (int i = 0; i < 4; ++i) r.q[i] = QModel::q_of(p.q[i], fx::kQFrac);
+      for (int i = 0; i < 3; ++i) r.p[i] = fx::q_of(p.p[i], fx::kPFrac);
+      for (int i = 0; i < 4; ++i) r.q[i] = fx::q_of(p.q[i], fx::kQFrac);
       return r;
     };
     std::int32_t xq[14];
-    if (!outputs_valid(fx::regress_bimanual_q(*mq, *wq, QModel::q_of(s.t, fx::kTFrac), to_q(s.left), to_q(s.right),
+    if (!outputs_valid(fx::regress_bimanual_q(*mq, *wq, fx::q_of(s.t, fx::kTFrac), to_q(s.left), to_q(s.right),
                                               to_q(s.object), xq)))
       return false;
     for (int a = 0; a < 2; ++a) {

@@ -184,7 +184,8 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
     auto qws = std::make_unique<fx::WorkspaceQ<KM>>();
     for (int from_float = 0; from_float < 2; ++from_float) {
       auto qm = std::make_unique<QModel>();
-      REQUIRE((from_float ? qm->convert(*mf) : qm->convert(*md)) == Status::ok);
+      REQUIRE((from_float ? qm->load<float>(bytes.data(), bytes.size()) : qm->load<double>(bytes.data(), bytes.size())) ==
+              Status::ok);
       // Q16 rounding of the double range.
       CHECK(std::fabs(std::ldexp(double(qm->t_end), -fx::kTFrac) - md->input_range.end) < 1e-4);
       CHECK(std::fabs(std::ldexp(double(qm->t_begin), -fx::kTFrac) - md->input_range.begin) < 1e-4);
@@ -192,14 +193,14 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
       fx::ArmStateQ arm[2];
       const ArmMeasurement<double>* meas[2] = {&in.left, &in.right};
       for (int a = 0; a < 2; ++a) {
-        for (int i = 0; i < 3; ++i) arm[a].pose.p[i] = QModel::q_of(meas[a]->p[i], fx::kPFrac);
-        for (int i = 0; i < 4; ++i) arm[a].pose.q[i] = QModel::q_of(meas[a]->q[i], fx::kQFrac);
-        for (int i = 0; i < 3; ++i) arm[a].v[i] = QModel::q_of(meas[a]->v[i], 16);
-        for (int i = 0; i < 3; ++i) arm[a].w[i] = QModel::q_of(meas[a]->w[i], 16);
+        for (int i = 0; i < 3; ++i) arm[a].pose.p[i] = fx::q_of(meas[a]->p[i], fx::kPFrac);
+        for (int i = 0; i < 4; ++i) arm[a].pose.q[i] = fx::q_of(meas[a]->q[i], fx::kQFrac);
+        for (int i = 0; i < 3; ++i) arm[a].v[i] = fx::q_of(meas[a]->v[i], 16);
+        for (int i = 0; i < 3; ++i) arm[a].w[i] = fx::q_of(meas[a]->w[i], 16);
       }
       fx::PoseQ obj;
-      for (int i = 0; i < 3; ++i) obj.p[i] = QModel::q_of(in.object.p[i], fx::kPFrac);
-      for (int i = 0; i < 4; ++i) obj.q[i] = QModel::q_of(in.object.q[i], fx::kQFrac);
+      for (int i = 0; i < 3; ++i) obj.p[i] = fx::q_of(in.object.p[i], fx::kPFrac);
+      for (int i = 0; i < 4; ++i) obj.q[i] = fx::q_of(in.object.q[i], fx::kQFrac);
       fx::ArmCommandQ end_cmd[2], begin_cmd[2], cmd[2];
       REQUIRE(fx::tick_q(*qm, *qws, qm->t_end, arm[0], arm[1], obj, end_cmd) == Status::ok);
       REQUIRE(fx::tick_q(*qm, *qws, qm->t_begin, arm[0], arm[1], obj, begin_cmd) == Status::ok);
@@ -212,10 +213,10 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
           CHECK(std::fabs(std::ldexp(double(end_cmd[a].attractor.p[i]), -fx::kPFrac) - xd[7 * a + i]) < 1e-4);
       // The caller's seconds -> Q16 conversion saturates (q_of), so 1e6 s
       // cannot overflow the int32 input.
-      CHECK(QModel::q_of(1e6, fx::kTFrac) == INT32_MAX);
-      CHECK(QModel::q_of(-1e6, fx::kTFrac) == INT32_MIN);
-      const std::int32_t far[] = {QModel::q_of(60.0, fx::kTFrac), QModel::q_of(1e6, fx::kTFrac),
-                                  QModel::q_of(-1.0, fx::kTFrac), INT32_MIN, qm->t_end + 1};
+      CHECK(fx::q_of(1e6, fx::kTFrac) == INT32_MAX);
+      CHECK(fx::q_of(-1e6, fx::kTFrac) == INT32_MIN);
+      const std::int32_t far[] = {fx::q_of(60.0, fx::kTFrac), fx::q_of(1e6, fx::kTFrac),
+                                  fx::q_of(-1.0, fx::kTFrac), INT32_MIN, qm->t_end + 1};
       for (const std::int32_t t : far) {
         INFO("t (Q16) " << t << " from float " << from_float);
         bipose_test::AllocationScope scope;

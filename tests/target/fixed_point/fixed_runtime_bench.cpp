@@ -60,7 +60,7 @@ Row read_row(int i) {
   return r;
 }
 
-std::int32_t q_of(float v, int frac) { return QModel::q_of(v, frac); }
+std::int32_t q_of(float v, int frac) { return fx::q_of(v, frac); }
 fx::PoseQ pose_q(const Pose<float>& p) {
   fx::PoseQ r;
   for (int i = 0; i < 3; ++i) r.p[i] = q_of(p.p[i], fx::kPFrac);
@@ -116,9 +116,9 @@ void metric(const char* name, long v) {
 int main() {
   bipose_target::io_init();
   Status st = g_fmodel.load(bipose_target::kModel, bipose_target::kModelSize, ReproductionOrder::gmr_then_product);
-  if (st == Status::ok) st = g_qmodel.convert(g_fmodel);
+  if (st == Status::ok) st = g_qmodel.load<float>(bipose_target::kModel, bipose_target::kModelSize);
   if (st != Status::ok) {
-    bipose_target::put_str("fixed_runtime: load/convert failed: ");
+    bipose_target::put_str("fixed_runtime: load failed: ");
     bipose_target::put_str(status_name(st));
     bipose_target::put_str("\n");
     return 1;

@@ -38,6 +38,8 @@ enum class Status : std::uint8_t {
   bad_quat_ref,       // a hemisphere reference not in the trainer's sign (first non-zero component positive)
   // Informational, not a fault: the outputs are valid (see outputs_valid).
   time_clamped,  // t outside the model's trained range: regressed at the nearest end of the range
+  // Load of the fixed-point runtime: a valid file in an order it does not implement.
+  unsupported_order,
 };
 
 /// Short stable name of a status (for logs and tools).
@@ -69,6 +71,7 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::bad_frame_kinds: return "bad_frame_kinds";
     case Status::bad_quat_ref: return "bad_quat_ref";
     case Status::time_clamped: return "time_clamped";
+    case Status::unsupported_order: return "unsupported_order";
   }
   return "unknown";
 }

@@ -17,6 +17,47 @@
 
 namespace bipose {
 
+namespace rt {
+
+/// The load-time terms of component (j, k) of a file validated by read_model,
+/// in S. Shared by Model::load and the fixed-point load (fixed/reproducer_q.hpp),
+/// so that both precompute the same numbers from the same bytes.
+///
+/// The marginal of the input (time), both orders (the GMR weights of
+/// product_then_gmr come from it too, docs/runtime.md "Time weights"):
+/// 1 / Sigma_tt and log(pi_k) - 1/2 log(2 pi Sigma_tt).
+template <class S>
+inline void time_marginal(const ModelView& v, int j, int k, S log_prior, S& inv_stt, S& lw0) noexcept {
+  const S stt = v.template sigma_as<S>(j, k, 0, 0);
+  inv_stt = S(1) / stt;
+  lw0 = log_prior - S(0.5) * (kLog2Pi<S> + std::log(stt));
+}
+
+/// GMR on the input (gmr_then_product): the regression Sigma_yt / Sigma_tt into
+/// gain (D-1) and the conditional covariance Sigma_yy - Sigma_yt Sigma_ty / Sigma_tt,
+/// packed (D-1) x (D-1) in core/linalg.hpp's convention, into cond.
+template <class S>
+inline void condition_on_time(const ModelView& v, int j, int k, S* gain, S* cond) noexcept {
+  const int O = v.info.D - 1;
+  auto sig = [&](int r, int c) noexcept { return v.template sigma_as<S>(j, k, r, c); };
+  const S stt = sig(0, 0);
+  for (int r = 0; r < O; ++r) gain[r] = sig(r + 1, 0) / stt;
+  for (int r = 0; r < O; ++r)
+    for (int c = 0; c <= r; ++c)
+      cond[la::pidx(r, c)] = S(0.5) * (sig(r + 1, c + 1) + sig(c + 1, r + 1)) - sig(r + 1, 0) * sig(0, c + 1) / stt;
+}
+
+/// Trained range of the input, frame 0's (frame-local: a bimanual frame
+/// leaves t as it is); past it the regression holds the end of the range.
+template <class S>
+inline InputRange<S> trained_time_range(const ModelView& v) noexcept {
+  return trained_input_range<S>(
+      v.info.K, [&v](int k) { return v.template prior_as<S>(k); }, [&v](int k) { return v.template mu_as<S>(0, k, 0); },
+      [&v](int k) { return v.template sigma_as<S>(0, k, 0, 0); });
+}
+
+}  // namespace rt
+
 /// Members are public for zero-cost access from the evaluators; treat them as
 /// read-only. Precomputed per frame j and component k (frame-local):
 ///  - product_then_gmr: precision Lambda = Sigma^-1 (D x D) in `mat`, Lambda mu in `lam_mu`;
@@ -65,44 +106,29 @@ class Model {
     }
     reg = v.template reg_as<S>();
     for (int k = 0; k < K; ++k) log_prior[k] = std::log(v.template prior_as<S>(k));
-    Eigen::Matrix<S, D_MAX, D_MAX> sig;  // fixed storage
     S fac[uPacked], inv[uPacked], inv_diag[uD];
-    const int O = D - 1;
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k) {
         for (int r = 0; r < D; ++r) {
           mu[j][k][r] = v.template mu_as<S>(j, k, r);
-          for (int c = 0; c < D; ++c) sig(r, c) = v.template sigma_as<S>(j, k, r, c);
+          for (int c = 0; c <= r; ++c) fac[la::pidx(r, c)] = v.template sigma_as<S>(j, k, r, c);
         }
-        for (int r = 0; r < D; ++r)
-          for (int c = 0; c <= r; ++c) fac[la::pidx(r, c)] = sig(r, c);
         if (!la::cholesky<0>(fac, D, inv_diag)) return Status::covariance_not_spd;
         logdet_sigma[j][k] = la::log_det(fac, D);
         // The component's marginal of the input (time), both orders: the GMR
         // weights of product_then_gmr come from it too (docs/runtime.md
         // "Time weights").
-        const S stt = sig(0, 0);
-        inv_stt[j][k] = S(1) / stt;
-        lw0[j][k] = log_prior[k] - S(0.5) * (kLog2Pi<S> + std::log(stt));
+        rt::time_marginal(v, j, k, log_prior[k], inv_stt[j][k], lw0[j][k]);
         S* mat_jk = mat[j][k].data();
         if (ord == ReproductionOrder::product_then_gmr) {
           la::lower_inverse<0>(fac, inv_diag, D, inv);  // L^-1
           la::lower_gram(inv, D, mat_jk);             // Lambda = L^-T L^-1
           la::sym_mv(mat_jk, D, mu[j][k], lam_mu[j][k]);
         } else {
-          for (int r = 0; r < O; ++r) gain_t[j][k][r] = sig(r + 1, 0) / stt;
-          // Conditional covariance, packed (D-1) x (D-1).
-          for (int r = 0; r < O; ++r)
-            for (int c = 0; c <= r; ++c)
-              mat_jk[la::pidx(r, c)] =
-                  S(0.5) * (sig(r + 1, c + 1) + sig(c + 1, r + 1)) - sig(r + 1, 0) * sig(0, c + 1) / stt;
+          rt::condition_on_time(v, j, k, gain_t[j][k], mat_jk);
         }
       }
-    // Trained range of the input, frame 0's (frame-local: a bimanual frame
-    // leaves t as it is); past it the regression holds the end of the range.
-    input_range = trained_input_range<S>(
-        K, [&v](int k) { return v.template prior_as<S>(k); }, [this](int k) { return mu[0][k][0]; },
-        [&v](int k) { return v.template sigma_as<S>(0, k, 0, 0); });
+    input_range = rt::trained_time_range<S>(v);
     is_loaded = true;
     return Status::ok;
   }

@@ -7,8 +7,8 @@
 // P = 1: mu = A m + b), quaternion blocks normalised.
 //
 // The tick is integer-only (int32 storage, int64 accumulation). The model is
-// converted once from a loaded float/double Model, in its precision (load may
-// use soft-float; a float Model links no double arithmetic).
+// precomputed once from the file's bytes (BimanualModelQ::load), in float or
+// double (load may use soft-float; float links no double arithmetic).
 //
 // Scaling of every stage (Qn = value * 2^n; "scaled" = multiplied by the
 // per-block factor 2^e_b chosen at load, b = left pos, left quat, right pos,
@@ -48,6 +48,7 @@
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/fixed/linalg_q.hpp"
 #include "bipose/runtime/fixed/qmath.hpp"
+#include "bipose/core/model_file.hpp"
 #include "bipose/runtime/model.hpp"
 
 namespace bipose {
@@ -77,7 +78,23 @@ struct PoseQ {
   i32 q[4] = {i32(1) << 30, 0, 0, 0};
 };
 
-/// Fixed-point model of gmr-then-product, converted once from a loaded Model.
+/// Saturating round-to-nearest of v * 2^frac (load time and the float
+/// boundary of fixed/reproducer_q.hpp), in T's own precision (float on an
+/// M4F: no double soft-float linked). NaN gives 0: callers check finiteness
+/// first where it matters.
+template <class T>
+inline i32 q_of(T v, int frac) noexcept {
+  const T s = std::ldexp(v, frac);
+  if (!(s == s)) return 0;
+  if (s >= T(2147483648.0f)) return INT32_MAX;
+  if (s <= T(-2147483648.0f)) return INT32_MIN;
+  const T r = s < T(0) ? s - T(0.5f) : s + T(0.5f);
+  if (r >= T(2147483648.0f)) return INT32_MAX;  // float rounding of s + 0.5
+  if (r <= T(-2147483648.0f)) return INT32_MIN;
+  return i32(r);
+}
+
+/// Fixed-point model of gmr-then-product, precomputed once from a model file (load).
 template <int K_MAX, int P_MAX>
 struct BimanualModelQ {
   static constexpr std::size_t uK = std::size_t(K_MAX), uP = std::size_t(P_MAX);
@@ -97,89 +114,97 @@ struct BimanualModelQ {
   i32 kp[2][3] = {}, kv[2][3] = {}, ko[2][3] = {}, kw[2][3] = {};  ///< gains, Q16
   i32 t_begin = INT32_MIN, t_end = INT32_MAX;  ///< trained time range (Model::input_range), Q16
 
-  /// Converts a bimanual Model loaded with ReproductionOrder::gmr_then_product.
-  template <class S, int D_MAX>
-  Status convert(const Model<S, D_MAX, K_MAX, P_MAX>& m) noexcept {
+  /// Validates the file's bytes (read_model in S arithmetic) and precomputes.
+  template <class S = float>
+  Status load(const std::uint8_t* bytes, std::size_t size,
+              ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
     loaded = false;
-    if (!m.loaded()) return Status::no_model;
-    if (m.info.schema != Schema::bimanual || m.D != kO + 1) return Status::bad_schema;
-    if (m.order != ReproductionOrder::gmr_then_product) return Status::bad_argument;
-    K = m.K;
-    P = m.P;
-    for (int j = 0; j < P; ++j) kind[j] = m.info.frame_kind[j];
+    ModelView v;
+    const Status st = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    if (st != Status::ok) return st;
+    return load<S>(v, order);
+  }
+
+  /// Precomputes from a file validated by read_model (ModelView: the bytes
+  /// themselves, no float Model in RAM), in S arithmetic (float: no double
+  /// soft-float on an M3/M4F). The component terms come from the same
+  /// functions as Model::load's (rt::time_marginal, rt::condition_on_time),
+  /// one component at a time. Refuses a non-bimanual file (bad_schema) and
+  /// product_then_gmr (unsupported_order: docs/fixed-point.md "Orders").
+  template <class S = float>
+  Status load(const ModelView& v, ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
+    loaded = false;
+    if (v.info.schema != Schema::bimanual || v.info.D != kO + 1) return Status::bad_schema;
+    if (order != ReproductionOrder::gmr_then_product) return Status::unsupported_order;
+    if (v.info.K > K_MAX || v.info.P > P_MAX || v.info.P < 1) return Status::dims_exceed_capacity;
+    K = v.info.K;
+    P = v.info.P;
+    for (int j = 0; j < P; ++j) kind[j] = v.info.frame_kind[j];
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) quat_ref[r][c] = q_of(S(m.quat_ref[r][c]), 30);
+      for (int c = 0; c < 4; ++c) quat_ref[r][c] = q_of(v.template quat_ref_as<S>(r, c), 30);
     for (int a = 0; a < 2; ++a)
       for (int i = 0; i < 3; ++i) {
-        kp[a][i] = q_of(S(m.gains[a].kp[i]), 16);
-        kv[a][i] = q_of(S(m.gains[a].kv[i]), 16);
-        ko[a][i] = q_of(S(m.gains[a].ko[i]), 16);
-        kw[a][i] = q_of(S(m.gains[a].kw[i]), 16);
+        kp[a][i] = q_of(v.template gain_as<S>(a, 0, i), 16);
+        kv[a][i] = q_of(v.template gain_as<S>(a, 1, i), 16);
+        ko[a][i] = q_of(v.template gain_as<S>(a, 2, i), 16);
+        kw[a][i] = q_of(v.template gain_as<S>(a, 3, i), 16);
       }
     // Saturating: an unbounded range (absurd model) becomes the whole Q16 line.
-    t_begin = q_of(S(m.input_range.begin), kTFrac);
-    t_end = q_of(S(m.input_range.end), kTFrac);
-    // Per-block exponents from the largest diagonal (+ reg) over frames and components.
-    const S reg = m.reg;
+    const InputRange<S> range = rt::trained_time_range<S>(v);
+    t_begin = q_of(range.begin, kTFrac);
+    t_end = q_of(range.end, kTFrac);
+    const S reg = v.template reg_as<S>();
+    // Pass 1: per-block exponents from the largest conditional variance (+ reg)
+    // over frames and components, and the Q format of the regression gains.
+    S g[kO], c[kOPacked];
+    S cmax[4] = {};
+    S gmax = S(0);
+    for (int j = 0; j < P; ++j)
+      for (int k = 0; k < K; ++k) {
+        rt::condition_on_time(v, j, k, g, c);
+        for (int i = 0; i < kO; ++i) {
+          const S d = c[la::pidx(i, i)] + reg;
+          const int b = block_of(i);
+          cmax[b] = d > cmax[b] ? d : cmax[b];
+          const S ag = std::fabs(g[i]);
+          gmax = ag > gmax ? ag : gmax;
+        }
+      }
     for (int b = 0; b < 4; ++b) {
-      S cmax = S(0);
-      for (int j = 0; j < P; ++j)
-        for (int k = 0; k < K; ++k)
-          for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
-            const S c = m.mat[j][k](i, i) + reg;
-            cmax = c > cmax ? c : cmax;
-          }
-      if (!(cmax > S(0)) || !(cmax < S(1e30f))) return Status::covariance_not_spd;
+      if (!(cmax[b] > S(0)) || !(cmax[b] < S(1e30f))) return Status::covariance_not_spd;
       int eb = 0;
-      S v = cmax;
-      for (int it = 0; it < 64 && v >= S(0.125f); ++it) { v *= S(0.25f); --eb; }
-      for (int it = 0; it < 64 && v < S(0.03125f); ++it) { v *= S(4); ++eb; }
+      S x = cmax[b];
+      for (int it = 0; it < 64 && x >= S(0.125f); ++it) { x *= S(0.25f); --eb; }
+      for (int it = 0; it < 64 && x < S(0.03125f); ++it) { x *= S(4); ++eb; }
       e[b] = eb;
       reg40[b] = i64(q_of(reg, 2 * eb + 30)) * 1024;  // Q30 (< 2^27: reg <= cmax) -> Q40; no float -> int64 conversion
     }
-    S gmax = S(0);
-    for (int j = 0; j < P; ++j)
-      for (int k = 0; k < K; ++k)
-        for (int i = 0; i < kO; ++i) {
-          const S g = std::fabs(m.gain_t[j][k][i]);
-          gmax = g > gmax ? g : gmax;
-        }
     gain_frac = 30;
     while (gain_frac > 0 && std::ldexp(gmax, gain_frac) >= S(1073741824.0f)) --gain_frac;
+    // Pass 2: the Q values, one component at a time.
     for (int j = 0; j < P; ++j)
       for (int k = 0; k < K; ++k) {
-        mu_t[j][k] = q_of(S(m.mu[j][k][0]), 16);
-        const S ist = m.inv_stt[j][k];
+        S ist = S(0), lw = S(0);
+        rt::time_marginal(v, j, k, S(std::log(v.template prior_as<S>(k))), ist, lw);
+        rt::condition_on_time(v, j, k, g, c);
+        mu_t[j][k] = q_of(v.template mu_as<S>(j, k, 0), 16);
         S isdv = ist > S(0) ? std::sqrt(ist) : S(0);
         if (isdv > S(127)) isdv = S(127);  // sigma_t >= 7.9 ms
         isd[j][k] = q_of(isdv, 24);
-        lw0[j][k] = q_of(S(m.lw0[j][k]), 16);
+        lw0[j][k] = q_of(lw, 16);
         for (int i = 0; i < kO; ++i) {
-          mu_y[j][k][i] = q_of(S(m.mu[j][k][i + 1]), 26);
-          gain[j][k][i] = q_of(S(m.gain_t[j][k][i]), gain_frac);
+          mu_y[j][k][i] = q_of(v.template mu_as<S>(j, k, i + 1), 26);
+          gain[j][k][i] = q_of(g[i], gain_frac);
         }
         int p = 0;
         for (int r = 0; r < kO; ++r)
-          for (int c = r; c < kO; ++c, ++p)
-            cov[j][k][p] = q_of(S(m.mat[j][k](r, c)), 30 + e[block_of(r)] + e[block_of(c)]);
+          for (int cc = r; cc < kO; ++cc, ++p)
+            cov[j][k][p] = q_of(c[la::pidx(cc, r)], 30 + e[block_of(r)] + e[block_of(cc)]);
       }
     loaded = true;
     return Status::ok;
   }
 
-  /// Saturating round-to-nearest of v * 2^frac (load time only), in the
-  /// model's own precision (float on an M4F: no double soft-float linked).
-  template <class T>
-  static i32 q_of(T v, int frac) noexcept {
-    const T s = std::ldexp(v, frac);
-    if (!(s == s)) return 0;
-    if (s >= T(2147483648.0f)) return INT32_MAX;
-    if (s <= T(-2147483648.0f)) return INT32_MIN;
-    const T r = s < T(0) ? s - T(0.5f) : s + T(0.5f);
-    if (r >= T(2147483648.0f)) return INT32_MAX;  // float rounding of s + 0.5
-    if (r <= T(-2147483648.0f)) return INT32_MIN;
-    return i32(r);
-  }
 };
 
 /// Caller-owned scratch of the fixed-point tick (no state between ticks).
@@ -425,7 +450,7 @@ inline bool normalise_quats_q(const i32* x, i32* out) noexcept {
 
 /// The fixed-point regress_bimanual (gmr-then-product): out[14] = attractor
 /// [xL Q26, qL Q30, xR Q26, qR Q30]. Inputs as PoseQ (unit quaternions).
-/// t (Q16; BimanualModelQ::q_of saturates any finite time into +-32768 s)
+/// t (Q16; fx::q_of saturates any finite time into +-32768 s)
 /// outside the trained range [t_begin, t_end] is regressed at the nearest end
 /// and returns time_clamped (valid outputs), as the float runtime.
 template <int K_MAX, int P_MAX>
