@@ -9,7 +9,8 @@
 //   3. resized to the size its header's D, K, P imply, payload_len and CRC fixed.
 // For each: read_model at the runtime's capacities (double and float
 // arithmetic) and at the host's (64, 64, 8); Reproducer<double/float, 10, 2>
-// load in both orders; a generic Model load + evaluate. Invariants (abort on
+// and the fixed-point fx::ReproducerQ<10, 2> load in both orders (the
+// fixed-point one refuses product_then_gmr); a generic Model load + evaluate. Invariants (abort on
 // violation, besides ASan/UBSan): a refused file leaves an empty view, an
 // accepted one has the size its dims imply and only finite values; every tick
 // status is a documented tick status and every output is finite.
@@ -23,6 +24,7 @@
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/runtime/evaluate.hpp"
+#include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 
 namespace {
@@ -103,6 +105,27 @@ void check_runtime(const std::uint8_t* data, std::size_t size) {
   }
 }
 
+/// The fixed-point runtime: load straight from the bytes (float and double
+/// load arithmetic), the same ticks through its float/double boundary.
+template <class S>
+void check_fixed_runtime(const std::uint8_t* data, std::size_t size) {
+  static fx::ReproducerQ<10, 2> rep;
+  for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+    const Status ls = rep.template load<S>(data, size, order);
+    if (!is_reader_status(ls) && ls != Status::bad_schema && ls != Status::unsupported_order)
+      fail("fixed-point load status");
+    if ((ls == Status::ok) != rep.loaded()) fail("fixed-point loaded() disagrees with load()");
+    if (order == ReproductionOrder::product_then_gmr && ls == Status::ok) fail("fixed-point accepted product_then_gmr");
+    TickOutput<S> out;
+    for (int i = 0; i < 4; ++i) {
+      TickInput<S> in = nominal_input<S>(S(0.5) * S(i));
+      if (i == 2) in.left.q = -in.left.q;
+      if (i == 3) in.right.p[0] = std::numeric_limits<S>::quiet_NaN();
+      check_output(out, rep.tick(in, out));
+    }
+  }
+}
+
 void check_generic(const std::uint8_t* data, std::size_t size) {
   constexpr int DM = 16, KM = 8, PM = 4;
   static Model<double, DM, KM, PM> model;
@@ -139,6 +162,8 @@ void check_all(const std::uint8_t* data, std::size_t size) {
   check_reader<64, 64, 8, double>(data, size);
   if (rt_d) check_runtime<double>(data, size);
   if (rt_f) check_runtime<float>(data, size);
+  if (rt_d) check_fixed_runtime<double>(data, size);
+  if (rt_f) check_fixed_runtime<float>(data, size);
   if (gen) check_generic(data, size);
 }
 

@@ -1,7 +1,11 @@
 # Prototype fixed-point kernels (docs/fixed-point.md) and their
-# accuracy tests against double. Not part of the runtime yet.
+# accuracy tests against double.
 bipose_add_test(test_fixed_point SOURCES test_q16_weights.cpp LIBS bipose_core)
 target_include_directories(test_fixed_point PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Fixed-point runtime (runtime/include/bipose/runtime/fixed/): accuracy against
 # the double runtime on the trained models (nominal and extrapolation inputs).
 bipose_add_test(test_fixed_runtime SOURCES test_fixed_runtime.cpp LIBS bipose_runtime bipose_testkit_data)
+# The fixed-point runtime's contract (fixed/reproducer_q.hpp) against the
+# double runtime's: statuses and safe outputs tick by tick, faults included.
+bipose_add_test(test_fixed_reproducer SOURCES test_fixed_reproducer.cpp
+  LIBS bipose_runtime bipose_testkit_data)

@@ -23,6 +23,7 @@
 
 #include "bipose/port/control_loop.hpp"
 #include "bipose/port/start_pose.hpp"
+#include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "kinematic_plant.hpp"
 
@@ -147,6 +148,42 @@ class FaultyHal {
 };
 
 using Runtime = Reproducer<double, 10, 2>;
+using FixedRuntime = fx::ReproducerQ<10, 2>;  // the fixed-point runtime behind the same loop and HAL
+
+/// What the scenarios read of a runtime, for the double and the fixed-point one.
+template <class R>
+struct RuntimeFacts;
+template <>
+struct RuntimeFacts<Runtime> {
+  static constexpr double damping_tol = 1e-9;  // relative, of -Kv v
+  static constexpr double rest_tol = 1e-9;     // m, m/s: at rest on the end attractor
+  static ArmGains<double> gains(const Runtime& r, int a) { return r.model().gains[a]; }
+  static int settle_ticks(Runtime& r) { return r.limits().object_settle_ticks; }
+  static double range_end(const Runtime& r) { return r.model().input_range.end; }
+  static int K(const Runtime& r) { return r.model().K; }
+};
+template <>
+struct RuntimeFacts<FixedRuntime> {
+  // Gains and rates in Q16: |Kv v| errs by about (Kv + |v|) 2^-16.
+  static constexpr double damping_tol = 2e-3;
+  // At rest the Q26 poses and Q16 rates leave a limit cycle of about 1e-6 m,
+  // 1e-5 m/s (measured: attractor 5e-7 m, speed 9.6e-6 m/s, tracking 5.5e-7 m).
+  static constexpr double rest_tol = 2e-5;
+  static ArmGains<double> gains(const FixedRuntime& r, int a) {
+    ArmGains<double> g;
+    const auto& m = r.model();
+    for (int i = 0; i < 3; ++i) {
+      g.kp[i] = std::ldexp(double(m.kp[a][i]), -16);
+      g.kv[i] = std::ldexp(double(m.kv[a][i]), -16);
+      g.ko[i] = std::ldexp(double(m.ko[a][i]), -16);
+      g.kw[i] = std::ldexp(double(m.kw[a][i]), -16);
+    }
+    return g;
+  }
+  static int settle_ticks(FixedRuntime& r) { return r.limits().settle_ticks; }
+  static double range_end(const FixedRuntime& r) { return std::ldexp(double(r.model().t_end), -fx::kTFrac); }
+  static int K(const FixedRuntime& r) { return r.model().K; }
+};
 
 /// One loop tick and one plant step; what the loop did in that tick.
 struct TickRecord {
@@ -159,14 +196,14 @@ struct TickRecord {
   double grip_err = 0;
 };
 
-template <class P>
+template <class P, class R = Runtime>
 struct Rig {
   P& plant;
   FaultyHal<P> hal;
-  std::unique_ptr<Runtime> rt;
-  ControlLoop<FaultyHal<P>, Runtime> loop;
+  std::unique_ptr<R> rt;
+  ControlLoop<FaultyHal<P>, R> loop;
   explicit Rig(P& p, const Pose<double>& object)
-      : plant(p), hal(p, object), rt(std::make_unique<Runtime>()), loop(hal, *rt) {}
+      : plant(p), hal(p, object), rt(std::make_unique<R>()), loop(hal, *rt) {}
 
   TickRecord step() {
     TickRecord r;
@@ -188,14 +225,14 @@ struct Rig {
 
 /// Damping only: acc = -kv v, -kw w (v, w as the loop used them, non-finite -> 0).
 inline bool damping_only(const ArmOutput<double>& o, const ArmMeasurement<double>& m, const Vec3<double>& kv,
-                         const Vec3<double>& kw) {
+                         const Vec3<double>& kw, double tol = 1e-9) {
   auto fz = [](const Vec3<double>& v) {
     Vec3<double> r;
     for (int i = 0; i < 3; ++i) r[i] = std::isfinite(v[i]) ? v[i] : 0.0;
     return r;
   };
   const Vec3<double> al = -(kv.array() * fz(m.v).array()).matrix(), aw = -(kw.array() * fz(m.w).array()).matrix();
-  return (o.acc_lin - al).norm() <= 1e-9 * (1 + al.norm()) && (o.acc_ang - aw).norm() <= 1e-9 * (1 + aw.norm());
+  return (o.acc_lin - al).norm() <= tol * (1 + al.norm()) && (o.acc_ang - aw).norm() <= tol * (1 + aw.norm());
 }
 
 }  // namespace bipose_rel

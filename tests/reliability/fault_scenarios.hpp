@@ -24,9 +24,10 @@ namespace bipose_rel {
 
 constexpr int kFault = 300;  // first faulty tick (0.3 s)
 
-template <class P>
+template <class P, class R = Runtime>
 struct Session {
-  Rig<P> rig;
+  using Facts = RuntimeFacts<R>;
+  Rig<P, R> rig;
   std::vector<std::uint8_t> k10 = read_bytes(rel_data("sweep_k10p2.bpm"));
   std::vector<std::uint8_t> k6 = read_bytes(rel_data("sweep_k6p2.bpm"));
   std::vector<TickRecord> rec;
@@ -42,7 +43,10 @@ struct Session {
     REQUIRE(place(l, r));
     rig.loop.start();
   }
-  const Model<double, 15, 10, 2>& model() const { return rig.rt->model(); }
+  ArmGains<double> gains(int a) const { return Facts::gains(*rig.rt, a); }
+  int settle_ticks() { return Facts::settle_ticks(*rig.rt); }
+  double range_end() const { return Facts::range_end(*rig.rt); }
+  int model_K() const { return Facts::K(*rig.rt); }
   /// Runs ticks [rec.size(), until), calling before(i) ahead of each tick.
   void run(int until, const std::function<void(int)>& before = {}) {
     while (static_cast<int>(rec.size()) < until) {
@@ -58,8 +62,8 @@ struct Session {
     const TickRecord& r = rec[size_t(i)];
     CHECK(r.cmd.left.attractor_p == rec[size_t(held)].cmd.left.attractor_p);
     CHECK(r.cmd.right.attractor_q == rec[size_t(held)].cmd.right.attractor_q);
-    CHECK(damping_only(r.cmd.left, r.meas[0], model().gains[0].kv, model().gains[0].kw));
-    CHECK(damping_only(r.cmd.right, r.meas[1], model().gains[1].kv, model().gains[1].kw));
+    CHECK(damping_only(r.cmd.left, r.meas[0], gains(0).kv, gains(0).kw, Facts::damping_tol));
+    CHECK(damping_only(r.cmd.right, r.meas[1], gains(1).kv, gains(1).kw, Facts::damping_tol));
   }
   /// The loop's hold command at tick i (attractor = measured pose, -30 v, -30 w).
   void expect_hold(int i, LoopState state) {
@@ -93,8 +97,8 @@ struct Session {
   }
 };
 
-template <class P>
-void scenario_dropout(Session<P>& s) {
+template <class Sess>
+void scenario_dropout(Sess& s) {
   s.run(kFault);
   s.run(kFault + 20, [&](int) { s.rig.hal.inject.dropout = true; });
   s.run(kFault + 100);
@@ -106,8 +110,8 @@ void scenario_dropout(Session<P>& s) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_long_dropout_latches(Session<P>& s) {
+template <class Sess>
+void scenario_long_dropout_latches(Sess& s) {
   const std::uint32_t latch = 50;  // LoopConfig default
   s.run(kFault);
   s.run(kFault + 80, [&](int) { s.rig.hal.inject.dropout = true; });
@@ -121,8 +125,8 @@ void scenario_long_dropout_latches(Session<P>& s) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_nan(Session<P>& s) {
+template <class Sess>
+void scenario_nan(Sess& s) {
   s.run(kFault);
   s.run(kFault + 1, [&](int) {
     s.rig.hal.inject.nan = true;
@@ -148,8 +152,8 @@ void scenario_nan(Session<P>& s) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_overrun(Session<P>& s) {
+template <class Sess>
+void scenario_overrun(Sess& s) {
   s.run(kFault);
   s.run(kFault + 1, [&](int) { s.rig.hal.inject.overrun = true; });
   s.run(kFault + 50);
@@ -167,14 +171,14 @@ void scenario_overrun(Session<P>& s) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_object_jump(Session<P>& s, double dx) {
+template <class Sess>
+void scenario_object_jump(Sess& s, double dx) {
   s.run(kFault);
   Pose<double> o = s.rig.hal.object();
   o.p += Vec3<double>(dx, 0.5 * dx, 0.0);
   o.q = qmul(qexp<double>(Vec3<double>(0, 0, 0.5 * 0.15)), o.q);
   s.rig.hal.set_object(o);
-  const int settle = s.rig.rt->limits().object_settle_ticks;
+  const int settle = s.settle_ticks();
   s.run(kFault + 1000);
   for (int i = kFault; i < kFault + settle; ++i) s.expect_runtime_safe(i, kFault - 1, Status::object_frame_jump);
   s.expect_ok(kFault + settle);
@@ -183,8 +187,8 @@ void scenario_object_jump(Session<P>& s, double dx) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_object_missing(Session<P>& s) {
+template <class Sess>
+void scenario_object_missing(Sess& s) {
   s.run(kFault);
   s.run(kFault + 30, [&](int) { s.rig.hal.inject.object_missing = true; });
   s.run(kFault + 60);
@@ -197,12 +201,12 @@ void scenario_object_missing(Session<P>& s) {
 /// refused swap (corrupt file): the previous model keeps running. No model at
 /// all (a refused load()): the loop's damping-only hold command at once
 /// (finding R4: the arms used to coast until the latch).
-template <class P>
-void scenario_model_swap(Session<P>& s) {
+template <class Sess>
+void scenario_model_swap(Sess& s) {
   s.run(kFault);
   // A valid model swapped in between two ticks: the next tick runs it.
   REQUIRE(s.rig.rt->swap(s.k6.data(), s.k6.size()) == Status::ok);
-  REQUIRE(s.rig.rt->model().K == 6);
+  REQUIRE(s.model_K() == 6);
   s.run(kFault + 200);
   for (int i = kFault; i < kFault + 200; ++i) s.expect_ok(i);
   // A corrupt model (one flipped bit) swapped in: refused with the reader's
@@ -211,7 +215,7 @@ void scenario_model_swap(Session<P>& s) {
   bad[bad.size() / 2] ^= 0x10;
   CHECK(s.rig.rt->swap(bad.data(), bad.size()) == Status::crc_mismatch);
   CHECK(s.rig.rt->loaded());
-  CHECK(s.rig.rt->model().K == 6);
+  CHECK(s.model_K() == 6);
   s.run(kFault + 300);
   for (int i = kFault + 200; i < kFault + 300; ++i) s.expect_ok(i);
   // The attractor keeps moving on the K = 6 model (not restarted, not frozen).
@@ -236,8 +240,8 @@ void scenario_model_swap(Session<P>& s) {
 
 /// NaN readings while the loop is latched (faulted): the hold command's
 /// attractor fields keep the last finite pose (finding R5: they carried the NaN).
-template <class P>
-void scenario_nan_while_latched(Session<P>& s, std::uint64_t& nan_attractors) {
+template <class Sess>
+void scenario_nan_while_latched(Sess& s, std::uint64_t& nan_attractors) {
   s.run(kFault);
   s.run(kFault + 60, [&](int) { s.rig.hal.inject.dropout = true; });
   REQUIRE(s.rig.loop.state() == LoopState::faulted);
@@ -253,8 +257,8 @@ void scenario_nan_while_latched(Session<P>& s, std::uint64_t& nan_attractors) {
   s.expect_never_nan();
 }
 
-template <class P>
-void scenario_frozen(Session<P>& s, double& max_err_after) {
+template <class Sess>
+void scenario_frozen(Sess& s, double& max_err_after) {
   s.run(kFault);
   s.run(kFault + 20, [&](int) { s.rig.hal.inject.frozen = true; });
   s.run(kFault + 500);
@@ -271,9 +275,9 @@ void scenario_frozen(Session<P>& s, double& max_err_after) {
 /// stop at the demonstrated end pose and the arms come to rest on them.
 /// Measured on the last `settle_s` seconds: attractor motion, arm speed and
 /// tracking error must stay below `tol` (m, m/s).
-template <class P>
-void scenario_past_the_demonstration(Session<P>& s, double duration, double settle_s, double tol) {
-  const double end = s.model().input_range.end;
+template <class Sess>
+void scenario_past_the_demonstration(Sess& s, double duration, double settle_s, double tol) {
+  const double end = s.range_end();
   s.run(int(std::lround(duration * 1000.0)));
   REQUIRE(s.rec.back().t > end + settle_s);
   std::uint32_t clamped = 0, not_running = 0, wrong_status = 0;

@@ -1,0 +1,320 @@
+// The fixed-point runtime with the float runtime's contract (docs/fixed-point.md
+// "The runtime"): load(bytes, size) straight from the model file's bytes,
+// tick(in, out) -> Status with the fault state machine of runtime/reproducer.hpp
+// (same precedence, same safe output), swap, reset. Integer-only per tick.
+//
+//   ReproducerQ<K_MAX, P_MAX>   BimanualModelQ + WorkspaceQ + fault state + limits
+//   tick(TickInputQ, TickOutputQ)   the integer API (Q formats of fixed/tick_q.hpp)
+//   tick(TickInput<S>, TickOutput<S>)   the same tick behind a float/double
+//       boundary, so that port::ControlLoop and its HAL run it unchanged. A
+//       value that is not finite or outside its Q range (|p| >= 32 m, |v| or
+//       |w| >= 32768 /s, |t| >= 32768 s) is non_finite_input: it is not
+//       representable, and saturating it would command garbage.
+//
+// Fault precedence, as the float tick: no_model, non_finite_input,
+// non_unit_quaternion, time_backwards, time_jump, object_frame_jump,
+// numerical_failure (also: a command that reached the Q16 saturation bound).
+// Safe output: the last valid attractor held (else the measured pose, else
+// the origin / identity), damping only (-Kv v, -Kw w). No heap, no
+// exceptions, bounded loops.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "bipose/core/model_file.hpp"
+#include "bipose/core/status.hpp"
+#include "bipose/runtime/fixed/tick_q.hpp"
+#include "bipose/runtime/types.hpp"
+
+namespace bipose {
+namespace fx {
+
+/// One tick's input in fixed point: t Q16 s; arms: p Q26 m, q Q30, v Q16 m/s,
+/// w Q16 rad/s (world); object pose p Q26, q Q30.
+struct TickInputQ {
+  i32 t = 0;
+  ArmStateQ left, right;
+  PoseQ object;
+};
+
+struct TickOutputQ {
+  ArmCommandQ left, right;  ///< attractor p Q26, q Q30; acc Q16
+  Status status = Status::no_model;
+};
+
+namespace detail {
+/// cos(x) for |x| <= pi/2 (Taylor to x^16, < 1e-13): a constant expression.
+constexpr double cos_series(double x) noexcept {
+  double term = 1, sum = 1;
+  for (int n = 1; n <= 8; ++n) {
+    term *= -x * x / double((2 * n - 1) * (2 * n));
+    sum += term;
+  }
+  return sum;
+}
+constexpr i64 q_const(double v, int frac) noexcept {
+  double s = v;
+  for (int i = 0; i < frac; ++i) s *= 2;
+  return i64(s < 0 ? s - 0.5 : s + 0.5);
+}
+}  // namespace detail
+
+/// FaultLimits<S> (runtime/types.hpp, the one definition of the defaults) in
+/// the integer forms the tick compares against.
+struct FaultLimitsQ {
+  i64 unit_lo = 0, unit_hi = 0;  ///< |q|^2 accepted, Q58: (1 -+ unit_tolerance)^2
+  i64 jump_pos2 = 0;             ///< object_jump_pos^2, Q52 (positions Q26)
+  i64 jump_cos_half = 0;         ///< cos(object_jump_angle / 2), Q30
+  int settle_ticks = 0;
+  i32 max_time_step = 0;         ///< Q16 s
+
+  template <class S>
+  static constexpr FaultLimitsQ of(const FaultLimits<S>& l) noexcept {
+    FaultLimitsQ q;
+    const double tol = double(l.unit_tolerance);
+    q.unit_lo = detail::q_const((1 - tol) * (1 - tol), 58);
+    q.unit_hi = detail::q_const((1 + tol) * (1 + tol), 58);
+    q.jump_pos2 = detail::q_const(double(l.object_jump_pos) * double(l.object_jump_pos), 52);
+    const double half = double(l.object_jump_angle) / 2;
+    q.jump_cos_half = half >= 1.5707963267948966 ? 0 : detail::q_const(detail::cos_series(half), 30);
+    q.settle_ticks = l.object_settle_ticks;
+    const double step = double(l.max_time_step);
+    q.max_time_step = step >= 32767 ? INT32_MAX : i32(detail::q_const(step, kTFrac));
+    return q;
+  }
+};
+
+/// |q|^2 in Q58 of a Q30 quaternion (any int32 entries: no overflow).
+inline i64 norm2_q58(const i32* q) noexcept {
+  i64 n = 0;
+  for (int c = 0; c < 4; ++c) n += i64(q[c] >> 1) * i64(q[c] >> 1);
+  return n;
+}
+
+/// q / |q| in Q30 for |q| near 1 (the unit check passed). Rounded on |q_c|
+/// with the sign restored, so that -q gives exactly -(q / |q|) (the q/-q rule).
+inline void normalise_q(const i32* q, i32* out) noexcept {
+  u64 n2 = 0;
+  for (int c = 0; c < 4; ++c) n2 += u64(i64(q[c]) * q[c]);
+  const u32 n = isqrt64(n2);  // Q30
+  const Recip rc = recip_q30(i32(n));
+  for (int c = 0; c < 4; ++c) {
+    const i32 m = sat32(mul64x32(q[c] < 0 ? -i64(q[c]) : i64(q[c]), rc.mant, rc.sh));
+    out[c] = q[c] < 0 ? -m : m;
+  }
+}
+
+/// The default limits, evaluated at compile time (no double arithmetic on the target).
+inline constexpr FaultLimitsQ kDefaultFaultLimitsQ = FaultLimitsQ::of(FaultLimits<double>{});
+
+template <int K_MAX, int P_MAX>
+class ReproducerQ {
+ public:
+  using ModelType = BimanualModelQ<K_MAX, P_MAX>;
+
+  /// Validates the file with read_model (in S arithmetic: float links no
+  /// double soft-float) and precomputes the fixed-point model from its bytes.
+  /// Refuses non-bimanual files (bad_schema) and product_then_gmr
+  /// (unsupported_order). Starts a new reproduction; on refusal no model is
+  /// loaded (ticks: no_model).
+  template <class S = float>
+  Status load(const std::uint8_t* bytes, std::size_t size,
+              ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
+    reset();
+    return model_.template load<S>(bytes, size, order);
+  }
+  /// As Reproducer::swap: a refused file (reader status, bad_schema,
+  /// unsupported_order) leaves the current model and reproduction running.
+  template <class S = float>
+  Status swap(const std::uint8_t* bytes, std::size_t size,
+              ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
+    ModelView v;
+    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    if (vst != Status::ok) return vst;
+    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
+    if (order != ReproductionOrder::gmr_then_product) return Status::unsupported_order;
+    return load<S>(bytes, size, order);
+  }
+  void unload() noexcept {
+    model_.loaded = false;
+    reset();
+  }
+  /// New reproduction: time restarts, the object and the held attractor are forgotten.
+  void reset() noexcept {
+    have_t_ = have_object_ = have_hold_ = false;
+    settle_ = 0x7FFFFFFF;  // no object seen yet: the first one is accepted
+    last_t_ = 0;
+    ticks_ = 0;
+  }
+  bool loaded() const noexcept { return model_.loaded; }
+  const ModelType& model() const noexcept { return model_; }
+  FaultLimitsQ& limits() noexcept { return lim_; }
+  template <class S>
+  void set_limits(const FaultLimits<S>& l) noexcept { lim_ = FaultLimitsQ::of(l); }
+  std::uint32_t ticks() const noexcept { return ticks_; }
+
+  /// One control tick in fixed point (see the file comment).
+  Status tick(const TickInputQ& in, TickOutputQ& out) noexcept { return tick_impl(in, out, true); }
+
+  /// The same tick behind a float/double boundary (port::ControlLoop's Runtime).
+  template <class S>
+  Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept {
+    TickInputQ q;
+    bool rep = to_q(in.t, kTFrac, q.t);
+    const ArmMeasurement<S>* ms[2] = {&in.left, &in.right};
+    ArmStateQ* qs[2] = {&q.left, &q.right};
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < 3; ++i) {
+        rep = to_q(ms[a]->p[i], kPFrac, qs[a]->pose.p[i]) && rep;
+        rep = to_q(ms[a]->v[i], 16, qs[a]->v[i]) && rep;
+        rep = to_q(ms[a]->w[i], 16, qs[a]->w[i]) && rep;
+      }
+      rep = quat_to_q(ms[a]->q, qs[a]->pose.q) && rep;
+    }
+    for (int i = 0; i < 3; ++i) rep = to_q(in.object.p[i], kPFrac, q.object.p[i]) && rep;
+    rep = quat_to_q(in.object.q, q.object.q) && rep;
+    TickOutputQ o;
+    const Status st = tick_impl(q, o, rep);
+    const ArmCommandQ* src[2] = {&o.left, &o.right};
+    ArmOutput<S>* dst[2] = {&out.left, &out.right};
+    const S pq = S(1) / S(i64(1) << kPFrac), qq = S(1) / S(i64(1) << kQFrac), aq = S(1) / S(i64(1) << 16);
+    for (int a = 0; a < 2; ++a) {
+      for (int i = 0; i < 3; ++i) {
+        dst[a]->attractor_p[i] = S(src[a]->attractor.p[i]) * pq;
+        dst[a]->acc_lin[i] = S(src[a]->acc_lin[i]) * aq;
+        dst[a]->acc_ang[i] = S(src[a]->acc_ang[i]) * aq;
+      }
+      for (int c = 0; c < 4; ++c) dst[a]->attractor_q[c] = S(src[a]->attractor.q[c]) * qq;
+    }
+    out.status = st;
+    return st;
+  }
+
+ private:
+  /// v * 2^frac rounded; false (and 0) when v is not finite or |v| 2^frac >= 2^31.
+  template <class S>
+  static bool to_q(S v, int frac, i32& out) noexcept {
+    const S lim = std::ldexp(S(1), 31 - frac);
+    if (!(v < lim && v > -lim)) {  // NaN fails both
+      out = 0;
+      return false;
+    }
+    out = q_of(v, frac);
+    return true;
+  }
+  /// A quaternion that is not representable becomes 0 (not usable: identity in the safe output).
+  template <class S>
+  static bool quat_to_q(const Quat<S>& q, i32* out) noexcept {
+    bool ok = true;
+    for (int c = 0; c < 4; ++c) ok = to_q(q[c], kQFrac, out[c]) && ok;
+    if (!ok)
+      for (int c = 0; c < 4; ++c) out[c] = 0;
+    return ok;
+  }
+
+  bool unit(const i32* q) const noexcept {
+    const i64 n = norm2_q58(q);
+    return n >= lim_.unit_lo && n <= lim_.unit_hi;
+  }
+
+  /// Safe output: the last valid attractor (else the measured pose, its
+  /// quaternion normalised if usable, else identity), damping only.
+  void safe_output(const TickInputQ& in, TickOutputQ& out, Status st) const noexcept {
+    const ArmStateQ* meas[2] = {&in.left, &in.right};
+    ArmCommandQ* arm[2] = {&out.left, &out.right};
+    for (int a = 0; a < 2; ++a) {
+      if (have_hold_) {
+        arm[a]->attractor = hold_[a];
+      } else {
+        for (int i = 0; i < 3; ++i) arm[a]->attractor.p[i] = meas[a]->pose.p[i];
+        const i64 n = norm2_q58(meas[a]->pose.q);
+        constexpr i64 lo = i64(1) << 56, hi = i64(1) << 60;  // |q| in (0.5, 2), as the float tick
+        if (n > lo && n < hi) {
+          normalise_q(meas[a]->pose.q, arm[a]->attractor.q);
+        } else {
+          const PoseQ identity;
+          for (int c = 0; c < 4; ++c) arm[a]->attractor.q[c] = identity.q[c];
+        }
+      }
+      for (int i = 0; i < 3; ++i) {
+        arm[a]->acc_lin[i] = model_.loaded ? sat32(-((i64(model_.kv[a][i]) * meas[a]->v[i]) >> 16)) : 0;
+        arm[a]->acc_ang[i] = model_.loaded ? sat32(-((i64(model_.kw[a][i]) * meas[a]->w[i]) >> 16)) : 0;
+      }
+    }
+    out.status = st;
+  }
+
+  Status fault(const TickInputQ& in, TickOutputQ& out, Status st) const noexcept {
+    safe_output(in, out, st);
+    return st;
+  }
+
+  Status tick_impl(const TickInputQ& in, TickOutputQ& out, bool representable) noexcept {
+    ++ticks_;
+    if (!model_.loaded) return fault(in, out, Status::no_model);
+    if (!representable) return fault(in, out, Status::non_finite_input);
+    const i32* qs[3] = {in.left.pose.q, in.right.pose.q, in.object.q};
+    for (const i32* q : qs)
+      if (!unit(q)) return fault(in, out, Status::non_unit_quaternion);
+    if (have_t_ && in.t < last_t_) return fault(in, out, Status::time_backwards);
+    if (have_t_ && i64(in.t) - last_t_ > lim_.max_time_step) return fault(in, out, Status::time_jump);
+    ArmStateQ left = in.left, right = in.right;
+    PoseQ object = in.object;
+    normalise_q(in.left.pose.q, left.pose.q);
+    normalise_q(in.right.pose.q, right.pose.q);
+    normalise_q(in.object.q, object.q);
+    // Object-frame jump: against the previous tick's object; once jumped, the
+    // new pose must stay steady for settle_ticks ticks to be accepted.
+    if (have_object_) {
+      i64 d2 = 0;
+      bool far = false;
+      for (int i = 0; i < 3; ++i) {
+        const i64 d = i64(object.p[i]) - last_object_.p[i];
+        far = far || d >= (i64(1) << 30) || d <= -(i64(1) << 30);  // 16 m: a jump whatever the limit
+        d2 += far ? 0 : d * d;
+      }
+      i64 dot = 0;  // |q . q_last| = cos(angle / 2), Q60
+      for (int c = 0; c < 4; ++c) dot += i64(object.q[c]) * last_object_.q[c];
+      if (dot < 0) dot = -dot;
+      if (far || d2 > lim_.jump_pos2 || dot < (lim_.jump_cos_half << 30)) settle_ = 0;
+      else if (settle_ < lim_.settle_ticks) ++settle_;
+    }
+    have_object_ = true;
+    last_object_ = object;
+    if (settle_ < lim_.settle_ticks) return fault(in, out, Status::object_frame_jump);
+    ArmCommandQ cmd[2];
+    const Status st = tick_q(model_, ws_, in.t, left, right, object, cmd);
+    if (!outputs_valid(st)) return fault(in, out, st);
+    // A command at the Q16 bound is saturated, not computed: not sent.
+    for (int a = 0; a < 2; ++a)
+      for (int i = 0; i < 3; ++i) {
+        const i32 v[2] = {cmd[a].acc_lin[i], cmd[a].acc_ang[i]};
+        for (i32 x : v)
+          if (x == INT32_MAX || x <= -INT32_MAX) return fault(in, out, Status::numerical_failure);
+      }
+    out.left = cmd[0];
+    out.right = cmd[1];
+    have_t_ = true;
+    last_t_ = in.t;
+    have_hold_ = true;
+    hold_[0] = cmd[0].attractor;
+    hold_[1] = cmd[1].attractor;
+    out.status = st;
+    return st;
+  }
+
+  ModelType model_;
+  WorkspaceQ<K_MAX> ws_;
+  FaultLimitsQ lim_ = kDefaultFaultLimitsQ;
+  bool have_t_ = false, have_object_ = false, have_hold_ = false;
+  i32 last_t_ = 0;
+  int settle_ = 0x7FFFFFFF;
+  PoseQ last_object_;
+  PoseQ hold_[2];
+  std::uint32_t ticks_ = 0;
+};
+
+}  // namespace fx
+}  // namespace bipose
