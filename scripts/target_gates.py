@@ -13,7 +13,11 @@ cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float):
            (scripts/check-no-heap.sh),
        (c) code and static RAM (arm-none-eabi-size),
        (d) stack high-water mark of the replay (stack painting),
-       (e) guest instructions per tick under -icount, mean and worst, per order.
+       (e) guest instructions per tick under -icount, mean and worst, per order;
+  4. runs the further images when built: the fixed-point kernels' bench (f), the
+     variable-impedance image (g), and the fixed-point runtime behind the same loop and
+     HAL (h: replay_fixed_target), whose attractors are compared with the host double
+     twin's (bipose_replay_double_host) within FIXED_TOLERANCE.
 Update the budget on purpose with:  scripts/target_gates.py --update
 """
 import json
@@ -76,11 +80,16 @@ def write_doc(measured):
 # Bound on the variable-gain tick's mean cost over the fixed-gain one (docs/runtime.md
 # "Variable impedance": the staged policy), gated beside the absolute counts.
 IMPEDANCE_GOAL = 1.25
+# The fixed-point runtime through the loop: attractors against the host double twin
+# (docs/fixed-point.md: worst 0.018 mm with perturbed tracking), and the M3 cost goal
+# (1 kHz on a ~90 MHz part), reported beside the budgeted count.
+FIXED_TOLERANCE = 1e-4
+FIXED_M3_GOAL = 90000
 
 
 def extra_image(target, machine, room, elf, label, sym_args, problems):
     """Runs a further test image of tests/target/<room> under QEMU, when built, with the
-    symbol gate (a), (b) on it; returns its metrics, or None (absent or failed)."""
+    symbol gate (a), (b) on it; returns its (attractor rows, metrics), or None (absent or failed)."""
     image = os.path.join(ROOT, "build", target, "tests", "target", room, elf)
     if not os.path.exists(image):
         return None
@@ -91,7 +100,7 @@ def extra_image(target, machine, room, elf, label, sym_args, problems):
     rc, sym = run(sym_args + [image])
     if rc != 0:
         problems.append(f"{target}: {label} image symbol gate: {sym.strip()}")
-    return parse(out)[1]
+    return parse(out)
 
 
 def main():
@@ -104,6 +113,11 @@ def main():
     if rc != 0:
         sys.exit(f"target gates: host twin {host} failed (exit {rc}):\n{host_out}")
     host_att, _ = parse(host_out)
+    dbl = os.path.join(ROOT, "build", "release", "tests", "target", "replay", "bipose_replay_double_host")
+    rc, dbl_out = run([dbl])
+    if rc != 0:
+        sys.exit(f"target gates: double twin {dbl} failed (exit {rc}):\n{dbl_out}")
+    dbl_att, _ = parse(dbl_out)
     for target, (machine, single_precision) in TARGETS.items():
         image = os.path.join(ROOT, "build", target, "tests", "target", "replay", "replay_target.elf")
         if not os.path.exists(image):
@@ -144,13 +158,15 @@ def main():
                 m[k] = v
         # (f) the fixed-point runtime image (docs/fixed-point.md), when built:
         #     fixed tick vs float tick on the same trace, agreement checked by the image.
-        fx = extra_image(target, machine, "fixed_point", "fixed_runtime_target.elf", "fixed-point", args, problems)
-        for k, v in (fx or {}).items():
+        fx = (extra_image(target, machine, "fixed_point", "fixed_runtime_target.elf", "fixed-point", args,
+                          problems) or ({}, {}))[1]
+        for k, v in fx.items():
             if k.endswith("gmr-then-product.insn_per_tick_mean") or k.endswith(
                     "gmr-then-product.insn_per_tick_max") or k.startswith("fixed_"):
                 m["fixed_runtime." + k] = v
         # (g) the variable-impedance image: fixed vs variable gains on the same trace.
-        im = extra_image(target, machine, "impedance", "impedance_target.elf", "impedance", args, problems) or {}
+        im = (extra_image(target, machine, "impedance", "impedance_target.elf", "impedance", args, problems)
+              or ({}, {}))[1]
         for k, v in im.items():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max"):
                 m[k] = v
@@ -162,6 +178,29 @@ def main():
             if ratio > IMPEDANCE_GOAL:
                 problems.append(f"{target}: variable gains cost {ratio:.3f}x the fixed-gain tick (mean), "
                                 f"above {IMPEDANCE_GOAL:.2f}x")
+        # (h) the fixed-point runtime through the same ControlLoop and HAL
+        #     (replay_fixed_target): attractors against the host double twin, cost, RAM.
+        rf = extra_image(target, machine, "replay", "replay_fixed_target.elf", "fixed-point replay", args, problems)
+        if rf is not None:
+            fatt, fmet = rf
+            ref = {k: v for k, v in dbl_att.items() if k[0] == "gmr-then-product"}
+            got = {("gmr-then-product", k[1]): v for k, v in fatt.items()}
+            if set(got) != set(ref) or not got:
+                problems.append(f"{target}: fixed-point replay printed {len(got)} attractor rows, the double twin "
+                                f"{len(ref)}")
+            fworst = max((abs(a - b) for k in got if k in ref for a, b in zip(got[k], ref[k])), default=0.0)
+            print(f"target gates: {target}: fixed-point runtime through the loop: {len(got)} attractor rows, "
+                  f"max |fixed - host double| = {fworst:.2e} (tolerance {FIXED_TOLERANCE})")
+            if fworst > FIXED_TOLERANCE:
+                problems.append(f"{target}: fixed-point attractors differ from the host double runtime by "
+                                f"{fworst:.3g} > {FIXED_TOLERANCE}")
+            for k, v in fmet.items():
+                if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max") or k.startswith("runtime_bytes"):
+                    m["replay_fixed." + k] = v
+            mean = fmet.get("fixed-gmr-then-product.insn_per_tick_mean")
+            if target == "cortex-m3" and mean is not None:
+                print(f"target gates: {target}: fixed-point loop tick {mean} instructions (mean; goal "
+                      f"<= {FIXED_M3_GOAL}: {'met' if mean <= FIXED_M3_GOAL else 'NOT met'})")
         measured[target] = m
         for k, v in sorted(m.items()):
             b = budget.get(target, {}).get(k)

@@ -2,13 +2,20 @@
 // --cpp), a recorded input trace replayed through port/'s ControlLoop with
 // the float runtime; prints the attractors of every 10th tick. Built for the
 // target (semihosting output, SysTick cycles under QEMU -icount) and for the
-// host (stdio), so scripts/target-gates.sh can compare the two outputs and
+// host (stdio), so scripts/target_gates.py can compare the two outputs and
 // read the instruction count, stack high-water mark and RAM footprint.
+// The runtime is chosen at compile time: BIPOSE_REPLAY_FIXED puts the
+// fixed-point runtime (fixed/reproducer_q.hpp) behind the same loop and HAL
+// (gmr-then-product only); BIPOSE_REPLAY_DOUBLE builds the host twin in double.
 #include <cstddef>
 #include <cstdint>
 
 #include "bipose/port/control_loop.hpp"
+#ifdef BIPOSE_REPLAY_FIXED
+#include "bipose/runtime/fixed/reproducer_q.hpp"
+#else
 #include "bipose/runtime/reproducer.hpp"
+#endif
 #include "bipose/testkit/replay_model.hpp"
 #include "replay_hal.hpp"
 #include "replay_io.hpp"
@@ -19,7 +26,24 @@ using bipose_target::S;
 namespace {
 constexpr int kKMax = 16;
 constexpr int kPMax = 2;
+#ifdef BIPOSE_REPLAY_FIXED
+using Runtime = fx::ReproducerQ<kKMax, kPMax>;
+using Runtime10 = fx::ReproducerQ<10, kPMax>;
+struct Run {
+  ReproductionOrder order;
+  const char* tag;
+};
+constexpr Run kRuns[] = {{ReproductionOrder::gmr_then_product, "fixed-gmr-then-product"}};
+#else
 using Runtime = Reproducer<S, kKMax, kPMax>;
+using Runtime10 = Reproducer<S, 10, kPMax>;
+struct Run {
+  ReproductionOrder order;
+  const char* tag;
+};
+constexpr Run kRuns[] = {{ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr)},
+                         {ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product)}};
+#endif
 // Static storage: the firmware's whole state, no heap.
 Runtime g_runtime;
 bipose_target::ReplayHal g_hal(25000u);  // 1 ms at the MPS2's 25 MHz
@@ -64,8 +88,8 @@ int replay(ReproductionOrder order, const char* tag) {
       bipose_target::put_int(i);
       const ArmOutput<S>* arms[2] = {&o.left, &o.right};
       for (const ArmOutput<S>* a : arms) {
-        for (int k = 0; k < 3; ++k) bipose_target::put_num(a->attractor_p[k]);
-        for (int k = 0; k < 4; ++k) bipose_target::put_num(a->attractor_q[k]);
+        for (int k = 0; k < 3; ++k) bipose_target::put_num(static_cast<float>(a->attractor_p[k]));
+        for (int k = 0; k < 4; ++k) bipose_target::put_num(static_cast<float>(a->attractor_q[k]));
       }
       bipose_target::put_str("\n");
     }
@@ -77,8 +101,9 @@ int replay(ReproductionOrder order, const char* tag) {
 
 int main() {
   bipose_target::io_init();
-  int rc = replay(ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr));
-  if (rc == 0) rc = replay(ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product));
-  bipose_target::report_sizes(sizeof(Runtime), sizeof(Reproducer<S, 10, 2>));
+  int rc = 0;
+  for (const Run& r : kRuns)
+    if (rc == 0) rc = replay(r.order, r.tag);
+  bipose_target::report_sizes(sizeof(Runtime), sizeof(Runtime10));
   return rc;
 }

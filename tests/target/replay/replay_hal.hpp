@@ -10,7 +10,13 @@
 
 namespace bipose_target {
 
+// The HAL's scalar: float (the firmware images), double for the host twin
+// that the fixed-point image is gated against (BIPOSE_REPLAY_DOUBLE).
+#ifdef BIPOSE_REPLAY_DOUBLE
+using S = double;
+#else
 using S = float;
+#endif
 
 /// Cycle source: SysTick on the target, a step counter on the host.
 std::uint32_t cycles_now() noexcept;

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/status.hpp"
@@ -93,18 +94,106 @@ inline i64 norm2_q58(const i32* q) noexcept {
   return n;
 }
 
-/// q / |q| in Q30 for |q| near 1 (the unit check passed). Rounded on |q_c|
-/// with the sign restored, so that -q gives exactly -(q / |q|) (the q/-q rule).
+/// q / |q| in Q30 for |q|^2 in [0.5, 2] (the unit check passed): 1/|q| by
+/// Newton steps y <- y (3 - n y^2) / 2 from y = (3 - n) / 2, with no division
+/// and no square root (two or three steps near |q| = 1); elsewhere (a safe
+/// output's measured pose) by isqrt and one reciprocal. Rounded on |q_c| with
+/// the sign restored, so that -q gives exactly -(q / |q|) (the q/-q rule).
 inline void normalise_q(const i32* q, i32* out) noexcept {
+  i64 n = 0;  // |q|^2, Q30
+  for (int c = 0; c < 4; ++c) n += (i64(q[c]) * q[c]) >> 30;
+  constexpr i64 one = i64(1) << 30;
+  if (n >= one / 2 && n <= 2 * one) {
+    i64 y = (3 * one - n) >> 1;  // Q30, in [0.5, 1.25]
+    for (int it = 0; it < 8; ++it) {
+      const i64 ny2 = (((n * y) >> 30) * y) >> 30;
+      const i64 next = (y * (3 * one - ny2)) >> 31;
+      if (next == y) break;
+      y = next;
+    }
+    for (int c = 0; c < 4; ++c) {
+      const i32 m = sat32(((q[c] < 0 ? -i64(q[c]) : i64(q[c])) * y + (i64(1) << 29)) >> 30);
+      out[c] = q[c] < 0 ? -m : m;
+    }
+    return;
+  }
   u64 n2 = 0;
   for (int c = 0; c < 4; ++c) n2 += u64(i64(q[c]) * q[c]);
-  const u32 n = isqrt64(n2);  // Q30
-  const Recip rc = recip_q30(i32(n));
+  const u32 r = isqrt64(n2);  // Q30
+  const Recip rc = recip_q30(i32(r));
   for (int c = 0; c < 4; ++c) {
     const i32 m = sat32(mul64x32(q[c] < 0 ? -i64(q[c]) : i64(q[c]), rc.mant, rc.sh));
     out[c] = q[c] < 0 ? -m : m;
   }
 }
+
+namespace detail {
+/// v * 2^frac rounded half away from zero, from the IEEE-754 bits of a float
+/// or double: exact and integer-only (no soft-float call on an FPU-less part).
+/// False (out = 0) when v is not finite or the result is not below 2^31 in magnitude.
+template <class S>
+inline bool ieee_to_q(S v, int frac, i32& out) noexcept {
+  static_assert(sizeof(S) == 4 || sizeof(S) == 8, "IEEE-754 binary32 or binary64");
+  out = 0;
+  bool neg;
+  int e, shift;
+  u64 m;
+  if constexpr (sizeof(S) == 4) {
+    u32 b;
+    std::memcpy(&b, &v, 4);
+    neg = (b >> 31) != 0;
+    e = int((b >> 23) & 0xFFu);
+    m = b & 0x7FFFFFu;
+    if (e == 0xFF) return false;
+    if (e == 0) e = 1;
+    else m |= u64(1) << 23;
+    shift = e - 150 + frac;
+  } else {
+    u64 b;
+    std::memcpy(&b, &v, 8);
+    neg = (b >> 63) != 0;
+    e = int((b >> 52) & 0x7FFu);
+    m = b & ((u64(1) << 52) - 1);
+    if (e == 0x7FF) return false;
+    if (e == 0) e = 1;
+    else m |= u64(1) << 52;
+    shift = e - 1075 + frac;
+  }
+  u64 r;
+  if (m == 0) {
+    r = 0;
+  } else if (shift >= 0) {
+    if (shift > 31 || (m >> (31 - shift)) != 0) return false;
+    r = m << shift;
+  } else {
+    const int sh = -shift;
+    r = sh > 64 ? 0 : (((m >> (sh - 1)) + 1) >> 1);
+  }
+  if (r >= (u64(1) << 31)) return false;
+  out = neg ? -i32(r) : i32(r);
+  return true;
+}
+
+/// x 2^-frac (frac <= 30) as S: one integer -> S conversion and an exponent
+/// adjustment of the bits (exact; |x| >= 1 keeps the result normal).
+template <class S>
+inline S q_to_ieee(i32 x, int frac) noexcept {
+  if (x == 0) return S(0);
+  S f = S(x);
+  if constexpr (sizeof(S) == 4) {
+    u32 b;
+    std::memcpy(&b, &f, 4);
+    b -= u32(frac) << 23;
+    std::memcpy(&f, &b, 4);
+  } else {
+    u64 b;
+    std::memcpy(&b, &f, 8);
+    b -= u64(frac) << 52;
+    std::memcpy(&f, &b, 8);
+  }
+  return f;
+}
+}  // namespace detail
 
 /// The default limits, evaluated at compile time (no double arithmetic on the target).
 inline constexpr FaultLimitsQ kDefaultFaultLimitsQ = FaultLimitsQ::of(FaultLimits<double>{});
@@ -179,14 +268,13 @@ class ReproducerQ {
     const Status st = tick_impl(q, o, rep);
     const ArmCommandQ* src[2] = {&o.left, &o.right};
     ArmOutput<S>* dst[2] = {&out.left, &out.right};
-    const S pq = S(1) / S(i64(1) << kPFrac), qq = S(1) / S(i64(1) << kQFrac), aq = S(1) / S(i64(1) << 16);
     for (int a = 0; a < 2; ++a) {
       for (int i = 0; i < 3; ++i) {
-        dst[a]->attractor_p[i] = S(src[a]->attractor.p[i]) * pq;
-        dst[a]->acc_lin[i] = S(src[a]->acc_lin[i]) * aq;
-        dst[a]->acc_ang[i] = S(src[a]->acc_ang[i]) * aq;
+        dst[a]->attractor_p[i] = detail::q_to_ieee<S>(src[a]->attractor.p[i], kPFrac);
+        dst[a]->acc_lin[i] = detail::q_to_ieee<S>(src[a]->acc_lin[i], 16);
+        dst[a]->acc_ang[i] = detail::q_to_ieee<S>(src[a]->acc_ang[i], 16);
       }
-      for (int c = 0; c < 4; ++c) dst[a]->attractor_q[c] = S(src[a]->attractor.q[c]) * qq;
+      for (int c = 0; c < 4; ++c) dst[a]->attractor_q[c] = detail::q_to_ieee<S>(src[a]->attractor.q[c], kQFrac);
     }
     out.status = st;
     return st;
@@ -196,13 +284,7 @@ class ReproducerQ {
   /// v * 2^frac rounded; false (and 0) when v is not finite or |v| 2^frac >= 2^31.
   template <class S>
   static bool to_q(S v, int frac, i32& out) noexcept {
-    const S lim = std::ldexp(S(1), 31 - frac);
-    if (!(v < lim && v > -lim)) {  // NaN fails both
-      out = 0;
-      return false;
-    }
-    out = q_of(v, frac);
-    return true;
+    return detail::ieee_to_q(v, frac, out);
   }
   /// A quaternion that is not representable becomes 0 (not usable: identity in the safe output).
   template <class S>
