@@ -1,5 +1,5 @@
 // `bipose sim MODEL [--object-pose px,py,pz,qw,qx,qy,qz] [--perturb SPEC]...
-//              [--order product-then-gmr|gmr-then-product] [--duration T]
+//              [--order product-then-gmr|gmr-then-product] [--runtime double|fixed] [--duration T]
 //              [--log-every N] [--integrator rk-merson|semi-explicit-euler2]
 //              [--gains fixed|variable] [--k-pos MIN,MAX] [--k-rot MIN,MAX] [--sigma-pos M]
 //              [--sigma-rot R] [--zeta Z] [--rate-fraction F] [--gain-update staged|every-tick]
@@ -45,7 +45,10 @@ std::string help() {
                 "                        [,mode=controller|physical]: a force [N] and torque [N m] in the world\n"
                 "                        frame over [t0, t1) [s]; keys in any order, missing ones 0 / right /\n"
                 "                        controller; repeatable (default none)\n"
-                "  --order O             product-then-gmr | gmr-then-product (default %s)\n"
+                "  --order O             product-then-gmr | gmr-then-product (default %s; gmr-then-product\n"
+                "                        with --runtime fixed)\n"
+                "  --runtime R           double | fixed: the double runtime, or the fixed-point one\n"
+                "                        (docs/fixed-point.md: gmr-then-product, fixed gains; default double)\n"
                 "  --duration T          simulated time [s], (0, %g) (default %g)\n"
                 "  --log-every N         ticks per log row, 1..1000000 (default %d: every 1 ms tick)\n"
                 "  --integrator I        rk-merson | semi-explicit-euler2 (default %s)\n"
@@ -95,8 +98,17 @@ int run_sim(const bipose::cli::Args& args) {
     if (!bipose::port::parse_perturbation(v, p, err)) throw UsageError("--perturb: " + err);
     cfg.perturbations.push_back(p);
   }
-  if (ap.option("--order", v)) {
-    if (!bipose::order_from_name(v.c_str(), cfg.order)) throw UsageError("--order must be product-then-gmr or gmr-then-product");
+  const bool order_given = ap.option("--order", v);
+  if (order_given && !bipose::order_from_name(v.c_str(), cfg.order))
+    throw UsageError("--order must be product-then-gmr or gmr-then-product");
+  if (ap.option("--runtime", v)) {
+    if (v == "fixed") cfg.fixed_point = true;
+    else if (v != "double") throw UsageError("--runtime must be double or fixed, not '" + v + "'");
+  }
+  if (cfg.fixed_point) {
+    if (!order_given) cfg.order = bipose::ReproductionOrder::gmr_then_product;
+    if (cfg.order != bipose::ReproductionOrder::gmr_then_product)
+      throw UsageError("--runtime fixed runs gmr-then-product only (docs/fixed-point.md \"Orders\")");
   }
   if (ap.option("--duration", v)) {
     cfg.duration = parse_double("--duration", v);
@@ -115,6 +127,8 @@ int run_sim(const bipose::cli::Args& args) {
     else if (v == "variable") cfg.variable_gains = true;
     else throw UsageError("--gains must be fixed or variable");
   }
+  if (cfg.fixed_point && cfg.variable_gains)
+    throw UsageError("--gains variable needs --runtime double: the variable-impedance policy is not in fixed point");
   auto range = [&](const char* name, bipose::StiffnessRange<double>* parts) {
     std::string r;
     if (!ap.option(name, r)) return;

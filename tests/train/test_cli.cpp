@@ -526,6 +526,28 @@ TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][o
   CHECK(first_non_finite_line("t,status\n0,ok\n1,INF\n") == 3);
 }
 
+TEST_CASE("bipose sim --runtime fixed: the fixed-point runtime in the loop, its refusals", "[cli][sim][fixed_point]") {
+  Written w;
+  if (!have_sim()) {
+    WARN("bipose built without the simulation: skipped");
+    return;
+  }
+  const std::string log = w.out.str("fixed.csv");
+  const RunResult ok = run_bipose("sim " + w.model + " --runtime fixed --duration 0.05 --quiet -o " + log);
+  CHECK(ok.code == 0);
+  CHECK(first_non_finite_line(read_text(log)) == 0);
+  CHECK(read_text(log).find(",ok,running,") != std::string::npos);
+  const RunResult order = run_bipose("sim " + w.model + " --runtime fixed --order product-then-gmr -o " + log);
+  CHECK(order.code == 2);
+  CHECK(order.err.find("gmr-then-product only") != std::string::npos);
+  const RunResult gains = run_bipose("sim " + w.model + " --runtime fixed --gains variable -o " + log);
+  CHECK(gains.code == 2);
+  CHECK(gains.err.find("--gains variable needs --runtime double") != std::string::npos);
+  const RunResult bad = run_bipose("sim " + w.model + " --runtime q15 -o " + log);
+  CHECK(bad.code == 2);
+  CHECK(bad.err.find("--runtime must be double or fixed") != std::string::npos);
+}
+
 // ---- values that pass a parser and then break something -------------------
 
 TEST_CASE("gains outside their physical range are refused by train and by the model reader", "[cli][bad]") {

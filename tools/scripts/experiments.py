@@ -399,6 +399,26 @@ def variable_impedance_metrics(vi, logs, demos, op, oq):
     return res
 
 
+def fixed_point_agreement(fixed, double):
+    """Worst distance between the fixed-point and the double run of the same
+    scene, tick by tick: attractors and measured end-effector poses (both
+    logs are the runtime's own output; nothing is recomputed here)."""
+    if fixed is None or double is None:
+        return {"failed": True}
+    n = min(len(fixed["t"]), len(double["t"]))
+    res = {}
+    for what, get_pose in (("att", attractor), ("ee", pose)):
+        dp, da = 0.0, 0.0
+        for arm in ("l", "r"):
+            pf, qf = get_pose(fixed, arm)
+            pd, qd = get_pose(double, arm)
+            dp = max(dp, float(np.max(np.linalg.norm(pf[:n] - pd[:n], axis=1))))
+            da = max(da, float(np.max(qangle(qf[:n], qd[:n]))))
+        res[f"{what}_pos_max_mm"] = 1000.0 * dp
+        res[f"{what}_ang_max_deg"] = math.degrees(da)
+    return res
+
+
 def fmt_pose(p, q):
     return ",".join(f"{v:.9g}" for v in list(p) + list(q))
 
@@ -448,13 +468,14 @@ def main():
 
     logs = {}
 
-    def sim(name, model, op, oq, order="product-then-gmr", perturb=None, gains=(), arm_points=False):
+    def sim(name, model, op, oq, order="product-then-gmr", perturb=None, gains=(), arm_points=False, runtime=()):
         path = os.path.join(out, f"{name}.csv")
         extra = list(gains)
         if arm_points:  # the arms as point chains, for the snapshot figure
             extra += ["--arm-points", os.path.join(out, f"{name}_arm_points.csv")]
         for spec in perturb or []:
             extra += ["--perturb", spec]
+        extra += list(runtime)
         r = R.run("sim", model, "--object-pose", fmt_pose(op, oq), "--order", order, *extra, "-o", path,
                   what=f"reproduction {name}", allow_failure=True)
         logs[name] = load_csv(path) if r is not None else None
@@ -505,6 +526,17 @@ def main():
     sim("vi_unperturbed_variable", models[2], op0, oq0, main_order, gains=vi["gains"])
     sim("vi_perturbed_fixed", models[2], op0, oq0, main_order, perturb=vi["pushes"])
     sim("vi_perturbed_variable", models[2], op0, oq0, main_order, perturb=vi["pushes"], gains=vi["gains"])
+
+    # 6. The fixed-point runtime in the loop (docs/fixed-point.md): the
+    #    nominal, perturbed and extrapolated runs of the P = 2 model with
+    #    fx::ReproducerQ against the double runtime, both gmr-then-product
+    #    (the only order of the fixed-point runtime).
+    fixed_runs = {"nominal": ((op0, oq0), None, "nominal_P2_gmr-then-product"),
+                  "perturbation": ((op0, oq0), [pert, pert_rot], "perturbed_P2_gmr-then-product"),
+                  "extrapolation": ((opx, oqx), None, "extrapolation_P2_gmr-then-product")}
+    sim("perturbed_P2_gmr-then-product", models[2], op0, oq0, "gmr-then-product", perturb=[pert, pert_rot])
+    for name, ((op, oq), per, _) in fixed_runs.items():
+        sim(f"fixed_point_{name}_P2", models[2], op, oq, "gmr-then-product", perturb=per, runtime=("--runtime", "fixed"))
 
     # ------------------------------------------------------------ metrics
     M = {}
@@ -604,6 +636,8 @@ def main():
         M["quat_norm_violation_max"] = float(max(np.max(np.abs(raw["l_att_qnorm_raw"] - 1.0)),
                                                  np.max(np.abs(raw["r_att_qnorm_raw"] - 1.0))))
     M["variable_impedance"] = variable_impedance_metrics(vi, logs, demos, op0, oq0)
+    M["fixed_point"] = {name: fixed_point_agreement(logs.get(f"fixed_point_{name}_P2"), logs.get(ref_name))
+                        for name, (_, _, ref_name) in fixed_runs.items()}
     M["perturbation_window_s"] = [t0p, t1p, t0r, t1r]
     M["failed_runs"] = [{"command": c, "reason": r} for c, r in R.failures]
     M["wall_time_s"] = time.time() - t_start
@@ -986,6 +1020,16 @@ GOALS = [
     ("quat_norm_violation_max", "(0, 0.05)", lambda v: 0.0 < v < 0.05,
      "project: measured at all, and the GMR quaternions stay near unit norm"),
 ]
+# The fixed-point runtime in the loop against the double one (docs/fixed-point.md).
+FIXED_POS_MAX_MM, FIXED_ANG_MAX_DEG = 0.1, 0.05
+for _run in ("nominal", "perturbation", "extrapolation"):
+    GOALS += [
+        (f"fixed_point.{_run}.att_pos_max_mm", f"<= {FIXED_POS_MAX_MM:g}", lambda v: v <= FIXED_POS_MAX_MM,
+         "project: the fixed-point runtime's closed loop agrees with the double one (worst tick, both arms)"
+         if _run == "nominal" else "as above"),
+        (f"fixed_point.{_run}.att_ang_max_deg", f"<= {FIXED_ANG_MAX_DEG:g}", lambda v: v <= FIXED_ANG_MAX_DEG,
+         "as above"),
+    ]
 
 
 def get(M, dotted):
@@ -1123,6 +1167,24 @@ def write_results(md, out, M, figs, commands):
                   "The attractor covariance is the product of the two frames' Gaussians: the partner frame (the "
                   "rigid grip) is precise in every phase, so the fused covariance, and with it the stiffness, "
                   "follows the area frame's spread only as far as the product lets it (frame relevance above).", ""]
+    fp = M.get("fixed_point") or {}
+    if fp:
+        lines += ["## Fixed-point runtime in the loop", "",
+                  "The P = 2 model's nominal, perturbed (the pushes above) and extrapolated reproductions with the "
+                  "fixed-point runtime in the closed loop (`bipose sim --runtime fixed`, `fx::ReproducerQ`, "
+                  "docs/fixed-point.md), against the same runs with the double runtime, both in gmr-then-product "
+                  "(the fixed-point runtime's order). Worst difference over every tick and both arms "
+                  "(`fixed_point` in metrics.json).", "",
+                  "| run | attractor position [mm] | attractor orientation [deg] | end-effector position [mm] | "
+                  "end-effector orientation [deg] |", "|---|---:|---:|---:|---:|"]
+        for name in ("nominal", "perturbation", "extrapolation"):
+            r = fp.get(name, {"failed": True})
+            if "failed" in r:
+                lines.append(f"| {name} | failed | | | |")
+                continue
+            lines.append(f"| {name} | {r['att_pos_max_mm']:.4f} | {r['att_ang_max_deg']:.5f} | "
+                         f"{r['ee_pos_max_mm']:.4f} | {r['ee_ang_max_deg']:.5f} |")
+        lines.append("")
     lines += ["## Figures", ""]
     md_dir = os.path.dirname(os.path.abspath(md))
     fig_dir = out

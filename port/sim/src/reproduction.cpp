@@ -14,6 +14,7 @@
 #include "bipose/core/columns.hpp"
 #include "bipose/port/sim_hal.hpp"
 #include "bipose/port/start_pose.hpp"
+#include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/sim/sweep_task.hpp"
 
@@ -21,33 +22,27 @@ namespace bipose::port {
 
 namespace {
 using Runtime = ImpedanceReproducer<double, kSimMaxStates, kSimMaxFrames>;
+using FixedRuntime = fx::ReproducerQ<kSimMaxStates, kSimMaxFrames>;
 
-}  // namespace
-
-SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& cfg) {
-  SimRunResult res;
-  auto rt = std::make_unique<Runtime>();
-  res.load_status = rt->load(model, size, cfg.order);
-  if (res.load_status != Status::ok) return res;
-
+// The closed loop, for either runtime: before_loop(loop) runs once the arms
+// are placed; stiffness(row) fills the row's gain columns.
+template <class R, class Before, class Stiffness>
+void run_loop(R& rt, const SimRunConfig& cfg, SimRunResult& res, const Before& before_loop,
+              const Stiffness& stiffness) {
   sim::Plant plant(cfg.plant);
   // Start pose: the nominal sweep's start in this object frame, refined to
   // the model's own start attractors.
   const sim::SweepTask task(cfg.plant.geometry);
   Pose<double> l = compose(cfg.object, task.pose_in_object(0, 0.0));
   Pose<double> r = compose(cfg.object, task.pose_in_object(1, 0.0));
-  (void)start_attractors(*rt, cfg.object, l, r, cfg.start_iterations);  // on a fault: the nominal start
+  (void)start_attractors(rt, cfg.object, l, r, cfg.start_iterations);  // on a fault: the nominal start
   // IK from the rest postures (the plant's place()), then the sweep's start
   // posture for the null space.
   res.start_reached = plant.place(l, r);
 
   SimHal hal(plant, cfg.object);
-  // The policy's rate bound is per tick: its period is the loop's.
-  ImpedanceConfig<double> icfg = cfg.impedance;
-  icfg.period = cfg.plant.tick;
-  if (rt->configure(icfg) != Status::ok) throw std::runtime_error("invalid variable-impedance parameters");
-  rt->set_variable(cfg.variable_gains);
-  ControlLoop<SimHal, Runtime> loop(hal, *rt, cfg.loop);
+  before_loop();
+  ControlLoop<SimHal, R> loop(hal, rt, cfg.loop);
   plant.set_perturbations(cfg.perturbations);
   loop.start();
   const long n = std::lround(cfg.duration / cfg.plant.tick);
@@ -87,22 +82,67 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
     row.status = out.status;
     row.state = loop.state();
     row.grip_error = err;
-    row.gains = rt->gain_source();
-    for (int a = 0; a < 2; ++a) {
-      if (rt->variable()) {
-        row.k_pos[a] = rt->impedance().part[a][0].k;
-        row.k_rot[a] = rt->impedance().part[a][1].k;
-      } else {
-        row.k_pos[a] = rt->reproducer().model().gains[a].kp;
-        row.k_rot[a] = rt->reproducer().model().gains[a].ko;
-      }
-    }
+    stiffness(row);
     res.rows.push_back(row);
   }
   res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   res.sim_seconds = plant.time();
   res.stats = loop.stats();
   res.integrator_steps = plant.integrator_steps();
+}
+
+}  // namespace
+
+SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& cfg) {
+  SimRunResult res;
+  if (cfg.fixed_point) {
+    // Fixed gains only: the variable-impedance policy is not in fixed point.
+    if (cfg.variable_gains) {
+      res.load_status = Status::bad_argument;
+      return res;
+    }
+    auto rt = std::make_unique<FixedRuntime>();
+    res.load_status = rt->load<double>(model, size, cfg.order);
+    if (res.load_status != Status::ok) return res;
+    Vec3<double> kp[2], ko[2];  // the model's gains as the runtime holds them (Q16)
+    for (int a = 0; a < 2; ++a)
+      for (int i = 0; i < 3; ++i) {
+        kp[a][i] = std::ldexp(double(rt->model().kp[a][i]), -16);
+        ko[a][i] = std::ldexp(double(rt->model().ko[a][i]), -16);
+      }
+    run_loop(*rt, cfg, res, [] {}, [&](SimLogRow& row) {
+      row.gains = GainSource::fixed;
+      for (int a = 0; a < 2; ++a) {
+        row.k_pos[a] = kp[a];
+        row.k_rot[a] = ko[a];
+      }
+    });
+    return res;
+  }
+  auto rt = std::make_unique<Runtime>();
+  res.load_status = rt->load(model, size, cfg.order);
+  if (res.load_status != Status::ok) return res;
+  run_loop(
+      *rt, cfg, res,
+      [&] {
+        // The policy's rate bound is per tick: its period is the loop's.
+        ImpedanceConfig<double> icfg = cfg.impedance;
+        icfg.period = cfg.plant.tick;
+        if (rt->configure(icfg) != Status::ok) throw std::runtime_error("invalid variable-impedance parameters");
+        rt->set_variable(cfg.variable_gains);
+      },
+      [&](SimLogRow& row) {
+        row.gains = rt->gain_source();
+        for (int a = 0; a < 2; ++a) {
+          if (rt->variable()) {
+            row.k_pos[a] = rt->impedance().part[a][0].k;
+            row.k_rot[a] = rt->impedance().part[a][1].k;
+          } else {
+            row.k_pos[a] = rt->reproducer().model().gains[a].kp;
+            row.k_rot[a] = rt->reproducer().model().gains[a].ko;
+          }
+        }
+      });
   return res;
 }
 

@@ -1,6 +1,6 @@
 // Closed-loop reproduction in the Simbody plant with the runtime in the loop:
-// model file -> Reproducer<double> -> ControlLoop<SimHal> at 1 kHz -> a
-// per-tick log. This is what `bipose sim` runs and what the experiments call.
+// model file -> Reproducer<double> (or the fixed-point fx::ReproducerQ) ->
+// ControlLoop<SimHal> at 1 kHz -> a per-tick log. This is what `bipose sim` runs and what the experiments call.
 //
 //   bipose::port::SimRunConfig cfg;
 //   cfg.object = {p, q};                       // sweep area in W
@@ -39,6 +39,7 @@ struct SimRunConfig {
   int start_iterations = 3;  // evaluations of port::start_attractors from the nominal start
   sim::PlantConfig plant;
   LoopConfig<double> loop;
+  bool fixed_point = false;           // the fixed-point runtime (fx::ReproducerQ) in the loop: gmr-then-product, fixed gains
   bool variable_gains = false;        // the gain policy of impedance.hpp instead of the model's gains
   bool record_arm_points = false;     // SimRunResult::arm_points at every logged row (for drawing the arms)
   ImpedanceConfig<double> impedance;  // its parameters (used when variable_gains)
