@@ -8,6 +8,8 @@
 // initial poses moved with it), t from 0 to past the last component.
 #include <catch2/catch.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -269,4 +271,47 @@ TEST_CASE("fixed-point quaternion error 2 log(a conj(b)) matches double", "[fixe
   }
   std::printf("fixed_point quat_error_q: worst |r - r_double| = %.2e rad\n", worst);
   CHECK(worst < 1e-6);
+}
+
+// Why the fixed-point runtime refuses product-then-gmr (docs/fixed-point.md
+// "Orders"): the matrices each order factorises per tick, measured on the
+// trained models. gmr-then-product factorises the frames' GMR covariances
+// (their sum S0 + S1); product-then-gmr would factorise, per component and
+// tick, the product of the components' precisions (time included).
+TEST_CASE("fixed point: the dynamic range of each order's factorised matrices", "[fixed_point][orders]") {
+  const std::vector<std::uint8_t> sweep =
+      read_file(std::string(BIPOSE_SOURCE_DIR) + "/tests/reliability/data/sweep_k10p2.bpm");
+  const std::pair<const std::uint8_t*, std::size_t> models[2] = {{bipose_replay_model, bipose_replay_model_size},
+                                                                  {sweep.data(), sweep.size()}};
+  for (const auto& mb : models) {
+    REQUIRE(mb.second > 0);
+    auto ptg = std::make_unique<DModel>();
+    auto gtp = std::make_unique<DModel>();
+    REQUIRE(ptg->load(mb.first, mb.second, ReproductionOrder::product_then_gmr) == Status::ok);
+    REQUIRE(gtp->load(mb.first, mb.second, ReproductionOrder::gmr_then_product) == Status::ok);
+    double lam_cond = 0, lam_max = 0, lam_min = 1e300, cov_cond = 0;
+    for (int j = 0; j < ptg->P; ++j)
+      for (int k = 0; k < ptg->K; ++k) {
+        Eigen::Matrix<double, 15, 15> L;
+        for (int r = 0; r < 15; ++r)
+          for (int c = 0; c < 15; ++c) L(r, c) = ptg->mat[j][k](r, c);
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 15, 15>> e(L, Eigen::EigenvaluesOnly);
+        lam_cond = std::fmax(lam_cond, e.eigenvalues()[14] / e.eigenvalues()[0]);
+        lam_max = std::fmax(lam_max, L.diagonal().maxCoeff());
+        lam_min = std::fmin(lam_min, L.diagonal().minCoeff());
+        Eigen::Matrix<double, 14, 14> C;
+        for (int r = 0; r < 14; ++r)
+          for (int c = 0; c < 14; ++c) C(r, c) = gtp->mat[j][k](r, c) + (r == c ? gtp->reg : 0.0);
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 14, 14>> ec(C, Eigen::EigenvaluesOnly);
+        cov_cond = std::fmax(cov_cond, ec.eigenvalues()[13] / ec.eigenvalues()[0]);
+      }
+    std::printf("fixed_point orders (K = %d): product-then-gmr precisions: diagonal %.3g .. %.3g (%.1f bits), "
+                "worst condition %.3g (%.1f bits); gmr-then-product conditional covariances + reg: worst "
+                "condition %.3g (%.1f bits)\n",
+                ptg->K, lam_min, lam_max, std::log2(lam_max / lam_min), lam_cond, std::log2(lam_cond), cov_cond,
+                std::log2(cov_cond));
+    // The claim of docs/fixed-point.md: product-then-gmr's matrices need far
+    // more of an int32's 31 bits than gmr-then-product's.
+    CHECK(std::log2(lam_cond) > std::log2(cov_cond) + 4);
+  }
 }
