@@ -33,12 +33,23 @@ import bench_gate  # noqa: E402
 from generated_docs import DOCS  # noqa: E402  (what the page describes)
 
 ROOT = bench_gate.ROOT
-D_BI = 15
-BLOCKS_IN = [1, 3, 4, 3, 4]  # t, x_L, q_L, x_R, q_R: block-diagonal A of a bimanual frame
-BLOCKS_OUT = [3, 4, 3, 4]
-ORDERS = ("product-then-gmr", "gmr-then-product")
-SHORT = {"product-then-gmr": "ptg", "gmr-then-product": "gtp"}
-TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim"]
+# The bimanual layout and the orders, from `bipose schema --json` (load_schema):
+# D, the block sizes of a bimanual frame's block-diagonal A (t, x_L, q_L, x_R,
+# q_R) and of its outputs.
+D_BI = BLOCKS_IN = BLOCKS_OUT = ORDERS = SHORT = None
+TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim", "bipose"]
+
+
+def load_schema(build_dir):
+    global D_BI, BLOCKS_IN, BLOCKS_OUT, ORDERS, SHORT
+    exe = os.path.join(build_dir, "tools", "bipose")
+    schema = json.loads(subprocess.run([exe, "schema", "--json"], stdout=subprocess.PIPE, check=True,
+                                       text=True).stdout)
+    D_BI = schema["bimanual"]["D"]
+    BLOCKS_IN = list(schema["bimanual"]["block_sizes"])
+    BLOCKS_OUT = BLOCKS_IN[1:]
+    ORDERS = tuple(schema["orders"])
+    SHORT = {o: "".join(w[0] for w in o.split("-")) for o in ORDERS}  # ptg, gtp
 
 
 # ----------------------------------------------------------------------------
@@ -108,11 +119,12 @@ def mac_bimanual(order, K, P, moving_object=False):
     return sum(t.values()), t
 
 
-def mac_generic(order, K, P, D=D_BI, changed=1):
+def mac_generic(order, K, P, D=None, changed=1):
     """One generic evaluate() (dense A, generic.hpp), `changed` frames new this call
     (A^-1 by Gauss-Jordan, la::invert: n^3 for the elimination on [A | I]).
     product-then-gmr transforms only the changed frames (the others are cached with
     their frame). Returns (total, {term: MAC})."""
+    D = D_BI if D is None else D
     O = D - 1
     if order == "product-then-gmr":
         t = {
@@ -209,6 +221,7 @@ def main():
     rb = rel_bd + "/bench"  # for the commands printed in the doc
     if not a.no_build:
         ensure_built(bd, TARGETS)
+    load_schema(bd)
     figdir = os.path.join(ROOT, "docs", "figures")
     os.makedirs(figdir, exist_ok=True)
     try:

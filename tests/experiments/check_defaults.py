@@ -3,8 +3,8 @@ with no other option, then `bipose sim M` on the first demonstration's object po
 once with no order option and once with the other order. Each hand must reproduce the
 demonstrations (their mean in the object frame; the strokes differ like a person's)
 within the nominal goal of docs/results.md (1 cm RMSE, 2 degrees RMS angle), for
-every seed. The files the tools write start with the columns experiments.py
-mirrors from core/include/bipose/core/columns.hpp.
+every seed. The files the tools write start with the columns of
+`bipose schema --json` (core/include/bipose/core/columns.hpp).
 
 usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
 """
@@ -19,12 +19,12 @@ ANG_RMS_MAX_DEG = E.NOMINAL_ANG_MAX_DEG
 
 
 def check_header(path, expected):
-    """1 when the file's first columns are not the Python mirror of core/columns.hpp."""
+    """1 when the file's first columns are not the schema's (core/columns.hpp)."""
     with open(path) as f:
         head = f.readline().strip().split(",")
     if head[:len(expected)] == expected:
         return 0
-    print(f"{path}: columns {head[:len(expected)]} differ from experiments.py's {expected}: FAILED")
+    print(f"{path}: columns {head[:len(expected)]} differ from the schema's {expected}: FAILED")
     return 1
 
 
@@ -32,6 +32,7 @@ def main():
     if len(sys.argv) < 3:
         raise SystemExit(__doc__)
     bipose, out = sys.argv[1], os.path.abspath(sys.argv[2])
+    E.load_schema(bipose)
     seeds = sys.argv[3:] or ["1", "2"]
     os.makedirs(out, exist_ok=True)
     R = E.Runner(bipose, out)

@@ -6,6 +6,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "bipose/core/columns.hpp"
+#include "bipose/core/order.hpp"
+#include "bipose/core/status.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
 #include "bipose/train/files.hpp"
@@ -524,6 +527,31 @@ TEST_CASE("outputs: bipose sim writes its log like every other output", "[cli][o
   CHECK(first_non_finite_line("t,status\n0,ok\n1,time_clamped\n") == 0);
   CHECK(first_non_finite_line("t,status\n0,ok\n1,\n") == 3);
   CHECK(first_non_finite_line("t,status\n0,ok\n1,INF\n") == 3);
+}
+
+TEST_CASE("bipose schema --json prints the C++ definitions the scripts read", "[cli][schema]") {
+  const RunResult r = run_bipose("schema --json");
+  REQUIRE(r.code == 0);
+  const Json js = parse_json(r.out);
+  const Json& demo = js["columns"]["demo"];
+  REQUIRE(demo.arr.size() == std::size_t(bipose::columns::kDemoCount));
+  for (int i = 0; i < bipose::columns::kDemoCount; ++i) CHECK(demo[std::size_t(i)].str == bipose::columns::kDemo[i]);
+  const Json& att = js["columns"]["attractor"];
+  REQUIRE(att.arr.size() == std::size_t(bipose::columns::kAttractorCount));
+  for (int i = 0; i < bipose::columns::kAttractorCount; ++i) CHECK(att[std::size_t(i)].str == bipose::columns::kAttractor[i]);
+  CHECK(js["columns"]["stiffness"].arr.size() == std::size_t(bipose::columns::kStiffnessCount));
+  CHECK(js["bimanual"]["D"].num == bipose::bimanual::D);
+  CHECK(js["bimanual"]["right_quat"].num == bipose::bimanual::kRightQuat);
+  double sum = 0;
+  for (const Json& b : js["bimanual"]["block_sizes"].arr) sum += b.num;
+  CHECK(sum == bipose::bimanual::D);
+  CHECK(js["bimanual"]["frame_kinds"]["2"][0].str == "partner");
+  CHECK(js["orders"][1].str == bipose::order_name(bipose::ReproductionOrder::gmr_then_product));
+  REQUIRE(js["statuses"].arr.size() == std::size_t(bipose::kStatusCount));
+  for (int i = 0; i < bipose::kStatusCount; ++i)
+    CHECK(js["statuses"][std::size_t(i)].str == bipose::status_name(bipose::Status(i)));
+  CHECK(js["impedance_defaults"]["sigma_pos_m"].num > 0);
+  CHECK(run_bipose("schema --json extra").code == 2);
 }
 
 TEST_CASE("bipose sim --runtime fixed: the fixed-point runtime in the loop, its refusals", "[cli][sim][fixed_point]") {

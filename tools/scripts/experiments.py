@@ -99,11 +99,28 @@ def load_csv(path):
     return out
 
 
-# The bimanual CSV columns, as core/include/bipose/core/columns.hpp defines them
-# (tests/experiments/check_defaults.py checks the files the tools write against these).
-POSE_FIELDS = ("px", "py", "pz", "qw", "qx", "qy", "qz")
-DEMO_COLUMNS = ["t"] + [f"{a}_{f}" for a in ("l", "r", "o") for f in POSE_FIELDS]
-ATTRACTOR_COLUMNS = ["t"] + [f"{a}_att_{f}" for a in ("l", "r") for f in POSE_FIELDS]
+# The bimanual schema (CSV columns, orders, the tools' defaults) as the C++
+# defines it, read from `bipose schema --json` by load_schema() before anything
+# else runs; nothing of it is restated here.
+SCHEMA = None
+POSE_FIELDS = DEMO_COLUMNS = ATTRACTOR_COLUMNS = ORDERS = None
+VI_SIGMA_POS_DEFAULT_M = None
+
+
+def load_schema(bipose):
+    """Reads `bipose schema --json` into the module's schema names."""
+    global SCHEMA, POSE_FIELDS, DEMO_COLUMNS, ATTRACTOR_COLUMNS, ORDERS, VI_SIGMA_POS_DEFAULT_M
+    r = subprocess.run([bipose, "schema", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"experiments: `{bipose} schema --json` failed (exit {r.returncode}): {r.stderr.strip()}")
+    SCHEMA = json.loads(r.stdout)
+    DEMO_COLUMNS = list(SCHEMA["columns"]["demo"])
+    ATTRACTOR_COLUMNS = list(SCHEMA["columns"]["attractor"])
+    # A pose's fields: the suffixes of the left pose's demonstration columns.
+    POSE_FIELDS = tuple(c[len("l_"):] for c in DEMO_COLUMNS if c.startswith("l_"))
+    ORDERS = tuple(SCHEMA["orders"])
+    VI_SIGMA_POS_DEFAULT_M = SCHEMA["impedance_defaults"]["sigma_pos_m"]
+    return SCHEMA
 
 
 def pose_columns(log, prefix):
@@ -242,7 +259,6 @@ ENVELOPE_FLOOR_DEG = 2.0
 # The frame relevance "at the marks" is averaged over the first and last
 # MARK_WINDOW_S seconds, where every demonstration is at the same place in the area.
 MARK_WINDOW_S = 0.3
-ORDERS = ("product-then-gmr", "gmr-then-product")
 
 
 # The model's output blocks as `bipose inspect --frame-relevance` names them
@@ -304,11 +320,11 @@ class Runner:
 
 
 # Variable impedance: the push on the right arm in each phase (controller
-# mode, along -x2), its length, and the policy's defaults that the experiment
-# keeps (the translational range; `bipose sim --help`).
+# mode, along -x2) and its length. The policy's defaults that the experiment
+# keeps (the translational range, the reference deviation VI_SIGMA_POS_DEFAULT_M)
+# come from the schema.
 VI_PUSH_N = PERTURB_FORCE_N
 VI_PUSH_S = 0.5
-VI_SIGMA_POS_DEFAULT_M = 0.005
 
 
 def mean_stiffness(log, arm, part="kp"):
@@ -432,8 +448,11 @@ def main():
     ap.add_argument("--states", default="10")
     ap.add_argument("--demo-args", default=DEMO_ARGS, help="extra arguments of `bipose demos`")
     ap.add_argument("--train-args", default=TRAIN_ARGS, help="extra arguments of `bipose train`")
-    ap.add_argument("--order", default=MAIN_ORDER, choices=ORDERS, help="order of the headline experiments")
+    ap.add_argument("--order", default=MAIN_ORDER, help="order of the headline experiments (`bipose schema --json`)")
     args = ap.parse_args()
+    load_schema(args.bipose)
+    if args.order not in ORDERS:
+        ap.error(f"--order must be one of {', '.join(ORDERS)}")
 
     main_order = args.order
     out = os.path.abspath(args.out)

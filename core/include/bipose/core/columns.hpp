@@ -2,9 +2,8 @@
 // first columns of a sim log), the bimanual model's variables (the first columns of
 // a regress or replay output), the commanded accelerations and the stiffness of
 // the variable-gain policy (a sim log's last columns, inspect --gain-profile). Readers, writers,
-// tests and fuzz seeds use these arrays; tools/scripts/experiments.py mirrors them
-// (DEMO_COLUMNS, ATTRACTOR_COLUMNS) and tests/experiments/check_defaults.py checks
-// the two against each other. Layout: docs/data-formats.md.
+// tests and fuzz seeds use these arrays; scripts read them from `bipose schema
+// --json` (tools/cmd_schema.cpp). Layout: docs/data-formats.md.
 #pragma once
 
 #include <cstddef>

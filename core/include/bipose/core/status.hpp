@@ -42,6 +42,9 @@ enum class Status : std::uint8_t {
   unsupported_order,
 };
 
+/// Number of status codes (the values are 0 .. kStatusCount - 1; append above the last).
+constexpr int kStatusCount = int(Status::unsupported_order) + 1;
+
 /// Short stable name of a status (for logs and tools).
 constexpr const char* status_name(Status s) noexcept {
   switch (s) {

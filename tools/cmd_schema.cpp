@@ -1,0 +1,86 @@
+// `bipose schema --json`: the bimanual schema and the tools' conventions as
+// JSON, from the C++ definitions themselves (core/columns.hpp, core/frames.hpp,
+// core/order.hpp, core/status.hpp, runtime/impedance.hpp), so that scripts read
+// them instead of keeping a copy (tools/scripts/experiments.py, scripts/perf_report.py).
+#include <cstdio>
+#include <string>
+
+#include "bipose/core/columns.hpp"
+#include "bipose/core/frames.hpp"
+#include "bipose/core/model_file.hpp"
+#include "bipose/core/order.hpp"
+#include "bipose/core/status.hpp"
+#include "bipose/runtime/impedance.hpp"
+#include "bipose/train/model_io.hpp"
+#include "cli.hpp"
+
+namespace {
+
+std::string help() {
+  return "usage: bipose schema --json\n\n"
+         "Prints the bimanual schema as JSON: the CSV column names, the variable layout\n"
+         "(block starts and sizes), the frame kinds per number of frames, the reproduction\n"
+         "orders, the status names in code order and the variable-impedance defaults.\n\n"
+         "options:\n"
+         "  --json                JSON output (the only format; default on)\n";
+}
+
+template <std::size_t N>
+std::string names(const char* const (&v)[N]) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < N; ++i) s += (i ? ", \"" : "\"") + std::string(v[i]) + "\"";
+  return s + "]";
+}
+
+int run_schema(const bipose::cli::Args& args) {
+  bipose::cli::ArgParser ap(args);
+  (void)ap.flag("--json");
+  if (!ap.positionals().empty()) throw bipose::cli::UsageError("bipose schema takes no arguments");
+  using namespace bipose;
+  std::string st = "[";
+  for (int s = 0; s < kStatusCount; ++s)
+    st += (s ? ", \"" : "\"") + std::string(status_name(Status(s))) + "\"";
+  st += "]";
+  const ImpedanceConfig<double> ic;
+  // Block sizes from the starts; frame kinds from the header builder of each P.
+  const int starts[6] = {bimanual::kTime,     bimanual::kLeftPos,    bimanual::kLeftQuat,
+                         bimanual::kRightPos, bimanual::kRightQuat, bimanual::D};
+  std::string sizes = "[";
+  for (int b = 0; b < 5; ++b) sizes += (b ? ", " : "") + std::to_string(starts[b + 1] - starts[b]);
+  sizes += "]";
+  std::string kinds = "{";
+  for (int P = 1; P <= 2; ++P) {
+    ModelInfo m;
+    const Quat<double> refs[3] = {quat_identity<double>(), quat_identity<double>(), quat_identity<double>()};
+    const ArmGains<double> gains[2];
+    set_bimanual_header(m, P, refs, gains);
+    kinds += (P > 1 ? ", \"" : "\"") + std::to_string(P) + "\": [";
+    for (int j = 0; j < P; ++j)
+      kinds += (j ? ", \"" : "\"") + std::string(train::frame_kind_name(m.frame_kind[j])) + "\"";
+    kinds += "]";
+  }
+  kinds += "}";
+  std::printf(
+      "{\n"
+      "  \"model_format_version\": %u,\n"
+      "  \"columns\": {\n    \"demo\": %s,\n    \"attractor\": %s,\n    \"acceleration\": %s,\n"
+      "    \"stiffness\": %s\n  },\n"
+      "  \"bimanual\": {\"D\": %d, \"time\": %d, \"left_pos\": %d, \"left_quat\": %d, \"right_pos\": %d, "
+      "\"right_quat\": %d, \"block_sizes\": %s, \"frame_kinds\": %s},\n"
+      "  \"orders\": [\"%s\", \"%s\"],\n"
+      "  \"statuses\": %s,\n"
+      "  \"impedance_defaults\": {\"k_pos\": [%.17g, %.17g], \"k_rot\": [%.17g, %.17g], \"sigma_pos_m\": %.17g, "
+      "\"sigma_rot_rad\": %.17g, \"zeta\": %.17g, \"rate_fraction\": %.17g, \"staged\": %s}\n"
+      "}\n",
+      unsigned(kModelFormatVersion), names(columns::kDemo).c_str(), names(columns::kAttractor).c_str(),
+      names(columns::kAcceleration).c_str(), names(columns::kStiffness).c_str(), bimanual::D, bimanual::kTime,
+      bimanual::kLeftPos, bimanual::kLeftQuat, bimanual::kRightPos, bimanual::kRightQuat, sizes.c_str(),
+      kinds.c_str(), order_name(ReproductionOrder::product_then_gmr), order_name(ReproductionOrder::gmr_then_product), st.c_str(),
+      ic.pos[0].k_min, ic.pos[0].k_max, ic.rot[0].k_min, ic.rot[0].k_max, ic.pos[0].sigma_ref, ic.rot[0].sigma_ref,
+      ic.zeta, ic.rate_fraction, ic.staged ? "true" : "false");
+  return 0;
+}
+
+}  // namespace
+BIPOSE_SUBCOMMAND(schema, "schema", "the bimanual schema and conventions as JSON (bipose schema --json)", run_schema,
+                  help);
