@@ -47,7 +47,7 @@ function(bipose_add_fuzzer name)
   add_dependencies(bipose_fuzz ${name})
 endfunction()
 
-bipose_add_fuzzer(fuzz_model_file SOURCE fuzz_model_file.cpp LIBS bipose_core bipose_runtime)
+bipose_add_fuzzer(fuzz_model_file SOURCE fuzz_model_file.cpp LIBS bipose_core bipose_runtime bipose_testkit)
 if(TARGET bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_bimanual_csv SOURCE fuzz_bimanual_csv.cpp LIBS bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_generic_csv SOURCE fuzz_generic_csv.cpp LIBS bipose_fuzz_train)

@@ -26,6 +26,7 @@
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/testkit/output_checks.hpp"
 
 namespace {
 
@@ -81,11 +82,19 @@ template <class S>
 void check_output(const TickOutput<S>& out, Status st) {
   if (st != out.status) fail("returned status differs from out.status");
   if (!is_tick_status(st)) fail("tick status");
-  const ArmOutput<S>* arms[2] = {&out.left, &out.right};
-  for (const ArmOutput<S>* a : arms)
-    if (!a->attractor_p.allFinite() || !a->attractor_q.allFinite() || !a->acc_lin.allFinite() ||
-        !a->acc_ang.allFinite())
-      fail("non-finite tick output");
+  if (!bipose_test::output_finite(out)) fail("non-finite tick output");
+}
+
+/// A few ticks of a loaded (or refused) runtime: nominal, q -> -q, a NaN.
+template <class S, class R>
+void tick_a_few(R& rep) {
+  TickOutput<S> out;
+  for (int i = 0; i < 4; ++i) {
+    TickInput<S> in = nominal_input<S>(S(0.5) * S(i));
+    if (i == 2) in.left.q = -in.left.q;
+    if (i == 3) in.right.p[0] = std::numeric_limits<S>::quiet_NaN();
+    check_output(out, rep.tick(in, out));
+  }
 }
 
 template <class S>
@@ -95,13 +104,7 @@ void check_runtime(const std::uint8_t* data, std::size_t size) {
     const Status ls = rep.load(data, size, order);
     if (!is_reader_status(ls) && ls != Status::bad_schema) fail("load status");
     if ((ls == Status::ok) != rep.loaded()) fail("loaded() disagrees with load()");
-    TickOutput<S> out;
-    for (int i = 0; i < 4; ++i) {
-      TickInput<S> in = nominal_input<S>(S(0.5) * S(i));
-      if (i == 2) in.left.q = -in.left.q;
-      if (i == 3) in.right.p[0] = std::numeric_limits<S>::quiet_NaN();
-      check_output(out, rep.tick(in, out));
-    }
+    tick_a_few<S>(rep);
   }
 }
 
@@ -116,13 +119,7 @@ void check_fixed_runtime(const std::uint8_t* data, std::size_t size) {
       fail("fixed-point load status");
     if ((ls == Status::ok) != rep.loaded()) fail("fixed-point loaded() disagrees with load()");
     if (order == ReproductionOrder::product_then_gmr && ls == Status::ok) fail("fixed-point accepted product_then_gmr");
-    TickOutput<S> out;
-    for (int i = 0; i < 4; ++i) {
-      TickInput<S> in = nominal_input<S>(S(0.5) * S(i));
-      if (i == 2) in.left.q = -in.left.q;
-      if (i == 3) in.right.p[0] = std::numeric_limits<S>::quiet_NaN();
-      check_output(out, rep.tick(in, out));
-    }
+    tick_a_few<S>(rep);
   }
 }
 

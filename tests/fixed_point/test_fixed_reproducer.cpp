@@ -17,6 +17,7 @@
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/testkit/alloc_counter.hpp"
+#include "bipose/testkit/output_checks.hpp"
 #include "bipose/testkit/replay_model.hpp"
 #include "bipose/testkit/trace.hpp"
 
@@ -49,14 +50,7 @@ void compare(const TickOutput<double>& d, const TickOutput<double>& f, Diff& df)
   }
 }
 
-bool all_finite(const TickOutput<double>& o) {
-  const ArmOutput<double>* a[2] = {&o.left, &o.right};
-  for (const ArmOutput<double>* x : a)
-    if (!x->attractor_p.allFinite() || !x->attractor_q.allFinite() || !x->acc_lin.allFinite() ||
-        !x->acc_ang.allFinite())
-      return false;
-  return true;
-}
+using bipose_test::output_finite;
 
 // The faults of the fault-injection scenarios, applied to a trace row.
 enum class Fault { none, nan_p, inf_v, nan_q, non_unit, time_back, time_jump, object_jump };
@@ -109,7 +103,7 @@ TEST_CASE("fixed-point runtime: the double runtime's statuses and outputs on the
     }
     if (!outputs_valid(sd)) ++df.faults;
     seen[std::size_t(sq)] = 1;
-    CHECK(all_finite(oq));
+    CHECK(output_finite(oq));
     compare(od, oq, df);
   }
   std::printf("fixed_point reproducer vs double over the trace with faults: %d ticks, %d faulty, %d status "
@@ -176,7 +170,7 @@ TEST_CASE("fixed-point runtime: values outside the Q ranges are non_finite_input
     x = bipose_target::trace_input<double>(1);
     x.left.v[0] = b * 1e3;  // |v| >= 32768 m/s
     CHECK(q->tick(x, o) == Status::non_finite_input);
-    CHECK(all_finite(o));
+    CHECK(output_finite(o));
     CHECK(std::fabs(o.left.acc_lin[0]) < 1e3);  // the unrepresentable rate damps as 0, not saturated
   }
 }
@@ -202,7 +196,7 @@ TEST_CASE("fixed-point runtime: random garbage inputs give finite, unsaturated o
     const Status st = q->tick(in, o);
     INFO("input " << n << " status " << status_name(st));
     REQUIRE(is_tick_status(st));
-    REQUIRE(all_finite(o));
+    REQUIRE(output_finite(o));
     const ArmOutput<double>* a[2] = {&o.left, &o.right};
     for (const ArmOutput<double>* x : a) {
       CHECK(x->acc_lin.cwiseAbs().maxCoeff() < 32767.0);

@@ -16,6 +16,7 @@
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
 #include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/output_checks.hpp"
 #include "bipose/testkit/random_draws.hpp"
 
 namespace bipose_rel {
@@ -108,15 +109,7 @@ inline bool is_load_status(Status s) {
   }
 }
 
-template <class S>
-bool output_finite(const TickOutput<S>& o) {
-  const ArmOutput<S>* a[2] = {&o.left, &o.right};
-  for (const ArmOutput<S>* x : a)
-    if (!x->attractor_p.allFinite() || !x->attractor_q.allFinite() || !x->acc_lin.allFinite() ||
-        !x->acc_ang.allFinite())
-      return false;
-  return true;
-}
+using bipose_test::output_finite;  // testkit/include/bipose/testkit/output_checks.hpp
 
 template <class S>
 bool input_finite(const TickInput<S>& in) {
