@@ -230,6 +230,55 @@ TEST_CASE("fixed-point runtime: q and -q inputs give bit-identical outputs", "[f
   }
 }
 
+TEST_CASE("fixed-point runtime: a rigid motion of the whole scene moves attractors and commands with it",
+          "[fixed_point][runtime][equivariance]") {
+  // Both arms, their rates and the object moved by one rigid motion g = (R, d):
+  // the task frames move with the scene, so the attractors must move by g and
+  // the commanded accelerations turn by R. The frame-local arithmetic is the
+  // same on both sides, so only the rounding of the inputs and of A differs:
+  // measured 3.4e-8 m, 3.2e-8, 8.6e-4 m/s^2 (the Q16 rates and commands).
+  auto a = std::make_unique<QRep>();
+  auto b = std::make_unique<QRep>();
+  REQUIRE(a->load(bipose_replay_model, bipose_replay_model_size) == Status::ok);
+  REQUIRE(b->load(bipose_replay_model, bipose_replay_model_size) == Status::ok);
+  const Quat<double> gq = qmul(Quat<double>(std::cos(0.35), 0, 0, std::sin(0.35)),
+                               Quat<double>(std::cos(0.1), std::sin(0.1), 0, 0)).normalized();
+  const Mat3<double> R = quat_to_rotation(gq);
+  const Vec3<double> d(-0.4, 0.25, 0.1);
+  auto move_arm = [&](ArmMeasurement<double>& m) {
+    m.p = R * m.p + d;
+    m.q = qmul(gq, m.q);
+    m.v = R * m.v;
+    m.w = R * m.w;
+  };
+  double dp = 0, dq = 0, dacc = 0;
+  for (int i = 0; i < bipose_target::kTraceRows; ++i) {
+    const TickInput<double> in = bipose_target::trace_input<double>(i);
+    TickInput<double> moved = in;
+    move_arm(moved.left);
+    move_arm(moved.right);
+    moved.object.p = R * in.object.p + d;
+    moved.object.q = qmul(gq, in.object.q);
+    TickOutput<double> oa, ob;
+    REQUIRE(outputs_valid(a->tick(in, oa)));
+    REQUIRE(outputs_valid(b->tick(moved, ob)));
+    const ArmOutput<double>* x[2] = {&oa.left, &oa.right};
+    const ArmOutput<double>* y[2] = {&ob.left, &ob.right};
+    for (int k = 0; k < 2; ++k) {
+      dp = std::fmax(dp, (R * x[k]->attractor_p + d - y[k]->attractor_p).norm());
+      const Quat<double> qx = qmul(gq, x[k]->attractor_q);
+      dq = std::fmax(dq, std::fmin((qx - y[k]->attractor_q).norm(), (qx + y[k]->attractor_q).norm()));
+      dacc = std::fmax(dacc, (R * x[k]->acc_lin - y[k]->acc_lin).norm());
+      dacc = std::fmax(dacc, (R * x[k]->acc_ang - y[k]->acc_ang).norm());
+    }
+  }
+  std::printf("fixed_point reproducer under a rigid motion of the scene: worst |g att - att(g scene)| %.2e m, "
+              "quaternion %.2e, commands %.2e\n", dp, dq, dacc);
+  CHECK(dp < 1e-6);
+  CHECK(dq < 1e-6);
+  CHECK(dacc < 1e-2);
+}
+
 TEST_CASE("fixed-point runtime: load and ticks allocate nothing", "[fixed_point][runtime][alloc]") {
   auto q = std::make_unique<QRep>();
   bipose_test::AllocationScope scope;
