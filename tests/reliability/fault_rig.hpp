@@ -169,17 +169,7 @@ struct RuntimeFacts<FixedRuntime> {
   // At rest the Q26 poses and Q16 rates leave a limit cycle of about 1e-6 m,
   // 1e-5 m/s (measured: attractor 5e-7 m, speed 9.6e-6 m/s, tracking 5.5e-7 m).
   static constexpr double rest_tol = 2e-5;
-  static ArmGains<double> gains(const FixedRuntime& r, int a) {
-    ArmGains<double> g;
-    const auto& m = r.model();
-    for (int i = 0; i < 3; ++i) {
-      g.kp[i] = std::ldexp(double(m.kp[a][i]), -16);
-      g.kv[i] = std::ldexp(double(m.kv[a][i]), -16);
-      g.ko[i] = std::ldexp(double(m.ko[a][i]), -16);
-      g.kw[i] = std::ldexp(double(m.kw[a][i]), -16);
-    }
-    return g;
-  }
+  static ArmGains<double> gains(const FixedRuntime& r, int a) { return r.gains<double>(a); }
   static int settle_ticks(FixedRuntime& r) { return r.limits().settle_ticks; }
   static double range_end(const FixedRuntime& r) { return std::ldexp(double(r.model().t_end), -fx::kTFrac); }
   static int K(const FixedRuntime& r) { return r.model().K; }

@@ -24,7 +24,7 @@ namespace {
 using Runtime = ImpedanceReproducer<double, kSimMaxStates, kSimMaxFrames>;
 using FixedRuntime = fx::ReproducerQ<kSimMaxStates, kSimMaxFrames>;
 
-// The closed loop, for either runtime: before_loop(loop) runs once the arms
+// The closed loop, for either runtime: before_loop() runs once the arms
 // are placed; stiffness(row) fills the row's gain columns.
 template <class R, class Before, class Stiffness>
 void run_loop(R& rt, const SimRunConfig& cfg, SimRunResult& res, const Before& before_loop,
@@ -104,17 +104,12 @@ SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, c
     auto rt = std::make_unique<FixedRuntime>();
     res.load_status = rt->load<double>(model, size, cfg.order);
     if (res.load_status != Status::ok) return res;
-    Vec3<double> kp[2], ko[2];  // the model's gains as the runtime holds them (Q16)
-    for (int a = 0; a < 2; ++a)
-      for (int i = 0; i < 3; ++i) {
-        kp[a][i] = std::ldexp(double(rt->model().kp[a][i]), -16);
-        ko[a][i] = std::ldexp(double(rt->model().ko[a][i]), -16);
-      }
+    const ArmGains<double> g[2] = {rt->gains<double>(0), rt->gains<double>(1)};  // as the tick applies them (Q16)
     run_loop(*rt, cfg, res, [] {}, [&](SimLogRow& row) {
       row.gains = GainSource::fixed;
       for (int a = 0; a < 2; ++a) {
-        row.k_pos[a] = kp[a];
-        row.k_rot[a] = ko[a];
+        row.k_pos[a] = g[a].kp;
+        row.k_rot[a] = g[a].ko;
       }
     });
     return res;

@@ -26,21 +26,17 @@ using bipose_target::S;
 namespace {
 constexpr int kKMax = 16;
 constexpr int kPMax = 2;
-#ifdef BIPOSE_REPLAY_FIXED
-using Runtime = fx::ReproducerQ<kKMax, kPMax>;
-using Runtime10 = fx::ReproducerQ<10, kPMax>;
 struct Run {
   ReproductionOrder order;
   const char* tag;
 };
+#ifdef BIPOSE_REPLAY_FIXED
+using Runtime = fx::ReproducerQ<kKMax, kPMax>;
+using Runtime10 = fx::ReproducerQ<10, kPMax>;
 constexpr Run kRuns[] = {{ReproductionOrder::gmr_then_product, "fixed-gmr-then-product"}};
 #else
 using Runtime = Reproducer<S, kKMax, kPMax>;
 using Runtime10 = Reproducer<S, 10, kPMax>;
-struct Run {
-  ReproductionOrder order;
-  const char* tag;
-};
 constexpr Run kRuns[] = {{ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr)},
                          {ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product)}};
 #endif

@@ -85,6 +85,14 @@ class Model {
     ModelView v;
     const Status st = read_model<D_MAX, K_MAX, P_MAX, S>(bytes, size, v);
     if (st != Status::ok) return st;
+    return load(v, ord);
+  }
+
+  /// Precomputes from a file already validated by read_model (the view of
+  /// its bytes, which must outlive this call only).
+  Status load(const ModelView& v, ReproductionOrder ord = ReproductionOrder::product_then_gmr) noexcept {
+    is_loaded = false;
+    if (v.info.D > D_MAX || v.info.K > K_MAX || v.info.P > P_MAX) return Status::dims_exceed_capacity;
     info = v.info;
     order = ord;
     D = v.info.D;
@@ -115,9 +123,6 @@ class Model {
         }
         if (!la::cholesky<0>(fac, D, inv_diag)) return Status::covariance_not_spd;
         logdet_sigma[j][k] = la::log_det(fac, D);
-        // The component's marginal of the input (time), both orders: the GMR
-        // weights of product_then_gmr come from it too (docs/runtime.md
-        // "Time weights").
         rt::time_marginal(v, j, k, log_prior[k], inv_stt[j][k], lw0[j][k]);
         S* mat_jk = mat[j][k].data();
         if (ord == ReproductionOrder::product_then_gmr) {

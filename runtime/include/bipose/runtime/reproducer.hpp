@@ -215,7 +215,8 @@ class Reproducer {
     const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
     if (vst != Status::ok) return vst;
     if (v.info.schema != Schema::bimanual) return Status::bad_schema;
-    return load(bytes, size, order);
+    ws_.reset();
+    return model_.load(v, order);
   }
   /// No model: every tick is no_model (safe output; ControlLoop damps it).
   void unload() noexcept {

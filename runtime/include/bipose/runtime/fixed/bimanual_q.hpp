@@ -78,10 +78,10 @@ struct PoseQ {
   i32 q[4] = {i32(1) << 30, 0, 0, 0};
 };
 
-/// Saturating round-to-nearest of v * 2^frac (load time and the float
-/// boundary of fixed/reproducer_q.hpp), in T's own precision (float on an
-/// M4F: no double soft-float linked). NaN gives 0: callers check finiteness
-/// first where it matters.
+/// Saturating round-to-nearest of v * 2^frac, for load time, in T's own
+/// precision (float on an M4F: no double soft-float linked). NaN gives 0:
+/// callers check finiteness first where it matters. The tick's float
+/// boundary uses the exact, refusing detail::ieee_to_q (fixed/reproducer_q.hpp).
 template <class T>
 inline i32 q_of(T v, int frac) noexcept {
   const T s = std::ldexp(v, frac);

@@ -224,7 +224,8 @@ class ReproducerQ {
     if (vst != Status::ok) return vst;
     if (v.info.schema != Schema::bimanual) return Status::bad_schema;
     if (order != ReproductionOrder::gmr_then_product) return Status::unsupported_order;
-    return load<S>(bytes, size, order);
+    reset();
+    return model_.template load<S>(v, order);
   }
   void unload() noexcept {
     model_.loaded = false;
@@ -239,6 +240,18 @@ class ReproducerQ {
   }
   bool loaded() const noexcept { return model_.loaded; }
   const ModelType& model() const noexcept { return model_; }
+  /// Arm a's gains as the tick applies them (Q16), in S: for logs and tests.
+  template <class S>
+  ArmGains<S> gains(int a) const noexcept {
+    ArmGains<S> g;
+    for (int i = 0; i < 3; ++i) {
+      g.kp[i] = detail::q_to_ieee<S>(model_.kp[a][i], 16);
+      g.kv[i] = detail::q_to_ieee<S>(model_.kv[a][i], 16);
+      g.ko[i] = detail::q_to_ieee<S>(model_.ko[a][i], 16);
+      g.kw[i] = detail::q_to_ieee<S>(model_.kw[a][i], 16);
+    }
+    return g;
+  }
   FaultLimitsQ& limits() noexcept { return lim_; }
   template <class S>
   void set_limits(const FaultLimits<S>& l) noexcept { lim_ = FaultLimitsQ::of(l); }
@@ -251,18 +264,18 @@ class ReproducerQ {
   template <class S>
   Status tick(const TickInput<S>& in, TickOutput<S>& out) noexcept {
     TickInputQ q;
-    bool rep = to_q(in.t, kTFrac, q.t);
+    bool rep = detail::ieee_to_q(in.t, kTFrac, q.t);
     const ArmMeasurement<S>* ms[2] = {&in.left, &in.right};
     ArmStateQ* qs[2] = {&q.left, &q.right};
     for (int a = 0; a < 2; ++a) {
       for (int i = 0; i < 3; ++i) {
-        rep = to_q(ms[a]->p[i], kPFrac, qs[a]->pose.p[i]) && rep;
-        rep = to_q(ms[a]->v[i], 16, qs[a]->v[i]) && rep;
-        rep = to_q(ms[a]->w[i], 16, qs[a]->w[i]) && rep;
+        rep = detail::ieee_to_q(ms[a]->p[i], kPFrac, qs[a]->pose.p[i]) && rep;
+        rep = detail::ieee_to_q(ms[a]->v[i], 16, qs[a]->v[i]) && rep;
+        rep = detail::ieee_to_q(ms[a]->w[i], 16, qs[a]->w[i]) && rep;
       }
       rep = quat_to_q(ms[a]->q, qs[a]->pose.q) && rep;
     }
-    for (int i = 0; i < 3; ++i) rep = to_q(in.object.p[i], kPFrac, q.object.p[i]) && rep;
+    for (int i = 0; i < 3; ++i) rep = detail::ieee_to_q(in.object.p[i], kPFrac, q.object.p[i]) && rep;
     rep = quat_to_q(in.object.q, q.object.q) && rep;
     TickOutputQ o;
     const Status st = tick_impl(q, o, rep);
@@ -281,16 +294,11 @@ class ReproducerQ {
   }
 
  private:
-  /// v * 2^frac rounded; false (and 0) when v is not finite or |v| 2^frac >= 2^31.
-  template <class S>
-  static bool to_q(S v, int frac, i32& out) noexcept {
-    return detail::ieee_to_q(v, frac, out);
-  }
   /// A quaternion that is not representable becomes 0 (not usable: identity in the safe output).
   template <class S>
   static bool quat_to_q(const Quat<S>& q, i32* out) noexcept {
     bool ok = true;
-    for (int c = 0; c < 4; ++c) ok = to_q(q[c], kQFrac, out[c]) && ok;
+    for (int c = 0; c < 4; ++c) ok = detail::ieee_to_q(q[c], kQFrac, out[c]) && ok;
     if (!ok)
       for (int c = 0; c < 4; ++c) out[c] = 0;
     return ok;

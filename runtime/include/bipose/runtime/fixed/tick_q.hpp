@@ -7,9 +7,9 @@
 // 2 log(q) = 2 atan2(|u|, v) u/|u| with atan(x) = x P(x^2) on [0, 1], P of
 // degree 7 in x^2 (Q30 coefficients, |error| < 4e-8 rad), no division by |u|
 // near u = 0 (the factor atan2(|u|, v)/|u| is evaluated as P(x^2)/v there).
-// Not ported from the float tick (runtime/reproducer.hpp): the fault state
-// machine (time base, object-jump settling, held attractor); the caller gets
-// the regression's status and must hold its last output on a failure.
+// This is the bare tick: it returns the regression's status and keeps no
+// fault history. fx::ReproducerQ (fixed/reproducer_q.hpp) wraps it with the
+// float runtime's fault state machine and safe output.
 #pragma once
 
 #include "bipose/runtime/fixed/bimanual_q.hpp"
