@@ -20,5 +20,19 @@ namespace rt {
 BIPOSE_RT_INSTANTIATE(float)
 BIPOSE_RT_INSTANTIATE(double)
 #undef BIPOSE_RT_INSTANTIATE
+#if BIPOSE_RT_SOA
+#define BIPOSE_RT_INSTANTIATE_LANES(S)                                                                             \
+  template void lanes_block_congruence_acc<S>(const la::Lanes<S>* const*, const la::Lanes<S>*,                     \
+                                              const la::Lanes<S>*, la::Lanes<S>*) noexcept;                        \
+  template void lanes_block_information_acc<S>(const la::Lanes<S>* const*, const Vec3<S>&, const Vec3<S>&,         \
+                                               const la::Lanes<S>*, const la::Lanes<S>*, la::Lanes<S>*) noexcept;  \
+  template bool packed_condition_on_time<la::Lanes<S>>(la::Lanes<S>*, const la::Lanes<S>*,                         \
+                                                       ConditionedComponent<la::Lanes<S>>&) noexcept;              \
+  template void packed_back_substitute<la::Lanes<S>>(const la::Lanes<S>*, const ConditionedComponent<la::Lanes<S>>&, \
+                                                     la::Lanes<S>*) noexcept;
+BIPOSE_RT_INSTANTIATE_LANES(float)
+BIPOSE_RT_INSTANTIATE_LANES(double)
+#undef BIPOSE_RT_INSTANTIATE_LANES
+#endif
 }  // namespace rt
 }  // namespace bipose

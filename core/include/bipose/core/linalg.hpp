@@ -51,6 +51,18 @@
 #else
 #define BIPOSE_RT_SIMD 0
 #endif
+#if BIPOSE_RT_SIMD
+#include <immintrin.h>  // the lanes' square root
+#endif
+// Structure of arrays: the bimanual product-then-gmr tick factorises W
+// components at once in la::Lanes (docs/runtime.md "Storage and kernels").
+// On wherever the 16-byte vectors are; -DBIPOSE_NO_SOA turns it off for the
+// whole build (it changes the model's and the workspace's layout).
+#if BIPOSE_RT_SIMD && !defined(BIPOSE_NO_SOA)
+#define BIPOSE_RT_SOA 1
+#else
+#define BIPOSE_RT_SOA 0
+#endif
 
 namespace bipose {
 namespace la {
@@ -170,6 +182,120 @@ struct Simd<float> {
   static constexpr int W = 4;
 };
 
+/// Bytes of the vectors that lay components side by side (structure of
+/// arrays, docs/runtime.md "Storage and kernels"): 32 when the build enables
+/// AVX (-march=x86-64-v3 or native; BIPOSE_X86_64_V3), else SSE2's 16.
+#if defined(__AVX__)
+constexpr int kLaneBytes = 32;
+#else
+constexpr int kLaneBytes = 16;
+#endif
+
+/// W values of S, one per component (lane w of group g: component g W + w),
+/// with the arithmetic of S lane by lane. The factorisation and solves below
+/// take it as their S, so W components are factorised at once with the same
+/// expressions, in the same order, as one component in scalar code.
+template <class S>
+struct Lanes {
+  static constexpr int W = kLaneBytes / int(sizeof(S));
+  typedef S V __attribute__((vector_size(kLaneBytes)));
+  V v;
+  Lanes() noexcept = default;
+  explicit Lanes(S s) noexcept : v(V{} + s) {}  // every lane s
+  static Lanes of(V x) noexcept {
+    Lanes l;
+    l.v = x;
+    return l;
+  }
+  S operator[](int w) const noexcept { return v[w]; }
+  void set(int w, S x) noexcept { v[w] = x; }
+  Lanes& operator+=(const Lanes& o) noexcept { v += o.v; return *this; }
+  Lanes& operator-=(const Lanes& o) noexcept { v -= o.v; return *this; }
+  Lanes& operator*=(const Lanes& o) noexcept { v *= o.v; return *this; }
+  friend Lanes operator+(const Lanes& a, const Lanes& b) noexcept { return of(a.v + b.v); }
+  friend Lanes operator-(const Lanes& a, const Lanes& b) noexcept { return of(a.v - b.v); }
+  friend Lanes operator*(const Lanes& a, const Lanes& b) noexcept { return of(a.v * b.v); }
+  friend Lanes operator/(const Lanes& a, const Lanes& b) noexcept { return of(a.v / b.v); }
+  friend Lanes operator*(const Lanes& a, S b) noexcept { return of(a.v * b); }
+  friend Lanes operator*(S a, const Lanes& b) noexcept { return of(a * b.v); }
+  friend Lanes operator-(const Lanes& a) noexcept { return of(-a.v); }
+};
+
+template <class S>
+struct is_lanes : std::false_type {};
+template <class S>
+struct is_lanes<Lanes<S>> : std::true_type {};
+
+/// Groups of W lanes that hold K components.
+template <class S>
+BIPOSE_ALWAYS_INLINE constexpr int lane_groups(int K) noexcept {
+  return (K + Lanes<S>::W - 1) / Lanes<S>::W;
+}
+
+BIPOSE_ALWAYS_INLINE Lanes<double> sqrt_of(const Lanes<double>& x) noexcept {
+#if defined(__AVX__)
+  return Lanes<double>::of(_mm256_sqrt_pd(x.v));
+#else
+  return Lanes<double>::of(_mm_sqrt_pd(x.v));
+#endif
+}
+BIPOSE_ALWAYS_INLINE Lanes<float> sqrt_of(const Lanes<float>& x) noexcept {
+#if defined(__AVX__)
+  return Lanes<float>::of(_mm256_sqrt_ps(x.v));
+#else
+  return Lanes<float>::of(_mm_sqrt_ps(x.v));
+#endif
+}
+#endif
+
+/// The arithmetic type of S: S itself, or the lanes' element type.
+template <class S>
+struct scalar_type {
+  using type = S;
+};
+#if BIPOSE_RT_SIMD
+template <class S>
+struct scalar_type<Lanes<S>> {
+  using type = S;
+};
+#endif
+template <class S>
+using scalar_of = typename scalar_type<S>::type;
+
+/// Scalar twins of the lane operations, so that the kernels take either.
+template <class S, std::enable_if_t<std::is_floating_point<S>::value, int> = 0>
+BIPOSE_ALWAYS_INLINE S sqrt_of(S x) noexcept {
+  return std::sqrt(x);
+}
+
+/// The pivot test of cholesky, lo < p < hi for every pivot (false for NaN).
+/// In scalar code a bool, and a failed pivot's root is taken of 1 instead;
+/// the factor is then meaningless anyway.
+template <class S>
+struct PivotCheck {
+  bool ok = true;
+  BIPOSE_ALWAYS_INLINE void add(S p, S lo, S hi) noexcept { ok = ok && p > lo && p < hi; }
+  BIPOSE_ALWAYS_INLINE S guard(S p) const noexcept { return ok ? p : S(1); }
+  BIPOSE_ALWAYS_INLINE bool all() const noexcept { return ok; }
+};
+#if BIPOSE_RT_SIMD
+/// For lanes a mask, reduced once at the end; a failed lane's root may be
+/// NaN, which is harmless: the caller discards the whole factor.
+template <class S>
+struct PivotCheck<Lanes<S>> {
+  using Mask = decltype(typename Lanes<S>::V{} < S(0));
+  Mask m = Mask{} == Mask{};  // every lane true
+  BIPOSE_ALWAYS_INLINE void add(const Lanes<S>& p, S lo, S hi) noexcept { m &= (p.v > lo) & (p.v < hi); }
+  BIPOSE_ALWAYS_INLINE Lanes<S> guard(const Lanes<S>& p) const noexcept { return p; }
+  BIPOSE_ALWAYS_INLINE bool all() const noexcept {
+    bool ok = true;
+    for (int w = 0; w < Lanes<S>::W; ++w) ok = ok && m[w] != 0;
+    return ok;
+  }
+};
+#endif
+
+#if BIPOSE_RT_SIMD
 /// Unaligned load / store (memcpy: no aliasing or alignment assumption; one
 /// movupd / movups).
 template <class S>
@@ -187,7 +313,9 @@ BIPOSE_ALWAYS_INLINE void vstore(S* p, const typename Simd<S>::V& v) noexcept {
 /// y[0..n) -= a * x[0..n): n compile-time (Int<>, vectorised on x86-64) or run time.
 template <class I, class S>
 BIPOSE_ALWAYS_INLINE void axmy(I n, S a, const S* x, S* y) noexcept {
-  if constexpr (is_static_index<I>::value) {
+  if constexpr (is_static_index<I>::value && !std::is_floating_point<S>::value) {
+    static_for<0, I::value>([&](auto i) BIPOSE_LAMBDA_INLINE { y[i] -= x[i] * a; });  // lanes
+  } else if constexpr (is_static_index<I>::value) {
     constexpr int N = I::value;
 #if BIPOSE_RT_SIMD
     constexpr int W = Simd<S>::W;
@@ -274,7 +402,7 @@ inline void combine_rows(int n, int m, const S* __restrict c, const S* __restric
 /// meaningless.
 template <int NC, int SKIP = 0, class S>
 inline bool cholesky(S* a, int n, S* inv_diag, S* x0 = nullptr, S* x1 = nullptr) noexcept {
-  bool ok = true;
+  PivotCheck<S> ok;
   for_n<NC>(n, [&](auto i) BIPOSE_LAMBDA_INLINE {
     S* ai = a + pidx(SKIP + i, SKIP);
     for_range(i, [&](auto j) BIPOSE_LAMBDA_INLINE {
@@ -282,26 +410,26 @@ inline bool cholesky(S* a, int n, S* inv_diag, S* x0 = nullptr, S* x1 = nullptr)
       ai[j] = (ai[j] - dot(ai, aj, j)) * inv_diag[j];
     });
     const S p = ai[i] - dot(ai, ai, i);
-    ok = ok && p > S(0) && p < S(kMaxCovariancePivot);
-    const S d = std::sqrt(ok ? p : S(1));
+    ok.add(p, scalar_of<S>(0), scalar_of<S>(kMaxCovariancePivot));
+    const S d = sqrt_of(ok.guard(p));
     ai[i] = d;
     const S id = S(1) / d;
     inv_diag[i] = id;
     if (x0 != nullptr) x0[i] = (x0[i] - dot(ai, x0, i)) * id;
     if (x1 != nullptr) x1[i] = (x1[i] - dot(ai, x1, i)) * id;
   });
-  return ok;
+  return ok.all();
 }
 
 /// Conditions a packed symmetric joint precision of (t, y), t its first
 /// variable and y the o others, on t (GMR on the input): factors the y block
 /// Lambda_yy = L L^T in place, u = L^-1 Lambda_yt and v = L^-1 eta_y (eta the
 /// information vector); schur = Lambda_tt - u.u, the marginal precision of t,
-/// and uv = u.v. Unrolled when NC = o > 0. False when Lambda_yy is not SPD in
-/// S or schur <= 0.
+/// and, if uv is not null, *uv = u.v (for the mean of t). Unrolled when
+/// NC = o > 0. False when Lambda_yy is not SPD in S or schur <= 0.
 template <int NC, class S>
 BIPOSE_ALWAYS_INLINE bool condition_on_first(S* M, const S* eta, int o, S* inv_diag, S* u, S* v, S& schur,
-                                             S& uv) noexcept {
+                                             S* uv) noexcept {
   for_n<NC>(o, [&](auto i) BIPOSE_LAMBDA_INLINE {
     u[i] = M[pidx(1 + i, 0)];
     v[i] = eta[1 + i];
@@ -310,13 +438,15 @@ BIPOSE_ALWAYS_INLINE bool condition_on_first(S* M, const S* eta, int o, S* inv_d
   S uu;
   if constexpr (NC > 0) {
     uu = dot(u, u, Int<NC>{});
-    uv = dot(u, v, Int<NC>{});
+    if (uv != nullptr) *uv = dot(u, v, Int<NC>{});
   } else {
     uu = dot(u, u, o);
-    uv = dot(u, v, o);
+    if (uv != nullptr) *uv = dot(u, v, o);
   }
   schur = M[0] - uu;
-  return ok && schur > S(0);
+  PivotCheck<S> positive;
+  positive.add(schur, scalar_of<S>(0), std::numeric_limits<scalar_of<S>>::infinity());
+  return ok && positive.all();
 }
 
 /// log det A = 2 sum log L_ii from the factor in a (block SKIP..).

@@ -112,12 +112,93 @@ BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, co
 }
 
 
+/// Block pair (I, J) of M = base + A L A^T (packed_block_congruence_acc) in
+/// plain arithmetic on V: S for one component, or la::Lanes for W components
+/// side by side (the structure-of-arrays tick; B then holds each lane's
+/// rotation blocks, signs of the hemisphere rule included). B[I]: block I's
+/// column-major rotation (I >= 1).
+template <int T0, int I, int J, class V>
+BIPOSE_ALWAYS_INLINE void congruence_pair(const V* const* B, const V* L, const V* base, V* M) noexcept {
+  constexpr int first = 1 - T0;
+  constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
+  // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
+  V T[static_cast<unsigned>(nI * nJ)];  // row-major
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      if constexpr (J == 0) {
+        T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
+      } else {
+        const V* BJ = B[J];
+        V s = L[pidx(oI + r, oJ)] * BJ[c + 0];
+        static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
+        T[r * nJ + c] = s;
+      }
+    });
+  });
+  // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      if constexpr (I == 0) {
+        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
+      } else {
+        const V* BI = B[I];
+        V s = BI[r + 0] * T[c + 0];
+        static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
+        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
+      }
+    });
+  });
+}
+
+/// M = base + A L A^T, every block pair in plain arithmetic on V (above).
+template <int T0, class V>
+BIPOSE_ALWAYS_INLINE void congruence_lanes(const V* const* B, const V* L, const V* base, V* M) noexcept {
+  constexpr int first = 1 - T0;
+  static_for<first, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE { congruence_pair<T0, I, J>(B, L, base, M); });
+  });
+}
+
+/// eta += A (v + L A^T b) (packed_block_information_acc) in plain arithmetic
+/// on V, as congruence_pair.
+template <class V, class S>
+BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& pa, const Vec3<S>& pb, const V* v,
+                                          const V* L, V* eta) noexcept {
+  // A^T b, nonzero only in the two position blocks (1 and 3).
+  V atb[2][3];
+  static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
+    const V* Ra = B[1];
+    const V* Rb = B[3];
+    atb[0][c] = Ra[3 * c] * pa[0] + Ra[3 * c + 1] * pa[1] + Ra[3 * c + 2] * pa[2];
+    atb[1][c] = Rb[3 * c] * pb[0] + Rb[3 * c + 1] * pb[1] + Rb[3 * c + 2] * pb[2];
+  });
+  V w[15];
+  static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    V s = v[r];
+    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      s += L[pidx(r, kBlockOff[1] + c)] * atb[0][c];
+      s += L[pidx(r, kBlockOff[3] + c)] * atb[1][c];
+    });
+    w[r] = s;
+  });
+  eta[0] += w[0];
+  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int o = kBlockOff[I], n = kBlockLen[I];
+    const V* BI = B[I];
+    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      V s = BI[r] * w[o];
+      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * n] * w[o + p]; });
+      eta[o + r] += s;
+    });
+  });
+}
+
 /// M = base + A L A^T, lower triangle, for symmetric L, base and M in packed
 /// lower row-major storage and A = blkdiag([1,] R_a, E_a, R_b, E_b): 15 x 15
 /// with the time block (T0 = 1), 14 x 14 without (T0 = 0). Per block pair
 /// (I >= J), M_IJ = base_IJ + B_I (L_IJ B_J^T). Every entry of M is written
 /// exactly once, after reading the same entry of base, so base may be M
-/// itself (accumulate). 948 multiply-adds with T0 = 1.
+/// itself (accumulate). 866 multiplications with T0 = 1.
 template <int T0, class S>
 BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base,
                                                   S* M) noexcept;
@@ -128,19 +209,34 @@ template <class S>
 BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
                                                    const Vec3<S>& pb, const S* v, const S* L, S* eta) noexcept;
 
+#if BIPOSE_RT_SOA
+/// The two kernels above for W components at once (la::Lanes, structure of
+/// arrays): B[I] holds each lane's rotation block I (I >= 1), signs of the
+/// hemisphere rule included. The conditioning and back substitution below
+/// take la::Lanes<S> as their S.
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
+                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept;
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& pa,
+                                                  const Vec3<S>& pb, const la::Lanes<S>* v, const la::Lanes<S>* L,
+                                                  la::Lanes<S>* eta) noexcept;
+#endif
+
 /// Conditioning of one component's product on t, from its joint precision
 /// (packed lower, 15 x 15, time 0) and information vector, IN PLACE: the
 /// output block Lambda_yy (rows/cols 1..14) is overwritten by its Cholesky
 /// factor L, u = L^-1 Lambda_yt and v = L^-1 eta_y in the same sweep
 /// (la::cholesky<14, 1>). Then
-///   1/Sigma_tt = Lambda_tt - u.u (the Schur complement), mu_t = (eta_t - u.v) Sigma_tt,
-///   y(t) = L^-T (v - u t).
+///   1/Sigma_tt = Lambda_tt - u.u (the Schur complement), y(t) = L^-T (v - u t).
+/// The product's own mean of t is not formed: the GMR weights come from the
+/// model's time marginal (docs/runtime.md "Time weights").
 /// Returns false when Lambda_yy or the Schur complement is not SPD in S.
 template <class S>
 struct ConditionedComponent {
   S inv_diag[14];
   S u[14], v[14];
-  S inv_stt, mu_t;
+  S inv_stt;
 };
 
 template <class S>

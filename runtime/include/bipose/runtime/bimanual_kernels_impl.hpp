@@ -54,40 +54,14 @@ BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, co
   constexpr int first = 1 - T0;  // without time: blocks 1..4, shifted down by one
   static_for<first, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
     static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
-      constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
 #if BIPOSE_RT_SIMD
       if constexpr (I > 0 && J > 0) {
+        constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
         congruence_block_simd<oI, nI, oJ, nJ, I == J>(A.B[I], A.col[J], L, base, M);
         return;
       }
 #endif
-      // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
-      S T[static_cast<unsigned>(nI * nJ)];  // row-major
-      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-        static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
-          if constexpr (J == 0) {
-            T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
-          } else {
-            const S* BJ = A.B[J];
-            S s = L[pidx(oI + r, oJ)] * BJ[c + 0];
-            static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
-            T[r * nJ + c] = s;
-          }
-        });
-      });
-      // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
-      static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-        static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
-          if constexpr (I == 0) {
-            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
-          } else {
-            const S* BI = A.B[I];
-            S s = BI[r + 0] * T[c + 0];
-            static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
-            M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
-          }
-        });
-      });
+      congruence_pair<T0, I, J>(A.B, L, base, M);
     });
   });
 }
@@ -96,42 +70,29 @@ template <class S>
 BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
                                                        const Vec3<S>& pb, const S* v, const S* L,
                                                        S* eta) noexcept {
-  // A^T b, nonzero only in the two position blocks (1 and 3).
-  S atb[2][3];
-  static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-    const S* Ra = A.B[1];
-    const S* Rb = A.B[3];
-    atb[0][c] = Ra[3 * c] * pa[0] + Ra[3 * c + 1] * pa[1] + Ra[3 * c + 2] * pa[2];
-    atb[1][c] = Rb[3 * c] * pb[0] + Rb[3 * c + 1] * pb[1] + Rb[3 * c + 2] * pb[2];
-  });
-  S w[15];
-  static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    S s = v[r];
-    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      s += L[pidx(r, kBlockOff[1] + c)] * atb[0][c];
-      s += L[pidx(r, kBlockOff[3] + c)] * atb[1][c];
-    });
-    w[r] = s;
-  });
-  eta[0] += w[0];
-  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    constexpr int o = kBlockOff[I], n = kBlockLen[I];
-    const S* B = A.B[I];
-    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
-      S s = B[r] * w[o];
-      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += B[r + p * n] * w[o + p]; });
-      eta[o + r] += s;
-    });
-  });
+  information_acc(A.B, pa, pb, v, L, eta);
 }
+
+#if BIPOSE_RT_SOA
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
+                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept {
+  congruence_lanes<1>(B, L, base, M);
+}
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& pa,
+                                                  const Vec3<S>& pb, const la::Lanes<S>* v, const la::Lanes<S>* L,
+                                                  la::Lanes<S>* eta) noexcept {
+  information_acc(B, pa, pb, v, L, eta);
+}
+#endif
 
 template <class S>
 BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
   constexpr int n = 14;
-  S schur, uv;
-  if (!la::condition_on_first<n>(M, eta, n, c.inv_diag, c.u, c.v, schur, uv)) return false;
+  S schur;
+  if (!la::condition_on_first<n>(M, eta, n, c.inv_diag, c.u, c.v, schur, static_cast<S*>(nullptr))) return false;
   c.inv_stt = schur;
-  c.mu_t = (eta[0] - uv) / schur;
   return true;
 }
 

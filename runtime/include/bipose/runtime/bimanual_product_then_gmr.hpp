@@ -19,6 +19,209 @@
 namespace bipose {
 namespace rt {
 
+/// The first partner and the first object frame of a model (-1: none):
+/// the frames the hemisphere rule compares.
+struct FirstFrames {
+  int partner = -1, object = -1;
+};
+template <class M>
+inline FirstFrames first_frames(const M& m) noexcept {
+  FirstFrames f;
+  for (int j = 0; j < m.P; ++j) {
+    if (m.kind[j] == FrameKind::partner && f.partner < 0) f.partner = j;
+    if (m.kind[j] == FrameKind::object && f.object < 0) f.object = j;
+  }
+  return f;
+}
+
+#if BIPOSE_RT_SOA
+/// A frame's rotation blocks broadcast to the lanes of W components and,
+/// with flip(), each lane's quaternion blocks negated where its component's
+/// hemisphere rule says so (flips[w], as negate_quaternion_blocks).
+template <class S>
+struct LaneRotations {
+  using L = la::Lanes<S>;
+  L blk[5][16];
+  const L* B[5];
+  void fill(const BimanualFrameBlocks<S>& f) noexcept {
+    const S* src[5] = {nullptr, f.Ra.data(), f.Ea.data(), f.Rb.data(), f.Eb.data()};
+    B[0] = nullptr;
+    for (int I = 1; I < 5; ++I) {
+      for (int e = 0; e < kBlockLen[I] * kBlockLen[I]; ++e) blk[I][e] = L(src[I][e]);
+      B[I] = blk[I];
+    }
+  }
+  /// plain's blocks with the quaternion blocks negated in the lanes where
+  /// flips[w] says so; the position blocks are plain's own (not copied).
+  void flip(const LaneRotations& plain, const int* flips) noexcept {
+    B[0] = nullptr;
+    B[1] = plain.B[1];
+    B[3] = plain.B[3];
+    for (int b = 0; b < 2; ++b) {
+      L sign(S(1));
+      for (int w = 0; w < L::W; ++w) sign.set(w, (flips[w] & (1 << b)) != 0 ? S(-1) : S(1));
+      const int I = 2 + 2 * b;
+      for (int e = 0; e < 16; ++e) blk[I][e] = plain.blk[I][e] * sign;
+      B[I] = blk[I];
+    }
+  }
+};
+
+/// E mu of both quaternion blocks for W components (mu: Model::lane_mu's
+/// lanes), E from rotation blocks 2 and 4 of R: out[0..4) left, [4..8) right.
+template <class S>
+BIPOSE_ALWAYS_INLINE void lane_quaternion_means(const LaneRotations<S>& R, const la::Lanes<S>* mu,
+                                                la::Lanes<S>* out) noexcept {
+  using L = la::Lanes<S>;
+  for (int b = 0; b < 2; ++b) {
+    const L* E = R.blk[2 + 2 * b];
+    const L* m = mu + (b == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat);
+    for (int r = 0; r < 4; ++r) out[4 * b + r] = E[r] * m[0] + E[r + 4] * m[1] + E[r + 8] * m[2] + E[r + 12] * m[3];
+  }
+}
+
+/// regress_product_then_gmr for D_MAX = 15 with W components at a time
+/// (structure of arrays): the same products, factorisations and solves as
+/// one component in scalar code, on la::Lanes, from Model::lane_mat. The
+/// weights, the GMR and the covariance read the components one by one.
+template <class S, int K_MAX, int P_MAX, class Cov>
+inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
+                                           BimanualProductState<S, K_MAX>& st, S t,
+                                           const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
+                                           const Pose<S>& object, S* out, Cov cov) noexcept {
+  using L = la::Lanes<S>;
+  constexpr int W = L::W;
+  constexpr bool kCov = kWithCovariance<Cov>;
+  bool want_cov = false;
+  if constexpr (kCov) want_cov = cov != nullptr;
+  constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
+  const int K = m.K, P = m.P, G = la::lane_groups<S>(K);
+  const FirstFrames ff = first_frames(m);  // the hemisphere rule as in regress_product_then_gmr
+  const int jp = ff.partner, jo = ff.object;
+  const bool has_partner = jp >= 0;
+  ComponentProducts<S, N, K_MAX>& comp = st.comp;
+  const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;
+  if (!same_object) {
+    LaneRotations<S> ob;
+    ob.fill(obj);
+    for (int g = 0; g < G; ++g) {
+      for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
+      for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
+      for (int j = 0; j < P; ++j) {
+        if (m.kind[j] != FrameKind::object) continue;
+        lanes_block_congruence_acc(ob.B, m.lane_mat[j][g], st.lane_static_lam[g], st.lane_static_lam[g]);
+        lanes_block_information_acc(ob.B, obj.pa, obj.pb, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_static_eta[g]);
+      }
+    }
+    if (jo >= 0)
+      for (int g = 0; g < G; ++g) lane_quaternion_means(ob, m.lane_mu[jo][g], st.lane_static_q[g]);
+    st.static_valid = true;
+    st.static_object = object;
+    comp.valid = false;
+  }
+  // With a partner frame (and no covariance, which reads the components one
+  // by one) the GMR runs on the lanes too: y(t) = sum_k w_k y_k(t).
+  const bool lane_gmr = has_partner && !want_cov;
+  if (has_partner || !comp.valid || want_cov) {
+    comp.valid = false;
+    LaneRotations<S> plain, flipped;
+    plain.fill(partner);
+    for (int g = 0; g < G; ++g) {
+      int flips[unsigned(W)] = {};
+      int any = 0;
+      if (has_partner && jo >= 0) {  // hemisphere_flips, lane by lane
+        L qp[8];
+        lane_quaternion_means(plain, m.lane_mu[jp][g], qp);
+        const L* qo = st.lane_static_q[g];
+        const L dl = qp[0] * qo[0] + qp[1] * qo[1] + qp[2] * qo[2] + qp[3] * qo[3];
+        const L dr = qp[4] * qo[4] + qp[5] * qo[5] + qp[6] * qo[6] + qp[7] * qo[7];
+        for (int w = 0; w < W; ++w) {
+          flips[w] = (dl[w] < S(0) ? 1 : 0) | (dr[w] < S(0) ? 2 : 0);
+          any |= flips[w];
+        }
+      }
+      const L* const* B = plain.B;
+      if (any != 0) {
+        flipped.flip(plain, flips);
+        B = flipped.B;
+      }
+      const L* base = st.lane_static_lam[g];
+      for (int i = 0; i < N; ++i) st.lane_eta[i] = st.lane_static_eta[g][i];
+      for (int j = 0; j < P; ++j) {
+        if (m.kind[j] != FrameKind::partner) continue;
+        lanes_block_congruence_acc(B, m.lane_mat[j][g], base, st.lane_lam);
+        lanes_block_information_acc(B, partner.pa, partner.pb, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_eta);
+        base = st.lane_lam;
+      }
+      if (base != st.lane_lam)
+        for (int i = 0; i < kP; ++i) st.lane_lam[i] = base[i];
+      ConditionedComponent<L> cc;
+      if (!packed_condition_on_time(st.lane_lam, st.lane_eta, cc)) return false;
+      L a[O], gt[O];
+      for (int i = 0; i < O; ++i) a[i] = has_partner ? cc.v[i] - cc.u[i] * t : cc.v[i];
+      packed_back_substitute(st.lane_lam, cc, a);
+      if (!has_partner) {
+        for (int i = 0; i < O; ++i) gt[i] = cc.u[i];
+        packed_back_substitute(st.lane_lam, cc, gt);
+      }
+      if (has_partner && jp == 0 && any != 0)  // negate_quaternion_outputs, lane by lane
+        for (int b = 0; b < 2; ++b) {
+          L sign(S(1));
+          for (int w = 0; w < W; ++w) sign.set(w, (flips[w] & (1 << b)) != 0 ? S(-1) : S(1));
+          const int o = (b == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat) - 1;
+          for (int c = 0; c < 4; ++c) a[o + c] = a[o + c] * sign;
+        }
+      if (lane_gmr) {
+        for (int i = 0; i < O; ++i) st.lane_a[g][i] = a[i];
+        continue;
+      }
+      for (int w = 0; w < W && g * W + w < K; ++w) {
+        const int k = g * W + w;
+        comp.inv_stt[k] = m.inv_stt[0][k];  // the time weights of regress_product_then_gmr
+        comp.mu_t[k] = m.mu[0][k][0];
+        comp.lw0[k] = m.lw0[0][k];
+        for (int i = 0; i < O; ++i) comp.a[k][i] = a[i][w];
+        if (!has_partner)
+          for (int i = 0; i < O; ++i) comp.g[k][i] = gt[i][w];
+        if constexpr (kCov)
+          if (want_cov && cov->refreshes(k)) {
+            S lam[kP], inv_diag[O];  // this lane's factor
+            for (int i = 0; i < kP; ++i) lam[i] = st.lane_lam[i][w];
+            for (int i = 0; i < O; ++i) inv_diag[i] = cc.inv_diag[i][w];
+            conditional_covariance_blocks(lam, inv_diag, cov->Z, cov->comp[k]);
+          }
+      }
+    }
+    comp.valid = !has_partner;
+  }
+  if (lane_gmr) {
+    for (int k = 0; k < K; ++k) {  // the time weights of gmr_from_components
+      const S dt = t - m.mu[0][k][0];
+      st.w[k] = m.lw0[0][k] - S(0.5) * dt * dt * m.inv_stt[0][k];
+    }
+    normalise_log_weights(K, st.w);
+    L acc[O];
+    for (int i = 0; i < O; ++i) acc[i] = L(S(0));
+    for (int g = 0; g < G; ++g) {
+      L wg(S(0));  // the spare lanes weigh nothing
+      for (int w = 0; w < W && g * W + w < K; ++w) wg.set(w, st.w[g * W + w]);
+      for (int i = 0; i < O; ++i) acc[i] += wg * st.lane_a[g][i];
+    }
+    for (int i = 0; i < O; ++i) {
+      S sum = acc[i][0];
+      for (int w = 1; w < W; ++w) sum += acc[i][w];
+      out[i] = sum;
+    }
+    return true;
+  }
+  gmr_from_components(K, O, comp, t, st.w, out);
+  if constexpr (kCov)
+    if (want_cov)
+      mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
+  return true;
+}
+#endif
+
 /// The 14 raw outputs (quaternion blocks not yet normalised) into out; with
 /// cov the per-component and mixture covariance blocks. False when a
 /// product is not SPD in S.
@@ -26,6 +229,10 @@ template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
 inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualProductState<S, K_MAX>& st,
                                      S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
                                      const Pose<S>& object, S* out, Cov cov) noexcept {
+#if BIPOSE_RT_SOA
+  if constexpr (D_MAX == bimanual::D)
+    return regress_product_then_gmr_lanes(m, st, t, partner, obj, object, out, cov);
+#endif
   constexpr bool kCov = kWithCovariance<Cov>;
   bool want_cov = false;  // a covariance workspace was passed
   if constexpr (kCov) want_cov = cov != nullptr;
@@ -37,11 +244,8 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
   // cached with its sum. When the partner is frame 0 (the reference), the
   // rule negates the object frame instead: the same product with the
   // component's output quaternion negated.
-  int jp = -1, jo = -1;
-  for (int j = 0; j < P; ++j) {
-    if (m.kind[j] == FrameKind::partner && jp < 0) jp = j;
-    if (m.kind[j] == FrameKind::object && jo < 0) jo = j;
-  }
+  const FirstFrames ff = first_frames(m);
+  const int jp = ff.partner, jo = ff.object;
   const bool has_partner = jp >= 0;
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
   const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;

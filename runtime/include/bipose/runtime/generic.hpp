@@ -76,7 +76,7 @@ inline bool condition_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericW
   S* u = ws.comp.g[k];
   S* v = ws.comp.a[k];
   S schur, uv;
-  if (!la::condition_on_first<0>(ws.M, ws.v, o, ws.inv_diag, u, v, schur, uv)) return false;
+  if (!la::condition_on_first<0>(ws.M, ws.v, o, ws.inv_diag, u, v, schur, &uv)) return false;
   la::backward<0, 1>(ws.M, ws.inv_diag, o, u);
   la::backward<0, 1>(ws.M, ws.inv_diag, o, v);
   ws.comp.inv_stt[k] = schur;

@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "bipose/core/attractor.hpp"
+#include "bipose/core/frames.hpp"
 #include "bipose/core/gaussian.hpp"
 #include "bipose/core/gmr.hpp"
 #include "bipose/core/model_file.hpp"
@@ -134,6 +135,22 @@ class Model {
         }
       }
     input_range = rt::trained_time_range<S>(v);
+#if BIPOSE_RT_SOA
+    if constexpr (kLanes)
+      if (ord == ReproductionOrder::product_then_gmr && info.schema == Schema::bimanual) {
+        constexpr int W = la::Lanes<S>::W;
+        for (int j = 0; j < P; ++j)
+          for (int g = 0; g < la::lane_groups<S>(K); ++g)
+            for (int w = 0; w < W; ++w) {
+              const int k = g * W + w < K ? g * W + w : K - 1;  // padding lanes repeat the last component
+              for (int i = 0; i < kLanePacked; ++i) lane_mat[j][g][i].set(w, mat[j][k].v[i]);
+              for (int i = 0; i < D; ++i) {
+                lane_lam_mu[j][g][i].set(w, lam_mu[j][k][i]);
+                lane_mu[j][g][i].set(w, mu[j][k][i]);
+              }
+            }
+      }
+#endif
     is_loaded = true;
     return Status::ok;
   }
@@ -155,6 +172,16 @@ class Model {
   S lam_mu[uP][uK][uD] = {};
   S gain_t[uP][uK][uD] = {};
   la::PackedSym<S, D_MAX> mat[uP][uK] = {};
+#if BIPOSE_RT_SOA
+  /// Bimanual product_then_gmr: mat, lam_mu and mu with the components side by
+  /// side (lane w of group g holds component g W + w; the last group's spare
+  /// lanes repeat component K - 1), for the structure-of-arrays tick.
+  static constexpr bool kLanes = D_MAX == bimanual::D;
+  static constexpr int kLaneGroups = kLanes ? la::lane_groups<S>(K_MAX) : 1, kLanePacked = kLanes ? kPacked : 1;
+  la::Lanes<S> lane_mat[uP][std::size_t(kLaneGroups)][std::size_t(kLanePacked)];
+  la::Lanes<S> lane_lam_mu[uP][std::size_t(kLaneGroups)][uD];
+  la::Lanes<S> lane_mu[uP][std::size_t(kLaneGroups)][uD];
+#endif
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};
   S inv_stt[uP][uK] = {};

@@ -59,6 +59,19 @@ struct BimanualProductState {
   S lam[uPacked];  ///< joint precision of the component, then its factor
   S eta[uN];       ///< information vector of the component
   S w[uK];         ///< GMR weights
+#if BIPOSE_RT_SOA
+  // The same quantities for W components at once (Model::lane_mat's lanes):
+  // the object-frame cache (lane_static_q: left then right quaternion block),
+  // one group's joint precision being built, and the components' means at
+  // this t (with a partner frame).
+  static constexpr std::size_t uG = std::size_t(la::lane_groups<S>(K_MAX));
+  la::Lanes<S> lane_static_lam[uG][uPacked];
+  la::Lanes<S> lane_static_eta[uG][uN];
+  la::Lanes<S> lane_static_q[uG][8];
+  la::Lanes<S> lane_a[uG][uN - 1];
+  la::Lanes<S> lane_lam[uPacked];
+  la::Lanes<S> lane_eta[uN];
+#endif
 };
 
 /// Bimanual gmr_then_product (D = 15, P <= 2): per frame the GMR (frame-local)
