@@ -148,28 +148,99 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     g.w[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
   }
   normalise_log_weights(K, g.w);
-  for (int i = 0; i < O; ++i) g.m[i] = S(0);
-  for (int k = 0; k < K; ++k) {
-    const S dt = t - m.mu[j][k][0];
-    S* mk = g.mk[k];
-    for (int i = 0; i < O; ++i) {
-      mk[i] = m.mu[j][k][i + 1] + m.gain_t[j][k][i] * dt;
-      g.m[i] += g.w[k] * mk[i];
+#if BIPOSE_RT_SIMD
+  if constexpr (NC >= la::Simd<S>::W) {
+    // The same expressions in vectors (and a scalar tail), the mixture mean
+    // held in registers.
+    using V = typename la::Simd<S>::V;
+    constexpr int W = la::Simd<S>::W, nv = NC / W, nt = NC - nv * W;
+    V acc[unsigned(nv)] = {};
+    S tail[nt > 0 ? unsigned(nt) : 1u] = {};
+    for (int k = 0; k < K; ++k) {
+      const S dt = t - m.mu[j][k][0];
+      const S wk = g.w[k];
+      const S* mu = m.mu[j][k] + 1;
+      const S* gain = m.gain_t[j][k];
+      S* mk = g.dev[k];
+      la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE {
+        const V v = la::vload(mu + h * W) + la::vload(gain + h * W) * dt;
+        la::vstore(mk + h * W, v);
+        acc[h] += wk * v;
+      });
+      la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE {
+        mk[i] = mu[i] + gain[i] * dt;
+        tail[i - nv * W] += wk * mk[i];
+      });
     }
+    la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(g.m + h * W, acc[h]); });
+    la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { g.m[i] = tail[i - nv * W]; });
+    for (int k = 0; k < K; ++k) {
+      S* d = g.dev[k];
+      la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(d + h * W, la::vload(d + h * W) - acc[h]); });
+      la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { d[i] -= g.m[i]; });
+    }
+  } else
+#endif
+  {
+    for (int i = 0; i < O; ++i) g.m[i] = S(0);
+    for (int k = 0; k < K; ++k) {
+      const S dt = t - m.mu[j][k][0];
+      S* mk = g.dev[k];  // the component's mean for now
+      for (int i = 0; i < O; ++i) {
+        mk[i] = m.mu[j][k][i + 1] + m.gain_t[j][k][i] * dt;
+        g.m[i] += g.w[k] * mk[i];
+      }
+    }
+    for (int k = 0; k < K; ++k)
+      for (int i = 0; i < O; ++i) g.dev[k][i] -= g.m[i];
   }
-  // Law of total covariance, centred: sum_k w_k (C_k + (m_k - m)(m_k - m)^T) + reg I,
-  // row by row of the packed lower triangle.
-  const int np = la::packed_size(O);
-  for (int i = 0; i < np; ++i) g.X[i] = S(0);
-  for (int k = 0; k < K; ++k) {
-    const S w = g.w[k];
-    const S* C = m.mat[j][k].data();
-    for (int i = 0; i < O; ++i) g.d[i] = g.mk[k][i] - g.m[i];
-    for (int r = 0; r < O; ++r) {
-      S* xr = g.X + la::pidx(r, 0);
-      const S* cr = C + la::pidx(r, 0);
-      const S wdr = w * g.d[r];
-      for (int c = 0; c <= r; ++c) xr[c] += w * cr[c] + wdr * g.d[c];
+  // Law of total covariance, centred: sum_k w_k (C_k + d_k d_k^T) + reg I with
+  // d_k = m_k - m, row by row of the packed lower triangle; each entry sums
+  // its K terms in order, starting from 0.
+  if constexpr (NC > 0) {
+    // Rows unrolled and held in registers over the K terms, in vectors
+    // where the build has them: the same expression per entry as the loop
+    // below, so the same bits.
+    la::static_for<0, NC>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      constexpr int o = la::pidx(r, 0);
+#if BIPOSE_RT_SIMD
+      using V = typename la::Simd<S>::V;
+      constexpr int W = la::Simd<S>::W, nv = (r + 1) / W;
+      V acc[nv > 0 ? unsigned(nv) : 1u] = {};
+#else
+      constexpr int W = 1, nv = 0;
+#endif
+      S tail[unsigned(r + 1 - nv * W) > 0 ? unsigned(r + 1 - nv * W) : 1u] = {};
+      for (int k = 0; k < K; ++k) {
+        const S w = g.w[k];
+        const S* C = m.mat[j][k].data() + o;
+        const S* d = g.dev[k];
+        const S wdr = w * d[r];
+#if BIPOSE_RT_SIMD
+        la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE {
+          acc[h] += la::vload(C + h * W) * w + la::vload(d + h * W) * wdr;
+        });
+#endif
+        la::static_for<nv * W, r + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { tail[c - nv * W] += w * C[c] + wdr * d[c]; });
+      }
+#if BIPOSE_RT_SIMD
+      la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(g.X + o + h * W, acc[h]); });
+#endif
+      la::static_for<nv * W, r + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { g.X[o + c] = tail[c - nv * W]; });
+    });
+  } else {
+    const int np = la::packed_size(O);
+    for (int i = 0; i < np; ++i) g.X[i] = S(0);
+    for (int k = 0; k < K; ++k) {
+      const S w = g.w[k];
+      const S* C = m.mat[j][k].data();
+      const S* d = g.dev[k];
+      for (int r = 0; r < O; ++r) {
+        S* xr = g.X + la::pidx(r, 0);
+        const S* cr = C + la::pidx(r, 0);
+        const S wdr = w * d[r];
+        for (int c = 0; c <= r; ++c) xr[c] += w * cr[c] + wdr * d[c];
+      }
     }
   }
   for (int r = 0; r < O; ++r) g.X[la::pidx(r, r)] += m.reg;

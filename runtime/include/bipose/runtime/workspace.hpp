@@ -31,15 +31,15 @@ struct ComponentProducts {
 };
 
 /// GMR on t within one frame (gmr_then_product), O outputs: the weights,
-/// the component means, the mixture mean and covariance (+ reg I, packed).
+/// each component's mean minus the mixture mean (dev, formed in place), the
+/// mixture mean and covariance (+ reg I, packed).
 template <class S, int O, int K_MAX>
 struct FrameRegression {
   static constexpr std::size_t uK = std::size_t(K_MAX), uO = std::size_t(O);
   S w[uK];
-  S mk[uK][uO];
+  S dev[uK][uO];
   S m[uO];
   S X[std::size_t(la::packed_size(O))];
-  S d[uO];
 };
 
 /// Bimanual product_then_gmr (D = 15): the object-frame cache (the summed
