@@ -22,6 +22,12 @@ option(BIPOSE_BUILD_SIM   "Build the Simbody plant (slow to compile)" ${_host_de
 option(BIPOSE_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(BIPOSE_BUILD_BENCH "Build the Google Benchmark suites" ${_host_default})
 option(BIPOSE_WERROR      "Treat warnings as errors in project code" ${PROJECT_IS_TOP_LEVEL})
+option(BIPOSE_X86_64_V3   "Host build for x86-64-v3 (AVX2, FMA): 32-byte lanes in the runtime (docs/runtime.md)" OFF)
+
+# Opt-in: the binaries then need an x86-64-v3 CPU (Haswell, 2013, or later).
+if(BIPOSE_X86_64_V3 AND NOT CMAKE_CROSSCOMPILING)
+  add_compile_options(-march=x86-64-v3)
+endif()
 
 # Strict warnings for project code only; Eigen and Simbody come in as SYSTEM headers.
 add_library(bipose_warnings INTERFACE)

@@ -16,6 +16,9 @@ scripts/target_gates.py), next to the command that reproduces it:
   - wall clock: Google Benchmark suites bench_runtime, bench_train, bench_sim
     (median and max over repetitions, CPU time): indicative only on a shared
     machine;
+  - the opt-in x86-64-v3 build (preset release-v3, if configured): its
+    instruction counts, and its tick against the baseline build's in
+    interleaved rounds of one run (their ratio);
   - the multiply-add (MAC) model of the tick: counted analytically from the
     code path of runtime/include/bipose/runtime/ (bimanual_*.hpp, generic.hpp) and
     core/include/bipose/core/linalg.hpp
@@ -23,6 +26,7 @@ scripts/target_gates.py), next to the command that reproduces it:
 """
 import argparse
 import json
+import statistics
 import os
 import subprocess
 import sys
@@ -213,6 +217,8 @@ def main():
     ap.add_argument("--note", default="", help="extra note on what was measured (printed in the doc)")
     ap.add_argument("--no-wallclock", action="store_true", help="skip the Google Benchmark suites")
     ap.add_argument("--reps", type=int, default=5, help="Google Benchmark repetitions (default 5)")
+    ap.add_argument("--v3-build-dir", default=os.path.join(ROOT, "build", "release-v3"),
+                    help="the x86-64-v3 build (preset release-v3) measured beside it; skipped if not configured")
     ap.add_argument("-o", default=os.path.join(ROOT, "docs", "performance.md"))
     a = ap.parse_args()
     bd = os.path.abspath(a.build_dir)
@@ -221,6 +227,10 @@ def main():
     rb = rel_bd + "/bench"  # for the commands printed in the doc
     if not a.no_build:
         ensure_built(bd, TARGETS)
+    v3d = os.path.abspath(a.v3_build_dir)
+    have_v3 = os.path.exists(os.path.join(v3d, "CMakeCache.txt"))
+    if have_v3 and not a.no_build:
+        ensure_built(v3d, ["gate_tick", "bench_runtime"])
     load_schema(bd)
     figdir = os.path.join(ROOT, "docs", "figures")
     os.makedirs(figdir, exist_ok=True)
@@ -236,6 +246,11 @@ def main():
     nsf = bench_gate.BASELINE_TICKS
     host_sf = {(s, o): cg(bin_dir, "gate_tick", [s, o, str(nsf), "straightforward"], nsf)
                for s in ("double", "float") for o in ORDERS}
+    v3 = {}
+    if have_v3:
+        print("perf_report: callgrind, x86-64-v3 build", flush=True)
+        v3 = {(s, o): cg(os.path.join(v3d, "bench"), "gate_tick", [s, o, "300"], 300)
+              for s in ("double", "float") for o in ORDERS}
     with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
         tb = json.load(f)
     print("perf_report: callgrind, K and P sweeps", flush=True)
@@ -257,6 +272,13 @@ def main():
         gb_rt = gbench(os.path.join(bin_dir, "bench_runtime"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.05"])
         print("perf_report: bench_train", flush=True)
         gb_tr = gbench(os.path.join(bin_dir, "bench_train"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.01"])
+        if have_v3:
+            # Baseline and x86-64-v3 ticks interleaved, three rounds: their ratio is measured in one run.
+            print("perf_report: bench_runtime, baseline and x86-64-v3", flush=True)
+            flt = "--benchmark_filter=BM_tick<(double|float)>/order:[01]/obj_moves:0$"
+            rounds = [(gbench(os.path.join(bin_dir, "bench_runtime"), [flt, "--benchmark_repetitions=3", "--benchmark_min_time=0.3"]),
+                       gbench(os.path.join(v3d, "bench", "bench_runtime"), [flt, "--benchmark_repetitions=3", "--benchmark_min_time=0.3"]))
+                      for _ in range(3)]
         print("perf_report: bench_sim", flush=True)
         gb_sim = gbench(os.path.join(bin_dir, "bench_sim"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.2"])
 
@@ -317,6 +339,21 @@ def main():
         w(f"| generic path {o}, K=10 P=3 D=15, host double insn/call | {sweepG[(3, o, 10)]:,} | `{rb}/gate_tick double {o} 100 10 3 generic` under callgrind |")
         w(f"| MAC model generic {o}, K=10 P=3, and insn per MAC | {tot:,} ({sweepG[(3, o, 10)] / tot:.2f}) | `scripts/perf_report.py` (mac_generic) |")
     w(f"| training: preprocess + {IT} EM iterations, 2 demos × 4 s, K=10, insn | {tr_K[10]:,} | `{rb}/gate_train 2 4 10 {IT}` under callgrind |")
+    rv3 = os.path.relpath(v3d, ROOT)
+    for s in ("double", "float"):
+        for o in ORDERS:
+            if (s, o) in v3:
+                w(f"| host x86-64-v3 build (AVX2, FMA) {s} {o}, insn/tick | {v3[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --build-dir {rv3} --budget bench/budgets/host-v3.json --only tick.{s}.{o}` |")
+    if have_v3 and not a.no_wallclock:
+        for s in ("double", "float"):
+            for oi, o in enumerate(ORDERS):
+                name = f"BM_tick<{s}>/order:{oi}/obj_moves:0"
+                base = [gb_cell(r[0], name) for r in rounds]
+                vec = [gb_cell(r[1], name) for r in rounds]
+                if all(base) and all(vec):
+                    mb, mv = statistics.median(c[0] for c in base), statistics.median(c[0] for c in vec)
+                    w(f"| tick {s} {o}, object static: baseline / x86-64-v3 build, µs (median of 3 interleaved rounds) | "
+                      f"{mb:.2f} / {mv:.2f} ({mb / mv:.2f}×) | `{rb}/bench_runtime` and `{rv3}/bench/bench_runtime`, --benchmark_filter='{name}' |")
     if gb_rt:
         for s in ("double", "float"):
             for oi, o in enumerate(ORDERS):

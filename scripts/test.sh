@@ -107,6 +107,16 @@ for target in cortex-m4f cortex-m7 cortex-m3; do
   ctest --test-dir "build/$target" --output-on-failure -j "$jobs"
 done
 
+# The opt-in x86-64-v3 build (AVX2, FMA: 32-byte lanes) is gated too, where
+# the CPU can run it; only its callgrind drivers are built.
+have_v3=0
+if grep -qw avx2 /proc/cpuinfo && grep -qw fma /proc/cpuinfo; then have_v3=1; fi
+if [ "$have_v3" -eq 1 ]; then
+  step "x86-64-v3 gate drivers" "release-v3 preset (-march=x86-64-v3), gate_tick and gate_train only"
+  cmake --preset release-v3 >/dev/null
+  cmake --build build/release-v3 -j "$jobs" --target gate_tick gate_train
+fi
+
 # The gates are sequential QEMU and callgrind runs (deterministic counts,
 # whatever else runs): they take one core beside the sanitizer build.
 py=/usr/bin/python3; [ -x "$py" ] || py=python3
@@ -115,6 +125,12 @@ gates() {
   "$py" scripts/target_gates.py
   echo "-- host callgrind gate: instruction counts vs bench/budgets/host.json (+5%)"
   "$py" scripts/bench_gate.py --build-dir build/release
+  if [ "$have_v3" -eq 1 ]; then
+    echo "-- host callgrind gate, x86-64-v3 build: vs bench/budgets/host-v3.json (+5%)"
+    "$py" scripts/bench_gate.py --build-dir build/release-v3 --budget bench/budgets/host-v3.json
+  else
+    echo "-- x86-64-v3 gate skipped: this CPU has no AVX2 and FMA"
+  fi
 }
 end_step
 bg_start "gates" gates
