@@ -211,7 +211,6 @@ struct Lanes {
   void set(int w, S x) noexcept { v[w] = x; }
   Lanes& operator+=(const Lanes& o) noexcept { v += o.v; return *this; }
   Lanes& operator-=(const Lanes& o) noexcept { v -= o.v; return *this; }
-  Lanes& operator*=(const Lanes& o) noexcept { v *= o.v; return *this; }
   friend Lanes operator+(const Lanes& a, const Lanes& b) noexcept { return of(a.v + b.v); }
   friend Lanes operator-(const Lanes& a, const Lanes& b) noexcept { return of(a.v - b.v); }
   friend Lanes operator*(const Lanes& a, const Lanes& b) noexcept { return of(a.v * b.v); }
@@ -220,11 +219,6 @@ struct Lanes {
   friend Lanes operator*(S a, const Lanes& b) noexcept { return of(a * b.v); }
   friend Lanes operator-(const Lanes& a) noexcept { return of(-a.v); }
 };
-
-template <class S>
-struct is_lanes : std::false_type {};
-template <class S>
-struct is_lanes<Lanes<S>> : std::true_type {};
 
 /// Groups of W lanes that hold K components.
 template <class S>

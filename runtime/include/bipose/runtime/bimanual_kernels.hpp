@@ -13,12 +13,12 @@
 // multiply-adds (the tick's cost is dominated by loop overhead otherwise:
 // the inner trip counts are 1 to 14). The kernels themselves are plain
 // inline functions, so a size-optimised build keeps one copy of each
-// (the congruence is called for both frames). On x86-64 the congruence uses
-// 16-byte vectors (core/linalg.hpp, BIPOSE_RT_SIMD). The Cholesky's dot
-// products stay scalar: each row's entries are read right after they are
-// stored, and a 16-byte load of two fresh 8-byte stores cannot be forwarded
-// from the store buffer (measured slower in double). Their definitions are
-// in bimanual_kernels_impl.hpp (see below).
+// (the congruence is called for both frames). On x86-64 product-then-gmr
+// runs W components at once instead (structure of arrays: the lanes_*
+// kernels on la::Lanes, with the same block structure, congruence_pair and
+// information_acc below); the congruence of one component (gmr-then-product)
+// uses 16-byte vectors within its blocks (BIPOSE_RT_SIMD). Their definitions
+// are in bimanual_kernels_impl.hpp (see below).
 #pragma once
 
 #include <cmath>

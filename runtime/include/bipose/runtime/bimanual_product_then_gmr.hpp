@@ -83,7 +83,9 @@ BIPOSE_ALWAYS_INLINE void lane_quaternion_means(const LaneRotations<S>& R, const
 /// regress_product_then_gmr for D_MAX = 15 with W components at a time
 /// (structure of arrays): the same products, factorisations and solves as
 /// one component in scalar code, on la::Lanes, from Model::lane_mat. The
-/// weights, the GMR and the covariance read the components one by one.
+/// time weights are computed one by one; with a partner frame the GMR mean
+/// is summed on the lanes, otherwise (cached products) and for the
+/// covariance the components are read one by one, as in the scalar path.
 template <class S, int K_MAX, int P_MAX, class Cov>
 inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
                                            BimanualProductState<S, K_MAX>& st, S t,
@@ -195,10 +197,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     comp.valid = !has_partner;
   }
   if (lane_gmr) {
-    for (int k = 0; k < K; ++k) {  // the time weights of gmr_from_components
-      const S dt = t - m.mu[0][k][0];
-      st.w[k] = m.lw0[0][k] - S(0.5) * dt * dt * m.inv_stt[0][k];
-    }
+    time_log_weights(m, 0, t, st.w);  // frame 0's, as gmr_from_components
     normalise_log_weights(K, st.w);
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));

@@ -113,6 +113,16 @@ inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept
   return q;
 }
 
+/// log(pi_k N(t | mu_t, Sigma_tt)) of frame j's time marginal (Model::lw0,
+/// inv_stt, mu) for the K components, into logw (normalise_log_weights next).
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void time_log_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t, S* logw) noexcept {
+  for (int k = 0; k < m.K; ++k) {
+    const S dt = t - m.mu[j][k][0];
+    logw[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
+  }
+}
+
 /// GMR on t over conditioned products (product_then_gmr): the weights into
 /// w, the mean of the O outputs into out.
 template <class S, int N, int K_MAX>
@@ -143,10 +153,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
                          S t) noexcept {
   const int K = m.K;
   const int O = NC > 0 ? NC : m.D - 1;
-  for (int k = 0; k < K; ++k) {
-    const S dt = t - m.mu[j][k][0];
-    g.w[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
-  }
+  time_log_weights(m, j, t, g.w);
   normalise_log_weights(K, g.w);
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {
