@@ -41,8 +41,9 @@ inline FirstFrames first_frames(const M& m) noexcept {
 template <class S>
 struct LaneRotations {
   using L = la::Lanes<S>;
-  L blk[5][16];
+  L (*blk)[16];  // 5 blocks of storage (BimanualProductState::lane_rot)
   const L* B[5];
+  explicit LaneRotations(L (*storage)[16]) noexcept : blk(storage) {}
   void fill(const BimanualFrameBlocks<S>& f) noexcept {
     const S* src[5] = {nullptr, f.Ra.data(), f.Ea.data(), f.Rb.data(), f.Eb.data()};
     B[0] = nullptr;
@@ -104,7 +105,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
   const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;
   if (!same_object) {
-    LaneRotations<S> ob;
+    LaneRotations<S> ob(st.lane_rot[0]);
     ob.fill(obj);
     for (int g = 0; g < G; ++g) {
       for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
@@ -126,7 +127,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   const bool lane_gmr = has_partner && !want_cov;
   if (has_partner || !comp.valid || want_cov) {
     comp.valid = false;
-    LaneRotations<S> plain, flipped;
+    LaneRotations<S> plain(st.lane_rot[0]), flipped(st.lane_rot[1]);
     plain.fill(partner);
     for (int g = 0; g < G; ++g) {
       int flips[unsigned(W)] = {};

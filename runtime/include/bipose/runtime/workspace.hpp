@@ -71,6 +71,12 @@ struct BimanualProductState {
   la::Lanes<S> lane_a[uG][uN - 1];
   la::Lanes<S> lane_lam[uPacked];
   la::Lanes<S> lane_eta[uN];
+  // A frame's rotation blocks broadcast to the lanes (LaneRotations), plain
+  // and with the hemisphere rule's signs. Here rather than on the stack: the
+  // congruence reads them between its stores to lane_lam, and a stack
+  // address 4 KiB apart from lane_lam made the loads wait on those stores
+  // (measured: 6.0 against 4.0 us per tick in bench_runtime).
+  la::Lanes<S> lane_rot[2][5][16];
 #endif
 };
 
