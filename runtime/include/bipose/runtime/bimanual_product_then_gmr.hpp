@@ -68,7 +68,7 @@ struct LaneRotations {
   }
 };
 
-/// E mu of both quaternion blocks for W components (mu: Model::lane_mu's
+/// E mu of both quaternion blocks for W components (mu: Model::lane_quat_mu's
 /// lanes), E from rotation blocks 2 and 4 of R: out[0..4) left, [4..8) right.
 template <class S>
 BIPOSE_ALWAYS_INLINE void lane_quaternion_means(const LaneRotations<S>& R, const la::Lanes<S>* mu,
@@ -76,7 +76,7 @@ BIPOSE_ALWAYS_INLINE void lane_quaternion_means(const LaneRotations<S>& R, const
   using L = la::Lanes<S>;
   for (int b = 0; b < 2; ++b) {
     const L* E = R.blk[2 + 2 * b];
-    const L* m = mu + (b == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat);
+    const L* m = mu + 4 * b;
     for (int r = 0; r < 4; ++r) out[4 * b + r] = E[r] * m[0] + E[r + 4] * m[1] + E[r + 8] * m[2] + E[r + 12] * m[3];
   }
 }
@@ -99,7 +99,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   if constexpr (kCov) want_cov = cov != nullptr;
   constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
   const int K = m.K, P = m.P, G = la::lane_groups<S>(K);
-  const FirstFrames ff = first_frames(m);  // the hemisphere rule as in regress_product_then_gmr
+  const FirstFrames ff = first_frames(m);  // the hemisphere rule as in regress_product_then_gmr_scalar
   const int jp = ff.partner, jo = ff.object;
   const bool has_partner = jp >= 0;
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
@@ -117,7 +117,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       }
     }
     if (jo >= 0)
-      for (int g = 0; g < G; ++g) lane_quaternion_means(ob, m.lane_mu[jo][g], st.lane_static_q[g]);
+      for (int g = 0; g < G; ++g) lane_quaternion_means(ob, m.lane_quat_mu[jo][g], st.lane_static_q[g]);
     st.static_valid = true;
     st.static_object = object;
     comp.valid = false;
@@ -134,7 +134,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       int any = 0;
       if (has_partner && jo >= 0) {  // hemisphere_flips, lane by lane
         L qp[8];
-        lane_quaternion_means(plain, m.lane_mu[jp][g], qp);
+        lane_quaternion_means(plain, m.lane_quat_mu[jp][g], qp);
         const L* qo = st.lane_static_q[g];
         const L dl = qp[0] * qo[0] + qp[1] * qo[1] + qp[2] * qo[2] + qp[3] * qo[3];
         const L dr = qp[4] * qo[4] + qp[5] * qo[5] + qp[6] * qo[6] + qp[7] * qo[7];
@@ -180,9 +180,6 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       }
       for (int w = 0; w < W && g * W + w < K; ++w) {
         const int k = g * W + w;
-        comp.inv_stt[k] = m.inv_stt[0][k];  // the time weights of regress_product_then_gmr
-        comp.mu_t[k] = m.mu[0][k][0];
-        comp.lw0[k] = m.lw0[0][k];
         for (int i = 0; i < O; ++i) comp.a[k][i] = a[i][w];
         if (!has_partner)
           for (int i = 0; i < O; ++i) comp.g[k][i] = gt[i][w];
@@ -198,7 +195,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     comp.valid = !has_partner;
   }
   if (lane_gmr) {
-    time_log_weights(m, 0, t, st.w);  // frame 0's, as gmr_from_components
+    time_log_weights(m, 0, t, st.w);  // see regress_product_then_gmr_scalar
     normalise_log_weights(K, st.w);
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));
@@ -214,7 +211,9 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     }
     return true;
   }
-  gmr_from_components(K, O, comp, t, st.w, out);
+  time_log_weights(m, 0, t, st.w);
+  normalise_log_weights(K, st.w);
+  mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)
       mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
@@ -222,17 +221,13 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
 }
 #endif
 
-/// The 14 raw outputs (quaternion blocks not yet normalised) into out; with
-/// cov the per-component and mixture covariance blocks. False when a
-/// product is not SPD in S.
+/// regress_product_then_gmr one component at a time (Cortex-M, and
+/// builds without the lanes).
 template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
-inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualProductState<S, K_MAX>& st,
-                                     S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
-                                     const Pose<S>& object, S* out, Cov cov) noexcept {
-#if BIPOSE_RT_SOA
-  if constexpr (D_MAX == bimanual::D)
-    return regress_product_then_gmr_lanes(m, st, t, partner, obj, object, out, cov);
-#endif
+inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>& m,
+                                            BimanualProductState<S, K_MAX>& st, S t,
+                                            const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
+                                            const Pose<S>& object, S* out, Cov cov) noexcept {
   constexpr bool kCov = kWithCovariance<Cov>;
   bool want_cov = false;  // a covariance workspace was passed
   if constexpr (kCov) want_cov = cov != nullptr;
@@ -306,13 +301,6 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
       if (!packed_condition_on_time(st.lam, st.eta, cc)) return false;
       if constexpr (kCov)
         if (want_cov && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
-      // Time weights (docs/runtime.md): t is observed, so the weight of
-      // component k is its marginal of t (frame 0's; the frames of a
-      // bimanual model share t), not the product's, which would also weigh
-      // how well the frames' outputs agree.
-      comp.inv_stt[k] = m.inv_stt[0][k];
-      comp.mu_t[k] = m.mu[0][k][0];
-      comp.lw0[k] = m.lw0[0][k];
       S* a = comp.a[k];
       if (has_partner) {
         for (int i = 0; i < O; ++i) a[i] = cc.v[i] - cc.u[i] * t;
@@ -330,11 +318,32 @@ inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
     }
     comp.valid = !has_partner;
   }
-  gmr_from_components(K, O, comp, t, st.w, out);
+  // Time weights (docs/runtime.md): t is observed, so the weight of
+  // component k is its marginal of t (frame 0's; the frames of a bimanual
+  // model share t), not the product's, which would also weigh how well the
+  // frames' outputs agree.
+  time_log_weights(m, 0, t, st.w);
+  normalise_log_weights(K, st.w);
+  mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)
       mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
   return true;
+}
+
+/// The 14 raw outputs (quaternion blocks not yet normalised) into out; with
+/// cov the per-component and mixture covariance blocks. False when a
+/// product is not SPD in S.
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
+inline bool regress_product_then_gmr(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualProductState<S, K_MAX>& st,
+                                     S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
+                                     const Pose<S>& object, S* out, Cov cov) noexcept {
+#if BIPOSE_RT_SOA
+  if constexpr (D_MAX == bimanual::D)
+    return regress_product_then_gmr_lanes(m, st, t, partner, obj, object, out, cov);
+  else
+#endif
+    return regress_product_then_gmr_scalar(m, st, t, partner, obj, object, out, cov);
 }
 
 }  // namespace rt

@@ -79,9 +79,9 @@ inline bool condition_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericW
   if (!la::condition_on_first<0>(ws.M, ws.v, o, ws.inv_diag, u, v, schur, &uv)) return false;
   la::backward<0, 1>(ws.M, ws.inv_diag, o, u);
   la::backward<0, 1>(ws.M, ws.inv_diag, o, v);
-  ws.comp.inv_stt[k] = schur;
-  ws.comp.mu_t[k] = (ws.v[0] - uv) / schur;
-  ws.comp.lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur));
+  ws.comp_inv_stt[k] = schur;
+  ws.comp_mu_t[k] = (ws.v[0] - uv) / schur;
+  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur));
   return true;
 }
 
@@ -181,14 +181,19 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
         if (!rt::condition_component(m, ws, k, D)) return Status::numerical_failure;
         if (input_decoupled) {  // time weights: frame 0's marginal of the input, in world units
           const S a00 = ws.A[0][0];
-          ws.comp.mu_t[k] = a00 * m.mu[0][k][0] + ws.b[0][0];
-          ws.comp.inv_stt[k] = m.inv_stt[0][k] / (a00 * a00);
-          ws.comp.lw0[k] = m.lw0[0][k] - std::log(std::fabs(a00));
+          ws.comp_mu_t[k] = a00 * m.mu[0][k][0] + ws.b[0][0];
+          ws.comp_inv_stt[k] = m.inv_stt[0][k] / (a00 * a00);
+          ws.comp_lw0[k] = m.lw0[0][k] - std::log(std::fabs(a00));
         }
       }
       ws.comp.valid = true;
     }
-    rt::gmr_from_components(K, O, ws.comp, t, ws.w, out);
+    for (int k = 0; k < K; ++k) {
+      const S dt = t - ws.comp_mu_t[k];
+      ws.w[k] = ws.comp_lw0[k] - S(0.5) * dt * dt * ws.comp_inv_stt[k];
+    }
+    normalise_log_weights(K, ws.w);
+    rt::mean_from_components(K, O, ws.comp, t, ws.w, out);
   } else {
     const int np = la::packed_size(O);
     for (int i = 0; i < np; ++i) ws.M[i] = S(0);

@@ -144,9 +144,10 @@ class Model {
             for (int w = 0; w < W; ++w) {
               const int k = g * W + w < K ? g * W + w : K - 1;  // padding lanes repeat the last component
               for (int i = 0; i < kLanePacked; ++i) lane_mat[j][g][i].set(w, mat[j][k].v[i]);
-              for (int i = 0; i < D; ++i) {
-                lane_lam_mu[j][g][i].set(w, lam_mu[j][k][i]);
-                lane_mu[j][g][i].set(w, mu[j][k][i]);
+              for (int i = 0; i < D; ++i) lane_lam_mu[j][g][i].set(w, lam_mu[j][k][i]);
+              for (int c = 0; c < 4; ++c) {
+                lane_quat_mu[j][g][c].set(w, mu[j][k][bimanual::kLeftQuat + c]);
+                lane_quat_mu[j][g][4 + c].set(w, mu[j][k][bimanual::kRightQuat + c]);
               }
             }
       }
@@ -173,14 +174,15 @@ class Model {
   S gain_t[uP][uK][uD] = {};
   la::PackedSym<S, D_MAX> mat[uP][uK] = {};
 #if BIPOSE_RT_SOA
-  /// Bimanual product_then_gmr: mat, lam_mu and mu with the components side by
-  /// side (lane w of group g holds component g W + w; the last group's spare
-  /// lanes repeat component K - 1), for the structure-of-arrays tick.
+  /// Bimanual product_then_gmr: mat, lam_mu and mu's quaternion blocks (left
+  /// then right) with the components side by side (lane w of group g holds
+  /// component g W + w; the last group's spare lanes repeat component K - 1),
+  /// for the structure-of-arrays tick.
   static constexpr bool kLanes = D_MAX == bimanual::D;
   static constexpr int kLaneGroups = kLanes ? la::lane_groups<S>(K_MAX) : 1, kLanePacked = kLanes ? kPacked : 1;
   la::Lanes<S> lane_mat[uP][std::size_t(kLaneGroups)][std::size_t(kLanePacked)];
   la::Lanes<S> lane_lam_mu[uP][std::size_t(kLaneGroups)][uD];
-  la::Lanes<S> lane_mu[uP][std::size_t(kLaneGroups)][uD];
+  la::Lanes<S> lane_quat_mu[uP][std::size_t(kLaneGroups)][8];
 #endif
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};

@@ -123,15 +123,11 @@ inline void time_log_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t,
   }
 }
 
-/// GMR on t over conditioned products (product_then_gmr): the weights into
-/// w, the mean of the O outputs into out.
+/// The GMR mean over conditioned products (product_then_gmr), weights w
+/// already normalised: the O outputs into out.
 template <class S, int N, int K_MAX>
-inline void gmr_from_components(int K, int O, const ComponentProducts<S, N, K_MAX>& c, S t, S* w, S* out) noexcept {
-  for (int k = 0; k < K; ++k) {
-    const S dt = t - c.mu_t[k];
-    w[k] = c.lw0[k] - S(0.5) * dt * dt * c.inv_stt[k];
-  }
-  normalise_log_weights(K, w);
+inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_MAX>& c, S t, const S* w,
+                                 S* out) noexcept {
   for (int i = 0; i < O; ++i) out[i] = S(0);
   for (int k = 0; k < K; ++k) {
     const S wk = w[k], wt = wk * t;

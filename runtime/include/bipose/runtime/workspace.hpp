@@ -17,16 +17,12 @@ namespace bipose {
 /// Per-component products conditioned on t (product_then_gmr), N variables
 /// with time first: the component's mean output is y_k(t) = a_k - g_k t,
 /// or a_k itself when the products change every tick (evaluated at this t;
-/// g unused). Its marginal of t: mean mu_t, 1/Sigma_tt = inv_stt,
-/// log(pi_k) - 1/2 log(2 pi Sigma_tt) = lw0.
+/// g unused).
 template <class S, int N, int K_MAX>
 struct ComponentProducts {
   static constexpr std::size_t uK = std::size_t(K_MAX), uN = std::size_t(N);
   S a[uK][uN];
   S g[uK][uN];
-  S mu_t[uK];
-  S lw0[uK];
-  S inv_stt[uK];
   bool valid = false;  ///< a, g hold y_k(t) = a_k - g_k t for the current frames
 };
 
@@ -148,6 +144,11 @@ struct GenericWorkspace {
   S eta[uP][uK][uD];       ///< its information vector, lam (A mu_jk + b)
   S mean[uP][uK][uD];      ///< A mu_jk + b
   ComponentProducts<S, D_MAX, K_MAX> comp;
+  // The products' marginals of t (product_then_gmr): mean, 1 / Sigma_tt and
+  // log(pi_k) - 1/2 log(2 pi Sigma_tt), the GMR weights' terms.
+  S comp_mu_t[uK];
+  S comp_inv_stt[uK];
+  S comp_lw0[uK];
   FrameRegression<S, D_MAX, K_MAX> gmr;
   S w[uK];       ///< GMR weights
   S M[uPacked];  ///< a product's joint precision, then its factor
