@@ -2,6 +2,7 @@
 // registers itself here, so the tool stays thin (argument parsing + wiring).
 #pragma once
 
+#include <array>
 #include <climits>
 #include <stdexcept>
 #include <string>
@@ -49,6 +50,9 @@ class ArgParser {
 
 /// A finite number (strtod, the whole text); "nan", "inf" and overflow refused.
 double parse_double(const std::string& what, const std::string& s);
+/// A pose "px,py,pz,qw,qx,qy,qz" (--object-pose): 7 finite numbers, the
+/// quaternion normalised; a zero quaternion or another count throws UsageError.
+std::array<double, 7> parse_pose(const std::string& what, const std::string& s);
 /// The one integer parser of every subcommand: a decimal integer in [lo, hi]
 /// (no wrap-around: "4294967297" is refused where it does not fit, never
 /// taken modulo 2^32). Throws UsageError "WHAT: ...".

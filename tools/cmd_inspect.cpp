@@ -19,7 +19,7 @@
 #include "cli.hpp"
 
 namespace {
-constexpr double kDefaultStep = 0.05;  // [s]
+constexpr double kDefaultStep = bipose::train::kDefaultProfileStep;
 
 std::string help() {
   return bipose::cli::format(

@@ -85,12 +85,9 @@ int run_sim(const bipose::cli::Args& args) {
                      "[--duration T] -o LOG.csv");
   bipose::port::SimRunConfig cfg;
   if (ap.option("--object-pose", v)) {
-    const auto x = parse_list("--object-pose", v);
-    if (x.size() != 7) throw UsageError("--object-pose needs 7 numbers px,py,pz,qw,qx,qy,qz");
+    const auto x = bipose::cli::parse_pose("--object-pose", v);
     cfg.object.p = bipose::Vec3<double>(x[0], x[1], x[2]);
-    bipose::Quat<double> q(x[3], x[4], x[5], x[6]);
-    if (!(q.norm() > 1e-9)) throw UsageError("--object-pose: zero quaternion");
-    cfg.object.q = q.normalized();
+    cfg.object.q = bipose::Quat<double>(x[3], x[4], x[5], x[6]);
   }
   while (ap.option("--perturb", v)) {
     bipose::sim::Perturbation p;

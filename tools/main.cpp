@@ -83,6 +83,23 @@ std::vector<std::string> ArgParser::positionals() {
   return out;
 }
 
+std::array<double, 7> parse_pose(const std::string& what, const std::string& s) {
+  std::array<double, 7> x{};
+  std::size_t n = 0, from = 0;
+  while (true) {
+    const std::size_t comma = s.find(',', from);
+    if (n == x.size()) throw UsageError(what + " needs 7 numbers px,py,pz,qw,qx,qy,qz, got " + s);
+    x[n++] = parse_double(what, s.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
+    if (comma == std::string::npos) break;
+    from = comma + 1;
+  }
+  if (n != x.size()) throw UsageError(what + " needs 7 numbers px,py,pz,qw,qx,qy,qz, got " + s);
+  const double norm = std::sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6]);
+  if (!(norm > 1e-9)) throw UsageError(what + ": zero quaternion");
+  for (std::size_t i = 3; i < 7; ++i) x[i] /= norm;
+  return x;
+}
+
 double parse_double(const std::string& what, const std::string& s) {
   char* end = nullptr;
   errno = 0;

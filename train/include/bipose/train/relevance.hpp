@@ -40,6 +40,10 @@ struct FrameRelevance {
   std::vector<std::vector<std::vector<double>>> weight, reg_share;
 };
 
+/// The time step of `bipose inspect --frame-relevance / --gain-profile` and of
+/// the experiments' relevance summary when none is given [s].
+constexpr double kDefaultProfileStep = 0.05;
+
 /// Relevance at each time of `t`. Throws std::runtime_error on a model
 /// without outputs or with a singular conditional covariance.
 FrameRelevance frame_relevance(const TPGMM& model, const bipose::ModelInfo& info, const std::vector<double>& t);
