@@ -4,7 +4,9 @@
 file(GLOB BIPOSE_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 file(GLOB BIPOSE_SIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_sim_*.cpp)
 list(REMOVE_ITEM BIPOSE_CMD_SOURCES ${BIPOSE_SIM_CMD_SOURCES} "")
-add_executable(bipose main.cpp ${BIPOSE_CMD_SOURCES})
+# experiments/: the measurements, goals and report of `bipose experiments`.
+file(GLOB BIPOSE_EXPERIMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*.cpp)
+add_executable(bipose main.cpp ${BIPOSE_CMD_SOURCES} ${BIPOSE_EXPERIMENT_SOURCES})
 target_include_directories(bipose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(bipose PRIVATE BIPOSE_SCRIPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scripts")
 target_link_libraries(bipose PRIVATE bipose_warnings bipose_core bipose_runtime)

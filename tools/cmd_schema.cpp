@@ -1,7 +1,7 @@
 // `bipose schema --json`: the bimanual schema and the tools' conventions as
 // JSON, from the C++ definitions themselves (core/columns.hpp, core/frames.hpp,
 // core/order.hpp, core/status.hpp, runtime/impedance.hpp), so that scripts read
-// them instead of keeping a copy (tools/scripts/experiments.py, scripts/perf_report.py).
+// them instead of keeping a copy (scripts/perf_report.py, tests/experiments/check_defaults.py).
 #include <cstdio>
 #include <string>
 

@@ -2,20 +2,24 @@
 with no other option, then `bipose sim M` on the first demonstration's object pose,
 once with no order option and once with the other order. Each hand must reproduce the
 demonstrations (their mean in the object frame; the strokes differ like a person's)
-within the nominal goal of docs/results.md (1 cm RMSE, 2 degrees RMS angle), for
+within the nominal goal of docs/results.md, as `bipose score` measures it, for
 every seed. The files the tools write start with the columns of
 `bipose schema --json` (core/include/bipose/core/columns.hpp).
 
 usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
 """
+import json
 import os
+import subprocess
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools", "scripts"))
-import experiments as E  # noqa: E402  (the pipeline's metrics and runner: one definition)
 
-POS_RMSE_MAX_M = E.NOMINAL_POS_RMSE_MAX_M
-ANG_RMS_MAX_DEG = E.NOMINAL_ANG_MAX_DEG
+def run(bipose, *args):
+    r = subprocess.run([bipose] + [str(a) for a in args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        sys.stderr.write(r.stdout + r.stderr)
+        raise SystemExit(f"check_defaults: `bipose {' '.join(map(str, args))}` failed (exit {r.returncode})")
+    return r.stdout
 
 
 def check_header(path, expected):
@@ -28,38 +32,45 @@ def check_header(path, expected):
     return 1
 
 
+def first_object_pose(path, demo_cols):
+    """The o_* fields of the demonstration's first row, as sim's --object-pose text."""
+    with open(path) as f:
+        head = f.readline().strip().split(",")
+        row = f.readline().strip().split(",")
+    return ",".join(row[head.index(c)] for c in demo_cols if c.startswith("o_"))
+
+
 def main():
     if len(sys.argv) < 3:
         raise SystemExit(__doc__)
     bipose, out = sys.argv[1], os.path.abspath(sys.argv[2])
-    E.load_schema(bipose)
+    schema = json.loads(run(bipose, "schema", "--json"))
+    demo_cols, att_cols, orders = schema["columns"]["demo"], schema["columns"]["attractor"], schema["orders"]
     seeds = sys.argv[3:] or ["1", "2"]
     os.makedirs(out, exist_ok=True)
-    R = E.Runner(bipose, out)
     failed = 0
     for seed in seeds:
         demos = os.path.join(out, f"demos_{seed}")
         model = os.path.join(out, f"model_{seed}.bpm")
-        R.run("demos", "--seed", seed, "-o", demos, what=f"demonstrations, seed {seed}")
-        R.run("train", demos, "--quiet", "-o", model, what=f"training with the defaults, seed {seed}")
+        run(bipose, "demos", "--seed", seed, "-o", demos)
+        run(bipose, "train", demos, "--quiet", "-o", model)
         files = sorted(os.path.join(demos, f) for f in os.listdir(demos) if f.endswith(".csv"))
-        failed += check_header(files[0], E.DEMO_COLUMNS)
-        group = [E.load_csv(f) for f in files]
-        op, oq = E.object_pose(group[0])
-        pose = E.fmt_pose(op, oq)
-        other = [o for o in E.ORDERS if o != E.MAIN_ORDER]
-        # The sim's default order is the headline order (E.MAIN_ORDER).
-        for label, extra in [("default order", [])] + [(o, ["--order", o]) for o in other]:
+        failed += check_header(files[0], demo_cols)
+        # The sim's default order is the first the schema lists (the headline order).
+        for label, extra in [("default order", [])] + [(o, ["--order", o]) for o in orders[1:]]:
             log = os.path.join(out, f"sim_{seed}_{label.replace(' ', '_')}.csv")
-            R.run("sim", model, "--object-pose", pose, *extra, "--quiet", "-o", log, what=f"sim, {label}")
-            failed += check_header(log, E.DEMO_COLUMNS + E.ATTRACTOR_COLUMNS[1:])
-            m = E.spread_metrics(E.load_csv(log), op, oq, group)
+            # In the first demonstration's area (score's default frame).
+            run(bipose, "sim", model, "--object-pose", first_object_pose(files[0], demo_cols), *extra, "--quiet",
+                "-o", log)
+            failed += check_header(log, demo_cols + att_cols[1:])
+            m = json.loads(run(bipose, "score", log, "--demos", demos))
+            goal = m["nominal_goal"]
             for hand in ("left", "right"):
-                pos, ang = m[f"{hand}_to_mean_rmse_m"], m[f"{hand}_to_mean_ang_deg"]
-                ok = pos <= POS_RMSE_MAX_M and ang <= ANG_RMS_MAX_DEG
+                pos, ang, ok = m[f"{hand}_to_mean_rmse_m"], m[f"{hand}_to_mean_ang_deg"], m[f"{hand}_nominal_goal_met"]
                 failed += not ok
-                print(f"seed {seed}, {label}, {hand}: {pos * 1000:.2f} mm RMSE (<= {POS_RMSE_MAX_M * 1000:g}), "
-                      f"{ang:.2f} deg RMS (<= {ANG_RMS_MAX_DEG:g}) from the demonstrations' mean: {'ok' if ok else 'FAILED'}")
+                print(f"seed {seed}, {label}, {hand}: {pos * 1000:.2f} mm RMSE (<= {goal['pos_rmse_max_m'] * 1000:g}), "
+                      f"{ang:.2f} deg RMS (<= {goal['ang_max_deg']:g}) from the demonstrations' mean: "
+                      f"{'ok' if ok else 'FAILED'}")
     print(f"{failed} failed")
     sys.exit(1 if failed else 0)
 

@@ -1,0 +1,320 @@
+#!/usr/bin/env python3
+"""The figures of `bipose experiments` (docs/results.md), drawn from the files
+that command wrote into DIR: the demonstrations and run logs (CSV), plot/*.csv
+(poses in their area frames, Euler angles, rotation matrices, the spread),
+metrics.json and frame_relevance.json. Every quantity is computed by the C++
+pipeline (tools/experiments/); this script only draws, and writes the list of
+figures it drew (name TAB caption) to DIR/figures.tsv.
+
+usage: plot_experiments.py DIR
+"""
+import glob
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
+XYZ, WXYZ, EULER = "xyz", "wxyz", ("alpha", "beta", "gamma")
+EULER_LABELS = ("alpha (x3)", "beta (x2)", "gamma (x1)")
+
+
+def load_csv(path):
+    """Columns by name: numbers as float arrays, word columns as string arrays."""
+    with open(path) as f:
+        header = [h.strip() for h in f.readline().strip().split(",")]
+        cells = np.array([line.rstrip("\n").split(",") for line in f if line.strip()], dtype=str)
+    cells = cells.reshape(-1, len(header))
+    out = {}
+    for i, name in enumerate(header):
+        try:
+            out[name] = cells[:, i].astype(float)
+        except ValueError:
+            out[name] = cells[:, i]
+    return out
+
+
+def cols(log, prefix, names):
+    return np.stack([log[f"{prefix}{n}"] for n in names], axis=-1)
+
+
+def main():
+    if len(sys.argv) != 2:
+        raise SystemExit(__doc__)
+    out = sys.argv[1]
+    M = json.load(open(os.path.join(out, "metrics.json")))
+    order = M["order"]
+
+    def opt(path):
+        return load_csv(path) if os.path.exists(path) else None
+
+    demos = [load_csv(f) for f in sorted(glob.glob(os.path.join(out, "demos", "*.csv")))]
+    views = [load_csv(os.path.join(out, "plot", f"demo_{i}.csv")) for i in range(len(demos))]
+    log = lambda name: opt(os.path.join(out, f"{name}.csv"))  # noqa: E731
+    view = lambda name: opt(os.path.join(out, "plot", f"{name}.csv"))  # noqa: E731
+    nom_v, ex_v = view(f"nominal_P2_{order}"), view(f"extrapolation_P2_{order}")
+    nom, ex = log(f"nominal_P2_{order}"), log(f"extrapolation_P2_{order}")
+    t0p, t1p, t0r, t1r = M["perturbation_window_s"]
+    areas = M["areas"]
+    figs = []
+
+    def save(fig, name, caption):
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, name), dpi=110)
+        plt.close(fig)
+        figs.append((name, caption))
+
+    def fig_position():
+        # Fig. 2: positions in the object frame.
+        fig, ax = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
+        for r, (arm, name) in enumerate((("l", "left"), ("r", "right"))):
+            for v in views:
+                p = cols(v, f"{arm}_obj_p", XYZ)
+                for c in range(3):
+                    ax[r, c].plot(v["t"], p[:, c], color=GREY, lw=1)
+            pa, pr = cols(nom_v, f"{arm}_att_obj_p", XYZ), cols(nom_v, f"{arm}_obj_p", XYZ)
+            for c in range(3):
+                ax[r, c].plot(nom_v["t"], pa[:, c], color=RED, lw=1, label="attractor")
+                ax[r, c].plot(nom_v["t"], pr[:, c], color=BLUE, lw=1.5, label="reproduction")
+                ax[r, c].set_ylabel(f"{name} x{c + 1} [m] (object frame)")
+        ax[0, 0].legend(fontsize=8)
+        for c in range(3):
+            ax[1, c].set_xlabel("t [s]")
+        fig.suptitle("Nominal reproduction, P = 2: position (demonstrations grey)")
+        save(fig, "fig2_nominal_position.png", "Nominal reproduction: end-effector positions in the object frame")
+
+    def fig_orientation():
+        # Fig. 3: orientation (quaternion) in the object frame.
+        fig, ax = plt.subplots(2, 4, figsize=(12, 5.5), sharex=True)
+        for r, (arm, name) in enumerate((("l", "left"), ("r", "right"))):
+            for v in views:
+                q = cols(v, f"{arm}_obj_q", WXYZ)
+                for c in range(4):
+                    ax[r, c].plot(v["t"], q[:, c], color=GREY, lw=1)
+            q, qr = cols(nom_v, f"{arm}_att_obj_q", WXYZ), cols(nom_v, f"{arm}_obj_q", WXYZ)
+            for c in range(4):
+                ax[r, c].plot(nom_v["t"], q[:, c], color=RED, lw=1)
+                ax[r, c].plot(nom_v["t"], qr[:, c], color=BLUE, lw=1.5)
+                ax[r, c].set_ylabel(f"{name} q{WXYZ[c]}")
+        for c in range(4):
+            ax[1, c].set_xlabel("t [s]")
+        fig.suptitle("Nominal reproduction, P = 2: orientation in the object frame")
+        save(fig, "fig3_nominal_orientation.png", "Nominal reproduction: end-effector quaternions in the object frame")
+
+    def fig_perturbation_position():
+        # Fig. 4: both arms and their attractors along x2, and the force.
+        fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        for r, (arm, name) in enumerate((("r", "right"), ("l", "left"))):
+            ax[r].plot(demos[0]["t"], demos[0][f"{arm}_py"], color=GREY, lw=1, label="demonstration 1")
+            for P, ls in ((2, "-"), (1, "--")):
+                b = log(f"perturbed_P{P}")
+                ax[r].plot(b["t"], b[f"{arm}_py"], color=BLUE, ls=ls, label=f"{name} x2, P = {P}")
+                ax[r].plot(b["t"], b[f"{arm}_att_py"], color=RED, ls=ls, lw=0.8, label=f"{name} attractor x2, P = {P}")
+            ax[r].set_ylabel(f"{name} EE x2 [m]")
+        b = log("perturbed_P2")
+        for c in XYZ:
+            if f"pert_f{c}" in b:
+                ax[2].plot(b["t"], b[f"pert_f{c}"], label=f"f{c}")
+        ax[2].set_ylabel("force on right EE [N]")
+        ax[2].set_xlabel("t [s]")
+        for a in ax:
+            a.axvspan(t0p, t1p, color="0.92")
+            a.legend(fontsize=7)
+        fig.suptitle("Perturbation of the right end-effector: with P = 2 (solid) the left attractor follows it, "
+                     "with P = 1 (dashed) not", fontsize=10)
+        save(fig, "fig4_perturbation_position.png",
+             "Perturbation (Fig. 4): both end-effectors and their attractors along x2, applied force")
+
+    def fig_perturbation_orientation():
+        # Fig. 5: relative orientation as Euler angles, and the torque.
+        fig, ax = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+        for c in range(3):
+            ax[c].plot(views[0]["t"], views[0][f"rel_euler_{EULER[c]}"], color=GREY, lw=1)
+        for P, ls in ((2, "-"), (1, "--")):
+            v = view(f"perturbed_P{P}")
+            for c in range(3):
+                ax[c].plot(v["t"], v[f"rel_euler_{EULER[c]}"], color=BLUE, ls=ls, label=f"P = {P}")
+        for c in range(3):
+            ax[c].set_ylabel(f"{EULER_LABELS[c]} [rad]")
+        b = log("perturbed_P2")
+        for c in XYZ:
+            if f"pert_t{c}" in b:
+                ax[3].plot(b["t"], b[f"pert_t{c}"], label=f"t{c}")
+        ax[3].set_ylabel("torque on right EE [Nm]")
+        ax[3].set_xlabel("t [s]")
+        for a in ax:
+            a.axvspan(t0r, t1r, color="0.92")
+            a.legend(fontsize=7)
+        fig.suptitle("Relative orientation of the end-effectors during the perturbation")
+        save(fig, "fig5_perturbation_orientation.png", "Perturbation: relative orientation (Euler angles) and applied torque")
+
+    def euler_figure(frame, name, caption, title):
+        # Fig. 6 / 7: the Euler angles of each end-effector, demonstrations (each
+        # in its own area) against the reproduction in the new area; frame "w"
+        # (world) or "o" (area frame).
+        fig, ax = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+        for r, (arm, aname) in enumerate((("l", "left"), ("r", "right"))):
+            for i, v in enumerate(views):
+                for c in range(3):
+                    ax[r, c].plot(v["t"], v[f"{arm}_euler_{frame}_{EULER[c]}"], color=GREY, lw=1,
+                                  label="demonstrations" if i == 0 else None)
+            for c in range(3):
+                ax[r, c].plot(ex_v["t"], ex_v[f"{arm}_att_euler_{frame}_{EULER[c]}"], color=RED, lw=0.8,
+                              label="attractor, new area")
+                ax[r, c].plot(ex_v["t"], ex_v[f"{arm}_euler_{frame}_{EULER[c]}"], color=BLUE, lw=1.5,
+                              label="reproduction, new area")
+                ax[r, c].set_ylabel(f"{aname} {EULER_LABELS[c]} [rad]")
+        ax[0, 0].legend(fontsize=7)
+        for c in range(3):
+            ax[1, c].set_xlabel("t [s]")
+        fig.suptitle(title, fontsize=10)
+        save(fig, name, caption)
+
+    def fig_extrapolation_euler():
+        euler_figure("w", "fig6_extrapolation_euler_base.png",
+                     "Extrapolation (Fig. 6): Euler angles of each end-effector in the base frame",
+                     "Extrapolation, base frame: the reproduction in the new area (turned -45 deg) leaves the "
+                     "demonstrations' band by the area's turn")
+        euler_figure("o", "fig7_extrapolation_euler_area.png",
+                     "Extrapolation (Fig. 7): Euler angles of each end-effector in its area frame",
+                     "Extrapolation, area frame: the reproduction in the new area lies in the demonstrations' band")
+
+    def fig_relevance():
+        path = os.path.join(out, "frame_relevance.json")
+        if not os.path.exists(path):
+            return
+        rel = json.load(open(path))
+        fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True, sharey=True)
+        for i, b in enumerate(rel["blocks"]):
+            a = ax[i // 2, i % 2]
+            for f, col in zip(rel["frames"], (BLUE, RED)):
+                a.plot(rel["t"], rel["weight"][b["name"]][f], color=col, lw=1.5, label=f"{f} frame")
+            a.plot(rel["t"], np.mean([rel["reg_share"][b["name"]][f] for f in rel["frames"]], axis=0), color=GREY,
+                   lw=1, ls=":", label="share of reg in the variance")
+            a.axvspan(t0p, t1p, color="0.92")
+            a.axvspan(t0r, t1r, color="0.85")
+            a.set_title(M["block_labels"].get(b["name"], b["name"]), fontsize=9)
+            a.set_ylim(0, 1)
+        ax[0, 0].legend(fontsize=7)
+        for a in ax[1]:
+            a.set_xlabel("t [s]")
+        for a in ax[:, 0]:
+            a.set_ylabel("weight")
+        fig.suptitle("Frame relevance of the P = 2 model (bipose inspect --frame-relevance); "
+                     "force and torque windows shaded", fontsize=10)
+        save(fig, "fig_frame_relevance.png", "Frame relevance over the task: each frame's weight per output block")
+
+    def fig_snapshots():
+        # The nominal reproduction in the plant, seen obliquely: both arms as
+        # their chains of link-frame origins (`bipose sim --arm-points`), a
+        # pedestal under each shoulder, the end-effector frames (x1 red, x2
+        # green, x3 blue) and the broom, the handle from the Cardan (right
+        # end-effector) through the left hand down to the floor.
+        from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
+        times = np.linspace(0.0, demos[0]["t"][-1], 6)
+        fig = plt.figure(figsize=(16, 4.4))
+        pl, pr = cols(nom, "l_p", XYZ), cols(nom, "r_p", XYZ)
+        chains = opt(os.path.join(out, f"nominal_P2_{order}_arm_points.csv"))
+        op0 = np.array(areas["nominal"]["p"])
+        R0 = np.array(areas["nominal"]["R"]).reshape(3, 3)
+        for i, ts in enumerate(times):
+            a = fig.add_subplot(1, len(times), i + 1, projection="3d")
+            k = int(np.argmin(np.abs(nom["t"] - ts)))
+            if chains is not None:
+                j = int(np.argmin(np.abs(chains["t"] - ts)))
+                for arm in ("l", "r"):
+                    n = len([c for c in chains if c.startswith(f"{arm}_pt") and c.endswith("_x")])
+                    c = np.array([[chains[f"{arm}_pt{m}_{x}"][j] for x in XYZ] for m in range(n)])
+                    a.plot([c[0, 0], c[0, 0]], [c[0, 1], c[0, 1]], [0.0, c[0, 2]], color="0.3", lw=4)
+                    a.plot(c[:, 0], c[:, 1], c[:, 2], color="0.45", lw=3, marker="o", ms=2.5)
+            a.plot(pl[:k + 1, 0], pl[:k + 1, 1], pl[:k + 1, 2], color=GREY, lw=0.8)
+            a.plot(pr[:k + 1, 0], pr[:k + 1, 1], pr[:k + 1, 2], color=GREY, lw=0.8)
+            c, l = pr[k], pl[k]
+            u = (l - c) / np.linalg.norm(l - c)
+            head = c + u * (c[2] / max(1e-6, -u[2]))
+            a.plot([c[0], head[0]], [c[1], head[1]], [c[2], head[2]], color="saddlebrown", lw=3)
+            for arm, p in (("l", pl[k]), ("r", pr[k])):
+                for e, col in ((0, "r"), (1, "g"), (2, "b")):
+                    tip = p + 0.08 * np.array([nom_v[f"{arm}_R{r}{e}"][k] for r in range(3)])
+                    a.plot([p[0], tip[0]], [p[1], tip[1]], [p[2], tip[2]], color=col, lw=1.5)
+            o = op0 + 0.25 * R0[:, 0]
+            a.plot([op0[0], o[0]], [op0[1], o[1]], [op0[2], o[2]], "k--", lw=1)
+            a.set_xlim(-0.1, 1.0)
+            a.set_ylim(-0.6, 0.5)
+            a.set_zlim(0.0, 1.2)
+            a.set_box_aspect((1.1, 1.1, 1.2))  # one scale on every axis
+            a.view_init(elev=20, azim=-120)
+            a.set_title(f"t = {ts:.1f} s", fontsize=9)
+            a.tick_params(labelsize=6)
+        fig.suptitle("Nominal reproduction (P = 2) in the Simbody plant: the two WAM arms, end-effector frames and "
+                     "broom; paths so far light grey, area x1 dashed", fontsize=10)
+        save(fig, "fig_snapshots.png", "Snapshots of the sweep in the Simbody reproduction (arms, end-effector frames, broom)")
+
+    def fig_topview():
+        # Extrapolation, top view, with the old (solid) and new (dashed) area axes.
+        fig, ax = plt.subplots(1, 1, figsize=(7, 6))
+        for d in demos:
+            for arm in ("l", "r"):
+                ax.plot(d[f"{arm}_px"], d[f"{arm}_py"], color=GREY, lw=1)
+        for arm in ("l", "r"):
+            ax.plot(ex[f"{arm}_px"], ex[f"{arm}_py"], color=BLUE, lw=1.5)
+            ax.plot(ex[f"{arm}_att_px"], ex[f"{arm}_att_py"], color=RED, lw=0.8)
+        for area, style in (("nominal", "-"), ("extrapolation", "--")):
+            op, R = np.array(areas[area]["p"]), np.array(areas[area]["R"]).reshape(3, 3)
+            for c, col in ((0, "r"), (1, "g")):
+                tip = op + 0.15 * R[:, c]
+                ax.plot([op[0], tip[0]], [op[1], tip[1]], style, color=col, lw=2)
+        ax.set_xlabel("x1 [m]")
+        ax.set_ylabel("x2 [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title("Extrapolation: new sweep area (dashed axes), demonstrations grey")
+        save(fig, "extrapolation_topview.png", "Extrapolation: end-effector paths seen from above, old and new sweep-area frames")
+
+    def fig_variable_impedance():
+        vi = M.get("variable_impedance") or {}
+        a_f, a_v = log("unperturbed_P2"), log("vi_unperturbed_variable")
+        b_f, b_v = log("vi_perturbed_fixed"), log("vi_perturbed_variable")
+        if "failed" in vi or any(x is None for x in (a_f, a_v, b_f, b_v)):
+            return
+        spread = load_csv(os.path.join(out, "plot", "right_spread.csv"))
+        fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        ax[0].plot(spread["t"], spread["spread_m"] * 1000, color="k", lw=1.5)
+        ax[0].set_ylabel("demos' spread [mm]")
+        ax[0].set_title("right hand: the demonstrations' RMS distance to their mean (object frame)", fontsize=9)
+        for b, col, label in ((b_v, RED, "variable (mean eigenvalue)"), (b_f, BLUE, "fixed")):
+            ax[1].plot(b["t"], np.mean([b[f"r_kp_{i}"] for i in range(3)], axis=0), color=col, lw=1.5, label=label)
+        ax[1].set_ylabel("stiffness [1/s^2]")
+        ax[1].legend(fontsize=7)
+        for name, a, b, col in (("fixed", a_f, b_f, BLUE), ("variable", a_v, b_v, RED)):
+            n = min(len(a["t"]), len(b["t"]))
+            d = cols(b, "r_p", XYZ)[:n] - cols(a, "r_p", XYZ)[:n]
+            ax[2].plot(b["t"][:n], 1000 * np.linalg.norm(d, axis=-1), color=col, lw=1.5, label=name)
+        ax[2].set_ylabel("deviation [mm]")
+        ax[2].set_xlabel("t [s]")
+        ax[2].legend(fontsize=7)
+        for a in ax:
+            for ph, (t0, t1) in vi["phases_s"].items():
+                a.axvspan(t0, t1, color="0.9" if ph == "varied" else "0.8")
+        fig.suptitle(f"Variable impedance: {vi['push_N']:g} N pushes on the right arm where the demonstrations varied "
+                     "(light) and agreed (dark)", fontsize=10)
+        save(fig, "fig_variable_impedance.png",
+             "Variable impedance: demonstrations' spread, right-arm stiffness, deviation under the pushes")
+
+    for f in (fig_position, fig_orientation, fig_perturbation_position, fig_perturbation_orientation,
+              fig_extrapolation_euler, fig_relevance, fig_snapshots, fig_topview, fig_variable_impedance):
+        try:
+            f()
+        except (TypeError, KeyError, IndexError, ValueError, AttributeError) as e:  # a failed run has no log
+            print(f"[experiments] figure skipped ({f.__name__}): {e!r}", flush=True)
+            plt.close("all")
+    with open(os.path.join(out, "figures.tsv"), "w") as f:
+        f.writelines(f"{name}\t{caption}\n" for name, caption in figs)
+
+
+if __name__ == "__main__":
+    main()
