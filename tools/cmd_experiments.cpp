@@ -372,23 +372,19 @@ int run_experiments(const bipose::cli::Args& args) {
   failed_obj["failed"] = Json::boolean(true);
   Json M = Json::object();
   M["order"] = main_order;
-  if (const Log* l = get("nominal_P2_" + main_order)) {
-    Json n = nominal_metrics(*l, ref);
-    const Json sp = spread_metrics(*l, op0, oq0, demos);
+  // Nominal: tracking of the demonstration whose area the run is in, and the
+  // spread of the demonstrations the model was trained on.
+  auto nominal = [&](const std::string& run, const Log& demo, const V3& op, const Q& oq,
+                     const std::vector<Log>& group) {
+    const Log* l = get(run);
+    if (l == nullptr) return failed_obj;
+    Json n = nominal_metrics(*l, demo);
+    const Json sp = spread_metrics(*l, op, oq, group);
     for (const auto& [k, x] : sp.members()) n[k] = x;
-    M["nominal"]["P2"] = n;
-  } else {
-    M["nominal"]["P2"] = failed_obj;
-  }
-  if (const Log* l = get("nominal_loo_P2")) {
-    std::vector<Log> rest(demos.begin(), demos.end() - 1);
-    Json n = nominal_metrics(*l, held);
-    const Json sp = spread_metrics(*l, oph, oqh, rest);
-    for (const auto& [k, x] : sp.members()) n[k] = x;
-    M["nominal_loo"]["P2"] = n;
-  } else {
-    M["nominal_loo"]["P2"] = failed_obj;
-  }
+    return n;
+  };
+  M["nominal"]["P2"] = nominal("nominal_P2_" + main_order, ref, op0, oq0, demos);
+  M["nominal_loo"]["P2"] = nominal("nominal_loo_P2", held, oph, oqh, std::vector<Log>(demos.begin(), demos.end() - 1));
   for (int P : {2, 1}) {
     const std::string p = std::to_string(P);
     const Log *a = get("unperturbed_P" + p), *b = get("perturbed_P" + p);
