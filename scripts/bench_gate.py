@@ -75,6 +75,74 @@ def callgrind_count(exe, args):
     raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
 
 
+# Multiply instructions and their lanes (x86-64: SSE/AVX multiplies and FMAs;
+# an FMA is one multiply-add). Packed ones count a lane each.
+_MULTIPLY = re.compile(r"v?(mul|fn?m(add|sub)\d*)(s|p)(s|d)$")
+
+
+def _lanes(mnemonic, operands):
+    if not _MULTIPLY.match(mnemonic):
+        return 0
+    if mnemonic[-2] == "s":  # scalar: mulsd, vfmadd231sd, ...
+        return 1
+    width = 32 if "%ymm" in operands else 16
+    return width // (8 if mnemonic.endswith("d") else 4)
+
+
+def callgrind_profile(exe, args):
+    """One callgrind run of exe (collection toggled around the measured code, as
+    callgrind_count) with per-instruction counts: {"insn": Ir totals, "mults": the
+    floating-point multiplications the code executed (every multiply or FMA
+    instruction of exe itself, objdump's disassembly, times its lanes; libm's
+    exp and atan2 are not counted), "mults_by_function": {name: mults}}."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "cg.out")
+        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no", "--dump-instr=yes", "--compress-pos=no",
+               "--compress-strings=no", f"--callgrind-out-file={out}", exe] + args
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if p.returncode != 0:
+            msg = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
+            raise RuntimeError(f"{os.path.basename(exe)} {' '.join(args)} exited {p.returncode}: {msg}")
+        own = os.path.realpath(exe)
+        ob, fn, skip, total = None, None, False, None
+        self_cost = {}  # (address, function) -> Ir of exe's own instructions
+        with open(out) as f:
+            for line in f:
+                c = line[:1]
+                if line.startswith("ob="):
+                    ob = os.path.realpath(line[3:].strip())
+                elif line.startswith("fn="):
+                    fn = line[3:].strip()
+                elif line.startswith("calls="):
+                    skip = True  # the next cost line is the call's inclusive cost
+                elif line.startswith("totals:"):
+                    total = int(line.split()[1])
+                elif c.isdigit():
+                    if skip:
+                        skip = False
+                    elif ob == own:
+                        fields = line.split()
+                        key = (int(fields[0], 16), fn)
+                        self_cost[key] = self_cost.get(key, 0) + int(fields[-1])
+    if total is None:
+        raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
+    dis = subprocess.run(["objdump", "-d", "--no-show-raw-insn", exe], stdout=subprocess.PIPE, text=True,
+                         check=True).stdout
+    lanes = {}
+    for line in dis.splitlines():
+        m = re.match(r"\s*([0-9a-f]+):\s+(\S+)\s*(.*)", line)
+        if m:
+            k = _lanes(m.group(2), m.group(3))
+            if k:
+                lanes[int(m.group(1), 16)] = k
+    by_fn = {}
+    for (addr, name), n in self_cost.items():
+        k = lanes.get(addr, 0)
+        if k:
+            by_fn[name] = by_fn.get(name, 0) + n * k
+    return {"insn": total, "mults": sum(by_fn.values()), "mults_by_function": by_fn}
+
+
 def compiler_id(build_dir):
     try:
         with open(os.path.join(build_dir, "CMakeCache.txt")) as f:

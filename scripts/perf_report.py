@@ -19,10 +19,10 @@ scripts/target_gates.py), next to the command that reproduces it:
   - the opt-in x86-64-v3 build (preset release-v3, if configured): its
     instruction counts, and its tick against the baseline build's in
     interleaved rounds of one run (their ratio);
-  - the multiply-add (MAC) model of the tick: counted analytically from the
-    code path of runtime/include/bipose/runtime/ (bimanual_*.hpp, generic.hpp) and
-    core/include/bipose/core/linalg.hpp
-    (functions mac_* below); re-check them when the runtime's algorithm changes.
+  - the arithmetic the tick executes: the floating-point multiplications of the
+    same callgrind runs, per instruction (bench_gate.callgrind_profile: every
+    multiply or FMA instruction executed, times its lanes), in total and by
+    function. Nothing is modelled by hand.
 """
 import argparse
 import json
@@ -37,115 +37,18 @@ import bench_gate  # noqa: E402
 from generated_docs import DOCS  # noqa: E402  (what the page describes)
 
 ROOT = bench_gate.ROOT
-# The bimanual layout and the orders, from `bipose schema --json` (load_schema):
-# D, the block sizes of a bimanual frame's block-diagonal A (t, x_L, q_L, x_R,
-# q_R) and of its outputs.
-D_BI = BLOCKS_IN = BLOCKS_OUT = ORDERS = SHORT = None
+# The orders, from `bipose schema --json` (load_schema).
+ORDERS = SHORT = None
 TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim", "bipose"]
 
 
 def load_schema(build_dir):
-    global D_BI, BLOCKS_IN, BLOCKS_OUT, ORDERS, SHORT
+    global ORDERS, SHORT
     exe = os.path.join(build_dir, "tools", "bipose")
     schema = json.loads(subprocess.run([exe, "schema", "--json"], stdout=subprocess.PIPE, check=True,
                                        text=True).stdout)
-    D_BI = schema["bimanual"]["D"]
-    BLOCKS_IN = list(schema["bimanual"]["block_sizes"])
-    BLOCKS_OUT = BLOCKS_IN[1:]
     ORDERS = tuple(schema["orders"])
     SHORT = {o: "".join(w[0] for w in o.split("-")) for o in ORDERS}  # ptg, gtp
-
-
-# ----------------------------------------------------------------------------
-# MAC model (multiply-adds; additions alone, comparisons, exp/log/sqrt/div not counted)
-# ----------------------------------------------------------------------------
-def congr_lower(blocks):
-    """M += A L A^T on the lower block triangle, A block-diagonal (packed_block_congruence_acc)."""
-    return sum(blocks[i] * blocks[j] * (blocks[i] + blocks[j]) for i in range(len(blocks)) for j in range(i, len(blocks)))
-
-
-def chol(n):
-    """la::cholesky of n x n: row i does sum_{j<i} j + i MACs."""
-    return sum(i * (i - 1) // 2 + i for i in range(n))
-
-
-def tri(n):
-    """One triangular solve (la::forward or la::backward)."""
-    return n * (n - 1) // 2
-
-
-def finish_component(D):
-    """condition_component (generic path): Cholesky of Lambda_yy (D-1), 2 forward + 2 backward solves, 2 dots."""
-    O = D - 1
-    return chol(O) + 4 * tri(O) + 2 * O
-
-
-def condition_and_evaluate(D):
-    """Bimanual product-then-gmr with a moving frame (packed_condition_on_time + one
-    packed_back_substitute, bimanual_kernels.hpp): Cholesky of Lambda_yy, the two
-    forward solves, 2 dots, v - u t, ONE back substitution (the mean at this t directly)."""
-    O = D - 1
-    return chol(O) + 2 * tri(O) + 2 * O + O + tri(O)
-
-
-def gmr_components(K, D, time_slope=True):
-    """gmr_from_components: weights (2 per k) + out += w a (- w t g with the cached time slope)."""
-    return K * (2 + (2 if time_slope else 1) * (D - 1))
-
-
-def gmr_in_frame(K, D):
-    """gmr_in_frame: weights, means (2 per output), centred covariance (packed lower triangle, 2 per entry)."""
-    O = D - 1
-    return K * (2 + 2 * O + O * (O + 1))
-
-
-def mac_bimanual(order, K, P, moving_object=False):
-    """One bimanual tick (regress_bimanual), D = 15, P = 1 {object} or 2 {partner, object}.
-    Returns (total, {term: MAC})."""
-    D = D_BI
-    O = D - 1
-    if order == "product-then-gmr":
-        info = 6 * D + 18 + sum(n * n for n in BLOCKS_IN[1:])  # block_information
-        c = congr_lower(BLOCKS_IN)
-        moving = (1 if P == 2 else 0) + (1 if moving_object else 0)
-        t = {}
-        if moving:
-            t["K·P_moving·(A Λ Aᵀ block congruence + η)"] = K * moving * (c + info)
-            t["K·(Cholesky of Λ_yy, 2 forward + 1 back substitution)"] = K * condition_and_evaluate(D)
-        t["GMR over K components"] = gmr_components(K, D, time_slope=not moving)
-        return sum(t.values()), t
-    t = {
-        "P·GMR in each frame (means + covariance)": P * gmr_in_frame(K, D),
-        "P·(A Σ Aᵀ block congruence + A μ + b)": P * (congr_lower(BLOCKS_OUT) + sum(n * n for n in BLOCKS_OUT)),
-    }
-    if P == 2:
-        t["product: Cholesky of Σ_0 + Σ_1, solve, Σ_0 y"] = chol(O) + 2 * tri(O) + O * O
-    return sum(t.values()), t
-
-
-def mac_generic(order, K, P, D=None, changed=1):
-    """One generic evaluate() (dense A, generic.hpp), `changed` frames new this call
-    (A^-1 by Gauss-Jordan, la::invert: n^3 for the elimination on [A | I]).
-    product-then-gmr transforms only the changed frames (the others are cached with
-    their frame). Returns (total, {term: MAC})."""
-    D = D_BI if D is None else D
-    O = D - 1
-    if order == "product-then-gmr":
-        t = {
-            "changed·(Gauss-Jordan inverse of A), ≈2D³": changed * 2 * D ** 3,
-            "K·changed·(A⁻ᵀ Λ A⁻¹: D³ + D²(D+1)/2, A μ + b, η: 2D²)": K * changed * (D ** 3 + D * D * (D + 1) // 2 + 2 * D * D),
-            "K·(Cholesky of Λ_yy + 4 triangular solves)": K * finish_component(D),
-            "GMR over K components": gmr_components(K, D),
-        }
-    else:
-        t = {
-            "changed·(Gauss-Jordan inverse of A_yy), ≈2O³": changed * 2 * O ** 3,
-            "P·GMR in each frame": P * gmr_in_frame(K, D),
-            "P·(Cholesky of Σ_j, W = L⁻¹ A⁻¹: O²(O+1)/2, WᵀW: O²(O+1)/2)": P * (chol(O) + O * O * (O + 1)),
-            "P·(A μ + b, η: 2O²)": P * 2 * O * O,
-            "product: Cholesky + solve": chol(O) + 2 * tri(O),
-        }
-    return sum(t.values()), t
 
 
 # ----------------------------------------------------------------------------
@@ -160,6 +63,13 @@ def ensure_built(build_dir, targets):
 
 def cg(bin_dir, driver, args, div=1):
     return round(bench_gate.callgrind_count(os.path.join(bin_dir, driver), args) / div)
+
+
+def cgp(bin_dir, driver, args, div=1):
+    """(insn, multiplications, {function: multiplications}) per call, one callgrind run."""
+    r = bench_gate.callgrind_profile(os.path.join(bin_dir, driver), args)
+    return (round(r["insn"] / div), round(r["mults"] / div),
+            {f: n / div for f, n in r["mults_by_function"].items()})
 
 
 def gbench(exe, args):
@@ -186,8 +96,8 @@ def gbench(exe, args):
 
 
 def fit_affine(meas, model):
-    """Least-squares (c, d) in meas ≈ c·model + d: c instructions per modelled MAC, d the
-    K-independent work the model leaves out (input checks, frames, dynamical system, status)."""
+    """Least-squares (c, d) in meas ≈ c·model + d: c instructions per multiplication, d the
+    K-independent work (input checks, frames, dynamical system, status)."""
     n = len(meas)
     mx, my = sum(model) / n, sum(meas) / n
     sxx = sum((x - mx) ** 2 for x in model)
@@ -242,24 +152,28 @@ def main():
     cxx = bench_gate.compiler_id(bd)
 
     print("perf_report: callgrind, gate cases", flush=True)
-    host = {(s, o): cg(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
+    prof = {(s, o): cgp(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
+    host = {k: v[0] for k, v in prof.items()}
     nsf = bench_gate.BASELINE_TICKS
     host_sf = {(s, o): cg(bin_dir, "gate_tick", [s, o, str(nsf), "straightforward"], nsf)
                for s in ("double", "float") for o in ORDERS}
     v3 = {}
     if have_v3:
         print("perf_report: callgrind, x86-64-v3 build", flush=True)
-        v3 = {(s, o): cg(os.path.join(v3d, "bench"), "gate_tick", [s, o, "300"], 300)
-              for s in ("double", "float") for o in ORDERS}
+        v3p = {(s, o): cgp(os.path.join(v3d, "bench"), "gate_tick", [s, o, "300"], 300)
+               for s in ("double", "float") for o in ORDERS}
+        v3 = {k: v[0] for k, v in v3p.items()}
     with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
         tb = json.load(f)
     print("perf_report: callgrind, K and P sweeps", flush=True)
     Ks = [1, 2, 3, 4, 6, 8, 10, 12, 14, 16]
-    sweepK = {(P, o, K): cg(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P)], 100)
-              for P in (1, 2) for o in ORDERS for K in Ks}
+    sweepKp = {(P, o, K): cgp(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P)], 100)
+               for P in (1, 2) for o in ORDERS for K in Ks}
+    sweepK = {k: v[0] for k, v in sweepKp.items()}
     KsG = [1, 4, 10, 16]
-    sweepG = {(P, o, K): cg(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P), "generic"], 100)
-              for P in (1, 2, 3) for o in ORDERS for K in KsG}
+    sweepGp = {(P, o, K): cgp(bin_dir, "gate_tick", ["double", o, "100", str(K), str(P), "generic"], 100)
+               for P in (1, 2, 3) for o in ORDERS for K in KsG}
+    sweepG = {k: v[0] for k, v in sweepGp.items()}
     print("perf_report: callgrind, training", flush=True)
     IT = 3
     tr_demos = {n: cg(bin_dir, "gate_train", [str(n), "4", "10", str(IT)]) for n in (1, 2, 4)}
@@ -331,13 +245,12 @@ def main():
                 if k in tb[cpu]:
                     w(f"| {cpu} float {o}, insn/tick ({stat}) | {tb[cpu][k]:,} | `scripts/target_gates.py` (tests/target/budgets.json) |")
     for o in ORDERS:
-        tot, _ = mac_bimanual(o, 10, 2)
-        w(f"| MAC model, bimanual {o}, K=10 P=2 (partner moving) | {tot:,} | `scripts/perf_report.py` (mac_bimanual) |")
-        w(f"| host double {o}: insn per model MAC | {host[('double', o)] / tot:.2f} | (the two rows above) |")
+        mults = prof[("double", o)][1]
+        w(f"| host double {o}: multiplications executed per tick, and insn per multiplication | {mults:,} ({host[('double', o)] / mults:.2f}) | `scripts/bench_gate.py`'s `callgrind_profile` on the row above |")
     for o in ORDERS:
-        tot, _ = mac_generic(o, 10, 3)
-        w(f"| generic path {o}, K=10 P=3 D=15, host double insn/call | {sweepG[(3, o, 10)]:,} | `{rb}/gate_tick double {o} 100 10 3 generic` under callgrind |")
-        w(f"| MAC model generic {o}, K=10 P=3, and insn per MAC | {tot:,} ({sweepG[(3, o, 10)] / tot:.2f}) | `scripts/perf_report.py` (mac_generic) |")
+        gi, gm, _ = sweepGp[(3, o, 10)]
+        w(f"| generic path {o}, K=10 P=3 D=15, host double insn/call | {gi:,} | `{rb}/gate_tick double {o} 100 10 3 generic` under callgrind |")
+        w(f"| generic path {o}: multiplications per call, and insn per multiplication | {gm:,} ({gi / gm:.2f}) | `callgrind_profile`, the same run |")
     w(f"| training: preprocess + {IT} EM iterations, 2 demos × 4 s, K=10, insn | {tr_K[10]:,} | `{rb}/gate_train 2 4 10 {IT}` under callgrind |")
     rv3 = os.path.relpath(v3d, ROOT)
     for s in ("double", "float"):
@@ -400,44 +313,59 @@ def main():
         w("| wall-clock figures | skipped (`--no-wallclock`) | |")
     w("")
 
-    # ------------------------------------------------------------------ MAC model
-    w("## Multiply-add model of the tick\n")
-    w("Counted analytically from the code path (`mac_bimanual`, `mac_generic` in `scripts/perf_report.py`; additions,")
-    w("comparisons, exp/log/sqrt and divisions not counted). Bimanual A = blkdiag(1, R, E, R, E) is block-orthogonal,")
-    w(f"so the congruence A Λ Aᵀ touches only the lower block triangle: Σ_(i≤j) n_i n_j (n_i + n_j) = {congr_lower(BLOCKS_IN)} MAC")
-    w(f"for D = 15 (vs 2·D³ = {2 * 15 ** 3:,} dense), {congr_lower(BLOCKS_OUT)} for the 14 outputs. Cholesky of n×n: Σ_i (i(i−1)/2 + i)")
-    w(f"= {chol(14)} MAC for n = 14; a triangular solve n(n−1)/2 = {tri(14)}.\n")
-    w("As a function of K, P, D (O = D − 1, c_A the congruence, P_m the frames that change per tick):\n")
-    w("- product-then-gmr, bimanual: K·P_m·(c_A + 6D + 68) + K·(O³/6 + 3O²/2 + …) + K·D — the per-tick work is")
-    w("  O(K·P·D²) congruences plus O(K·D³) Choleskys; with every frame static (P = 1, object alone) only the GMR")
-    w("  O(K·D) remains (the runtime caches the per-component product).")
-    w("- gmr-then-product, bimanual: P·K·(O² + 3O) (GMR with covariance in each frame) + P·c_A(out) + [P = 2]·(O³/6 + 2O²):")
-    w("  O(K·P·D²) + O(D³), no per-component Cholesky.")
-    w("- generic path (dense A), product-then-gmr: K·P_changed·(D³ + D²(D+1)/2 + 2D²) + K·(O³/6 + 2O²): O(K·P_changed·D³),")
-    w("  only the frames that moved since the last call are transformed (generic.hpp).\n")
-    for o in ORDERS:
-        tot, terms = mac_bimanual(o, 10, 2)
-        w(f"**bimanual {o}, K = 10, P = 2 (partner moving, object static)**\n")
-        w("| term | MAC |")
-        w("|---|---:|")
-        for k, v in terms.items():
-            w(f"| {k} | {v:,} |")
-        w(f"| **total** | **{tot:,}** |")
-        w("")
-    w("| build | order | measured insn/tick | model MAC | insn per MAC |")
+    # ------------------------------------------------------------------ arithmetic executed
+    w("## Arithmetic the tick executes\n")
+    w("The floating-point multiplications of the measured code, counted from the same callgrind runs per instruction")
+    w("(`scripts/bench_gate.py`'s `callgrind_profile`: every multiply or FMA instruction of the driver binary that")
+    w("ran, times its lanes; an FMA is one multiply-add, a packed SSE2 `mulpd` two). A multiply-add of scalar code")
+    w("is one multiplication here. libm's `exp` and `atan2` are not counted; divisions and square roots are not")
+    w("multiplications. Padding lanes count as well: K = 10 fills two-double vectors exactly, but four floats (or four")
+    w("doubles with AVX) take 12 lanes and eight floats 16, which is why those rows count more. The bimanual A =")
+    w("blkdiag(1, R, E, R, E) is block-orthogonal, so the congruence A Λ Aᵀ touches only the lower block triangle, and")
+    w("the per-component products share one Cholesky with their two forward solves (docs/runtime.md \"Storage and")
+    w("kernels\"). The driver's `run` holds `tick` and what it inlines.\n")
+    w("| build | order | insn/tick | multiplications/tick | insn per multiplication |")
     w("|---|---|---:|---:|---:|")
-    for o in ORDERS:
-        tot, _ = mac_bimanual(o, 10, 2)
+    for s in ("double", "float"):
+        for o in ORDERS:
+            i, m_, _ = prof[(s, o)]
+            w(f"| host {s} | {o} | {i:,} | {m_:,} | {i / m_:.2f} |")
+    if have_v3:
         for s in ("double", "float"):
-            w(f"| host {s} | {o} | {host[(s, o)]:,} | {tot:,} | {host[(s, o)] / tot:.2f} |")
-        for cpu in ("cortex-m4f", "cortex-m7"):
-            k = f"{o}.insn_per_tick_mean"
-            if cpu in tb and k in tb[cpu]:
-                w(f"| {cpu} float (mean) | {o} | {tb[cpu][k]:,} | {tot:,} | {tb[cpu][k] / tot:.2f} |")
+            for o in ORDERS:
+                i, m_, _ = v3p[(s, o)]
+                w(f"| host x86-64-v3 {s} | {o} | {i:,} | {m_:,} | {i / m_:.2f} |")
     w("")
-    w("A MAC is two flops. x86-64 (SSE2, Eigen fixed-size blocks) issues some as packed instructions; loads, stores, loop")
-    w("control and the uncounted operations (exp in the weights, divisions, square roots) make up the rest. The trained")
-    w("model's host counts include the fault checks and the dynamical system of `tick` (not in the model).\n")
+
+    def short(fn):
+        """A function's name without namespaces, return type, arguments and template arguments."""
+        head = fn.replace("(anonymous namespace)", "anonymous").split("(")[0]
+        depth, out = 0, ""
+        for ch in head:
+            depth += ch == "<"
+            if depth == 0:
+                out += ch
+            depth -= ch == ">"
+        out = out.split()[-1] if out.split() else head
+        return out.split("::")[-1]
+
+    for o in ORDERS:
+        _, total, by_fn = prof[("double", o)]
+        w(f"**Where the multiplications are: host double {o}, trained K = 10, P = 2 (per tick)**\n")
+        w("| function (inlined callees included) | multiplications | share |")
+        w("|---|---:|---:|")
+        merged = {}
+        for f, n in by_fn.items():
+            merged[short(f)] = merged.get(short(f), 0) + n
+        rest = total
+        for f, n in sorted(merged.items(), key=lambda x: -x[1])[:6]:
+            w(f"| `{f}` | {n:,.0f} | {100 * n / total:.0f}% |")
+            rest -= n
+        w(f"| everything else | {rest:,.0f} | {100 * rest / total:.0f}% |")
+        w("")
+    w("On SSE2 a multiply-add of two vectors from memory is three instructions (load, multiply, add), so about 1.5")
+    w("instructions per multiplication is the floor of the packed kernels; loads, stores, loop control, `exp` in the")
+    w("weights, divisions, square roots, the fault checks and the dynamical system of `tick` make up the rest.\n")
 
     # ------------------------------------------------------------------ K and P sweeps + plots
     import matplotlib
@@ -449,33 +377,33 @@ def main():
     w("Random factory models (`testkit/include/bipose/testkit/model_factory.hpp`, seed 20150928), the 300-row target trace (partner frame")
     w(f"moving, object static), 100 ticks: `{rb}/gate_tick double ORDER 100 K P` under")
     w("`valgrind --tool=callgrind --collect-atstart=no` (or `scripts/bench_gate.py`'s `callgrind_count`). Instructions")
-    w("per tick; in brackets the MAC model. The fit below is measured ≈ c·MAC + d (least squares over K): the shape of")
-    w("the model against the measurement, c the instructions per modelled MAC, d the K-independent work of a tick.")
+    w("per tick; in brackets the multiplications of the same run. The fit below is instructions ≈ c·multiplications + d")
+    w("(least squares over K): c the instructions per multiplication, d the K-independent work of a tick.")
     w("Wall clock of the same sweep: `BM_tick_KP` in bench_runtime (table below).\n")
     w("| K | " + " | ".join(f"P={P} {SHORT[o]}" for P in (1, 2) for o in ORDERS) + " |")
     w("|---:|" + "---:|" * 4)
     for K in Ks:
-        cells = [f"{sweepK[(P, o, K)]:,} ({mac_bimanual(o, K, P)[0]:,})" for P in (1, 2) for o in ORDERS]
+        cells = [f"{sweepK[(P, o, K)]:,} ({sweepKp[(P, o, K)][1]:,})" for P in (1, 2) for o in ORDERS]
         w(f"| {K} | " + " | ".join(cells) + " |")
     w("")
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     colors = {(1, ORDERS[0]): "tab:blue", (1, ORDERS[1]): "tab:cyan", (2, ORDERS[0]): "tab:red", (2, ORDERS[1]): "tab:orange"}
-    w("| series | fitted insn per MAC c | fixed part d (insn) | largest deviation from c·MAC + d |")
+    w("| series | fitted insn per multiplication c | fixed part d (insn) | largest deviation from c·mults + d |")
     w("|---|---:|---:|---:|")
     for P in (1, 2):
         for o in ORDERS:
             meas = [sweepK[(P, o, K)] for K in Ks]
-            mod = [mac_bimanual(o, K, P)[0] for K in Ks]
+            mod = [sweepKp[(P, o, K)][1] for K in Ks]
             c, d = fit_affine(meas, mod)
             dev = max(abs(m - (c * x + d)) / m for m, x in zip(meas, mod))
             w(f"| P={P} {o} | {c:.2f} | {d:,.0f} | {dev * 100:.1f}% |")
             col = colors[(P, o)]
             ax.plot(Ks, meas, "o", color=col, label=f"measured P={P} {o}")
-            ax.plot(Ks, [c * x + d for x in mod], "-", color=col, alpha=0.7, label=f"{c:.2f}·MAC + {d:,.0f}")
+            ax.plot(Ks, [c * x + d for x in mod], "-", color=col, alpha=0.7, label=f"{c:.2f}·mults + {d:,.0f}")
     w("")
     ax.set_xlabel("K (components)")
     ax.set_ylabel("instructions per tick (host, double)")
-    ax.set_title("bipose bimanual tick vs K (callgrind; lines: c·MAC model + d)")
+    ax.set_title("bipose bimanual tick vs K (callgrind; lines: c·multiplications + d)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -490,11 +418,11 @@ def main():
     w("The bimanual schema has P ≤ 2, so P = 3 uses the generic path with generic D = 15 factory models and dense frames:")
     w("frame 0 the partner frame (changes every call, so every component is recomputed), frame 1 the object frame,")
     w(f"frame 2 a fixed second object-like frame. `{rb}/gate_tick double ORDER 100 K P generic` under callgrind;")
-    w("in brackets the MAC model `mac_generic` (one changed frame per call).\n")
+    w("in brackets the multiplications of the same run (one changed frame per call).\n")
     w("| K | " + " | ".join(f"P={P} {SHORT[o]}" for o in ORDERS for P in (1, 2, 3)) + " |")
     w("|---:|" + "---:|" * 6)
     for K in KsG:
-        cells = [f"{sweepG[(P, o, K)]:,} ({mac_generic(o, K, P)[0]:,})" for o in ORDERS for P in (1, 2, 3)]
+        cells = [f"{sweepG[(P, o, K)]:,} ({sweepGp[(P, o, K)][1]:,})" for o in ORDERS for P in (1, 2, 3)]
         w(f"| {K} | " + " | ".join(cells) + " |")
     w("")
     fig, axs = plt.subplots(1, 2, figsize=(10, 4.2))
@@ -503,13 +431,13 @@ def main():
         meas_all, mod_all = [], []
         for K in KsG:
             meas_all += [sweepG[(P, o, K)] for P in (1, 2, 3)]
-            mod_all += [mac_generic(o, K, P)[0] for P in (1, 2, 3)]
+            mod_all += [sweepGp[(P, o, K)][1] for P in (1, 2, 3)]
         c, d = fit_affine(meas_all, mod_all)
         fitsG[o] = (c, d, max(abs(m - (c * x + d)) / m for m, x in zip(meas_all, mod_all)))
         for K, col in zip(KsG, ("tab:blue", "tab:green", "tab:red", "tab:purple")):
             ax.plot([1, 2, 3], [sweepG[(P, o, K)] for P in (1, 2, 3)], "o", color=col, label=f"measured K={K}")
-            ax.plot([1, 2, 3], [c * mac_generic(o, K, P)[0] + d for P in (1, 2, 3)], "-", color=col, alpha=0.7)
-        ax.set_title(f"generic evaluate, {o}\n(lines: {c:.2f}·MAC model + {d:,.0f})", fontsize=9)
+            ax.plot([1, 2, 3], [c * sweepGp[(P, o, K)][1] + d for P in (1, 2, 3)], "-", color=col, alpha=0.7)
+        ax.set_title(f"generic evaluate, {o}\n(lines: {c:.2f}·multiplications + {d:,.0f})", fontsize=9)
         ax.set_xlabel("P (task frames)")
         ax.set_xticks([1, 2, 3])
         ax.set_ylabel("instructions per call (host, double)")
@@ -519,7 +447,7 @@ def main():
     fig.savefig(os.path.join(figdir, "perf_tick_vs_P.png"), dpi=110)
     plt.close(fig)
     w("![instructions per call vs P](figures/perf_tick_vs_P.png)\n")
-    w("| order | fitted insn per MAC c | fixed part d | largest deviation over K, P |")
+    w("| order | fitted insn per multiplication c | fixed part d | largest deviation over K, P |")
     w("|---|---:|---:|---:|")
     for o in ORDERS:
         c, d, dev = fitsG[o]
