@@ -868,3 +868,57 @@ TEST_CASE("model files: empty, a directory, a device, larger than any model: one
     }
   CHECK_FALSE(fs::exists(d.str("x.cpp")));
 }
+
+TEST_CASE("bipose score: a demonstration against its group, and every refusal names the file", "[cli][score]") {
+  Fixture f;
+  const std::string demo0 = f.demos.str() + "/demo0.csv";
+  const RunResult ok = run_bipose("score " + demo0 + " --demos " + f.demos.str());
+  INFO(ok.err);
+  REQUIRE(ok.code == 0);
+  // One of the group lies inside its spread: closer to the mean than twice the
+  // group's own RMS distance to it, and inside the envelope most of the time.
+  for (const char* hand : {"left", "right"}) {
+    const auto num = [&](const std::string& key) {
+      const std::size_t at = ok.out.find("\"" + std::string(hand) + "_" + key + "\": ");
+      REQUIRE(at != std::string::npos);
+      return std::stod(ok.out.substr(at + std::string(hand).size() + key.size() + 5));
+    };
+    CHECK(num("to_mean_rmse_m") > 0);
+    CHECK(num("to_mean_rmse_m") < 2 * num("demos_to_mean_rmse_m") + 1e-9);
+    CHECK(num("in_envelope_share") > 0.5);
+  }
+  CHECK(ok.out.find("\"nominal_goal\"") != std::string::npos);
+
+  const std::string csv = read_text(demo0);
+  const std::size_t row2 = csv.find('\n', csv.find('\n') + 1) + 1;  // the second data row
+  struct Bad {
+    std::string name, text, says;
+  };
+  std::string nan_row = csv;
+  nan_row.replace(row2, csv.find(',', row2) - row2, "nan");  // t of line 3
+  std::string back = csv;
+  back.replace(row2, csv.find(',', row2) - row2, "-1");
+  const std::string no_column = "t,l_px\n0,1\n0.1,2\n";
+  for (const Bad& b : {Bad{"nan.csv", nan_row, ":3:1:"}, Bad{"back.csv", back, ":3:1: t does not increase"},
+                       Bad{"cols.csv", no_column, "missing column 'l_py'"}}) {
+    const std::string path = f.out.str(b.name);
+    write_text(path, b.text);
+    const RunResult r = run_bipose("score " + path + " --demos " + f.demos.str());
+    INFO(b.name << ": " << r.err);
+    CHECK(r.code != 0);
+    CHECK(r.err.find(path) != std::string::npos);
+    CHECK(r.err.find(b.says) != std::string::npos);
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK(r.out.empty());
+  }
+  TempDir empty{"cli_score_empty"};
+  const RunResult none = run_bipose("score " + demo0 + " --demos " + empty.str());
+  CHECK(none.code != 0);
+  CHECK(none.err.find("no demonstrations") != std::string::npos);
+  const RunResult usage = run_bipose("score " + demo0);
+  CHECK(usage.code == 2);
+  CHECK(usage.err.find("--demos") != std::string::npos);
+  const RunResult pose = run_bipose("score " + demo0 + " --demos " + f.demos.str() + " --object-pose 0,0,0,0,0,0,0");
+  CHECK(pose.code == 2);
+  CHECK(pose.err.find("zero quaternion") != std::string::npos);
+}

@@ -123,23 +123,29 @@ Log load_log(const std::string& path) {
   log.header = csv.header();
   log.rows = csv.rows();
   for (int c = 0; c < int(csv.header().size()); ++c) {
+    const std::string& name = csv.header()[std::size_t(c)];
+    // A word column (status, loop_state, gain_source) starts with a word; a
+    // number column is read with the CSV reader's checks (finite, in range,
+    // FILE:LINE:COL on anything else).
+    const std::string& first = csv.field(0, c);
+    char* end = nullptr;
+    (void)std::strtod(first.c_str(), &end);
+    const bool word = first.empty() || end == first.c_str() || *end != '\0';
+    if (word && name != "t") {
+      std::vector<std::string> v(csv.rows());
+      for (std::size_t r = 0; r < csv.rows(); ++r) v[r] = csv.field(r, c);
+      log.text[name] = std::move(v);
+      continue;
+    }
     std::vector<double> v(csv.rows());
-    bool numeric = true;
-    for (std::size_t r = 0; r < csv.rows() && numeric; ++r) {
-      const std::string& f = csv.field(r, c);
-      char* end = nullptr;
-      v[r] = std::strtod(f.c_str(), &end);
-      numeric = !f.empty() && end != nullptr && *end == '\0';
-    }
-    if (numeric) {
-      log.num[csv.header()[std::size_t(c)]] = std::move(v);
-    } else {
-      std::vector<std::string> s(csv.rows());
-      for (std::size_t r = 0; r < csv.rows(); ++r) s[r] = csv.field(r, c);
-      log.text[csv.header()[std::size_t(c)]] = std::move(s);
-    }
+    for (std::size_t r = 0; r < csv.rows(); ++r) v[r] = csv.number(r, c);
+    log.num[name] = std::move(v);
   }
-  if (log.rows == 0) throw std::runtime_error(path + ": no rows");
+  // Interpolation and the time windows need increasing times.
+  const int tc = csv.require("t");
+  const std::vector<double>& t = log.num["t"];
+  for (std::size_t r = 1; r < t.size(); ++r)
+    if (!(t[r] > t[r - 1])) throw bipose::train::InputError(csv.where(r, tc) + "t does not increase");
   return log;
 }
 
