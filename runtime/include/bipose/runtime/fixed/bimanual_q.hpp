@@ -68,7 +68,7 @@ constexpr int kO = bimanual::D - 1;  ///< outputs of a bimanual model (xi withou
 constexpr int kOPacked = kO * (kO + 1) / 2;
 
 /// Variable block of output i: 0 left pos, 1 left quat, 2 right pos, 3 right quat.
-constexpr int block_of(int i) noexcept { return i < 3 ? 0 : (i < 7 ? 1 : (i < 10 ? 2 : 3)); }
+BIPOSE_FX_INLINE constexpr int block_of(int i) noexcept { return i < 3 ? 0 : (i < 7 ? 1 : (i < 10 ? 2 : 3)); }
 constexpr int kBlockStart[4] = {0, 3, 7, 10};
 constexpr int kBlockSize[4] = {3, 4, 3, 4};
 
@@ -214,11 +214,9 @@ struct WorkspaceQ {
   i64 logw[uK];
   i32 w[uK];
   i32 mk[uK][kO];
-  i32 d[uK][kO], wd[uK][kO];  ///< GMR deviations, Q20 scaled
   i32 mean[2][kO];       ///< per-frame world means, Q26
   i64 X[2][kO * kO];     ///< per-frame GMR covariance, Q40 scaled (upper)
   i32 Xs[kO * kO];       ///< normalised, Q30
-  i32 T[kO * kO];        ///< X B^T
   i32 S0[kO * kO];       ///< frame 0, Q30 (upper)
   i32 M[kO * kO];        ///< S0 + S1 (upper) then L (lower, row-major)
   Recip inv_diag[kO];
@@ -335,36 +333,31 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
   }
   for (int i = 0; i < kO; ++i) mloc[i] = sat32((acc[i] + (i64(1) << 29)) >> 30);
   if (!with_cov) return;
-  // Active components (w > 0) and their scaled deviations d = m_k - m (Q20)
-  // and w d (Q20); then one pass per entry with register accumulators.
+  // X = reg I + sum over the active components of (w C) >> 20 (Q60 -> Q40) and
+  // w d d^T (Q40), d = m_k - m scaled (Q20). Component by component, so that
+  // the inner loop walks C and X with pointers (the entry-by-entry order
+  // spilled its index arithmetic on the M3).
   i64* X = ws.X[xi];
-  int act[std::size_t(K_MAX)];
-  int na = 0;
+  for (int r = 0; r < kO; ++r)
+    for (int c = r; c < kO; ++c) X[r * kO + c] = r == c ? m.reg40[block_of(r)] : 0;
   for (int k = 0; k < K; ++k) {
     const i32 w = ws.w[k];
     // Components below 2^-20 are left out of the covariance only (the mean
     // keeps them): each changes X by < 2^-20 (C + d d^T). Measured (tests/
     // fixed_point): worst attractor error 0.005 -> 0.007 mm, 5 % fewer instructions.
     if (w < (i32(1) << 10)) continue;
-    act[na++] = k;
+    i32 d[kO], wd[kO];
     for (int i = 0; i < kO; ++i) {
       const i64 di = shift64(i64(ws.mk[k][i]) - mloc[i], m.e[block_of(i)] - 6);  // Q20 scaled
       const i64 lim = i64(1) << 26;
-      const i32 dc = i32(di > lim ? lim : (di < -lim ? -lim : di));
-      ws.d[k][i] = dc;
-      ws.wd[k][i] = i32((i64(w) * dc) >> 30);
+      d[i] = i32(di > lim ? lim : (di < -lim ? -lim : di));
+      wd[i] = i32((i64(w) * d[i]) >> 30);
     }
-  }
-  int p = 0;
-  for (int r = 0; r < kO; ++r) {
-    for (int c = r; c < kO; ++c, ++p) {
-      i64 a60 = 0, a40 = 0;
-      for (int n = 0; n < na; ++n) {
-        const int k = act[n];
-        a60 += i64(ws.w[k]) * m.cov[j][k][p];
-        a40 += i64(ws.wd[k][r]) * ws.d[k][c];
-      }
-      X[r * kO + c] = a40 + (a60 >> 20) + (r == c ? m.reg40[block_of(r)] : 0);
+    const i32* cv = m.cov[j][k];
+    i64* xr = X;
+    for (int r = 0; r < kO; ++r, xr += kO) {
+      const i32 wdr = wd[r];
+      for (int c = r; c < kO; ++c) xr[c] += ((i64(w) * *cv++) >> 20) + i64(wdr) * d[c];
     }
   }
 }
