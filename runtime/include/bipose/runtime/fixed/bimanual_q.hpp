@@ -484,9 +484,17 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     sb[b] = (bits64(u64(mx)) - 37 + 1) >> 1;  // top bit of mx >> (2 s_b + 10) at 25 or 26
   }
   for (int j = 1; j >= 0; --j) {
-    for (int r = 0; r < kO; ++r)
-      for (int c = r; c < kO; ++c)
-        ws.Xs[r * kO + c] = sat32(shift64(ws.X[j][r * kO + c], -(sb[block_of(r)] + sb[block_of(c)] + 10)));
+    // Q40 -> Q30 by 2^-(s_a + s_b + 10), one shift per block pair (a right
+    // shift unless X is tiny: s_b >= -18).
+    for (int ba = 0; ba < 4; ++ba)
+      for (int bb = ba; bb < 4; ++bb) {
+        const int sh = sb[ba] + sb[bb] + 10;
+        for (int r = kBlockStart[ba]; r < kBlockStart[ba] + kBlockSize[ba]; ++r)
+          for (int c = bb == ba ? r : kBlockStart[bb]; c < kBlockStart[bb] + kBlockSize[bb]; ++c) {
+            const i64 x = ws.X[j][r * kO + c];
+            ws.Xs[r * kO + c] = sat32(sh >= 0 ? x >> sh : shift64(x, -sh));
+          }
+      }
     congruence_q(fr[j], ws, j == 0 ? ws.S0 : ws.M);
   }
   BIPOSE_FX_STAGE(2);
