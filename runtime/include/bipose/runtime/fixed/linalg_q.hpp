@@ -25,12 +25,17 @@ inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
     i32* li = L + i * N;
     for (int jj = 0; jj < i; ++jj) {
       const i32* lj = L + jj * N;
-      i64 s = i64(L[jj * N + i]) * (i64(1) << 30);  // M(jj, i) from the upper triangle, Q60
-      for (int p = 0; p < jj; ++p) s -= i64(li[p]) * lj[p];
-      li[jj] = sat32(mul64x32(s >> 30, inv_diag[jj].mant, inv_diag[jj].sh));
+      i64 acc = 0;  // a sum of products (smlal), subtracted once
+      for (int p = 0; p < jj; ++p) acc += i64(li[p]) * lj[p];
+      const i64 s30 = (i64(L[jj * N + i]) * (i64(1) << 30) - acc) >> 30;  // M(jj, i) from the upper triangle
+      // s30 = L_ij L_jj fits an int32 for an SPD M (|L_ij| <= sqrt(M_ii) <= 1,
+      // L_jj <= 1): one 32 x 32 product, the same value as mul64x32's.
+      li[jj] = s30 == i32(s30) ? sat32((s30 * inv_diag[jj].mant) >> inv_diag[jj].sh)
+                               : sat32(mul64x32(s30, inv_diag[jj].mant, inv_diag[jj].sh));
     }
-    i64 piv = i64(li[i]) * (i64(1) << 30);
-    for (int p = 0; p < i; ++p) piv -= i64(li[p]) * li[p];
+    i64 acc = 0;
+    for (int p = 0; p < i; ++p) acc += i64(li[p]) * li[p];
+    const i64 piv = i64(li[i]) * (i64(1) << 30) - acc;
     if (piv <= (i64(1) << 30)) return false;  // pivot < 2^-30
     if (piv > (i64(1) << 60)) return false;   // pivot > 1
     const u32 lii = sqrt_rsqrt_q60(u64(piv), inv_diag[i]);
