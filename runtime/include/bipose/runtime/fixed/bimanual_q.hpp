@@ -354,10 +354,10 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
       wd[i] = i32((i64(w) * d[i]) >> 30);
     }
     const i32* cv = m.cov[j][k];
-    i64* xr = X;
-    for (int r = 0; r < kO; ++r, xr += kO) {
+    for (int r = 0; r < kO; ++r) {
       const i32 wdr = wd[r];
-      for (int c = r; c < kO; ++c) xr[c] += ((i64(w) * *cv++) >> 20) + i64(wdr) * d[c];
+      i64* x = X + r * kO + r;
+      for (const i32* dc = d + r; dc != d + kO; ++dc) *x++ += ((i64(w) * *cv++) >> 20) + i64(wdr) * *dc;
     }
   }
 }
