@@ -37,7 +37,8 @@
 //              the normalised M) or above 1 is numerical_failure.
 //   delta      (mu1 - mu0) scaled, normalised by a per-tick power of two to
 //              [2^29, 2^30) Q30; z = L^-1 delta, y = L^-T z (int64 Q30,
-//              mul64x32 products), r = S0 y, unscaled back to Q26.
+//              mul64x32 products); y shifted by 2^-h to |y| < 2^28 (int32),
+//              r = S0 y (32 x 32 products), unscaled back to Q26.
 //   output     positions Q26 m, quaternions Q30 (normalised: isqrt + Recip).
 #pragma once
 
@@ -519,11 +520,24 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     for (int i = 0; i < kO; ++i) v[i] = shift64(v[i], -g);
     forward_q<kO>(L, ws.inv_diag, v);   // z = L^-1 v
     backward_q<kO>(L, ws.inv_diag, v);  // y = L^-T z
-    for (int r = 0; r < kO; ++r) {  // mu = mu0 + D^-1 2^g S0 y
+    // y to int32 by a power of two 2^-h (|y 2^-h| < 2^28: 14 products with
+    // any int32 S0_ij sum below 2^63), so that S0 y is 32 x 32 multiply-
+    // accumulates; the shift costs y bits below 2^-28 of its largest entry only.
+    u64 ymax = 0;
+    for (int i = 0; i < kO; ++i) {
+      const u64 a = u64(v[i] < 0 ? -v[i] : v[i]);
+      ymax = a > ymax ? a : ymax;
+    }
+    const int h = bits64(ymax) > 28 ? bits64(ymax) - 28 : 0;
+    i32 y[kO];
+    for (int i = 0; i < kO; ++i) y[i] = i32(v[i] >> h);
+    for (int r = 0; r < kO; ++r) {  // mu = mu0 + D^-1 2^g S0 y, S0 from its upper triangle
       i64 a = 0;
-      for (int c = 0; c < kO; ++c) a += mul64x32_q30(v[c], r <= c ? ws.S0[r * kO + c] : ws.S0[c * kO + r]);
+      const i32* s = ws.S0 + r;
+      for (int c = 0; c < r; ++c, s += kO) a += i64(*s) * y[c];
+      for (int c = r; c < kO; ++c, ++s) a += i64(*s) * y[c];
       const int b = block_of(r);
-      x[r] = sat32(i64(x[r]) + shift64(a, g - (4 + m.e[b] - sb[b])));
+      x[r] = sat32(i64(x[r]) + shift64(a, h - 30 + g - (4 + m.e[b] - sb[b])));
     }
   }
   BIPOSE_FX_STAGE(4);
