@@ -15,8 +15,10 @@ using i64 = std::int64_t;
 using u32 = std::uint32_t;
 using u64 = std::uint64_t;
 
-/// Saturating int64 -> int32.
-constexpr i32 sat32(i64 v) noexcept { return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : i32(v)); }
+/// Saturating int64 -> int32. Written as "fits its own truncation" so that the
+/// common case is one compare of the high word with the low word's sign (two
+/// 64-bit compares otherwise, on ARMv7-M).
+constexpr i32 sat32(i64 v) noexcept { return i32(v) == v ? i32(v) : (v < 0 ? INT32_MIN : INT32_MAX); }
 
 /// Saturating int64 addition.
 constexpr i64 sat_add64(i64 a, i64 b) noexcept {
