@@ -39,7 +39,7 @@
 //              [2^29, 2^30) Q30; z = L^-1 delta, y = L^-T z (int64 Q30,
 //              mul64x32 products); y shifted by 2^-h to |y| < 2^28 (int32),
 //              r = S0 y (32 x 32 products), unscaled back to Q26.
-//   output     positions Q26 m, quaternions Q30 (normalised: isqrt + Recip).
+//   output     positions Q26 m, quaternions Q30 (normalised: 1/|q| by sqrt_rsqrt_q60).
 #pragma once
 
 #include <cmath>
@@ -434,9 +434,11 @@ inline bool normalise_quats_q(const i32* x, i32* out) noexcept {
     const int s = kBlockStart[b];
     u64 n2 = 0;
     for (int c = 0; c < 4; ++c) n2 += u64(i64(x[s + c]) * x[s + c]);
-    const u32 n = isqrt64(n2);  // Q26
-    if (n < (u32(1) << 12) || n > u32(INT32_MAX)) return false;
-    const Recip rc = recip_q30(i32(n));
+    if (n2 < (u64(1) << 24) || n2 >= (u64(1) << 62)) return false;  // |x| < 2^-14 or >= 32
+    // 1/|x| without isqrt and division: n2 (Q52) read as Q60 is |x|^2 / 2^8, so
+    // the reciprocal of its square root turns the Q26 x into Q30 x / |x|.
+    Recip rc;
+    (void)sqrt_rsqrt_q60(n2, rc);
     for (int c = 0; c < 4; ++c) out[s + c] = sat32(mul64x32(i64(x[s + c]), rc.mant, rc.sh));
   }
   return true;

@@ -100,8 +100,8 @@ inline Recip recip_q30(i32 x) noexcept {
 /// [2^62, 2^64), its top 32 bits xr = x 2^-64 in [1/4, 1); r = 1/sqrt(xr) by 4
 /// Newton steps r <- r (3 - xr r^2) / 2 from a linear start (error < 1e-9
 /// relative); sqrt(xr) = xr r. Returns sqrt(v) (the Q30 value of the square
-/// root) and 1/sqrt as a Recip (q / sqrt in Q30 = mul64x32(q, mant, sh)).
-/// Needs v <= 2^60 (pivot <= 1), which the caller guarantees (M_ii <= 1).
+/// root, below 2^32) and 1/sqrt as a Recip (q / sqrt in Q30 = mul64x32(q,
+/// mant, sh)), for any v >= 2^4.
 inline u32 sqrt_rsqrt_q60(u64 v, Recip& inv) noexcept {
   const int lz = clz64(v) & ~1;
   const u64 x = u64(v << lz) >> 32;                      // Q32 of xr, in [2^30, 2^32)
