@@ -379,8 +379,9 @@ inline void affine_q(const FrameQ& f, const i32* v, i32* out) noexcept {
 }
 
 /// One block pair (a <= b) of S = B X B^T: S_ab = B_a (X_ab B_b^T), sizes fixed
-/// at compile time (fully unrolled: 2 NA NB (NA + NB)/2 multiply-adds).
-template <int NA, int NB>
+/// at compile time (fully unrolled: 2 NA NB (NA + NB)/2 multiply-adds). On a
+/// diagonal block (kDiag) only its upper triangle is formed: nothing reads the rest.
+template <int NA, int NB, bool kDiag = false>
 inline void congruence_pair(const i32* Ba, const i32* Bb, const i32* X, int ra, int cb, i32* S) noexcept {
   i32 T[std::size_t(NA * NB)];
   for (int i = 0; i < NA; ++i) {
@@ -394,7 +395,7 @@ inline void congruence_pair(const i32* Ba, const i32* Bb, const i32* X, int ra, 
   }
   for (int i = 0; i < NA; ++i) {
     i32* sr = S + (ra + i) * kO + cb;
-    for (int c = 0; c < NB; ++c) {
+    for (int c = kDiag ? i : 0; c < NB; ++c) {
       i64 acc = 0;
 #pragma GCC unroll 4
       for (int q = 0; q < NA; ++q) acc += i64(Ba[i * NA + q]) * T[q * NB + c];
@@ -412,16 +413,16 @@ inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcep
     for (int r = 1; r < kBlockSize[b]; ++r)
       for (int c = 0; c < r; ++c) X[(kBlockStart[b] + r) * kO + kBlockStart[b] + c] = X[(kBlockStart[b] + c) * kO + kBlockStart[b] + r];
   const i32 *R0 = f.R[0], *E0 = f.E[0], *R1 = f.R[1], *E1 = f.E[1];
-  congruence_pair<3, 3>(R0, R0, X, 0, 0, S);
+  congruence_pair<3, 3, true>(R0, R0, X, 0, 0, S);
   congruence_pair<3, 4>(R0, E0, X, 0, 3, S);
   congruence_pair<3, 3>(R0, R1, X, 0, 7, S);
   congruence_pair<3, 4>(R0, E1, X, 0, 10, S);
-  congruence_pair<4, 4>(E0, E0, X, 3, 3, S);
+  congruence_pair<4, 4, true>(E0, E0, X, 3, 3, S);
   congruence_pair<4, 3>(E0, R1, X, 3, 7, S);
   congruence_pair<4, 4>(E0, E1, X, 3, 10, S);
-  congruence_pair<3, 3>(R1, R1, X, 7, 7, S);
+  congruence_pair<3, 3, true>(R1, R1, X, 7, 7, S);
   congruence_pair<3, 4>(R1, E1, X, 7, 10, S);
-  congruence_pair<4, 4>(E1, E1, X, 10, 10, S);
+  congruence_pair<4, 4, true>(E1, E1, X, 10, 10, S);
 }
 
 inline int bits64(u64 v) noexcept { return v == 0 ? 0 : 64 - clz64(v); }
