@@ -49,8 +49,7 @@ inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
 template <int N>
 inline void forward_q(const i32* L, const Recip* inv_diag, i64* v) noexcept {
   for (int i = 0; i < N; ++i) {
-    i64 s = v[i];
-    for (int p = 0; p < i; ++p) s -= mul64x32_q30(v[p], L[i * N + p]);
+    const i64 s = v[i] - dot64x32_q30<1>(v, L + i * N, i);
     v[i] = mul64x32(s, inv_diag[i].mant, inv_diag[i].sh);
   }
 }
@@ -59,8 +58,7 @@ inline void forward_q(const i32* L, const Recip* inv_diag, i64* v) noexcept {
 template <int N>
 inline void backward_q(const i32* L, const Recip* inv_diag, i64* v) noexcept {
   for (int i = N - 1; i >= 0; --i) {
-    i64 s = v[i];
-    for (int p = i + 1; p < N; ++p) s -= mul64x32_q30(v[p], L[p * N + i]);
+    const i64 s = v[i] - dot64x32_q30<N>(v + i + 1, L + (i + 1) * N + i, N - 1 - i);
     v[i] = mul64x32(s, inv_diag[i].mant, inv_diag[i].sh);
   }
 }

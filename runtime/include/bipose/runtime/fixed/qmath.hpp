@@ -51,12 +51,21 @@ BIPOSE_FX_INLINE i64 mul64x32(i64 a, i32 b, int sh) noexcept {
   return shift64(ah * b, 32 - sh) + ((al * b) >> sh);
 }
 
-/// (a * b) >> 30 for |a| < 2^61 / |b| (the callers' bounds: L entries <= 2^30,
-/// solve vectors < 2^59): no saturation checks.
-BIPOSE_FX_INLINE i64 mul64x32_q30(i64 a, i32 b) noexcept {
-  const i64 ah = a >> 32;
-  const i64 al = i64(u64(a) & 0xFFFFFFFFu);
-  return ah * b * 4 + ((al * b) >> 30);
+/// sum over p < n of (a[p] * b[p * kStride]) >> 30 (each term floored), for
+/// the callers' bounds (L entries <= 2^30, solve vectors < 2^59): no
+/// saturation checks. a = ah 2^32 + al, al in [0, 2^32): each term is
+/// ah b 4 + (al b) >> 30; the ah b products are summed first (one smlal each,
+/// the high word read as an int32) and multiplied by 4 once. The same value
+/// as term by term.
+template <int kStride>
+BIPOSE_FX_INLINE i64 dot64x32_q30(const i64* a, const i32* b, int n) noexcept {
+  i64 hi = 0, lo = 0;
+  for (int p = 0; p < n; ++p, b += kStride) {
+    const u64 ap = u64(a[p]);
+    hi += i64(i32(u32(ap >> 32))) * *b;
+    lo += i64(u64(u32(ap)) * u64(i64(*b))) >> 30;  // al b mod 2^64 = al b (|al b| < 2^63)
+  }
+  return hi * 4 + lo;
 }
 
 /// Count of leading zeros of a non-zero uint64 (CLZ on ARMv7-M).
