@@ -496,7 +496,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
         for (int r = kBlockStart[ba]; r < kBlockStart[ba] + kBlockSize[ba]; ++r)
           for (int c = bb == ba ? r : kBlockStart[bb]; c < kBlockStart[bb] + kBlockSize[bb]; ++c) {
             const i64 x = ws.X[j][r * kO + c];
-            ws.Xs[r * kO + c] = sat32(sh >= 0 ? x >> sh : shift64(x, -sh));
+            ws.Xs[r * kO + c] = sh > 0 && sh < 32 ? sat32_shr(x, sh) : sat32(sh >= 0 ? x >> sh : shift64(x, -sh));
           }
       }
     congruence_q(fr[j], ws, j == 0 ? ws.S0 : ws.M);

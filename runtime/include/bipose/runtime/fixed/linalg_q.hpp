@@ -30,8 +30,10 @@ inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
       const i64 s30 = (i64(L[jj * N + i]) * (i64(1) << 30) - acc) >> 30;  // M(jj, i) from the upper triangle
       // s30 = L_ij L_jj fits an int32 for an SPD M (|L_ij| <= sqrt(M_ii) <= 1,
       // L_jj <= 1): one 32 x 32 product, the same value as mul64x32's.
-      li[jj] = s30 == i32(s30) ? sat32((s30 * inv_diag[jj].mant) >> inv_diag[jj].sh)
-                               : sat32(mul64x32(s30, inv_diag[jj].mant, inv_diag[jj].sh));
+      const int sh = inv_diag[jj].sh;  // in [16, 31] for a pivot in (2^-30, 1]
+      li[jj] = s30 == i32(s30) ? (sh < 32 ? sat32_shr(s30 * inv_diag[jj].mant, sh)
+                                          : sat32((s30 * inv_diag[jj].mant) >> sh))
+                               : sat32(mul64x32(s30, inv_diag[jj].mant, sh));
     }
     i64 acc = 0;
     for (int p = 0; p < i; ++p) acc += i64(li[p]) * li[p];

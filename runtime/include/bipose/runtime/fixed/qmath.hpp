@@ -42,6 +42,17 @@ BIPOSE_FX_INLINE i64 shift64(i64 v, int s) noexcept {
   return v >> (-s);
 }
 
+/// sat32(v >> sh) for 0 < sh < 32 from the two 32-bit words of v (ARMv7-M
+/// has no 64-bit shifter: GCC's generic 64-bit shift by a variable is ten
+/// instructions): the low word of the result is (lo >> sh) | (hi << (32 - sh)),
+/// its high word hi >> sh.
+BIPOSE_FX_INLINE i32 sat32_shr(i64 v, int sh) noexcept {
+  const u32 lo = u32(u64(v));
+  const i32 hi = i32(u32(u64(v) >> 32));
+  const i32 r = i32((lo >> sh) | (u32(hi) << (32 - sh)));
+  return (hi >> sh) == (r >> 31) ? r : (hi < 0 ? INT32_MIN : INT32_MAX);
+}
+
 /// (a * b) >> sh (floor) for a 64-bit a and a 32-bit b, 0 <= sh <= 32, without
 /// a 128-bit type: a = ah 2^32 + al, al in [0, 2^32): (ah b) 2^(32-sh) + (al b) >> sh.
 /// The caller keeps |a b| 2^-sh below 2^62 (the high part saturates).
