@@ -66,7 +66,9 @@ inline InputRange<S> trained_time_range(const ModelView& v) noexcept {
 ///    ((D-1) x (D-1)) in `mat`, regression Sigma_yt / Sigma_tt in `gain_t`;
 ///  - `mat` is packed symmetric in the one convention of core/linalg.hpp;
 ///  - both: mu, log det Sigma, and the marginal of the input t:
-///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`;
+///    log(pi_k) - 1/2 log(2 pi Sigma_tt) in `lw0`, 1 / Sigma_tt in `inv_stt`, and
+///    its mean (mu's first entry) again in `mu_t`, so that the time weights
+///    read three arrays of one stride;
 ///  - the trained range of the input (frame 0, frame-local) in `input_range`.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 class Model {
@@ -125,6 +127,7 @@ class Model {
         if (!la::cholesky<0>(fac, D, inv_diag)) return Status::covariance_not_spd;
         logdet_sigma[j][k] = la::log_det(fac, D);
         rt::time_marginal(v, j, k, log_prior[k], inv_stt[j][k], lw0[j][k]);
+        mu_t[j][k] = mu[j][k][0];
         S* mat_jk = mat[j][k].data();
         if (ord == ReproductionOrder::product_then_gmr) {
           la::lower_inverse<0>(fac, inv_diag, D, inv);  // L^-1
@@ -187,6 +190,7 @@ class Model {
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};
   S inv_stt[uP][uK] = {};
+  S mu_t[uP][uK] = {};
   InputRange<S> input_range;  ///< trained_input_range of frame 0 (core/gmr.hpp)
 };
 

@@ -114,12 +114,18 @@ inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept
 }
 
 /// log(pi_k N(t | mu_t, Sigma_tt)) of frame j's time marginal (Model::lw0,
-/// inv_stt, mu) for the K components, into logw (normalise_log_weights next).
+/// inv_stt, mu_t) for the K components, into logw (normalise_log_weights next).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline void time_log_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t, S* logw) noexcept {
+  // One stride for the three arrays: with mu's 60-byte rows in the same loop,
+  // GCC 12.2's induction-variable optimisation dropped this loop on the
+  // Cortex-M3 at -Os (docs/porting.md "Compilers").
+  const S* mu_t = m.mu_t[j];
+  const S* lw0 = m.lw0[j];
+  const S* inv_stt = m.inv_stt[j];
   for (int k = 0; k < m.K; ++k) {
-    const S dt = t - m.mu[j][k][0];
-    logw[k] = m.lw0[j][k] - S(0.5) * dt * dt * m.inv_stt[j][k];
+    const S dt = t - mu_t[k];
+    logw[k] = lw0[k] - S(0.5) * dt * dt * inv_stt[k];
   }
 }
 
