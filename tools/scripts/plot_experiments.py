@@ -69,42 +69,37 @@ def main():
         plt.close(fig)
         figs.append((name, caption))
 
-    def fig_position():
-        # Fig. 2: positions in the object frame.
-        fig, ax = plt.subplots(2, 3, figsize=(11, 5.5), sharex=True)
-        for r, (arm, name) in enumerate((("l", "left"), ("r", "right"))):
+    def object_frame_figure(what, names, label, name, caption, title):
+        # Fig. 2 / 3: positions or quaternions in the object frame, the
+        # demonstrations grey, the nominal attractor and reproduction over them.
+        n = len(names)
+        fig, ax = plt.subplots(2, n, figsize=(11 if n == 3 else 12, 5.5), sharex=True)
+        for r, (arm, hand) in enumerate((("l", "left"), ("r", "right"))):
             for v in views:
-                p = cols(v, f"{arm}_obj_p", XYZ)
-                for c in range(3):
-                    ax[r, c].plot(v["t"], p[:, c], color=GREY, lw=1)
-            pa, pr = cols(nom_v, f"{arm}_att_obj_p", XYZ), cols(nom_v, f"{arm}_obj_p", XYZ)
-            for c in range(3):
-                ax[r, c].plot(nom_v["t"], pa[:, c], color=RED, lw=1, label="attractor")
-                ax[r, c].plot(nom_v["t"], pr[:, c], color=BLUE, lw=1.5, label="reproduction")
-                ax[r, c].set_ylabel(f"{name} x{c + 1} [m] (object frame)")
-        ax[0, 0].legend(fontsize=8)
-        for c in range(3):
+                x = cols(v, f"{arm}_obj_{what}", names)
+                for c in range(n):
+                    ax[r, c].plot(v["t"], x[:, c], color=GREY, lw=1)
+            xa, xr = cols(nom_v, f"{arm}_att_obj_{what}", names), cols(nom_v, f"{arm}_obj_{what}", names)
+            for c in range(n):
+                ax[r, c].plot(nom_v["t"], xa[:, c], color=RED, lw=1, label="attractor")
+                ax[r, c].plot(nom_v["t"], xr[:, c], color=BLUE, lw=1.5, label="reproduction")
+                ax[r, c].set_ylabel(label(hand, c))
+        if what == "p":
+            ax[0, 0].legend(fontsize=8)
+        for c in range(n):
             ax[1, c].set_xlabel("t [s]")
-        fig.suptitle("Nominal reproduction, P = 2: position (demonstrations grey)")
-        save(fig, "fig2_nominal_position.png", "Nominal reproduction: end-effector positions in the object frame")
+        fig.suptitle(title)
+        save(fig, name, caption)
+
+    def fig_position():
+        object_frame_figure("p", XYZ, lambda hand, c: f"{hand} x{c + 1} [m] (object frame)",
+                            "fig2_nominal_position.png", "Nominal reproduction: end-effector positions in the object frame",
+                            "Nominal reproduction, P = 2: position (demonstrations grey)")
 
     def fig_orientation():
-        # Fig. 3: orientation (quaternion) in the object frame.
-        fig, ax = plt.subplots(2, 4, figsize=(12, 5.5), sharex=True)
-        for r, (arm, name) in enumerate((("l", "left"), ("r", "right"))):
-            for v in views:
-                q = cols(v, f"{arm}_obj_q", WXYZ)
-                for c in range(4):
-                    ax[r, c].plot(v["t"], q[:, c], color=GREY, lw=1)
-            q, qr = cols(nom_v, f"{arm}_att_obj_q", WXYZ), cols(nom_v, f"{arm}_obj_q", WXYZ)
-            for c in range(4):
-                ax[r, c].plot(nom_v["t"], q[:, c], color=RED, lw=1)
-                ax[r, c].plot(nom_v["t"], qr[:, c], color=BLUE, lw=1.5)
-                ax[r, c].set_ylabel(f"{name} q{WXYZ[c]}")
-        for c in range(4):
-            ax[1, c].set_xlabel("t [s]")
-        fig.suptitle("Nominal reproduction, P = 2: orientation in the object frame")
-        save(fig, "fig3_nominal_orientation.png", "Nominal reproduction: end-effector quaternions in the object frame")
+        object_frame_figure("q", WXYZ, lambda hand, c: f"{hand} q{WXYZ[c]}", "fig3_nominal_orientation.png",
+                            "Nominal reproduction: end-effector quaternions in the object frame",
+                            "Nominal reproduction, P = 2: orientation in the object frame")
 
     def fig_perturbation_position():
         # Fig. 4: both arms and their attractors along x2, and the force.
