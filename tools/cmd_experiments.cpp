@@ -219,6 +219,20 @@ int run_experiments(const bipose::cli::Args& args) {
   const std::string out = fs::absolute(out_arg).lexically_normal().string();
   fs::create_directories(out);
   Runner R(out);
+  // "`rev`", with " (with uncommitted changes)" when the tracked files differ
+  // from it: taken before the run writes docs/results.md and its figures.
+  std::string revision = "`unknown`";
+  {
+    const std::string rev_out = out + "/.stage.out", err = out + "/.stage.err";
+    if (spawn({"/usr/bin/git", "-C", scripts, "rev-parse", "--short", "HEAD"}, rev_out, err) == 0) {
+      std::string r = read_text(rev_out);
+      while (!r.empty() && (r.back() == '\n' || r.back() == '\r')) r.pop_back();
+      if (!r.empty()) revision = "`" + r + "`";
+      if (spawn({"/usr/bin/git", "-C", scripts, "status", "--porcelain", "--untracked-files=no"}, rev_out, err) == 0 &&
+          !read_text(rev_out).empty())
+        revision += " (with uncommitted changes)";
+    }
+  }
   const std::string demos_dir = out + "/demos";
   fs::remove_all(demos_dir);
   R.run({"demos", "-o", demos_dir, "--seed", seed}, "generating demonstrations");
@@ -626,19 +640,6 @@ int run_experiments(const bipose::cli::Args& args) {
   }
   std::vector<std::pair<std::string, std::string>> fig_rel;
   for (const auto& f : figs) fig_rel.emplace_back(fs::relative(fig_dir + "/" + f.first, md_dir).string(), f.second);
-  // "`rev`", with " (with uncommitted changes)" when the tracked files differ from it.
-  std::string revision = "`unknown`";
-  {
-    const std::string rev_out = out + "/.stage.out", err = out + "/.stage.err";
-    if (spawn({"/usr/bin/git", "-C", scripts, "rev-parse", "--short", "HEAD"}, rev_out, err) == 0) {
-      std::string r = read_text(rev_out);
-      while (!r.empty() && (r.back() == '\n' || r.back() == '\r')) r.pop_back();
-      if (!r.empty()) revision = "`" + r + "`";
-      if (spawn({"/usr/bin/git", "-C", scripts, "status", "--porcelain", "--untracked-files=no"}, rev_out, err) == 0 &&
-          !read_text(rev_out).empty())
-        revision += " (with uncommitted changes)";
-    }
-  }
   ReportSetup setup;
   setup.force_n = kPerturbForceN;
   setup.torque_nm = kPerturbTorqueNm;
