@@ -922,3 +922,37 @@ TEST_CASE("bipose score: a demonstration against its group, and every refusal na
   CHECK(pose.code == 2);
   CHECK(pose.err.find("zero quaternion") != std::string::npos);
 }
+
+TEST_CASE("bipose view: a demonstration's poses in its object frame, and refusals", "[cli][view]") {
+  Fixture f;
+  const std::string demo0 = f.demos.str() + "/demo0.csv", view = f.out.str("view.csv");
+  const RunResult r = run_bipose("view " + demo0 + " --reference " + f.demos.str() + "/demo1.csv -o " + view);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const CsvTable in = CsvTable::read(demo0), v = CsvTable::read(view);
+  REQUIRE(v.rows() == in.rows());
+  // Row by row against an independent computation: conj(q_o) (p - p_o), conj(q_o) q.
+  auto vec = [](const CsvTable& t, std::size_t row, const std::string& pre, const char* names) {
+    std::vector<double> x;
+    for (const char* c = names; *c; ++c) x.push_back(t.number(row, t.require(pre + *c)));
+    return x;
+  };
+  for (std::size_t row : {std::size_t(0), in.rows() / 2, in.rows() - 1}) {
+    const auto op = vec(in, 0, "o_p", "xyz"), oq = vec(in, 0, "o_q", "wxyz");  // the first row's frame
+    const auto p = vec(in, row, "l_p", "xyz"), q = vec(in, row, "l_q", "wxyz");
+    const bipose::Quat<double> qo(oq[0], oq[1], oq[2], oq[3]), ql(q[0], q[1], q[2], q[3]);
+    const bipose::Vec3<double> d(p[0] - op[0], p[1] - op[1], p[2] - op[2]);
+    const bipose::Mat3<double> R = bipose::quat_to_rotation(qo);
+    const bipose::Vec3<double> lp = R.transpose() * d;  // the matrix route; the tool uses qrotate
+    const bipose::Quat<double> lq = bipose::qmul(bipose::qconj(qo), ql);
+    const auto vp = vec(v, row, "l_obj_p", "xyz"), vq = vec(v, row, "l_obj_q", "wxyz");
+    for (int i = 0; i < 3; ++i) CHECK(vp[std::size_t(i)] == Approx(lp[i]).margin(1e-8));
+    const double sign = lq.dot(bipose::Quat<double>(vq[0], vq[1], vq[2], vq[3])) < 0 ? -1.0 : 1.0;
+    for (int i = 0; i < 4; ++i) CHECK(vq[std::size_t(i)] == Approx(sign * lq[i]).margin(1e-8));
+  }
+  const RunResult same = run_bipose("view " + demo0 + " -o " + demo0);
+  CHECK(same.code != 0);
+  CHECK(same.err.find(demo0) != std::string::npos);
+  const RunResult none = run_bipose("view " + demo0);
+  CHECK(none.code == 2);
+}

@@ -460,6 +460,15 @@ std::string plot_view_csv(const Log& log, const V3& op, const Q& oq, const ViewR
       }
     }
   }
+  if (log.has("o_qw")) {  // the object frame's axes in the world
+    const PoseSeries o = pose(log, "o");
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        std::vector<double> v(n);
+        for (std::size_t i = 0; i < n; ++i) v[i] = bipose::quat_to_rotation(o.q[i])(r, c);
+        add("o_R" + std::to_string(r) + std::to_string(c), std::move(v));
+      }
+  }
   {  // the relative orientation of the hands, conj(q_L) q_R
     const PoseSeries l = pose(log, "l"), r = pose(log, "r");
     std::vector<double> e[3];

@@ -102,7 +102,8 @@ std::vector<double> right_spread(const DemoSpread& right);
 /// per pose prefix the pose in the object frame (op, oq) with its quaternion
 /// on the hemisphere of ref_q, its rotation matrix, its Euler angles in the
 /// world and in the object frame (unwrapped, on the 2 pi branch nearest to
-/// euler_ref at t = 0), and the relative orientation of the hands.
+/// euler_ref at t = 0), the object frame's rotation (o_R*, when the log has
+/// it), and the relative orientation of the hands.
 struct ViewRefs {
   Q ref_q[2];                  ///< hemisphere reference per arm (left, right)
   V3 euler_w[2], euler_o[2];   ///< branch references per arm

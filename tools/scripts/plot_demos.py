@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Figure of the sweep demonstrations (docs/simulation.md).
 
-usage: plot_demos.py DEMO_DIR -o OUT.png [--broom-length 0.8]
+usage: plot_demos.py DEMO_DIR -o OUT.png [--broom-length 0.8] [--bipose PATH]
 
 Reads every *.csv of DEMO_DIR (bimanual demonstration CSVs, e.g. from
 `bipose demos`) and draws, paper style (demonstrations grey/coloured):
@@ -11,19 +11,25 @@ Reads every *.csv of DEMO_DIR (bimanual demonstration CSVs, e.g. from
   middle positions of both end-effectors in their object frame over time
          (one curve per demonstration: they coincide, the task lives there);
   right  quaternions of both end-effectors in the object frame over time.
-Needs numpy and matplotlib (Debian: python3-numpy python3-matplotlib).
+The poses in the object frame and the frames' axes come from `bipose view`
+(the experiments' own code); this script only draws them. Needs numpy and
+matplotlib (Debian: python3-numpy python3-matplotlib).
 """
 import argparse
 import csv
 import glob
 import os
+import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 
 
 def load(path):
@@ -32,28 +38,22 @@ def load(path):
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
 
 
-def quat(d, arm):
-    return np.stack([d[f"{arm}_q{c}"] for c in "wxyz"], axis=-1)
+def cols(d, prefix, names):
+    return np.stack([d[f"{prefix}{c}"] for c in names], axis=-1)
 
 
-def pos(d, arm):
-    return np.stack([d[f"{arm}_p{c}"] for c in "xyz"], axis=-1)
-
-
-def qmul(a, b):
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
-
-
-def conj(q):
-    return q * np.array([1, -1, -1, -1])
-
-
-def rotate(q, v):
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], axis=-1)
-    return qmul(qmul(q, qv), conj(q))[..., 1:]
+def views(bipose, files):
+    """`bipose view` of every demonstration, hemisphere and branch of the first one."""
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, f in enumerate(files):
+            path = os.path.join(tmp, f"view_{i}.csv")
+            r = subprocess.run([bipose, "view", f, "--reference", files[0], "-o", path], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+            if r.returncode != 0:
+                sys.exit(f"plot_demos.py: `bipose view {f}` failed: {r.stderr.strip()}")
+            out.append(load(path))
+    return out
 
 
 def main():
@@ -61,17 +61,21 @@ def main():
     ap.add_argument("dir")
     ap.add_argument("-o", required=True)
     ap.add_argument("--broom-length", type=float, default=0.8)
+    built = os.path.join(ROOT, "build", "release", "tools", "bipose")
+    ap.add_argument("--bipose", default=built if os.path.exists(built) else "bipose",
+                    help="the bipose executable (default: the release build's, else PATH)")
     a = ap.parse_args()
     files = sorted(glob.glob(os.path.join(a.dir, "*.csv")))
     if not files:
         sys.exit(f"plot_demos.py: no *.csv in {a.dir}")
     demos = [load(f) for f in files]
+    vs = views(a.bipose, files)
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(demos)))
     fig = plt.figure(figsize=(15, 7.5))
     gs = fig.add_gridspec(3, 3, width_ratios=[1.3, 1, 1])
     top = fig.add_subplot(gs[:, 0])
-    for d, c, f in zip(demos, colors, files):
-        L, R = pos(d, "l"), pos(d, "r")
+    for d, v, c, f in zip(demos, vs, colors, files):
+        L, R = cols(d, "l_p", "xyz"), cols(d, "r_p", "xyz")
         u = (L - R) / np.linalg.norm(L - R, axis=-1, keepdims=True)
         head = R + a.broom_length * u
         top.plot(L[:, 0], L[:, 1], color=c, lw=1.5)
@@ -80,9 +84,8 @@ def main():
         for i in range(0, len(d["t"]), 100):
             top.plot([R[i, 0], head[i, 0]], [R[i, 1], head[i, 1]], color=c, lw=0.4, alpha=0.4)
         o = np.array([d["o_px"][0], d["o_py"][0]])
-        oq = np.array([d[f"o_q{c_}"][0] for c_ in "wxyz"])
-        ex = rotate(oq, np.array([0.12, 0, 0]))[:2]
-        ey = rotate(oq, np.array([0, 0.12, 0]))[:2]
+        ex = 0.12 * np.array([v["o_R00"][0], v["o_R10"][0]])  # the object's x1 and x2 axes in W
+        ey = 0.12 * np.array([v["o_R01"][0], v["o_R11"][0]])
         top.annotate("", o + ex, o, arrowprops=dict(arrowstyle="->", color="r"))
         top.annotate("", o + ey, o, arrowprops=dict(arrowstyle="->", color="g"))
         top.plot(*o, "o", color=c, label=os.path.basename(f))
@@ -94,24 +97,18 @@ def main():
     top.legend(fontsize=8, loc="upper left")
     for k, axis in enumerate("123"):
         ax = fig.add_subplot(gs[k, 1])
-        for d, c in zip(demos, colors):
-            oq = np.array([d[f"o_q{c_}"][0] for c_ in "wxyz"])
-            op = np.array([d[f"o_p{c_}"][0] for c_ in "xyz"])
+        for v, c in zip(vs, colors):
             for arm, ls in (("l", "-"), ("r", "--")):
-                loc = rotate(np.broadcast_to(conj(oq), (len(d["t"]), 4)), pos(d, arm) - op)
-                ax.plot(d["t"], loc[:, k], color=c, ls=ls, lw=1)
+                ax.plot(v["t"], v[f"{arm}_obj_p{'xyz'[k]}"], color=c, ls=ls, lw=1)
         ax.set_ylabel(f"x{axis} in O [m]")
         if k == 0:
             ax.set_title("positions in the object frame (left solid, right dashed)")
     ax.set_xlabel("t [s]")
     for k, comp in enumerate(("w", "x", "y")):
         ax = fig.add_subplot(gs[k, 2])
-        for d, c in zip(demos, colors):
-            oq = np.array([d[f"o_q{c_}"][0] for c_ in "wxyz"])
+        for v, c in zip(vs, colors):
             for arm, ls in (("l", "-"), ("r", "--")):
-                loc = qmul(np.broadcast_to(conj(oq), (len(d["t"]), 4)), quat(d, arm))
-                loc *= np.sign(loc[:1, :1] + 1e-12)
-                ax.plot(d["t"], loc[:, "wxyz".index(comp)], color=c, ls=ls, lw=1)
+                ax.plot(v["t"], v[f"{arm}_obj_q{comp}"], color=c, ls=ls, lw=1)
         ax.set_ylabel(f"q{comp} in O")
         if k == 0:
             ax.set_title("orientations in the object frame (qz omitted)")
