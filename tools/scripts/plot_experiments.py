@@ -101,6 +101,19 @@ def main():
                             "Nominal reproduction: end-effector quaternions in the object frame",
                             "Nominal reproduction, P = 2: orientation in the object frame")
 
+    def applied(ax, kind, label, window):
+        # The last panel: the force ("f") or torque ("t") the P = 2 run applied;
+        # every panel shades the window.
+        b = log("perturbed_P2")
+        for c in XYZ:
+            if f"pert_{kind}{c}" in b:
+                ax[-1].plot(b["t"], b[f"pert_{kind}{c}"], label=f"{kind}{c}")
+        ax[-1].set_ylabel(label)
+        ax[-1].set_xlabel("t [s]")
+        for a in ax:
+            a.axvspan(*window, color="0.92")
+            a.legend(fontsize=7)
+
     def fig_perturbation_position():
         # Fig. 4: both arms and their attractors along x2, and the force.
         fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
@@ -111,15 +124,7 @@ def main():
                 ax[r].plot(b["t"], b[f"{arm}_py"], color=BLUE, ls=ls, label=f"{name} x2, P = {P}")
                 ax[r].plot(b["t"], b[f"{arm}_att_py"], color=RED, ls=ls, lw=0.8, label=f"{name} attractor x2, P = {P}")
             ax[r].set_ylabel(f"{name} EE x2 [m]")
-        b = log("perturbed_P2")
-        for c in XYZ:
-            if f"pert_f{c}" in b:
-                ax[2].plot(b["t"], b[f"pert_f{c}"], label=f"f{c}")
-        ax[2].set_ylabel("force on right EE [N]")
-        ax[2].set_xlabel("t [s]")
-        for a in ax:
-            a.axvspan(t0p, t1p, color="0.92")
-            a.legend(fontsize=7)
+        applied(ax, "f", "force on right EE [N]", (t0p, t1p))
         fig.suptitle("Perturbation of the right end-effector: with P = 2 (solid) the left attractor follows it, "
                      "with P = 1 (dashed) not", fontsize=10)
         save(fig, "fig4_perturbation_position.png",
@@ -136,15 +141,7 @@ def main():
                 ax[c].plot(v["t"], v[f"rel_euler_{EULER[c]}"], color=BLUE, ls=ls, label=f"P = {P}")
         for c in range(3):
             ax[c].set_ylabel(f"{EULER_LABELS[c]} [rad]")
-        b = log("perturbed_P2")
-        for c in XYZ:
-            if f"pert_t{c}" in b:
-                ax[3].plot(b["t"], b[f"pert_t{c}"], label=f"t{c}")
-        ax[3].set_ylabel("torque on right EE [Nm]")
-        ax[3].set_xlabel("t [s]")
-        for a in ax:
-            a.axvspan(t0r, t1r, color="0.92")
-            a.legend(fontsize=7)
+        applied(ax, "t", "torque on right EE [Nm]", (t0r, t1r))
         fig.suptitle("Relative orientation of the end-effectors during the perturbation")
         save(fig, "fig5_perturbation_orientation.png", "Perturbation: relative orientation (Euler angles) and applied torque")
 
