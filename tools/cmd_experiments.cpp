@@ -53,6 +53,8 @@ constexpr double kViPushS = 0.5;
 // The frame relevance "at the marks" is averaged over the first and last
 // kMarkWindowS seconds, where every demonstration is at the same place.
 constexpr double kMarkWindowS = 0.3;
+// States of every model: the paper's K.
+constexpr int kStates = 10;
 // The headline order: the paper's.
 constexpr bipose::ReproductionOrder kMainOrder = bipose::ReproductionOrder::product_then_gmr;
 
@@ -168,13 +170,15 @@ double median(std::vector<double> v) {
 }
 
 std::string help() {
-  return "usage: bipose experiments -o DIR [--results-md PATH] [--seed S] [--states K]\n\n"
-         "The paper's experiments end to end (demos, training, Simbody reproductions, metrics.json,\n"
-         "figures, results.md; docs/results.md). The figures need python3 with numpy and matplotlib.\n\noptions:\n"
-         "  -o DIR                output directory (required)\n"
-         "  --results-md PATH     where to write results.md (default DIR/results.md)\n"
-         "  --seed S              demonstrations' seed, 0..2^63-1 (default 1)\n"
-         "  --states K            states of every model (default 10, the paper's)\n";
+  return bipose::cli::format(
+      "usage: bipose experiments -o DIR [--results-md PATH] [--seed S] [--states K]\n\n"
+      "The paper's experiments end to end (demos, training, Simbody reproductions, metrics.json,\n"
+      "figures, results.md; docs/results.md). The figures need python3 with numpy and matplotlib.\n\noptions:\n"
+      "  -o DIR                output directory (required)\n"
+      "  --results-md PATH     where to write results.md (default DIR/results.md)\n"
+      "  --seed S              demonstrations' seed, 0..2^63-1 (default 1)\n"
+      "  --states K            states of every model (default %d, the paper's)\n",
+      kStates);
 }
 
 /// The mean over [t0, t1] of each block's frame weights and of the
@@ -206,7 +210,7 @@ int run_experiments(const bipose::cli::Args& args) {
   std::string out_arg, results_md, v;
   if (!ap.option("-o", out_arg)) throw bipose::cli::UsageError("usage: bipose experiments -o DIR [--results-md PATH]");
   (void)ap.option("--results-md", results_md);
-  std::string seed = "1", states = "10";
+  std::string seed = "1", states = std::to_string(kStates);
   if (ap.option("--seed", v)) seed = std::to_string(bipose::cli::parse_int("--seed", v, 0, LLONG_MAX));
   if (ap.option("--states", v)) states = std::to_string(bipose::cli::parse_int("--states", v, 1, bipose::train::kHostKMax));
   if (!ap.positionals().empty()) throw bipose::cli::UsageError("unexpected argument");
