@@ -16,7 +16,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <string>
 
@@ -74,15 +73,11 @@ std::string scripts_dir() {
                            " and the install prefix)");
 }
 
+/// A file of this run (a stage's captured output, figures.tsv, the notes) as
+/// text, through the tools' bounded reader.
 std::string read_text(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-void write_text(const std::string& path, const std::string& text) {
-  bipose::train::write_file_atomic(path, text);
+  const std::vector<std::uint8_t> b = bipose::train::read_file_bytes(path, bipose::train::kMaxCsvBytes);
+  return std::string(b.begin(), b.end());
 }
 
 /// Runs `argv` with stdout and stderr into files; the exit status (-1 when it could not start).
@@ -424,7 +419,7 @@ int run_experiments(const bipose::cli::Args& args) {
   try {
     rel = std::make_unique<bipose::train::FrameRelevance>(bipose::train::frame_relevance(
         hm.gmm, hm.info, bipose::train::relevance_times(hm.gmm, bipose::train::kDefaultProfileStep)));
-    write_text(out + "/frame_relevance.json", bipose::train::relevance_json(*rel));
+    bipose::train::write_file_atomic(out + "/frame_relevance.json", bipose::train::relevance_json(*rel));
   } catch (const std::exception& e) {
     R.failures.emplace_back("inspect " + models["P2"] + " --frame-relevance json", e.what());
   }
@@ -588,23 +583,23 @@ int run_experiments(const bipose::cli::Args& args) {
     V3 op;
     Q oq;
     object_pose(demos[i], op, oq);
-    write_text(plot + "/demo_" + std::to_string(i) + ".csv", plot_view_csv(demos[i], op, oq, refs));
+    bipose::train::write_file_atomic(plot + "/demo_" + std::to_string(i) + ".csv", plot_view_csv(demos[i], op, oq, refs));
   }
   const std::pair<std::string, std::pair<V3, Q>> views[] = {{"nominal_P2_" + main_order, {op0, oq0}},
                                                             {"extrapolation_P2_" + main_order, {opx, oqx}},
                                                             {"perturbed_P2", {op0, oq0}},
                                                             {"perturbed_P1", {op0, oq0}}};
   for (const auto& [name, area] : views)
-    if (const Log* l = get(name)) write_text(plot + "/" + name + ".csv", plot_view_csv(*l, area.first, area.second, refs));
+    if (const Log* l = get(name)) bipose::train::write_file_atomic(plot + "/" + name + ".csv", plot_view_csv(*l, area.first, area.second, refs));
   {
     std::string s = "t,spread_m\n";
     for (std::size_t i = 0; i < spread.size(); ++i) s += bipose::train::format_double(right.t[i]) + "," +
                                                          bipose::train::format_double(spread[i]) + "\n";
-    write_text(plot + "/right_spread.csv", s);
+    bipose::train::write_file_atomic(plot + "/right_spread.csv", s);
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   M["wall_time_s"] = wall;
-  write_text(out + "/metrics.json", M.dump());
+  bipose::train::write_file_atomic(out + "/metrics.json", M.dump());
   std::printf("[experiments] metrics -> %s/metrics.json\n", out.c_str());
 
   // ------------------------------------------------------------ figures
@@ -652,8 +647,8 @@ int run_experiments(const bipose::cli::Args& args) {
   setup.kv_right = hm.info.gains[1][1][0];
   setup.ko_right = hm.info.gains[1][2][0];
   const std::string out_rel = fs::path(out).lexically_relative(fs::current_path()).string();
-  write_text(md, results_markdown(M, setup, revision, out_rel, fig_rel, R.commands,
-                                  read_text(scripts + "/results_notes.md")));
+  bipose::train::write_file_atomic(md, results_markdown(M, setup, revision, out_rel, fig_rel, R.commands,
+                                  fs::exists(scripts + "/results_notes.md") ? read_text(scripts + "/results_notes.md") : ""));
   std::printf("[experiments] results -> %s\n", md.c_str());
   std::printf("[experiments] finished in %.0f s\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());

@@ -34,14 +34,21 @@ double interp1(const std::vector<double>& ts, const std::vector<double>& x, doub
   return x[j - 1] + (t - t0) / (t1 - t0) * (x[j] - x[j - 1]);
 }
 
-std::vector<V3> interp_p(const std::vector<double>& ts, const std::vector<V3>& p, const std::vector<double>& t) {
-  std::vector<double> c[3];
-  for (int k = 0; k < 3; ++k)
-    for (const V3& v : p) c[k].push_back(v[k]);
-  std::vector<V3> out(t.size());
+/// Componentwise linear interpolation of the rows x(ts) at t (V: Eigen fixed vector).
+template <class V>
+std::vector<V> interp_rows(const std::vector<double>& ts, const std::vector<V>& x, const std::vector<double>& t) {
+  constexpr int N = int(V::RowsAtCompileTime);
+  std::vector<double> c[std::size_t(N)];
+  for (int k = 0; k < N; ++k)
+    for (const V& v : x) c[k].push_back(v[k]);
+  std::vector<V> out(t.size());
   for (std::size_t i = 0; i < t.size(); ++i)
-    for (int k = 0; k < 3; ++k) out[i][k] = interp1(ts, c[k], t[i]);
+    for (int k = 0; k < N; ++k) out[i][k] = interp1(ts, c[k], t[i]);
   return out;
+}
+
+std::vector<V3> interp_p(const std::vector<double>& ts, const std::vector<V3>& p, const std::vector<double>& t) {
+  return interp_rows(ts, p, t);
 }
 
 /// Sign-continuous quaternion sequence.
@@ -53,15 +60,8 @@ std::vector<Q> continuous(std::vector<Q> q) {
 
 /// Componentwise interpolation of the sign-continuous sequence, normalised.
 std::vector<Q> interp_q(const std::vector<double>& ts, const std::vector<Q>& q_src, const std::vector<double>& t) {
-  const std::vector<Q> q = continuous(q_src);
-  std::vector<double> c[4];
-  for (int k = 0; k < 4; ++k)
-    for (const Q& v : q) c[k].push_back(v[k]);
-  std::vector<Q> out(t.size());
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    for (int k = 0; k < 4; ++k) out[i][k] = interp1(ts, c[k], t[i]);
-    out[i] /= out[i].norm();
-  }
+  std::vector<Q> out = interp_rows(ts, continuous(q_src), t);
+  for (Q& q : out) q /= q.norm();
   return out;
 }
 
@@ -169,11 +169,6 @@ void object_pose(const Log& log, V3& p, Q& q) {
   q = o.q[0];
 }
 
-double qangle(const Q& a, const Q& b) {
-  const Q d = bipose::qmul(bipose::qconj(a), b);
-  return 2.0 * std::atan2(d.tail<3>().norm(), std::fabs(d[0]));
-}
-
 V3 euler_zyx(const Q& q) {
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   return V3(std::atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
@@ -201,7 +196,7 @@ Json nominal_metrics(const Log& log, const Log& demo) {
       in_object(s.p[i], s.q[i], op, oq, lp, lq);
       in_object(dpi[i], dqi[i], op, oq, rp, rq);
       dist[i] = (lp - rp).norm();
-      ang[i] = qangle(s.q[i], dqi[i]);
+      ang[i] = bipose::quat_angle(s.q[i], dqi[i]);
     }
     res[std::string(arm[1]) + "_pos_rmse_m"] = rms(dist);
     res[std::string(arm[1]) + "_ang_err_deg"] = deg(rms(ang));
@@ -245,7 +240,7 @@ DemoSpread demos_in_object(const std::vector<Log>& demos, const std::string& arm
     double a2 = 0;
     for (std::size_t d = 0; d < nd; ++d) {
       var += (s.P[d][i] - s.mu_p[i]).cwiseAbs2();
-      const double a = qangle(s.Qs[d][i], s.mu_q[i]);
+      const double a = bipose::quat_angle(s.Qs[d][i], s.mu_q[i]);
       a2 += a * a;
     }
     s.sd_p[i] = (var / double(nd > 1 ? nd - 1 : 1)).cwiseSqrt();
@@ -272,7 +267,7 @@ Json spread_metrics(const Log& log, const V3& op, const Q& oq, const std::vector
       const V3 d = lp - s.mu_p[i];
       bool in_p = true;
       for (int k = 0; k < 3; ++k) in_p = in_p && std::fabs(d[k]) <= std::max(2 * s.sd_p[i][k], kEnvelopeFloorM);
-      ang[i] = qangle(lq, s.mu_q[i]);
+      ang[i] = bipose::quat_angle(lq, s.mu_q[i]);
       const bool in_q = ang[i] <= std::max(2 * s.sd_a[i], rad(kEnvelopeFloorDeg));
       inside += in_p && in_q ? 1.0 : 0.0;
       dist[i] = d.norm();
@@ -311,7 +306,7 @@ Json perturbation_metrics(const Log& a, const Log& b, const Log& ref, double t0,
   const std::vector<Q> drel_i = interp_q(ref.t(), drel, std::vector<double>(t.begin(), t.begin() + long(m)));
   double drift = 0;
   for (std::size_t i = 0; i < m; ++i)
-    drift = std::max(drift, qangle(bipose::qmul(bipose::qconj(bl.q[i]), br.q[i]), drel_i[i]));
+    drift = std::max(drift, bipose::quat_angle(bipose::qmul(bipose::qconj(bl.q[i]), br.q[i]), drel_i[i]));
   Json res = Json::object();
   res["left_shift_ratio"] = std::fabs(d_right) > 1e-6 ? d_left / d_right : std::nan("");
   res["right_displacement_m"] = d_right;
@@ -335,7 +330,7 @@ Json extrapolation_metrics(const Log& log, const std::vector<Log>& demos, const 
       V3 lp;
       Q lq;
       in_object(V3::Zero(), q[i], opx, oqx, lp, lq);
-      ang[i] = qangle(lq, s.mu_q[i]);
+      ang[i] = bipose::quat_angle(lq, s.mu_q[i]);
     }
     res[std::string(arm[1]) + "_yaw_offset_rad"] = yaw / double(n);
     res[std::string(arm[1]) + "_ang_err_obj_deg"] = deg(rms(ang));
@@ -353,7 +348,7 @@ Json agreement_metrics(const Log& a, const Log& b) {
       const PoseSeries pa = pose(a, prefix), pb = pose(b, prefix);
       for (std::size_t i = 0; i < n; ++i) {
         dp = std::max(dp, (pa.p[i] - pb.p[i]).norm());
-        da = std::max(da, qangle(pa.q[i], pb.q[i]));
+        da = std::max(da, bipose::quat_angle(pa.q[i], pb.q[i]));
       }
     }
     res[std::string(what) + "_pos_max_mm"] = 1000.0 * dp;

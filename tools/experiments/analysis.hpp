@@ -43,8 +43,6 @@ PoseSeries pose(const Log& log, const std::string& prefix);
 /// The object (task area) pose of row 0.
 void object_pose(const Log& log, V3& p, Q& q);
 
-/// Sign-invariant geodesic angle between two rotations [rad].
-double qangle(const Q& a, const Q& b);
 /// (alpha, beta, gamma): rotations about x3, x2, x1 (the paper's Fig. 5).
 V3 euler_zyx(const Q& q);
 
