@@ -195,8 +195,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     comp.valid = !has_partner;
   }
   if (lane_gmr) {
-    time_log_weights(m, 0, t, st.w);  // see regress_product_then_gmr_scalar
-    normalise_log_weights(K, st.w);
+    time_weights(m, 0, t, st.w);  // see regress_product_then_gmr_scalar
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));
     for (int g = 0; g < G; ++g) {
@@ -211,8 +210,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     }
     return true;
   }
-  time_log_weights(m, 0, t, st.w);
-  normalise_log_weights(K, st.w);
+  time_weights(m, 0, t, st.w);
   mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)
@@ -322,8 +320,7 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
   // component k is its marginal of t (frame 0's; the frames of a bimanual
   // model share t), not the product's, which would also weigh how well the
   // frames' outputs agree.
-  time_log_weights(m, 0, t, st.w);
-  normalise_log_weights(K, st.w);
+  time_weights(m, 0, t, st.w);
   mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)

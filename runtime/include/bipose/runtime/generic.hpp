@@ -188,11 +188,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
       }
       ws.comp.valid = true;
     }
-    for (int k = 0; k < K; ++k) {
-      const S dt = t - ws.comp_mu_t[k];
-      ws.w[k] = ws.comp_lw0[k] - S(0.5) * dt * dt * ws.comp_inv_stt[k];
-    }
-    normalise_log_weights(K, ws.w);
+    rt::gaussian_time_weights(K, ws.comp_mu_t, ws.comp_lw0, ws.comp_inv_stt, t, ws.w);
     rt::mean_from_components(K, O, ws.comp, t, ws.w, out);
   } else {
     const int np = la::packed_size(O);

@@ -113,20 +113,26 @@ inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept
   return q;
 }
 
-/// log(pi_k N(t | mu_t, Sigma_tt)) of frame j's time marginal (Model::lw0,
-/// inv_stt, mu_t) for the K components, into logw (normalise_log_weights next).
-template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline void time_log_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t, S* logw) noexcept {
-  // One stride for the three arrays: with mu's 60-byte rows in the same loop,
-  // GCC 12.2's induction-variable optimisation dropped this loop on the
+/// Normalised time weights w_k ∝ exp(lw0_k - (t - mu_t_k)^2 inv_stt_k / 2) of
+/// K Gaussian marginals of t, into w: the model's (time_weights) or a
+/// workspace's own (the generic path's products).
+template <class S>
+inline void gaussian_time_weights(int K, const S* mu_t, const S* lw0, const S* inv_stt, S t, S* w) noexcept {
+  // Three contiguous arrays, one stride: with mu's 60-byte rows in the same
+  // loop, GCC 12.2's induction-variable optimisation dropped this loop on the
   // Cortex-M3 at -Os (docs/porting.md "Compilers").
-  const S* mu_t = m.mu_t[j];
-  const S* lw0 = m.lw0[j];
-  const S* inv_stt = m.inv_stt[j];
-  for (int k = 0; k < m.K; ++k) {
+  for (int k = 0; k < K; ++k) {
     const S dt = t - mu_t[k];
-    logw[k] = lw0[k] - S(0.5) * dt * dt * inv_stt[k];
+    w[k] = lw0[k] - S(0.5) * dt * dt * inv_stt[k];
   }
+  normalise_log_weights(K, w);
+}
+
+/// The time weights of frame j's marginal of t (Model::mu_t, lw0, inv_stt)
+/// for the model's K components, into w.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void time_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t, S* w) noexcept {
+  gaussian_time_weights(m.K, m.mu_t[j], m.lw0[j], m.inv_stt[j], t, w);
 }
 
 /// The GMR mean over conditioned products (product_then_gmr), weights w
@@ -155,8 +161,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
                          S t) noexcept {
   const int K = m.K;
   const int O = NC > 0 ? NC : m.D - 1;
-  time_log_weights(m, j, t, g.w);
-  normalise_log_weights(K, g.w);
+  time_weights(m, j, t, g.w);
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {
     // The same expressions in vectors (and a scalar tail), the mixture mean
