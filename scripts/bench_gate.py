@@ -59,20 +59,31 @@ for _s in ("float", "double"):
 MIN_RATIO = {"product-then-gmr": 20.0}
 
 
-def callgrind_count(exe, args):
-    """Instructions collected by callgrind in one run of exe (Ir 'totals')."""
+def _callgrind(exe, args, read, extra=()):
+    """Runs exe under callgrind (collection toggled by the driver around the
+    measured code) and returns read(path of the output file)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "cg.out")
-        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no", f"--callgrind-out-file={out}", exe] + args
+        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no", *extra, f"--callgrind-out-file={out}", exe] + args
         p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if p.returncode != 0:
             msg = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
             raise RuntimeError(f"{os.path.basename(exe)} {' '.join(args)} exited {p.returncode}: {msg}")
-        with open(out) as f:
-            for line in f:
-                if line.startswith("totals:"):
-                    return int(line.split()[1])
-    raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
+        return read(out)
+
+
+def _totals(line, exe, args):
+    if line is None:
+        raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
+    return int(line.split()[1])
+
+
+def callgrind_count(exe, args):
+    """Instructions collected by callgrind in one run of exe (Ir 'totals')."""
+    def read(path):
+        with open(path) as f:
+            return _totals(next((line for line in f if line.startswith("totals:")), None), exe, args)
+    return _callgrind(exe, args, read)
 
 
 # Multiply instructions and their lanes (x86-64: SSE/AVX multiplies and FMAs;
@@ -95,18 +106,12 @@ def callgrind_profile(exe, args):
     floating-point multiplications the code executed (every multiply or FMA
     instruction of exe itself, objdump's disassembly, times its lanes; libm's
     exp and atan2 are not counted), "mults_by_function": {name: mults}}."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "cg.out")
-        cmd = ["valgrind", "--tool=callgrind", "--collect-atstart=no", "--dump-instr=yes", "--compress-pos=no",
-               "--compress-strings=no", f"--callgrind-out-file={out}", exe] + args
-        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        if p.returncode != 0:
-            msg = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
-            raise RuntimeError(f"{os.path.basename(exe)} {' '.join(args)} exited {p.returncode}: {msg}")
-        own = os.path.realpath(exe)
+    own = os.path.realpath(exe)
+
+    def read(path):
         ob, fn, skip, total = None, None, False, None
         self_cost = {}  # (address, function) -> Ir of exe's own instructions
-        with open(out) as f:
+        with open(path) as f:
             for line in f:
                 c = line[:1]
                 if line.startswith("ob="):
@@ -116,7 +121,7 @@ def callgrind_profile(exe, args):
                 elif line.startswith("calls="):
                     skip = True  # the next cost line is the call's inclusive cost
                 elif line.startswith("totals:"):
-                    total = int(line.split()[1])
+                    total = line
                 elif c.isdigit():
                     if skip:
                         skip = False
@@ -124,8 +129,10 @@ def callgrind_profile(exe, args):
                         fields = line.split()
                         key = (int(fields[0], 16), fn)
                         self_cost[key] = self_cost.get(key, 0) + int(fields[-1])
-    if total is None:
-        raise RuntimeError(f"no 'totals:' line from callgrind for {exe} {' '.join(args)}")
+        return _totals(total, exe, args), self_cost
+
+    total, self_cost = _callgrind(exe, args, read,
+                                  ("--dump-instr=yes", "--compress-pos=no", "--compress-strings=no"))
     dis = subprocess.run(["objdump", "-d", "--no-show-raw-insn", exe], stdout=subprocess.PIPE, text=True,
                          check=True).stdout
     lanes = {}

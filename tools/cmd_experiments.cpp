@@ -22,6 +22,7 @@
 #include "bipose/core/order.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/impedance.hpp"
+#include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
@@ -235,10 +236,7 @@ int run_experiments(const bipose::cli::Args& args) {
   const std::string demos_dir = out + "/demos";
   fs::remove_all(demos_dir);
   R.run({"demos", "-o", demos_dir, "--seed", seed}, "generating demonstrations");
-  std::vector<std::string> demo_files;
-  for (const auto& e : fs::directory_iterator(demos_dir))
-    if (e.path().extension() == ".csv") demo_files.push_back(e.path().string());
-  std::sort(demo_files.begin(), demo_files.end());
+  const std::vector<std::string> demo_files = bipose::train::demonstration_files(demos_dir);
   std::vector<Log> demos;
   for (const std::string& f : demo_files) demos.push_back(load_log(f));
   std::printf("[experiments] %zu demonstrations\n", demos.size());

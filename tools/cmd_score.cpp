@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "bipose/train/bimanual.hpp"
 #include "cli.hpp"
 #include "experiments/analysis.hpp"
 
@@ -33,13 +34,8 @@ int run_score(const bipose::cli::Args& args) {
   const bool have_pose = ap.option("--object-pose", pose_text);
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw bipose::cli::UsageError("usage: bipose score LOG --demos DIR [--object-pose POSE]");
-  std::vector<std::string> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir))
-    if (e.path().extension() == ".csv") files.push_back(e.path().string());
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw std::runtime_error(dir + ": no demonstrations (*.csv)");
   std::vector<Log> demos;
-  for (const std::string& f : files) demos.push_back(load_log(f));
+  for (const std::string& f : bipose::train::demonstration_files(dir)) demos.push_back(load_log(f));
   V3 op;
   Q oq;
   object_pose(demos[0], op, oq);

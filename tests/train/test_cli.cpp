@@ -914,7 +914,7 @@ TEST_CASE("bipose score: a demonstration against its group, and every refusal na
   TempDir empty{"cli_score_empty"};
   const RunResult none = run_bipose("score " + demo0 + " --demos " + empty.str());
   CHECK(none.code != 0);
-  CHECK(none.err.find("no demonstrations") != std::string::npos);
+  CHECK(none.err.find("no demonstration files") != std::string::npos);
   const RunResult usage = run_bipose("score " + demo0);
   CHECK(usage.code == 2);
   CHECK(usage.err.find("--demos") != std::string::npos);

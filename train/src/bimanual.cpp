@@ -131,7 +131,7 @@ void plausibility(const BimanualDemo& d, const CsvTable& tab, const std::vector<
 }
 }  // namespace
 
-std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings) {
+std::vector<std::string> demonstration_files(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(dir + ": not a directory");
@@ -159,6 +159,11 @@ std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& wa
   if (ec) throw InputError(dir + ": cannot list directory");
   std::sort(files.begin(), files.end());
   if (files.empty()) throw InputError(dir + ": no demonstration files (*.csv)");
+  return files;
+}
+
+std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings) {
+  const std::vector<std::string> files = demonstration_files(dir);
   std::vector<BimanualDemo> demos;
   for (const auto& f : files) demos.push_back(load_bimanual_csv(f, warnings));
   // Every sample weighs the same in EM: a demonstration sampled faster counts more.

@@ -60,11 +60,14 @@ constexpr double kRateMismatchWarn = 0.05;   // demonstrations whose sampling st
 /// outside [kPlausibleStepMin, kPlausibleStepMax], no row whose quaternions
 /// have w as their largest component).
 BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows = 3);
-/// Every *.csv in `dir`, sorted by name. Refuses entries that look like
-/// demonstrations but would not be read as one: a name ending in .csv in
-/// another case (.CSV), a broken symbolic link, a directory or other
-/// non-regular file named *.csv. Other files are not demonstrations and are
-/// left alone. Warns when sampling rates differ between demonstrations.
+/// The paths of every *.csv in `dir`, sorted by name. Refuses (InputError)
+/// entries that look like demonstrations but would not be read as one: a
+/// name ending in .csv in another case (.CSV), a broken symbolic link, a
+/// directory or other non-regular file named *.csv; and a directory with none.
+/// Other files are not demonstrations and are left alone.
+std::vector<std::string> demonstration_files(const std::string& dir);
+/// load_bimanual_csv of every demonstration_files(dir). Warns when sampling
+/// rates differ between demonstrations.
 std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings);
 
 struct HemisphereRefs {
