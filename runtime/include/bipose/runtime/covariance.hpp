@@ -21,9 +21,10 @@
 //    computes); GMR by the law of total covariance,
 //    Sigma = sum_k h_k (Lambda_yy,k^-1 + (y_k - y)(y_k - y)^T) + reg I
 //    (the reg the host reproduction adds, bipose::train::gmr);
-//  - gmr_then_product: per frame the GMR covariance (law of total covariance
-//    + reg I, as the tick computes it) mapped to W, S_j = A_j Sigma_j A_j^T;
-//    P = 1: S_0; P = 2: the product's S_0 - S_0 (S_0 + S_1)^-1 S_0.
+//  - gmr_then_product: per frame the GMR covariance X_j (law of total
+//    covariance + reg I, as the tick computes it), S_j = A_j X_j A_j^T in W;
+//    P = 1: S_0; P = 2: the product's S_0 - S_0 (S_0 + S_1)^-1 S_0, formed in
+//    frame 0's coordinates as the tick works (bimanual_gmr_then_product.hpp).
 // Only the four diagonal blocks (position and quaternion of each arm) are
 // formed. No heap, bounded loops, noexcept; float or double.
 //
@@ -163,28 +164,47 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
   store_blocks(acc, cw);
 }
 
-/// gmr_then_product: blocks of S_0 (P = 1) or S_0 - W^T W, W = L^-1 S_0 with
-/// L L^T = S_0 + S_1 (P = 2). S_0 and the factor L (la::cholesky) packed
-/// lower, inv_diag its reciprocal diagonal; L null for P = 1.
+/// gmr_then_product, in frame 0's coordinates (X_j = frame j's GMR
+/// covariance, C = A_0^T A_1): blocks of X_0 (P = 1) or X_0 - W^T W,
+/// W = L^-1 X_0 with L L^T = X_0 + C X_1 C^T (P = 2), each then mapped to the
+/// world as R_b blk R_b^T by its rotation block rot[b] of A_0 (column-major
+/// R_a, E_a, R_b, E_b). X_0 and the factor L (la::cholesky) packed lower,
+/// inv_diag its reciprocal diagonal; L null for P = 1.
 template <class S, int K_MAX>
-inline void product_covariance_blocks(const S* S0, const S* L, const S* inv_diag,
+inline void product_covariance_blocks(const S* X0, const S* L, const S* inv_diag, const S* const* rot,
                                       CovarianceWorkspace<S, K_MAX>& cw) noexcept {
   constexpr int n = 14;
-  S* W = cw.Z;  // per wanted block: W[i * len + c] = (L^-1 S_0)(i, o + c)
+  S* W = cw.Z;  // per wanted block: W[i * len + c] = (L^-1 X_0)(i, o + c)
   S blk[4][16];
   for (int b = 0; b < 4; ++b) {
     if (!cw.wants(b)) continue;
     const int o = kCovOff[b], len = kCovLen[b];
     if (L != nullptr) {
       for (int i = 0; i < n; ++i)
-        for (int c = 0; c < len; ++c) W[i * len + c] = S0[la::pidx(i, o + c)];
+        for (int c = 0; c < len; ++c) W[i * len + c] = X0[la::pidx(i, o + c)];
       la::forward_rows(L, inv_diag, n, W, len, len);
     }
+    S f[16];  // the block in frame 0's coordinates
     for (int r = 0; r < len; ++r)
       for (int c = r; c < len; ++c) {
-        S s = S0[la::pidx(o + r, o + c)];
+        S s = X0[la::pidx(o + r, o + c)];
         if (L != nullptr)
           for (int q = 0; q < n; ++q) s -= W[q * len + r] * W[q * len + c];
+        f[r * len + c] = s;
+        f[c * len + r] = s;
+      }
+    const S* R = rot[b];  // column-major: R(r, p) = R[r + p * len]
+    S T[16];              // T = f R^T
+    for (int r = 0; r < len; ++r)
+      for (int c = 0; c < len; ++c) {
+        S s = S(0);
+        for (int p = 0; p < len; ++p) s += f[r * len + p] * R[c + p * len];
+        T[r * len + c] = s;
+      }
+    for (int r = 0; r < len; ++r)
+      for (int c = r; c < len; ++c) {
+        S s = S(0);
+        for (int p = 0; p < len; ++p) s += R[r + p * len] * T[p * len + c];
         blk[b][r * 4 + c] = s;
         blk[b][c * 4 + r] = s;
       }

@@ -196,7 +196,9 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
     for (int i = 0; i < O; ++i) ws.v[i] = S(0);
     for (int j = 0; j < P; ++j) {
       const S* A = ws.A[j];
-      rt::gmr_in_frame<0>(m, ws.gmr, j, (t - ws.b[j][0]) / A[0]);  // frame-local input
+      const S tj = (t - ws.b[j][0]) / A[0];  // frame-local input
+      rt::time_weights(m, j, tj, ws.gmr.w);
+      rt::gmr_in_frame<0>(m, ws.gmr, j, tj);
       if (!la::cholesky<0>(ws.gmr.X, O, ws.inv_diag)) return Status::numerical_failure;
       // Precision of the frame's Gaussian in the world: A_o^-T X^-1 A_o^-1 =
       // W^T W with W = L^-1 A_o^-1; information vector W^T W (A_o m + b_o).

@@ -137,6 +137,11 @@ class Model {
           rt::condition_on_time(v, j, k, gain_t[j][k], mat_jk);
         }
       }
+    time_marginal_shared = true;
+    for (int j = 1; j < P; ++j)
+      for (int k = 0; k < K; ++k)
+        time_marginal_shared = time_marginal_shared && mu_t[j][k] == mu_t[0][k] && lw0[j][k] == lw0[0][k] &&
+                               inv_stt[j][k] == inv_stt[0][k];
     input_range = rt::trained_time_range<S>(v);
 #if BIPOSE_RT_SOA
     if constexpr (kLanes)
@@ -191,6 +196,7 @@ class Model {
   S lw0[uP][uK] = {};
   S inv_stt[uP][uK] = {};
   S mu_t[uP][uK] = {};
+  bool time_marginal_shared = false;  ///< every frame's (mu_t, lw0, inv_stt) is frame 0's, bit for bit
   InputRange<S> input_range;  ///< trained_input_range of frame 0 (core/gmr.hpp)
 };
 

@@ -38,6 +38,17 @@ struct BimanualFrameBlocks {
     if (flips & 1) Ea = -Ea;
     if (flips & 2) Eb = -Eb;
   }
+  /// The blocks of A_0^T A_1 (orthogonal blocks: A_0^-1 = A_0^T), A_1 with
+  /// the quaternion blocks that flips negates; no offset.
+  void relative(const BimanualFrameBlocks& f0, const BimanualFrameBlocks& f1, int flips) noexcept {
+    Ra.noalias() = f0.Ra.transpose() * f1.Ra;
+    Ea.noalias() = f0.Ea.transpose() * f1.Ea;
+    Rb.noalias() = f0.Rb.transpose() * f1.Rb;
+    Eb.noalias() = f0.Eb.transpose() * f1.Eb;
+    negate_quaternion_blocks(flips);
+    pa.setZero();
+    pb.setZero();
+  }
   BlockRotations<S> rotations() const noexcept { return make_block_rotations(Ra.data(), Ea.data(), Rb.data(), Eb.data()); }
 };
 
@@ -79,6 +90,28 @@ inline void block_affine(const BimanualFrameBlocks<S>& f, const S* v, S* out) no
   o.template segment<4>(O + 3).noalias() = f.Ea * vv.template segment<4>(O + 3);
   o.template segment<3>(O + 7).noalias() = f.Rb * vv.template segment<3>(O + 7) + f.pb;
   o.template segment<4>(O + 10).noalias() = f.Eb * vv.template segment<4>(O + 10);
+}
+
+/// out = A v (Transpose: A^T v) for the rotation blocks of a bimanual frame
+/// (14 outputs, no time); out may be v.
+template <bool Transpose, class S>
+inline void block_rotate(const BimanualFrameBlocks<S>& f, const S* v, S* out) noexcept {
+  using Vec14 = Eigen::Matrix<S, bimanual::D - 1, 1>;
+  constexpr int xl = bimanual::kLeftPos - 1, el = bimanual::kLeftQuat - 1;
+  constexpr int xr = bimanual::kRightPos - 1, er = bimanual::kRightQuat - 1;
+  const Vec14 x = Eigen::Map<const Vec14>(v);
+  Eigen::Map<Vec14> o(out);
+  if constexpr (Transpose) {
+    o.template segment<3>(xl).noalias() = f.Ra.transpose() * x.template segment<3>(xl);
+    o.template segment<4>(el).noalias() = f.Ea.transpose() * x.template segment<4>(el);
+    o.template segment<3>(xr).noalias() = f.Rb.transpose() * x.template segment<3>(xr);
+    o.template segment<4>(er).noalias() = f.Eb.transpose() * x.template segment<4>(er);
+  } else {
+    o.template segment<3>(xl).noalias() = f.Ra * x.template segment<3>(xl);
+    o.template segment<4>(el).noalias() = f.Ea * x.template segment<4>(el);
+    o.template segment<3>(xr).noalias() = f.Rb * x.template segment<3>(xr);
+    o.template segment<4>(er).noalias() = f.Eb * x.template segment<4>(er);
+  }
 }
 
 /// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
@@ -153,15 +186,15 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
   }
 }
 
-/// GMR on t inside frame j (gmr_then_product): weights, component means, the
-/// mean g.m and the covariance (+ reg I, packed) g.X, frame-local. NC > 0
-/// fixes the number of outputs at compile time.
+/// GMR on t inside frame j (gmr_then_product), from the time weights in g.w
+/// (time_weights(m, j, t, g.w)): component means, the mean g.m and the
+/// covariance (+ reg I, packed) g.X, frame-local. NC > 0 fixes the number of
+/// outputs at compile time.
 template <int NC, class S, int D_MAX, int K_MAX, int P_MAX, int O_MAX>
 inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j,
                          S t) noexcept {
   const int K = m.K;
   const int O = NC > 0 ? NC : m.D - 1;
-  time_weights(m, j, t, g.w);
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {
     // The same expressions in vectors (and a scalar tail), the mixture mean
