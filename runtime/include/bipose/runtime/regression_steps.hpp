@@ -17,6 +17,32 @@
 namespace bipose {
 namespace rt {
 
+/// c = a^T b for column-major n x n blocks, unrolled (as the kernels of
+/// bimanual_kernels.hpp: a size-optimised build keeps it loop-free too).
+template <int n, class S>
+BIPOSE_ALWAYS_INLINE void block_transpose_times(const S* a, const S* b, S* c) noexcept {
+  la::static_for<0, n>([&](auto col) BIPOSE_LAMBDA_INLINE {
+    la::static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      S s = a[r * n] * b[col * n];
+      la::static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += a[p + r * n] * b[p + col * n]; });
+      c[r + col * n] = s;
+    });
+  });
+}
+
+/// y = a x (Transpose: a^T x) for a column-major n x n block; y may be x.
+template <bool Transpose, int n, class S>
+BIPOSE_ALWAYS_INLINE void block_times(const S* a, const S* x, S* y) noexcept {
+  S t[unsigned(n)];
+  la::static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    auto at = [&](int p) noexcept { return Transpose ? a[p + r * n] : a[r + p * n]; };
+    S s = at(0) * x[0];
+    la::static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += at(p) * x[p]; });
+    t[r] = s;
+  });
+  la::static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE { y[r] = t[r]; });
+}
+
 /// Blocks of a bimanual A (frames.hpp): R, E of the pose used for the left-arm
 /// variables (a) and of the one used for the right-arm variables (b), and b.
 template <class S>
@@ -41,10 +67,10 @@ struct BimanualFrameBlocks {
   /// The blocks of A_0^T A_1 (orthogonal blocks: A_0^-1 = A_0^T), A_1 with
   /// the quaternion blocks that flips negates; no offset.
   void relative(const BimanualFrameBlocks& f0, const BimanualFrameBlocks& f1, int flips) noexcept {
-    Ra.noalias() = f0.Ra.transpose() * f1.Ra;
-    Ea.noalias() = f0.Ea.transpose() * f1.Ea;
-    Rb.noalias() = f0.Rb.transpose() * f1.Rb;
-    Eb.noalias() = f0.Eb.transpose() * f1.Eb;
+    block_transpose_times<3>(f0.Ra.data(), f1.Ra.data(), Ra.data());
+    block_transpose_times<4>(f0.Ea.data(), f1.Ea.data(), Ea.data());
+    block_transpose_times<3>(f0.Rb.data(), f1.Rb.data(), Rb.data());
+    block_transpose_times<4>(f0.Eb.data(), f1.Eb.data(), Eb.data());
     negate_quaternion_blocks(flips);
     pa.setZero();
     pb.setZero();
@@ -96,22 +122,10 @@ inline void block_affine(const BimanualFrameBlocks<S>& f, const S* v, S* out) no
 /// (14 outputs, no time); out may be v.
 template <bool Transpose, class S>
 inline void block_rotate(const BimanualFrameBlocks<S>& f, const S* v, S* out) noexcept {
-  using Vec14 = Eigen::Matrix<S, bimanual::D - 1, 1>;
-  constexpr int xl = bimanual::kLeftPos - 1, el = bimanual::kLeftQuat - 1;
-  constexpr int xr = bimanual::kRightPos - 1, er = bimanual::kRightQuat - 1;
-  const Vec14 x = Eigen::Map<const Vec14>(v);
-  Eigen::Map<Vec14> o(out);
-  if constexpr (Transpose) {
-    o.template segment<3>(xl).noalias() = f.Ra.transpose() * x.template segment<3>(xl);
-    o.template segment<4>(el).noalias() = f.Ea.transpose() * x.template segment<4>(el);
-    o.template segment<3>(xr).noalias() = f.Rb.transpose() * x.template segment<3>(xr);
-    o.template segment<4>(er).noalias() = f.Eb.transpose() * x.template segment<4>(er);
-  } else {
-    o.template segment<3>(xl).noalias() = f.Ra * x.template segment<3>(xl);
-    o.template segment<4>(el).noalias() = f.Ea * x.template segment<4>(el);
-    o.template segment<3>(xr).noalias() = f.Rb * x.template segment<3>(xr);
-    o.template segment<4>(er).noalias() = f.Eb * x.template segment<4>(er);
-  }
+  block_times<Transpose, 3>(f.Ra.data(), v + bimanual::kLeftPos - 1, out + bimanual::kLeftPos - 1);
+  block_times<Transpose, 4>(f.Ea.data(), v + bimanual::kLeftQuat - 1, out + bimanual::kLeftQuat - 1);
+  block_times<Transpose, 3>(f.Rb.data(), v + bimanual::kRightPos - 1, out + bimanual::kRightPos - 1);
+  block_times<Transpose, 4>(f.Eb.data(), v + bimanual::kRightQuat - 1, out + bimanual::kRightQuat - 1);
 }
 
 /// Normalises the model's quaternion blocks of a GMR output (D-1 entries).
