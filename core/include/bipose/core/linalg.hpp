@@ -259,6 +259,17 @@ using scalar_of = typename scalar_type<S>::type;
 /// Scalar twins of the lane operations, so that the kernels take either.
 template <class S, std::enable_if_t<std::is_floating_point<S>::value, int> = 0>
 BIPOSE_ALWAYS_INLINE S sqrt_of(S x) noexcept {
+#if defined(__GNUC__) && defined(__ARM_FP) && (__ARM_FP & 4)
+  // std::sqrt keeps errno's domain-error path under GCC's default
+  // -fmath-errno: a call of about 20 instructions per root on Cortex-M, 14
+  // roots per factorisation. The pivot test has made x positive and finite
+  // (PivotCheck::guard), so the FPU's instruction is the whole answer.
+  if constexpr (std::is_same<S, float>::value) {
+    S r;
+    __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
+    return r;
+  }
+#endif
   return std::sqrt(x);
 }
 
@@ -399,18 +410,25 @@ inline bool cholesky(S* a, int n, S* inv_diag, S* x0 = nullptr, S* x1 = nullptr)
   PivotCheck<S> ok;
   for_n<NC>(n, [&](auto i) BIPOSE_LAMBDA_INLINE {
     S* ai = a + pidx(SKIP + i, SKIP);
+    // Unrolled, row i is built in a local copy and stored once: nothing can
+    // alias a local, so the compiler keeps it in registers instead of
+    // reloading each entry for every dot product (x0, x1 might alias a).
+    S row[NC > 0 ? unsigned(NC) : 1u];
+    S* ri = NC > 0 ? row : ai;
+    if constexpr (NC > 0) static_for<0, decltype(i)::value + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { row[c] = ai[c]; });
     for_range(i, [&](auto j) BIPOSE_LAMBDA_INLINE {
       const S* aj = a + pidx(SKIP + j, SKIP);
-      ai[j] = (ai[j] - dot(ai, aj, j)) * inv_diag[j];
+      ri[j] = (ri[j] - dot(ri, aj, j)) * inv_diag[j];
     });
-    const S p = ai[i] - dot(ai, ai, i);
+    const S p = ri[i] - dot(ri, ri, i);
     ok.add(p, scalar_of<S>(0), scalar_of<S>(kMaxCovariancePivot));
     const S d = sqrt_of(ok.guard(p));
-    ai[i] = d;
+    ri[i] = d;
     const S id = S(1) / d;
     inv_diag[i] = id;
-    if (x0 != nullptr) x0[i] = (x0[i] - dot(ai, x0, i)) * id;
-    if (x1 != nullptr) x1[i] = (x1[i] - dot(ai, x1, i)) * id;
+    if constexpr (NC > 0) static_for<0, decltype(i)::value + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { ai[c] = row[c]; });
+    if (x0 != nullptr) x0[i] = (x0[i] - dot(ri, x0, i)) * id;
+    if (x1 != nullptr) x1[i] = (x1[i] - dot(ri, x1, i)) * id;
   });
   return ok.all();
 }
