@@ -68,6 +68,12 @@ def _callgrind(exe, args, read, extra=()):
         p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if p.returncode != 0:
             msg = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
+            # Killed by a signal: valgrind's own account says why (SIGILL: an
+            # instruction valgrind cannot decode, with its address).
+            why = [ln for ln in p.stderr.splitlines() if "did not recognise" in ln or "Illegal opcode" in ln
+                   or "signal" in ln]
+            if p.returncode < 0 and why:
+                msg += " | valgrind: " + " ".join(w.strip("= ") for w in why[:3])
             raise RuntimeError(f"{os.path.basename(exe)} {' '.join(args)} exited {p.returncode}: {msg}")
         return read(out)
 

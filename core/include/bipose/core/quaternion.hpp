@@ -196,7 +196,10 @@ inline Quat<S> canonical_sign(const Quat<S>& q) noexcept {
 template <typename S>
 inline S quat_angle(const Quat<S>& a, const Quat<S>& b) noexcept {
   const Quat<S> d = qmul(qconj(a), b);
-  const S n = d.template tail<3>().norm();
+  // std::sqrt, not Eigen's norm(): with -march=x86-64-v3, GCC 12 compiles
+  // the latter's _mm_set_sd here to a VEX vmovq form that valgrind 3.19 (the
+  // callgrind gates) cannot decode.
+  const S n = std::sqrt(d.template tail<3>().squaredNorm());
   return S(2) * std::atan2(n, std::abs(d[0]));
 }
 
