@@ -335,7 +335,7 @@ inline void axpy(int n, S a, const S* __restrict x, S* __restrict y) noexcept {
 /// combine_rows on columns [j, j + NV W + NS) (NV vectors, then NS < W
 /// scalars), all accumulated over one pass of the rows.
 template <int NV, int NS, class S>
-BIPOSE_ALWAYS_INLINE void combine_block(int n, const S* __restrict c, const S* __restrict x, int ldx, int j,
+BIPOSE_ALWAYS_INLINE void combine_block(int n, const S* __restrict c, int ldc, const S* __restrict x, int ldx, int j,
                                         S* __restrict out) noexcept {
   using V = typename Simd<S>::V;
   constexpr int W = Simd<S>::W;
@@ -343,7 +343,7 @@ BIPOSE_ALWAYS_INLINE void combine_block(int n, const S* __restrict c, const S* _
   S s[NS > 0 ? unsigned(NS) : 1u] = {};
   for (int p = 0; p < n; ++p) {
     const S* xp = x + p * ldx + j;
-    const S cp = c[p];
+    const S cp = c[p * ldc];
     static_for<0, NV>([&](auto v) BIPOSE_LAMBDA_INLINE { a[v] += vload(xp + v * W) * cp; });
     static_for<0, NS>([&](auto e) BIPOSE_LAMBDA_INLINE { s[e] += cp * xp[NV * W + e]; });
   }
@@ -353,35 +353,77 @@ BIPOSE_ALWAYS_INLINE void combine_block(int n, const S* __restrict c, const S* _
 
 /// The remainder of fewer than 4 W columns in one pass: r / W vectors and r % W scalars.
 template <int R, class S>
-BIPOSE_ALWAYS_INLINE void combine_tail(int r, int n, const S* c, const S* x, int ldx, int j, S* out) noexcept {
+BIPOSE_ALWAYS_INLINE void combine_tail(int r, int n, const S* c, int ldc, const S* x, int ldx, int j,
+                                       S* out) noexcept {
   constexpr int W = Simd<S>::W;
   if constexpr (R >= 0) {
     if (r == R) {
-      combine_block<R / W, R % W>(n, c, x, ldx, j, out);
+      combine_block<R / W, R % W>(n, c, ldc, x, ldx, j, out);
       return;
     }
-    combine_tail<R - 1>(r, n, c, x, ldx, j, out);
+    combine_tail<R - 1>(r, n, c, ldc, x, ldx, j, out);
   }
 }
 #endif
 
-/// out[0..m) = sum_{p < n} c[p] x_p[0..m), x_p = x + p ldx: a combination of
-/// rows, the inner kernel of the dense products below. The columns are held
-/// in registers over the whole sum, 4 16-byte vectors at a time, then the
-/// rest (vectors and scalars) in one more pass; each row is read once per
-/// block of columns.
-template <class S>
-inline void combine_rows(int n, int m, const S* __restrict c, const S* __restrict x, int ldx,
-                         S* __restrict out) noexcept {
 #if BIPOSE_RT_SIMD
-  constexpr int W = Simd<S>::W;
-  int j = 0;
-  for (; j + 4 * W <= m; j += 4 * W) combine_block<4, 0>(n, c, x, ldx, j, out);
-  if (m - j > 0) combine_tail<4 * W - 1>(m - j, n, c, x, ldx, j, out);
+/// combine_rows on NB columns [j, j + NB) of la::Lanes, accumulated in
+/// registers over one pass of the rows (W components at once).
+template <int NB, class L>
+BIPOSE_ALWAYS_INLINE void combine_lanes_block(int n, const L* __restrict c, int ldc, const L* __restrict x, int ldx,
+                                              int j, L* __restrict out) noexcept {
+  L a[unsigned(NB)];
+  static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { a[e] = L(scalar_of<L>(0)); });
+  for (int p = 0; p < n; ++p) {
+    const L* xp = x + p * ldx + j;
+    const L cp = c[p * ldc];
+    static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { a[e] += cp * xp[e]; });
+  }
+  static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { out[j + e] = a[e]; });
+}
+
+/// The remainder of fewer than 8 lane columns in one pass.
+template <int R, class L>
+BIPOSE_ALWAYS_INLINE void combine_lanes_tail(int r, int n, const L* c, int ldc, const L* x, int ldx, int j,
+                                             L* out) noexcept {
+  if constexpr (R > 0) {
+    if (r == R) {
+      combine_lanes_block<R>(n, c, ldc, x, ldx, j, out);
+      return;
+    }
+    combine_lanes_tail<R - 1>(r, n, c, ldc, x, ldx, j, out);
+  }
+}
+#endif
+
+/// out[0..m) = sum_{p < n} c_p x_p[0..m), c_p = c[p ldc], x_p = x + p ldx: a
+/// combination of rows, the inner kernel of the dense products below. The
+/// columns are held in registers over the whole sum, 4 16-byte vectors at a
+/// time, then the rest (vectors and scalars) in one more pass; each row is
+/// read once per block of columns. On la::Lanes (W components at once) 8
+/// lane columns at a time, then the rest; with MC > 0 (m = MC fixed at
+/// compile time) without the dispatch of the rest.
+template <int MC = 0, class S>
+inline void combine_rows(int n, int m, const S* __restrict c, const S* __restrict x, int ldx, S* __restrict out,
+                         int ldc = 1) noexcept {
+#if BIPOSE_RT_SIMD
+  if constexpr (!std::is_floating_point<S>::value && MC > 0) {
+    static_for<0, MC / 8>([&](auto h) BIPOSE_LAMBDA_INLINE { combine_lanes_block<8>(n, c, ldc, x, ldx, 8 * h, out); });
+    if constexpr (MC % 8 != 0) combine_lanes_block<MC % 8>(n, c, ldc, x, ldx, MC - MC % 8, out);
+  } else if constexpr (!std::is_floating_point<S>::value) {
+    int j = 0;
+    for (; j + 8 <= m; j += 8) combine_lanes_block<8>(n, c, ldc, x, ldx, j, out);
+    if (m - j > 0) combine_lanes_tail<7>(m - j, n, c, ldc, x, ldx, j, out);
+  } else {
+    constexpr int W = Simd<S>::W;
+    int j = 0;
+    for (; j + 4 * W <= m; j += 4 * W) combine_block<4, 0>(n, c, ldc, x, ldx, j, out);
+    if (m - j > 0) combine_tail<4 * W - 1>(m - j, n, c, ldc, x, ldx, j, out);
+  }
 #else
   for (int j = 0; j < m; ++j) {
     S a0 = S(0);
-    for (int p = 0; p < n; ++p) a0 += c[p] * x[p * ldx + j];
+    for (int p = 0; p < n; ++p) a0 += c[p * ldc] * x[p * ldx + j];
     out[j] = a0;
   }
 #endif
@@ -540,11 +582,7 @@ inline void sym_mv(const S* a, int n, const S* x, S* y) noexcept {
 /// V (stride ldv): out(r, 0..r) += U(p, r) V(p, 0..r).
 template <class S>
 inline void gram_rows(const S* U, const S* V, int n, int ldu, int ldv, S* out) noexcept {
-  S col[kMaxKernelN];
-  for (int r = 0; r < n; ++r) {
-    for (int p = 0; p < n; ++p) col[p] = U[p * ldu + r];
-    combine_rows(n, r + 1, col, V, ldv, out + pidx(r, 0));
-  }
+  for (int r = 0; r < n; ++r) combine_rows(n, r + 1, U + r, V, ldv, out + pidx(r, 0), ldu);  // column r of U
 }
 
 /// out = B^T A B (packed symmetric n x n, n <= kMaxKernelN) for a packed symmetric A and a
@@ -560,6 +598,37 @@ inline void congruence_t(const S* A, const S* B, int n, int ldb, S* W, S* out) n
     combine_rows(n, n, row, B, ldb, W + r * n);
   }
   gram_rows(B, W, n, ldb, n, out);
+}
+
+
+/// y = Z x for a packed lower-triangular n x n Z (unrolled when NC = n > 0).
+template <int NC = 0, class S>
+inline void lower_mv(const S* Z, int n, const S* x, S* y) noexcept {
+  for_n<NC>(n, [&](auto i) BIPOSE_LAMBDA_INLINE {
+    if constexpr (NC > 0) {
+      y[i] = dot(Z + pidx(i, 0), x, Int<decltype(i)::value + 1>{});
+    } else {
+      y[i] = dot(Z + pidx(i, 0), x, i + 1);
+    }
+  });
+}
+
+/// out = B^T A B (packed symmetric n x n) for A = Z^T Z given by its packed
+/// lower-triangular factor Z and a dense n x n B (stride ldb), as Y^T Y with
+/// Y = Z B (dense, stride n) in the scratch Y: n^2 (n + 1) multiply-adds,
+/// against congruence_t's n^3 + n^2 (n + 1) / 2 from A. Row i of Y combines
+/// rows 0..i of B, row r of out columns 0..r of Y. NC > 0 fixes n at
+/// compile time (every row's column count then too).
+template <int NC = 0, class S>
+inline void factor_congruence(const S* Z, const S* B, int n, int ldb, S* Y, S* out) noexcept {
+  for_n<NC>(n, [&](auto i) BIPOSE_LAMBDA_INLINE { combine_rows<NC>(i + 1, n, Z + pidx(i, 0), B, ldb, Y + i * n); });
+  for_n<NC>(n, [&](auto r) BIPOSE_LAMBDA_INLINE {
+    if constexpr (NC > 0) {
+      combine_rows<decltype(r)::value + 1>(n, r + 1, Y + r, Y, n, out + pidx(r, 0), n);
+    } else {
+      combine_rows(n, r + 1, Y + r, Y, n, out + pidx(r, 0), n);
+    }
+  });
 }
 
 /// W = L^-1 W in place for a dense n x m W (row-major, stride ldw; m <= kMaxKernelN): forward
@@ -605,13 +674,16 @@ inline bool invert(const S* A, int n, int lda, S* Ainv, S* G) noexcept {
         G[c * w + k] = G[piv * w + k];
         G[piv * w + k] = t;
       }
+    // The columns before c are read no more (only columns >= c and the
+    // right half from here on, each updated on its own): the row operations
+    // start at column c, with the same results.
     S* gc = G + c * w;
     const S inv = S(1) / gc[c];
-    for (int k = 0; k < w; ++k) gc[k] *= inv;
+    for (int k = c; k < w; ++k) gc[k] *= inv;
     for (int r = 0; r < n; ++r) {
       if (r == c) continue;
       const S f = G[r * w + c];
-      if (f != S(0)) axpy(w, -f, gc, G + r * w);
+      if (f != S(0)) axpy(w - c, -f, gc + c, G + r * w + c);
     }
   }
   for (int r = 0; r < n; ++r)
