@@ -22,9 +22,10 @@ if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp
     SOURCES test_covariance.cpp test_impedance.cpp
     LIBS bipose_core bipose_runtime bipose_train bipose_testkit_data)
 endif()
-# The reproducer tests again with the runtime's x86-64 vector kernels switched
-# off: the scalar kernels the Cortex-M targets run, checked on the host against
+# The reproducer and generic-path tests again with the runtime's x86-64
+# vector kernels switched off: the scalar kernels the Cortex-M targets run
+# (the generic path one component at a time), checked on the host against
 # the same dense reference and tolerances.
 bipose_add_test(test_runtime_scalar SCALAR_KERNELS
-  SOURCES test_reproducer.cpp
+  SOURCES test_reproducer.cpp test_generic.cpp
   LIBS bipose_core bipose_runtime)

@@ -1,9 +1,11 @@
-// The generic reproduction path (docs/runtime.md "Generic models"): any
-// D <= D_MAX, any P <= P_MAX frames with a dense invertible A, both orders,
-// on the kernel layer (core/linalg.hpp). A^-1 is computed only when a frame
-// changes (exact comparison with the cached copy); with product_then_gmr the
-// frame's transformed precisions are cached with it, so a tick transforms
-// only the frames that moved.
+// The generic reproduction path (docs/runtime.md "Storage and kernels",
+// "Generic models"): any D <= D_MAX, any P <= P_MAX frames with a dense
+// invertible A, both orders, on the kernel layer (core/linalg.hpp). A^-1 is
+// computed only when a frame changes (exact comparison with the cached
+// copy); with product_then_gmr the frame's transformed precisions are cached
+// with it, so a tick transforms only the frames that moved. On x86-64
+// product_then_gmr runs W components at once (la::Lanes), the congruence
+// from the precisions' factors; elsewhere one component at a time.
 #pragma once
 
 #include <cmath>
@@ -57,6 +59,18 @@ inline void add_signed(int n, const S* lam, const S* e, bool signed_, const S* s
   }
 }
 
+/// Whether the cached row-major D x D A (stride D) and b equal the
+/// column-major fA (stride D) and fb, entry by entry.
+template <class S>
+inline bool same_frame(int D, const S* A, const S* b, const S* fA, const S* fb) noexcept {
+  for (int r = 0; r < D; ++r)
+    if (b[r] != fb[r]) return false;
+  for (int c = 0; c < D; ++c)
+    for (int r = 0; r < D; ++r)
+      if (A[r * D + c] != fA[c * D + r]) return false;
+  return true;
+}
+
 /// y = A[o:, o:] x + b[o:] for the row-major D x D A (stride D), n = D - o.
 template <class S>
 inline void affine_rows(const S* A, const S* b, int D, int o, const S* x, S* y) noexcept {
@@ -84,6 +98,215 @@ inline bool condition_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericW
   ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur));
   return true;
 }
+
+/// The time weights of a product's component k when every frame leaves the
+/// input apart: frame 0's marginal of the input, in world units.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void decoupled_time_marginal(const Model<S, D_MAX, K_MAX, P_MAX>& m,
+                                    GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws, int k) noexcept {
+  const S a00 = ws.A[0][0];
+  ws.comp_mu_t[k] = a00 * m.mu[0][k][0] + ws.b[0][0];
+  ws.comp_inv_stt[k] = m.inv_stt[0][k] / (a00 * a00);
+  ws.comp_lw0[k] = m.lw0[0][k] - std::log(std::fabs(a00));
+}
+
+#if BIPOSE_RT_SOA
+/// Largest D_MAX whose kernels are unrolled for a model of D = D_MAX (the
+/// bimanual D = 15 among them).
+constexpr int kMaxUnrolledD = 16;
+
+/// f(la::Int<D_MAX>{}) when the model fills a capacity of at most
+/// kMaxUnrolledD (the kernels then fix n at compile time), else f(la::Int<0>{}).
+template <int D_MAX, class F>
+BIPOSE_ALWAYS_INLINE void with_model_size(int D, F&& f) noexcept {
+  if constexpr (D_MAX <= kMaxUnrolledD) {
+    if (D == D_MAX) {
+      f(la::Int<D_MAX>{});
+      return;
+    }
+  }
+  f(la::Int<0>{});
+}
+
+/// Frame j's transforms for W components at once: with Lambda = Z^T Z (Model::lane_prec_factor) and
+/// Y = Z A^-1, the precision A^-T Lambda A^-1 = Y^T Y and the information
+/// vector A^-T Lambda A^-1 (A mu + b) = Y^T (Z (mu + A^-1 b)); the means
+/// A mu + b only on the quaternion blocks' rows (the hemisphere rule).
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline void transform_frame_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                                  int j) noexcept {
+  using L = la::Lanes<S>;
+  const int D = m.D, G = la::lane_groups<S>(m.K);
+  const S* A = ws.A[j];
+  const S* b = ws.b[j];
+  const S* Ainv = ws.Ainv[j];
+  for (int r = 0; r < D; ++r) ws.x[r] = la::dot(Ainv + r * D, b, D);  // A^-1 b
+  for (int i = 0; i < D * D; ++i) ws.lane_B[i] = L(Ainv[i]);
+  for (int g = 0; g < G; ++g) {
+    const L* Z = m.lane_prec_factor[j][g];
+    const L* mu = m.lane_mu[j][g];
+    for (int i = 0; i < D; ++i) ws.lane_a[i] = mu[i] + L(ws.x[i]);
+    with_model_size<D_MAX>(D, [&](auto nc) BIPOSE_LAMBDA_INLINE {
+      constexpr int N = decltype(nc)::value;
+      la::factor_congruence<N>(Z, ws.lane_B, D, D, ws.lane_Y, ws.lane_lam[j][g]);
+      la::lower_mv<N>(Z, D, ws.lane_a, ws.lane_u);
+      la::combine_rows<N>(D, D, ws.lane_u, ws.lane_Y, D, ws.lane_eta[j][g]);  // Y^T (Z (mu + A^-1 b))
+    });
+    for (int q = 0; q < m.Q; ++q) {
+      const int o = m.quat_start[q];
+      if (o == 0 || o + 4 > D) continue;
+      for (int r = o; r < o + 4; ++r) {
+        L s(b[r]);
+        for (int c = 0; c < D; ++c) s += mu[c] * A[r * D + c];
+        ws.lane_mean[j][g][r] = s;
+      }
+    }
+  }
+}
+
+/// hemisphere_signs lane by lane: sg[i] = -1 in lane w on the quaternion
+/// blocks where frame j's mean tm lies opposite to frame 0's m0 in that
+/// lane. Returns whether any lane negates a block.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool hemisphere_signs_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, int n, const la::Lanes<S>* m0,
+                                   const la::Lanes<S>* tm, la::Lanes<S>* sg) noexcept {
+  using L = la::Lanes<S>;
+  for (int i = 0; i < n; ++i) sg[i] = L(S(1));
+  bool any = false;
+  for (int q = 0; q < m.Q; ++q) {
+    const int o = m.quat_start[q];
+    if (o == 0 || o + 4 > n) continue;
+    for (int w = 0; w < L::W; ++w) {
+      S a[4], r[4];
+      for (int c = 0; c < 4; ++c) {
+        a[c] = tm[o + c][w];
+        r[c] = m0[o + c][w];
+      }
+      if (!opposite_hemisphere(a, r)) continue;
+      for (int c = 0; c < 4; ++c) sg[o + c].set(w, S(-1));
+      any = true;
+    }
+  }
+  return any;
+}
+
+/// condition_component for W components at once: factors ws.lane_M's
+/// output block in place, u = L^-T L^-1 Lambda_yt into lane_u,
+/// L^-T L^-1 eta_y into lane_a; the marginal precision of t and u.v.
+template <int NC, class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool condition_lanes(GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws, int o, la::Lanes<S>& schur,
+                            la::Lanes<S>& uv) noexcept {
+  if (!la::condition_on_first<NC>(ws.lane_M, ws.lane_v, o, ws.lane_inv_diag, ws.lane_u, ws.lane_a, schur, &uv))
+    return false;
+  la::backward<NC, 1>(ws.lane_M, ws.lane_inv_diag, o, ws.lane_u);
+  la::backward<NC, 1>(ws.lane_M, ws.lane_inv_diag, o, ws.lane_a);
+  return true;
+}
+
+/// Transforms the frames that moved and conditions every component's
+/// product on t, W components at once: the lanes' form of the scalar
+/// conditioned_products below (the same steps, the congruence from the
+/// precision's factor). False when a product is not SPD.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool conditioned_products(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                                 bool input_decoupled) noexcept {
+  using L = la::Lanes<S>;
+  constexpr int W = L::W;
+  const int D = m.D, K = m.K, P = m.P, G = la::lane_groups<S>(K), np = la::packed_size(D), o = D - 1;
+  bool retransformed = false;
+  for (int j = 0; j < P; ++j) {
+    if (ws.frame_transformed[j]) continue;
+    transform_frame_lanes(m, ws, j);
+    ws.frame_transformed[j] = true;
+    retransformed = true;
+  }
+  if (!retransformed && ws.comp.valid) return true;
+  ws.comp.valid = false;
+  for (int g = 0; g < G; ++g) {
+    bool any_flip = false;
+    for (int j = 1; j < P && m.Q > 0 && !any_flip; ++j)
+      any_flip = hemisphere_signs_lanes(m, D, ws.lane_mean[0][g], ws.lane_mean[j][g], ws.lane_sg);
+    if (!any_flip) {  // the frames' sum in one pass
+      for (int i = 0; i < np; ++i) {
+        L s = ws.lane_lam[0][g][i];
+        for (int j = 1; j < P; ++j) s += ws.lane_lam[j][g][i];
+        ws.lane_M[i] = s;
+      }
+      for (int i = 0; i < D; ++i) {
+        L s = ws.lane_eta[0][g][i];
+        for (int j = 1; j < P; ++j) s += ws.lane_eta[j][g][i];
+        ws.lane_v[i] = s;
+      }
+    } else {
+      for (int i = 0; i < np; ++i) ws.lane_M[i] = ws.lane_lam[0][g][i];
+      for (int i = 0; i < D; ++i) ws.lane_v[i] = ws.lane_eta[0][g][i];
+      for (int j = 1; j < P; ++j) {
+        const bool flip = hemisphere_signs_lanes(m, D, ws.lane_mean[0][g], ws.lane_mean[j][g], ws.lane_sg);
+        add_signed(D, ws.lane_lam[j][g], ws.lane_eta[j][g], flip, ws.lane_sg, ws.lane_M, ws.lane_v);
+      }
+    }
+    L* u = ws.lane_u;
+    L* a = ws.lane_a;
+    L schur, uv;
+    bool ok = false;
+    with_model_size<D_MAX>(D, [&](auto nc) BIPOSE_LAMBDA_INLINE {
+      constexpr int N = decltype(nc)::value;
+      ok = condition_lanes<(N > 0 ? N - 1 : 0)>(ws, o, schur, uv);
+    });
+    if (!ok) return false;
+    const L mu_t = (ws.lane_v[0] - uv) / schur;
+    for (int w = 0; w < W && g * W + w < K; ++w) {
+      const int k = g * W + w;
+      for (int i = 0; i < o; ++i) {
+        ws.comp.g[k][i] = u[i][w];
+        ws.comp.a[k][i] = a[i][w];
+      }
+      ws.comp_inv_stt[k] = schur[w];
+      ws.comp_mu_t[k] = mu_t[w];
+      ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur[w]));
+      if (input_decoupled) decoupled_time_marginal(m, ws, k);
+    }
+  }
+  ws.comp.valid = true;
+  return true;
+}
+#else
+/// Transforms the frames that moved (congruence_t with A^-1) and conditions
+/// every component's product on t, one component at a time. False when a
+/// product is not SPD.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool conditioned_products(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws,
+                                 bool input_decoupled) noexcept {
+  const int D = m.D, K = m.K, P = m.P;
+  bool retransformed = false;
+  for (int j = 0; j < P; ++j) {
+    if (ws.frame_transformed[j]) continue;
+    for (int k = 0; k < K; ++k) {
+      la::congruence_t(m.mat[j][k].data(), ws.Ainv[j], D, D, ws.G, ws.lam[j][k]);  // A^-T Lambda A^-1
+      affine_rows(ws.A[j], ws.b[j], D, 0, m.mu[j][k], ws.mean[j][k]);             // A mu + b
+      la::sym_mv(ws.lam[j][k], D, ws.mean[j][k], ws.eta[j][k]);
+    }
+    ws.frame_transformed[j] = true;
+    retransformed = true;
+  }
+  if (!retransformed && ws.comp.valid) return true;
+  ws.comp.valid = false;
+  const int np = la::packed_size(D);
+  for (int k = 0; k < K; ++k) {
+    for (int i = 0; i < np; ++i) ws.M[i] = S(0);
+    for (int i = 0; i < D; ++i) ws.v[i] = S(0);
+    for (int j = 0; j < P; ++j) {
+      // Hemisphere rule on the transformed means of the quaternion blocks.
+      const bool flip = j > 0 && m.Q > 0 && hemisphere_signs(m, 0, D, ws.mean[0][k], ws.mean[j][k], ws.x);
+      add_signed(D, ws.lam[j][k], ws.eta[j][k], flip, ws.x, ws.M, ws.v);
+    }
+    if (!condition_component(m, ws, k, D)) return false;
+    if (input_decoupled) decoupled_time_marginal(m, ws, k);
+  }
+  ws.comp.valid = true;
+  return true;
+}
+#endif
 
 }  // namespace rt
 
@@ -115,15 +338,12 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
   for (int j = 0; j < P; ++j) {
     const TaskFrame<S, D_MAX>& f = frames[j];
     if (f.A.rows() != D || f.A.cols() != D || f.b.size() != D) return Status::bad_argument;
-    if (!f.A.allFinite() || !f.b.allFinite()) return Status::non_finite_input;
     S* A = ws.A[j];
     S* b = ws.b[j];
-    bool same = ws.frame_valid[j];
-    for (int r = 0; r < D && same; ++r) {
-      same = b[r] == f.b[r];
-      for (int c = 0; c < D && same; ++c) same = A[r * D + c] == f.A(r, c);
-    }
-    if (same) continue;
+    // An unchanged frame equals its cached copy, which was finite (a NaN
+    // equals nothing); f.A is column-major (Eigen's storage).
+    if (ws.frame_valid[j] && rt::same_frame(D, A, b, f.A.data(), f.b.data())) continue;
+    if (!f.A.allFinite() || !f.b.allFinite()) return Status::non_finite_input;
     ws.frame_valid[j] = false;
     ws.frame_transformed[j] = false;
     for (int r = 0; r < D; ++r) {
@@ -156,38 +376,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
   const S t = clamp_input(
       t_in, input_decoupled ? map_input_range(m.input_range, ws.A[0][0], ws.b[0][0]) : InputRange<S>{}, clamped);
   if (!gmr_first) {
-    bool retransformed = false;
-    for (int j = 0; j < P; ++j) {
-      if (ws.frame_transformed[j]) continue;
-      for (int k = 0; k < K; ++k) {
-        la::congruence_t(m.mat[j][k].data(), ws.Ainv[j], D, D, ws.G, ws.lam[j][k]);  // A^-T Lambda A^-1
-        rt::affine_rows(ws.A[j], ws.b[j], D, 0, m.mu[j][k], ws.mean[j][k]);         // A mu + b
-        la::sym_mv(ws.lam[j][k], D, ws.mean[j][k], ws.eta[j][k]);
-      }
-      ws.frame_transformed[j] = true;
-      retransformed = true;
-    }
-    if (retransformed || !ws.comp.valid) {
-      ws.comp.valid = false;
-      const int np = la::packed_size(D);
-      for (int k = 0; k < K; ++k) {
-        for (int i = 0; i < np; ++i) ws.M[i] = S(0);
-        for (int i = 0; i < D; ++i) ws.v[i] = S(0);
-        for (int j = 0; j < P; ++j) {
-          // Hemisphere rule on the transformed means of the quaternion blocks.
-          const bool flip = j > 0 && m.Q > 0 && rt::hemisphere_signs(m, 0, D, ws.mean[0][k], ws.mean[j][k], ws.x);
-          rt::add_signed(D, ws.lam[j][k], ws.eta[j][k], flip, ws.x, ws.M, ws.v);
-        }
-        if (!rt::condition_component(m, ws, k, D)) return Status::numerical_failure;
-        if (input_decoupled) {  // time weights: frame 0's marginal of the input, in world units
-          const S a00 = ws.A[0][0];
-          ws.comp_mu_t[k] = a00 * m.mu[0][k][0] + ws.b[0][0];
-          ws.comp_inv_stt[k] = m.inv_stt[0][k] / (a00 * a00);
-          ws.comp_lw0[k] = m.lw0[0][k] - std::log(std::fabs(a00));
-        }
-      }
-      ws.comp.valid = true;
-    }
+    if (!rt::conditioned_products(m, ws, input_decoupled)) return Status::numerical_failure;
     rt::gaussian_time_weights(K, ws.comp_mu_t, ws.comp_lw0, ws.comp_inv_stt, t, ws.w);
     rt::mean_from_components(K, O, ws.comp, t, ws.w, out);
   } else {

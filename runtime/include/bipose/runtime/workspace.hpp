@@ -127,7 +127,8 @@ struct Workspace {
 /// cached A, b, A^-1 and, per frame and component, its transformed precision,
 /// information vector and mean (product_then_gmr: only a frame that changed
 /// is transformed again); the products; scratch. About
-/// P_MAX K_MAX (D_MAX + 3) (D_MAX + 2) / 2 scalars.
+/// P_MAX K_MAX (D_MAX + 3) (D_MAX + 2) / 2 scalars (on x86-64 as lanes, W
+/// components side by side, with about 2.5 D_MAX^2 lanes of scratch).
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 struct GenericWorkspace {
   static_assert(D_MAX <= la::kMaxKernelN, "the dense kernels of core/linalg.hpp take D <= kMaxKernelN");
@@ -140,9 +141,29 @@ struct GenericWorkspace {
   bool frame_valid[uP] = {};        ///< A, b, Ainv hold frames[j]
   bool frame_transformed[uP] = {};  ///< lam, eta, mean hold frame j's transforms (product_then_gmr)
   ReproductionOrder cache_order = ReproductionOrder::product_then_gmr;
+#if BIPOSE_RT_SOA
+  // The same per frame for W components at once (Model::lane_prec_factor's
+  // lanes), and the scratch of one group: A^-1 broadcast to the lanes,
+  // Y = L^-1 A^-1, one product's joint precision (then its factor), its
+  // information vector, the hemisphere rule's signs, u = L^-1 Lambda_yt and
+  // the outputs.
+  static constexpr std::size_t uG = std::size_t(la::lane_groups<S>(K_MAX));
+  la::Lanes<S> lane_lam[uP][uG][uPacked];  ///< A^-T Lambda_jk A^-1
+  la::Lanes<S> lane_eta[uP][uG][uD];       ///< its information vector, lam (A mu_jk + b)
+  la::Lanes<S> lane_mean[uP][uG][uD];      ///< A mu_jk + b, only the rows of the model's quaternion blocks
+  la::Lanes<S> lane_B[uDD];
+  la::Lanes<S> lane_Y[uDD];
+  la::Lanes<S> lane_M[uPacked];
+  la::Lanes<S> lane_v[uD];
+  la::Lanes<S> lane_sg[uD];
+  la::Lanes<S> lane_u[uD];
+  la::Lanes<S> lane_a[uD];
+  la::Lanes<S> lane_inv_diag[uD];
+#else
   S lam[uP][uK][uPacked];  ///< A^-T Lambda_jk A^-1
   S eta[uP][uK][uD];       ///< its information vector, lam (A mu_jk + b)
   S mean[uP][uK][uD];      ///< A mu_jk + b
+#endif
   ComponentProducts<S, D_MAX, K_MAX> comp;
   // The products' marginals of t (product_then_gmr): mean, 1 / Sigma_tt and
   // log(pi_k) - 1/2 log(2 pi Sigma_tt), the GMR weights' terms.
