@@ -111,6 +111,20 @@ TEST_CASE("la: congruences and the dense inverse agree with Eigen", "[linalg]") 
       for (int c = 0; c < n; ++c) Br[std::size_t(r * n + c)] = B(r, c);
     bipose::la::congruence_t(pack(A).data(), Br.data(), n, n, W.data(), out.data());
     CHECK(rel(unpack(out.data(), n), B.transpose() * A * B) < 1e-12);
+    // The same from A's lower-triangular factor Z = L^-1, L the Cholesky
+    // factor of A^-1 (A = Z^T Z, as Model::load factors a precision), and Z x.
+    {
+      const Mat Zd = Mat(Eigen::LLT<Mat>(A.inverse()).matrixL()).inverse();  // lower, Z^T Z = A
+      const std::vector<double> Z = pack(Zd);  // the lower triangle
+      const std::size_t un = static_cast<std::size_t>(n);
+      std::vector<double> Y(un * un), fout(out.size()), x(un), y(un);
+      bipose::la::factor_congruence(Z.data(), Br.data(), n, n, Y.data(), fout.data());
+      CHECK(rel(unpack(fout.data(), n), B.transpose() * A * B) < 1e-12);
+      for (int i = 0; i < n; ++i) x[std::size_t(i)] = B(i, 0);  // no draw: the later cases keep their numbers
+      bipose::la::lower_mv(Z.data(), n, x.data(), y.data());
+      const Eigen::VectorXd yr = Zd * Eigen::Map<const Eigen::VectorXd>(x.data(), n);
+      for (int i = 0; i < n; ++i) CHECK(std::abs(y[std::size_t(i)] - yr[i]) < 1e-12 * (1 + yr.norm()));
+    }
     // W = L^-1 B, then W^T W = B^T A^-1 B.
     std::vector<double> a = pack(A), inv_diag(static_cast<std::size_t>(n));
     REQUIRE(bipose::la::cholesky<0>(a.data(), n, inv_diag.data()));

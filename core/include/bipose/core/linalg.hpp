@@ -368,13 +368,18 @@ BIPOSE_ALWAYS_INLINE void combine_tail(int r, int n, const S* c, int ldc, const 
 
 #if BIPOSE_RT_SIMD
 /// combine_rows on NB columns [j, j + NB) of la::Lanes, accumulated in
-/// registers over one pass of the rows (W components at once).
+/// registers over one pass of the rows (W components at once), starting
+/// from the first row's terms (0 + x = x, but for the sign of a zero).
 template <int NB, class L>
 BIPOSE_ALWAYS_INLINE void combine_lanes_block(int n, const L* __restrict c, int ldc, const L* __restrict x, int ldx,
                                               int j, L* __restrict out) noexcept {
   L a[unsigned(NB)];
-  static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { a[e] = L(scalar_of<L>(0)); });
-  for (int p = 0; p < n; ++p) {
+  if (n <= 0) {
+    static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { out[j + e] = L(scalar_of<L>(0)); });
+    return;
+  }
+  static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { a[e] = c[0] * x[j + e]; });
+  for (int p = 1; p < n; ++p) {
     const L* xp = x + p * ldx + j;
     const L cp = c[p * ldc];
     static_for<0, NB>([&](auto e) BIPOSE_LAMBDA_INLINE { a[e] += cp * xp[e]; });
