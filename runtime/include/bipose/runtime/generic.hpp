@@ -27,18 +27,28 @@ namespace rt {
 /// elsewhere. The frame's Gaussian then enters the product with the block
 /// negated: precision F Lt F, information vector F e (F = diag(sg)). Returns
 /// whether any block is negated.
+/// f(o) for each of the model's quaternion blocks that the hemisphere rule
+/// reads in the n-vectors here: start s in D-space at offset o = s - shift
+/// (a block at the input, s = 0, is none).
+template <class S, int D_MAX, int K_MAX, int P_MAX, class F>
+inline void for_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, int shift, int n, F&& f) noexcept {
+  for (int q = 0; q < m.Q; ++q) {
+    const int o = m.quat_start[q] - shift;
+    if (m.quat_start[q] == 0 || o < 0 || o + 4 > n) continue;
+    f(o);
+  }
+}
+
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline bool hemisphere_signs(const Model<S, D_MAX, K_MAX, P_MAX>& m, int shift, int n, const S* m0, const S* tm,
                              S* sg) noexcept {
   for (int i = 0; i < n; ++i) sg[i] = S(1);
   bool any = false;
-  for (int q = 0; q < m.Q; ++q) {
-    const int o = m.quat_start[q] - shift;
-    if (m.quat_start[q] == 0 || o < 0 || o + 4 > n) continue;
-    if (!opposite_hemisphere(tm + o, m0 + o)) continue;
+  for_quaternion_blocks(m, shift, n, [&](int o) {
+    if (!opposite_hemisphere(tm + o, m0 + o)) return;
     for (int c = 0; c < 4; ++c) sg[o + c] = S(-1);
     any = true;
-  }
+  });
   return any;
 }
 
@@ -152,30 +162,26 @@ inline void transform_frame_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, Generi
       la::lower_mv<N>(Z, D, ws.lane_a, ws.lane_u);
       la::combine_rows<N>(D, D, ws.lane_u, ws.lane_Y, D, ws.lane_eta[j][g]);  // Y^T (Z (mu + A^-1 b))
     });
-    for (int q = 0; q < m.Q; ++q) {
-      const int o = m.quat_start[q];
-      if (o == 0 || o + 4 > D) continue;
+    for_quaternion_blocks(m, 0, D, [&](int o) {
       for (int r = o; r < o + 4; ++r) {
         L s(b[r]);
         for (int c = 0; c < D; ++c) s += mu[c] * A[r * D + c];
         ws.lane_mean[j][g][r] = s;
       }
-    }
+    });
   }
 }
 
-/// hemisphere_signs lane by lane: sg[i] = -1 in lane w on the quaternion
-/// blocks where frame j's mean tm lies opposite to frame 0's m0 in that
-/// lane. Returns whether any lane negates a block.
+/// hemisphere_signs (shift 0) lane by lane: sg[i] = -1 in lane w on the
+/// quaternion blocks where frame j's mean tm lies opposite to frame 0's m0
+/// in that lane. Returns whether any lane negates a block.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline bool hemisphere_signs_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, int n, const la::Lanes<S>* m0,
                                    const la::Lanes<S>* tm, la::Lanes<S>* sg) noexcept {
   using L = la::Lanes<S>;
   for (int i = 0; i < n; ++i) sg[i] = L(S(1));
   bool any = false;
-  for (int q = 0; q < m.Q; ++q) {
-    const int o = m.quat_start[q];
-    if (o == 0 || o + 4 > n) continue;
+  for_quaternion_blocks(m, 0, n, [&](int o) {
     for (int w = 0; w < L::W; ++w) {
       S a[4], r[4];
       for (int c = 0; c < 4; ++c) {
@@ -186,7 +192,7 @@ inline bool hemisphere_signs_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, int n
       for (int c = 0; c < 4; ++c) sg[o + c].set(w, S(-1));
       any = true;
     }
-  }
+  });
   return any;
 }
 
