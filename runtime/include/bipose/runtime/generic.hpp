@@ -138,7 +138,37 @@ BIPOSE_ALWAYS_INLINE void with_model_size(int D, F&& f) noexcept {
   f(la::Int<0>{});
 }
 
-/// Frame j's transforms for W components at once: with Lambda = Z^T Z (Model::lane_prec_factor) and
+/// The model's precisions' factors and means as lanes (GenericWorkspace::
+/// lane_prec_factor, lane_mu). Z with Lambda = Z^T Z and Z lower is the
+/// Cholesky factor of Lambda in reversed index order: J Lambda J = C C^T
+/// (J the reversal) gives Lambda = U U^T with U = J C J upper, and Z = U^T
+/// (= L^-1 for Sigma = L L^T: the factor is unique). False when a precision
+/// is not SPD in S.
+template <class S, int D_MAX, int K_MAX, int P_MAX>
+inline bool load_model_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m,
+                             GenericWorkspace<S, D_MAX, K_MAX, P_MAX>& ws) noexcept {
+  constexpr int W = la::Lanes<S>::W;
+  const int D = m.D, K = m.K;
+  S* rev = ws.M;
+  S* Z = ws.lt;
+  for (int j = 0; j < m.P; ++j)
+    for (int k = 0; k < K; ++k) {
+      const S* lam = m.mat[j][k].data();
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c <= r; ++c) rev[la::pidx(r, c)] = lam[la::pidx(D - 1 - c, D - 1 - r)];
+      if (!la::cholesky<0>(rev, D, ws.inv_diag)) return false;
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c <= r; ++c) Z[la::pidx(r, c)] = rev[la::pidx(D - 1 - c, D - 1 - r)];
+      for (int w = k % W; w < (k == K - 1 ? W : k % W + 1); ++w) {  // spare lanes repeat K - 1
+        for (int i = 0; i < la::packed_size(D); ++i) ws.lane_prec_factor[j][k / W][i].set(w, Z[i]);
+        for (int i = 0; i < D; ++i) ws.lane_mu[j][k / W][i].set(w, m.mu[j][k][i]);
+      }
+    }
+  ws.model_lanes = true;
+  return true;
+}
+
+/// Frame j's transforms for W components at once: with Lambda = Z^T Z (load_model_lanes) and
 /// Y = Z A^-1, the precision A^-T Lambda A^-1 = Y^T Y and the information
 /// vector A^-T Lambda A^-1 (A mu + b) = Y^T (Z (mu + A^-1 b)); the means
 /// A mu + b only on the quaternion blocks' rows (the hemisphere rule).
@@ -153,8 +183,8 @@ inline void transform_frame_lanes(const Model<S, D_MAX, K_MAX, P_MAX>& m, Generi
   for (int r = 0; r < D; ++r) ws.x[r] = la::dot(Ainv + r * D, b, D);  // A^-1 b
   for (int i = 0; i < D * D; ++i) ws.lane_B[i] = L(Ainv[i]);
   for (int g = 0; g < G; ++g) {
-    const L* Z = m.lane_prec_factor[j][g];
-    const L* mu = m.lane_mu[j][g];
+    const L* Z = ws.lane_prec_factor[j][g];
+    const L* mu = ws.lane_mu[j][g];
     for (int i = 0; i < D; ++i) ws.lane_a[i] = mu[i] + L(ws.x[i]);
     with_model_size<D_MAX>(D, [&](auto nc) BIPOSE_LAMBDA_INLINE {
       constexpr int N = decltype(nc)::value;
@@ -219,6 +249,7 @@ inline bool conditioned_products(const Model<S, D_MAX, K_MAX, P_MAX>& m, Generic
   using L = la::Lanes<S>;
   constexpr int W = L::W;
   const int D = m.D, K = m.K, P = m.P, G = la::lane_groups<S>(K), np = la::packed_size(D), o = D - 1;
+  if (!ws.model_lanes && !load_model_lanes(m, ws)) return false;
   bool retransformed = false;
   for (int j = 0; j < P; ++j) {
     if (ws.frame_transformed[j]) continue;

@@ -133,15 +133,6 @@ class Model {
           la::lower_inverse<0>(fac, inv_diag, D, inv);  // L^-1
           la::lower_gram(inv, D, mat_jk);             // Lambda = L^-T L^-1
           la::sym_mv(mat_jk, D, mu[j][k], lam_mu[j][k]);
-#if BIPOSE_RT_SOA
-          // The generic path's lanes: L^-1 and mu; the last group's spare
-          // lanes repeat component K - 1.
-          constexpr int W = la::Lanes<S>::W;
-          for (int w = k % W; w < (k == K - 1 ? W : k % W + 1); ++w) {
-            for (int i = 0; i < la::packed_size(D); ++i) lane_prec_factor[j][k / W][i].set(w, inv[i]);
-            for (int i = 0; i < D; ++i) lane_mu[j][k / W][i].set(w, mu[j][k][i]);
-          }
-#endif
         } else {
           rt::condition_on_time(v, j, k, gain_t[j][k], mat_jk);
         }
@@ -200,12 +191,6 @@ class Model {
   la::Lanes<S> lane_mat[uP][std::size_t(kLaneGroups)][std::size_t(kLanePacked)];
   la::Lanes<S> lane_lam_mu[uP][std::size_t(kLaneGroups)][uD];
   la::Lanes<S> lane_quat_mu[uP][std::size_t(kLaneGroups)][8];
-  /// Generic product_then_gmr (evaluate, any D_MAX and schema), components
-  /// side by side as above: Z = L^-1 (packed lower, L the Cholesky factor of
-  /// Sigma), the factor of the precision Lambda = Z^T Z, and mu.
-  static constexpr std::size_t uG = std::size_t(la::lane_groups<S>(K_MAX));
-  la::Lanes<S> lane_prec_factor[uP][uG][uPacked];
-  la::Lanes<S> lane_mu[uP][uG][uD];
 #endif
   S logdet_sigma[uP][uK] = {};
   S lw0[uP][uK] = {};

@@ -142,12 +142,17 @@ struct GenericWorkspace {
   bool frame_transformed[uP] = {};  ///< lam, eta, mean hold frame j's transforms (product_then_gmr)
   ReproductionOrder cache_order = ReproductionOrder::product_then_gmr;
 #if BIPOSE_RT_SOA
-  // The same per frame for W components at once (Model::lane_prec_factor's
-  // lanes), and the scratch of one group: A^-1 broadcast to the lanes,
-  // Y = L^-1 A^-1, one product's joint precision (then its factor), its
-  // information vector, the hemisphere rule's signs, u = L^-1 Lambda_yt and
-  // the outputs.
+  // The model's components side by side (product_then_gmr; filled on the
+  // first call after reset(), so that only the generic path's users pay for
+  // them): each precision's factor Z (Lambda = Z^T Z, packed lower) and mu.
+  // Then the transforms per frame for W components at once, and the scratch
+  // of one group: A^-1 broadcast to the lanes, Y = Z A^-1, one product's
+  // joint precision (then its factor), its information vector, the
+  // hemisphere rule's signs, u = L^-1 Lambda_yt and the outputs.
   static constexpr std::size_t uG = std::size_t(la::lane_groups<S>(K_MAX));
+  bool model_lanes = false;                       ///< lane_prec_factor, lane_mu hold the model's
+  la::Lanes<S> lane_prec_factor[uP][uG][uPacked];  ///< Z of component (j, g W + w); spare lanes repeat K - 1
+  la::Lanes<S> lane_mu[uP][uG][uD];
   la::Lanes<S> lane_lam[uP][uG][uPacked];  ///< A^-T Lambda_jk A^-1
   la::Lanes<S> lane_eta[uP][uG][uD];       ///< its information vector, lam (A mu_jk + b)
   la::Lanes<S> lane_mean[uP][uG][uD];      ///< A mu_jk + b, only the rows of the model's quaternion blocks
@@ -184,6 +189,9 @@ struct GenericWorkspace {
   void reset() noexcept {
     comp.valid = false;
     for (int j = 0; j < P_MAX; ++j) frame_valid[j] = frame_transformed[j] = false;
+#if BIPOSE_RT_SOA
+    model_lanes = false;
+#endif
   }
 };
 
