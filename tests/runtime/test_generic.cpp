@@ -72,6 +72,32 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
       }
 }
 
+TEST_CASE("generic evaluate after another model is loaded and reset() equals a fresh workspace", "[runtime][generic]") {
+  // The workspace keeps the model's components (and the frames' transforms)
+  // between calls: reset() must drop them, or the second model is evaluated
+  // with the first one's.
+  auto g = bipose_test::rng(604);
+  bipose_test::FactoryOptions o;
+  o.K = 7;
+  o.P = 3;
+  const int D = 9;
+  const auto first = bipose_test::make_model_file(g, o, false, D);
+  const auto second = bipose_test::make_model_file(g, o, false, D);
+  auto m = std::make_unique<GModel>();
+  auto ws = std::make_unique<GWs>();
+  auto fresh = std::make_unique<GWs>();
+  TaskFrame<double, DM> frames[PM];
+  for (int j = 0; j < o.P; ++j) random_frame(g, D, false, frames[j]);
+  double out[DM], ref[DM];
+  REQUIRE(m->load(first.data(), first.size()) == Status::ok);
+  REQUIRE(outputs_valid(evaluate(*m, *ws, frames, 1.5, out)));
+  REQUIRE(m->load(second.data(), second.size()) == Status::ok);
+  ws->reset();
+  REQUIRE(outputs_valid(evaluate(*m, *ws, frames, 1.5, out)));
+  REQUIRE(outputs_valid(evaluate(*m, *fresh, frames, 1.5, ref)));
+  for (int i = 0; i < D - 1; ++i) CHECK(out[i] == ref[i]);
+}
+
 TEST_CASE("generic evaluate refuses singular / coupled frames", "[runtime][generic]") {
   auto g = bipose_test::rng(602);
   bipose_test::FactoryOptions o;
