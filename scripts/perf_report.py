@@ -120,6 +120,22 @@ def git_rev():
         return "(unknown)"
 
 
+# The revision whose gate budgets stand for the runtime before the kernel
+# layer (one factorisation and solve module, structure-of-arrays ticks, the
+# generic path on the same kernels): the "before" column of that section.
+BEFORE_KERNEL_LAYER = "b3fd16b"
+
+
+def budgets_at(rev, path):
+    """A budgets file as committed at rev (None without git or that revision)."""
+    try:
+        p = subprocess.run(["git", "-C", ROOT, "show", f"{rev}:{path}"], stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL, text=True)
+        return json.loads(p.stdout) if p.returncode == 0 else None
+    except (OSError, ValueError):
+        return None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build", "bench"))
@@ -314,6 +330,33 @@ def main():
     w("")
 
     # ------------------------------------------------------------------ arithmetic executed
+    # ------------------------------------------------------------------ before / after
+    hb = budgets_at(BEFORE_KERNEL_LAYER, "bench/budgets/host.json")
+    tbb = budgets_at(BEFORE_KERNEL_LAYER, "tests/target/budgets.json")
+    if hb:
+        w("## Before and after the kernel layer\n")
+        w(f"*Before*: the gates' budgets as committed at git {BEFORE_KERNEL_LAYER} (`git show {BEFORE_KERNEL_LAYER}:bench/budgets/host.json`,")
+        w(f"`…:tests/target/budgets.json`; each is the count the gate measured at that revision). *Now*: this run")
+        w("(host), tests/target/budgets.json (target). Instructions per tick or call; ratio = before / now.\n")
+        w("| figure | before | now | ratio |")
+        w("|---|---:|---:|---:|")
+        rows = []
+        for s_ in ("double", "float"):
+            for o in ORDERS:
+                rows.append((f"host {s_} {o}, K=10 P=2, insn/tick", hb["budgets"].get(f"tick.{s_}.{o}"), host[(s_, o)]))
+        for o in ORDERS:
+            rows.append((f"generic path {o}, K=10 P=3 D=15, host double insn/call",
+                         hb["budgets"].get(f"generic.double.{o}.K10P3"), sweepG[(3, o, 10)]))
+        for cpu in ("cortex-m4f", "cortex-m3"):
+            for o in ORDERS:
+                k = f"{o}.insn_per_tick_mean"
+                if tbb and cpu in tbb and cpu in tb and k in tbb[cpu] and k in tb[cpu]:
+                    rows.append((f"{cpu} float {o}, insn/tick (mean)", tbb[cpu][k], tb[cpu][k]))
+        for label, before, now in rows:
+            if before:
+                w(f"| {label} | {before:,} | {now:,} | {before / now:.2f}× |")
+        w("")
+
     w("## Arithmetic the tick executes\n")
     w("The floating-point multiplications of the measured code, counted from the same callgrind runs per instruction")
     w("(`scripts/bench_gate.py`'s `callgrind_profile`: every multiply or FMA instruction of the driver binary that")
@@ -454,8 +497,9 @@ def main():
         w(f"| {o} | {c:.2f} | {d:,.0f} | {dev * 100:.1f}% |")
     w("")
     w("The generic product-then-gmr path transforms every component's D × D precision with the dense A⁻¹ of each")
-    w("frame that moved (D³ + D²(D+1)/2 per component; the static frames are cached with their frame): cost linear")
-    w("in K with the D³ factor, nearly flat in P here (one frame moves), which the bimanual block-orthogonal path avoids.")
+    w("frame that moved, from the precision's factor Z (Λ = ZᵀZ): Y = Z A⁻¹ and YᵀY, D²(D+1) per component, W components")
+    w("at a time on x86-64 (the static frames are cached with their frame): cost linear in K with the D³ factor, nearly")
+    w("flat in P here (one frame moves), which the bimanual block-orthogonal path avoids.")
     w("The generic gmr-then-product path is dominated by the per-frame Cholesky, L⁻¹A⁻¹ and its Gram matrix (O(P·D³))")
     w("plus the per-frame GMR (O(K·P·D²)), so it grows with P much more than with K.\n")
     w("Bimanual P = 1 → 2 (table above, K = 10): "
