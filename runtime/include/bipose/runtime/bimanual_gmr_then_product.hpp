@@ -40,7 +40,7 @@ inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
   // Hemisphere rule (docs/runtime.md "Hemispheres"): frame 1's output
   // quaternion blocks are negated where they lie opposite to frame 0's.
   const BimanualFrameBlocks<S>* f0 = m.kind[0] == FrameKind::partner ? &partner : &obj;
-  S* X0 = st.cov[0];
+  S* X0 = st.X0;
   for (int j = 0; j < P; ++j) {
     const BimanualFrameBlocks<S>* f = m.kind[j] == FrameKind::partner ? &partner : &obj;
     // The frames of a trained bimanual model share t's marginal (the time

@@ -21,12 +21,6 @@
 namespace bipose {
 namespace rt {
 
-/// Hemisphere rule of the generic path: sg[i] = -1 on each of the model's
-/// quaternion blocks (start s in D-space, s - shift in the n-vectors here)
-/// where frame j's transformed mean tm lies opposite to frame 0's m0, +1
-/// elsewhere. The frame's Gaussian then enters the product with the block
-/// negated: precision F Lt F, information vector F e (F = diag(sg)). Returns
-/// whether any block is negated.
 /// f(o) for each of the model's quaternion blocks that the hemisphere rule
 /// reads in the n-vectors here: start s in D-space at offset o = s - shift
 /// (a block at the input, s = 0, is none).
@@ -39,6 +33,12 @@ inline void for_quaternion_blocks(const Model<S, D_MAX, K_MAX, P_MAX>& m, int sh
   }
 }
 
+/// Hemisphere rule of the generic path: sg[i] = -1 on each of the model's
+/// quaternion blocks (start s in D-space, s - shift in the n-vectors here)
+/// where frame j's transformed mean tm lies opposite to frame 0's m0, +1
+/// elsewhere. The frame's Gaussian then enters the product with the block
+/// negated: precision F Lt F, information vector F e (F = diag(sg)). Returns
+/// whether any block is negated.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline bool hemisphere_signs(const Model<S, D_MAX, K_MAX, P_MAX>& m, int shift, int n, const S* m0, const S* tm,
                              S* sg) noexcept {

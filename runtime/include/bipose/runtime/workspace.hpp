@@ -76,17 +76,17 @@ struct BimanualProductState {
 #endif
 };
 
-/// Bimanual gmr_then_product (D = 15, P <= 2): per frame the GMR (frame-local)
-/// and its world mean and covariance S_j = A_j X_j A_j^T; for P = 2 the
-/// factor of S_0 + S_1.
+/// Bimanual gmr_then_product (D = 15, P <= 2): per frame the GMR (frame-local
+/// mean m_j, covariance X_j) and its world mean; for P = 2 the product in
+/// frame 0's coordinates, X_0 + C X_1 C^T (C = A_0^T A_1), and its factor.
 template <class S, int K_MAX>
 struct BimanualGmrFirstState {
   static constexpr int O = bimanual::D - 1, kPacked = la::packed_size(O);
   static constexpr std::size_t uO = std::size_t(O), uPacked = std::size_t(kPacked);
   FrameRegression<S, O, K_MAX> gmr;
-  S mean[2][uO];       ///< world means of frames 0 and 1
-  S cov[2][uPacked];   ///< S_0, S_1
-  S sum[uPacked];      ///< S_0 + S_1, then its factor
+  S mean[2][uO];     ///< world means of frames 0 and 1
+  S X0[uPacked];     ///< frame 0's GMR covariance X_0
+  S sum[uPacked];    ///< X_0 + C X_1 C^T, then its factor
   S inv_diag[uO];
   S y[uO];
 };
