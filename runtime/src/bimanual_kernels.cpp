@@ -16,6 +16,7 @@ namespace rt {
   template void packed_block_information_acc<S>(const BlockRotations<S>&, const Vec3<S>&, const Vec3<S>&, const S*, \
                                                 const S*, S*) noexcept;                                            \
   template bool packed_condition_on_time<S>(S*, const S*, ConditionedComponent<S>&) noexcept;                      \
+  template bool packed_condition_at_time<S>(S*, const S*, S, ConditionedComponent<S>&, S*) noexcept;               \
   template void packed_back_substitute<S>(const S*, const ConditionedComponent<S>&, S*) noexcept;
 BIPOSE_RT_INSTANTIATE(float)
 BIPOSE_RT_INSTANTIATE(double)
@@ -28,6 +29,8 @@ BIPOSE_RT_INSTANTIATE(double)
                                                const la::Lanes<S>*, const la::Lanes<S>*, la::Lanes<S>*) noexcept;  \
   template bool packed_condition_on_time<la::Lanes<S>>(la::Lanes<S>*, const la::Lanes<S>*,                         \
                                                        ConditionedComponent<la::Lanes<S>>&) noexcept;              \
+  template bool packed_condition_at_time<la::Lanes<S>>(la::Lanes<S>*, const la::Lanes<S>*, S,                      \
+                                                       ConditionedComponent<la::Lanes<S>>&, la::Lanes<S>*) noexcept; \
   template void packed_back_substitute<la::Lanes<S>>(const la::Lanes<S>*, const ConditionedComponent<la::Lanes<S>>&, \
                                                      la::Lanes<S>*) noexcept;
 BIPOSE_RT_INSTANTIATE_LANES(float)

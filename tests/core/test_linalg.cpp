@@ -148,3 +148,32 @@ TEST_CASE("la: congruences and the dense inverse agree with Eigen", "[linalg]") 
   double Nn[4] = {1.0, std::nan(""), 0.0, 1.0};
   CHECK_FALSE(bipose::la::invert(Nn, 2, 2, I, G));
 }
+
+TEST_CASE("la: conditioning at a known first variable gives Eigen's conditional mean", "[linalg]") {
+  std::mt19937_64 g(23);
+  for (int o : {1, 3, 14}) {
+    const Mat A = random_spd(g, o + 1);
+    const Vec eta = Vec::LinSpaced(o + 1, -0.7, 1.3);
+    const double t = 0.37;
+    // y(t) = Lambda_yy^-1 (eta_y - Lambda_yt t), by Eigen's LLT.
+    const Vec want = A.bottomRightCorner(o, o).llt().solve(eta.tail(o) - A.col(0).tail(o) * t);
+    std::vector<double> a = pack(A), b = a;
+    const std::size_t uo = static_cast<std::size_t>(o);
+    std::vector<double> z(uo), d(uo);
+    REQUIRE(bipose::la::condition_at_first<0>(a.data(), eta.data(), o, t, d.data(), z.data()));
+    bipose::la::backward<0, 1>(a.data(), d.data(), o, z.data());
+    CHECK((Eigen::Map<const Vec>(z.data(), o) - want).norm() < 1e-12 * (1.0 + want.norm()));
+    // The two-right-hand-side form, y = L^-T (v - u t), agrees at rounding level.
+    std::vector<double> u(uo), v(uo), d2(uo);
+    double schur = 0.0;
+    REQUIRE(bipose::la::condition_on_first<0>(b.data(), eta.data(), o, d2.data(), u.data(), v.data(), schur,
+                                              static_cast<double*>(nullptr)));
+    for (int i = 0; i < o; ++i) v[std::size_t(i)] -= u[std::size_t(i)] * t;
+    bipose::la::backward<0, 1>(b.data(), d2.data(), o, v.data());
+    for (int i = 0; i < o; ++i) CHECK(v[std::size_t(i)] == Approx(z[std::size_t(i)]).margin(1e-12));
+  }
+  double neg[6] = {1.0, 0.5, 1.0, 0.0, 2.0, 1.0};  // Lambda_yy = [[1, 2], [2, 1]]: indefinite
+  const double eta[3] = {0.0, 1.0, 1.0};
+  double z[2], d[2];
+  CHECK_FALSE(bipose::la::condition_at_first<2>(neg, eta, 2, 0.5, d, z));
+}

@@ -508,6 +508,18 @@ BIPOSE_ALWAYS_INLINE bool condition_on_first(S* M, const S* eta, int o, S* inv_d
   return ok && positive.all();
 }
 
+/// condition_on_first at a known first variable x0, for a caller that needs
+/// only the conditional mean of y: factors Lambda_yy = L L^T in place and
+/// forms z = L^-1 (eta_y - Lambda_yt x0), so y = L^-T z. One right-hand side
+/// instead of two, and no Schur complement (the marginal of t is not
+/// needed). False when Lambda_yy is not SPD in S.
+template <int NC, class S>
+BIPOSE_ALWAYS_INLINE bool condition_at_first(S* M, const S* eta, int o, scalar_of<S> x0, S* inv_diag,
+                                             S* z) noexcept {
+  for_n<NC>(o, [&](auto i) BIPOSE_LAMBDA_INLINE { z[i] = eta[1 + i] - M[pidx(1 + i, 0)] * x0; });
+  return cholesky<NC, 1>(M, o, inv_diag, z);
+}
+
 /// log det A = 2 sum log L_ii from the factor in a (block SKIP..).
 template <int SKIP = 0, class S>
 inline S log_det(const S* a, int n) noexcept {

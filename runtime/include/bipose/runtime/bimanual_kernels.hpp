@@ -242,6 +242,15 @@ struct ConditionedComponent {
 template <class S>
 BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept;
 
+/// packed_condition_on_time at a known t, when only y(t) is wanted (a
+/// component whose product changes every tick): factors Lambda_yy in place
+/// as above and z = L^-1 (eta_y - Lambda_yt t) into z (la::condition_at_first),
+/// so y(t) = L^-T z by packed_back_substitute; c.u, c.v and c.inv_stt are
+/// not formed. Returns false when Lambda_yy is not SPD in S.
+template <class S>
+BIPOSE_RT_KERNEL bool packed_condition_at_time(S* M, const S* eta, la::scalar_of<S> t, ConditionedComponent<S>& c,
+                                               S* z) noexcept;
+
 /// x = L^-T z in place (L from packed_condition_on_time in M), by columns of
 /// L^T = rows of L, which are contiguous in packed lower storage.
 template <class S>

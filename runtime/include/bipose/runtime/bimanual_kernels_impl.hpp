@@ -97,6 +97,12 @@ BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* et
 }
 
 template <class S>
+BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_at_time(S* M, const S* eta, la::scalar_of<S> t,
+                                                               ConditionedComponent<S>& c, S* z) noexcept {
+  return la::condition_at_first<14>(M, eta, 14, t, c.inv_diag, z);
+}
+
+template <class S>
 BIPOSE_RT_KERNEL void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
   la::backward<14, 1>(M, c.inv_diag, 14, x);
 }

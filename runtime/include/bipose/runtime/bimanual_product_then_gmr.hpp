@@ -159,14 +159,18 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       if (base != st.lane_lam)
         for (int i = 0; i < kP; ++i) st.lane_lam[i] = base[i];
       ConditionedComponent<L> cc;
-      if (!packed_condition_on_time(st.lane_lam, st.lane_eta, cc)) return false;
       L a[O], gt[O];
-      for (int i = 0; i < O; ++i) a[i] = has_partner ? cc.v[i] - cc.u[i] * t : cc.v[i];
-      packed_back_substitute(st.lane_lam, cc, a);
-      if (!has_partner) {
-        for (int i = 0; i < O; ++i) gt[i] = cc.u[i];
+      if (has_partner) {
+        if (!packed_condition_at_time(st.lane_lam, st.lane_eta, t, cc, a)) return false;
+      } else {
+        if (!packed_condition_on_time(st.lane_lam, st.lane_eta, cc)) return false;
+        for (int i = 0; i < O; ++i) {
+          a[i] = cc.v[i];
+          gt[i] = cc.u[i];
+        }
         packed_back_substitute(st.lane_lam, cc, gt);
       }
+      packed_back_substitute(st.lane_lam, cc, a);
       if (has_partner && jp == 0 && any != 0)  // negate_quaternion_outputs, lane by lane
         for (int b = 0; b < 2; ++b) {
           L sign(S(1));
@@ -262,7 +266,7 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
   // components (no partner frame) are rebuilt.
   if (has_partner || !comp.valid || want_cov) {
     // With a partner frame every component changes every tick: condition it
-    // and evaluate its mean at this t at once (one back substitution).
+    // at this t at once (one forward and one back substitution).
     // Without one, the products are cached as y_k(t) = a_k - g_k t.
     comp.valid = false;
     ConditionedComponent<S> cc;
@@ -296,12 +300,15 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
       }
       if (base != st.lam)
         for (int i = 0; i < kP; ++i) st.lam[i] = base[i];
-      if (!packed_condition_on_time(st.lam, st.eta, cc)) return false;
-      if constexpr (kCov)
-        if (want_cov && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
       S* a = comp.a[k];
       if (has_partner) {
-        for (int i = 0; i < O; ++i) a[i] = cc.v[i] - cc.u[i] * t;
+        if (!packed_condition_at_time(st.lam, st.eta, t, cc, a)) return false;
+      } else if (!packed_condition_on_time(st.lam, st.eta, cc)) {
+        return false;
+      }
+      if constexpr (kCov)
+        if (want_cov && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
+      if (has_partner) {
         packed_back_substitute(st.lam, cc, a);
         if (jp == 0) negate_quaternion_outputs(flips, a);
       } else {
