@@ -27,7 +27,7 @@ template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
 inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, BimanualGmrFirstState<S, K_MAX>& st,
                                      S t, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
                                      S* out, Cov cov) noexcept {
-  constexpr int O = bimanual::D - 1, kP = la::packed_size(O);
+  constexpr int O = bimanual::D - 1;
   // The product's factorisation runs once per tick: unrolled it saves ~3k
   // instructions on x86-64, but costs ~8 KB of code, so a size-optimised
   // build (-Os, the Cortex-M images) takes the run-time loops.
@@ -46,13 +46,10 @@ inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
     // The frames of a trained bimanual model share t's marginal (the time
     // block of every A is 1): then frame 0's weights serve every frame.
     if (j == 0 || !m.time_marginal_shared) time_weights(m, j, t, st.gmr.w);
-    gmr_in_frame<O>(m, st.gmr, j, t);
+    gmr_in_frame<O>(m, st.gmr, j, t, j == 0 ? X0 : st.gmr.X);
     S* mw = st.mean[j];
     block_affine<O, 0>(*f, st.gmr.m, mw);
-    if (j == 0) {
-      for (int i = 0; i < kP; ++i) X0[i] = st.gmr.X[i];
-      continue;
-    }
+    if (j == 0) continue;
     constexpr int qL = bimanual::kLeftQuat - 1, qR = bimanual::kRightQuat - 1;
     const int flips = hemisphere_flips(mw + qL, mw + qR, st.mean[0] + qL, st.mean[0] + qR);
     negate_quaternion_outputs(flips, mw);

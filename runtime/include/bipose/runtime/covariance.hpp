@@ -184,29 +184,23 @@ inline void product_covariance_blocks(const S* X0, const S* L, const S* inv_diag
         for (int c = 0; c < len; ++c) W[i * len + c] = X0[la::pidx(i, o + c)];
       la::forward_rows(L, inv_diag, n, W, len, len);
     }
-    S f[16];  // the block in frame 0's coordinates
+    constexpr int kP4 = la::packed_size(4);
+    S f[kP4];  // the block in frame 0's coordinates, packed lower
     for (int r = 0; r < len; ++r)
-      for (int c = r; c < len; ++c) {
+      for (int c = 0; c <= r; ++c) {
         S s = X0[la::pidx(o + r, o + c)];
         if (L != nullptr)
           for (int q = 0; q < n; ++q) s -= W[q * len + r] * W[q * len + c];
-        f[r * len + c] = s;
-        f[c * len + r] = s;
+        f[la::pidx(r, c)] = s;
       }
-    const S* R = rot[b];  // column-major: R(r, p) = R[r + p * len]
-    S T[16];              // T = f R^T
+    // R f R^T = B^T f B for B = R^T, which is R's column-major array read
+    // row-major.
+    S T[16], g[kP4];
+    la::congruence_t(f, rot[b], len, len, T, g);
     for (int r = 0; r < len; ++r)
-      for (int c = 0; c < len; ++c) {
-        S s = S(0);
-        for (int p = 0; p < len; ++p) s += f[r * len + p] * R[c + p * len];
-        T[r * len + c] = s;
-      }
-    for (int r = 0; r < len; ++r)
-      for (int c = r; c < len; ++c) {
-        S s = S(0);
-        for (int p = 0; p < len; ++p) s += R[r + p * len] * T[p * len + c];
-        blk[b][r * 4 + c] = s;
-        blk[b][c * 4 + r] = s;
+      for (int c = 0; c <= r; ++c) {
+        blk[b][r * 4 + c] = g[la::pidx(r, c)];
+        blk[b][c * 4 + r] = g[la::pidx(r, c)];
       }
   }
   store_blocks(blk, cw);

@@ -202,11 +202,12 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
 
 /// GMR on t inside frame j (gmr_then_product), from the time weights in g.w
 /// (time_weights(m, j, t, g.w)): component means, the mean g.m and the
-/// covariance (+ reg I, packed) g.X, frame-local. NC > 0 fixes the number of
-/// outputs at compile time.
+/// covariance (+ reg I, packed) into X (g.X if null), frame-local. NC > 0
+/// fixes the number of outputs at compile time.
 template <int NC, class S, int D_MAX, int K_MAX, int P_MAX, int O_MAX>
-inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j,
-                         S t) noexcept {
+inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j, S t,
+                         S* X = nullptr) noexcept {
+  S* const gX = X != nullptr ? X : g.X;
   const int K = m.K;
   const int O = NC > 0 ? NC : m.D - 1;
 #if BIPOSE_RT_SIMD
@@ -285,26 +286,26 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
         la::static_for<nv * W, r + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { tail[c - nv * W] += w * C[c] + wdr * d[c]; });
       }
 #if BIPOSE_RT_SIMD
-      la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(g.X + o + h * W, acc[h]); });
+      la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(gX + o + h * W, acc[h]); });
 #endif
-      la::static_for<nv * W, r + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { g.X[o + c] = tail[c - nv * W]; });
+      la::static_for<nv * W, r + 1>([&](auto c) BIPOSE_LAMBDA_INLINE { gX[o + c] = tail[c - nv * W]; });
     });
   } else {
     const int np = la::packed_size(O);
-    for (int i = 0; i < np; ++i) g.X[i] = S(0);
+    for (int i = 0; i < np; ++i) gX[i] = S(0);
     for (int k = 0; k < K; ++k) {
       const S w = g.w[k];
       const S* C = m.mat[j][k].data();
       const S* d = g.dev[k];
       for (int r = 0; r < O; ++r) {
-        S* xr = g.X + la::pidx(r, 0);
+        S* xr = gX + la::pidx(r, 0);
         const S* cr = C + la::pidx(r, 0);
         const S wdr = w * d[r];
         for (int c = 0; c <= r; ++c) xr[c] += w * cr[c] + wdr * d[c];
       }
     }
   }
-  for (int r = 0; r < O; ++r) g.X[la::pidx(r, r)] += m.reg;
+  for (int r = 0; r < O; ++r) gX[la::pidx(r, r)] += m.reg;
 }
 
 }  // namespace rt
