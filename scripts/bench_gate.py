@@ -9,7 +9,9 @@ bench/budgets/host.json with a tolerance (default +5%). The same ticks written
 the straightforward way are counted too: the ratio is the deterministic
 speed-up, and product-then-gmr's must stay >= 20x. A count above
 budget * (1 + tolerance) fails with the benchmark, the budget and the measured
-count. A count well below the budget passes with a hint to --update.
+count. A count well below the budget passes with a hint to --update. The
+file's "ceilings" are absolute goals with no tolerance (product-then-gmr's
+double tick <= 35k); --update keeps them and refuses a count above one.
 
   /usr/bin/python3 scripts/bench_gate.py                        # check build/bench (exit 1 on a regression)
   /usr/bin/python3 scripts/bench_gate.py --update --note "why"  # re-measure on purpose, rewrite
@@ -194,6 +196,9 @@ def main():
             budget = json.load(f)
     tol = a.tolerance if a.tolerance is not None else float(budget.get("tolerance", 0.05))
     limits = budget.get("budgets", {})
+    # Absolute goals (insn, no tolerance), kept across --update: the
+    # budgets follow the code, the ceilings hold a promise.
+    ceilings = budget.get("ceilings", {})
     cxx = compiler_id(a.build_dir)
     if not a.update and budget.get("compiler") and budget["compiler"] != cxx:
         print(f"bench_gate: warning: budgets were measured with '{budget['compiler']}', this build uses '{cxx}'")
@@ -212,6 +217,8 @@ def main():
             failures.append(f"{name}: {e}")
             continue
         measured[name] = n
+        if name in ceilings and n > int(ceilings[name]):
+            failures.append(f"{name}: measured {n} {unit} > ceiling {int(ceilings[name])} {unit} (the goal in {a.budget})")
         if a.update:
             print(f"  {name:40s} {n:>12d} {unit}")
             continue
@@ -227,6 +234,8 @@ def main():
         else:
             state = "ok"
         hint = "  (well under budget: consider --update)" if n < b * (1.0 - tol) else ""
+        if name in ceilings:
+            hint += f"  (goal <= {int(ceilings[name])}: {'met' if n <= int(ceilings[name]) else 'FAIL'})"
         print(f"  {state:4s} {name:40s} {n:>12d} {unit:9s} budget {b:>12d} ({rel:+.1f}%){hint}")
 
     # Straightforward baselines of the measured tick cases, and the ratios.
@@ -265,6 +274,7 @@ def main():
             "how": "scripts/bench_gate.py --update (valgrind callgrind Ir, collection toggled around the measured code)",
             "note": a.note if a.note is not None else budget.get("note", ""),
             "budgets": dict(sorted(limits.items())),
+            **({"ceilings": dict(sorted(ceilings.items()))} if ceilings else {}),
             "straightforward_insn_per_tick": dict(sorted(baseline.items())),
         }
         os.makedirs(os.path.dirname(a.budget), exist_ok=True)

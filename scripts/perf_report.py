@@ -329,7 +329,6 @@ def main():
         w("| wall-clock figures | skipped (`--no-wallclock`) | |")
     w("")
 
-    # ------------------------------------------------------------------ arithmetic executed
     # ------------------------------------------------------------------ before / after
     hb = budgets_at(BEFORE_KERNEL_LAYER, "bench/budgets/host.json")
     tbb = budgets_at(BEFORE_KERNEL_LAYER, "tests/target/budgets.json")
@@ -357,6 +356,7 @@ def main():
                 w(f"| {label} | {before:,} | {now:,} | {before / now:.2f}× |")
         w("")
 
+    # ------------------------------------------------------------------ arithmetic executed
     w("## Arithmetic the tick executes\n")
     w("The floating-point multiplications of the measured code, counted from the same callgrind runs per instruction")
     w("(`scripts/bench_gate.py`'s `callgrind_profile`: every multiply or FMA instruction of the driver binary that")
@@ -365,8 +365,8 @@ def main():
     w("multiplications. Padding lanes count as well: K = 10 fills two-double vectors exactly, but four floats (or four")
     w("doubles with AVX) take 12 lanes and eight floats 16, which is why those rows count more. The bimanual A =")
     w("blkdiag(1, R, E, R, E) is block-orthogonal, so the congruence A Λ Aᵀ touches only the lower block triangle, and")
-    w("the per-component products share one Cholesky with their two forward solves (docs/runtime.md \"Storage and")
-    w("kernels\"). The driver's `run` holds `tick` and what it inlines.\n")
+    w("each per-component product takes one Cholesky with one forward solve at the known t (docs/runtime.md \"Storage")
+    w("and kernels\"). The driver's `run` holds `tick` and what it inlines.\n")
     w("| build | order | insn/tick | multiplications/tick | insn per multiplication |")
     w("|---|---|---:|---:|---:|")
     for s in ("double", "float"):
