@@ -57,11 +57,13 @@ inline Quat<S> qconj(const Quat<S>& q) noexcept {
 /// Quaternion matrix E(eps) of eq. (3): E(e1) e2 == e1 * e2.
 template <typename S>
 inline Mat4<S> qmatrix(const Quat<S>& q) noexcept {
+  // Entry by entry, not with Eigen's comma initializer, which a
+  // size-optimised build (-Os, the Cortex-M images) calls once per entry.
   Mat4<S> E;
-  E << q[0], -q[1], -q[2], -q[3],  //
-      q[1], q[0], -q[3], q[2],     //
-      q[2], q[3], q[0], -q[1],     //
-      q[3], -q[2], q[1], q[0];
+  E(0, 0) = q[0], E(0, 1) = -q[1], E(0, 2) = -q[2], E(0, 3) = -q[3];
+  E(1, 0) = q[1], E(1, 1) = q[0], E(1, 2) = -q[3], E(1, 3) = q[2];
+  E(2, 0) = q[2], E(2, 1) = q[3], E(2, 2) = q[0], E(2, 3) = -q[1];
+  E(3, 0) = q[3], E(3, 1) = -q[2], E(3, 2) = q[1], E(3, 3) = q[0];
   return E;
 }
 
@@ -116,10 +118,10 @@ inline Quat<S> qexp(const Vec3<S>& r) noexcept {
 template <typename S>
 inline Mat3<S> quat_to_rotation(const Quat<S>& q) noexcept {
   const S w = q[0], x = q[1], y = q[2], z = q[3];
-  Mat3<S> R;
-  R << S(1) - S(2) * (y * y + z * z), S(2) * (x * y - w * z), S(2) * (x * z + w * y),
-      S(2) * (x * y + w * z), S(1) - S(2) * (x * x + z * z), S(2) * (y * z - w * x),
-      S(2) * (x * z - w * y), S(2) * (y * z + w * x), S(1) - S(2) * (x * x + y * y);
+  Mat3<S> R;  // entry by entry, as qmatrix
+  R(0, 0) = S(1) - S(2) * (y * y + z * z), R(0, 1) = S(2) * (x * y - w * z), R(0, 2) = S(2) * (x * z + w * y);
+  R(1, 0) = S(2) * (x * y + w * z), R(1, 1) = S(1) - S(2) * (x * x + z * z), R(1, 2) = S(2) * (y * z - w * x);
+  R(2, 0) = S(2) * (x * z - w * y), R(2, 1) = S(2) * (y * z + w * x), R(2, 2) = S(1) - S(2) * (x * x + y * y);
   return R;
 }
 
