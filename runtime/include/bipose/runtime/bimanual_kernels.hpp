@@ -159,25 +159,17 @@ BIPOSE_ALWAYS_INLINE void congruence_lanes(const V* const* B, const V* L, const 
   });
 }
 
-/// eta += A (v + L A^T b) (packed_block_information_acc) in plain arithmetic
+/// eta += A (v + L u) (packed_block_information_acc) in plain arithmetic
 /// on V, as congruence_pair.
 template <class V, class S>
-BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& pa, const Vec3<S>& pb, const V* v,
+BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& ua, const Vec3<S>& ub, const V* v,
                                           const V* L, V* eta) noexcept {
-  // A^T b, nonzero only in the two position blocks (1 and 3).
-  V atb[2][3];
-  static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-    const V* Ra = B[1];
-    const V* Rb = B[3];
-    atb[0][c] = Ra[3 * c] * pa[0] + Ra[3 * c + 1] * pa[1] + Ra[3 * c + 2] * pa[2];
-    atb[1][c] = Rb[3 * c] * pb[0] + Rb[3 * c + 1] * pb[1] + Rb[3 * c + 2] * pb[2];
-  });
-  V w[15];
+  V w[15];  // v + L u, u nonzero only in the two position blocks (1 and 3)
   static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
     V s = v[r];
     static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      s += L[pidx(r, kBlockOff[1] + c)] * atb[0][c];
-      s += L[pidx(r, kBlockOff[3] + c)] * atb[1][c];
+      s += L[pidx(r, kBlockOff[1] + c)] * ua[c];
+      s += L[pidx(r, kBlockOff[3] + c)] * ub[c];
     });
     w[r] = s;
   });
@@ -203,11 +195,13 @@ template <int T0, class S>
 BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base,
                                                   S* M) noexcept;
 
-/// eta += A (v + L A^T b) (= A L mu + (A L A^T) b for v = L mu), with
-/// b = [0, p_a, 0, p_b, 0]: the information vector of a transformed Gaussian.
+/// eta += A (v + L u) with u = A^T b = [0, u_a, 0, u_b, 0] (= A L mu +
+/// (A L A^T) b for v = L mu): the information vector of a transformed
+/// Gaussian. u is the frame's offset in its own coordinates
+/// (BimanualFrameBlocks::local_offsets), the same for every component.
 template <class S>
-BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
-                                                   const Vec3<S>& pb, const S* v, const S* L, S* eta) noexcept;
+BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& ua,
+                                                   const Vec3<S>& ub, const S* v, const S* L, S* eta) noexcept;
 
 #if BIPOSE_RT_SOA
 /// The two kernels above for W components at once (la::Lanes, structure of
@@ -218,8 +212,8 @@ template <class S>
 BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
                                                  const la::Lanes<S>* base, la::Lanes<S>* M) noexcept;
 template <class S>
-BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& pa,
-                                                  const Vec3<S>& pb, const la::Lanes<S>* v, const la::Lanes<S>* L,
+BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& ua,
+                                                  const Vec3<S>& ub, const la::Lanes<S>* v, const la::Lanes<S>* L,
                                                   la::Lanes<S>* eta) noexcept;
 #endif
 

@@ -67,10 +67,10 @@ BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, co
 }
 
 template <class S>
-BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& pa,
-                                                       const Vec3<S>& pb, const S* v, const S* L,
+BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& ua,
+                                                       const Vec3<S>& ub, const S* v, const S* L,
                                                        S* eta) noexcept {
-  information_acc(A.B, pa, pb, v, L, eta);
+  information_acc(A.B, ua, ub, v, L, eta);
 }
 
 #if BIPOSE_RT_SOA
@@ -80,10 +80,10 @@ BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, c
   congruence_lanes<1>(B, L, base, M);
 }
 template <class S>
-BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& pa,
-                                                  const Vec3<S>& pb, const la::Lanes<S>* v, const la::Lanes<S>* L,
+BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& ua,
+                                                  const Vec3<S>& ub, const la::Lanes<S>* v, const la::Lanes<S>* L,
                                                   la::Lanes<S>* eta) noexcept {
-  information_acc(B, pa, pb, v, L, eta);
+  information_acc(B, ua, ub, v, L, eta);
 }
 #endif
 

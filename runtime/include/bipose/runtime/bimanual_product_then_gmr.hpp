@@ -1,9 +1,18 @@
 // Bimanual product-then-gmr (docs/runtime.md "Reproduction orders"): per
 // component the product of the frames' transformed Gaussians in precision
 // form (packed, core/linalg.hpp), conditioned on t, then GMR on t over the
-// components. The object frames' sum is cached until the object moves; the
-// partner frame changes every tick. Called by regress_bimanual (evaluate.hpp)
-// with the frames built from the aligned poses.
+// components. Called by regress_bimanual (evaluate.hpp) with the frames built
+// from the aligned poses.
+//
+// With a partner and an object frame (P = 2) the product is formed in the
+// object frame's coordinates x' = A_o^T x. A_o is block-orthogonal, so
+//   A_o^T (A_o L_o A_o^T + A_p L_p A_p^T) A_o = L_o + C L_p C^T, C = A_o^T A_p,
+// the information vector is L_o (mu_o + A_o^T b_o) + C L_p (mu_p + A_p^T b_p),
+// and conditioning on t (whose block of A is 1) commutes with the rotation:
+// y(t) = A_o y'(t), once for the mixture. One block congruence per component
+// and tick, whether or not the object moved (the object's term is cached
+// until it does). With the object frame alone (P = 1) the transformed
+// product and its conditioning are cached until the object moves.
 #pragma once
 
 #include <cstddef>
@@ -32,6 +41,34 @@ inline FirstFrames first_frames(const M& m) noexcept {
     if (m.kind[j] == FrameKind::object && f.object < 0) f.object = j;
   }
   return f;
+}
+
+/// The partner frame as the products take it: in the object frame's
+/// coordinates (rel: C = A_o^T A_p) or the world's, and its offsets in its
+/// own coordinates (u_a, u_b of the information kernels).
+template <class S>
+inline void partner_for_product(bool rel, const BimanualFrameBlocks<S>& partner, const BimanualFrameBlocks<S>& obj,
+                                BimanualFrameBlocks<S>& pf, Vec3<S>& ua, Vec3<S>& ub) noexcept {
+  if (rel)
+    pf.relative(obj, partner, 0);
+  else
+    pf = partner;
+  partner.local_offsets(ua, ub);
+}
+
+/// The mixture formed in the object frame's coordinates, mapped to the
+/// world: the 14 outputs (out = A_o out) and, with cov, the covariance blocks
+/// this tick formed. The components' blocks (cov->comp) stay in the object
+/// frame's coordinates, which a rigid motion of the whole scene leaves as
+/// they are (the staged policy reuses them).
+template <class S, class Cov>
+inline void object_to_world(const BimanualFrameBlocks<S>& obj, S* out, Cov cov) noexcept {
+  block_rotate<false>(obj, out, out);
+  if constexpr (kWithCovariance<Cov>)
+    if (cov != nullptr) {
+      const S* rot[4] = {obj.Ra.data(), obj.Ea.data(), obj.Rb.data(), obj.Eb.data()};
+      rotate_arm_blocks(rot, *cov);
+    }
 }
 
 #if BIPOSE_RT_SOA
@@ -99,25 +136,36 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   if constexpr (kCov) want_cov = cov != nullptr;
   constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
   const int K = m.K, P = m.P, G = la::lane_groups<S>(K);
-  const FirstFrames ff = first_frames(m);  // the hemisphere rule as in regress_product_then_gmr_scalar
+  const FirstFrames ff = first_frames(m);  // as in regress_product_then_gmr_scalar
   const int jp = ff.partner, jo = ff.object;
   const bool has_partner = jp >= 0;
+  const bool rel = has_partner && jo >= 0;  // in the object frame's coordinates
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
   const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;
   if (!same_object) {
     LaneRotations<S> ob(st.lane_rot[0]);
-    ob.fill(obj);
-    for (int g = 0; g < G; ++g) {
-      for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
-      for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
-      for (int j = 0; j < P; ++j) {
-        if (m.kind[j] != FrameKind::object) continue;
-        lanes_block_congruence_acc(ob.B, m.lane_mat[j][g], st.lane_static_lam[g], st.lane_static_lam[g]);
-        lanes_block_information_acc(ob.B, obj.pa, obj.pb, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_static_eta[g]);
+    Vec3<S> ua, ub;
+    obj.local_offsets(ua, ub);
+    if (rel) {
+      BimanualFrameBlocks<S> own;  // the object frame in its own coordinates
+      own.set_identity();
+      ob.fill(own);
+      for (int g = 0; g < G; ++g) {
+        for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
+        lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[jo][g], m.lane_mat[jo][g], st.lane_static_eta[g]);
+      }
+    } else {
+      ob.fill(obj);
+      for (int g = 0; g < G; ++g) {
+        for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
+        for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
+        for (int j = 0; j < P; ++j) {
+          if (m.kind[j] != FrameKind::object) continue;
+          lanes_block_congruence_acc(ob.B, m.lane_mat[j][g], st.lane_static_lam[g], st.lane_static_lam[g]);
+          lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_static_eta[g]);
+        }
       }
     }
-    if (jo >= 0)
-      for (int g = 0; g < G; ++g) lane_quaternion_means(ob, m.lane_quat_mu[jo][g], st.lane_static_q[g]);
     st.static_valid = true;
     st.static_object = object;
     comp.valid = false;
@@ -127,15 +175,18 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   const bool lane_gmr = has_partner && !want_cov;
   if (has_partner || !comp.valid || want_cov) {
     comp.valid = false;
+    BimanualFrameBlocks<S> pf;
+    Vec3<S> ua, ub;
+    partner_for_product(rel, partner, obj, pf, ua, ub);
     LaneRotations<S> plain(st.lane_rot[0]), flipped(st.lane_rot[1]);
-    plain.fill(partner);
+    plain.fill(pf);
     for (int g = 0; g < G; ++g) {
       int flips[unsigned(W)] = {};
       int any = 0;
-      if (has_partner && jo >= 0) {  // hemisphere_flips, lane by lane
+      if (rel) {  // hemisphere_flips, lane by lane, against the object's own means
         L qp[8];
         lane_quaternion_means(plain, m.lane_quat_mu[jp][g], qp);
-        const L* qo = st.lane_static_q[g];
+        const L* qo = m.lane_quat_mu[jo][g];
         const L dl = qp[0] * qo[0] + qp[1] * qo[1] + qp[2] * qo[2] + qp[3] * qo[3];
         const L dr = qp[4] * qo[4] + qp[5] * qo[5] + qp[6] * qo[6] + qp[7] * qo[7];
         for (int w = 0; w < W; ++w) {
@@ -148,12 +199,12 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
         flipped.flip(plain, flips);
         B = flipped.B;
       }
-      const L* base = st.lane_static_lam[g];
+      const L* base = rel ? m.lane_mat[jo][g] : st.lane_static_lam[g];
       for (int i = 0; i < N; ++i) st.lane_eta[i] = st.lane_static_eta[g][i];
       for (int j = 0; j < P; ++j) {
         if (m.kind[j] != FrameKind::partner) continue;
         lanes_block_congruence_acc(B, m.lane_mat[j][g], base, st.lane_lam);
-        lanes_block_information_acc(B, partner.pa, partner.pb, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_eta);
+        lanes_block_information_acc(B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_eta);
         base = st.lane_lam;
       }
       if (base != st.lane_lam)
@@ -212,6 +263,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       for (int w = 1; w < W; ++w) sum += acc[i][w];
       out[i] = sum;
     }
+    if (rel) block_rotate<false>(obj, out, out);  // A_o y'(t)
     return true;
   }
   time_weights(m, 0, t, st.w);
@@ -219,6 +271,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   if constexpr (kCov)
     if (want_cov)
       mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
+  if (rel) object_to_world(obj, out, cov);
   return true;
 }
 #endif
@@ -235,28 +288,39 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
   if constexpr (kCov) want_cov = cov != nullptr;
   constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
   const int K = m.K, P = m.P;
-  // Hemisphere rule (docs/runtime.md "Hemispheres"): per component, the
-  // partner frame's quaternion blocks are negated where its prediction lies
-  // opposite to the object frame's; the object frame's predictions are
-  // cached with its sum. When the partner is frame 0 (the reference), the
-  // rule negates the object frame instead: the same product with the
-  // component's output quaternion negated.
   const FirstFrames ff = first_frames(m);
   const int jp = ff.partner, jo = ff.object;
   const bool has_partner = jp >= 0;
+  // With a partner and an object frame (P = 2) the products, and the
+  // mixture, are formed in the object frame's coordinates (file comment):
+  // Lambda_o + C Lambda_p C^T.
+  const bool rel = has_partner && jo >= 0;
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
   const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;
   if (!same_object) {
-    const BlockRotations<S> obj_b = obj.rotations();
-    for (int k = 0; k < K; ++k) {
-      for (int i = 0; i < kP; ++i) st.static_lam[k][i] = S(0);
-      for (int i = 0; i < N; ++i) st.static_eta[k][i] = S(0);
-      for (int j = 0; j < P; ++j) {
-        if (m.kind[j] != FrameKind::object) continue;
-        packed_block_congruence_acc<1>(obj_b, m.mat[j][k].data(), st.static_lam[k], st.static_lam[k]);
-        packed_block_information_acc(obj_b, obj.pa, obj.pb, m.lam_mu[j][k], m.mat[j][k].data(), st.static_eta[k]);
+    Vec3<S> ua, ub;
+    obj.local_offsets(ua, ub);
+    if (rel) {
+      // The object frame in its own coordinates: Lambda_o as the model has
+      // it, and eta_o = Lambda_o (mu_o + A_o^T b_o).
+      BimanualFrameBlocks<S> own;
+      own.set_identity();
+      const BlockRotations<S> own_b = own.rotations();
+      for (int k = 0; k < K; ++k) {
+        for (int i = 0; i < N; ++i) st.static_eta[k][i] = S(0);
+        packed_block_information_acc(own_b, ua, ub, m.lam_mu[jo][k], m.mat[jo][k].data(), st.static_eta[k]);
       }
-      if (jo >= 0) transformed_quaternion_means(obj, m.mu[jo][k], st.static_q[k]);
+    } else {
+      const BlockRotations<S> obj_b = obj.rotations();
+      for (int k = 0; k < K; ++k) {
+        for (int i = 0; i < kP; ++i) st.static_lam[k][i] = S(0);
+        for (int i = 0; i < N; ++i) st.static_eta[k][i] = S(0);
+        for (int j = 0; j < P; ++j) {
+          if (m.kind[j] != FrameKind::object) continue;
+          packed_block_congruence_acc<1>(obj_b, m.mat[j][k].data(), st.static_lam[k], st.static_lam[k]);
+          packed_block_information_acc(obj_b, ua, ub, m.lam_mu[j][k], m.mat[j][k].data(), st.static_eta[k]);
+        }
+      }
     }
     st.static_valid = true;
     st.static_object = object;
@@ -270,32 +334,45 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
     // Without one, the products are cached as y_k(t) = a_k - g_k t.
     comp.valid = false;
     ConditionedComponent<S> cc;
-    // The partner frame as the current component needs it (flips: the
-    // negated quaternion blocks); rebuilt only when the flips change.
-    BimanualFrameBlocks<S> pf = partner;
+    // The partner frame (rel: in the object frame's coordinates) as the
+    // current component needs it (cur_flips: its negated quaternion blocks,
+    // toggled when the flips change: negation is exact).
+    BimanualFrameBlocks<S> pf;
+    Vec3<S> ua, ub;
+    partner_for_product(rel, partner, obj, pf, ua, ub);
     BlockRotations<S> partner_b = pf.rotations();
     int cur_flips = 0;
     for (int k = 0; k < K; ++k) {
+      // Hemisphere rule (docs/runtime.md "Hemispheres"): the partner frame's
+      // quaternion blocks are negated where its prediction lies opposite to
+      // the object frame's, compared in the object frame's coordinates (dot
+      // products are invariant under A_o), where the object's prediction is
+      // its own mean. When the partner is frame 0 (the reference), the rule
+      // negates the object frame instead: the same product with the
+      // component's output quaternion negated.
       int flips = 0;
-      if (has_partner && jo >= 0) {
-        Quat<S> qp[2];
-        transformed_quaternion_means(partner, m.mu[jp][k], qp);
-        flips = hemisphere_flips(qp[0].data(), qp[1].data(), st.static_q[k][0].data(), st.static_q[k][1].data());
+      if (rel) {
+        Quat<S> qp[2];  // the unflipped frame's predictions
+        transformed_quaternion_means(pf, m.mu[jp][k], qp);
+        if (cur_flips & 1) qp[0] = -qp[0];
+        if (cur_flips & 2) qp[1] = -qp[1];
+        const S* mo = m.mu[jo][k];
+        flips = hemisphere_flips(qp[0].data(), qp[1].data(), mo + bimanual::kLeftQuat, mo + bimanual::kRightQuat);
       }
       if (flips != cur_flips) {
-        pf = partner;
-        pf.negate_quaternion_blocks(flips);
+        pf.negate_quaternion_blocks(flips ^ cur_flips);
         partner_b = pf.rotations();
         cur_flips = flips;
       }
-      // st.lam = cached object-frame sum + each partner frame's A L A^T: the
-      // first congruence reads the cache directly (no copy), later ones add.
-      const S* base = st.static_lam[k];
+      // st.lam = the object frame's precision (rel) or the cached object-frame
+      // sum + each partner frame's C L C^T: the first congruence reads it
+      // directly (no copy), later ones add.
+      const S* base = rel ? m.mat[jo][k].data() : st.static_lam[k];
       for (int i = 0; i < N; ++i) st.eta[i] = st.static_eta[k][i];
       for (int j = 0; j < P; ++j) {
         if (m.kind[j] != FrameKind::partner) continue;
         packed_block_congruence_acc<1>(partner_b, m.mat[j][k].data(), base, st.lam);
-        packed_block_information_acc(partner_b, pf.pa, pf.pb, m.lam_mu[j][k], m.mat[j][k].data(), st.eta);
+        packed_block_information_acc(partner_b, ua, ub, m.lam_mu[j][k], m.mat[j][k].data(), st.eta);
         base = st.lam;
       }
       if (base != st.lam)
@@ -332,6 +409,7 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
   if constexpr (kCov)
     if (want_cov)
       mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
+  if (rel) object_to_world(obj, out, cov);
   return true;
 }
 

@@ -32,7 +32,7 @@
 // impedance"): `blocks` selects which of the four blocks a tick forms (the
 // others keep their last value), and `component` >= 0 refreshes only that
 // component's conditional blocks in product_then_gmr, reusing the others'
-// from earlier ticks. The defaults (all blocks, every component) give the
+// from earlier ticks (with P = 2 in the object frame's coordinates). The defaults (all blocks, every component) give the
 // exact covariance of this tick.
 #pragma once
 
@@ -164,6 +164,41 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
   store_blocks(acc, cw);
 }
 
+/// blk = R blk R^T for one len x len block (entry (r, c) at r * 4 + c,
+/// symmetric) and a column-major rotation block R of a bimanual frame: a
+/// covariance block in the frame's coordinates mapped to the world.
+template <class S>
+inline void rotate_block(const S* R, int len, S* blk) noexcept {
+  constexpr int kP4 = la::packed_size(4);
+  S f[kP4], T[16], g[kP4];
+  for (int r = 0; r < len; ++r)
+    for (int c = 0; c <= r; ++c) f[la::pidx(r, c)] = blk[r * 4 + c];
+  // R f R^T = B^T f B for B = R^T, which is R's column-major array read
+  // row-major.
+  la::congruence_t(f, R, len, len, T, g);
+  for (int r = 0; r < len; ++r)
+    for (int c = 0; c <= r; ++c) {
+      blk[r * 4 + c] = g[la::pidx(r, c)];
+      blk[c * 4 + r] = g[la::pidx(r, c)];
+    }
+}
+
+/// The blocks of cw.arm that this tick formed (cw.wants), computed in a
+/// frame's coordinates, mapped to the world by rotate_block with the frame's
+/// rotation blocks rot[b] (R_a, E_a, R_b, E_b).
+template <class S, int K_MAX>
+inline void rotate_arm_blocks(const S* const* rot, CovarianceWorkspace<S, K_MAX>& cw) noexcept {
+  S blk[4][16] = {};
+  for (int b = 0; b < 4; ++b) {
+    if (!cw.wants(b)) continue;
+    const int len = kCovLen[b];
+    for (int r = 0; r < len; ++r)
+      for (int c = 0; c < len; ++c) blk[b][r * 4 + c] = b % 2 == 0 ? cw.arm[b / 2].pos(r, c) : cw.arm[b / 2].quat(r, c);
+    rotate_block(rot[b], len, blk[b]);
+  }
+  store_blocks(blk, cw);
+}
+
 /// gmr_then_product, in frame 0's coordinates (X_j = frame j's GMR
 /// covariance, C = A_0^T A_1): blocks of X_0 (P = 1) or X_0 - W^T W,
 /// W = L^-1 X_0 with L L^T = X_0 + C X_1 C^T (P = 2), each then mapped to the
@@ -184,24 +219,15 @@ inline void product_covariance_blocks(const S* X0, const S* L, const S* inv_diag
         for (int c = 0; c < len; ++c) W[i * len + c] = X0[la::pidx(i, o + c)];
       la::forward_rows(L, inv_diag, n, W, len, len);
     }
-    constexpr int kP4 = la::packed_size(4);
-    S f[kP4];  // the block in frame 0's coordinates, packed lower
-    for (int r = 0; r < len; ++r)
+    for (int r = 0; r < len; ++r)  // the block in frame 0's coordinates
       for (int c = 0; c <= r; ++c) {
         S s = X0[la::pidx(o + r, o + c)];
         if (L != nullptr)
           for (int q = 0; q < n; ++q) s -= W[q * len + r] * W[q * len + c];
-        f[la::pidx(r, c)] = s;
+        blk[b][r * 4 + c] = s;
+        blk[b][c * 4 + r] = s;
       }
-    // R f R^T = B^T f B for B = R^T, which is R's column-major array read
-    // row-major.
-    S T[16], g[kP4];
-    la::congruence_t(f, rot[b], len, len, T, g);
-    for (int r = 0; r < len; ++r)
-      for (int c = 0; c <= r; ++c) {
-        blk[b][r * 4 + c] = g[la::pidx(r, c)];
-        blk[b][c * 4 + r] = g[la::pidx(r, c)];
-      }
+    rotate_block(rot[b], len, blk[b]);
   }
   store_blocks(blk, cw);
 }

@@ -21,8 +21,9 @@
 
 namespace bipose {
 
-/// Open-loop regression of a bimanual model for measured poses (hemisphere
-/// alignment to the model references included): out[14] = [x^L, e^L, x^R, e^R]
+/// Open-loop regression of a bimanual model for measured poses with unit
+/// quaternions (tick() normalises them; the frames' blocks are orthogonal
+/// only then), hemisphere alignment to the model references included: out[14] = [x^L, e^L, x^R, e^R]
 /// of the attractors, quaternions unit. Frame 2 (object) is cached in ws until
 /// the object pose changes (exact comparison). Returns numerical_failure if a
 /// product is not SPD in working precision (out untouched), bad_schema for a

@@ -17,19 +17,6 @@
 namespace bipose {
 namespace rt {
 
-/// c = a^T b for column-major n x n blocks, unrolled (as the kernels of
-/// bimanual_kernels.hpp: a size-optimised build keeps it loop-free too).
-template <int n, class S>
-BIPOSE_ALWAYS_INLINE void block_transpose_times(const S* a, const S* b, S* c) noexcept {
-  la::static_for<0, n>([&](auto col) BIPOSE_LAMBDA_INLINE {
-    la::static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
-      S s = a[r * n] * b[col * n];
-      la::static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += a[p + r * n] * b[p + col * n]; });
-      c[r + col * n] = s;
-    });
-  });
-}
-
 /// y = a x (Transpose: a^T x) for a column-major n x n block; y may be x.
 template <bool Transpose, int n, class S>
 BIPOSE_ALWAYS_INLINE void block_times(const S* a, const S* x, S* y) noexcept {
@@ -50,6 +37,7 @@ struct BimanualFrameBlocks {
   Mat3<S> Ra, Rb;
   Mat4<S> Ea, Eb;
   Vec3<S> pa, pb;
+  Quat<S> qa, qb;  ///< the unit quaternions of Ea, Eb (E = qmatrix(q))
   void set(const Pose<S>& for_left, const Pose<S>& for_right) noexcept {
     Ra = quat_to_rotation(for_left.q);
     Ea = qmatrix(for_left.q);
@@ -57,23 +45,55 @@ struct BimanualFrameBlocks {
     Eb = qmatrix(for_right.q);
     pa = for_left.p;
     pb = for_right.p;
+    qa = for_left.q;
+    qb = for_right.q;
   }
   /// The frame with its left (bit 0) and/or right (bit 1) quaternion block
   /// negated (the hemisphere rule: E(-q) = -E(q), R(-q) = R(q)).
   void negate_quaternion_blocks(int flips) noexcept {
-    if (flips & 1) Ea = -Ea;
-    if (flips & 2) Eb = -Eb;
+    if (flips & 1) {
+      Ea = -Ea;
+      qa = -qa;
+    }
+    if (flips & 2) {
+      Eb = -Eb;
+      qb = -qb;
+    }
   }
-  /// The blocks of A_0^T A_1 (orthogonal blocks: A_0^-1 = A_0^T), A_1 with
-  /// the quaternion blocks that flips negates; no offset.
+  /// The rotation of frame 1 in frame 0's coordinates: the blocks of
+  /// A_0^T A_1 (orthogonal blocks: A_0^-1 = A_0^T), A_1 with the quaternion
+  /// blocks that flips negates; no offset. The blocks come from one
+  /// quaternion product per arm instead of matrix products:
+  /// E(a)^T E(b) = E(a* b) and R(a)^T R(b) = R(a* b) (a, b unit).
   void relative(const BimanualFrameBlocks& f0, const BimanualFrameBlocks& f1, int flips) noexcept {
-    block_transpose_times<3>(f0.Ra.data(), f1.Ra.data(), Ra.data());
-    block_transpose_times<4>(f0.Ea.data(), f1.Ea.data(), Ea.data());
-    block_transpose_times<3>(f0.Rb.data(), f1.Rb.data(), Rb.data());
-    block_transpose_times<4>(f0.Eb.data(), f1.Eb.data(), Eb.data());
+    qa = qmul(qconj(f0.qa), f1.qa);
+    qb = qmul(qconj(f0.qb), f1.qb);
+    Ra = quat_to_rotation(qa);
+    Ea = qmatrix(qa);
+    Rb = quat_to_rotation(qb);
+    Eb = qmatrix(qb);
     negate_quaternion_blocks(flips);
     pa.setZero();
     pb.setZero();
+  }
+  /// The identity frame (A = I, b = 0): a frame in its own coordinates.
+  void set_identity() noexcept {
+    Ra.setIdentity();
+    Ea.setIdentity();
+    Rb.setIdentity();
+    Eb.setIdentity();
+    qa = quat_identity<S>();
+    qb = quat_identity<S>();
+    pa.setZero();
+    pb.setZero();
+  }
+  /// The position blocks of A^T b (R_a^T p_a, R_b^T p_b): the offset in the
+  /// frame's own coordinates, as the information kernels take it. The same
+  /// for A_1 and for C = A_0^T A_1 against A_0^T b_1, so a relative frame
+  /// takes frame 1's.
+  void local_offsets(Vec3<S>& ua, Vec3<S>& ub) const noexcept {
+    block_times<true, 3>(Ra.data(), pa.data(), ua.data());
+    block_times<true, 3>(Rb.data(), pb.data(), ub.data());
   }
   BlockRotations<S> rotations() const noexcept { return make_block_rotations(Ra.data(), Ea.data(), Rb.data(), Eb.data()); }
 };
@@ -82,8 +102,9 @@ struct BimanualFrameBlocks {
 /// mean mu (D = 15, time first): the frame's prediction of the quaternions.
 template <class S>
 inline void transformed_quaternion_means(const BimanualFrameBlocks<S>& f, const S* mu, Quat<S>* out) noexcept {
-  out[0] = f.Ea * Eigen::Map<const Quat<S>>(mu + bimanual::kLeftQuat);
-  out[1] = f.Eb * Eigen::Map<const Quat<S>>(mu + bimanual::kRightQuat);
+  // Unrolled: Eigen's 4 x 4 product is a call per entry at -Os.
+  block_times<false, 4>(f.Ea.data(), mu + bimanual::kLeftQuat, out[0].data());
+  block_times<false, 4>(f.Eb.data(), mu + bimanual::kRightQuat, out[1].data());
 }
 
 /// The hemisphere rule (opposite_hemisphere) between two frames' predictions

@@ -38,17 +38,17 @@ struct FrameRegression {
   S X[std::size_t(la::packed_size(O))];
 };
 
-/// Bimanual product_then_gmr (D = 15): the object-frame cache (the summed
-/// transformed precision and information vector of the object frames, their
-/// predictions of the two quaternion blocks, keyed by the object pose), the
-/// conditioned products, and one component's joint precision being built.
+/// Bimanual product_then_gmr (D = 15): the object-frame cache, keyed by the
+/// object pose (with a partner frame the object frame's information vector in
+/// its own coordinates; without one the summed transformed precision and
+/// information vector of the object frames), the conditioned products, and
+/// one component's joint precision being built.
 template <class S, int K_MAX>
 struct BimanualProductState {
   static constexpr int N = bimanual::D, kPacked = la::packed_size(N);
   static constexpr std::size_t uK = std::size_t(K_MAX), uN = std::size_t(N), uPacked = std::size_t(kPacked);
   S static_lam[uK][uPacked];
   S static_eta[uK][uN];
-  Quat<S> static_q[uK][2];
   Pose<S> static_object;
   bool static_valid = false;
   ComponentProducts<S, N, K_MAX> comp;
@@ -57,13 +57,11 @@ struct BimanualProductState {
   S w[uK];         ///< GMR weights
 #if BIPOSE_RT_SOA
   // The same quantities for W components at once (Model::lane_mat's lanes):
-  // the object-frame cache (lane_static_q: left then right quaternion block),
-  // one group's joint precision being built, and the components' means at
-  // this t (with a partner frame).
+  // the object-frame cache, one group's joint precision being built, and the
+  // components' means at this t (with a partner frame).
   static constexpr std::size_t uG = std::size_t(la::lane_groups<S>(K_MAX));
   la::Lanes<S> lane_static_lam[uG][uPacked];
   la::Lanes<S> lane_static_eta[uG][uN];
-  la::Lanes<S> lane_static_q[uG][8];
   la::Lanes<S> lane_a[uG][uN - 1];
   la::Lanes<S> lane_lam[uPacked];
   la::Lanes<S> lane_eta[uN];
