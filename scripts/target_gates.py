@@ -13,7 +13,8 @@ cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float):
            (scripts/check-no-heap.sh),
        (c) code and static RAM (arm-none-eabi-size),
        (d) stack high-water mark of the replay (stack painting),
-       (e) guest instructions per tick under -icount, mean and worst, per order;
+       (e) guest instructions per tick under -icount, mean and worst, per order, and on
+           the M4F product-then-gmr's worst tick against M4F_PRODUCT_MAX_GOAL (absolute);
   4. runs the further images when built: the fixed-point kernels' bench (f), the
      variable-impedance image (g), and the fixed-point runtime behind the same loop and
      HAL (h: replay_fixed_target), whose attractors are compared with the host double
@@ -85,6 +86,10 @@ IMPEDANCE_GOAL = 1.25
 # (1 kHz on a ~90 MHz part), reported beside the budgeted count.
 FIXED_TOLERANCE = 1e-4
 FIXED_M3_GOAL = 90000
+# The Cortex-M4F float product-then-gmr tick (1 kHz with room for the rest of the
+# firmware): the maximum over the replay is gated, the mean reported against its goal.
+M4F_PRODUCT_MAX_GOAL = 60000
+M4F_PRODUCT_MEAN_GOAL = 45000
 
 
 def extra_image(target, machine, room, elf, label, sym_args, problems):
@@ -156,6 +161,13 @@ def main():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max") or k in (
                     "stack_high_water_bytes", "runtime_bytes_k16_p2", "runtime_bytes_k10_p2"):
                 m[k] = v
+        mx, mn = m.get("product-then-gmr.insn_per_tick_max"), m.get("product-then-gmr.insn_per_tick_mean")
+        if target == "cortex-m4f" and mx is not None and mn is not None:
+            print(f"target gates: {target}: product-then-gmr tick max {mx} (goal <= {M4F_PRODUCT_MAX_GOAL}, gated: "
+                  f"{'met' if mx <= M4F_PRODUCT_MAX_GOAL else 'FAILED'}), mean {mn} (goal <= "
+                  f"{M4F_PRODUCT_MEAN_GOAL}, reported: {'met' if mn <= M4F_PRODUCT_MEAN_GOAL else 'NOT met'})")
+            if mx > M4F_PRODUCT_MAX_GOAL:
+                problems.append(f"{target}: product-then-gmr tick max {mx} instructions > {M4F_PRODUCT_MAX_GOAL}")
         # (f) the fixed-point runtime image (docs/fixed-point.md), when built:
         #     fixed tick vs float tick on the same trace, agreement checked by the image.
         fx = (extra_image(target, machine, "fixed_point", "fixed_runtime_target.elf", "fixed-point", args,
