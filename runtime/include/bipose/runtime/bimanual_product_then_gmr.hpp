@@ -263,7 +263,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       for (int w = 1; w < W; ++w) sum += acc[i][w];
       out[i] = sum;
     }
-    if (rel) block_rotate<false>(obj, out, out);  // A_o y'(t)
+    if (rel) object_to_world(obj, out, cov);  // no covariance on this path
     return true;
   }
   time_weights(m, 0, t, st.w);

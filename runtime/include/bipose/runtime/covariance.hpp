@@ -32,8 +32,9 @@
 // impedance"): `blocks` selects which of the four blocks a tick forms (the
 // others keep their last value), and `component` >= 0 refreshes only that
 // component's conditional blocks in product_then_gmr, reusing the others'
-// from earlier ticks (with P = 2 in the object frame's coordinates). The defaults (all blocks, every component) give the
-// exact covariance of this tick.
+// from earlier ticks (with P = 2 in the object frame's coordinates). The
+// defaults (all blocks, every component) give the exact covariance of this
+// tick.
 #pragma once
 
 #include <cmath>
