@@ -19,6 +19,11 @@
 //             tick), frame 1 the object frame, frame 2 a fixed second
 //             object-like frame. Only evaluate() is collected.
 //
+//   gate_tick SCALAR ORDER TICKS every-component
+//             the trained model with the time weights' floor at 0
+//             (Reproducer::set_time_weight_floor): every component formed
+//             on every tick, the bound of a tick at any t.
+//
 //   gate_tick SCALAR ORDER TICKS straightforward
 //             the same ticks written the straightforward way
 //             (testkit/include/bipose/testkit/straightforward.hpp: dynamic Eigen, an inverse
@@ -56,8 +61,10 @@ std::vector<TickInput<S>> trace_inputs() {
 }
 
 template <class S>
-int run(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::size_t size) {
+int run(ReproductionOrder order, long ticks, const std::uint8_t* bytes, std::size_t size,
+        bool every_component = false) {
   static Reproducer<S, 16, 2> rep;  // static storage, as in firmware
+  if (every_component) rep.set_time_weight_floor(S(0));
   const Status ls = rep.load(bytes, size, order);
   if (ls != Status::ok) {
     std::printf("load failed: %s\n", status_name(ls));
@@ -164,7 +171,7 @@ int main(int argc, char** argv) {
   if (argc != 4 && argc != 5 && argc != 6 && argc != 7) {
     std::fprintf(stderr,
                  "usage: gate_tick float|double product-then-gmr|gmr-then-product TICKS [K P [generic] | "
-                 "straightforward]\n");
+                 "every-component | straightforward]\n");
     return 2;
   }
   const bool is_float = std::strcmp(argv[1], "float") == 0;
@@ -178,9 +185,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   const long ticks = std::strtol(argv[3], nullptr, 10);
+  if (argc == 5 && std::strcmp(argv[4], "every-component") == 0)
+    return is_float ? run<float>(order, ticks, bipose_replay_model, bipose_replay_model_size, true)
+                    : run<double>(order, ticks, bipose_replay_model, bipose_replay_model_size, true);
   if (argc == 5) {
     if (std::strcmp(argv[4], "straightforward") != 0) {
-      std::fprintf(stderr, "gate_tick: 4th argument must be 'straightforward', got '%s'\n", argv[4]);
+      std::fprintf(stderr, "gate_tick: 4th argument must be 'every-component' or 'straightforward', got '%s'\n",
+                   argv[4]);
       return 2;
     }
     return is_float ? run_straightforward<float>(order, ticks, bipose_replay_model, bipose_replay_model_size)

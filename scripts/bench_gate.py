@@ -42,6 +42,11 @@ CASES = {}
 for _s in ("float", "double"):
     for _o in ("product-then-gmr", "gmr-then-product"):
         CASES[f"tick.{_s}.{_o}"] = ("gate_tick", [_s, _o, str(TICKS)], TICKS, "insn/tick")
+# The same ticks with every component formed (the time weights' floor at 0):
+# the bound of a tick at any t, which the trace's own ticks stay under.
+for _s in ("float", "double"):
+    CASES[f"tick.{_s}.product-then-gmr.every-component"] = (
+        "gate_tick", [_s, "product-then-gmr", str(TICKS), "every-component"], TICKS, "insn/tick")
 # The generic path (bipose::evaluate) at P = 3, K = 10, D = 15 (random factory model, frame 0 moving).
 for _o in ("product-then-gmr", "gmr-then-product"):
     CASES[f"generic.double.{_o}.K10P3"] = ("gate_tick", ["double", _o, "100", "10", "3", "generic"], 100, "insn/call")

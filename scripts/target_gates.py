@@ -14,7 +14,8 @@ cortex-m3 on mps2-an385: no FPU, the float runtime on soft-float):
        (c) code and static RAM (arm-none-eabi-size),
        (d) stack high-water mark of the replay (stack painting),
        (e) guest instructions per tick under -icount, mean and worst, per order, and on
-           the M4F product-then-gmr's worst tick against M4F_PRODUCT_MAX_GOAL (absolute);
+           the M4F product-then-gmr's mean and its worst tick, also with every component
+           formed (the bound at any t), against the absolute M4F_PRODUCT_*_GOAL;
   4. runs the further images when built: the fixed-point kernels' bench (f), the
      variable-impedance image (g), and the fixed-point runtime behind the same loop and
      HAL (h: replay_fixed_target), whose attractors are compared with the host double
@@ -78,8 +79,9 @@ def write_doc(measured):
     print(f"target gates: table written to {DOC}")
 
 
-# Bound on the variable-gain tick's mean cost over the fixed-gain one (docs/runtime.md
-# "Variable impedance": the staged policy), gated beside the absolute counts.
+# Bound on the variable-gain tick's mean cost over the fixed-gain one, both with every
+# component formed (docs/runtime.md "Variable impedance": the staged policy), gated
+# beside the absolute counts.
 IMPEDANCE_GOAL = 1.25
 # The fixed-point runtime through the loop: attractors against the host double twin
 # (docs/fixed-point.md: worst 0.018 mm with perturbed tracking), and the M3 cost goal
@@ -87,7 +89,8 @@ IMPEDANCE_GOAL = 1.25
 FIXED_TOLERANCE = 1e-4
 FIXED_M3_GOAL = 90000
 # The Cortex-M4F float product-then-gmr tick (1 kHz with room for the rest of the
-# firmware): the maximum over the replay is gated, the mean reported against its goal.
+# firmware): the mean over the replay and the worst tick, with every component formed
+# too, are gated.
 M4F_PRODUCT_MAX_GOAL = 60000
 M4F_PRODUCT_MEAN_GOAL = 45000
 
@@ -161,13 +164,21 @@ def main():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max") or k in (
                     "stack_high_water_bytes", "runtime_bytes_k16_p2", "runtime_bytes_k10_p2"):
                 m[k] = v
-        mx, mn = m.get("product-then-gmr.insn_per_tick_max"), m.get("product-then-gmr.insn_per_tick_mean")
-        if target == "cortex-m4f" and mx is not None and mn is not None:
-            print(f"target gates: {target}: product-then-gmr tick max {mx} (goal <= {M4F_PRODUCT_MAX_GOAL}, gated: "
-                  f"{'met' if mx <= M4F_PRODUCT_MAX_GOAL else 'FAILED'}), mean {mn} (goal <= "
-                  f"{M4F_PRODUCT_MEAN_GOAL}, reported: {'met' if mn <= M4F_PRODUCT_MEAN_GOAL else 'NOT met'})")
+        # The max goal holds for the bound (every component formed, any t) as well as
+        # for the trace's own ticks, which form only the components that weigh.
+        mn = m.get("product-then-gmr.insn_per_tick_mean")
+        mxs = [m.get(f"{tag}.insn_per_tick_max") for tag in ("product-then-gmr", "product-then-gmr-every-component")]
+        if target == "cortex-m4f" and mn is not None and None not in mxs:
+            mx = max(mxs)
+            print(f"target gates: {target}: product-then-gmr tick max {mx} with every component formed "
+                  f"(goal <= {M4F_PRODUCT_MAX_GOAL}: {'met' if mx <= M4F_PRODUCT_MAX_GOAL else 'FAILED'}), mean "
+                  f"{mn} (goal <= {M4F_PRODUCT_MEAN_GOAL}: {'met' if mn <= M4F_PRODUCT_MEAN_GOAL else 'FAILED'})")
             if mx > M4F_PRODUCT_MAX_GOAL:
                 problems.append(f"{target}: product-then-gmr tick max {mx} instructions > {M4F_PRODUCT_MAX_GOAL}")
+            if mn > M4F_PRODUCT_MEAN_GOAL:
+                problems.append(f"{target}: product-then-gmr tick mean {mn} instructions > {M4F_PRODUCT_MEAN_GOAL}")
+        elif target == "cortex-m4f":
+            problems.append(f"{target}: the replay printed no product-then-gmr tick counts")
         # (f) the fixed-point runtime image (docs/fixed-point.md), when built:
         #     fixed tick vs float tick on the same trace, agreement checked by the image.
         fx = (extra_image(target, machine, "fixed_point", "fixed_runtime_target.elf", "fixed-point", args,
@@ -182,14 +193,24 @@ def main():
         for k, v in im.items():
             if k.endswith("insn_per_tick_mean") or k.endswith("insn_per_tick_max"):
                 m[k] = v
-        fixed_k, var_k = "impedance-fixed-gains.insn_per_tick_mean", "impedance-variable-gains.insn_per_tick_mean"
-        if fixed_k in im and var_k in im:
-            ratio = im[var_k] / im[fixed_k]
-            print(f"target gates: {target}: variable gains (staged) cost {ratio:.3f}x the fixed-gain tick "
-                  f"(mean; gate <= {IMPEDANCE_GOAL:.2f}x)")
-            if ratio > IMPEDANCE_GOAL:
-                problems.append(f"{target}: variable gains cost {ratio:.3f}x the fixed-gain tick (mean), "
-                                f"above {IMPEDANCE_GOAL:.2f}x")
+        # Gated with every component formed (the bound a firmware budgets for); on the
+        # trace's own ticks, which form only the components that weigh, the policy's
+        # fixed cost is a larger share of a smaller tick: reported.
+        ratios = {}
+        for sfx in ("-every-component", ""):
+            fixed_k, var_k = (f"impedance-{g}-gains{sfx}.insn_per_tick_mean" for g in ("fixed", "variable"))
+            if fixed_k in im and var_k in im:
+                ratios[sfx] = im[var_k] / im[fixed_k]
+        if im and "-every-component" not in ratios:
+            problems.append(f"{target}: the impedance image printed no every-component counts")
+        if ratios:
+            r = ratios.get("-every-component", 0.0)
+            print(f"target gates: {target}: variable gains (staged) cost {r:.3f}x the fixed-gain tick with every "
+                  f"component formed (mean; gate <= {IMPEDANCE_GOAL:.2f}x), {ratios.get('', 0.0):.3f}x on the "
+                  f"trace's own ticks (reported)")
+            if r > IMPEDANCE_GOAL:
+                problems.append(f"{target}: variable gains cost {r:.3f}x the fixed-gain tick with every component "
+                                f"formed (mean), above {IMPEDANCE_GOAL:.2f}x")
         # (h) the fixed-point runtime through the same ControlLoop and HAL
         #     (replay_fixed_target): attractors against the host double twin, cost, RAM.
         rf = extra_image(target, machine, "replay", "replay_fixed_target.elf", "fixed-point replay", args, problems)

@@ -2,7 +2,7 @@
 # faults, allocations, float vs double), generic path, trainer round trip.
 bipose_add_test(test_runtime
   SOURCES test_model_file.cpp test_reproducer.cpp test_generic.cpp test_alloc.cpp
-  LIBS bipose_core bipose_runtime)
+  LIBS bipose_core bipose_runtime bipose_testkit_data)
 if(TARGET bipose_train AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_roundtrip.cpp)
   bipose_add_test(test_runtime_roundtrip
     SOURCES test_roundtrip.cpp
@@ -28,4 +28,4 @@ endif()
 # the same dense reference and tolerances.
 bipose_add_test(test_runtime_scalar SCALAR_KERNELS
   SOURCES test_reproducer.cpp test_generic.cpp
-  LIBS bipose_core bipose_runtime)
+  LIBS bipose_core bipose_runtime bipose_testkit_data)

@@ -288,6 +288,58 @@ TEST_CASE("staged policy: one part per update, the rate bound per update, exact 
   }
 }
 
+TEST_CASE("staged policy: components whose weight returns after a jump in t enter with fresh blocks",
+          "[runtime][impedance]") {
+  // A still scene at t = 1 s until every part is the exact policy's, then t
+  // jumps to 3 s, where components weigh that were below the time weights'
+  // floor (not formed) before: each part updated after the jump must still
+  // be the exact policy's, so those components' blocks were refreshed on the
+  // first tick that formed them, not on their turn.
+  auto staged = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+  auto exact = std::make_unique<ImpedanceReproducer<double, 16, 2>>();
+  const ReproductionOrder o = ReproductionOrder::product_then_gmr;
+  REQUIRE(staged->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+  REQUIRE(exact->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+  ImpedanceConfig<double> cfg;
+  cfg.staged = false;
+  REQUIRE(exact->configure(cfg) == Status::ok);
+  staged->set_variable(true);
+  exact->set_variable(true);
+  staged->reproducer().limits().max_time_step = 10.0;  // the jump is not a fault here
+  exact->reproducer().limits().max_time_step = 10.0;
+  TickInput<double> in = input_of(bipose_test::trace_scene(100));
+  in.t = 1.0;
+  const int K = staged->reproducer().model().K;
+  TickOutput<double> a, b;
+  int returned = 0;
+  for (int i = 0; i < 3 * K + 3 * kStagedInterval; ++i) {
+    if (i == 2 * K + kStagedInterval) {
+      const double* w = staged->reproducer().workspace().product.w;
+      in.t = 3.0;
+      int unformed = 0;
+      for (int k = 0; k < K; ++k) unformed += w[k] == 0.0 ? 1 : 0;
+      REQUIRE(unformed > 0);
+      returned = unformed;
+    }
+    REQUIRE(outputs_valid(staged->tick(in, a)));
+    REQUIRE(outputs_valid(exact->tick(in, b)));
+    if (i < K + kStagedInterval) continue;
+    const unsigned blocks = staged->covariance().blocks;  // the part this tick updated, if any
+    for (int arm = 0; arm < 2; ++arm) {
+      const ArmCovariance<double>& cs = staged->covariance().arm[arm];
+      const ArmCovariance<double>& ce = exact->covariance().arm[arm];
+      INFO("tick " << i << " arm " << arm << " blocks " << blocks);
+      if ((blocks >> (2 * arm)) & 1u) CHECK((cs.pos - ce.pos).norm() <= 1e-12 * ce.pos.norm());
+      if ((blocks >> (2 * arm + 1)) & 1u) CHECK((cs.rot - ce.rot).norm() <= 1e-12 * ce.rot.norm());
+    }
+  }
+  // Some of the components that did not weigh at 1 s weigh at 3 s.
+  int weigh = 0;
+  for (int k = 0; k < K; ++k) weigh += staged->reproducer().workspace().product.w[k] != 0.0 ? 1 : 0;
+  CHECK(returned > 0);
+  CHECK(weigh > 0);
+}
+
 TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted covariance -> fixed-gain fallback, no NaN",
           "[runtime][impedance][property]") {
   auto g = bipose_test::rng(0x1C);

@@ -1,11 +1,15 @@
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
+#include "bipose/testkit/replay_model.hpp"
 #include "bipose/testkit/straightforward.hpp"
+#include "bipose/testkit/trace.hpp"
 
 // test_runtime_scalar compiles this file with -DBIPOSE_NO_SIMD: make sure that
 // really selects the scalar kernels.
@@ -383,5 +387,95 @@ TEST_CASE("float agrees with double over a whole closed-loop reproduction", "[ru
     CHECK(worst_p < 5e-5);
     CHECK(worst_q < 5e-4);
     CHECK(worst_acc < 1e-3);
+  }
+}
+
+namespace {
+// The weights a tick used (the order's own GMR weights).
+template <class S>
+const S* tick_weights(Reproducer<S, 16, 2>& r, ReproductionOrder o) {
+  return o == ReproductionOrder::product_then_gmr ? r.workspace().product.w : r.workspace().gmr_first.gmr.w;
+}
+
+// The trained model over its recorded trace, with the default floor and with
+// every component formed: the largest attractor difference (m, quaternion
+// components) and the number of (tick, component) weights that were exactly
+// 0 with the floor and not without it.
+template <class S>
+void floor_against_every_component(ReproductionOrder o, double& worst, long& skipped) {
+  auto a = std::make_unique<Reproducer<S, 16, 2>>();
+  auto b = std::make_unique<Reproducer<S, 16, 2>>();
+  b->set_time_weight_floor(S(0));
+  REQUIRE(a->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+  REQUIRE(b->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
+  REQUIRE(a->model().log_weight_floor == kLogEpsilon<S>);  // the default
+  REQUIRE(b->model().forms_every_component());
+  worst = 0;
+  skipped = 0;
+  const int K = a->model().K;
+  for (int row = 0; row < bipose_target::kTraceRows; ++row) {
+    const TickInput<S> in = bipose_target::trace_input<S>(row);
+    TickOutput<S> oa, ob;
+    REQUIRE(outputs_valid(a->tick(in, oa)));
+    REQUIRE(outputs_valid(b->tick(in, ob)));
+    const S* wa = tick_weights(*a, o);
+    const S* wb = tick_weights(*b, o);
+    S sum = S(0);
+    for (int k = 0; k < K; ++k) {
+      sum += wa[k];
+      if (wa[k] == S(0) && wb[k] != S(0)) ++skipped;
+      // A floored weight is one the default would give below epsilon times the largest.
+      if (wa[k] == S(0)) CHECK(wb[k] <= std::numeric_limits<S>::epsilon());
+    }
+    CHECK(std::abs(double(sum) - 1.0) <= 8.0 * double(std::numeric_limits<S>::epsilon()));
+    const ArmOutput<S>* x[2] = {&oa.left, &oa.right};
+    const ArmOutput<S>* y[2] = {&ob.left, &ob.right};
+    for (int i = 0; i < 2; ++i) {
+      worst = std::max(worst, double((x[i]->attractor_p - y[i]->attractor_p).cwiseAbs().maxCoeff()));
+      worst = std::max(worst, double((x[i]->attractor_q - y[i]->attractor_q).cwiseAbs().maxCoeff()));
+    }
+  }
+}
+}  // namespace
+
+TEST_CASE("time weights' floor: a tick skips the components below it, with the outputs of every component formed",
+          "[runtime][weights]") {
+  for (ReproductionOrder o : kOrders) {
+    double worst_d = 0, worst_f = 0;
+    long skipped_d = 0, skipped_f = 0;
+    floor_against_every_component<double>(o, worst_d, skipped_d);
+    floor_against_every_component<float>(o, worst_f, skipped_f);
+    INFO("order " << order_name(o) << ": double " << worst_d << " (" << skipped_d << " weights floored), float "
+                  << worst_f << " (" << skipped_f << ")");
+    // The trace covers 3 s of a model whose components span 8 s: most
+    // components weigh less than epsilon at most ticks.
+    CHECK(skipped_d > bipose_target::kTraceRows);
+    CHECK(skipped_f > bipose_target::kTraceRows);
+    CHECK(worst_d <= 1e-13);
+    CHECK(worst_f <= 2e-6);
+  }
+}
+
+TEST_CASE("time weights' floor: the default floors nothing the straightforward normalisation keeps above epsilon",
+          "[runtime][weights]") {
+  // normalise_log_weights with and without the floor on random log-weights.
+  auto g = bipose_test::rng(2026);
+  std::uniform_real_distribution<double> u(-80.0, 0.0);
+  for (int n = 0; n < 1000; ++n) {
+    double lw[16], ref[16];
+    const int K = 1 + n % 16;
+    for (int k = 0; k < K; ++k) lw[k] = ref[k] = u(g);
+    normalise_log_weights(K, lw, kLogEpsilon<double>);
+    normalise_log_weights(K, ref);
+    double mx = 0, sum = 0, moved = 0;
+    for (int k = 0; k < K; ++k) mx = std::max(mx, ref[k]);
+    for (int k = 0; k < K; ++k) {
+      sum += lw[k];
+      if (ref[k] >= mx * 1.000001 * std::numeric_limits<double>::epsilon()) CHECK(lw[k] > 0.0);
+      if (ref[k] < mx * 0.999999 * std::numeric_limits<double>::epsilon()) CHECK(lw[k] == 0.0);
+      moved = std::max(moved, std::abs(lw[k] - ref[k]));
+    }
+    CHECK(std::abs(sum - 1.0) <= 1e-15);
+    CHECK(moved <= 16 * std::numeric_limits<double>::epsilon());
   }
 }

@@ -5,9 +5,12 @@
 // the staged policy) and with the every-tick policy, product-then-gmr. Instructions per tick of each under
 // QEMU -icount (SysTick, calibrated, timer reads included). Exit 1 if a tick's
 // outputs are not valid or not finite, or variable gains fell back.
-// Metrics: impedance-fixed-gains.*, impedance-variable-gains.*, impedance-every-tick.*.
+// Metrics: impedance-fixed-gains.*, impedance-variable-gains.*, impedance-every-tick.*, and the
+// first two again with every component formed (the time weights' floor at 0, the bound at any
+// t): *-every-component.*.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "bipose/runtime/impedance.hpp"
 #include "replay_hal.hpp"
@@ -22,7 +25,8 @@ using Runtime = ImpedanceReproducer<float, 16, 2>;
 Runtime g_runtime;  // static storage, as in firmware
 
 // One pass over the trace; 0 on success.
-int run(bool variable, bool staged, const char* tag) {
+int run(bool variable, bool staged, const char* tag, bool every_component = false) {
+  g_runtime.reproducer().set_time_weight_floor(every_component ? 0.0f : std::numeric_limits<float>::epsilon());
   if (g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, ReproductionOrder::product_then_gmr) !=
       Status::ok)
     return 1;
@@ -64,5 +68,7 @@ int main() {
   int rc = run(false, true, "impedance-fixed-gains");
   if (rc == 0) rc = run(true, true, "impedance-variable-gains");
   if (rc == 0) rc = run(true, false, "impedance-every-tick");
+  if (rc == 0) rc = run(false, true, "impedance-fixed-gains-every-component", true);
+  if (rc == 0) rc = run(true, true, "impedance-variable-gains-every-component", true);
   return rc;
 }

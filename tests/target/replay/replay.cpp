@@ -9,6 +9,7 @@
 // (gmr-then-product only); BIPOSE_REPLAY_DOUBLE builds the host twin in double.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "bipose/port/control_loop.hpp"
 #ifdef BIPOSE_REPLAY_FIXED
@@ -29,16 +30,20 @@ constexpr int kPMax = 2;
 struct Run {
   ReproductionOrder order;
   const char* tag;
+  bool every_component;  // the time weights' floor at 0: the bound of a tick at any t
 };
 #ifdef BIPOSE_REPLAY_FIXED
 using Runtime = fx::ReproducerQ<kKMax, kPMax>;
 using Runtime10 = fx::ReproducerQ<10, kPMax>;
-constexpr Run kRuns[] = {{ReproductionOrder::gmr_then_product, "fixed-gmr-then-product"}};
+constexpr Run kRuns[] = {{ReproductionOrder::gmr_then_product, "fixed-gmr-then-product", false}};
 #else
 using Runtime = Reproducer<S, kKMax, kPMax>;
 using Runtime10 = Reproducer<S, 10, kPMax>;
-constexpr Run kRuns[] = {{ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr)},
-                         {ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product)}};
+constexpr Run kRuns[] = {
+    {ReproductionOrder::product_then_gmr, order_name(ReproductionOrder::product_then_gmr), false},
+    {ReproductionOrder::gmr_then_product, order_name(ReproductionOrder::gmr_then_product), false},
+    {ReproductionOrder::product_then_gmr, "product-then-gmr-every-component", true},
+    {ReproductionOrder::gmr_then_product, "gmr-then-product-every-component", true}};
 #endif
 // Static storage: the firmware's whole state, no heap.
 Runtime g_runtime;
@@ -48,7 +53,12 @@ bipose_target::ReplayHal g_hal(25000u);  // 1 ms at the MPS2's 25 MHz
 namespace {
 // One replay of the whole trace in the given order; prints the attractors of
 // every 10th tick and the order's metrics. Returns 0 on success.
-int replay(ReproductionOrder order, const char* tag) {
+int replay(const Run& run) {
+  const ReproductionOrder order = run.order;
+  const char* const tag = run.tag;
+#ifndef BIPOSE_REPLAY_FIXED
+  g_runtime.set_time_weight_floor(run.every_component ? S(0) : std::numeric_limits<S>::epsilon());
+#endif
   const Status st = g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, order);
   if (st != Status::ok) {
     bipose_target::put_str("load failed: ");
@@ -99,7 +109,7 @@ int main() {
   bipose_target::io_init();
   int rc = 0;
   for (const Run& r : kRuns)
-    if (rc == 0) rc = replay(r.order, r.tag);
+    if (rc == 0) rc = replay(r);
   bipose_target::report_sizes(sizeof(Runtime), sizeof(Runtime10));
   return rc;
 }

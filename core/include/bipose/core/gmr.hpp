@@ -31,15 +31,27 @@ inline bool condition_on_first(const Eigen::MatrixBase<DM>& mu, const Eigen::Mat
   return true;
 }
 
+/// log(epsilon) of S, the runtime's default floor of the time weights
+/// (normalise_log_weights): epsilon = 2^(1 - digits), so log epsilon =
+/// (1 - digits) ln 2, a constant expression.
+template <typename S>
+constexpr S kLogEpsilon = S(1 - std::numeric_limits<S>::digits) * S(0.69314718055994530941723212145818);
+
 /// Normalised mixture weights from log-weights, in place (log-sum-exp; one
 /// reciprocal, then products: the runtime's per-tick form, host and runtime alike).
+/// A weight below exp(log_floor) times the largest is set to exactly 0
+/// (without its exp): with log_floor = kLogEpsilon the K - 1 smallest
+/// together move the mixture by less than the rounding of its sum, and a
+/// tick need not form their components (docs/runtime.md "Time weights").
+/// The default, -infinity, keeps every weight.
 template <typename S>
-inline void normalise_log_weights(int K, S* logw) noexcept {
+inline void normalise_log_weights(int K, S* logw, S log_floor = -std::numeric_limits<S>::infinity()) noexcept {
   S m = logw[0];
   for (int k = 1; k < K; ++k) m = logw[k] > m ? logw[k] : m;
   S sum = S(0);
   for (int k = 0; k < K; ++k) {
-    logw[k] = std::exp(logw[k] - m);
+    const S d = logw[k] - m;
+    logw[k] = d < log_floor ? S(0) : std::exp(d);
     sum += logw[k];
   }
   const S inv = S(1) / sum;

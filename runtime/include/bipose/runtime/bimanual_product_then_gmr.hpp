@@ -173,6 +173,8 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   // With a partner frame (and no covariance, which reads the components one
   // by one) the GMR runs on the lanes too: y(t) = sum_k w_k y_k(t).
   const bool lane_gmr = has_partner && !want_cov;
+  time_weights(m, 0, t, st.w);  // first: see regress_product_then_gmr_scalar
+  const bool every = m.forms_every_component();
   if (has_partner || !comp.valid || want_cov) {
     comp.valid = false;
     BimanualFrameBlocks<S> pf;
@@ -181,6 +183,16 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     LaneRotations<S> plain(st.lane_rot[0]), flipped(st.lane_rot[1]);
     plain.fill(pf);
     for (int g = 0; g < G; ++g) {
+      if (has_partner && !every) {  // a group is formed when one of its components weighs
+        bool weighs = false;
+        for (int w = 0; w < W && g * W + w < K; ++w) weighs = weighs || st.w[g * W + w] != S(0);
+        if (!weighs) {
+          if constexpr (kCov)
+            if (want_cov)
+              for (int w = 0; w < W && g * W + w < K; ++w) cov->unformed[g * W + w] = true;
+          continue;
+        }
+      }
       int flips[unsigned(W)] = {};
       int any = 0;
       if (rel) {  // hemisphere_flips, lane by lane, against the object's own means
@@ -244,18 +256,23 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
             for (int i = 0; i < kP; ++i) lam[i] = st.lane_lam[i][w];
             for (int i = 0; i < O; ++i) inv_diag[i] = cc.inv_diag[i][w];
             conditional_covariance_blocks(lam, inv_diag, cov->Z, cov->comp[k]);
+            cov->unformed[k] = false;
           }
       }
     }
     comp.valid = !has_partner;
   }
   if (lane_gmr) {
-    time_weights(m, 0, t, st.w);  // see regress_product_then_gmr_scalar
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));
     for (int g = 0; g < G; ++g) {
       L wg(S(0));  // the spare lanes weigh nothing
-      for (int w = 0; w < W && g * W + w < K; ++w) wg.set(w, st.w[g * W + w]);
+      bool weighs = false;  // formed above, then
+      for (int w = 0; w < W && g * W + w < K; ++w) {
+        wg.set(w, st.w[g * W + w]);
+        weighs = weighs || st.w[g * W + w] != S(0);
+      }
+      if (!weighs) continue;
       for (int i = 0; i < O; ++i) acc[i] += wg * st.lane_a[g][i];
     }
     for (int i = 0; i < O; ++i) {
@@ -266,7 +283,6 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     if (rel) object_to_world(obj, out, cov);  // no covariance on this path
     return true;
   }
-  time_weights(m, 0, t, st.w);
   mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)
@@ -326,6 +342,16 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
     st.static_object = object;
     comp.valid = false;
   }
+  // Time weights (docs/runtime.md "Time weights"): t is observed, so the
+  // weight of component k is its marginal of t (frame 0's; the frames of a
+  // bimanual model share t), not the product's, which would also weigh how
+  // well the frames' outputs agree. Known first: with a partner frame a
+  // component that weighs 0 is not formed and every reader of comp skips it.
+  // Nor are its covariance blocks refreshed: they are unused until its weight
+  // returns, and then refreshed on the first tick that forms it
+  // (CovarianceWorkspace::unformed), whatever the staged policy's turn.
+  time_weights(m, 0, t, st.w);
+  const bool every = m.forms_every_component();
   // The covariance needs every component's factor: with cov the cached
   // components (no partner frame) are rebuilt.
   if (has_partner || !comp.valid || want_cov) {
@@ -343,6 +369,11 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
     BlockRotations<S> partner_b = pf.rotations();
     int cur_flips = 0;
     for (int k = 0; k < K; ++k) {
+      if (has_partner && st.w[k] == S(0) && !every) {
+        if constexpr (kCov)
+          if (want_cov) cov->unformed[k] = true;
+        continue;
+      }
       // Hemisphere rule (docs/runtime.md "Hemispheres"): the partner frame's
       // quaternion blocks are negated where its prediction lies opposite to
       // the object frame's, compared in the object frame's coordinates (dot
@@ -384,7 +415,10 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
         return false;
       }
       if constexpr (kCov)
-        if (want_cov && cov->refreshes(k)) conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
+        if (want_cov && cov->refreshes(k)) {
+          conditional_covariance_blocks(st.lam, cc.inv_diag, cov->Z, cov->comp[k]);
+          cov->unformed[k] = false;
+        }
       if (has_partner) {
         packed_back_substitute(st.lam, cc, a);
         if (jp == 0) negate_quaternion_outputs(flips, a);
@@ -400,11 +434,6 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
     }
     comp.valid = !has_partner;
   }
-  // Time weights (docs/runtime.md): t is observed, so the weight of
-  // component k is its marginal of t (frame 0's; the frames of a bimanual
-  // model share t), not the product's, which would also weigh how well the
-  // frames' outputs agree.
-  time_weights(m, 0, t, st.w);
   mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)

@@ -76,8 +76,11 @@ struct CovarianceWorkspace {
   bool valid = false;
   unsigned blocks = 0xFu;  // bit b: form block b (xL, eL, xR, eR); others keep their value
   int component = -1;      // product_then_gmr: >= 0 refreshes comp[component] only (< K)
+  // product_then_gmr: component k weighed 0 on a tick, which did not form it,
+  // since its blocks were last refreshed; they are refreshed when it is next formed.
+  bool unformed[uK] = {};
   bool wants(int b) const noexcept { return ((blocks >> b) & 1u) != 0; }
-  bool refreshes(int k) const noexcept { return component < 0 || component == k; }
+  bool refreshes(int k) const noexcept { return component < 0 || component == k || unformed[k]; }
 };
 
 /// The orientation covariance in the tangent space at the unit quaternion q
@@ -149,6 +152,7 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
     S* A = acc[b];
     for (int i = 0; i < 16; ++i) A[i] = S(0);
     for (int k = 0; k < K; ++k) {
+      if (w[k] == S(0)) continue;  // not formed this tick (time_weights)
       const S* ak = comp_a_base + std::size_t(k) * stride + o;
       const S* gk = comp_g_base + std::size_t(k) * stride + o;
       const S* ck = cw.comp[k][b];

@@ -414,7 +414,7 @@ inline Status evaluate(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericWorkspace<
       t_in, input_decoupled ? map_input_range(m.input_range, ws.A[0][0], ws.b[0][0]) : InputRange<S>{}, clamped);
   if (!gmr_first) {
     if (!rt::conditioned_products(m, ws, input_decoupled)) return Status::numerical_failure;
-    rt::gaussian_time_weights(K, ws.comp_mu_t, ws.comp_lw0, ws.comp_inv_stt, t, ws.w);
+    rt::gaussian_time_weights(K, ws.comp_mu_t, ws.comp_lw0, ws.comp_inv_stt, t, ws.w, m.log_weight_floor);
     rt::mean_from_components(K, O, ws.comp, t, ws.w, out);
   } else {
     const int np = la::packed_size(O);

@@ -5,8 +5,10 @@
 // arithmetic is involved, so a single-precision FPU suffices.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
@@ -164,6 +166,17 @@ class Model {
     return Status::ok;
   }
 
+  /// Sets the time weights' floor relative to the largest weight, in
+  /// [0, 1): 0 (or NaN) forms every component on every tick, which makes
+  /// every tick cost the worst case (docs/runtime.md "Time weights").
+  void set_time_weight_floor(S relative) noexcept {
+    log_weight_floor = relative > S(0) ? std::log(relative) : -std::numeric_limits<S>::infinity();
+  }
+
+  /// With the floor at 0 every component is formed on every tick, even one
+  /// whose weight underflows to 0.
+  bool forms_every_component() const noexcept { return !(log_weight_floor > -std::numeric_limits<S>::infinity()); }
+
   void unload() noexcept { is_loaded = false; }
   bool loaded() const noexcept { return is_loaded; }
 
@@ -176,6 +189,10 @@ class Model {
   Quat<S> quat_ref[kMaxQuatBlocks];
   ArmGains<S> gains[2];  ///< 0 left, 1 right
   S reg = S(0);          ///< added to every per-frame GMR covariance (gmr_then_product)
+  /// log of the time weights' floor relative to the largest (time_weights):
+  /// by default epsilon, below which a component changes the mixture by less
+  /// than its rounding and a tick does not form it. Kept across loads.
+  S log_weight_floor = kLogEpsilon<S>;
   S log_prior[uK] = {};
   S mu[uP][uK][uD] = {};
   S lam_mu[uP][uK][uD] = {};

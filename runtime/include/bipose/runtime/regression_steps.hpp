@@ -183,9 +183,11 @@ inline Quat<S> align_to_reference(const Quat<S>& q, const Quat<S>& ref) noexcept
 
 /// Normalised time weights w_k ∝ exp(lw0_k - (t - mu_t_k)^2 inv_stt_k / 2) of
 /// K Gaussian marginals of t, into w: the model's (time_weights) or a
-/// workspace's own (the generic path's products).
+/// workspace's own (the generic path's products). Weights below
+/// exp(log_floor) times the largest are exactly 0 (normalise_log_weights).
 template <class S>
-inline void gaussian_time_weights(int K, const S* mu_t, const S* lw0, const S* inv_stt, S t, S* w) noexcept {
+inline void gaussian_time_weights(int K, const S* mu_t, const S* lw0, const S* inv_stt, S t, S* w,
+                                  S log_floor) noexcept {
   // Three contiguous arrays, one stride: with mu's 60-byte rows in the same
   // loop, GCC 12.2's induction-variable optimisation dropped this loop on the
   // Cortex-M3 at -Os (docs/porting.md "Compilers").
@@ -193,14 +195,15 @@ inline void gaussian_time_weights(int K, const S* mu_t, const S* lw0, const S* i
     const S dt = t - mu_t[k];
     w[k] = lw0[k] - S(0.5) * dt * dt * inv_stt[k];
   }
-  normalise_log_weights(K, w);
+  normalise_log_weights(K, w, log_floor);
 }
 
 /// The time weights of frame j's marginal of t (Model::mu_t, lw0, inv_stt)
-/// for the model's K components, into w.
+/// for the model's K components, into w, floored at the model's
+/// log_weight_floor: the paths skip the components that weigh 0.
 template <class S, int D_MAX, int K_MAX, int P_MAX>
 inline void time_weights(const Model<S, D_MAX, K_MAX, P_MAX>& m, int j, S t, S* w) noexcept {
-  gaussian_time_weights(m.K, m.mu_t[j], m.lw0[j], m.inv_stt[j], t, w);
+  gaussian_time_weights(m.K, m.mu_t[j], m.lw0[j], m.inv_stt[j], t, w, m.log_weight_floor);
 }
 
 /// The GMR mean over conditioned products (product_then_gmr), weights w
@@ -211,6 +214,7 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
   for (int i = 0; i < O; ++i) out[i] = S(0);
   for (int k = 0; k < K; ++k) {
     const S wk = w[k], wt = wk * t;
+    if (wk == S(0)) continue;  // not formed this tick (time_weights)
     const S* a = c.a[k];
     const S* g = c.g[k];
     if (c.valid) {
@@ -223,13 +227,16 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
 
 /// GMR on t inside frame j (gmr_then_product), from the time weights in g.w
 /// (time_weights(m, j, t, g.w)): component means, the mean g.m and the
-/// covariance (+ reg I, packed) into X (g.X if null), frame-local. NC > 0
+/// covariance (+ reg I, packed) into X (g.X if null), frame-local; the
+/// components that weigh 0 are skipped unless the model forms every
+/// component (g.dev keeps their old rows). NC > 0
 /// fixes the number of outputs at compile time.
 template <int NC, class S, int D_MAX, int K_MAX, int P_MAX, int O_MAX>
 inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j, S t,
                          S* X = nullptr) noexcept {
   S* const gX = X != nullptr ? X : g.X;
   const int K = m.K;
+  const bool every = m.forms_every_component();
   const int O = NC > 0 ? NC : m.D - 1;
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {
@@ -242,6 +249,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     for (int k = 0; k < K; ++k) {
       const S dt = t - m.mu[j][k][0];
       const S wk = g.w[k];
+      if (wk == S(0) && !every) continue;  // weighs nothing: skipped by every loop here
       const S* mu = m.mu[j][k] + 1;
       const S* gain = m.gain_t[j][k];
       S* mk = g.dev[k];
@@ -258,6 +266,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(g.m + h * W, acc[h]); });
     la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { g.m[i] = tail[i - nv * W]; });
     for (int k = 0; k < K; ++k) {
+      if (g.w[k] == S(0) && !every) continue;
       S* d = g.dev[k];
       la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(d + h * W, la::vload(d + h * W) - acc[h]); });
       la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { d[i] -= g.m[i]; });
@@ -267,6 +276,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
   {
     for (int i = 0; i < O; ++i) g.m[i] = S(0);
     for (int k = 0; k < K; ++k) {
+      if (g.w[k] == S(0) && !every) continue;
       const S dt = t - m.mu[j][k][0];
       S* mk = g.dev[k];  // the component's mean for now
       for (int i = 0; i < O; ++i) {
@@ -275,7 +285,8 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
       }
     }
     for (int k = 0; k < K; ++k)
-      for (int i = 0; i < O; ++i) g.dev[k][i] -= g.m[i];
+      if (g.w[k] != S(0) || every)
+        for (int i = 0; i < O; ++i) g.dev[k][i] -= g.m[i];
   }
   // Law of total covariance, centred: sum_k w_k (C_k + d_k d_k^T) + reg I with
   // d_k = m_k - m, row by row of the packed lower triangle; each entry sums
@@ -296,6 +307,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
       S tail[unsigned(r + 1 - nv * W) > 0 ? unsigned(r + 1 - nv * W) : 1u] = {};
       for (int k = 0; k < K; ++k) {
         const S w = g.w[k];
+        if (w == S(0) && !every) continue;
         const S* C = m.mat[j][k].data() + o;
         const S* d = g.dev[k];
         const S wdr = w * d[r];
@@ -316,6 +328,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     for (int i = 0; i < np; ++i) gX[i] = S(0);
     for (int k = 0; k < K; ++k) {
       const S w = g.w[k];
+      if (w == S(0) && !every) continue;
       const S* C = m.mat[j][k].data();
       const S* d = g.dev[k];
       for (int r = 0; r < O; ++r) {

@@ -228,6 +228,10 @@ class Reproducer {
   Status tick(const TickInput<S>& in, TickOutput<S>& out, CovarianceWorkspace<S, K_MAX>& cov) noexcept {
     return bipose::tick(model_, ws_, in, out, limits_, &cov);
   }
+  /// The time weights' floor relative to the largest weight
+  /// (Model::set_time_weight_floor; default epsilon): 0 forms every component
+  /// on every tick. Kept across load() and swap().
+  void set_time_weight_floor(S relative) noexcept { model_.set_time_weight_floor(relative); }
   /// New reproduction (time restarts, caches and held attractor forgotten).
   void reset() noexcept { ws_.reset(); }
   bool loaded() const noexcept { return model_.loaded(); }
