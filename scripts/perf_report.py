@@ -170,6 +170,9 @@ def main():
     print("perf_report: callgrind, gate cases", flush=True)
     prof = {(s, o): cgp(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
     host = {k: v[0] for k, v in prof.items()}
+    # With every component formed (the time weights' floor at 0): the bound of a tick at any t.
+    every = {s: cg(bin_dir, "gate_tick", [s, "product-then-gmr", "300", "every-component"], 300)
+             for s in ("double", "float")}
     nsf = bench_gate.BASELINE_TICKS
     host_sf = {(s, o): cg(bin_dir, "gate_tick", [s, o, str(nsf), "straightforward"], nsf)
                for s in ("double", "float") for o in ORDERS}
@@ -248,6 +251,7 @@ def main():
     for s in ("double", "float"):
         for o in ORDERS:
             w(f"| host {s} {o}, trained K=10 P=2, insn/tick (mean of 300) | {host[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
+        w(f"| host {s} product-then-gmr with every component formed (the bound at any t), insn/tick | {every[s]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.product-then-gmr.every-component` |")
     for s in ("double", "float"):
         for o in ORDERS:
             w(f"| host {s} {o}, the same ticks straightforward (dense, inverses), insn/tick | {host_sf[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
@@ -255,7 +259,7 @@ def main():
     for cpu in ("cortex-m4f", "cortex-m7", "cortex-m3"):
         if cpu not in tb:
             continue
-        for o in ORDERS:
+        for o in ORDERS + [f"{o_}-every-component" for o_ in ORDERS]:
             for stat in ("mean", "max"):
                 k = f"{o}.insn_per_tick_{stat}"
                 if k in tb[cpu]:
@@ -336,21 +340,27 @@ def main():
         w("## Before and after the kernel layer\n")
         w(f"*Before*: the gates' budgets as committed at git {BEFORE_KERNEL_LAYER} (`git show {BEFORE_KERNEL_LAYER}:bench/budgets/host.json`,")
         w(f"`…:tests/target/budgets.json`; each is the count the gate measured at that revision). *Now*: this run")
-        w("(host), tests/target/budgets.json (target). Instructions per tick or call; ratio = before / now.\n")
+        w("(host), tests/target/budgets.json (target). Instructions per tick or call; ratio = before / now. Before, a")
+        w("tick formed every component; now it forms those whose time weight is at least epsilon times the largest")
+        w("(docs/runtime.md \"Time weights\"), and the rows *every component formed* are the bound at any t.\n")
         w("| figure | before | now | ratio |")
         w("|---|---:|---:|---:|")
         rows = []
         for s_ in ("double", "float"):
             for o in ORDERS:
                 rows.append((f"host {s_} {o}, K=10 P=2, insn/tick", hb["budgets"].get(f"tick.{s_}.{o}"), host[(s_, o)]))
+            rows.append((f"host {s_} product-then-gmr, every component formed, insn/tick",
+                         hb["budgets"].get(f"tick.{s_}.product-then-gmr"), every[s_]))
         for o in ORDERS:
             rows.append((f"generic path {o}, K=10 P=3 D=15, host double insn/call",
                          hb["budgets"].get(f"generic.double.{o}.K10P3"), sweepG[(3, o, 10)]))
         for cpu in ("cortex-m4f", "cortex-m3"):
             for o in ORDERS:
-                k = f"{o}.insn_per_tick_mean"
-                if tbb and cpu in tbb and cpu in tb and k in tbb[cpu] and k in tb[cpu]:
-                    rows.append((f"{cpu} float {o}, insn/tick (mean)", tbb[cpu][k], tb[cpu][k]))
+                for sfx in ("", "-every-component"):
+                    k, kn = f"{o}.insn_per_tick_mean", f"{o}{sfx}.insn_per_tick_mean"
+                    if tbb and cpu in tbb and cpu in tb and k in tbb[cpu] and kn in tb[cpu]:
+                        label = f"{cpu} float {o}" + (", every component formed" if sfx else "")
+                        rows.append((f"{label}, insn/tick (mean)", tbb[cpu][k], tb[cpu][kn]))
         for label, before, now in rows:
             if before:
                 w(f"| {label} | {before:,} | {now:,} | {before / now:.2f}× |")

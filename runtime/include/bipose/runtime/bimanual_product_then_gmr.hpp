@@ -175,6 +175,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   const bool lane_gmr = has_partner && !want_cov;
   time_weights(m, 0, t, st.w);  // first: see regress_product_then_gmr_scalar
   const bool every = m.forms_every_component();
+  bool formed[BimanualProductState<S, K_MAX>::uG];  // group g formed this tick (lane_gmr reads it)
   if (has_partner || !comp.valid || want_cov) {
     comp.valid = false;
     BimanualFrameBlocks<S> pf;
@@ -183,9 +184,11 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     LaneRotations<S> plain(st.lane_rot[0]), flipped(st.lane_rot[1]);
     plain.fill(pf);
     for (int g = 0; g < G; ++g) {
+      formed[g] = true;
       if (has_partner && !every) {  // a group is formed when one of its components weighs
         bool weighs = false;
         for (int w = 0; w < W && g * W + w < K; ++w) weighs = weighs || st.w[g * W + w] != S(0);
+        formed[g] = weighs;
         if (!weighs) {
           if constexpr (kCov)
             if (want_cov)
@@ -266,13 +269,9 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));
     for (int g = 0; g < G; ++g) {
-      L wg(S(0));  // the spare lanes weigh nothing
-      bool weighs = false;  // formed above, then
-      for (int w = 0; w < W && g * W + w < K; ++w) {
-        wg.set(w, st.w[g * W + w]);
-        weighs = weighs || st.w[g * W + w] != S(0);
-      }
-      if (!weighs) continue;
+      if (!formed[g]) continue;  // lane_a[g] is not this tick's; its components weigh 0
+      L wg(S(0));                // the spare lanes weigh nothing
+      for (int w = 0; w < W && g * W + w < K; ++w) wg.set(w, st.w[g * W + w]);
       for (int i = 0; i < O; ++i) acc[i] += wg * st.lane_a[g][i];
     }
     for (int i = 0; i < O; ++i) {

@@ -235,8 +235,13 @@ template <int NC, class S, int D_MAX, int K_MAX, int P_MAX, int O_MAX>
 inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression<S, O_MAX, K_MAX>& g, int j, S t,
                          S* X = nullptr) noexcept {
   S* const gX = X != nullptr ? X : g.X;
-  const int K = m.K;
+  // The components that weigh (all of them when the model forms every one):
+  // every loop below runs over these.
+  int idx[unsigned(K_MAX)];
+  int nk = 0;
   const bool every = m.forms_every_component();
+  for (int k = 0; k < m.K; ++k)
+    if (every || g.w[k] != S(0)) idx[nk++] = k;
   const int O = NC > 0 ? NC : m.D - 1;
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {
@@ -246,10 +251,10 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     constexpr int W = la::Simd<S>::W, nv = NC / W, nt = NC - nv * W;
     V acc[unsigned(nv)] = {};
     S tail[nt > 0 ? unsigned(nt) : 1u] = {};
-    for (int k = 0; k < K; ++k) {
+    for (int n = 0; n < nk; ++n) {
+      const int k = idx[n];
       const S dt = t - m.mu[j][k][0];
       const S wk = g.w[k];
-      if (wk == S(0) && !every) continue;  // weighs nothing: skipped by every loop here
       const S* mu = m.mu[j][k] + 1;
       const S* gain = m.gain_t[j][k];
       S* mk = g.dev[k];
@@ -265,9 +270,8 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
     }
     la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(g.m + h * W, acc[h]); });
     la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { g.m[i] = tail[i - nv * W]; });
-    for (int k = 0; k < K; ++k) {
-      if (g.w[k] == S(0) && !every) continue;
-      S* d = g.dev[k];
+    for (int n = 0; n < nk; ++n) {
+      S* d = g.dev[idx[n]];
       la::static_for<0, nv>([&](auto h) BIPOSE_LAMBDA_INLINE { la::vstore(d + h * W, la::vload(d + h * W) - acc[h]); });
       la::static_for<nv * W, NC>([&](auto i) BIPOSE_LAMBDA_INLINE { d[i] -= g.m[i]; });
     }
@@ -275,8 +279,8 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
 #endif
   {
     for (int i = 0; i < O; ++i) g.m[i] = S(0);
-    for (int k = 0; k < K; ++k) {
-      if (g.w[k] == S(0) && !every) continue;
+    for (int n = 0; n < nk; ++n) {
+      const int k = idx[n];
       const S dt = t - m.mu[j][k][0];
       S* mk = g.dev[k];  // the component's mean for now
       for (int i = 0; i < O; ++i) {
@@ -284,9 +288,8 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
         g.m[i] += g.w[k] * mk[i];
       }
     }
-    for (int k = 0; k < K; ++k)
-      if (g.w[k] != S(0) || every)
-        for (int i = 0; i < O; ++i) g.dev[k][i] -= g.m[i];
+    for (int n = 0; n < nk; ++n)
+      for (int i = 0; i < O; ++i) g.dev[idx[n]][i] -= g.m[i];
   }
   // Law of total covariance, centred: sum_k w_k (C_k + d_k d_k^T) + reg I with
   // d_k = m_k - m, row by row of the packed lower triangle; each entry sums
@@ -305,9 +308,9 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
       constexpr int W = 1, nv = 0;
 #endif
       S tail[unsigned(r + 1 - nv * W) > 0 ? unsigned(r + 1 - nv * W) : 1u] = {};
-      for (int k = 0; k < K; ++k) {
+      for (int n = 0; n < nk; ++n) {
+        const int k = idx[n];
         const S w = g.w[k];
-        if (w == S(0) && !every) continue;
         const S* C = m.mat[j][k].data() + o;
         const S* d = g.dev[k];
         const S wdr = w * d[r];
@@ -326,9 +329,9 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
   } else {
     const int np = la::packed_size(O);
     for (int i = 0; i < np; ++i) gX[i] = S(0);
-    for (int k = 0; k < K; ++k) {
+    for (int n = 0; n < nk; ++n) {
+      const int k = idx[n];
       const S w = g.w[k];
-      if (w == S(0) && !every) continue;
       const S* C = m.mat[j][k].data();
       const S* d = g.dev[k];
       for (int r = 0; r < O; ++r) {
