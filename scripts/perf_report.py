@@ -259,7 +259,7 @@ def main():
     for cpu in ("cortex-m4f", "cortex-m7", "cortex-m3"):
         if cpu not in tb:
             continue
-        for o in ORDERS + [f"{o_}-every-component" for o_ in ORDERS]:
+        for o in list(ORDERS) + [f"{o_}-every-component" for o_ in ORDERS]:
             for stat in ("mean", "max"):
                 k = f"{o}.insn_per_tick_{stat}"
                 if k in tb[cpu]:
