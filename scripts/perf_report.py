@@ -469,7 +469,7 @@ def main():
     w("O(K·P·D²)); with P = 1 (object frame alone, static) the products of every component are cached and only the")
     w("O(K·D) GMR runs per tick. gmr-then-product grows by the per-frame GMR covariance O(K·P·D²). The factory models")
     w("spread their components over the same time range, so past a few components more of them weigh nothing at any")
-    w("tick and the curves level off; the bound, every component formed, is `gate_tick ... every-component`.\n")
+    w("tick and the curves level off. The bound, every component formed, is measured on the trained model (above).\n")
 
     w("## Cost versus P (generic path `bipose::evaluate`, host, double, callgrind)\n")
     w("The bimanual schema has P ≤ 2, so P = 3 uses the generic path with generic D = 15 factory models and dense frames:")
