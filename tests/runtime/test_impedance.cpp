@@ -311,15 +311,12 @@ TEST_CASE("staged policy: components whose weight returns after a jump in t ente
   in.t = 1.0;
   const int K = staged->reproducer().model().K;
   TickOutput<double> a, b;
-  int returned = 0;
+  std::vector<bool> unformed_before(std::size_t(K), false);
   for (int i = 0; i < 3 * K + 3 * kStagedInterval; ++i) {
     if (i == 2 * K + kStagedInterval) {
       const double* w = staged->reproducer().workspace().product.w;
+      for (int k = 0; k < K; ++k) unformed_before[std::size_t(k)] = w[k] == 0.0;
       in.t = 3.0;
-      int unformed = 0;
-      for (int k = 0; k < K; ++k) unformed += w[k] == 0.0 ? 1 : 0;
-      REQUIRE(unformed > 0);
-      returned = unformed;
     }
     REQUIRE(outputs_valid(staged->tick(in, a)));
     REQUIRE(outputs_valid(exact->tick(in, b)));
@@ -333,11 +330,11 @@ TEST_CASE("staged policy: components whose weight returns after a jump in t ente
       if ((blocks >> (2 * arm + 1)) & 1u) CHECK((cs.rot - ce.rot).norm() <= 1e-12 * ce.rot.norm());
     }
   }
-  // Some of the components that did not weigh at 1 s weigh at 3 s.
-  int weigh = 0;
-  for (int k = 0; k < K; ++k) weigh += staged->reproducer().workspace().product.w[k] != 0.0 ? 1 : 0;
+  // Components that were not formed at 1 s weigh at 3 s: the case under test.
+  int returned = 0;
+  for (int k = 0; k < K; ++k)
+    returned += unformed_before[std::size_t(k)] && staged->reproducer().workspace().product.w[k] != 0.0 ? 1 : 0;
   CHECK(returned > 0);
-  CHECK(weigh > 0);
 }
 
 TEST_CASE("ImpedanceReproducer fault injection: garbage inputs and corrupted covariance -> fixed-gain fallback, no NaN",
