@@ -38,7 +38,10 @@ function(bipose_add_test name)
     BIPOSE_SHARED_DIR="${BIPOSE_SHARED_DIR}"
     BIPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     BIPOSE_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60)
+  # --warn NoTests: a CTest entry whose filter matches no test case fails
+  # instead of passing with "No tests ran" (Catch2's CMake discovery splits a
+  # test case name at a semicolon, so such a name must not reach it: it fails).
+  catch_discover_tests(${name} TEST_PREFIX "${name}:" DISCOVERY_TIMEOUT 60 EXTRA_ARGS --warn NoTests)
 endfunction()
 
 # Host twin of the firmware replay image (compared with its QEMU output).

@@ -158,7 +158,7 @@ TEST_CASE("attractor covariance == dense host reproduction: random P = 1 and P =
   }
 }
 
-TEST_CASE("asking for the covariance changes no output bit; cov invalid on a fault", "[runtime][covariance]") {
+TEST_CASE("asking for the covariance changes no output bit, cov invalid on a fault", "[runtime][covariance]") {
   const std::vector<std::uint8_t> bytes(bipose_replay_model, bipose_replay_model + bipose_replay_model_size);
   auto g = bipose_test::rng(0xC2);
   for (int P : {2, 1}) {

@@ -169,7 +169,7 @@ TEST_CASE("gain policy faults: NaN, Inf, huge or indefinite covariance refused",
   CHECK(validate(c) == Status::bad_argument);
 }
 
-TEST_CASE("ImpedanceReproducer: variable off is the default tick bit for bit; on, finite and in range",
+TEST_CASE("ImpedanceReproducer: variable off is the default tick bit for bit, on, finite and in range",
           "[runtime][impedance]") {
   for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
     auto plain = std::make_unique<Reproducer<double, 16, 2>>();

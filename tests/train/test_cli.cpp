@@ -64,7 +64,7 @@ TEST_CASE("bipose train on a bimanual directory, then inspect", "[train][cli]") 
   CHECK(ps == Approx(1.0));
 }
 
-TEST_CASE("quiet flag silences progress; determinism: byte-identical model files", "[train][cli][determinism]") {
+TEST_CASE("quiet flag silences progress, determinism: byte-identical model files", "[train][cli][determinism]") {
   Fixture f;
   REQUIRE(f.train("a.bin", "--quiet --states 5").code == 0);
   const RunResult b = f.train("b.bin", "--quiet --states 5");
@@ -660,7 +660,7 @@ TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e
   CHECK(r.out == "t,x\n1000000000000,0.5\n");
 }
 
-TEST_CASE("inspect --json is valid JSON: names escaped, non-finite numbers null; names obey the file's rule",
+TEST_CASE("inspect --json is valid JSON: names escaped, non-finite numbers null, names obey the file's rule",
           "[cli][bad]") {
   TempDir d("json");
   write_generic_model(d.str("q.bin"), 0.5, 0.1, {"t", "say \"hi\" \\ ok"});

@@ -332,7 +332,7 @@ TEST_CASE("generic CSV: missing frames, duplicates, bad steps", "[train][input][
   cli_refuses_generic(d, "expected 15 columns");
 }
 
-TEST_CASE("generic CSV with D > 10: A and b columns by position; per-step repro frames", "[train][input][generic]") {
+TEST_CASE("generic CSV with D > 10: A and b columns by position, per-step repro frames", "[train][input][generic]") {
   TempDir d("gen12");
   const int D = 12;
   std::string s = "demo,t";
@@ -510,7 +510,7 @@ TEST_CASE("implausible units warn with the file and a hint: mm, ms, x,y,z,w, mix
   CHECK(cli.err.find("bipose train: warning: " + r.str("c.csv") + ": sampled at 1000 Hz") != std::string::npos);
 }
 
-TEST_CASE("clear messages: a byte-order mark, a comment line, ';' separators with decimal commas", "[train][input][bad]") {
+TEST_CASE("clear messages: a byte-order mark, a comment line, semicolon separators with decimal commas", "[train][input][bad]") {
   TempDir d("format");
   write_text(d.str("a.csv"), "\xEF\xBB\xBF" + kDemo);
   CHECK(load_error(d.str("a.csv")) ==

@@ -170,9 +170,10 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     st.static_object = object;
     comp.valid = false;
   }
-  // With a partner frame (and no covariance, which reads the components one
-  // by one) the GMR runs on the lanes too: y(t) = sum_k w_k y_k(t).
-  const bool lane_gmr = has_partner && !want_cov;
+  // With a partner frame the GMR mean runs on the lanes too, y(t) = sum_k
+  // w_k y_k(t), with or without the covariance (so asking for it changes no
+  // output bit); the covariance also reads the components one by one.
+  const bool lane_gmr = has_partner;
   time_weights(m, 0, t, st.w);  // first: see regress_product_then_gmr_scalar
   const bool every = m.forms_every_component();
   bool formed[BimanualProductState<S, K_MAX>::uG];  // group g formed this tick (lane_gmr reads it)
@@ -246,7 +247,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
         }
       if (lane_gmr) {
         for (int i = 0; i < O; ++i) st.lane_a[g][i] = a[i];
-        continue;
+        if (!want_cov) continue;
       }
       for (int w = 0; w < W && g * W + w < K; ++w) {
         const int k = g * W + w;
@@ -279,10 +280,9 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
       for (int w = 1; w < W; ++w) sum += acc[i][w];
       out[i] = sum;
     }
-    if (rel) object_to_world(obj, out, cov);  // no covariance on this path
-    return true;
+  } else {
+    mean_from_components(K, O, comp, t, st.w, out);
   }
-  mean_from_components(K, O, comp, t, st.w, out);
   if constexpr (kCov)
     if (want_cov)
       mixture_covariance_blocks(K, st.w, comp.a[0], std::size_t(N), comp.g[0], comp.valid, t, out, m.reg, *cov);
