@@ -315,3 +315,26 @@ TEST_CASE("fixed point: the dynamic range of each order's factorised matrices", 
     CHECK(std::log2(lam_cond) > std::log2(cov_cond) + 4);
   }
 }
+
+TEST_CASE("fixed-point Cholesky: a matrix far from SPD is refused without overflowing its sums",
+          "[fixed_point][faults]") {
+  // The identity but for the last row and column, every entry of which is at
+  // the Q30 extremes: that row's factor entries saturate and their squares,
+  // summed, would pass int64 (undefined behaviour, found by the fuzzer under
+  // UBSan). Refused as soon as the row's sum of squares exceeds any pivot.
+  using fx::i32;
+  constexpr int N = 14;
+  for (const i32 off : {INT32_MAX, INT32_MIN + 1}) {
+    i32 L[N * N];
+    fx::Recip inv[N];
+    for (int r = 0; r < N; ++r)
+      for (int c = 0; c < N; ++c) L[r * N + c] = r == c ? i32(1) << 30 : (r == N - 1 || c == N - 1 ? off : 0);
+    CHECK_FALSE(fx::cholesky_q<N>(L, inv));
+  }
+  // An SPD matrix still factorises: 0.5 I + 0.03 (all ones), in Q30.
+  i32 L[N * N];
+  fx::Recip inv[N];
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c) L[r * N + c] = i32(((r == c ? 0.5 : 0.0) + 0.03) * 1073741824.0);
+  CHECK(fx::cholesky_q<N>(L, inv));
+}

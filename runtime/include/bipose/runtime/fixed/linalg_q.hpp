@@ -21,8 +21,14 @@ namespace fx {
 /// on a pivot below 2^-30 or above 1 (M not as scaled): numerical_failure.
 template <int N>
 inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
+  // Row i's sum of squares so far, sq, stays <= 2^61 or the factorisation
+  // stops: its pivot M_ii - sq (M_ii <= 2^61 in Q60) would be < 0 anyway, so this
+  // refuses exactly what the pivot check refuses, while every int64 sum stays
+  // in range (a term is < 2^62; by Cauchy-Schwarz |sum li lj| <= 2^61).
+  constexpr i64 kRowLimit = i64(1) << 61;
   for (int i = 0; i < N; ++i) {
     i32* li = L + i * N;
+    i64 sq = 0;
     for (int jj = 0; jj < i; ++jj) {
       const i32* lj = L + jj * N;
       i64 acc = 0;  // a sum of products (smlal), subtracted once
@@ -34,10 +40,10 @@ inline bool cholesky_q(i32* L, Recip* inv_diag) noexcept {
       li[jj] = s30 == i32(s30) ? (sh < 32 ? sat32_shr(s30 * inv_diag[jj].mant, sh)
                                           : sat32((s30 * inv_diag[jj].mant) >> sh))
                                : sat32(mul64x32(s30, inv_diag[jj].mant, sh));
+      sq += i64(li[jj]) * li[jj];
+      if (sq > kRowLimit) return false;
     }
-    i64 acc = 0;
-    for (int p = 0; p < i; ++p) acc += i64(li[p]) * li[p];
-    const i64 piv = i64(li[i]) * (i64(1) << 30) - acc;
+    const i64 piv = i64(li[i]) * (i64(1) << 30) - sq;
     if (piv <= (i64(1) << 30)) return false;  // pivot < 2^-30
     if (piv > (i64(1) << 60)) return false;   // pivot > 1
     const u32 lii = sqrt_rsqrt_q60(u64(piv), inv_diag[i]);
