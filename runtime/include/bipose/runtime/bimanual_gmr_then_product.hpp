@@ -1,4 +1,4 @@
-// Bimanual gmr-then-product (docs/runtime.md "Reproduction orders"), P <= 2:
+// Bimanual gmr-then-product (docs/runtime.md "What happens when", step 3), P <= 2:
 // GMR on t within each frame (mean m_j, covariance X_j), then the product in
 // covariance form with no inverse at all:
 //   P = 1: mu = A_0 m_0 + b_0;

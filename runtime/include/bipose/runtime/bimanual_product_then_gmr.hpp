@@ -1,4 +1,4 @@
-// Bimanual product-then-gmr (docs/runtime.md "Reproduction orders"): per
+// Bimanual product-then-gmr (docs/runtime.md "What happens when", step 3): per
 // component the product of the frames' transformed Gaussians in precision
 // form (packed, core/linalg.hpp), conditioned on t, then GMR on t over the
 // components. Called by regress_bimanual (evaluate.hpp) with the frames built

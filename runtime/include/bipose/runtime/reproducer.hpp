@@ -1,7 +1,7 @@
 // The per-tick reproducer of a bimanual model (docs/runtime.md).
 //
 //   Model<S, D_MAX, K_MAX, P_MAX>      read-only, precomputed at load (model.hpp)
-//   Workspace<S, K_MAX>  caller-owned caches, scratch, fault state (evaluate.hpp)
+//   Workspace<S, K_MAX>                caller-owned caches, scratch, fault state (workspace.hpp)
 //   tick(model, ws, in, out, limits)   one control tick, noexcept, returns a Status
 //   Reproducer<S, K_MAX, P_MAX>        Model + Workspace + limits bundled
 //
