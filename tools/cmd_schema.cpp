@@ -42,12 +42,16 @@ int run_schema(const bipose::cli::Args& args) {
     st += (s ? ", \"" : "\"") + std::string(status_name(Status(s))) + "\"";
   st += "]";
   const ImpedanceConfig<double> ic;
-  // Block sizes from the starts; frame kinds from the header builder of each P.
-  const int starts[6] = {bimanual::kTime,     bimanual::kLeftPos,    bimanual::kLeftQuat,
-                         bimanual::kRightPos, bimanual::kRightQuat, bimanual::D};
-  std::string sizes = "[";
-  for (int b = 0; b < 5; ++b) sizes += (b ? ", " : "") + std::to_string(starts[b + 1] - starts[b]);
+  // The block table (core/frames.hpp); frame kinds from the header builder of each P.
+  std::string sizes = "[", blocks = "[";
+  for (int b = 0; b < bimanual::kBlockCount; ++b) {
+    const bimanual::Block& k = bimanual::kBlocks[b];
+    sizes += (b ? ", " : "") + std::to_string(k.size);
+    blocks += cli::format("%s{\"offset\": %d, \"size\": %d, \"kind\": \"%s\"}", b ? ", " : "", k.offset, k.size,
+                          bimanual::block_kind_name(k.kind));
+  }
   sizes += "]";
+  blocks += "]";
   std::string kinds = "{";
   for (int P = 1; P <= 2; ++P) {
     ModelInfo m;
@@ -66,7 +70,7 @@ int run_schema(const bipose::cli::Args& args) {
       "  \"columns\": {\n    \"demo\": %s,\n    \"attractor\": %s,\n    \"acceleration\": %s,\n"
       "    \"stiffness\": %s\n  },\n"
       "  \"bimanual\": {\"D\": %d, \"time\": %d, \"left_pos\": %d, \"left_quat\": %d, \"right_pos\": %d, "
-      "\"right_quat\": %d, \"block_sizes\": %s, \"frame_kinds\": %s},\n"
+      "\"right_quat\": %d, \"block_sizes\": %s, \"blocks\": %s, \"frame_kinds\": %s},\n"
       "  \"orders\": [\"%s\", \"%s\"],\n"
       "  \"statuses\": %s,\n"
       "  \"impedance_defaults\": {\"k_pos\": [%.17g, %.17g], \"k_rot\": [%.17g, %.17g], \"sigma_pos_m\": %.17g, "
@@ -75,7 +79,7 @@ int run_schema(const bipose::cli::Args& args) {
       unsigned(kModelFormatVersion), names(columns::kDemo).c_str(), names(columns::kAttractor).c_str(),
       names(columns::kAcceleration).c_str(), names(columns::kStiffness).c_str(), bimanual::D, bimanual::kTime,
       bimanual::kLeftPos, bimanual::kLeftQuat, bimanual::kRightPos, bimanual::kRightQuat, sizes.c_str(),
-      kinds.c_str(), order_name(ReproductionOrder::product_then_gmr), order_name(ReproductionOrder::gmr_then_product), st.c_str(),
+      blocks.c_str(), kinds.c_str(), order_name(ReproductionOrder::product_then_gmr), order_name(ReproductionOrder::gmr_then_product), st.c_str(),
       ic.pos[0].k_min, ic.pos[0].k_max, ic.rot[0].k_min, ic.rot[0].k_max, ic.pos[0].sigma_ref, ic.rot[0].sigma_ref,
       ic.zeta, ic.rate_fraction, ic.staged ? "true" : "false");
   return 0;

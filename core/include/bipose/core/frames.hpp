@@ -43,14 +43,48 @@ inline Pose<S> inverse(const Pose<S>& a) noexcept {
   return c;
 }
 
-/// Layout of the bimanual data vector.
+/// Layout of the bimanual data vector: the one block table. Every consumer
+/// (the kernels, the covariance, the fixed point, the host replay, `bipose
+/// schema --json`) reads offsets, sizes and kinds from here.
 namespace bimanual {
-constexpr int D = 15;
-constexpr int kTime = 0;
-constexpr int kLeftPos = 1;
-constexpr int kLeftQuat = 4;
-constexpr int kRightPos = 8;
-constexpr int kRightQuat = 11;
+enum class BlockKind : unsigned char { time, position, quaternion };
+struct Block {
+  int offset;  ///< first variable of the block in xi
+  int size;
+  BlockKind kind;
+};
+constexpr const char* block_kind_name(BlockKind k) noexcept {
+  return k == BlockKind::time ? "time" : (k == BlockKind::position ? "position" : "quaternion");
+}
+constexpr int kBlockCount = 5;
+constexpr Block kBlocks[kBlockCount] = {{0, 1, BlockKind::time},
+                                        {1, 3, BlockKind::position},
+                                        {4, 4, BlockKind::quaternion},
+                                        {8, 3, BlockKind::position},
+                                        {11, 4, BlockKind::quaternion}};
+constexpr int block_offset(int b) noexcept { return kBlocks[b].offset; }
+constexpr int block_size(int b) noexcept { return kBlocks[b].size; }
+/// Block indices: the time, then left position and quaternion, then right.
+enum BlockIndex : int { kTimeBlock = 0, kLeftPosBlock, kLeftQuatBlock, kRightPosBlock, kRightQuatBlock };
+constexpr int D = kBlocks[kBlockCount - 1].offset + kBlocks[kBlockCount - 1].size;
+constexpr int kTime = kBlocks[kTimeBlock].offset;
+constexpr int kLeftPos = kBlocks[kLeftPosBlock].offset;
+constexpr int kLeftQuat = kBlocks[kLeftQuatBlock].offset;
+constexpr int kRightPos = kBlocks[kRightPosBlock].offset;
+constexpr int kRightQuat = kBlocks[kRightQuatBlock].offset;
+constexpr int kOutputs = D - kBlocks[kTimeBlock].size;  ///< xi without t: what GMR on time gives
+/// The outputs (xi without t): output block b (0 left pos, 1 left quat, 2
+/// right pos, 3 right quat) is variable block b + 1, shifted by the time.
+constexpr int kOutputBlockCount = kBlockCount - 1;
+constexpr int output_offset(int b) noexcept { return kBlocks[b + 1].offset - kBlocks[kTimeBlock].size; }
+constexpr int output_size(int b) noexcept { return kBlocks[b + 1].size; }
+static_assert(kTime == 0 && kBlocks[kTimeBlock].size == 1, "time is the first variable, the GMR input");
+constexpr bool blocks_contiguous() noexcept {
+  for (int b = 1; b < kBlockCount; ++b)
+    if (kBlocks[b].offset != kBlocks[b - 1].offset + kBlocks[b - 1].size) return false;
+  return true;
+}
+static_assert(blocks_contiguous(), "the blocks tile xi");
 }  // namespace bimanual
 
 /// A task frame xi_W = A xi_local + b of fixed size D (the bimanual frames).

@@ -73,9 +73,9 @@ using la::Int;
 using la::pidx;
 using la::static_for;
 
-/// The five variable blocks of the bimanual data vector: offsets and sizes.
-constexpr int kBlockOff[5] = {0, 1, 4, 8, 11};
-constexpr int kBlockLen[5] = {1, 3, 4, 3, 4};
+/// The variable blocks of the bimanual data vector (core/frames.hpp).
+using bimanual::block_offset;
+using bimanual::block_size;
 
 /// Rotation blocks of a block-diagonal orthogonal A = blkdiag(1, R_a, E_a,
 /// R_b, E_b) as column-major arrays (Eigen's storage): block 1 is R_a, 2 E_a,
@@ -99,8 +99,8 @@ BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, co
   A.B[3] = Rb;
   A.B[4] = Eb;
 #if BIPOSE_RT_SIMD
-  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    constexpr int n = kBlockLen[I];
+  static_for<1, bimanual::kBlockCount>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int n = block_size(I);
     static_for<0, n>([&](auto p) BIPOSE_LAMBDA_INLINE {
       S c[4] = {S(0), S(0), S(0), S(0)};
       static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE { c[r] = A.B[I][r + p * n]; });
@@ -120,7 +120,7 @@ BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, co
 template <int T0, int I, int J, class V>
 BIPOSE_ALWAYS_INLINE void congruence_pair(const V* const* B, const V* L, const V* base, V* M) noexcept {
   constexpr int first = 1 - T0;
-  constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
+  constexpr int oI = block_offset(I) - first, nI = block_size(I), oJ = block_offset(J) - first, nJ = block_size(J);
   // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
   V T[static_cast<unsigned>(nI * nJ)];  // row-major
   static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
@@ -164,18 +164,18 @@ BIPOSE_ALWAYS_INLINE void congruence_lanes(const V* const* B, const V* L, const 
 template <class V, class S>
 BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& ua, const Vec3<S>& ub, const V* v,
                                           const V* L, V* eta) noexcept {
-  V w[15];  // v + L u, u nonzero only in the two position blocks (1 and 3)
-  static_for<0, 15>([&](auto r) BIPOSE_LAMBDA_INLINE {
+  V w[bimanual::D];  // v + L u, u nonzero only in the two position blocks (1 and 3)
+  static_for<0, bimanual::D>([&](auto r) BIPOSE_LAMBDA_INLINE {
     V s = v[r];
     static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      s += L[pidx(r, kBlockOff[1] + c)] * ua[c];
-      s += L[pidx(r, kBlockOff[3] + c)] * ub[c];
+      s += L[pidx(r, block_offset(bimanual::kLeftPosBlock) + c)] * ua[c];
+      s += L[pidx(r, block_offset(bimanual::kRightPosBlock) + c)] * ub[c];
     });
     w[r] = s;
   });
   eta[0] += w[0];
-  static_for<1, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    constexpr int o = kBlockOff[I], n = kBlockLen[I];
+  static_for<1, bimanual::kBlockCount>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int o = block_offset(I), n = block_size(I);
     const V* BI = B[I];
     static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
       V s = BI[r] * w[o];
@@ -228,8 +228,8 @@ BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, 
 /// Returns false when Lambda_yy or the Schur complement is not SPD in S.
 template <class S>
 struct ConditionedComponent {
-  S inv_diag[14];
-  S u[14], v[14];
+  S inv_diag[bimanual::kOutputs];
+  S u[bimanual::kOutputs], v[bimanual::kOutputs];
   S inv_stt;
 };
 

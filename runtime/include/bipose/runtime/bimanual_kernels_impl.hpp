@@ -56,7 +56,7 @@ BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, co
     static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE {
 #if BIPOSE_RT_SIMD
       if constexpr (I > 0 && J > 0) {
-        constexpr int oI = kBlockOff[I] - first, nI = kBlockLen[I], oJ = kBlockOff[J] - first, nJ = kBlockLen[J];
+        constexpr int oI = block_offset(I) - first, nI = block_size(I), oJ = block_offset(J) - first, nJ = block_size(J);
         congruence_block_simd<oI, nI, oJ, nJ, I == J>(A.B[I], A.col[J], L, base, M);
         return;
       }
@@ -89,7 +89,7 @@ BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, 
 
 template <class S>
 BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {
-  constexpr int n = 14;
+  constexpr int n = bimanual::kOutputs;
   S schur;
   if (!la::condition_on_first<n>(M, eta, n, c.inv_diag, c.u, c.v, schur, static_cast<S*>(nullptr))) return false;
   c.inv_stt = schur;
@@ -99,12 +99,12 @@ BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* et
 template <class S>
 BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_at_time(S* M, const S* eta, la::scalar_of<S> t,
                                                                ConditionedComponent<S>& c, S* z) noexcept {
-  return la::condition_at_first<14>(M, eta, 14, t, c.inv_diag, z);
+  return la::condition_at_first<bimanual::kOutputs>(M, eta, bimanual::kOutputs, t, c.inv_diag, z);
 }
 
 template <class S>
 BIPOSE_RT_KERNEL void packed_back_substitute(const S* M, const ConditionedComponent<S>& c, S* x) noexcept {
-  la::backward<14, 1>(M, c.inv_diag, 14, x);
+  la::backward<bimanual::kOutputs, 1>(M, c.inv_diag, bimanual::kOutputs, x);
 }
 
 }  // BIPOSE_RT_KERNEL_NS

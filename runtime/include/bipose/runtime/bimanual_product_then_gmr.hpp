@@ -85,7 +85,7 @@ struct LaneRotations {
     const S* src[5] = {nullptr, f.Ra.data(), f.Ea.data(), f.Rb.data(), f.Eb.data()};
     B[0] = nullptr;
     for (int I = 1; I < 5; ++I) {
-      for (int e = 0; e < kBlockLen[I] * kBlockLen[I]; ++e) blk[I][e] = L(src[I][e]);
+      for (int e = 0; e < block_size(I) * block_size(I); ++e) blk[I][e] = L(src[I][e]);
       B[I] = blk[I];
     }
   }

@@ -68,10 +68,10 @@ struct ArmCovariance {
 /// arm[1] (right). valid is true after an ok tick that computed it.
 template <class S, int K_MAX>
 struct CovarianceWorkspace {
-  static constexpr int kBlocks = 4;  // xL, eL, xR, eR of the 14 outputs
+  static constexpr int kBlocks = bimanual::kOutputBlockCount;  // xL, eL, xR, eR of the 14 outputs
   static constexpr std::size_t uK = std::size_t(K_MAX);
   S comp[uK][kBlocks][16];  // component k's block b, entry (r, c) at r * 4 + c
-  S Z[14 * 14];             // scratch: L^-1 (packed), or L^-1 S_0 (dense)
+  S Z[bimanual::kOutputs * bimanual::kOutputs];             // scratch: L^-1 (packed), or L^-1 S_0 (dense)
   ArmCovariance<S> arm[2];
   bool valid = false;
   unsigned blocks = 0xFu;  // bit b: form block b (xL, eL, xR, eR); others keep their value
@@ -99,20 +99,20 @@ inline Mat3<S> rotation_covariance(const Quat<S>& q, const Mat4<S>& sigma_q, S s
 
 namespace rt {
 
-/// Offsets and sizes of the four output blocks among the 14 outputs.
-constexpr int kCovOff[4] = {0, 3, 7, 10};
-constexpr int kCovLen[4] = {3, 4, 3, 4};
+/// The four output blocks among the 14 outputs (core/frames.hpp).
+using bimanual::output_offset;
+using bimanual::output_size;
 
 /// The four diagonal blocks of Lambda_yy^-1 = L^-T L^-1 from the factor L that
 /// packed_condition_on_time leaves in M (the block from (1, 1) on) into blk:
 /// Z = L^-1 (packed lower), then Sigma_ab = sum_q Z_qa Z_qb.
 template <class S>
 inline void conditional_covariance_blocks(const S* M, const S* inv_diag, S* Z, S (*blk)[16]) noexcept {
-  constexpr int n = 14;
+  constexpr int n = bimanual::kOutputs;
   // Unrolled (compile-time n): this runs once per component and tick.
   la::lower_inverse<n, 1>(M, inv_diag, n, Z);
   la::static_for<0, 4>([&](auto b) BIPOSE_LAMBDA_INLINE {
-    constexpr int o = kCovOff[b], len = kCovLen[b];
+    constexpr int o = output_offset(b), len = output_size(b);
     la::static_for<0, len>([&](auto r) BIPOSE_LAMBDA_INLINE {
       la::static_for<r, len>([&](auto c) BIPOSE_LAMBDA_INLINE {
         constexpr int a = o + r, bb = o + c;  // bb >= a: Z_qa Z_qb is zero for q < bb
@@ -148,7 +148,7 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
   S acc[4][16];
   for (int b = 0; b < 4; ++b) {
     if (!cw.wants(b)) continue;
-    const int o = kCovOff[b], len = kCovLen[b];
+    const int o = output_offset(b), len = output_size(b);
     S* A = acc[b];
     for (int i = 0; i < 16; ++i) A[i] = S(0);
     for (int k = 0; k < K; ++k) {
@@ -196,7 +196,7 @@ inline void rotate_arm_blocks(const S* const* rot, CovarianceWorkspace<S, K_MAX>
   S blk[4][16] = {};
   for (int b = 0; b < 4; ++b) {
     if (!cw.wants(b)) continue;
-    const int len = kCovLen[b];
+    const int len = output_size(b);
     for (int r = 0; r < len; ++r)
       for (int c = 0; c < len; ++c) blk[b][r * 4 + c] = b % 2 == 0 ? cw.arm[b / 2].pos(r, c) : cw.arm[b / 2].quat(r, c);
     rotate_block(rot[b], len, blk[b]);
@@ -213,12 +213,12 @@ inline void rotate_arm_blocks(const S* const* rot, CovarianceWorkspace<S, K_MAX>
 template <class S, int K_MAX>
 inline void product_covariance_blocks(const S* X0, const S* L, const S* inv_diag, const S* const* rot,
                                       CovarianceWorkspace<S, K_MAX>& cw) noexcept {
-  constexpr int n = 14;
+  constexpr int n = bimanual::kOutputs;
   S* W = cw.Z;  // per wanted block: W[i * len + c] = (L^-1 X_0)(i, o + c)
   S blk[4][16];
   for (int b = 0; b < 4; ++b) {
     if (!cw.wants(b)) continue;
-    const int o = kCovOff[b], len = kCovLen[b];
+    const int o = output_offset(b), len = output_size(b);
     if (L != nullptr) {
       for (int i = 0; i < n; ++i)
         for (int c = 0; c < len; ++c) W[i * len + c] = X0[la::pidx(i, o + c)];

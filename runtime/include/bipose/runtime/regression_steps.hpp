@@ -132,11 +132,12 @@ inline void block_affine(const BimanualFrameBlocks<S>& f, const S* v, S* out) no
   using VecNN = Eigen::Matrix<S, N, 1>;
   Eigen::Map<const VecNN> vv(v);
   Eigen::Map<VecNN> o(out);
+  using bimanual::output_offset;
   if (O == 1) o[0] = vv[0];
-  o.template segment<3>(O).noalias() = f.Ra * vv.template segment<3>(O) + f.pa;
-  o.template segment<4>(O + 3).noalias() = f.Ea * vv.template segment<4>(O + 3);
-  o.template segment<3>(O + 7).noalias() = f.Rb * vv.template segment<3>(O + 7) + f.pb;
-  o.template segment<4>(O + 10).noalias() = f.Eb * vv.template segment<4>(O + 10);
+  o.template segment<3>(O + output_offset(0)).noalias() = f.Ra * vv.template segment<3>(O + output_offset(0)) + f.pa;
+  o.template segment<4>(O + output_offset(1)).noalias() = f.Ea * vv.template segment<4>(O + output_offset(1));
+  o.template segment<3>(O + output_offset(2)).noalias() = f.Rb * vv.template segment<3>(O + output_offset(2)) + f.pb;
+  o.template segment<4>(O + output_offset(3)).noalias() = f.Eb * vv.template segment<4>(O + output_offset(3));
 }
 
 /// out = A v (Transpose: A^T v) for the rotation blocks of a bimanual frame

@@ -68,10 +68,15 @@ constexpr int kQFrac = 30;  ///< quaternions, rotation entries, weights, Q30
 constexpr int kO = bimanual::D - 1;  ///< outputs of a bimanual model (xi without t)
 constexpr int kOPacked = kO * (kO + 1) / 2;
 
-/// Variable block of output i: 0 left pos, 1 left quat, 2 right pos, 3 right quat.
-BIPOSE_FX_INLINE constexpr int block_of(int i) noexcept { return i < 3 ? 0 : (i < 7 ? 1 : (i < 10 ? 2 : 3)); }
-constexpr int kBlockStart[4] = {0, 3, 7, 10};
-constexpr int kBlockSize[4] = {3, 4, 3, 4};
+/// Output block of output i: 0 left pos, 1 left quat, 2 right pos, 3 right
+/// quat (the table of core/frames.hpp).
+static_assert(bimanual::kOutputBlockCount == 4, "block_of's comparisons");
+BIPOSE_FX_INLINE constexpr int block_of(int i) noexcept {
+  using bimanual::output_offset;
+  return i < output_offset(1) ? 0 : (i < output_offset(2) ? 1 : (i < output_offset(3) ? 2 : 3));
+}
+using bimanual::output_offset;
+using bimanual::output_size;
 
 /// A pose in fixed point: p Q26 m, q Q30 unit [w, x, y, z].
 struct PoseQ {
@@ -298,7 +303,7 @@ inline bool opposite_hemisphere_q(const i32* q, const i32* ref) noexcept {
 /// the covariance of the negated block.
 inline void align_frame_quaternion_blocks_q(FrameQ& f, i32* mean, const i32* mean0) noexcept {
   for (int a = 0; a < 2; ++a) {
-    const int s = kBlockStart[2 * a + 1];
+    const int s = output_offset(2 * a + 1);
     if (!opposite_hemisphere_q(mean + s, mean0 + s)) continue;
     for (int c = 0; c < 4; ++c) mean[s + c] = neg_sat(mean[s + c]);
     for (int i = 0; i < 16; ++i) f.E[a][i] = neg_sat(f.E[a][i]);
@@ -366,7 +371,7 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
 /// out = B v + b (world means, Q26) for frame f; v frame-local Q26.
 inline void affine_q(const FrameQ& f, const i32* v, i32* out) noexcept {
   for (int b = 0; b < 4; ++b) {
-    const int s = kBlockStart[b], n = kBlockSize[b];
+    const int s = output_offset(b), n = output_size(b);
     const i32* B = f.blk(b);
     for (int r = 0; r < n; ++r) {
       i64 a = 0;
@@ -410,8 +415,8 @@ template <int K_MAX>
 inline void congruence_q(const FrameQ& f, WorkspaceQ<K_MAX>& ws, i32* S) noexcept {
   i32* X = ws.Xs;
   for (int b = 0; b < 4; ++b)
-    for (int r = 1; r < kBlockSize[b]; ++r)
-      for (int c = 0; c < r; ++c) X[(kBlockStart[b] + r) * kO + kBlockStart[b] + c] = X[(kBlockStart[b] + c) * kO + kBlockStart[b] + r];
+    for (int r = 1; r < output_size(b); ++r)
+      for (int c = 0; c < r; ++c) X[(output_offset(b) + r) * kO + output_offset(b) + c] = X[(output_offset(b) + c) * kO + output_offset(b) + r];
   const i32 *R0 = f.R[0], *E0 = f.E[0], *R1 = f.R[1], *E1 = f.E[1];
   congruence_pair<3, 3, true>(R0, R0, X, 0, 0, S);
   congruence_pair<3, 4>(R0, E0, X, 0, 3, S);
@@ -432,7 +437,7 @@ inline int bits64(u64 v) noexcept { return v == 0 ? 0 : 64 - clz64(v); }
 inline bool normalise_quats_q(const i32* x, i32* out) noexcept {
   for (int i = 0; i < kO; ++i) out[i] = x[i];
   for (int b = 1; b < 4; b += 2) {
-    const int s = kBlockStart[b];
+    const int s = output_offset(b);
     u64 n2 = 0;
     for (int c = 0; c < 4; ++c) n2 += u64(i64(x[s + c]) * x[s + c]);
     if (n2 < (u64(1) << 24) || n2 >= (u64(1) << 62)) return false;  // |x| < 2^-14 or >= 32
@@ -480,7 +485,7 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
   for (int b = 0; b < 4; ++b) {
     i64 mx = 0;
     for (int j = 0; j < 2; ++j)
-      for (int i = kBlockStart[b]; i < kBlockStart[b] + kBlockSize[b]; ++i) {
+      for (int i = output_offset(b); i < output_offset(b) + output_size(b); ++i) {
         const i64 v = ws.X[j][i * kO + i];
         mx = v > mx ? v : mx;
       }
@@ -493,8 +498,8 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
     for (int ba = 0; ba < 4; ++ba)
       for (int bb = ba; bb < 4; ++bb) {
         const int sh = sb[ba] + sb[bb] + 10;
-        for (int r = kBlockStart[ba]; r < kBlockStart[ba] + kBlockSize[ba]; ++r)
-          for (int c = bb == ba ? r : kBlockStart[bb]; c < kBlockStart[bb] + kBlockSize[bb]; ++c) {
+        for (int r = output_offset(ba); r < output_offset(ba) + output_size(ba); ++r)
+          for (int c = bb == ba ? r : output_offset(bb); c < output_offset(bb) + output_size(bb); ++c) {
             const i64 x = ws.X[j][r * kO + c];
             ws.Xs[r * kO + c] = sh > 0 && sh < 32 ? sat32_shr(x, sh) : sat32(sh >= 0 ? x >> sh : shift64(x, -sh));
           }
