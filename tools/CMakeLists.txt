@@ -6,10 +6,14 @@ file(GLOB BIPOSE_SIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c
 list(REMOVE_ITEM BIPOSE_CMD_SOURCES ${BIPOSE_SIM_CMD_SOURCES} "")
 # experiments/: the measurements, goals and report of `bipose experiments`.
 file(GLOB BIPOSE_EXPERIMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*.cpp)
+# The option parser, a library of its own: the tool and fuzz/fuzz_cli_args.cpp link it.
+add_library(bipose_cli STATIC cli.cpp)
+target_include_directories(bipose_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bipose_cli PRIVATE bipose_warnings PUBLIC bipose_train)
 add_executable(bipose main.cpp ${BIPOSE_CMD_SOURCES} ${BIPOSE_EXPERIMENT_SOURCES})
 target_include_directories(bipose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(bipose PRIVATE BIPOSE_SCRIPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scripts")
-target_link_libraries(bipose PRIVATE bipose_warnings bipose_core bipose_runtime)
+target_link_libraries(bipose PRIVATE bipose_warnings bipose_cli bipose_core bipose_runtime)
 foreach(lib bipose_train bipose_port_host)
   if(TARGET ${lib})
     target_link_libraries(bipose PRIVATE ${lib})

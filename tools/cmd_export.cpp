@@ -35,9 +35,36 @@ constexpr const char* kCppKeywords[] = {
     "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
     "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
 
+// Names the generated file (global scope, after <cstddef> and <cstdint>)
+// cannot declare as a variable, beyond keywords and '_' reservations.
+bool starts(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+bool ends(const std::string& s, const char* e) {
+  const std::string x(e);
+  return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;
+}
+std::string clash(const std::string& s) {
+  if (s == "std" || s == "posix" ||
+      (s.size() > 3 && starts(s, "std") && s.find_first_not_of("0123456789", 3) == std::string::npos))
+    return "a namespace reserved by the C++ standard (std, stdN, posix)";
+  if (s == "main") return "the program's entry point: no global variable may be named main";
+  // POSIX reserves the suffix for types; <cstdint> and <cstddef> declare ::uint8_t, ::size_t ...
+  if (ends(s, "_t")) return "reserved for type names (the suffix _t: ::uint8_t, ::size_t ...)";
+  // <cstdint>'s limit and constant macros (C reserves the pattern for <stdint.h>), <cstddef>'s.
+  for (const char* m : {"_MIN", "_MAX", "_WIDTH", "_C"})
+    if ((starts(s, "INT") || starts(s, "UINT")) && ends(s, m)) return "a macro name of <cstdint> (INT*/UINT*" + std::string(m) + ")";
+  for (const char* m : {"SIZE_", "PTRDIFF_", "SIG_ATOMIC_", "WCHAR_", "WINT_"})
+    for (const char* e : {"MIN", "MAX", "WIDTH"})
+      if (s == std::string(m) + e) return "a macro name of <cstdint>";
+  if (s == "NULL" || s == "offsetof") return "a macro name of <cstddef>";
+  // GCC predefines these outside strict ISO mode (g++'s default, -std=gnu++17).
+  if (s == "linux" || s == "unix" || s == "i386") return "a macro GCC predefines (g++ -std=gnu++17, its default)";
+  return "";
+}
+
 // Why `s` cannot name the generated array (and `s`_size), or "" when it can:
 // an identifier of ASCII letters, digits and '_', not a keyword, not reserved
-// to the implementation (a leading '_' + capital, or "__" anywhere).
+// to the implementation (a leading '_' + capital, or "__" anywhere), and no
+// clash with what the generated file sees at global scope (clash()).
 std::string bad_symbol(const std::string& s) {
   auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
   if (s.empty() || !alpha(s[0])) return "not a C++ identifier (a letter or '_' first)";
@@ -47,7 +74,7 @@ std::string bad_symbol(const std::string& s) {
     if (s == k) return "a C++ keyword";
   if (s.find("__") != std::string::npos || (s[0] == '_' && s.size() > 1 && s[1] >= 'A' && s[1] <= 'Z'))
     return "reserved to the C++ implementation ('__' or '_' + capital)";
-  return "";
+  return clash(s);
 }
 
 std::string help() {
@@ -62,7 +89,11 @@ std::string help() {
 int run_export(const bipose::cli::Args& args) {
   bipose::cli::ArgParser ap(args);
   std::string cpp, name = "bipose_model", header;
-  const bool have_cpp = ap.option("--cpp", cpp) || ap.option("-o", cpp);
+  std::string short_cpp;
+  const bool have_long = ap.option("--cpp", cpp), have_o = ap.option("-o", short_cpp);
+  if (have_long && have_o) throw bipose::cli::UsageError("--cpp and -o are one option (the generated source): give it once");
+  if (have_o) cpp = short_cpp;
+  const bool have_cpp = have_long || have_o;
   ap.option("--name", name);
   ap.option("--header", header);
   const auto pos = ap.positionals();

@@ -3,6 +3,7 @@
 //   bipose train --generic samples.csv frames.csv -o MODEL    any D, P
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,12 @@ std::string help() {
   const bipose::train::EMOptions em;
   const bipose::train::BimanualOptions bo;
   using Range = bipose::GainRange<double>;
+  // Numbers as the shortest text that reads back as the code's value.
+  std::deque<std::string> keep;  // push_back keeps every earlier element in place
+  auto num = [&keep](double x) {
+    keep.push_back(bipose::cli::format_number(x));
+    return keep.back().c_str();
+  };
   std::string h = std::string(kUsage) + "\n\n" +
       "Demonstrations (docs/data-formats.md) -> TP-GMM model file (docs/training.md).\n\noptions:\n" +
       "  -o MODEL              output model file (required; written only when training succeeds)\n" +
@@ -44,28 +51,28 @@ std::string help() {
       format("  --frames 1|2          bimanual task frames: 2 = {partner, object}, 1 = {object} (default %d)\n",
              bo.frames) +
       "  --init time|kmeans    initialisation (default time)\n" +
-      format("  --seed S              k-means seed, 0..2^63-1 (default %llu)\n",
+      format("  --seed S              k-means seed (with --init kmeans), 0..2^63-1 (default %llu)\n",
              static_cast<unsigned long long>(em.seed)) +
-      format("  --reg R               variance added to every covariance, [0, %g] (m^2 for positions, "
-             "quaternion units^2 for orientations; default %g)\n", bipose::kMaxReg, em.reg) +
-      format("  --min-iter N          no convergence test before iteration N+1, 0..%lld (default %d)\n",
-             kMaxIterations, em.min_iter) +
+      format("  --reg R               variance added to every covariance, [0, %s] (m^2 for positions, "
+             "quaternion units^2 for orientations; default %s)\n", num(bipose::kMaxReg), num(em.reg)) +
+      format("  --min-iter N          no convergence test before iteration N+1, 0..%lld, below --max-iter "
+             "(default %d)\n", kMaxIterations, em.min_iter) +
       format("  --max-iter N          EM iteration cap, 1..%lld (default %d; a warning when reached "
              "with --tol unmet)\n", kMaxIterations, em.max_iter) +
       format("  --tol T               stop when |change of the average log-likelihood per sample| < T, "
-             ">= 0; 0 runs exactly --max-iter (default %g)\n", em.tol) +
+             ">= 0; 0 runs exactly --max-iter (default %s)\n", num(em.tol)) +
       "  --compat pbdlib       pbdlib-matlab's init, E-step and stopping rule (default off)\n" +
       format("  --smooth W            Savitzky-Golay window in samples, odd, 3..%lld (default off)\n",
              kMaxSmoothWindow) +
-      format("  --smooth-order O      its polynomial order, 0..W-1 (default %d)\n", bo.smooth_order) +
+      format("  --smooth-order O      its polynomial order, 0..W-1, with --smooth (default %d)\n", bo.smooth_order) +
       "  --quiet               no progress lines (warnings are still printed)\n";
   for (int a = 0; a < 2; ++a) {
     const bipose::ArmGains<double>& g = a == 0 ? bo.left : bo.right;
     const bipose::Vec3<double>* v[4] = {&g.kp, &g.kv, &g.ko, &g.kw};
     for (int k = 0; k < 4; ++k)
-      h += format("  --%s-%-5s V|VX,VY,VZ  %s gain of the %s arm, [%g, %g] %s (default %g, the paper's)\n",
+      h += format("  --%s-%-5s V|VX,VY,VZ  %s gain of the %s arm, [%s, %s] %s (default %s, the paper's)\n",
                   Range::name[k], a == 0 ? "left" : "right", Range::name[k], a == 0 ? "left" : "right",
-                  Range::lo[k], Range::hi[k], Range::unit[k], (*v[k])[0]);
+                  num(Range::lo[k]), num(Range::hi[k]), Range::unit[k], num((*v[k])[0]));
   }
   return h;
 }
@@ -85,12 +92,9 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
   if (v.size() != 1 && v.size() != 3) throw UsageError(flag + ": give one value or three (x,y,z)");
   bipose::Vec3<double> gain = v.size() == 1 ? bipose::Vec3<double>::Constant(v[0]) : bipose::Vec3<double>(v[0], v[1], v[2]);
   for (int i = 0; i < 3; ++i)
-    if (!Range::contains(g, gain[i])) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, ": %g is outside the physical range [%g, %g] %s (docs/training.md)", gain[i],
-                    Range::lo[g], Range::hi[g], Range::unit[g]);
-      throw UsageError(flag + buf);
-    }
+    if (!Range::contains(g, gain[i]))
+      bipose::cli::throw_outside(flag, gain[i], Range::lo[g], Range::hi[g],
+                                 std::string(Range::unit[g]) + ", the physical range (docs/training.md)");
   return gain;
 }
 
@@ -101,7 +105,6 @@ int run_train(const bipose::cli::Args& args) {
   {
     std::string q;
     if (ap.option("--quat", q)) {
-      if (!generic) throw UsageError("--quat declares quaternion blocks of --generic data (bimanual data have theirs)");
       std::size_t start = 0;
       for (;;) {
         const std::size_t c = q.find(',', start);
@@ -126,12 +129,8 @@ int run_train(const bipose::cli::Args& args) {
   if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose::cli::parse_int("--max-iter", v, 1, kMaxIterations));
   if (ap.option("--tol", v)) em.tol = bipose::cli::parse_double("--tol", v);
   if (ap.option("--seed", v)) em.seed = static_cast<std::uint64_t>(bipose::cli::parse_int("--seed", v, 0, LLONG_MAX));
-  if (!(em.reg >= 0.0 && em.reg <= bipose::kMaxReg)) {
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "--reg: %g is outside [0, %g], the range a model file may carry", em.reg,
-                  bipose::kMaxReg);
-    throw UsageError(buf);
-  }
+  if (!(em.reg >= 0.0 && em.reg <= bipose::kMaxReg))
+    bipose::cli::throw_outside("--reg", em.reg, 0.0, bipose::kMaxReg, "(the range a model file may carry)");
   if (em.max_iter < 1) throw UsageError("--max-iter must be at least 1");
   if (em.min_iter < 0) throw UsageError("--min-iter must be >= 0");
   if (!(em.tol >= 0.0)) throw UsageError("--tol must be >= 0");
@@ -170,6 +169,20 @@ int run_train(const bipose::cli::Args& args) {
       if (ap.option(flag, v)) *dst[k] = parse_gain(flag, k, v);
     }
   }
+  // Options that cannot take effect are refused, never dropped (bipose::cli::ArgParser::only_if).
+  ap.only_if(generic, {"--quat"}, "without --generic (bimanual data have their quaternion blocks)");
+  ap.only_if(!generic, {"--frames", "--smooth", "--smooth-order"},
+             "with --generic (the frames and the smoothing are those of bimanual demonstrations)");
+  for (int a = 0; a < 2; ++a)
+    for (int k = 0; k < 4; ++k) {
+      const std::string flag = std::string("--") + bipose::GainRange<double>::name[k] + "-" + arms[a];
+      ap.only_if(!generic, {flag.c_str()}, "with --generic (the gains are those of the bimanual attractors)");
+    }
+  ap.only_if(bo.smooth_window != 0, {"--smooth-order"}, "without --smooth W (smoothing is off)");
+  ap.only_if(em.init == bipose::train::Init::kmeans, {"--seed"}, "without --init kmeans (it seeds k-means)");
+  ap.only_if(em.min_iter < em.max_iter, {"--min-iter", "--tol"},
+             "when --min-iter " + std::to_string(em.min_iter) + " >= --max-iter " + std::to_string(em.max_iter) +
+                 ": EM stops before its convergence test starts (iteration --min-iter + 1)");
   const std::vector<std::string> pos = ap.positionals();
   // Where the model goes is checked before any work (docs/reliability.md).
   bipose::train::OutputFiles outputs;
