@@ -1,7 +1,6 @@
-# Prototype fixed-point kernels (docs/fixed-point.md) and their
-# accuracy tests against double.
-bipose_add_test(test_fixed_point SOURCES test_q16_weights.cpp LIBS bipose_core)
-target_include_directories(test_fixed_point PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The fixed-point runtime's GMR weight normalisation (fixed/qmath.hpp) against
+# double, and its exact properties.
+bipose_add_test(test_fixed_point SOURCES test_q16_weights.cpp LIBS bipose_runtime)
 # Fixed-point runtime (runtime/include/bipose/runtime/fixed/): accuracy against
 # the double runtime on the trained models (nominal and extrapolation inputs).
 bipose_add_test(test_fixed_runtime SOURCES test_fixed_runtime.cpp LIBS bipose_runtime bipose_testkit_data)

@@ -1,108 +1,171 @@
-// Accuracy of the Q16.16 prototype of the GMR weight normalisation
-// (q16_weights.hpp) against double, SNR-style as CMSIS-DSP's tests
-// against float references.
+// The fixed-point runtime's GMR weight normalisation (fx::exp_neg_q30 and
+// fx::softmax_q30, runtime/include/bipose/runtime/fixed/qmath.hpp: Q16 log
+// weights in int64, Q30 weights out) against double, SNR-style as CMSIS-DSP's
+// tests against float references, and its exact properties: the largest
+// weight's e^0, ties, shift and permutation invariance, no overflow at the
+// extremes of the int64 log weights the tick can form.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <numeric>
 #include <random>
 
-#include "q16_weights.hpp"
+#include "bipose/runtime/fixed/qmath.hpp"
+#include "property.hpp"
 
-using namespace bipose::fixq;
+using bipose::fx::exp_neg_q30;
+using bipose::fx::i32;
+using bipose::fx::i64;
+using bipose::fx::softmax_q30;
 
 namespace {
-constexpr double kLsb = 1.0 / 65536.0;
+constexpr double kQ16 = 65536.0;
+constexpr double kQ30 = 1073741824.0;
+constexpr i64 kOne30 = i64(1) << 30;
+constexpr int kMaxK = 16;
+
+i64 to_q16(double v) { return i64(std::llround(v * kQ16)); }
 
 // Double reference: softmax of the SAME (quantised) inputs.
-void softmax(int K, const q16* lw, double* w) {
+void softmax_ref(int K, const i64* lw, double* w) {
   double mx = -1e300;
-  for (int k = 0; k < K; ++k) mx = std::fmax(mx, from_q16(lw[k]));
+  for (int k = 0; k < K; ++k) mx = std::fmax(mx, double(lw[k]) / kQ16);
   double s = 0;
-  for (int k = 0; k < K; ++k) s += (w[k] = std::exp(from_q16(lw[k]) - mx));
+  for (int k = 0; k < K; ++k) s += (w[k] = std::exp(double(lw[k]) / kQ16 - mx));
   for (int k = 0; k < K; ++k) w[k] /= s;
 }
+
+i64 sum(int K, const i32* w) { return std::accumulate(w, w + K, i64(0)); }
 }  // namespace
 
-TEST_CASE("exp_neg_q30 matches exp on [-22, 0]", "[fixed_point]") {
+TEST_CASE("exp_neg_q30 matches exp on [-22, 0] and never increases as d falls", "[fixed_point]") {
   double worst = 0;
-  for (std::int64_t d = -(std::int64_t(22) << 16); d <= 0; d += 7) {
-    const double ref = std::exp(double(d) / 65536.0);
-    const double got = double(exp_neg_q30(d)) / double(1 << 30);
-    worst = std::fmax(worst, std::fabs(got - ref));
+  i64 prev = exp_neg_q30(0);
+  bool monotone = true;
+  for (i64 d = 0; d >= -(i64(23) << 16); d -= 7) {
+    const i64 e = exp_neg_q30(d);
+    monotone = monotone && e <= prev && e >= 0;
+    prev = e;
+    worst = std::fmax(worst, std::fabs(double(e) / kQ30 - std::exp(double(d) / kQ16)));
   }
   INFO("max |exp_q30 - exp| = " << worst);
-  CHECK(worst < 4e-7);  // Taylor truncation 1.3e-7 + rounding of the Q.30 stages
-  CHECK(exp_neg_q30(0) == (std::int64_t(1) << 30));
-  CHECK(exp_neg_q30(-(std::int64_t(23) << 16)) == 0);
-  CHECK(exp_neg_q30(std::int64_t(INT32_MIN) - INT32_MAX) == 0);
+  CHECK(worst < 4e-7);  // degree-6 polynomial 1.3e-7 + rounding of the Q30 stages
+  CHECK(monotone);
+  CHECK(exp_neg_q30(0) == kOne30);
+  CHECK(exp_neg_q30(12345) == kOne30);  // d > 0 (not produced by max-subtraction) saturates at e^0
+  CHECK(exp_neg_q30(-(i64(22) << 16)) == 0);  // the cut: e^-22 is below one Q30 LSB
+  // The differences the tick can form: int64 Q16 log weights far below int32.
+  CHECK(exp_neg_q30(i64(INT32_MIN) - INT32_MAX) == 0);
+  CHECK(exp_neg_q30(-(i64(1) << 62)) == 0);
+  CHECK(exp_neg_q30(INT64_MIN) == 0);
 }
 
-TEST_CASE("normalise_weights_q16 against double softmax over GMR-like log weights", "[fixed_point]") {
-  std::mt19937 rng(20150928u);
-  std::uniform_real_distribution<double> lw0(-5.0, 5.0), dt(-8.0, 8.0), inv_stt(0.1, 100.0);
-  double worst = 0, sig = 0, err = 0, worst_sum = 0, worst_mean_mm = 0;
-  for (int trial = 0; trial < 20000; ++trial) {
-    const int K = 1 + trial % 16;
-    const double t = dt(rng);
-    q16 lw[16], w[16];
-    double mu[16], ref[16];
+TEST_CASE("softmax_q30 against double softmax over GMR-like log weights", "[fixed_point]") {
+  std::mt19937_64 g = bipose_test::rng(0x5f7a);
+  std::uniform_real_distribution<double> lw0(-5.0, 5.0), dt(-8.0, 8.0), inv_stt(0.1, 100.0), pos(-1.0, 1.0);
+  const std::uint64_t trials = std::max<std::uint64_t>(20000, bipose_test::prop_count());
+  double worst = 0, sig = 0, err = 0, worst_mean_mm = 0;
+  i64 worst_sum = 0;
+  for (std::uint64_t trial = 0; trial < trials; ++trial) {
+    const int K = 1 + int(trial % kMaxK);
+    const double t = dt(g);
+    i64 lw[kMaxK];
+    i32 w[kMaxK];
+    double mu[kMaxK], ref[kMaxK];
     for (int k = 0; k < K; ++k) {
-      const double c = dt(rng) * 0.25;  // component centres spread in time
-      lw[k] = to_q16(lw0(rng) - 0.5 * (t - c) * (t - c) * inv_stt(rng));
-      mu[k] = std::uniform_real_distribution<double>(-1.0, 1.0)(rng);  // a position (m)
+      const double c = dt(g) * 0.25;  // component centres spread in time
+      lw[k] = to_q16(lw0(g) - 0.5 * (t - c) * (t - c) * inv_stt(g));
+      mu[k] = pos(g);  // a position (m)
     }
-    softmax(K, lw, ref);
-    for (int k = 0; k < K; ++k) w[k] = lw[k];
-    REQUIRE(normalise_weights_q16(K, w));
-    double sum = 0, m_ref = 0, m_fix = 0;
+    softmax_ref(K, lw, ref);
+    softmax_q30(K, lw, w);
+    double m_ref = 0, m_fix = 0;
     for (int k = 0; k < K; ++k) {
-      const double e = from_q16(w[k]) - ref[k];
+      REQUIRE(w[k] >= 0);
+      REQUIRE(w[k] <= kOne30);
+      const double e = double(w[k]) / kQ30 - ref[k];
       worst = std::fmax(worst, std::fabs(e));
       sig += ref[k] * ref[k];
       err += e * e;
-      sum += from_q16(w[k]);
       m_ref += ref[k] * mu[k];
-      m_fix += from_q16(w[k]) * mu[k];
+      m_fix += double(w[k]) / kQ30 * mu[k];
     }
-    worst_sum = std::fmax(worst_sum, std::fabs(sum - 1.0));
+    worst_sum = std::max(worst_sum, std::abs(sum(K, w) - kOne30) - K);  // > 0: more than K LSB off
     worst_mean_mm = std::fmax(worst_mean_mm, 1e3 * std::fabs(m_fix - m_ref));
   }
   const double snr_db = 10.0 * std::log10(sig / err);
-  INFO("max |w - w_ref| = " << worst / kLsb << " LSB, SNR = " << snr_db << " dB, max |sum - 1| = "
-       << worst_sum / kLsb << " LSB, max weighted-mean error = " << worst_mean_mm << " mm");
-  CHECK(worst <= 1.0 * kLsb);
-  CHECK(snr_db > 90.0);
-  CHECK(worst_sum <= 16.0 * kLsb);
-  // The GMR mean sum_k w_k mu_k of +-1 m means: far inside the 1 mm goal.
-  CHECK(worst_mean_mm < 0.1);
+  INFO("max |w - w_ref| = " << worst << " (" << worst * kQ30 << " Q30 LSB), SNR = " << snr_db
+                            << " dB, max weighted-mean error = " << worst_mean_mm << " mm");
+  CHECK(worst < 1e-6);  // 16 x finer than one Q16 LSB (1.5e-5)
+  CHECK(snr_db > 110.0);
+  CHECK(worst_sum <= 0);  // the weights sum to 2^30 within K LSB
+  // The GMR mean sum_k w_k mu_k of +-1 m means: far inside the 1 mm goal.
+  CHECK(worst_mean_mm < 1e-3);
 }
 
-TEST_CASE("normalise_weights_q16 edge cases", "[fixed_point]") {
-  q16 one[1] = {to_q16(-1234.5)};
-  REQUIRE(normalise_weights_q16(1, one));
-  CHECK(one[0] == kOne);
-  CHECK_FALSE(normalise_weights_q16(0, one));
-
-  q16 eq[10];
-  for (q16& v : eq) v = to_q16(-3.0);
-  REQUIRE(normalise_weights_q16(10, eq));
-  for (q16 v : eq) CHECK(std::abs(v - kOne / 10) <= 1);
-
-  // Extremes of the Q16.16 range: no overflow, the maximum takes all.
-  q16 ext[4] = {INT32_MIN, INT32_MAX, INT32_MIN, 0};
-  REQUIRE(normalise_weights_q16(4, ext));
-  CHECK(ext[0] == 0);
-  CHECK(ext[1] == kOne);
-  CHECK(ext[2] == 0);
-  CHECK(ext[3] == 0);
-
-  // Two tied maxima and one below the exp cut-off (-22 nats).
-  q16 tie[3] = {to_q16(2.0), to_q16(2.0), to_q16(-30.0)};
-  REQUIRE(normalise_weights_q16(3, tie));
-  CHECK(tie[0] == kOne / 2);
-  CHECK(tie[1] == kOne / 2);
-  CHECK(tie[2] == 0);
+TEST_CASE("softmax_q30 is exact where it can be and invariant where it must be", "[fixed_point]") {
+  SECTION("one component takes all") {
+    const i64 one[1] = {to_q16(-1234.5)};
+    i32 w[1];
+    softmax_q30(1, one, w);
+    CHECK(w[0] == kOne30);
+  }
+  SECTION("equal log weights share equally") {
+    i64 eq[10];
+    i32 w[10];
+    std::fill(eq, eq + 10, to_q16(-3.0));
+    softmax_q30(10, eq, w);
+    for (i32 v : w) CHECK(std::abs(v - kOne30 / 10) <= 1);
+  }
+  SECTION("two tied maxima and one below the exp cut-off (-22 nats)") {
+    const i64 tie[3] = {to_q16(2.0), to_q16(2.0), to_q16(-30.0)};
+    i32 w[3];
+    softmax_q30(3, tie, w);
+    CHECK(w[0] == kOne30 / 2);
+    CHECK(w[1] == kOne30 / 2);
+    CHECK(w[2] == 0);
+  }
+  SECTION("extremes of the int64 log weights: no overflow, the maximum takes all") {
+    // -2^62: the lowest a saturated log weight of the tick reaches; +2^40 far above any trained one.
+    const i64 ext[5] = {-(i64(1) << 62), i64(1) << 40, -(i64(1) << 62), 0, INT32_MIN};
+    i32 w[5];
+    softmax_q30(5, ext, w);
+    CHECK(w[0] == 0);
+    CHECK(w[1] == kOne30);
+    CHECK(w[2] == 0);
+    CHECK(w[3] == 0);
+    CHECK(w[4] == 0);
+  }
+  SECTION("a common shift and a permutation of the log weights change nothing") {
+    std::mt19937_64 g = bipose_test::rng(0x5f7b);
+    std::uniform_real_distribution<double> lw(-25.0, 3.0), shift(-1e4, 1e4);
+    bool shifted_same = true, permuted_same = true;
+    for (int trial = 0; trial < 2000; ++trial) {
+      const int K = 1 + trial % kMaxK;
+      i64 a[kMaxK], b[kMaxK], c[kMaxK];
+      i32 wa[kMaxK], wb[kMaxK], wc[kMaxK];
+      const i64 s = to_q16(shift(g));
+      int perm[kMaxK];
+      for (int k = 0; k < K; ++k) {
+        a[k] = to_q16(lw(g));
+        b[k] = a[k] + s;
+        perm[k] = k;
+      }
+      std::shuffle(perm, perm + K, g);
+      for (int k = 0; k < K; ++k) c[k] = a[perm[k]];
+      softmax_q30(K, a, wa);
+      softmax_q30(K, b, wb);
+      softmax_q30(K, c, wc);
+      for (int k = 0; k < K; ++k) {
+        shifted_same = shifted_same && wa[k] == wb[k];
+        permuted_same = permuted_same && wc[k] == wa[perm[k]];
+      }
+    }
+    CHECK(shifted_same);
+    CHECK(permuted_same);
+  }
 }

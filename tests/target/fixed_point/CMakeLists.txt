@@ -1,9 +1,8 @@
-# Target test of the Q16.16 prototype kernel (docs/fixed-point.md):
-# instruction counts of float vs Q16.16 GMR weight normalisation, and agreement.
+# Target test of the fixed-point GMR weight normalisation (fixed/qmath.hpp, docs/fixed-point.md):
+# instruction counts of float vs fixed-point weight normalisation, and agreement.
 bipose_add_target_image(fixed_point_bench_target SOURCES fixed_point_bench.cpp ../replay/io_target.cpp
                         LIBS bipose_runtime bipose_port)
-target_include_directories(fixed_point_bench_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../replay
-                           ${PROJECT_SOURCE_DIR}/tests/fixed_point)
+target_include_directories(fixed_point_bench_target PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../replay)
 target_link_libraries(fixed_point_bench_target PRIVATE bipose_testkit)
 # The fixed-point runtime (runtime/include/bipose/runtime/fixed/) on the target:
 # trained K = 10, P = 2 model, the recorded trace, fixed tick vs float tick
