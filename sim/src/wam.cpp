@@ -49,6 +49,12 @@ const std::array<JointLimit, 7>& wam_limits() noexcept {
   return t;
 }
 
+double WamArm::reach() const noexcept {
+  double r = tool_z;
+  for (const DhRow& row : wam_dh()) r += std::fabs(row.a) + std::fabs(row.d);
+  return r;
+}
+
 Pose<double> WamArm::fk(const Vec7& q, int upto) const noexcept {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d p = base;

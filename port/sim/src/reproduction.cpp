@@ -24,6 +24,21 @@ namespace {
 using Runtime = ImpedanceReproducer<double, kSimMaxStates, kSimMaxFrames>;
 using FixedRuntime = fx::ReproducerQ<kSimMaxStates, kSimMaxFrames>;
 
+// One plant step; Simbody's failure (several lines with its source
+// locations) becomes one line of ours, with the time it happened.
+void step_or_explain(sim::Plant& plant) {
+  try {
+    plant.step();
+  } catch (const std::exception&) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "the plant's integrator could not advance past t = %.6g s: the arms were driven faster than it "
+                  "can follow (a perturbation too strong or too long, or a model whose motion is too fast)",
+                  plant.time());
+    throw std::runtime_error(buf);
+  }
+}
+
 // The closed loop, for either runtime: before_loop() runs once the arms
 // are placed; stiffness(row) fills the row's gain columns.
 template <class R, class Before, class Stiffness>
@@ -56,7 +71,7 @@ void run_loop(R& rt, const SimRunConfig& cfg, SimRunResult& res, const Before& b
       res.arm_points.push_back({plant.arm_points(sim::ArmId::left), plant.arm_points(sim::ArmId::right)});
     // The command written by this tick acts over [t, t + tick): log it with
     // the measurement it was computed from, and the perturbation of that tick.
-    if (i < n) plant.step();
+    if (i < n) step_or_explain(plant);
     const double err = plant.constraint_error();
     if (err > res.max_grip_error) res.max_grip_error = err;
     if (i % every != 0) continue;
@@ -93,7 +108,49 @@ void run_loop(R& rt, const SimRunConfig& cfg, SimRunResult& res, const Before& b
 
 }  // namespace
 
+std::string sim_config_error(const SimRunConfig& cfg) {
+  const Pose<double>& o = cfg.object;
+  if (!o.p.allFinite() || !o.q.allFinite() || !(std::fabs(o.q.norm() - 1.0) < 1e-6))
+    return "the object pose must be finite with a unit quaternion";
+  const sim::SweepGeometry& g = cfg.plant.geometry;
+  const sim::SweepTask task(g);
+  const sim::WamArm arms[2] = {g.left_arm(), g.right_arm()};
+  const char* names[2] = {"left", "right"};
+  char buf[256];
+  for (int a = 0; a < 2; ++a) {
+    const Vec3<double> p = compose(o, task.pose_in_object(a, 0.0)).p;
+    const double dist = (p - arms[a].base).norm();
+    if (!(dist <= arms[a].reach())) {
+      std::snprintf(buf, sizeof buf,
+                    "the sweep's start for this object pose is %.6g m from the %s shoulder, beyond the arm's reach "
+                    "of %.6g m (the object frame is where the robot sweeps; the nominal one is %.6g m ahead)",
+                    dist, names[a], arms[a].reach(), g.nominal_object.p.norm());
+      return buf;
+    }
+  }
+  for (std::size_t i = 0; i < cfg.perturbations.size(); ++i) {
+    const sim::Perturbation& p = cfg.perturbations[i];
+    const std::string which = "perturbation " + std::to_string(i + 1) + ": ";
+    if (!std::isfinite(p.t0) || !std::isfinite(p.t1) || !(p.t1 >= p.t0)) return which + "needs finite t0 <= t1";
+    for (int c = 0; c < 3; ++c) {
+      if (!(std::fabs(p.force[c]) <= sim::kMaxPerturbForce)) {
+        std::snprintf(buf, sizeof buf, "force component %.17g N is outside [-%.17g, %.17g] N, what the plant runs with",
+                      p.force[c], sim::kMaxPerturbForce, sim::kMaxPerturbForce);
+        return which + buf;
+      }
+      if (!(std::fabs(p.torque[c]) <= sim::kMaxPerturbTorque)) {
+        std::snprintf(buf, sizeof buf,
+                      "torque component %.17g N m is outside [-%.17g, %.17g] N m, what the plant runs with",
+                      p.torque[c], sim::kMaxPerturbTorque, sim::kMaxPerturbTorque);
+        return which + buf;
+      }
+    }
+  }
+  return "";
+}
+
 SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& cfg) {
+  if (const std::string why = sim_config_error(cfg); !why.empty()) throw std::invalid_argument(why);
   SimRunResult res;
   if (cfg.fixed_point) {
     // Fixed gains only: the variable-impedance policy is not in fixed point.
@@ -220,61 +277,6 @@ void write_sim_arm_points_csv(std::ostream& os, const SimRunResult& res) {
         }
     os << '\n';
   }
-}
-
-bool parse_perturbation(const std::string& text, sim::Perturbation& p, std::string& error) {
-  p = sim::Perturbation{};
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    const auto eq = item.find('=');
-    if (eq == std::string::npos) {
-      error = "perturbation item '" + item + "' is not key=value";
-      return false;
-    }
-    const std::string k = item.substr(0, eq), v = item.substr(eq + 1);
-    if (k == "arm") {
-      if (v == "left") p.arm = sim::ArmId::left;
-      else if (v == "right") p.arm = sim::ArmId::right;
-      else {
-        error = "arm must be left or right, got '" + v + "'";
-        return false;
-      }
-      continue;
-    }
-    if (k == "mode") {
-      if (v == "physical") p.mode = sim::PerturbMode::physical;
-      else if (v == "controller") p.mode = sim::PerturbMode::controller;
-      else {
-        error = "mode must be physical or controller, got '" + v + "'";
-        return false;
-      }
-      continue;
-    }
-    char* end = nullptr;
-    const double x = std::strtod(v.c_str(), &end);
-    if (v.empty() || end != v.c_str() + v.size()) {
-      error = "perturbation " + k + ": not a number: '" + v + "'";
-      return false;
-    }
-    if (k == "t0") p.t0 = x;
-    else if (k == "t1") p.t1 = x;
-    else if (k == "fx") p.force[0] = x;
-    else if (k == "fy") p.force[1] = x;
-    else if (k == "fz") p.force[2] = x;
-    else if (k == "tx") p.torque[0] = x;
-    else if (k == "ty") p.torque[1] = x;
-    else if (k == "tz") p.torque[2] = x;
-    else {
-      error = "unknown perturbation key '" + k + "'";
-      return false;
-    }
-  }
-  if (!(p.t1 >= p.t0)) {
-    error = "perturbation needs t1 >= t0";
-    return false;
-  }
-  return true;
 }
 
 }  // namespace bipose::port

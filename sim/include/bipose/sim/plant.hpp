@@ -74,6 +74,14 @@ struct Perturbation {
   PerturbMode mode = PerturbMode::controller;
 };
 
+/// The largest perturbation the plant runs with, per component: |force| <=
+/// kMaxPerturbForce [N], |torque| <= kMaxPerturbTorque [N m] (in controller
+/// mode, accelerations of the unit mass [m/s^2], [rad/s^2]). Far beyond, the
+/// integrator cannot meet its accuracy within a tick and Simbody throws; the
+/// paper's pushes are tens of newtons. Checked by port::sim_config_error.
+constexpr double kMaxPerturbForce = 1e3;
+constexpr double kMaxPerturbTorque = 1e2;
+
 enum class IntegratorKind : int { runge_kutta_merson = 0, semi_explicit_euler2 = 1 };
 
 struct PlantConfig {

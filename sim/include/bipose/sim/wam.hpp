@@ -55,6 +55,10 @@ struct WamArm {
   /// Pose of DH frame `upto` (0..7; 7 includes the tool offset) in W.
   Pose<double> fk(const Vec7& q, int upto = 7) const noexcept;
   Vec3<double> tool_station() const noexcept { return Vec3<double>(0.0, -tool_z, 0.0); }
+  /// The farthest the tool point gets from the shoulder (the base) at any q:
+  /// the sum of the DH offsets |a_i| + |d_i| and tool_z (triangle inequality).
+  /// A pose farther away is out of the arm's workspace.
+  double reach() const noexcept;
 };
 
 struct IkResult {

@@ -72,8 +72,17 @@ struct SimRunResult {
   std::int64_t integrator_steps = 0;
 };
 
+/// Why the plant cannot run `config`, or "" when it can: an object frame whose
+/// nominal start poses (the sweep's, sim::SweepTask) are beyond an arm's reach
+/// (sim::WamArm::reach) from its shoulder, a non-finite object pose, a
+/// perturbation outside sim::kMaxPerturbForce / kMaxPerturbTorque or with a
+/// non-finite or reversed [t0, t1). One line; `bipose sim` refuses such input
+/// before the run.
+std::string sim_config_error(const SimRunConfig& config);
+
 /// Never throws for a bad model (load_status says why, rows empty); throws
-/// std::runtime_error if the plant fails.
+/// std::invalid_argument when sim_config_error(config) is not "", and
+/// std::runtime_error (or Simbody's exceptions) if the plant fails.
 SimRunResult run_sim_reproduction(const std::uint8_t* model, std::size_t size, const SimRunConfig& config);
 
 /// Log CSV: the 22 demonstration columns first (a log is a valid
@@ -84,10 +93,5 @@ void write_sim_log_csv(std::ostream& os, const SimRunResult& result);
 /// Arm points CSV (with record_arm_points): t, then l_pt0_x, l_pt0_y, l_pt0_z .. l_pt8_z,
 /// r_pt0_x .. r_pt8_z in W [m] (sim::Plant::arm_points: base, link-frame origins, end-effector).
 void write_sim_arm_points_csv(std::ostream& os, const SimRunResult& result);
-
-/// Parses "arm=right,t0=2,t1=3.5,fx=0,fy=-30,fz=0,tx=0,ty=0,tz=0.5[,mode=physical|controller]"
-/// (keys in any order, missing ones 0 / right / controller). Returns false with
-/// a reason on bad input.
-bool parse_perturbation(const std::string& text, sim::Perturbation& out, std::string& error);
 
 }  // namespace bipose::port
