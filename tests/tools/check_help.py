@@ -11,7 +11,7 @@ import re
 import subprocess
 import sys
 
-OPTION = re.compile(r'ap\.(option|option_or|flag)\("(-[-a-z0-9]+)"')
+OPTION = re.compile(r'ap\.(options|option|option_or|flag)\("(-[-a-z0-9]+)"')
 NAME = re.compile(r'BIPOSE_SUBCOMMAND\(\s*\w+\s*,\s*"([a-z]+)"')
 
 
