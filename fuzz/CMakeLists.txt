@@ -52,6 +52,10 @@ if(TARGET bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_bimanual_csv SOURCE fuzz_bimanual_csv.cpp LIBS bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_generic_csv SOURCE fuzz_generic_csv.cpp LIBS bipose_fuzz_train)
   bipose_add_fuzzer(fuzz_cli_files SOURCE fuzz_cli_files.cpp LIBS bipose_fuzz_train)
+  # The option parser of the `bipose` tool, compiled here with the harness's instrumentation.
+  bipose_add_fuzzer(fuzz_cli_args SOURCE fuzz_cli_args.cpp LIBS bipose_fuzz_train)
+  target_sources(fuzz_cli_args PRIVATE ${PROJECT_SOURCE_DIR}/tools/cli.cpp)
+  target_include_directories(fuzz_cli_args PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 endif()
 
 # Seed-corpus generator for the model-file harness (plain executable, not fuzzed):

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Bounded libFuzzer run of every harness in fuzz/ (docs/reliability.md).
 #
-#   scripts/fuzz.sh                 60 s per harness (fuzz_cli_files half), 2 harnesses at a time (CI, README command 2)
+#   scripts/fuzz.sh                 60 s per harness (fuzz_cli_files and fuzz_cli_args half), 2 harnesses at a time (CI, README command 2)
 #   scripts/fuzz.sh --long          1 h per harness, corpus kept between runs in build/fuzz/work/
 #   scripts/fuzz.sh --time 600 fuzz_model_file     one harness, 10 min
 #   scripts/fuzz.sh --merge         afterwards, minimise the grown corpus into fuzz/corpus/<harness>/
 #
 # Options: --time S (seconds per harness), --jobs J (harnesses in parallel,
 # default 2), --long, --merge, then optional harness names (fuzz_model_file,
-# fuzz_bimanual_csv, fuzz_generic_csv, fuzz_cli_files). Builds build/fuzz with clang
+# fuzz_bimanual_csv, fuzz_generic_csv, fuzz_cli_files, fuzz_cli_args). Builds build/fuzz with clang
 # (-fsanitize=fuzzer,address,undefined) first. Exits non-zero when a harness
 # crashed; the reproducer is in build/fuzz/artifacts/<harness>/ and the log in
 # build/fuzz/logs/<harness>.log. Reproduce one: build/fuzz/fuzz/<harness> FILE.
@@ -31,7 +31,7 @@ while [ $# -gt 0 ]; do
     *) echo "fuzz.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
-[ ${#harnesses[@]} -gt 0 ] || harnesses=(fuzz_model_file fuzz_bimanual_csv fuzz_generic_csv fuzz_cli_files)
+[ ${#harnesses[@]} -gt 0 ] || harnesses=(fuzz_model_file fuzz_bimanual_csv fuzz_generic_csv fuzz_cli_files fuzz_cli_args)
 
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (apt-get install clang libclang-rt-14-dev)" >&2; exit 2; }
 B=build/fuzz
@@ -42,11 +42,16 @@ fi
 cmake --build "$B" --target "${harnesses[@]}" -j "${BIPOSE_JOBS:-2}"
 
 mkdir -p "$B/logs" "$B/artifacts" "$B/work"
-# Seconds for one harness: fuzz_cli_files has few paths to find and gets half
-# (in the bounded run it takes the slot the first CSV harness frees, so the
-# run's wall time stays that of two rounds).
+# Seconds for one harness: fuzz_cli_files and fuzz_cli_args have few paths to
+# find and get half each (in the bounded run they take, one after the other,
+# the slot the first CSV harness frees, so the run's wall time stays that of
+# two rounds).
 budget() {
-  if [ "$1" = fuzz_cli_files ] && [ "$long" = 0 ]; then echo $(( (time_per + 1) / 2 )); else echo "$time_per"; fi
+  if { [ "$1" = fuzz_cli_files ] || [ "$1" = fuzz_cli_args ]; } && [ "$long" = 0 ]; then
+    echo $(( (time_per + 1) / 2 ))
+  else
+    echo "$time_per"
+  fi
 }
 run_one() {
   local h=$1 name=${1#fuzz_}
