@@ -10,6 +10,7 @@ usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -52,6 +53,7 @@ def main():
     for seed in seeds:
         demos = os.path.join(out, f"demos_{seed}")
         model = os.path.join(out, f"model_{seed}.bpm")
+        shutil.rmtree(demos, ignore_errors=True)  # this script's own earlier set: demos refuses to mix two
         run(bipose, "demos", "--seed", seed, "-o", demos)
         run(bipose, "train", demos, "--quiet", "-o", model)
         files = sorted(os.path.join(demos, f) for f in os.listdir(demos) if f.endswith(".csv"))
