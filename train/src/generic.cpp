@@ -13,28 +13,51 @@ namespace bipose::train {
 
 namespace {
 
-// Column indices of A (row-major) and b in a frames table whose first
-// `lead` columns are the keys. Names are checked when they are unambiguous.
-void frame_columns(const CsvTable& t, int lead_first, int D, std::vector<int>& acol, std::vector<int>& bcol) {
+// Column indices of A (row-major) and b in a frames table whose `keys` are
+// its other columns. The header must be exactly the keys and the D * D + D
+// columns of D variables (`whose_d` says where D comes from): a frames file
+// written for another D (samples.csv lost or gained a column, another model)
+// is refused with the columns that do not fit, never read in part. For
+// D <= 10 the A/b columns are found by name, for larger D by position after
+// the keys (names like A110 are ambiguous there).
+void frame_columns(const CsvTable& t, const std::vector<std::string>& keys, int D, const std::string& whose_d,
+                   std::vector<int>& acol, std::vector<int>& bcol) {
+  const int lead_first = static_cast<int>(keys.size());
   const int need = lead_first + D * D + D;
-  if (static_cast<int>(t.header().size()) < need)
-    throw InputError(t.file() + ":1: expected " + std::to_string(need) + " columns (keys, A00..A" +
-                     std::to_string(D - 1) + std::to_string(D - 1) + ", b0..b" + std::to_string(D - 1) +
-                     ") for D = " + std::to_string(D) + ", got " + std::to_string(t.header().size()));
+  const int have = static_cast<int>(t.header().size());
+  const std::string last = std::to_string(D - 1);
+  const std::string layout = "keys, A00..A" + last + last + ", b0..b" + last;
+  const std::string which_d = "D = " + std::to_string(D) + " " + whose_d;
+  std::vector<std::string> names;  // the A and b names of D variables, A row-major
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) names.push_back("A" + std::to_string(r) + std::to_string(c));
+  for (int d = 0; d < D; ++d) names.push_back("b" + std::to_string(d));
+  // Columns that do not fit: by name for D <= 10, beyond the count for larger D.
+  std::string misfit;
+  int first_misfit = -1, count = 0;
+  for (int c = 0; c < have; ++c) {
+    const std::string& h = t.header()[std::size_t(c)];
+    const bool key = std::find(keys.begin(), keys.end(), h) != keys.end();
+    const bool fits = D <= 10 ? key || std::find(names.begin(), names.end(), h) != names.end() : c < need;
+    if (fits) continue;
+    if (first_misfit < 0) first_misfit = c;
+    if (++count <= 12) misfit += (count > 1 ? ", '" : "'") + h + "'";
+  }
+  if (count > 12) misfit += ", ... (" + std::to_string(count) + " in all)";
+  if (first_misfit >= 0)
+    throw InputError(t.file() + ":1:" + std::to_string(first_misfit + 1) + ": column" + (count > 1 ? "s " : " ") +
+                     misfit + (count > 1 ? " do" : " does") + " not fit frames of " + which_d + " (" + layout +
+                     "): is the file for another D?");
+  if (have < need)
+    throw InputError(t.file() + ":1: expected " + std::to_string(need) + " columns (" + layout + ") for " + which_d +
+                     ", got " + std::to_string(have));
   acol.clear();
   bcol.clear();
-  for (int r = 0; r < D; ++r)
-    for (int c = 0; c < D; ++c) {
-      const std::string name = "A" + std::to_string(r) + std::to_string(c);
-      const int col = D <= 10 ? t.find(name) : lead_first + r * D + c;
-      if (col < 0) throw InputError(t.file() + ":1: missing column '" + name + "'");
-      acol.push_back(col);
-    }
-  for (int d = 0; d < D; ++d) {
-    const std::string name = "b" + std::to_string(d);
-    const int col = D <= 10 ? t.find(name) : lead_first + D * D + d;
+  for (int i = 0; i < D * D + D; ++i) {
+    const std::string& name = names[std::size_t(i)];
+    const int col = D <= 10 ? t.find(name) : lead_first + i;
     if (col < 0) throw InputError(t.file() + ":1: missing column '" + name + "'");
-    bcol.push_back(col);
+    (i < D * D ? acol : bcol).push_back(col);
   }
 }
 
@@ -171,7 +194,10 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
   const CsvTable f = CsvTable::read(frames_csv);
   const int fd = f.require("demo"), fs = f.require("step"), ff = f.require("frame");
   std::vector<int> acol, bcol;
-  frame_columns(f, 3, D, acol, bcol);
+  std::string vars;  // the first few, to show which D
+  for (std::size_t i = 0; i < g.vars.size() && i < 12; ++i) vars += (i ? ", " : "") + g.vars[i];
+  if (g.vars.size() > 12) vars += ", ...";
+  frame_columns(f, {"demo", "step", "frame"}, D, "(the variables of " + samples_csv + ": " + vars + ")", acol, bcol);
   // (demo, frame) -> static frame; (demo, frame, step) -> per-step frame.
   std::map<std::pair<int, int>, TaskFrame> stat;
   std::map<std::pair<int, int>, std::map<int, TaskFrame>> per;
@@ -278,7 +304,7 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
   const CsvTable f = CsvTable::read(frames_csv);
   const int fs = f.require("step"), ff = f.require("frame");
   std::vector<int> acol, bcol;
-  frame_columns(f, 2, D, acol, bcol);
+  frame_columns(f, {"step", "frame"}, D, "(the model's)", acol, bcol);
   std::vector<TaskFrame> storage;
   storage.reserve(f.rows());
   std::vector<std::map<int, std::size_t>> per(static_cast<std::size_t>(P));
