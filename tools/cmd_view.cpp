@@ -5,6 +5,10 @@
 // rotation matrix, its Euler angles in the world and in the object frame
 // (unwrapped, on the reference's branch), and the hands' relative orientation.
 // Plotting scripts (tools/scripts/plot_demos.py) draw these columns as they are.
+// LOG and DEMO are read by the one pose reader (bipose::train::read_columns):
+// the rule `bipose train` applies, t from the first row.
+#include <cstdio>
+
 #include "bipose/train/csv.hpp"
 #include "bipose/train/files.hpp"
 #include "cli.hpp"
@@ -39,7 +43,10 @@ int run_view(const bipose::cli::Args& args) {
   outputs.add(out, "-o");
   outputs.not_input(pos[0]);
   if (have_ref) outputs.not_input(reference);
-  const Log log = load_log(pos[0]);
+  bipose::train::Warnings warnings;
+  const Log log = load_log(pos[0], &warnings);
+  const Log ref = have_ref ? load_log(reference, &warnings) : Log();
+  for (const auto& w : warnings) std::fprintf(stderr, "bipose view: warning: %s\n", w.c_str());
   V3 op;
   Q oq;
   if (have_pose) {
@@ -49,7 +56,7 @@ int run_view(const bipose::cli::Args& args) {
   } else {
     object_pose(log, op, oq);
   }
-  const ViewRefs refs = view_refs(have_ref ? load_log(reference) : log);
+  const ViewRefs refs = view_refs(have_ref ? ref : log);
   const std::string csv = plot_view_csv(log, op, oq, refs);
   if (const int line = bipose::train::first_non_finite_line(csv))
     throw std::runtime_error(pos[0] + ": row " + std::to_string(line) + " of the view is not finite");

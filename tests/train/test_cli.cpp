@@ -615,15 +615,16 @@ void write_generic_model(const std::string& path, double mu_t, double var_t, std
   bipose::ModelInfo info;
   write_file_atomic(path, model_bytes(g, info));
 }
-// Two components with time means -+1e300: the trained range overflows (nothing
-// is clamped) and every GMR weight underflows at an ordinary input.
+// Two components with time means -+1e12 (the reader's bound) and time variance
+// 1e-300: an ordinary input is inside the trained range (nothing is clamped)
+// and its distance from every state overflows that state's variance.
 void write_far_model(const std::string& path) {
   TPGMM g = TPGMM::zeros(2, 2, 1);
   g.vars = {"t", "x"};
   for (int k = 0; k < 2; ++k) {
     g.priors[std::size_t(k)] = 0.5;
-    g.m(0, k) << (k == 0 ? -1e300 : 1e300), 0.5;
-    g.s(0, k) << 1.0, 0.0, 0.0, 1.0;
+    g.m(0, k) << (k == 0 ? -1e12 : 1e12), 0.5;
+    g.s(0, k) << 1e-300, 0.0, 0.0, 1.0;
   }
   bipose::ModelInfo info;
   write_file_atomic(path, model_bytes(g, info));
@@ -637,7 +638,7 @@ void write_repro(const TempDir& d, const std::string& t) {
 TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e12 refused", "[cli][bad]") {
   TempDir d("nan");
   write_repro(d, "0.5");
-  // Means near the floating-point limit: every GMR weight underflows.
+  // Every GMR weight underflows.
   write_far_model(d.str("far.bin"));
   RunResult r = run_bipose("regress " + d.str("far.bin") + " --input " + d.str("in.csv") + " --frames " + d.str("fr.csv") +
                            " -o " + d.str("out.csv"));
@@ -663,25 +664,26 @@ TEST_CASE("regress never writes NaN or Inf: outputs checked, inputs outside +-1e
 TEST_CASE("inspect --json is valid JSON: names escaped, non-finite numbers null, names obey the file's rule",
           "[cli][bad]") {
   TempDir d("json");
-  write_generic_model(d.str("q.bin"), 0.5, 0.1, {"t", "say \"hi\" \\ ok"});
+  write_generic_model(d.str("q.bin"), 0.5, 0.1, {"t", "x[0].y-1"});
   const RunResult r = run_bipose("inspect --json " + d.str("q.bin"));
   REQUIRE(r.code == 0);
   const Json js = parse_json(r.out);
-  CHECK(js["vars"][1].str == "say \"hi\" \\ ok");
+  CHECK(js["vars"][1].str == "x[0].y-1");
   // The writer's rule for numbers, on a model no reader would accept.
   HostModel h = load_model(d.str("q.bin"));
   h.info.loglik = std::numeric_limits<double>::quiet_NaN();
   h.info.bic = -std::numeric_limits<double>::infinity();
-  h.gmm.vars[1] = std::string("a\x01\x7f\xc3\xa9");
+  h.gmm.vars[1] = std::string("\"\\a\x01\x7f\xc3\xa9");
   const std::string s = model_json(h);
   CHECK(s.find("\"loglik\": null") != std::string::npos);
   CHECK(s.find("\"bic\": null") != std::string::npos);
-  CHECK(s.find("\"a\\u0001\\u007f\\u00c3\\u00a9\"") != std::string::npos);
+  CHECK(s.find("\"\\\"\\\\a\\u0001\\u007f\\u00c3\\u00a9\"") != std::string::npos);
   CHECK_NOTHROW(parse_json(s));
   CHECK_THROWS(parse_json("{\"x\": nan}"));
   CHECK_THROWS(parse_json("[\"a\x01\"]"));
   // Control characters, over-long or duplicate names never reach a model file.
   CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "x\ty"}), Catch::Contains("bad_var_name"));
+  CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "say \"hi\" \\ ok"}), Catch::Contains("has the byte"));
   CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"t", "sixteen_bytes_xx"}), Catch::Contains("bad_var_name"));
   CHECK_THROWS_WITH(write_generic_model(d.str("c.bin"), 0.5, 0.1, {"x", "x"}), Catch::Contains("bad_var_name"));
   CHECK_FALSE(fs::exists(d.str("c.bin")));
@@ -899,7 +901,7 @@ TEST_CASE("bipose score: a demonstration against its group, and every refusal na
   std::string back = csv;
   back.replace(row2, csv.find(',', row2) - row2, "-1");
   const std::string no_column = "t,l_px\n0,1\n0.1,2\n";
-  for (const Bad& b : {Bad{"nan.csv", nan_row, ":3:1:"}, Bad{"back.csv", back, ":3:1: t does not increase"},
+  for (const Bad& b : {Bad{"nan.csv", nan_row, ":3:1:"}, Bad{"back.csv", back, ":3:1: t is not strictly increasing"},
                        Bad{"cols.csv", no_column, "missing column 'l_py'"}}) {
     const std::string path = f.out.str(b.name);
     write_text(path, b.text);

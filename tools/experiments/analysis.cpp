@@ -110,42 +110,30 @@ void unwrap(std::vector<double>& e) {
 
 }  // namespace
 
+void put_coverage(Json& res, const std::vector<double>& log_t, const std::vector<double>& task_t) {
+  const double t0 = task_t.front(), t1 = task_t.back();
+  const double span = std::min(log_t.back(), t1) - std::max(log_t.front(), t0);
+  res["coverage"] = t1 > t0 ? std::clamp(span / (t1 - t0), 0.0, 1.0) : (span >= 0 ? 1.0 : 0.0);
+  auto step = [](const std::vector<double>& t) { return t.size() > 1 ? (t.back() - t.front()) / double(t.size() - 1) : 0.0; };
+  const double tol = std::max(step(log_t), step(task_t)) * (1 + bipose::train::kUniformDtTol);
+  res["covers_task"] = Json::boolean(log_t.front() <= t0 + tol && log_t.back() >= t1 - tol);
+}
+
+bool covers_task(const Json& metrics) {
+  const Json* c = metrics.at("covers_task");
+  return c != nullptr && c->kind() == Json::Kind::boolean && c->truth();
+}
+
 const std::vector<double>& Log::col(const std::string& name) const {
   const auto it = num.find(name);
   if (it == num.end()) throw std::runtime_error(file + ": missing column '" + name + "'");
   return it->second;
 }
 
-Log load_log(const std::string& path) {
-  const bipose::train::CsvTable csv = bipose::train::CsvTable::read(path);
+Log load_log(const std::string& path, bipose::train::Warnings* warnings, int min_rows) {
+  bipose::train::Warnings dropped;
   Log log;
-  log.file = path;
-  log.header = csv.header();
-  log.rows = csv.rows();
-  for (int c = 0; c < int(csv.header().size()); ++c) {
-    const std::string& name = csv.header()[std::size_t(c)];
-    // A word column (status, loop_state, gain_source) starts with a word; a
-    // number column is read with the CSV reader's checks (finite, in range,
-    // FILE:LINE:COL on anything else).
-    const std::string& first = csv.field(0, c);
-    char* end = nullptr;
-    (void)std::strtod(first.c_str(), &end);
-    const bool word = first.empty() || end == first.c_str() || *end != '\0';
-    if (word && name != "t") {
-      std::vector<std::string> v(csv.rows());
-      for (std::size_t r = 0; r < csv.rows(); ++r) v[r] = csv.field(r, c);
-      log.text[name] = std::move(v);
-      continue;
-    }
-    std::vector<double> v(csv.rows());
-    for (std::size_t r = 0; r < csv.rows(); ++r) v[r] = csv.number(r, c);
-    log.num[name] = std::move(v);
-  }
-  // Interpolation and the time windows need increasing times.
-  const int tc = csv.require("t");
-  const std::vector<double>& t = log.num["t"];
-  for (std::size_t r = 1; r < t.size(); ++r)
-    if (!(t[r] > t[r - 1])) throw bipose::train::InputError(csv.where(r, tc) + "t does not increase");
+  static_cast<bipose::train::ColumnFile&>(log) = bipose::train::read_columns(path, warnings ? *warnings : dropped, min_rows);
   return log;
 }
 
@@ -253,6 +241,7 @@ Json spread_metrics(const Log& log, const V3& op, const Q& oq, const std::vector
   Json res = Json::object();
   for (const auto& arm : kArms) {
     const DemoSpread s = demos_in_object(demos, arm[0]);
+    put_coverage(res, log.t(), s.t);
     const std::size_t n = prefix_upto(s.t, log.t().back());
     const std::vector<double> tm(s.t.begin(), s.t.begin() + long(n));
     const PoseSeries ps = pose(log, arm[0]);
@@ -308,6 +297,7 @@ Json perturbation_metrics(const Log& a, const Log& b, const Log& ref, double t0,
   for (std::size_t i = 0; i < m; ++i)
     drift = std::max(drift, bipose::quat_angle(bipose::qmul(bipose::qconj(bl.q[i]), br.q[i]), drel_i[i]));
   Json res = Json::object();
+  put_coverage(res, a.t().back() < b.t().back() ? a.t() : b.t(), ref.t());
   res["left_shift_ratio"] = std::fabs(d_right) > 1e-6 ? d_left / d_right : std::nan("");
   res["right_displacement_m"] = d_right;
   res["left_attractor_shift_m"] = d_left;
@@ -319,6 +309,7 @@ Json extrapolation_metrics(const Log& log, const std::vector<Log>& demos, const 
   Json res = Json::object();
   for (const auto& arm : kArms) {
     const DemoSpread s = demos_in_object(demos, arm[0]);
+    put_coverage(res, log.t(), s.t);
     const std::size_t n = prefix_upto(s.t, log.t().back());
     const std::vector<Q> q =
         interp_q(log.t(), pose(log, arm[0]).q, std::vector<double>(s.t.begin(), s.t.begin() + long(n)));
@@ -341,6 +332,7 @@ Json extrapolation_metrics(const Log& log, const std::vector<Log>& demos, const 
 Json agreement_metrics(const Log& a, const Log& b) {
   const std::size_t n = std::min(a.rows, b.rows);
   Json res = Json::object();
+  put_coverage(res, a.t().back() < b.t().back() ? a.t() : b.t(), a.t().back() < b.t().back() ? b.t() : a.t());
   for (const char* what : {"att", "ee"}) {
     double dp = 0, da = 0;
     for (const auto& arm : kArms) {

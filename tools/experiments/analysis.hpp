@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bipose/core/quaternion.hpp"
+#include "bipose/train/bimanual.hpp"
 #include "json.hpp"
 
 namespace bipose::cli::exp {
@@ -17,20 +18,19 @@ namespace bipose::cli::exp {
 using V3 = bipose::Vec3<double>;
 using Q = bipose::Quat<double>;
 
-/// A CSV file by column: numbers, and the word columns (a sim log's status,
-/// loop_state, gain_source) as text.
-struct Log {
-  std::string file;
-  std::vector<std::string> header;
-  std::map<std::string, std::vector<double>> num;
-  std::map<std::string, std::vector<std::string>> text;
-  std::size_t rows = 0;
+/// A CSV file by column (numbers, and word columns as text), read by the one
+/// reader of every tool, bipose::train::read_columns: a pose file (a
+/// demonstration, a sim log) by the rule `bipose train` applies (t from 0,
+/// uniform sampling, unit quaternions; train/include/bipose/train/bimanual.hpp).
+struct Log : bipose::train::ColumnFile {
   bool has(const std::string& name) const { return num.count(name) != 0; }
   /// The numeric column `name`; throws "FILE: missing column 'name'".
   const std::vector<double>& col(const std::string& name) const;
   const std::vector<double>& t() const { return col("t"); }
 };
-Log load_log(const std::string& path);
+/// `warnings` (renormalised quaternions, implausible units) are dropped when null;
+/// `min_rows` as load_bimanual_csv's (3 for a demonstration, as `bipose train`).
+Log load_log(const std::string& path, bipose::train::Warnings* warnings = nullptr, int min_rows = 1);
 
 /// A pose over time: positions and unit quaternions [w, x, y, z].
 struct PoseSeries {
@@ -54,6 +54,17 @@ constexpr double kNominalAngMaxDeg = 2.0;
 // envelope has no width; it is at least this wide.
 constexpr double kEnvelopeFloorM = 0.01;
 constexpr double kEnvelopeFloorDeg = 2.0;
+
+/// How much of the task a log covers, in every metric object computed from a
+/// log over a time axis (spread, extrapolation, perturbation, agreement):
+/// "coverage", the fraction of the task's time span [first, last sample] the
+/// log spans, and "covers_task", whether the log starts and ends within one
+/// sampling step of the task (the coarser of the two files' steps, each within
+/// kUniformDtTol): a log sampled no more densely cannot end closer. A goal is
+/// met only on a log that covers the task (report.cpp, cmd_score.cpp).
+void put_coverage(Json& res, const std::vector<double>& log_t, const std::vector<double>& task_t);
+/// The "covers_task" of a metric object (false when absent).
+bool covers_task(const Json& metrics);
 
 /// Tracking of one demonstration over its duration, in its object frame:
 /// {left,right}_pos_rmse_m, {left,right}_ang_err_deg.

@@ -104,6 +104,26 @@ std::string cell(const Json& r, const std::string& key, const char* f) {
   return v ? fmt(f, *v) : "failed";
 }
 
+/// Whether a metric was measured on logs that cover the task (analysis.hpp,
+/// put_coverage): the "covers_task" of its nearest enclosing object that has
+/// one; a metric derived from several runs (a ratio beside them) needs every
+/// run of its top-level group to cover it.
+bool whole_task(const Json& M, const std::string& metric) {
+  for (std::string path = metric; path.find('.') != std::string::npos;) {
+    path.resize(path.rfind('.'));
+    const Json* obj = M.at(path);
+    if (obj != nullptr && obj->has("covers_task")) return covers_task(*obj);
+  }
+  const std::function<bool(const Json&)> all = [&](const Json& j) {
+    if (j.has("covers_task") && !covers_task(j)) return false;
+    for (const auto& [k, v] : j.members())
+      if (!all(v)) return false;
+    return true;
+  };
+  const Json* group = M.at(metric.substr(0, metric.find('.')));
+  return group == nullptr || all(*group);
+}
+
 }  // namespace
 
 void evaluate_goals(Json& M) {
@@ -115,7 +135,7 @@ void evaluate_goals(Json& M) {
     r["source"] = g.source;
     const double* v = M.number_at(g.metric);
     r["value"] = v ? Json(*v) : Json();
-    r["met"] = !g.check ? Json() : Json::boolean(v != nullptr && g.check(*v));
+    r["met"] = !g.check ? Json() : Json::boolean(v != nullptr && g.check(*v) && whole_task(M, g.metric));
     rows.push(r);
   }
   M["goals"] = rows;

@@ -19,6 +19,11 @@ using bipose::Vec3;
 
 namespace {
 std::string g6(double v) { return bipose::train::format_g6(v); }
+/// A tolerance as the docs write it: a power of ten below 0.01 as "1e-3", others as %g.
+std::string tol(double v) {
+  const double e = std::round(std::log10(v));
+  return v < 0.01 && v == std::pow(10.0, e) ? "1e" + std::to_string(static_cast<int>(e)) : g6(v);
+}
 }  // namespace
 
 const std::vector<std::string>& bimanual_columns() {
@@ -33,10 +38,63 @@ const std::vector<std::string>& bimanual_vars() {
 
 namespace {
 void plausibility(const BimanualDemo& d, const CsvTable& tab, const std::vector<int>& col, Warnings& warnings);
-}  // namespace
 
-BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows) {
-  const CsvTable tab = CsvTable::read(path);
+/// Counts the quaternions renormalised beyond rounding, for one warning per file.
+struct Renormalised {
+  int count = 0, first_line = 0;
+};
+
+/// The quaternion rule of every pose file: a norm within kQuatNormTol of 1 is
+/// renormalised, anything else (a zero quaternion, a norm of 2) is refused at
+/// the w column (`where`: "FILE:LINE:COL: ").
+Quat<double> unit_quaternion(Quat<double> q, const std::string& where, const std::string& name, int line,
+                             Renormalised& renorm) {
+  const double n = q.norm();
+  if (!(std::fabs(n - 1.0) <= kQuatNormTol))
+    throw InputError(where + "quaternion " + name + " has norm " + g6(n) + ", not within " + tol(kQuatNormTol) +
+                     " of 1");
+  if (n != 1.0) {
+    if (std::fabs(n - 1.0) > kQuatNormQuiet && renorm.count++ == 0) renorm.first_line = line;
+    q /= n;
+  }
+  return q;
+}
+
+void warn_renormalised(const std::string& file, const Renormalised& renorm, Warnings& warnings) {
+  if (renorm.count > 0)
+    warnings.push_back(file + ": renormalised " + std::to_string(renorm.count) + " quaternion(s) with a norm within " +
+                       tol(kQuatNormTol) + " of 1 (first at line " + std::to_string(renorm.first_line) + ")");
+}
+
+/// The sampling rule of every pose file: each step within kUniformDtTol of
+/// the median step, which is returned (0 with one row).
+double uniform_step(const CsvTable& tab, int tcol, const std::vector<double>& t) {
+  const std::size_t N = t.size();
+  if (N < 2) return 0.0;
+  std::vector<double> dt(N - 1);
+  for (std::size_t r = 1; r < N; ++r) dt[r - 1] = t[r] - t[r - 1];
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+  const double med = sorted[sorted.size() / 2];
+  for (std::size_t r = 1; r < N; ++r)
+    if (std::fabs(dt[r - 1] - med) > kUniformDtTol * med)
+      throw InputError(tab.where(r, tcol) + "non-uniform sampling: step " + g6(dt[r - 1]) + " s, nominal " + g6(med) +
+                       " s (tolerance " + g6(100 * kUniformDtTol) + "%)");
+  return med;
+}
+
+InputError not_increasing(const CsvTable& tab, std::size_t r, int tcol, double now, double prev) {
+  return InputError(tab.where(r, tcol) + "t is not strictly increasing (" + format_double(now) + " after " +
+                    format_double(prev) + ")");
+}
+
+void check_increasing(const CsvTable& tab, int tcol, const std::vector<double>& t) {
+  for (std::size_t r = 1; r < t.size(); ++r)
+    if (!(t[r] > t[r - 1])) throw not_increasing(tab, r, tcol, t[r], t[r - 1]);
+}
+
+BimanualDemo bimanual_from_table(const CsvTable& tab, Warnings& warnings, int min_rows) {
+  const std::string& path = tab.file();
   std::vector<int> col;
   for (const auto& name : bimanual_columns()) col.push_back(tab.require(name));
   const std::size_t N = tab.rows();
@@ -45,34 +103,22 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
                      " are needed");
   BimanualDemo d;
   d.file = path;
-  int renorm = 0, first_renorm = 0;
+  if (N > 0) d.t0 = tab.number(0, col[0]);
+  Renormalised renorm;
   double t0 = 0.0, prev = 0.0;
   for (std::size_t r = 0; r < N; ++r) {
     double v[22];
     for (int c = 0; c < 22; ++c) v[c] = tab.number(r, col[std::size_t(c)]);
     if (r == 0) t0 = v[0];
-    if (r > 0 && !(v[0] > prev))
-      throw InputError(tab.where(r, col[0]) + "t is not strictly increasing (" + format_double(v[0]) + " after " +
-                       format_double(prev) + ")");
+    if (r > 0 && !(v[0] > prev)) throw not_increasing(tab, r, col[0], v[0], prev);
     prev = v[0];
     Pose<double> p[3];
     const char* qname[3] = {"l_q", "r_q", "o_q"};
     for (int a = 0; a < 3; ++a) {
       const int base = 1 + 7 * a;
       p[a].p = Vec3<double>(v[base], v[base + 1], v[base + 2]);
-      Quat<double> q(v[base + 3], v[base + 4], v[base + 5], v[base + 6]);
-      const double n = q.norm();
-      if (!(std::fabs(n - 1.0) <= kQuatNormTol))
-        throw InputError(tab.where(r, col[std::size_t(base + 3)]) + "quaternion " + qname[a] + " has norm " + g6(n) +
-                         ", not within 1e-3 of 1");
-      if (n != 1.0) {
-        if (std::fabs(n - 1.0) > kQuatNormQuiet) {
-          if (renorm == 0) first_renorm = tab.line(r);
-          ++renorm;
-        }
-        q /= n;
-      }
-      p[a].q = q;
+      p[a].q = unit_quaternion(Quat<double>(v[base + 3], v[base + 4], v[base + 5], v[base + 6]),
+                               tab.where(r, col[std::size_t(base + 3)]), qname[a], tab.line(r), renorm);
     }
     d.line.push_back(tab.line(r));
     d.t.push_back(v[0] - t0);
@@ -80,26 +126,110 @@ BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int 
     d.right.push_back(p[1]);
     d.object.push_back(p[2]);
   }
-  if (renorm > 0)
-    warnings.push_back(path + ": renormalised " + std::to_string(renorm) +
-                       " quaternion(s) with a norm within 1e-3 of 1 (first at line " + std::to_string(first_renorm) + ")");
+  warn_renormalised(path, renorm, warnings);
   plausibility(d, tab, col, warnings);
-  // Uniform sampling against the median step (a single row has no step).
-  if (N < 2) return d;
-  std::vector<double> dt(N - 1);
-  for (std::size_t r = 1; r < N; ++r) dt[r - 1] = d.t[r] - d.t[r - 1];
-  std::vector<double> sorted = dt;
-  std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
-  const double med = sorted[sorted.size() / 2];
-  for (std::size_t r = 1; r < N; ++r)
-    if (std::fabs(dt[r - 1] - med) > kUniformDtTol * med)
-      throw InputError(tab.where(r, col[0]) + "non-uniform sampling: step " + g6(dt[r - 1]) + " s, nominal " + g6(med) +
-                       " s (tolerance 1%)");
-  d.step = med;
-  if (med > kPlausibleStepMax || med < kPlausibleStepMin)
+  d.step = uniform_step(tab, col[0], d.t);
+  const double med = d.step;
+  if (N >= 2 && (med > kPlausibleStepMax || med < kPlausibleStepMin))
     warnings.push_back(path + ": sampled every " + g6(med) + " s (" + g6(1.0 / med) + " Hz): t is in seconds" +
                        (med > kPlausibleStepMax ? "; is it in milliseconds?" : "; is it in microseconds?"));
   return d;
+}
+}  // namespace
+
+BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows) {
+  return bimanual_from_table(CsvTable::read(path), warnings, min_rows);
+}
+
+BimanualDemo parse_bimanual_csv(const std::string& name, const std::string& text, Warnings& warnings, int min_rows) {
+  return bimanual_from_table(CsvTable::parse(name, text), warnings, min_rows);
+}
+
+ColumnFile read_columns(const std::string& path, Warnings& warnings, int min_rows) {
+  const CsvTable tab = CsvTable::read(path);
+  ColumnFile f;
+  f.file = path;
+  f.header = tab.header();
+  f.rows = tab.rows();
+  // The pose blocks a file may hold: the prefixes of the "_qw" columns of the
+  // demonstration and attractor layouts (l, r, o; l_att, r_att).
+  std::vector<std::string> blocks;
+  for (const auto* names : {&bimanual_columns(), &bimanual_vars()})
+    for (const std::string& n : *names)
+      if (n.size() > 3 && n.compare(n.size() - 3, 3, "_qw") == 0) blocks.push_back(n.substr(0, n.size() - 3));
+  std::vector<std::string> fields;  // a pose's columns: the left pose's without "l_" (px .. qz)
+  for (const std::string& n : bimanual_columns())
+    if (n.compare(0, 2, "l_") == 0) fields.push_back(n.substr(2));
+  auto in_block = [&](const std::string& name) {
+    for (const std::string& b : blocks)
+      for (const std::string& fld : fields)
+        if (name == b + "_" + fld) return true;
+    return false;
+  };
+  for (const std::string& name : f.header) {
+    (void)tab.find(name);  // every column is read by name: a duplicate is refused
+    if (name != "t" && std::find(bimanual_columns().begin(), bimanual_columns().end(), name) != bimanual_columns().end())
+      f.pose_file = true;
+  }
+  const int tcol = tab.require("t");
+  BimanualDemo d;
+  if (f.pose_file) d = bimanual_from_table(tab, warnings, min_rows);
+  for (int c = 0; c < int(f.header.size()); ++c) {
+    const std::string& name = f.header[std::size_t(c)];
+    // A word column (status, loop_state, gain_source) starts with a word; t
+    // and pose columns are numbers, read with the CSV reader's checks.
+    const std::string& first = tab.field(0, c);
+    char* end = nullptr;
+    (void)std::strtod(first.c_str(), &end);
+    const bool word = first.empty() || end == first.c_str() || *end != '\0';
+    if (word && name != "t" && !in_block(name)) {
+      std::vector<std::string> v(f.rows);
+      for (std::size_t r = 0; r < f.rows; ++r) v[r] = tab.field(r, c);
+      f.text[name] = std::move(v);
+      continue;
+    }
+    std::vector<double> v(f.rows);
+    for (std::size_t r = 0; r < f.rows; ++r) v[r] = tab.number(r, c);
+    f.num[name] = std::move(v);
+  }
+  if (f.pose_file) {
+    f.num["t"] = d.t;
+    const std::vector<Pose<double>>* measured[3] = {&d.left, &d.right, &d.object};
+    for (int a = 0; a < 3; ++a) {
+      const std::string pre = bimanual_columns()[std::size_t(1 + 7 * a)].substr(0, 2);  // "l_", "r_", "o_"
+      for (int k = 0; k < 7; ++k) {
+        std::vector<double>& v = f.num[pre + fields[std::size_t(k)]];
+        for (std::size_t r = 0; r < f.rows; ++r) {
+          const Pose<double>& p = (*measured[a])[r];
+          v[r] = k < 3 ? p.p[k] : p.q[k - 3];
+        }
+      }
+    }
+  } else {
+    check_increasing(tab, tcol, f.num["t"]);
+  }
+  // The other pose blocks (attractors): the same quaternion rule.
+  Renormalised renorm;
+  for (const std::string& b : blocks) {
+    if (std::find(bimanual_columns().begin(), bimanual_columns().end(), b + "_qw") != bimanual_columns().end())
+      continue;  // a measured pose, read above
+    std::vector<double>* q[4];
+    int qcol[4];
+    bool have = true;
+    for (int k = 0; k < 4; ++k) {
+      qcol[k] = tab.find(b + "_" + fields[std::size_t(3 + k)]);  // qw, qx, qy, qz
+      have = have && qcol[k] >= 0;
+    }
+    if (!have) continue;
+    for (int k = 0; k < 4; ++k) q[k] = &f.num[b + "_" + fields[std::size_t(3 + k)]];
+    for (std::size_t r = 0; r < f.rows; ++r) {
+      const Quat<double> u = unit_quaternion(Quat<double>((*q[0])[r], (*q[1])[r], (*q[2])[r], (*q[3])[r]),
+                                             tab.where(r, qcol[0]), b + "_q", tab.line(r), renorm);
+      for (int k = 0; k < 4; ++k) (*q[k])[r] = u[k];
+    }
+  }
+  warn_renormalised(path, renorm, warnings);
+  return f;
 }
 
 namespace {
@@ -131,22 +261,43 @@ void plausibility(const BimanualDemo& d, const CsvTable& tab, const std::vector<
 }
 }  // namespace
 
+namespace {
+bool ends_in_csv_any_case(const std::string& name) {
+  if (name.size() < 4) return false;
+  std::string ext = name.substr(name.size() - 4);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".csv";
+}
+}  // namespace
+
+int demonstration_name(const std::string& name) {
+  // Hidden names (a leading '.': ".csv", ".a.csv", macOS's "._a.csv" copies)
+  // are not demonstrations, as the shell's *.csv and ls leave them out; so
+  // every demonstration's name has a non-empty stem.
+  if (name.empty() || name[0] == '.' || !ends_in_csv_any_case(name)) return 0;
+  return name.compare(name.size() - 4, 4, ".csv") == 0 ? 1 : -1;
+}
+
 std::vector<std::string> demonstration_files(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(dir + ": not a directory");
   std::vector<std::string> files;
+  int hidden = 0;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string ext = e.path().extension().string();
-    std::string lower = ext;
-    for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (lower != ".csv") continue;  // not a demonstration
+    const std::string name = e.path().filename().string();
+    const int kind = demonstration_name(name);
+    if (kind == 0) {  // not a demonstration
+      hidden += !name.empty() && name[0] == '.' && ends_in_csv_any_case(name);
+      continue;
+    }
     const std::string path = e.path().string();
     // Would be read as a demonstration but is not, or looks like one and would not be read:
     // refused, so no demonstration is ever dropped without a word.
-    if (ext != ".csv")
-      throw InputError(path + ": extension '" + ext + "': demonstrations are the *.csv files (lower case); rename it to " +
-                       e.path().stem().string() + ".csv, or move it out of " + dir);
+    if (kind < 0)
+      throw InputError(path + ": extension '" + name.substr(name.size() - 4) +
+                       "': demonstrations are the *.csv files (lower case); rename it to " +
+                       name.substr(0, name.size() - 4) + ".csv, or move it out of " + dir);
     std::error_code sec;
     const fs::file_status st = fs::status(e.path(), sec);
     if (e.is_symlink(sec) && !fs::exists(st))
@@ -158,7 +309,11 @@ std::vector<std::string> demonstration_files(const std::string& dir) {
   }
   if (ec) throw InputError(dir + ": cannot list directory");
   std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError(dir + ": no demonstration files (*.csv)");
+  if (files.empty())
+    throw InputError(dir + ": no demonstration files (*.csv)" +
+                     (hidden > 0 ? " (" + std::to_string(hidden) +
+                                       " hidden file(s) named like one: names starting with '.' are not read)"
+                                 : std::string()));
   return files;
 }
 

@@ -16,6 +16,7 @@
 // Time is taken relative to the first row of each file.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -37,11 +38,15 @@ struct BimanualDemo {
   std::string file;
   std::vector<int> line;  // source line of each row
   std::vector<double> t;  // seconds since the first row
+  double t0 = 0.0;        // the first row's t as written (a log's clock)
   std::vector<bipose::Pose<double>> left, right, object;
   double step = 0.0;  // nominal (median) sampling step [s]; 0 with one row
   std::size_t size() const { return t.size(); }
 };
 
+// The one rule of every pose file, whichever tool reads it (train, regress, view, score,
+// experiments): each quaternion's norm within kQuatNormTol of 1 (renormalised; refused
+// beyond), every sampling step within kUniformDtTol of the median step.
 constexpr double kQuatNormTol = 1e-3;      // renormalise within, refuse beyond
 constexpr double kQuatNormQuiet = 1e-7;    // renormalised without a warning: the rounding of a
                                            // CSV written with 9 significant digits (bipose's own logs)
@@ -59,13 +64,44 @@ constexpr double kRateMismatchWarn = 0.05;   // demonstrations whose sampling st
 /// on implausible units (a position beyond kPlausibleReach, a sampling step
 /// outside [kPlausibleStepMin, kPlausibleStepMax], no row whose quaternions
 /// have w as their largest component).
-BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows = 3);
-/// The paths of every *.csv in `dir`, sorted by name. Refuses (InputError)
-/// entries that look like demonstrations but would not be read as one: a
-/// name ending in .csv in another case (.CSV), a broken symbolic link, a
-/// directory or other non-regular file named *.csv; and a directory with none.
-/// Other files are not demonstrations and are left alone.
+/// The fewest rows of a demonstration `bipose train` reads (and `bipose demos` writes).
+constexpr int kMinDemoRows = 3;
+BimanualDemo load_bimanual_csv(const std::string& path, Warnings& warnings, int min_rows = kMinDemoRows);
+/// load_bimanual_csv of `text` as if it were the file `name` (a pose log read
+/// from a stream, as the host replay port reads one): the same rule, the same messages.
+BimanualDemo parse_bimanual_csv(const std::string& name, const std::string& text, Warnings& warnings,
+                                int min_rows = 1);
+
+/// A CSV file by column: numbers, and the word columns (a sim log's status,
+/// loop_state, gain_source) as text.
+struct ColumnFile {
+  std::string file;
+  std::vector<std::string> header;
+  std::map<std::string, std::vector<double>> num;
+  std::map<std::string, std::vector<std::string>> text;
+  std::size_t rows = 0;
+  bool pose_file = false;  ///< it has the measured poses (the demonstration columns)
+};
+/// How `view`, `score` and `experiments` read a file (a demonstration, a sim
+/// log, a regress output, a gain profile): every column by name (a duplicate
+/// is refused), t strictly increasing. A file with any measured-pose column
+/// (l_*, r_*, o_* of core/columns.hpp) is a pose file and is read by
+/// load_bimanual_csv's rule (`min_rows`): its t and pose columns hold what
+/// that read (t from 0, quaternions renormalised). Every other pose block
+/// present (the attractors l_att_*, r_att_*) obeys the same quaternion rule.
+ColumnFile read_columns(const std::string& path, Warnings& warnings, int min_rows = 1);
+
+/// The paths of the demonstrations in `dir`, sorted by name: the entries
+/// whose name ends in ".csv" and does not start with '.' (hidden files are
+/// not demonstrations, as for the shell's `*.csv` and `ls`). Refuses
+/// (InputError) entries that look like demonstrations but would not be read
+/// as one: a name ending in .csv in another case (.CSV), a broken symbolic
+/// link, a directory or other non-regular file named *.csv; and a directory
+/// with none. Other files are not demonstrations and are left alone.
 std::vector<std::string> demonstration_files(const std::string& dir);
+/// The one rule for names (demonstration_files): 1 for a demonstration, -1 for
+/// a name that looks like one in another case (refused), 0 for anything else.
+int demonstration_name(const std::string& filename);
 /// load_bimanual_csv of every demonstration_files(dir). Warns when sampling
 /// rates differ between demonstrations.
 std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings);
