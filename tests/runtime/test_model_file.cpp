@@ -236,6 +236,22 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
       {"name with bytes after its NUL", [](auto& b) { b[kModelHeaderSize + 16 * 4 + 12] = 'x'; }, Status::bad_var_name, true},
       {"two names equal", [](auto& b) { for (int c = 0; c < 16; ++c) b[kModelHeaderSize + 16 + std::size_t(c)] = b[kModelHeaderSize + 32 + std::size_t(c)]; },
        Status::bad_var_name, true},
+      // Names that would not read back from a CSV header, a JSON string or a C++ comment.
+      {"name with a comma (a,b)", [](auto& b) { std::memcpy(&b[kModelHeaderSize + 16 * 6], "a,b", 3); },
+       Status::bad_var_name, true},
+      {"name with a space", [](auto& b) { std::memcpy(&b[kModelHeaderSize + 16 * 6], "a b", 3); },
+       Status::bad_var_name, true},
+      {"name with a double quote", [](auto& b) { std::memcpy(&b[kModelHeaderSize + 16 * 6], "a\"b", 3); },
+       Status::bad_var_name, true},
+      {"name with a backslash", [](auto& b) { std::memcpy(&b[kModelHeaderSize + 16 * 6], "a\\", 2); },
+       Status::bad_var_name, true},
+      {"name with a semicolon", [](auto& b) { std::memcpy(&b[kModelHeaderSize + 16 * 6], "a;b", 3); },
+       Status::bad_var_name, true},
+      {"name with a hash", [](auto& b) { std::memcpy(&b[kModelHeaderSize], "#t", 2); }, Status::bad_var_name, true},
+      {"name with other punctuation (x[0].y-1)", [](auto& b) {
+         for (int c = 0; c < 16; ++c) b[kModelHeaderSize + 16 * 6 + std::size_t(c)] = 0;
+         std::memcpy(&b[kModelHeaderSize + 16 * 6], "x[0].y-1", 8);
+       }, Status::ok, true},
       {"reg negative", [](auto& b) { detail::put_f64(b.data() + 512, -1e-6); }, Status::reg_out_of_range, true},
       {"reg 1e50", [](auto& b) { detail::put_f64(b.data() + 512, 1e50); }, Status::reg_out_of_range, true},
       {"reg -0 (zero)", [](auto& b) { detail::put_f64(b.data() + 512, -0.0); }, Status::ok, true},
@@ -266,6 +282,16 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
       {"mu inf", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * (K + 7), std::numeric_limits<double>::infinity()); },
        Status::non_finite_value, true},
       {"sigma NaN", [=](auto& b) { detail::put_f64(b.data() + sigma0 + 8 * 17, nan); }, Status::non_finite_value, true},
+      // Means the runtime cannot use: +-kMaxInputMagnitude, the CSV readers' bound.
+      {"time mean 7e38", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * K, 7e38); }, Status::mean_out_of_range, true},
+      {"output mean -1.0000001e12 (frame 1)", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * (K + K * D + 5), -1.0000001e12); },
+       Status::mean_out_of_range, true},
+      {"output mean 1e12 (the bound)", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * (K + 3), kMaxInputMagnitude); },
+       Status::ok, true},
+      {"output mean -1e12 (the bound)", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * (K + 3), -kMaxInputMagnitude); },
+       Status::ok, true},
+      {"mean NaN is non-finite first", [=](auto& b) { detail::put_f64(b.data() + pay + 8 * (K + 3), nan); },
+       Status::non_finite_value, true},
       {"sigma asymmetric", [=](auto& b) { detail::put_f64(b.data() + sigma0 + 8 * 1, 0.5); },
        Status::covariance_not_spd, true},
       {"sigma pivot 3e38 (the runtime's Cholesky refuses it)", [=](auto& b) { detail::put_f64(b.data() + sigma0, 3e38); },
@@ -283,6 +309,40 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
     std::vector<std::uint8_t> b = good;
     c.mutate(b);
     if (c.fix_crc) recrc(b);
+    INFO(c.what);
+    CHECK(status_name(read_copy(b, b.size())) == std::string(status_name(c.expect)));
+  }
+}
+
+TEST_CASE("corpus: means outside +-1e12 in a float32 payload -> mean_out_of_range", "[model_file][corpus]") {
+  auto g = bipose_test::rng(706);
+  bipose_test::FactoryOptions o;
+  o.K = 2;
+  o.P = 1;
+  o.scalar = PayloadScalar::f32;
+  const auto good = bipose_test::make_model_file(g, o);
+  REQUIRE(read_copy(good, good.size()) == Status::ok);
+  const std::size_t mean0 = kModelHeaderSize + 15 * kVarNameLen + 4 * 2;  // mu[0][0][0], after K = 2 priors
+  const float big = 1e12f;  // 999999995904, the largest float32 <= 1e12
+  REQUIRE(double(big) <= kMaxInputMagnitude);
+  const float above = std::nextafter(big, 2e12f);
+  struct Case {
+    const char* what;
+    std::size_t index;
+    float value;
+    Status expect;
+  };
+  const Case cases[] = {
+      {"time mean 3e38", 0, 3e38f, Status::mean_out_of_range},
+      {"time mean at the bound", 0, big, Status::ok},
+      {"output mean just above", 7, above, Status::mean_out_of_range},
+      {"output mean just below minus the bound", 16, -above, Status::mean_out_of_range},
+      {"output mean minus the bound", 16, -big, Status::ok},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::uint8_t> b = good;
+    detail::put_u32(b.data() + mean0 + 4 * c.index, detail::f32_bits(c.value));
+    recrc(b);
     INFO(c.what);
     CHECK(status_name(read_copy(b, b.size())) == std::string(status_name(c.expect)));
   }

@@ -37,7 +37,6 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gaussian.hpp"
 #include "bipose/core/limits.hpp"
 #include "bipose/core/linalg.hpp"
 #include "bipose/core/status.hpp"
@@ -61,12 +60,25 @@ constexpr double kMaxReg = 1e6;
 constexpr std::uint32_t kEmIterationsMask = 0x7FFFFFFFu;
 constexpr std::uint32_t kEmCappedBit = 0x80000000u;
 
-/// A variable name: 1..kVarNameMax printable ASCII bytes (0x20..0x7E), stored
-/// NUL padded in kVarNameLen bytes; the D names of a model are distinct. The
-/// writer refuses (bad_var_name) rather than cut a longer name, so two names
-/// can never collide by truncation, and every name prints as-is (JSON, CSV).
+/// A variable name: 1..kVarNameMax bytes, each one var_name_char accepts,
+/// stored NUL padded in kVarNameLen bytes; the D names of a model are
+/// distinct. The writer refuses (bad_var_name) rather than cut a longer name,
+/// so two names can never collide by truncation, and every name prints as-is
+/// and reads back as itself from what the tools write: a CSV header (no ',',
+/// no '"' quoting, no space the readers trim, no ';' or leading '#' the CSV
+/// reader refuses), a JSON string (no '"' or backslash), a `//` comment of
+/// generated C++ (no backslash continuing it) and the space-separated list of
+/// `inspect`.
 constexpr int kVarNameMax = kVarNameLen - 1;
-constexpr bool var_name_char(char c) noexcept { return c >= 0x20 && c <= 0x7E; }
+/// Printable ASCII without space (0x21..0x7E) but for the bytes of
+/// kVarNameForbidden (also what the tools' messages list).
+constexpr char kVarNameForbidden[] = "\",#;\\";
+constexpr bool var_name_char(char c) noexcept {
+  if (c <= 0x20 || c > 0x7E) return false;
+  for (const char* f = kVarNameForbidden; *f != '\0'; ++f)
+    if (c == *f) return false;
+  return true;
+}
 
 enum class Schema : std::uint8_t { bimanual = 1, generic = 2 };
 enum class PayloadScalar : std::uint8_t { f32 = 1, f64 = 2 };
@@ -368,6 +380,15 @@ struct ModelView {
     if (info.scalar == PayloadScalar::f32) return detail::f32_bits_finite(detail::get_u32(data + off));
     return detail::f64_bits_finite(detail::get_u64(data + off));
   }
+  /// True when payload scalar i is within +-kMaxInputMagnitude, bit test: IEEE
+  /// magnitudes order as their bits (NaN above infinity), so no arithmetic.
+  /// float(1e12) rounds down, so both payloads test |x| <= 1e12 exactly.
+  bool scalar_within_input_range(std::size_t i) const noexcept {
+    const std::size_t off = scalar_offset(i);
+    if (info.scalar == PayloadScalar::f32)
+      return (detail::get_u32(data + off) & 0x7FFFFFFFu) <= detail::f32_bits(static_cast<float>(kMaxInputMagnitude));
+    return (detail::get_u64(data + off) & 0x7FFFFFFFFFFFFFFFu) <= detail::f64_bits(kMaxInputMagnitude);
+  }
 
  private:
   std::size_t scalar_offset(std::size_t i) const noexcept {
@@ -528,6 +549,14 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   const std::size_t nscal = payload_scalars(m);
   for (std::size_t i = 0; i < nscal; ++i)
     if (!v.scalar_finite(i)) return Status::non_finite_value;
+  // Means (time and outputs, every frame) in the range of the inputs: a
+  // mean of 7e38 passed as a number and put attractors at -2.5e36 m.
+  // Covariances are bounded by the pivot bound below, priors by their sum.
+  {
+    const std::size_t K = m.K, first = K, end = K + std::size_t(m.P) * K * std::size_t(m.D);
+    for (std::size_t i = first; i < end; ++i)
+      if (!v.scalar_within_input_range(i)) return Status::mean_out_of_range;
+  }
   V psum = V(0);
   for (int k = 0; k < m.K; ++k) {
     const V pk = v.template prior_as<V>(k);

@@ -32,7 +32,7 @@ enum class Status : std::uint8_t {
   time_jump,  // t advanced by more than FaultLimits::max_time_step since the last ok tick
   // Model-file reader, meaning of the fields (appended: the values above are logged as numbers).
   gain_out_of_range,  // a bimanual gain outside GainRange (core/attractor.hpp)
-  bad_var_name,       // a variable name not 1..15 printable ASCII bytes, NUL padded, or not unique
+  bad_var_name,       // a variable name breaking the rule of var_name_char (core/model_file.hpp), or not unique
   reg_out_of_range,   // the regularisation outside [0, kMaxReg]
   bad_frame_kinds,    // frame kinds not the schema's: bimanual {partner, object} or {object}, generic all generic
   bad_quat_ref,       // a hemisphere reference not in the trainer's sign (first non-zero component positive)
@@ -40,10 +40,12 @@ enum class Status : std::uint8_t {
   time_clamped,  // t outside the model's trained range: regressed at the nearest end of the range
   // Load of the fixed-point runtime: a valid file in an order it does not implement.
   unsupported_order,
+  // Model-file reader (appended): a value the runtime cannot use.
+  mean_out_of_range,  // a mean outside +-kMaxInputMagnitude (core/limits.hpp)
 };
 
 /// Number of status codes (the values are 0 .. kStatusCount - 1; append above the last).
-constexpr int kStatusCount = int(Status::unsupported_order) + 1;
+constexpr int kStatusCount = int(Status::mean_out_of_range) + 1;
 
 /// Short stable name of a status (for logs and tools).
 constexpr const char* status_name(Status s) noexcept {
@@ -75,6 +77,7 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::bad_quat_ref: return "bad_quat_ref";
     case Status::time_clamped: return "time_clamped";
     case Status::unsupported_order: return "unsupported_order";
+    case Status::mean_out_of_range: return "mean_out_of_range";
   }
   return "unknown";
 }
@@ -99,6 +102,7 @@ constexpr bool is_reader_status(Status s) noexcept {
     case Status::reg_out_of_range:
     case Status::bad_frame_kinds:
     case Status::bad_quat_ref:
+    case Status::mean_out_of_range:
       return true;
     default:
       return false;

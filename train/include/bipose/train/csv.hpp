@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bipose/core/limits.hpp"  // kMaxInputMagnitude
 #include "bipose/train/files.hpp"  // write_file_atomic, read_file_bytes
 
 namespace bipose::train {
@@ -22,11 +23,9 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The documented range of every number the tools read from a CSV file
-/// (docs/data-formats.md): |x| <= 1e12. Squares and products of such numbers
-/// stay far from overflow in training and regression (a time of 1e300 made
-/// the GMR weights NaN).
-constexpr double kMaxInputMagnitude = 1e12;
+/// The range of every number read from a CSV file, |x| <= 1e12: defined in
+/// core (bipose/core/limits.hpp), the same bound the model reader puts on means.
+using bipose::kMaxInputMagnitude;
 
 /// A parsed CSV file: header names and raw fields of each data row.
 class CsvTable {
