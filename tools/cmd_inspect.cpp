@@ -14,16 +14,17 @@
 #include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/impedance.hpp"
 
+#include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
 #include "cli.hpp"
 
 namespace {
-constexpr double kDefaultStep = bipose::train::kDefaultProfileStep;
+namespace tr = bipose::train;
 
 std::string help() {
   return bipose::cli::format(
-      "usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT]]\n\n"
+      "usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT] | --gain-profile csv [--step DT]]\n\n"
       "Validates a model file with the reader every tool applies (docs/model-format.md) and prints\n"
       "its header, training summary and components.\n\noptions:\n"
       "  --json                the whole model as JSON (non-finite numbers as null; default: a text summary)\n"
@@ -33,13 +34,18 @@ std::string help() {
       "                        product-then-gmr) per arm over the trained time range, open loop: each arm at\n"
       "                        its previous attractor, object frame at the origin (docs/runtime.md\n"
       "                        \"Variable impedance\"; default: off)\n"
-      "  --step DT             time step of --frame-relevance / --gain-profile [s], [0.001, 10] (default %g)\n",
-      kDefaultStep);
+      "  --step DT             time step of --frame-relevance / --gain-profile [s], [%g, %g] (default %g);\n"
+      "                        for --gain-profile at most the policy's longest period, 1 s (runtime/impedance.hpp)\n\n"
+      "Rows of --frame-relevance / --gain-profile: the multiples of DT inside the trained range of the\n"
+      "input (frame 0's marginal, the range the runtime clamps to; its centre alone when DT is wider), at\n"
+      "most %zu; a DT that would give more is widened to the range / %zu, with a warning on stderr.\n",
+      tr::kMinProfileStep, tr::kMaxProfileStep, tr::kDefaultProfileStep, tr::kMaxProfileRows, tr::kMaxProfileRows - 1);
 }
 
 // Open loop: the eigenvalues do not depend on where the whole scene is (the
 // attractors and their covariances move with it), so the object sits at the origin.
-std::string gain_profile(const std::string& path, const std::vector<double>& times, double step) {
+std::string gain_profile(const std::string& path, const tr::ProfileTimes& times) {
+  const double step = times.step;
   const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(path);
   constexpr int kFrames = 2;  // a bimanual model's frames: partner and object
   auto rt = std::make_unique<bipose::ImpedanceReproducer<double, bipose::train::kHostKMax, kFrames>>();
@@ -50,8 +56,14 @@ std::string gain_profile(const std::string& path, const std::vector<double>& tim
   bipose::ImpedanceConfig<double> cfg;
   cfg.period = step;
   cfg.staged = false;  // every part at every step: the profile at the steps asked for, not staggered
-  (void)rt->configure(cfg);
-  // The start: each arm at its own attractor at t = 0 (the times start at 0).
+  if (rt->configure(cfg) != bipose::Status::ok)
+    throw std::runtime_error(path + ": a gain profile at a step of " + tr::format_g6(step) +
+                             " s (trained range [" + tr::format_g6(times.begin) + ", " + tr::format_g6(times.end) +
+                             "]): the variable-gain policy refuses that period (at most 1 s, runtime/impedance.hpp)");
+  // Each row one tick: a step above the tick's time-jump limit is no fault here.
+  if (rt->reproducer().limits().max_time_step < step) rt->reproducer().limits().max_time_step = step;
+  // The start: each arm at its own attractor at t = 0 (clamped by the runtime
+  // into the trained range when 0 is outside it).
   bipose::TickInput<double> in;
   bipose::Pose<double> l, r;
   (void)bipose::port::start_attractors(*rt, in.object, l, r, 20);
@@ -66,11 +78,11 @@ std::string gain_profile(const std::string& path, const std::vector<double>& tim
   bipose::columns::put(head, bipose::columns::kStiffness, 0, true);
   std::string s = head.str() + "\n";
   char buf[64];
-  for (double t : times) {
-    in.t = t;
+  const std::vector<std::string> t_text = tr::format_times(times.t);
+  for (std::size_t i = 0; i < times.t.size(); ++i) {
+    in.t = times.t[i];
     rt->tick(in, out);
-    std::snprintf(buf, sizeof buf, "%.6g", t);
-    s += buf;
+    s += t_text[i];
     for (int a = 0; a < 2; ++a)
       for (int p = 0; p < 2; ++p)
         for (int k = 0; k < 3; ++k) {
@@ -96,27 +108,38 @@ int run_inspect(const bipose::cli::Args& args) {
   if (want_profile && profile != "csv") throw bipose::cli::UsageError("--gain-profile must be csv, got " + profile);
   if (want_profile && (json || want_relevance))
     throw bipose::cli::UsageError("--gain-profile excludes --json and --frame-relevance");
-  double step = kDefaultStep;
+  double step = tr::kDefaultProfileStep;
   if (ap.option("--step", v)) {
     step = bipose::cli::parse_double("--step", v);
-    if (!(step >= 1e-3 && step <= 10)) throw bipose::cli::UsageError("--step must be in [0.001, 10] s, got " + v);
+    if (!(step >= tr::kMinProfileStep && step <= tr::kMaxProfileStep))
+      throw bipose::cli::UsageError("--step must be in [" + tr::format_g6(tr::kMinProfileStep) + ", " +
+                                    tr::format_g6(tr::kMaxProfileStep) + "] s, got " + v);
   }
   const auto pos = ap.positionals();
   if (pos.size() != 1)
-    throw bipose::cli::UsageError("usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT]]");
+    throw bipose::cli::UsageError(
+        "usage: bipose inspect MODEL [--json | --frame-relevance json|csv [--step DT] | --gain-profile csv [--step DT]]");
   if (want_relevance && relevance != "json" && relevance != "csv")
     throw bipose::cli::UsageError("--frame-relevance must be json or csv, got " + relevance);
   if (want_relevance && json) throw bipose::cli::UsageError("--json and --frame-relevance exclude each other");
   const bipose::train::HostModel m = bipose::train::load_model(pos[0]);
   if (m.float_status != bipose::Status::ok) bipose::train::warn_float(stderr, "bipose inspect", pos[0], m);
   std::string s;
-  if (want_profile) {
-    s = gain_profile(pos[0], bipose::train::relevance_times(m.gmm, step), step);
-  } else if (want_relevance) {
-    const auto r = bipose::train::frame_relevance(m.gmm, m.info, bipose::train::relevance_times(m.gmm, step));
-    s = relevance == "json" ? bipose::train::relevance_json(r) : bipose::train::relevance_csv(r);
+  if (want_profile || want_relevance) {
+    const tr::ProfileTimes times = tr::profile_times(m.gmm, step);
+    if (times.widened)
+      std::fprintf(stderr,
+                   "bipose inspect: warning: --step %g s would give more than %zu rows over the trained range [%g, %g] "
+                   "of '%s'; step widened to %g s\n",
+                   step, tr::kMaxProfileRows, times.begin, times.end, m.gmm.vars[0].c_str(), times.step);
+    if (want_profile) {
+      s = gain_profile(pos[0], times);
+    } else {
+      const auto r = tr::frame_relevance(m.gmm, m.info, times.t);
+      s = relevance == "json" ? tr::relevance_json(r) : tr::relevance_csv(r);
+    }
   } else {
-    s = json ? bipose::train::model_json(m) : bipose::train::model_summary(m, pos[0]);
+    s = json ? tr::model_json(m) : tr::model_summary(m, pos[0]);
   }
   std::fwrite(s.data(), 1, s.size(), stdout);
   return 0;

@@ -62,6 +62,16 @@ TEST_CASE("frame relevance: precision-trace weights, mixed by the GMR weights", 
     const FrameRelevance rc = frame_relevance(c, info, {1.0});
     CHECK(rc.weight[0][0][0] == Approx(0.5).epsilon(1e-3));
   }
+  SECTION("block names are unique: a stem seen before gets its first variable's index") {
+    TPGMM c = two_state_model(1e-3, 1e-3);
+    c.vars = {"t", "a1", "b1", "a2"};
+    const auto bl = output_blocks(c);
+    REQUIRE(bl.size() == 3);
+    CHECK(bl[0].name == "a");
+    CHECK(bl[1].name == "b");
+    CHECK(bl[2].name == "a_3");
+    CHECK(bl[2].first == 3);
+  }
   SECTION("formats") {
     const std::string csv = relevance_csv(r);
     CHECK(csv.rfind("t,w_a_partner,w_a_object,w_b_partner,w_b_object\n1,0.79", 0) == 0);
@@ -70,9 +80,10 @@ TEST_CASE("frame relevance: precision-trace weights, mixed by the GMR weights", 
     CHECK(json.find("\"a\": {\"partner\": [0.79") != std::string::npos);
   }
   SECTION("times and errors") {
+    // Trained range: mean 2, variance 0.25 + 1, so 2 -+ sqrt(3.75) = [0.064, 3.936];
+    // the multiples of the step inside it.
     const auto t = relevance_times(m, 0.5);
-    CHECK(t.front() == 0.0);
-    CHECK(t.back() == Approx(4.0));  // 3 + 2 * 0.5
+    CHECK(t == std::vector<double>{0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5});
     CHECK_THROWS_WITH(relevance_times(m, 0.0), Catch::Contains("time step"));
     m.s(0, 1)(3, 3) = -1.0;
     CHECK_THROWS_WITH(frame_relevance(m, info, {1.0}), Catch::Contains("block b in frame 0, state 1"));

@@ -29,7 +29,17 @@ std::vector<std::uint8_t> model_bytes(const TPGMM& model, bipose::ModelInfo info
           sigma[((j * K + k) * D + r) * D + c] = s(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
     }
   std::vector<const char*> names(D, nullptr);
-  for (std::size_t d = 0; d < D && d < model.vars.size(); ++d) names[d] = model.vars[d].c_str();
+  for (std::size_t d = 0; d < D && d < model.vars.size(); ++d) {
+    // The writer's rule (bad_var_name), said with the variable.
+    const std::string& v = model.vars[d];
+    const std::string at = "model writer: bad_var_name: variable " + std::to_string(d) + " name '" + v + "' ";
+    if (v.empty() || v.size() > std::size_t(bipose::kVarNameMax))
+      throw std::runtime_error(at + "is " + std::to_string(v.size()) + " bytes; a model keeps 1.." +
+                               std::to_string(bipose::kVarNameMax));
+    for (char ch : v)
+      if (!bipose::var_name_char(ch)) throw std::runtime_error(at + var_name_byte_error(ch));
+    names[d] = v.c_str();
+  }
   std::vector<std::uint8_t> out(bipose::model_file_size(info));
   std::size_t written = 0;
   const bipose::Status st =
@@ -102,8 +112,23 @@ const char* frame_kind_name(bipose::FrameKind k) {
   }
 }
 
+std::string frame_name(const bipose::ModelInfo& info, int j) {
+  const bipose::FrameKind k = info.frame_kind[j];
+  return k == bipose::FrameKind::generic ? "generic" + std::to_string(j) : frame_kind_name(k);
+}
+
+std::string var_name_byte_error(char ch) {
+  const unsigned char u = static_cast<unsigned char>(ch);
+  char buf[128];
+  if (u > 0x20 && u < 0x7F)
+    std::snprintf(buf, sizeof buf, "has the byte '%c' (0x%02X)", ch, unsigned(u));
+  else
+    std::snprintf(buf, sizeof buf, "has the byte 0x%02X", unsigned(u));
+  return std::string(buf) + "; a variable name is printable ASCII without space or any of " +
+         bipose::kVarNameForbidden + " (it must read back from CSV, JSON and C++ comments)";
+}
+
 namespace {
-const char* kind_name(bipose::FrameKind k) { return frame_kind_name(k); }
 // A JSON string: quote and backslash escaped, every byte outside printable
 // ASCII as \u00XX (the reader admits printable ASCII names only, so this is
 // a guard: the output is valid JSON whatever the bytes).
@@ -140,7 +165,7 @@ std::string model_json(const HostModel& m) {
   o << "  \"vars\": [";
   for (int d = 0; d < g.D; ++d) o << (d ? ", " : "") << jstr(g.vars[std::size_t(d)]);
   o << "],\n  \"frame_kind\": [";
-  for (int j = 0; j < g.P; ++j) o << (j ? ", " : "") << '"' << kind_name(in.frame_kind[j]) << '"';
+  for (int j = 0; j < g.P; ++j) o << (j ? ", " : "") << '"' << frame_kind_name(in.frame_kind[j]) << '"';
   o << "],\n  \"quat_start\": [";
   for (int q = 0; q < in.Q; ++q) o << (q ? ", " : "") << in.quat_start[q];
   o << "],\n  \"quat_ref\": [";
@@ -208,7 +233,7 @@ std::string model_summary(const HostModel& m, const std::string& path) {
   o << "  D = " << g.D << " variables:";
   for (const auto& v : g.vars) o << " " << v;
   o << "\n  K = " << g.K << " states, P = " << g.P << " frames:";
-  for (int j = 0; j < g.P; ++j) o << " " << kind_name(in.frame_kind[j]);
+  for (int j = 0; j < g.P; ++j) o << " " << frame_name(in, j);
   std::snprintf(buf, sizeof buf, "\n  training: %u EM iterations%s, average log-likelihood %.6g, BIC %.6g, reg %.3g\n",
                 unsigned(in.iterations), in.em_capped ? " (stopped at --max-iter, not converged)" : "", in.loglik,
                 in.bic, in.reg);

@@ -11,35 +11,82 @@
 
 #include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
+#include "bipose/train/reproduce.hpp"
 
 namespace bipose::train {
 
 std::vector<OutputBlock> output_blocks(const TPGMM& m) {
   std::vector<OutputBlock> out;
+  std::string last_stem;
   for (int d = 1; d < m.D; ++d) {
     const std::string& v = m.vars[std::size_t(d)];
     const std::string stem = v.size() > 1 ? v.substr(0, v.size() - 1) : v;
-    if (out.empty() || out.back().name != stem) out.push_back({stem, d, 0});
+    if (out.empty() || last_stem != stem) {
+      // Block names key the JSON and name the CSV columns: never twice.
+      auto taken = [&out](const std::string& n) {
+        return std::any_of(out.begin(), out.end(), [&n](const OutputBlock& b) { return b.name == n; });
+      };
+      std::string name = stem;
+      for (int n = 0; taken(name); ++n)
+        name = stem + "_" + std::to_string(d) + (n > 0 ? "_" + std::to_string(n) : std::string());
+      out.push_back({name, d, 0});
+      last_stem = stem;
+    }
     ++out.back().size;
   }
   return out;
 }
 
-std::vector<double> relevance_times(const TPGMM& m, double step) {
-  if (!(step > 0)) throw std::runtime_error("frame relevance: the time step must be > 0");
-  double end = 0;
-  for (int k = 0; k < m.K; ++k) end = std::max(end, m.m(0, k)[0] + 2.0 * std::sqrt(std::max(0.0, m.s(0, k)(0, 0))));
-  std::vector<double> t;
-  const long n = std::lround(std::floor(end / step + 1e-9));
-  for (long i = 0; i <= n; ++i) t.push_back(double(i) * step);
-  return t;
+ProfileTimes profile_times(const TPGMM& m, double step) {
+  if (!(step >= kMinProfileStep && step <= kMaxProfileStep))
+    throw std::runtime_error("frame relevance: the time step must be in [" + format_g6(kMinProfileStep) + ", " +
+                             format_g6(kMaxProfileStep) + "] s, got " + format_g6(step));
+  const bipose::InputRange<double> r = trained_range(m);
+  if (!std::isfinite(r.begin) || !std::isfinite(r.end))
+    throw std::runtime_error("frame relevance: the model's trained input range is not finite");
+  ProfileTimes p;
+  p.begin = r.begin;
+  p.end = r.end;
+  p.step = step;
+  const double cap = double(kMaxProfileRows);
+  if (std::floor(r.end / step) - std::ceil(r.begin / step) + 1.0 > cap) {
+    p.step = (r.end - r.begin) / (cap - 1.0);
+    p.widened = true;
+  }
+  // Multiples of the step: round times (0, 0.05, ...) whatever the range's
+  // ends; the loop is bounded by the cap whatever the rounding.
+  const double i0 = std::ceil(r.begin / p.step);
+  for (std::size_t i = 0; i < kMaxProfileRows; ++i) {
+    const double t = (i0 + double(i)) * p.step;
+    if (t > r.end) break;
+    if (t >= r.begin && (p.t.empty() || t > p.t.back())) p.t.push_back(t);
+  }
+  if (p.t.empty()) p.t.push_back(0.5 * (r.begin + r.end));
+  return p;
+}
+
+std::vector<double> relevance_times(const TPGMM& m, double step) { return profile_times(m, step).t; }
+
+std::vector<std::string> format_times(const std::vector<double>& t) {
+  std::vector<std::string> out(t.size());
+  char buf[32];
+  for (int digits = 6; digits <= 17; ++digits) {
+    bool distinct = true;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      std::snprintf(buf, sizeof buf, "%.*g", digits, t[i]);
+      out[i] = buf;
+      if (i > 0 && out[i] == out[i - 1]) distinct = false;
+    }
+    if (distinct) break;
+  }
+  return out;
 }
 
 FrameRelevance frame_relevance(const TPGMM& m, const bipose::ModelInfo& info, const std::vector<double>& t) {
   FrameRelevance r;
   r.blocks = output_blocks(m);
   if (r.blocks.empty()) throw std::runtime_error("frame relevance: the model has no output variables");
-  for (int j = 0; j < m.P; ++j) r.frames.push_back(frame_kind_name(info.frame_kind[j]));
+  for (int j = 0; j < m.P; ++j) r.frames.push_back(frame_name(info, j));
   r.t = t;
   const std::size_t B = r.blocks.size(), P = std::size_t(m.P), K = std::size_t(m.K);
   // Per state: r_jkb and the reg share.
@@ -72,6 +119,9 @@ FrameRelevance frame_relevance(const TPGMM& m, const bipose::ModelInfo& info, co
       lw[k] = std::log(m.priors[k]) - 0.5 * (d * d / v + std::log(2 * M_PI * v));
       mx = std::max(mx, lw[k]);
     }
+    if (!std::isfinite(mx))
+      throw std::runtime_error("frame relevance: no state weighs at " + m.vars[0] + " = " + format_g6(ti) +
+                               " (its distance from every state's time mean overflows that state's variance)");
     double z = 0;
     for (double& x : lw) z += (x = std::exp(x - mx));
     std::vector<std::vector<double>> w(B, std::vector<double>(P, 0.0)), s(B, std::vector<double>(P, 0.0));
@@ -101,7 +151,8 @@ std::string relevance_json(const FrameRelevance& r) {
     o << (b ? ", " : "") << "{\"name\": \"" << r.blocks[b].name << "\", \"first\": " << r.blocks[b].first
       << ", \"size\": " << r.blocks[b].size << "}";
   o << "],\n  \"t\": [";
-  for (std::size_t i = 0; i < r.t.size(); ++i) o << (i ? ", " : "") << num(r.t[i]);
+  const std::vector<std::string> times = format_times(r.t);
+  for (std::size_t i = 0; i < r.t.size(); ++i) o << (i ? ", " : "") << times[i];
   o << "]";
   for (const char* what : {"weight", "reg_share"}) {
     const auto& x = std::string(what) == "weight" ? r.weight : r.reg_share;
@@ -127,8 +178,9 @@ std::string relevance_csv(const FrameRelevance& r) {
   for (const auto& b : r.blocks)
     for (const auto& f : r.frames) o << ",w_" << b.name << "_" << f;
   o << "\n";
+  const std::vector<std::string> times = format_times(r.t);
   for (std::size_t i = 0; i < r.t.size(); ++i) {
-    o << num(r.t[i]);
+    o << times[i];
     for (std::size_t b = 0; b < r.blocks.size(); ++b)
       for (std::size_t j = 0; j < r.frames.size(); ++j) o << "," << num(r.weight[i][b][j]);
     o << "\n";

@@ -44,6 +44,15 @@ void warn_float(std::FILE* f, const std::string& tool, const std::string& path, 
 
 /// "partner", "object" or "generic": the frame kind's name in every tool output.
 const char* frame_kind_name(bipose::FrameKind k);
+/// Frame j's name in every tool output (inspect text, frame relevance CSV and
+/// JSON): "partner" or "object" for the bimanual frames (one of each at most),
+/// "generic<j>" for generic frames (several per model), so names are unique.
+std::string frame_name(const bipose::ModelInfo& info, int j);
+
+/// Why `ch` cannot be in a variable name (bipose::var_name_char,
+/// core/model_file.hpp), for messages: "has the byte ',' (0x2C); a variable
+/// name is printable ASCII without space or any of <kVarNameForbidden> ...".
+std::string var_name_byte_error(char ch);
 
 /// JSON: D, K, P, vars, priors, mu[P][K][D], sigma[P][K][D][D] (frame-local),
 /// plus schema, scalar, frame_kind, quat_start/quat_ref, gains, em_iterations,

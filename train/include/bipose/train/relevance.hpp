@@ -25,15 +25,17 @@
 namespace bipose::train {
 
 struct OutputBlock {
-  std::string name;  // the variables' common stem (l_att_p, l_att_q, ...)
+  std::string name;  // the variables' common stem (l_att_p, l_att_q, ...), unique among the blocks
   int first = 0, size = 0;
 };
 
-/// Output variables 1..D-1 grouped by name stem (the name without its last character).
+/// Output variables 1..D-1 grouped by name stem (the name without its last
+/// character). A stem that already names an earlier block (x1, y1, x2) gets
+/// the index of its first variable ("x_3"), so block names are unique.
 std::vector<OutputBlock> output_blocks(const TPGMM& model);
 
 struct FrameRelevance {
-  std::vector<std::string> frames;  // frame kind names, model order
+  std::vector<std::string> frames;  // frame names (model_io.hpp frame_name), model order, unique
   std::vector<OutputBlock> blocks;
   std::vector<double> t;
   // [time][block][frame]
@@ -41,14 +43,38 @@ struct FrameRelevance {
 };
 
 /// The time step of `bipose inspect --frame-relevance / --gain-profile` and of
-/// the experiments' relevance summary when none is given [s].
+/// the experiments' relevance summary when none is given [s], and its range.
 constexpr double kDefaultProfileStep = 0.05;
+constexpr double kMinProfileStep = 1e-3;
+constexpr double kMaxProfileStep = 10.0;
+/// Most rows (times) of a profile: a step finer than the trained range allows
+/// for this many is widened (ProfileTimes::widened). 10^4 rows is the whole
+/// range of a 10 s demonstration at the finest step.
+constexpr std::size_t kMaxProfileRows = 10001;
+
+/// The times of a profile: the multiples of `step` inside the model's trained
+/// input range (trained_range, reproduce.hpp: frame 0's marginal of the
+/// input), or its centre alone when no multiple falls inside; at most
+/// kMaxProfileRows of them, the step widened to the range / (kMaxProfileRows - 1)
+/// when `step` would give more.
+struct ProfileTimes {
+  std::vector<double> t;
+  double begin = 0, end = 0;  // the trained range
+  double step = 0;            // the step of t
+  bool widened = false;       // step is wider than the one asked for
+};
+/// Throws std::runtime_error for a step outside [kMinProfileStep,
+/// kMaxProfileStep] or a trained range that is not finite.
+ProfileTimes profile_times(const TPGMM& model, double step);
+
+/// The times of a profile as text: six significant digits, more when the
+/// range is far from 0 (t = 1e5 + 0.05 k), so no two rows print one time.
+std::vector<std::string> format_times(const std::vector<double>& t);
 
 /// Relevance at each time of `t`. Throws std::runtime_error on a model
 /// without outputs or with a singular conditional covariance.
 FrameRelevance frame_relevance(const TPGMM& model, const bipose::ModelInfo& info, const std::vector<double>& t);
-/// Times 0, step, ... up to the end of the model's time span (the largest
-/// state time mean plus two of its standard deviations).
+/// profile_times(model, step).t.
 std::vector<double> relevance_times(const TPGMM& model, double step);
 
 /// JSON: definition, frames, blocks, t, weight[block][frame][time], reg_share likewise.
