@@ -8,6 +8,7 @@
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/model_io.hpp"  // var_name_byte_error
 
 namespace bipose::train {
 
@@ -131,7 +132,7 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
                          std::to_string(bipose::kVarNameMax));
       for (char ch : name)
         if (!bipose::var_name_char(ch))
-          throw InputError(at + name + "' has a byte outside printable ASCII (0x20..0x7E)");
+          throw InputError(at + name + "' " + bipose::train::var_name_byte_error(ch));
       (void)s.find(name);  // every variable is read by name: a duplicate is refused there
       g.vars.push_back(name);
       vcol.push_back(static_cast<int>(c));
