@@ -23,6 +23,7 @@
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/evaluate.hpp"
+#include "bipose/runtime/fault_state.hpp"
 #include "bipose/runtime/model.hpp"
 #include "bipose/runtime/types.hpp"
 
@@ -46,138 +47,130 @@ inline bool input_finite(const TickInput<S>& in) noexcept {
   return in.object.p.allFinite() && in.object.q.allFinite();
 }
 
-/// Safe output: hold the last valid attractor (else the measured pose if
-/// usable, else the origin/identity), damping only.
-template <class S, int D_MAX, int K_MAX, int P_MAX>
-inline void safe_output(const Model<S, D_MAX, K_MAX, P_MAX>& m, const Workspace<S, K_MAX>& ws,
-                        const TickInput<S>& in, TickOutput<S>& out, Status st) noexcept {
-  const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
-  ArmOutput<S>* arm[2] = {&out.left, &out.right};
-  for (int a = 0; a < 2; ++a) {
-    if (ws.have_hold) {
-      arm[a]->attractor_p = ws.hold_p[a];
-      arm[a]->attractor_q = ws.hold_q[a];
-    } else {
-      arm[a]->attractor_p = meas[a]->p.allFinite() ? meas[a]->p : Vec3<S>::Zero();
-      const S n = meas[a]->q.allFinite() ? meas[a]->q.norm() : S(0);
-      arm[a]->attractor_q = n > S(0.5) && n < S(2) ? Quat<S>(meas[a]->q / n) : quat_identity<S>();
+/// The float/double arithmetic of one tick for the fault state machine
+/// (fault_state.hpp): the checks, the regression and the commands (5), (7).
+template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov>
+struct TickSteps {
+  const Model<S, D_MAX, K_MAX, P_MAX>& m;
+  Workspace<S, K_MAX>& ws;
+  const TickInput<S>& in;
+  TickOutput<S>& out;
+  const FaultLimits<S>& lim;
+  Cov cov;
+  Pose<S> left, right, object;
+
+  bool loaded() const noexcept { return m.loaded() && m.info.schema == Schema::bimanual; }
+  bool finite() const noexcept { return input_finite(in); }
+  bool unit_quaternions() const noexcept {
+    const Quat<S>* qs[3] = {&in.left.q, &in.right.q, &in.object.q};
+    for (const Quat<S>* q : qs) {
+      const S dev = q->norm() - S(1);
+      if (dev > lim.unit_tolerance || dev < -lim.unit_tolerance) return false;
     }
-    if (m.loaded()) {
-      arm[a]->acc_lin = -(m.gains[a].kv.array() * finite_or_zero(meas[a]->v).array()).matrix();
-      arm[a]->acc_ang = -(m.gains[a].kw.array() * finite_or_zero(meas[a]->w).array()).matrix();
-      if (!arm[a]->acc_lin.allFinite()) arm[a]->acc_lin.setZero();
-      if (!arm[a]->acc_ang.allFinite()) arm[a]->acc_ang.setZero();
-    } else {
-      arm[a]->acc_lin.setZero();
-      arm[a]->acc_ang.setZero();
-    }
+    return true;
   }
-  out.status = st;
-}
+  S t() const noexcept { return in.t; }
+  bool jumps_from(S last) const noexcept { return in.t - last > lim.max_time_step; }
+  const Pose<S>& normalise() noexcept {
+    left.p = in.left.p;
+    left.q = in.left.q.normalized();
+    right.p = in.right.p;
+    right.q = in.right.q.normalized();
+    object.p = in.object.p;
+    object.q = in.object.q.normalized();
+    return object;
+  }
+  bool object_jumped(const Pose<S>& now, const Pose<S>& last) const noexcept {
+    const S dp = (now.p - last.p).norm();
+    const S da = quat_angle(now.q, last.q);
+    return dp > lim.object_jump_pos || da > lim.object_jump_angle;
+  }
+  int settle_ticks() const noexcept { return lim.object_settle_ticks; }
+
+  Status command() noexcept {
+    S xi[bimanual::D - 1];
+    // Past the trained time range the attractors are the range's end (the task
+    // finished: hold the goal); time_clamped is not a fault.
+    const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi, cov);
+    bool ok = outputs_valid(st);
+    for (int i = 0; ok && i < bimanual::D - 1; ++i) ok = std::isfinite(xi[i]);
+    if (!ok) return outputs_valid(st) ? Status::numerical_failure : st;
+    ArmOutput<S>* arm[2] = {&out.left, &out.right};
+    const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
+    const Quat<S> qm[2] = {left.q, right.q};
+    for (int a = 0; a < 2; ++a) {
+      const int base = a == 0 ? bimanual::kLeftPos - 1 : bimanual::kRightPos - 1;
+      const Vec3<S> xh(xi[base], xi[base + 1], xi[base + 2]);
+      const Quat<S> eh(xi[base + 3], xi[base + 4], xi[base + 5], xi[base + 6]);
+      arm[a]->attractor_p = xh;
+      arm[a]->attractor_q = eh;
+      arm[a]->acc_lin = position_command(m.gains[a], xh, meas[a]->p, meas[a]->v);
+      arm[a]->acc_ang = orientation_command(m.gains[a], eh, qm[a], meas[a]->w);
+      ok = ok && arm[a]->acc_lin.allFinite() && arm[a]->acc_ang.allFinite();
+    }
+    if (!ok) {
+      if constexpr (kWithCovariance<Cov>)
+        if (cov != nullptr) cov->valid = false;
+      return Status::numerical_failure;
+    }
+    return st;
+  }
+  Pose<S> attractor(int a) const noexcept {
+    const ArmOutput<S>& o = a == 0 ? out.left : out.right;
+    Pose<S> h;
+    h.p = o.attractor_p;
+    h.q = o.attractor_q;
+    return h;
+  }
+  Status accept(Status st) noexcept {
+    out.status = st;
+    return st;
+  }
+
+  /// Safe output: hold the last valid attractor (else the measured pose if
+  /// usable, else the origin/identity), damping only.
+  void safe_output(const Pose<S>* held, Status st) noexcept {
+    const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
+    ArmOutput<S>* arm[2] = {&out.left, &out.right};
+    for (int a = 0; a < 2; ++a) {
+      if (held != nullptr) {
+        arm[a]->attractor_p = held[a].p;
+        arm[a]->attractor_q = held[a].q;
+      } else {
+        arm[a]->attractor_p = meas[a]->p.allFinite() ? meas[a]->p : Vec3<S>::Zero();
+        const S n = meas[a]->q.allFinite() ? meas[a]->q.norm() : S(0);
+        arm[a]->attractor_q = n > S(0.5) && n < S(2) ? Quat<S>(meas[a]->q / n) : quat_identity<S>();
+      }
+      if (m.loaded()) {
+        arm[a]->acc_lin = -(m.gains[a].kv.array() * finite_or_zero(meas[a]->v).array()).matrix();
+        arm[a]->acc_ang = -(m.gains[a].kw.array() * finite_or_zero(meas[a]->w).array()).matrix();
+        if (!arm[a]->acc_lin.allFinite()) arm[a]->acc_lin.setZero();
+        if (!arm[a]->acc_ang.allFinite()) arm[a]->acc_ang.setZero();
+      } else {
+        arm[a]->acc_lin.setZero();
+        arm[a]->acc_ang.setZero();
+      }
+    }
+    out.status = st;
+  }
+};
 
 }  // namespace rt
 
-/// One control tick (see the file comment). Fault precedence when several
-/// apply: no_model, non_finite_input, non_unit_quaternion, time_backwards,
-/// time_jump, object_frame_jump, numerical_failure. Without a fault: ok, or
+/// One control tick (see the file comment), through the fault state machine
+/// of fault_state.hpp (its precedence and recovery). Without a fault: ok, or
 /// time_clamped when t is outside the model's trained range (attractors at the
-/// nearest end of the range; valid outputs, not a fault). The time base (last
-/// accepted t) advances only on an ok or time_clamped tick. With cov (opt-in)
+/// nearest end of the range; valid outputs, not a fault). With cov (opt-in)
 /// the attractors' covariance too (covariance.hpp); cov->valid only after a
 /// tick with valid outputs.
 template <class S, int D_MAX, int K_MAX, int P_MAX, class Cov = NoCovariance>
 inline Status tick(const Model<S, D_MAX, K_MAX, P_MAX>& m, Workspace<S, K_MAX>& ws,
                    const TickInput<S>& in, TickOutput<S>& out, const FaultLimits<S>& lim = FaultLimits<S>{},
                    Cov cov = Cov{}) noexcept {
-  ++ws.ticks;
   if constexpr (kWithCovariance<Cov>)
-    if constexpr (kWithCovariance<Cov>)
-      if (cov != nullptr) cov->valid = false;
-  if (!m.loaded() || m.info.schema != Schema::bimanual) {
-    rt::safe_output(m, ws, in, out, Status::no_model);
-    return out.status;
-  }
-  if (!rt::input_finite(in)) {
-    rt::safe_output(m, ws, in, out, Status::non_finite_input);
-    return out.status;
-  }
-  const Quat<S>* qs[3] = {&in.left.q, &in.right.q, &in.object.q};
-  for (const Quat<S>* q : qs) {
-    const S dev = q->norm() - S(1);
-    if (dev > lim.unit_tolerance || dev < -lim.unit_tolerance) {
-      rt::safe_output(m, ws, in, out, Status::non_unit_quaternion);
-      return out.status;
-    }
-  }
-  if (ws.have_t && in.t < ws.last_t) {
-    rt::safe_output(m, ws, in, out, Status::time_backwards);
-    return out.status;
-  }
-  if (ws.have_t && in.t - ws.last_t > lim.max_time_step) {
-    rt::safe_output(m, ws, in, out, Status::time_jump);
-    return out.status;
-  }
-  Pose<S> left, right, object;
-  left.p = in.left.p;
-  left.q = in.left.q.normalized();
-  right.p = in.right.p;
-  right.q = in.right.q.normalized();
-  object.p = in.object.p;
-  object.q = in.object.q.normalized();
-  // Object-frame jump: against the previous tick's object; once jumped, the
-  // new pose must stay steady for object_settle_ticks ticks to be accepted.
-  if (ws.have_object) {
-    const S dp = (object.p - ws.last_object.p).norm();
-    const S da = quat_angle(object.q, ws.last_object.q);
-    if (dp > lim.object_jump_pos || da > lim.object_jump_angle) ws.settle = 0;
-    else if (ws.settle < lim.object_settle_ticks) ++ws.settle;
-  }
-  ws.have_object = true;
-  ws.last_object = object;
-  if (ws.settle < lim.object_settle_ticks) {
-    rt::safe_output(m, ws, in, out, Status::object_frame_jump);
-    return out.status;
-  }
-  S xi[bimanual::D - 1];
-  // Past the trained time range the attractors are the range's end (the task
-  // finished: hold the goal); time_clamped is not a fault.
-  const Status st = regress_bimanual(m, ws, in.t, left, right, object, xi, cov);
-  bool ok = outputs_valid(st);
-  for (int i = 0; ok && i < bimanual::D - 1; ++i) ok = std::isfinite(xi[i]);
-  if (!ok) {
-    rt::safe_output(m, ws, in, out, outputs_valid(st) ? Status::numerical_failure : st);
-    return out.status;
-  }
-  ArmOutput<S>* arm[2] = {&out.left, &out.right};
-  const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
-  const Quat<S> qm[2] = {left.q, right.q};
-  for (int a = 0; a < 2; ++a) {
-    const int base = a == 0 ? bimanual::kLeftPos - 1 : bimanual::kRightPos - 1;
-    const Vec3<S> xh(xi[base], xi[base + 1], xi[base + 2]);
-    const Quat<S> eh(xi[base + 3], xi[base + 4], xi[base + 5], xi[base + 6]);
-    arm[a]->attractor_p = xh;
-    arm[a]->attractor_q = eh;
-    arm[a]->acc_lin = position_command(m.gains[a], xh, meas[a]->p, meas[a]->v);
-    arm[a]->acc_ang = orientation_command(m.gains[a], eh, qm[a], meas[a]->w);
-    ok = ok && arm[a]->acc_lin.allFinite() && arm[a]->acc_ang.allFinite();
-  }
-  if (!ok) {
-    if constexpr (kWithCovariance<Cov>)
-      if (cov != nullptr) cov->valid = false;
-    rt::safe_output(m, ws, in, out, Status::numerical_failure);
-    return out.status;
-  }
-  // The time base (the measured t, not the clamped one) advances only with a
-  // successful tick.
-  ws.have_t = true;
-  ws.last_t = in.t;
-  ws.have_hold = true;
-  for (int a = 0; a < 2; ++a) {
-    ws.hold_p[a] = arm[a]->attractor_p;
-    ws.hold_q[a] = arm[a]->attractor_q;
-  }
-  out.status = st;
-  return st;
+    if (cov != nullptr) cov->valid = false;
+  rt::TickSteps<S, D_MAX, K_MAX, P_MAX, Cov> steps{m, ws, in, out, lim, cov, {}, {}, {}};
+  return ws.fault.run(steps);
 }
 
 /// Model + Workspace + fault limits for one bimanual reproduction (D = 15).

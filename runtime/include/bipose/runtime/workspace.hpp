@@ -10,6 +10,7 @@
 #include "bipose/core/frames.hpp"
 #include "bipose/core/linalg.hpp"
 #include "bipose/core/order.hpp"
+#include "bipose/runtime/fault_state.hpp"
 #include "bipose/runtime/types.hpp"
 
 namespace bipose {
@@ -98,26 +99,13 @@ struct Workspace {
   BimanualProductState<S, K_MAX> product;
   BimanualGmrFirstState<S, K_MAX> gmr_first;
   S out[std::size_t(bimanual::D - 1)];  ///< the regression's outputs before they are accepted
-  // Fault state of tick().
-  bool have_hold = false;
-  Vec3<S> hold_p[2];
-  Quat<S> hold_q[2];
-  bool have_t = false;
-  S last_t = S(0);
-  bool have_object = false;
-  Pose<S> last_object;
-  int settle = 0x7FFFFFFF;
-  std::uint32_t ticks = 0;
+  FaultState<S, Pose<S>> fault;  ///< tick()'s fault history (fault_state.hpp)
 
   /// Forgets caches and fault history (a new reproduction, or a new model).
   void reset() noexcept {
     product.static_valid = false;
     product.comp.valid = false;
-    have_hold = false;
-    have_t = false;
-    have_object = false;
-    settle = 0x7FFFFFFF;
-    ticks = 0;
+    fault.reset();
   }
 };
 

@@ -1,7 +1,8 @@
 // The fixed-point runtime with the float runtime's contract (docs/fixed-point.md
 // "The runtime"): load(bytes, size) straight from the model file's bytes,
-// tick(in, out) -> Status with the fault state machine of runtime/reproducer.hpp
-// (same precedence, same safe output), swap, reset. Integer-only per tick.
+// tick(in, out) -> Status with the float tick's fault state machine
+// (runtime/fault_state.hpp: one precedence, one recovery), swap, reset.
+// Integer-only per tick.
 //
 //   ReproducerQ<K_MAX, P_MAX>   BimanualModelQ + WorkspaceQ + fault state + limits
 //   tick(TickInputQ, TickOutputQ)   the integer API (Q formats of fixed/tick_q.hpp)
@@ -11,10 +12,10 @@
 //       |w| >= 32768 /s, |t| >= 32768 s) is non_finite_input: it is not
 //       representable, and saturating it would command garbage.
 //
-// Fault precedence, as the float tick: no_model, non_finite_input,
+// Fault precedence (fault_state.hpp): no_model, non_finite_input,
 // non_unit_quaternion, time_backwards, time_jump, object_frame_jump,
-// numerical_failure (also: a command that reached the Q16 saturation bound).
-// Safe output: the last valid attractor held (else the measured pose, else
+// numerical_failure (here also: a command that reached the Q16 saturation
+// bound). Safe output: the last valid attractor held (else the measured pose, else
 // the origin / identity), damping only (-Kv v, -Kw w). No heap, no
 // exceptions, bounded loops.
 #pragma once
@@ -26,6 +27,7 @@
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/status.hpp"
+#include "bipose/runtime/fault_state.hpp"
 #include "bipose/runtime/fixed/tick_q.hpp"
 #include "bipose/runtime/types.hpp"
 
@@ -232,12 +234,7 @@ class ReproducerQ {
     reset();
   }
   /// New reproduction: time restarts, the object and the held attractor are forgotten.
-  void reset() noexcept {
-    have_t_ = have_object_ = have_hold_ = false;
-    settle_ = 0x7FFFFFFF;  // no object seen yet: the first one is accepted
-    last_t_ = 0;
-    ticks_ = 0;
-  }
+  void reset() noexcept { fault_.reset(); }
   bool loaded() const noexcept { return model_.loaded; }
   const ModelType& model() const noexcept { return model_; }
   /// Arm a's gains as the tick applies them (Q16), in S: for logs and tests.
@@ -255,7 +252,7 @@ class ReproducerQ {
   FaultLimitsQ& limits() noexcept { return lim_; }
   template <class S>
   void set_limits(const FaultLimits<S>& l) noexcept { lim_ = FaultLimitsQ::of(l); }
-  std::uint32_t ticks() const noexcept { return ticks_; }
+  std::uint32_t ticks() const noexcept { return fault_.ticks; }
 
   /// One control tick in fixed point (see the file comment).
   Status tick(const TickInputQ& in, TickOutputQ& out) noexcept { return tick_impl(in, out, true); }
@@ -304,106 +301,107 @@ class ReproducerQ {
     return ok;
   }
 
-  bool unit(const i32* q) const noexcept {
-    const i64 n = norm2_q58(q);
-    return n >= lim_.unit_lo && n <= lim_.unit_hi;
-  }
+  /// The fixed-point arithmetic of one tick for the fault state machine
+  /// (fault_state.hpp).
+  struct Steps {
+    ReproducerQ& r;
+    const TickInputQ& in;
+    TickOutputQ& out;
+    bool representable;
+    ArmStateQ left, right;  // the measured input, its quaternions normalised by normalise()
+    PoseQ object;
+    ArmCommandQ cmd[2];
 
-  /// Safe output: the last valid attractor (else the measured pose, its
-  /// quaternion normalised if usable, else identity), damping only.
-  void safe_output(const TickInputQ& in, TickOutputQ& out, Status st) const noexcept {
-    const ArmStateQ* meas[2] = {&in.left, &in.right};
-    ArmCommandQ* arm[2] = {&out.left, &out.right};
-    for (int a = 0; a < 2; ++a) {
-      if (have_hold_) {
-        arm[a]->attractor = hold_[a];
-      } else {
-        for (int i = 0; i < 3; ++i) arm[a]->attractor.p[i] = meas[a]->pose.p[i];
-        const i64 n = norm2_q58(meas[a]->pose.q);
-        constexpr i64 lo = i64(1) << 56, hi = i64(1) << 60;  // |q| in (0.5, 2), as the float tick
-        if (n > lo && n < hi) {
-          normalise_q(meas[a]->pose.q, arm[a]->attractor.q);
-        } else {
-          const PoseQ identity;
-          for (int c = 0; c < 4; ++c) arm[a]->attractor.q[c] = identity.q[c];
-        }
+    bool loaded() const noexcept { return r.model_.loaded; }
+    bool finite() const noexcept { return representable; }
+    bool unit_quaternions() const noexcept {
+      const i32* qs[3] = {in.left.pose.q, in.right.pose.q, in.object.q};
+      for (const i32* q : qs) {
+        const i64 n = norm2_q58(q);
+        if (n < r.lim_.unit_lo || n > r.lim_.unit_hi) return false;
       }
-      for (int i = 0; i < 3; ++i) {
-        arm[a]->acc_lin[i] = model_.loaded ? sat32(-((i64(model_.kv[a][i]) * meas[a]->v[i]) >> 16)) : 0;
-        arm[a]->acc_ang[i] = model_.loaded ? sat32(-((i64(model_.kw[a][i]) * meas[a]->w[i]) >> 16)) : 0;
-      }
+      return true;
     }
-    out.status = st;
-  }
-
-  Status fault(const TickInputQ& in, TickOutputQ& out, Status st) const noexcept {
-    safe_output(in, out, st);
-    return st;
-  }
-
-  Status tick_impl(const TickInputQ& in, TickOutputQ& out, bool representable) noexcept {
-    ++ticks_;
-    if (!model_.loaded) return fault(in, out, Status::no_model);
-    if (!representable) return fault(in, out, Status::non_finite_input);
-    const i32* qs[3] = {in.left.pose.q, in.right.pose.q, in.object.q};
-    for (const i32* q : qs)
-      if (!unit(q)) return fault(in, out, Status::non_unit_quaternion);
-    if (have_t_ && in.t < last_t_) return fault(in, out, Status::time_backwards);
-    if (have_t_ && i64(in.t) - last_t_ > lim_.max_time_step) return fault(in, out, Status::time_jump);
-    ArmStateQ left = in.left, right = in.right;
-    PoseQ object = in.object;
-    normalise_q(in.left.pose.q, left.pose.q);
-    normalise_q(in.right.pose.q, right.pose.q);
-    normalise_q(in.object.q, object.q);
-    // Object-frame jump: against the previous tick's object; once jumped, the
-    // new pose must stay steady for settle_ticks ticks to be accepted.
-    if (have_object_) {
+    i32 t() const noexcept { return in.t; }
+    bool jumps_from(i32 last) const noexcept { return i64(in.t) - last > r.lim_.max_time_step; }
+    const PoseQ& normalise() noexcept {
+      normalise_q(in.left.pose.q, left.pose.q);
+      normalise_q(in.right.pose.q, right.pose.q);
+      normalise_q(in.object.q, object.q);
+      return object;
+    }
+    bool object_jumped(const PoseQ& now, const PoseQ& last) const noexcept {
       i64 d2 = 0;
       bool far = false;
       for (int i = 0; i < 3; ++i) {
-        const i64 d = i64(object.p[i]) - last_object_.p[i];
+        const i64 d = i64(now.p[i]) - last.p[i];
         far = far || d >= (i64(1) << 30) || d <= -(i64(1) << 30);  // 16 m: a jump whatever the limit
         d2 += far ? 0 : d * d;
       }
       i64 dot = 0;  // |q . q_last| = cos(angle / 2), Q60
-      for (int c = 0; c < 4; ++c) dot += i64(object.q[c]) * last_object_.q[c];
+      for (int c = 0; c < 4; ++c) dot += i64(now.q[c]) * last.q[c];
       if (dot < 0) dot = -dot;
-      if (far || d2 > lim_.jump_pos2 || dot < (lim_.jump_cos_half << 30)) settle_ = 0;
-      else if (settle_ < lim_.settle_ticks) ++settle_;
+      return far || d2 > r.lim_.jump_pos2 || dot < (r.lim_.jump_cos_half << 30);
     }
-    have_object_ = true;
-    last_object_ = object;
-    if (settle_ < lim_.settle_ticks) return fault(in, out, Status::object_frame_jump);
-    ArmCommandQ cmd[2];
-    const Status st = tick_q(model_, ws_, in.t, left, right, object, cmd);
-    if (!outputs_valid(st)) return fault(in, out, st);
-    // A command at the Q16 bound is saturated, not computed: not sent.
-    for (int a = 0; a < 2; ++a)
-      for (int i = 0; i < 3; ++i) {
-        const i32 v[2] = {cmd[a].acc_lin[i], cmd[a].acc_ang[i]};
-        for (i32 x : v)
-          if (x == INT32_MAX || x <= -INT32_MAX) return fault(in, out, Status::numerical_failure);
+    int settle_ticks() const noexcept { return r.lim_.settle_ticks; }
+    Status command() noexcept {
+      const Status st = tick_q(r.model_, r.ws_, in.t, left, right, object, cmd);
+      if (!outputs_valid(st)) return st;
+      // A command at the Q16 bound is saturated, not computed: not sent.
+      for (int a = 0; a < 2; ++a)
+        for (int i = 0; i < 3; ++i) {
+          const i32 v[2] = {cmd[a].acc_lin[i], cmd[a].acc_ang[i]};
+          for (i32 x : v)
+            if (x == INT32_MAX || x <= -INT32_MAX) return Status::numerical_failure;
+        }
+      return st;
+    }
+    const PoseQ& attractor(int a) const noexcept { return cmd[a].attractor; }
+    Status accept(Status st) noexcept {
+      out.left = cmd[0];
+      out.right = cmd[1];
+      out.status = st;
+      return st;
+    }
+
+    /// Safe output: the last valid attractor (else the measured pose, its
+    /// quaternion normalised if usable, else identity), damping only.
+    void safe_output(const PoseQ* held, Status st) const noexcept {
+      const ArmStateQ* meas[2] = {&in.left, &in.right};
+      ArmCommandQ* arm[2] = {&out.left, &out.right};
+      const ModelType& m = r.model_;
+      for (int a = 0; a < 2; ++a) {
+        if (held != nullptr) {
+          arm[a]->attractor = held[a];
+        } else {
+          for (int i = 0; i < 3; ++i) arm[a]->attractor.p[i] = meas[a]->pose.p[i];
+          const i64 n = norm2_q58(meas[a]->pose.q);
+          constexpr i64 lo = i64(1) << 56, hi = i64(1) << 60;  // |q| in (0.5, 2), as the float tick
+          if (n > lo && n < hi) {
+            normalise_q(meas[a]->pose.q, arm[a]->attractor.q);
+          } else {
+            const PoseQ identity;
+            for (int c = 0; c < 4; ++c) arm[a]->attractor.q[c] = identity.q[c];
+          }
+        }
+        for (int i = 0; i < 3; ++i) {
+          arm[a]->acc_lin[i] = m.loaded ? sat32(-((i64(m.kv[a][i]) * meas[a]->v[i]) >> 16)) : 0;
+          arm[a]->acc_ang[i] = m.loaded ? sat32(-((i64(m.kw[a][i]) * meas[a]->w[i]) >> 16)) : 0;
+        }
       }
-    out.left = cmd[0];
-    out.right = cmd[1];
-    have_t_ = true;
-    last_t_ = in.t;
-    have_hold_ = true;
-    hold_[0] = cmd[0].attractor;
-    hold_[1] = cmd[1].attractor;
-    out.status = st;
-    return st;
+      out.status = st;
+    }
+  };
+
+  Status tick_impl(const TickInputQ& in, TickOutputQ& out, bool representable) noexcept {
+    Steps steps{*this, in, out, representable, in.left, in.right, in.object, {}};
+    return fault_.run(steps);
   }
 
   ModelType model_;
   WorkspaceQ<K_MAX> ws_;
   FaultLimitsQ lim_ = kDefaultFaultLimitsQ;
-  bool have_t_ = false, have_object_ = false, have_hold_ = false;
-  i32 last_t_ = 0;
-  int settle_ = 0x7FFFFFFF;
-  PoseQ last_object_;
-  PoseQ hold_[2];
-  std::uint32_t ticks_ = 0;
+  FaultState<i32, PoseQ> fault_;
 };
 
 }  // namespace fx
