@@ -8,8 +8,8 @@
 #include "bipose/testkit/alloc_counter.hpp"
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gaussian.hpp"
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/model_file.hpp"
 
 using namespace bipose;
@@ -30,9 +30,6 @@ TEST_CASE("the allocation counter sees allocations", "[alloc]") {
 }
 
 TEST_CASE("core math allocates nothing", "[alloc]") {
-  constexpr int DM = 15;
-  using V = VecN<double, DM>;
-  using M = MatN<double, DM>;
   std::uint8_t file[8192];
   bipose_test::AllocationScope scope;
   double sink = 0;
@@ -44,17 +41,22 @@ TEST_CASE("core math allocates nothing", "[alloc]") {
     Frame<double, bimanual::D> f[2];
     bimanual_task_frames(2, L, R, O, f);
     sink += f[0].A.sum();
-    V mus[2] = {V::Ones(DM), V::Zero(DM)};
-    M precs[2] = {M::Identity(DM, DM), M::Identity(DM, DM) * 2.0};
-    V mu;
-    M sig, lam;
-    gaussian_product<double, DM>(2, mus, precs, mu, sig, lam);
-    double pri[2] = {0.5, 0.5}, w[2];
-    V out;
-    M cov;
-    gmr_on_first<double, DM>(2, pri, mus, precs, 0.2, 1e-4, out, cov, w);
-    Eigen::LLT<M> llt(sig);
-    sink += log_gauss_llt(mu, mus[0], llt) + out.sum();
+    // The Gaussian operations on la:: (a product's precision factored and
+    // solved, then conditioned on the input) and the mixture weights.
+    constexpr int nd = bimanual::D;
+    la::PackedSym<double, nd> lam{};
+    double eta[nd], inv_diag[nd], u[nd - 1], v[nd - 1], schur = 0.0, uv = 0.0;
+    for (int r = 0; r < nd; ++r) {
+      lam.v[la::pidx(r, r)] = 3.0;
+      eta[r] = 0.1 * r;
+    }
+    la::PackedSym<double, nd> cond = lam;
+    REQUIRE(la::condition_on_first<0>(cond.data(), eta, nd - 1, inv_diag, u, v, schur, &uv));
+    REQUIRE(la::cholesky<nd>(lam.data(), nd, inv_diag));
+    la::solve<nd>(lam.data(), inv_diag, nd, eta);
+    double lw[2] = {-1.0, -2.0};
+    normalise_log_weights(2, lw);
+    sink += eta[1] + schur + lw[0] + la::log_det(lam.data(), nd);
     const ArmGains<double> g = paper_gains_left<double>();
     sink += orientation_command(g, orientation_attractor(g, a, Vec3<double>::Ones(), Vec3<double>::Ones()), b,
                                 Vec3<double>::Zero())

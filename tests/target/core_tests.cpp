@@ -4,7 +4,7 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/linalg.hpp"
 #include "target_check.hpp"
 
 using namespace bipose;
@@ -37,19 +37,27 @@ int main() {
   }
   TARGET_CHECK(qlog(quat_identity<S>()).norm() == 0.0f);
   TARGET_CHECK(qexp<S>(Vec3<S>(1e-30f, 0, 0)).allFinite());
-  // GMR on one Gaussian: the closed-form conditional.
-  constexpr int DM = 4;
-  VecN<S, DM> mu(3);
-  mu << 0.5f, 1.0f, -1.0f;
-  MatN<S, DM> sig(3, 3);
-  sig << 2.0f, 0.5f, 0.2f, 0.5f, 1.0f, 0.1f, 0.2f, 0.1f, 0.5f;
-  const S prior = 1.0f;
-  VecN<S, DM> out;
-  MatN<S, DM> cov;
-  S w[1];
-  TARGET_CHECK((gmr_on_first<S, DM>(1, &prior, &mu, &sig, 1.5f, 0.0f, out, cov, w)));
-  TARGET_CHECK(std::fabs(out[0] - (1.0f + 0.5f / 2.0f * 1.0f)) < 1e-6f);
-  TARGET_CHECK(std::fabs(cov(0, 0) - (1.0f - 0.25f / 2.0f)) < 1e-6f);
+  // GMR on one Gaussian through la:: (the runtime's path: the joint
+  // precision conditioned on t) equals the closed-form conditional from the
+  // covariance: y | t = mu_y + S_yt / S_tt (t - mu_t), precision of t 1 / S_tt.
+  {
+    const S sig[9] = {2.0f, 0.5f, 0.2f, 0.5f, 1.0f, 0.1f, 0.2f, 0.1f, 0.5f}, mu[3] = {0.5f, 1.0f, -1.0f};
+    S inv[9], G[18];
+    TARGET_CHECK(la::invert(sig, 3, 3, inv, G));
+    S M[6], eta[3];
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c <= r; ++c) M[la::pidx(r, c)] = inv[r * 3 + c];
+      eta[r] = inv[r * 3] * mu[0] + inv[r * 3 + 1] * mu[1] + inv[r * 3 + 2] * mu[2];
+    }
+    const S t = 1.5f;
+    S d[2], u[2], v[2], schur = 0.0f;
+    TARGET_CHECK((la::condition_on_first<2>(M, eta, 2, d, u, v, schur, static_cast<S*>(nullptr))));
+    TARGET_CHECK(std::fabs(schur - 0.5f) < 1e-6f);
+    for (int i = 0; i < 2; ++i) v[i] -= u[i] * t;
+    la::backward<2, 1>(M, d, 2, v);
+    TARGET_CHECK(std::fabs(v[0] - (1.0f + 0.5f / 2.0f * 1.0f)) < 1e-5f);
+    TARGET_CHECK(std::fabs(v[1] - (-1.0f + 0.2f / 2.0f * 1.0f)) < 1e-5f);
+  }
   // Attractor (8) inverted by (7).
   const ArmGains<S> g = paper_gains_left<S>();
   const Quat<S> e = random_quat();

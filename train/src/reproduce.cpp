@@ -2,9 +2,11 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 
 namespace bipose::train {
 
@@ -97,14 +99,51 @@ void product_of_frames(const TPGMM& model, const std::vector<TaskFrame>& frames,
   }
 }
 
+namespace {
+// The conditional of one joint Gaussian on its first variable at t: mean and
+// covariance of the others, and log N(t | mu_0, Sigma_00). False when
+// Sigma_00 is not positive.
+bool condition_on_input(const Eigen::VectorXd& mu, const Eigen::MatrixXd& sigma, double t, Eigen::VectorXd& mu_out,
+                        Eigen::MatrixXd& sigma_out, double& log_input_density) {
+  const Eigen::Index O = mu.size() - 1;
+  const double stt = sigma(0, 0);
+  if (!(stt > 0.0)) return false;
+  const double dt = t - mu(0);
+  mu_out = mu.tail(O) + sigma.col(0).tail(O) * (dt / stt);
+  sigma_out = sigma.bottomRightCorner(O, O) - sigma.col(0).tail(O) * sigma.row(0).tail(O) / stt;
+  log_input_density = -0.5 * (bipose::la::kLog2Pi<double> + std::log(stt) + dt * dt / stt);
+  return true;
+}
+}  // namespace
+
 Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::VectorXd>& mu,
                  const std::vector<Eigen::MatrixXd>& sigma, double input, double reg) {
   const int K = static_cast<int>(priors.size());
-  Reproduction r;
+  if (K <= 0) throw std::runtime_error("GMR: a state has a non-positive input variance");
+  const Eigen::Index O = mu[0].size() - 1;
   std::vector<double> w(static_cast<std::size_t>(K));
-  if (!bipose::gmr_on_first<double, Eigen::Dynamic>(K, priors.data(), mu.data(), sigma.data(), input, reg, r.mu,
-                                                    r.sigma, w.data()))
-    throw std::runtime_error("GMR: a state has a non-positive input variance");
+  Eigen::VectorXd mk;
+  Eigen::MatrixXd sk;
+  for (int k = 0; k < K; ++k) {
+    double lin = 0.0;
+    if (!condition_on_input(mu[std::size_t(k)], sigma[std::size_t(k)], input, mk, sk, lin))
+      throw std::runtime_error("GMR: a state has a non-positive input variance");
+    w[std::size_t(k)] = std::log(priors[std::size_t(k)]) + lin;
+  }
+  // The host keeps every weight (no floor).
+  bipose::normalise_log_weights(K, w.data(), -std::numeric_limits<double>::infinity());
+  // Mean and covariance by the law of total covariance, plus reg I.
+  Reproduction r;
+  r.mu = Eigen::VectorXd::Zero(O);
+  r.sigma = Eigen::MatrixXd::Zero(O, O);
+  for (int k = 0; k < K; ++k) {
+    double lin = 0.0;
+    condition_on_input(mu[std::size_t(k)], sigma[std::size_t(k)], input, mk, sk, lin);
+    r.mu.noalias() += w[std::size_t(k)] * mk;
+    r.sigma.noalias() += w[std::size_t(k)] * (sk + mk * mk.transpose());
+  }
+  r.sigma.noalias() -= r.mu * r.mu.transpose();
+  r.sigma += reg * Eigen::MatrixXd::Identity(O, O);
   return r;
 }
 

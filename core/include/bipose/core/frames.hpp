@@ -15,11 +15,18 @@
 #pragma once
 
 #include "bipose/core/eigen.hpp"
-#include "bipose/core/gaussian.hpp"
 
 #include "bipose/core/quaternion.hpp"
 
 namespace bipose {
+
+/// An Eigen vector and matrix of run-time size up to DMAX (a compile-time
+/// maximum: one instantiation serves any D <= DMAX and never allocates; with
+/// DMAX = Eigen::Dynamic, Eigen's heap types).
+template <typename S, int DMAX>
+using VecN = Eigen::Matrix<S, Eigen::Dynamic, 1, 0, DMAX, 1>;
+template <typename S, int DMAX>
+using MatN = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, 0, DMAX, DMAX>;
 
 template <typename S>
 struct Pose {

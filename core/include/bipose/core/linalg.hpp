@@ -75,6 +75,10 @@ inline namespace simd {
 inline namespace scalar {
 #endif
 
+/// log(2 pi), the constant of every Gaussian log-density.
+template <class S>
+constexpr S kLog2Pi = S(1.8378770664093454835606594728112);
+
 /// Largest n of the dense kernels (congruence_t, gram_rows, forward_rows),
 /// which keep one row or column in a stack array: the model file's largest D.
 constexpr int kMaxKernelN = 64;

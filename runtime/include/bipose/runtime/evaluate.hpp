@@ -9,7 +9,7 @@
 #include <cstddef>
 
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/runtime/bimanual_gmr_then_product.hpp"
 #include "bipose/runtime/bimanual_product_then_gmr.hpp"
 #include "bipose/runtime/covariance.hpp"

@@ -10,8 +10,8 @@
 
 #include <cmath>
 
-#include "bipose/core/gmr.hpp"
 #include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/model.hpp"
 #include "bipose/runtime/regression_steps.hpp"
@@ -105,7 +105,7 @@ inline bool condition_component(const Model<S, D_MAX, K_MAX, P_MAX>& m, GenericW
   la::backward<0, 1>(ws.M, ws.inv_diag, o, v);
   ws.comp_inv_stt[k] = schur;
   ws.comp_mu_t[k] = (ws.v[0] - uv) / schur;
-  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur));
+  ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (la::kLog2Pi<S> - std::log(schur));
   return true;
 }
 
@@ -300,7 +300,7 @@ inline bool conditioned_products(const Model<S, D_MAX, K_MAX, P_MAX>& m, Generic
       }
       ws.comp_inv_stt[k] = schur[w];
       ws.comp_mu_t[k] = mu_t[w];
-      ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (kLog2Pi<S> - std::log(schur[w]));
+      ws.comp_lw0[k] = m.log_prior[k] - S(0.5) * (la::kLog2Pi<S> - std::log(schur[w]));
       if (input_decoupled) decoupled_time_marginal(m, ws, k);
     }
   }

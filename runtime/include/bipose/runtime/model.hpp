@@ -12,10 +12,9 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gaussian.hpp"
-#include "bipose/core/gmr.hpp"
-#include "bipose/core/model_file.hpp"
 #include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
+#include "bipose/core/model_file.hpp"
 #include "bipose/runtime/types.hpp"
 
 namespace bipose {
@@ -33,7 +32,7 @@ template <class S>
 inline void time_marginal(const ModelView& v, int j, int k, S log_prior, S& inv_stt, S& lw0) noexcept {
   const S stt = v.template sigma_as<S>(j, k, 0, 0);
   inv_stt = S(1) / stt;
-  lw0 = log_prior - S(0.5) * (kLog2Pi<S> + std::log(stt));
+  lw0 = log_prior - S(0.5) * (la::kLog2Pi<S> + std::log(stt));
 }
 
 /// GMR on the input (gmr_then_product): the regression Sigma_yt / Sigma_tt into
@@ -214,7 +213,7 @@ class Model {
   S inv_stt[uP][uK] = {};
   S mu_t[uP][uK] = {};
   bool time_marginal_shared = false;  ///< every frame's (mu_t, lw0, inv_stt) is frame 0's, bit for bit
-  InputRange<S> input_range;  ///< trained_input_range of frame 0 (core/gmr.hpp)
+  InputRange<S> input_range;  ///< trained_input_range of frame 0 (core/mixture.hpp)
 };
 
 }  // namespace bipose

@@ -7,8 +7,8 @@
 #include <cmath>
 
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gmr.hpp"
 #include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/bimanual_kernels.hpp"
 #include "bipose/runtime/model.hpp"

@@ -7,7 +7,6 @@
 
 #include "bipose/core/attractor.hpp"
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gaussian.hpp"
 #include "bipose/core/order.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"

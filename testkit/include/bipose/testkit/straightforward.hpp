@@ -1,9 +1,10 @@
-// The straightforward reproduction (as the PbDlib C++ port writes it): dynamic
-// Eigen matrices, every frame's A Sigma A^T and an inverse per frame and
-// component every tick, then the product and GMR. Heap-allocating on purpose.
-// Used as the dense reference of the runtime tests and as the baseline of
-// bench/bench_runtime.cpp. Independent of runtime/ (shares only core's frames
-// and core's rule for an input outside the trained range, core/gmr.hpp).
+// The dense reference: the straightforward reproduction (as the PbDlib C++
+// port writes it), dynamic Eigen matrices, every frame's A Sigma A^T and an
+// inverse per frame and component every tick, then the product and GMR.
+// Heap-allocating on purpose. The one reference the conformance tests compare
+// the runtime with, and the baseline of bench/bench_runtime.cpp. Independent
+// of runtime/ and of la:: (shares only core's frames and core's rule for an
+// input outside the trained range, core/mixture.hpp).
 #pragma once
 
 #include <Eigen/Dense>
@@ -11,7 +12,7 @@
 #include <vector>
 
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 

@@ -1,5 +1,10 @@
-// Host reproduction of a TP-GMM (dense Eigen, heap allowed): the reference
-// the runtime's no-heap tick is compared against.
+// Host reproduction of a trained TP-GMM (dense Eigen, heap allowed): what
+// `bipose regress` reports and the trainer's relevance uses, straight from the
+// training result (any invertible A, both time weights, exceptions on bad
+// input). Not the reference the runtime conforms to: that is the one in
+// testkit/ (bipose/testkit/straightforward.hpp, which works on a model file);
+// a test comparing the runtime with this one checks that the host tool and the
+// runtime agree.
 //
 // ReproductionOrder::product_then_gmr (default, the paper's eq. 4 then GMR on the input):
 //   per state k: N(mu_k, Sigma_k) = prod_j N(A_j mu_k^(j) + b_j, A_j Sigma_k^(j) A_j^T)
@@ -21,7 +26,7 @@
 #include <vector>
 
 #include "bipose/core/frames.hpp"
-#include "bipose/core/gmr.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/order.hpp"
 #include "bipose/train/generic.hpp"
@@ -41,7 +46,7 @@ struct Reproduction {
 };
 
 /// The trained range of the input, frame-local in frame 0
-/// (bipose::trained_input_range, core/gmr.hpp; the runtime's Model::input_range).
+/// (bipose::trained_input_range, core/mixture.hpp; the runtime's Model::input_range).
 bipose::InputRange<double> trained_range(const TPGMM& model);
 
 /// Product of the linearly transformed frame Gaussians for every state

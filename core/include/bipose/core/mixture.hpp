@@ -1,35 +1,14 @@
-// Gaussian mixture regression (section III-B) on the first variable (time).
-//
-// A joint Gaussian over [t, y] (t = index 0, y = indices 1..D-1) conditioned
-// on t gives N(y | mu_y + S_yt/S_tt (t - mu_t), S_yy - S_yt S_ty / S_tt). The
-// mixture weights h_k ∝ pi_k N(t | mu_t,k, S_tt,k) are computed in the log
-// domain with max-subtraction, so no weight underflows to 0/0.
+// What GMR on the input needs besides the kernels of la:: (linalg.hpp): the
+// normalisation of the mixture weights from their logarithms, with its floor,
+// and the input (time) range the mixture was trained on. Plain scalars: the
+// runtime, the model reader, the trainer's host reproduction and the tests
+// share these, for float and double.
 #pragma once
 
-#include "bipose/core/eigen.hpp"
 #include <cmath>
 #include <limits>
 
-#include "bipose/core/gaussian.hpp"
-
 namespace bipose {
-
-/// Conditional of one joint Gaussian on its first variable at value t.
-/// Outputs (dimension D-1) and log N(t | mu_0, Sigma_00). Returns false when
-/// Sigma_00 is not positive.
-template <typename S, int DMAX, typename DM, typename DS>
-inline bool condition_on_first(const Eigen::MatrixBase<DM>& mu, const Eigen::MatrixBase<DS>& sigma, S t,
-                               VecN<S, DMAX>& mu_out, MatN<S, DMAX>& sigma_out, S& log_input_density) noexcept {
-  const Eigen::Index D = mu.size();
-  const Eigen::Index O = D - 1;
-  const S stt = sigma(0, 0);
-  if (!(stt > S(0))) return false;
-  const S dt = t - mu(0);
-  mu_out = mu.tail(O) + sigma.col(0).tail(O) * (dt / stt);
-  sigma_out = sigma.bottomRightCorner(O, O) - sigma.col(0).tail(O) * sigma.row(0).tail(O) / stt;
-  log_input_density = S(-0.5) * (kLog2Pi<S> + std::log(stt) + dt * dt / stt);
-  return true;
-}
 
 /// log(epsilon) of S, the runtime's default floor of the time weights
 /// (normalise_log_weights): epsilon = 2^(1 - digits), so log epsilon =
@@ -56,36 +35,6 @@ inline void normalise_log_weights(int K, S* logw, S log_floor = -std::numeric_li
   }
   const S inv = S(1) / sum;
   for (int k = 0; k < K; ++k) logw[k] *= inv;
-}
-
-/// GMR of a K-component joint mixture on the first variable at t.
-/// mus[k] (D), sigmas[k] (DxD), priors[k]. Writes the mixture mean (D-1),
-/// the covariance by the law of total covariance plus reg I, and the weights.
-/// Returns false if some component cannot be conditioned.
-template <typename S, int DMAX>
-inline bool gmr_on_first(int K, const S* priors, const VecN<S, DMAX>* mus, const MatN<S, DMAX>* sigmas, S t,
-                         S reg, VecN<S, DMAX>& mu_out, MatN<S, DMAX>& sigma_out, S* weights) noexcept {
-  if (K <= 0) return false;
-  const Eigen::Index O = mus[0].size() - 1;
-  VecN<S, DMAX> mk;
-  MatN<S, DMAX> sk;
-  for (int k = 0; k < K; ++k) {
-    S lin = S(0);
-    if (!condition_on_first<S, DMAX>(mus[k], sigmas[k], t, mk, sk, lin)) return false;
-    weights[k] = std::log(priors[k]) + lin;
-  }
-  normalise_log_weights(K, weights);
-  mu_out = VecN<S, DMAX>::Zero(O);
-  sigma_out = MatN<S, DMAX>::Zero(O, O);
-  for (int k = 0; k < K; ++k) {
-    S lin = S(0);
-    condition_on_first<S, DMAX>(mus[k], sigmas[k], t, mk, sk, lin);
-    mu_out.noalias() += weights[k] * mk;
-    sigma_out.noalias() += weights[k] * (sk + mk * mk.transpose());
-  }
-  sigma_out.noalias() -= mu_out * mu_out.transpose();
-  sigma_out += reg * MatN<S, DMAX>::Identity(O, O);
-  return true;
 }
 
 /// The input (time) range a mixture was trained on, [begin, end]
