@@ -69,7 +69,13 @@ TEST_CASE("host replay: bad input is refused with line and column", "[port]") {
   bad.replace(bad.find("0.8"), 3, "x.y");
   std::istringstream b(bad);
   CHECK_FALSE(read_poses_csv(b, rec, err));
-  CHECK(err.find("line 2, column 16") != std::string::npos);
+  CHECK(err.find("(stream):2:16:") != std::string::npos);
+  // The trainer's rule, not a looser one: a zero quaternion is refused.
+  std::string zero = recording();
+  zero.replace(zero.find(",0.8,0,0,1,0,0,0,"), 17, ",0.8,0,0,0,0,0,0,");
+  std::istringstream z(zero);
+  CHECK_FALSE(read_poses_csv(z, rec, err, "zero.csv"));
+  CHECK(err.rfind("zero.csv:2:", 0) == 0);
 }
 
 TEST_CASE("host replay: a bad model is refused", "[port]") {

@@ -11,80 +11,26 @@
 
 #include "bipose/core/columns.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/train/bimanual.hpp"
 
 namespace bipose::port {
 
-bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error) {
-  const auto& names = columns::kDemo;
+bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error, const std::string& name) {
   out = RecordedPoses{};
-  std::string line;
-  if (!std::getline(is, line)) {
-    error = "line 1: empty file";
-    return false;
-  }
-  std::vector<std::string> head;
-  {
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) {
-      while (!c.empty() && (c.back() == '\r' || c.back() == ' ')) c.pop_back();
-      while (!c.empty() && c.front() == ' ') c.erase(c.begin());
-      head.push_back(c);
-    }
-  }
-  int col[columns::kDemoCount];
-  for (int k = 0; k < columns::kDemoCount; ++k) {
-    col[k] = -1;
-    for (size_t i = 0; i < head.size(); ++i)
-      if (head[i] == names[k]) col[k] = int(i);
-    if (col[k] < 0) {
-      error = std::string("line 1: missing column '") + names[k] + "'";
-      return false;
-    }
-  }
-  int ln = 1;
-  std::vector<double> v;
-  while (std::getline(is, line)) {
-    ++ln;
-    if (line.empty() || line == "\r") continue;
-    v.clear();
-    std::stringstream ss(line);
-    std::string c;
-    int ci = 0;
-    while (std::getline(ss, c, ',')) {
-      ++ci;
-      char* end = nullptr;
-      const double x = std::strtod(c.c_str(), &end);
-      const bool needed = [&] {
-        for (int k = 0; k < columns::kDemoCount; ++k)
-          if (col[k] == ci - 1) return true;
-        return false;
-      }();
-      if (needed && (c.empty() || (*end != '\0' && *end != '\r'))) {
-        error = "line " + std::to_string(ln) + ", column " + std::to_string(ci) + ": not a number '" + c + "'";
-        return false;
-      }
-      v.push_back(x);
-    }
-    double x[columns::kDemoCount];
-    for (int k = 0; k < columns::kDemoCount; ++k) {
-      if (col[k] >= int(v.size())) {
-        error = "line " + std::to_string(ln) + ": too few columns";
-        return false;
-      }
-      x[k] = v[size_t(col[k])];
-    }
-    if (!out.t.empty() && !(x[0] > out.t.back())) {
-      error = "line " + std::to_string(ln) + ", column " + std::to_string(col[0] + 1) + ": t not increasing";
-      return false;
-    }
-    out.t.push_back(x[0]);
-    out.left.push_back(Pose<double>{Vec3<double>(x[1], x[2], x[3]), Quat<double>(x[4], x[5], x[6], x[7])});
-    out.right.push_back(Pose<double>{Vec3<double>(x[8], x[9], x[10]), Quat<double>(x[11], x[12], x[13], x[14])});
-    out.object.push_back(Pose<double>{Vec3<double>(x[15], x[16], x[17]), Quat<double>(x[18], x[19], x[20], x[21])});
-  }
-  if (out.t.empty()) {
-    error = "line 2: no samples";
+  std::ostringstream text;
+  text << is.rdbuf();
+  // The trainer's pose reader (train/include/bipose/train/bimanual.hpp): one
+  // rule for every pose file, whichever tool reads it.
+  try {
+    train::Warnings warnings;
+    const train::BimanualDemo d = train::parse_bimanual_csv(name, text.str(), warnings);
+    out.t.reserve(d.size());
+    for (double t : d.t) out.t.push_back(d.t0 + t);
+    out.left = d.left;
+    out.right = d.right;
+    out.object = d.object;
+  } catch (const std::exception& e) {
+    error = e.what();
     return false;
   }
   return true;

@@ -20,9 +20,12 @@ struct RecordedPoses {
   std::vector<Pose<double>> left, right, object;
 };
 
-/// Reads the 22 demonstration columns (by name; extra columns ignored).
-/// Returns false with "line L, column C: reason" on bad input.
-bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error);
+/// Reads the demonstration columns (by name; extra columns ignored) with the
+/// trainer's rule for pose files (train/include/bipose/train/bimanual.hpp:
+/// unit quaternions, uniform sampling, t strictly increasing). Returns false
+/// with "NAME:LINE:COLUMN: reason" on bad input.
+bool read_poses_csv(std::istream& is, RecordedPoses& out, std::string& error,
+                    const std::string& name = "(stream)");
 
 /// HAL over a recording: tick n reads sample n.
 class ReplayHal {
