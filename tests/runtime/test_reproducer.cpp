@@ -465,8 +465,8 @@ TEST_CASE("time weights' floor: the default floors nothing the straightforward n
     double lw[16], ref[16];
     const int K = 1 + n % 16;
     for (int k = 0; k < K; ++k) lw[k] = ref[k] = u(g);
-    normalise_log_weights(K, lw, kLogEpsilon<double>);
-    normalise_log_weights(K, ref);
+    normalise_log_weights(K, lw);
+    normalise_log_weights(K, ref, kNoLogWeightFloor<double>);
     double mx = 0, sum = 0, moved = 0;
     for (int k = 0; k < K; ++k) mx = std::max(mx, ref[k]);
     for (int k = 0; k < K; ++k) {

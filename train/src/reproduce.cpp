@@ -131,7 +131,7 @@ Reproduction gmr(const std::vector<double>& priors, const std::vector<Eigen::Vec
     w[std::size_t(k)] = std::log(priors[std::size_t(k)]) + lin;
   }
   // The host keeps every weight (no floor).
-  bipose::normalise_log_weights(K, w.data(), -std::numeric_limits<double>::infinity());
+  bipose::normalise_log_weights(K, w.data(), bipose::kNoLogWeightFloor<double>);
   // Mean and covariance by the law of total covariance, plus reg I.
   Reproduction r;
   r.mu = Eigen::VectorXd::Zero(O);

@@ -26,7 +26,7 @@ Runtime g_runtime;  // static storage, as in firmware
 
 // One pass over the trace; 0 on success.
 int run(bool variable, bool staged, const char* tag, bool every_component = false) {
-  g_runtime.reproducer().set_time_weight_floor(every_component ? 0.0f : std::numeric_limits<float>::epsilon());
+  g_runtime.reproducer().set_time_weight_floor(every_component ? 0.0f : kTimeWeightFloor<float>);
   if (g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, ReproductionOrder::product_then_gmr) !=
       Status::ok)
     return 1;

@@ -57,7 +57,7 @@ int replay(const Run& run) {
   const ReproductionOrder order = run.order;
   const char* const tag = run.tag;
 #ifndef BIPOSE_REPLAY_FIXED
-  g_runtime.set_time_weight_floor(run.every_component ? S(0) : std::numeric_limits<S>::epsilon());
+  g_runtime.set_time_weight_floor(run.every_component ? S(0) : kTimeWeightFloor<S>);
 #endif
   const Status st = g_runtime.load(bipose_target::kModel, bipose_target::kModelSize, order);
   if (st != Status::ok) {

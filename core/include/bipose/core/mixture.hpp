@@ -10,21 +10,39 @@
 
 namespace bipose {
 
-/// log(epsilon) of S, the runtime's default floor of the time weights
-/// (normalise_log_weights): epsilon = 2^(1 - digits), so log epsilon =
+/// The time weights' default floor relative to the largest weight: epsilon
+/// of S. Below it the K - 1 smallest weights together move the mixture by
+/// less than the rounding of its sum, and a tick need not form their
+/// components (docs/runtime.md "Time weights").
+template <typename S>
+constexpr S kTimeWeightFloor = std::numeric_limits<S>::epsilon();
+
+/// log kTimeWeightFloor, the form normalise_log_weights compares (the
+/// runtime's default): epsilon = 2^(1 - digits), so log epsilon =
 /// (1 - digits) ln 2, a constant expression.
 template <typename S>
 constexpr S kLogEpsilon = S(1 - std::numeric_limits<S>::digits) * S(0.69314718055994530941723212145818);
 
+/// No floor: every weight is kept and every component formed.
+template <typename S>
+constexpr S kNoLogWeightFloor = -std::numeric_limits<S>::infinity();
+
+/// A component is formed on a tick when its normalised time weight is not
+/// zero: the floor sets the negligible weights to exactly 0 and every reader
+/// skips their components. One rule for float weights and the fixed point's
+/// Q30 weights (a NaN weight is formed: it propagates, it is not hidden).
+template <typename W>
+constexpr bool formed(W weight) noexcept {
+  return weight != W(0);
+}
+
 /// Normalised mixture weights from log-weights, in place (log-sum-exp; one
 /// reciprocal, then products: the runtime's per-tick form, host and runtime alike).
 /// A weight below exp(log_floor) times the largest is set to exactly 0
-/// (without its exp): with log_floor = kLogEpsilon the K - 1 smallest
-/// together move the mixture by less than the rounding of its sum, and a
-/// tick need not form their components (docs/runtime.md "Time weights").
-/// The default, -infinity, keeps every weight.
+/// (without its exp). The default floor is the runtime's, kLogEpsilon;
+/// kNoLogWeightFloor keeps every weight.
 template <typename S>
-inline void normalise_log_weights(int K, S* logw, S log_floor = -std::numeric_limits<S>::infinity()) noexcept {
+inline void normalise_log_weights(int K, S* logw, S log_floor = kLogEpsilon<S>) noexcept {
   S m = logw[0];
   for (int k = 1; k < K; ++k) m = logw[k] > m ? logw[k] : m;
   S sum = S(0);

@@ -19,6 +19,7 @@
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/runtime/bimanual_kernels.hpp"
 #include "bipose/runtime/covariance.hpp"
 #include "bipose/runtime/model.hpp"
@@ -176,7 +177,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   const bool lane_gmr = has_partner;
   time_weights(m, 0, t, st.w);  // first: see regress_product_then_gmr_scalar
   const bool every = m.forms_every_component();
-  bool formed[BimanualProductState<S, K_MAX>::uG];  // group g formed this tick (lane_gmr reads it)
+  bool group_formed[BimanualProductState<S, K_MAX>::uG];  // group g formed this tick (lane_gmr reads it)
   if (has_partner || !comp.valid || want_cov) {
     comp.valid = false;
     BimanualFrameBlocks<S> pf;
@@ -185,11 +186,11 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     LaneRotations<S> plain(st.lane_rot[0]), flipped(st.lane_rot[1]);
     plain.fill(pf);
     for (int g = 0; g < G; ++g) {
-      formed[g] = true;
-      if (has_partner && !every) {  // a group is formed when one of its components weighs
+      group_formed[g] = true;
+      if (has_partner && !every) {  // a group is formed when one of its components is
         bool weighs = false;
-        for (int w = 0; w < W && g * W + w < K; ++w) weighs = weighs || st.w[g * W + w] != S(0);
-        formed[g] = weighs;
+        for (int w = 0; w < W && g * W + w < K; ++w) weighs = weighs || formed(st.w[g * W + w]);
+        group_formed[g] = weighs;
         if (!weighs) {
           if constexpr (kCov)
             if (want_cov)
@@ -270,7 +271,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     L acc[O];
     for (int i = 0; i < O; ++i) acc[i] = L(S(0));
     for (int g = 0; g < G; ++g) {
-      if (!formed[g]) continue;  // lane_a[g] is not this tick's; its components weigh 0
+      if (!group_formed[g]) continue;  // lane_a[g] is not this tick's; its components weigh 0
       L wg(S(0));                // the spare lanes weigh nothing
       for (int w = 0; w < W && g * W + w < K; ++w) wg.set(w, st.w[g * W + w]);
       for (int i = 0; i < O; ++i) acc[i] += wg * st.lane_a[g][i];
@@ -368,7 +369,7 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
     BlockRotations<S> partner_b = pf.rotations();
     int cur_flips = 0;
     for (int k = 0; k < K; ++k) {
-      if (has_partner && st.w[k] == S(0) && !every) {
+      if (has_partner && !formed(st.w[k]) && !every) {
         if constexpr (kCov)
           if (want_cov) cov->unformed[k] = true;
         continue;

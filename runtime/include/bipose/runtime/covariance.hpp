@@ -43,6 +43,7 @@
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/linalg.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/types.hpp"
 
@@ -152,7 +153,7 @@ inline void mixture_covariance_blocks(int K, const S* w, const S* comp_a_base, s
     S* A = acc[b];
     for (int i = 0; i < 16; ++i) A[i] = S(0);
     for (int k = 0; k < K; ++k) {
-      if (w[k] == S(0)) continue;  // not formed this tick (time_weights)
+      if (!formed(w[k])) continue;
       const S* ak = comp_a_base + std::size_t(k) * stride + o;
       const S* gk = comp_g_base + std::size_t(k) * stride + o;
       const S* ck = cw.comp[k][b];

@@ -169,12 +169,12 @@ class Model {
   /// [0, 1): 0 (or NaN) forms every component on every tick, which makes
   /// every tick cost the worst case (docs/runtime.md "Time weights").
   void set_time_weight_floor(S relative) noexcept {
-    log_weight_floor = relative > S(0) ? std::log(relative) : -std::numeric_limits<S>::infinity();
+    log_weight_floor = relative > S(0) ? std::log(relative) : kNoLogWeightFloor<S>;
   }
 
   /// With the floor at 0 every component is formed on every tick, even one
   /// whose weight underflows to 0.
-  bool forms_every_component() const noexcept { return !(log_weight_floor > -std::numeric_limits<S>::infinity()); }
+  bool forms_every_component() const noexcept { return !(log_weight_floor > kNoLogWeightFloor<S>); }
 
   void unload() noexcept { is_loaded = false; }
   bool loaded() const noexcept { return is_loaded; }

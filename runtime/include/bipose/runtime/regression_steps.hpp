@@ -215,7 +215,7 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
   for (int i = 0; i < O; ++i) out[i] = S(0);
   for (int k = 0; k < K; ++k) {
     const S wk = w[k], wt = wk * t;
-    if (wk == S(0)) continue;  // not formed this tick (time_weights)
+    if (!formed(wk)) continue;
     const S* a = c.a[k];
     const S* g = c.g[k];
     if (c.valid) {
@@ -242,7 +242,7 @@ inline void gmr_in_frame(const Model<S, D_MAX, K_MAX, P_MAX>& m, FrameRegression
   int nk = 0;
   const bool every = m.forms_every_component();
   for (int k = 0; k < m.K; ++k)
-    if (every || g.w[k] != S(0)) idx[nk++] = k;
+    if (every || formed(g.w[k])) idx[nk++] = k;
   const int O = NC > 0 ? NC : m.D - 1;
 #if BIPOSE_RT_SIMD
   if constexpr (NC >= la::Simd<S>::W) {

@@ -49,6 +49,7 @@
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/fixed/linalg_q.hpp"
 #include "bipose/runtime/fixed/qmath.hpp"
+#include "bipose/core/mixture.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/runtime/model.hpp"
 
@@ -329,7 +330,7 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
   softmax_q30(K, ws.logw, ws.w);
   i64 acc[kO] = {};
   for (int k = 0; k < K; ++k) {
-    if (ws.w[k] == 0) continue;  // only components with a non-zero Q30 weight contribute
+    if (!formed(ws.w[k])) continue;  // Q30 weights: the rule of the float tick
     const i64 dt = dts[k] > (i64(1) << 31) ? (i64(1) << 31) : (dts[k] < -(i64(1) << 31) ? -(i64(1) << 31) : dts[k]);
     for (int i = 0; i < kO; ++i) {
       const i32 mki = sat32(i64(m.mu_y[j][k][i]) + shift64(i64(m.gain[j][k][i]) * dt, gsh));
