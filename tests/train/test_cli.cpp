@@ -545,6 +545,15 @@ TEST_CASE("bipose schema --json prints the C++ definitions the scripts read", "[
   double sum = 0;
   for (const Json& b : js["bimanual"]["block_sizes"].arr) sum += b.num;
   CHECK(sum == bipose::bimanual::D);
+  // The block table of core/frames.hpp, as scripts read it.
+  const Json& blocks = js["bimanual"]["blocks"];
+  REQUIRE(blocks.arr.size() == std::size_t(bipose::bimanual::kBlockCount));
+  for (int b = 0; b < bipose::bimanual::kBlockCount; ++b) {
+    CHECK(blocks[std::size_t(b)]["offset"].num == bipose::bimanual::block_offset(b));
+    CHECK(blocks[std::size_t(b)]["size"].num == bipose::bimanual::block_size(b));
+    CHECK(blocks[std::size_t(b)]["kind"].str == bipose::bimanual::block_kind_name(bipose::bimanual::kBlocks[b].kind));
+  }
+  CHECK(blocks[std::size_t(bipose::bimanual::kRightQuatBlock)]["kind"].str == "quaternion");
   CHECK(js["bimanual"]["frame_kinds"]["2"][0].str == "partner");
   CHECK(js["orders"][1].str == bipose::order_name(bipose::ReproductionOrder::gmr_then_product));
   REQUIRE(js["statuses"].arr.size() == std::size_t(bipose::kStatusCount));
