@@ -8,6 +8,7 @@ PKGS=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
   qemu-system-arm valgrind python3-matplotlib python3-numpy
   clang libclang-rt-14-dev
+  pybind11-dev python3-dev python3-pytest
 )
 missing=()
 for p in "${PKGS[@]}"; do
