@@ -76,8 +76,14 @@ BIPOSE_FX_INLINE constexpr int block_of(int i) noexcept {
   using bimanual::output_offset;
   return i < output_offset(1) ? 0 : (i < output_offset(2) ? 1 : (i < output_offset(3) ? 2 : 3));
 }
-using bimanual::output_offset;
-using bimanual::output_size;
+// Plain int arrays copied from the table: indexed by a loop variable, the
+// table's struct stride costs the M4F tick thousands of instructions.
+constexpr int kBlockStart[4] = {bimanual::output_offset(0), bimanual::output_offset(1), bimanual::output_offset(2),
+                                bimanual::output_offset(3)};
+constexpr int kBlockSize[4] = {bimanual::output_size(0), bimanual::output_size(1), bimanual::output_size(2),
+                               bimanual::output_size(3)};
+BIPOSE_FX_INLINE constexpr int output_offset(int b) noexcept { return kBlockStart[b]; }
+BIPOSE_FX_INLINE constexpr int output_size(int b) noexcept { return kBlockSize[b]; }
 
 /// A pose in fixed point: p Q26 m, q Q30 unit [w, x, y, z].
 struct PoseQ {
