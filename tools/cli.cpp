@@ -59,7 +59,7 @@ std::string format(const char* fmt, ...) {
 std::string format_number(double v) {
   char buf[40];
   // A whole number of at most 7 digits as such ("3600", not "3.6e+03").
-  if (std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 1e7) {
+  if (std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 1e6) {
     std::snprintf(buf, sizeof buf, "%.0f", v == 0.0 ? 0.0 : v);
     return buf;
   }
@@ -165,10 +165,15 @@ std::string ArgParser::option_or(const std::string& name, const std::string& fal
   return option(name, v) ? v : fallback;
 }
 
+std::string ArgParser::no_effect(bool effective, std::initializer_list<const char*> names, const std::string& why) const {
+  if (!effective)
+    for (const char* n : names)
+      if (given(n)) return std::string(n) + " has no effect " + why;
+  return "";
+}
+
 void ArgParser::only_if(bool effective, std::initializer_list<const char*> names, const std::string& why) const {
-  if (effective) return;
-  for (const char* n : names)
-    if (given(n)) throw UsageError(std::string(n) + " has no effect " + why);
+  if (const std::string m = no_effect(effective, names, why); !m.empty()) throw UsageError(m);
 }
 
 std::vector<std::string> ArgParser::positionals() {

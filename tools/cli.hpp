@@ -68,6 +68,9 @@ class ArgParser {
   /// When `effective` is false, the first of `names` given is refused:
   /// "OPTION has no effect WHY" (e.g. "without --gains variable").
   void only_if(bool effective, std::initializer_list<const char*> names, const std::string& why) const;
+  /// The same words as only_if, returned instead of thrown ("" when none):
+  /// for an option a script may pass to every run, which gets a warning.
+  std::string no_effect(bool effective, std::initializer_list<const char*> names, const std::string& why) const;
   std::vector<std::string> positionals();  // everything not consumed; call last
  private:
   const Args& args_;
@@ -100,7 +103,7 @@ long long parse_int(const std::string& what, const std::string& s, long long lo,
 std::map<std::string, std::string> parse_key_values(const std::string& what, const std::string& s,
                                                     std::initializer_list<const char*> keys);
 /// The shortest text that reads back as exactly `v` (%.1g .. %.17g; a whole
-/// number below 1e7 in digits, "3600"): numbers in messages and --help, so
+/// number below 1e6 in digits, "3600", as %g would): numbers in messages and --help, so
 /// "X is outside [lo, hi]" is true as printed.
 std::string format_number(double v);
 /// "WHAT: V is outside [LO, HI]UNIT" with format_number, as a UsageError.

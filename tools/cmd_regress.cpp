@@ -48,11 +48,16 @@ int run_regress(const bipose::cli::Args& args) {
   if (compat != "none" && compat != "pbdlib") throw UsageError("--compat must be none or pbdlib, got '" + compat + "'");
   const bipose::train::TimeWeights weights =
       compat == "pbdlib" ? bipose::train::TimeWeights::product_marginal : bipose::train::TimeWeights::input_marginal;
-  // pbdlib's weights are those of the product's marginal: no product before GMR, nothing to weigh.
-  ap.only_if(order == bipose::ReproductionOrder::product_then_gmr || compat == "none", {"--compat"},
-             "with --order gmr-then-product (it sets product-then-gmr's time weights)");
   const auto pos = ap.positionals();
   if (pos.size() != 1) throw UsageError(kUsage);
+  // pbdlib's weights are those of the product's marginal: no product before
+  // GMR, nothing to weigh. A warning, not a refusal: a script runs both
+  // orders with the same options (pbdlib's reference does).
+  if (const std::string m = ap.no_effect(order == bipose::ReproductionOrder::product_then_gmr || compat == "none",
+                                         {"--compat"}, "with --order gmr-then-product (it sets product-then-gmr's "
+                                                       "time weights; the output is that of --compat none)");
+      !m.empty())
+    std::fprintf(stderr, "bipose regress: warning: %s\n", m.c_str());
   bipose::train::OutputFiles outputs;
   if (have_out) {
     outputs.add(out, "-o");

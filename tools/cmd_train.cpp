@@ -93,8 +93,9 @@ bipose::Vec3<double> parse_gain(const std::string& flag, int g, const std::strin
   bipose::Vec3<double> gain = v.size() == 1 ? bipose::Vec3<double>::Constant(v[0]) : bipose::Vec3<double>(v[0], v[1], v[2]);
   for (int i = 0; i < 3; ++i)
     if (!Range::contains(g, gain[i]))
-      bipose::cli::throw_outside(flag, gain[i], Range::lo[g], Range::hi[g],
-                                 std::string(Range::unit[g]) + ", the physical range (docs/training.md)");
+      throw UsageError(flag + ": " + bipose::cli::format_number(gain[i]) + " is outside the physical range [" +
+                       bipose::cli::format_number(Range::lo[g]) + ", " + bipose::cli::format_number(Range::hi[g]) +
+                       "] " + Range::unit[g] + " (docs/training.md)");
   return gain;
 }
 
@@ -170,7 +171,8 @@ int run_train(const bipose::cli::Args& args) {
     }
   }
   // Options that cannot take effect are refused, never dropped (bipose::cli::ArgParser::only_if).
-  ap.only_if(generic, {"--quat"}, "without --generic (bimanual data have their quaternion blocks)");
+  ap.only_if(generic, {"--quat"},
+             "without --generic (--quat declares quaternion blocks of --generic data; bimanual data have theirs)");
   ap.only_if(!generic, {"--frames", "--smooth", "--smooth-order"},
              "with --generic (the frames and the smoothing are those of bimanual demonstrations)");
   for (int a = 0; a < 2; ++a)

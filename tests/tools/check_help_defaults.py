@@ -9,13 +9,14 @@ Inputs come from the tool: `bipose demos` (two demonstrations) and `bipose train
 Without the simulation (no demos, no sim) the script skips, exit 77.
 `experiments` is skipped (minutes per run); its defaults are those of demos, train and sim.
 
-usage: check_help_defaults.py BIPOSE WORK_DIR
+usage: check_help_defaults.py BIPOSE WORK_DIR   (files in a fresh folder below WORK_DIR, removed at the end)
 """
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from check_help import built_subcommands, entries  # noqa: E402
@@ -59,18 +60,20 @@ def snapshot(out_path):
 
 
 def main():
-    bipose, work = sys.argv[1], os.path.abspath(sys.argv[2])
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    bipose, parent = sys.argv[1], os.path.abspath(sys.argv[2])
+    os.makedirs(parent, exist_ok=True)
+    work = tempfile.mkdtemp(dir=parent)  # its own: two runs at once do not share files
     built = built_subcommands(bipose)
     if "demos" not in built or "sim" not in built:
         print("skipped: bipose built without the simulation (no demos to train from)")
+        shutil.rmtree(work, ignore_errors=True)
         sys.exit(77)
     demos = os.path.join(work, "demos")
     model = os.path.join(work, "m.bpm")
     for args in (["demos", "--count", "2", "--quiet", "-o", demos], ["train", demos, "--quiet", "-o", model]):
         r = run([bipose] + args)
         if r.returncode != 0:
+            shutil.rmtree(work, ignore_errors=True)
             raise SystemExit(f"check_help_defaults: bipose {' '.join(args)} failed: {r.stderr}")
     demo = os.path.join(demos, sorted(os.listdir(demos))[0])
 

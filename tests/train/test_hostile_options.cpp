@@ -220,12 +220,13 @@ TEST_CASE("bounds are printed as they are checked: a refused value is outside th
     const RunResult r = run_bipose(train + flags);
     INFO(flags << " -> " << r.err);
     REQUIRE(r.code == 2);
-    const std::size_t at = r.err.find(" is outside [");
+    const std::size_t at = r.err.find(" is outside ");
     REQUIRE(at != std::string::npos);
-    const std::size_t v0 = r.err.rfind(' ', at - 1) + 1;
+    const std::size_t v0 = r.err.rfind(' ', at - 1) + 1, open = r.err.find('[', at);
+    REQUIRE(open != std::string::npos);
     const double v = std::strtod(r.err.c_str() + v0, nullptr);
     char* end = nullptr;
-    const double lo = std::strtod(r.err.c_str() + at + 13, &end);
+    const double lo = std::strtod(r.err.c_str() + open + 1, &end);
     const double hi = std::strtod(end + 1, nullptr);
     CHECK((v < lo || v > hi));
   }
@@ -248,7 +249,12 @@ TEST_CASE("options that cannot take effect are refused, never dropped", "[hostil
   CHECK_FALSE(fs::exists(f.out.str("x.bin")));
   CHECK(run_bipose(train + "--smooth 5 --smooth-order 2 --init kmeans --seed 7 --min-iter 2 --max-iter 30").code == 0);
   const std::string regress = "regress " + f.model + " --poses " + f.demo0() + " ";
-  refused(regress + "--compat pbdlib --order gmr-then-product", "--compat has no effect with --order gmr-then-product");
+  // A warning: a script runs both orders with the same options.
+  const RunResult gtp = run_bipose(regress + "--compat pbdlib --order gmr-then-product -o " + f.out.str("g.csv"));
+  CHECK(gtp.code == 0);
+  CHECK(gtp.err.find("warning: --compat has no effect with --order gmr-then-product") != std::string::npos);
+  CHECK(run_bipose(regress + "--order gmr-then-product -o " + f.out.str("n.csv")).code == 0);
+  CHECK(read_text(f.out.str("g.csv")) == read_text(f.out.str("n.csv")));
   CHECK(run_bipose(regress + "--compat pbdlib -o " + f.out.str("r.csv")).code == 0);
   if (have_sim_cmd()) {
     const std::string sim = "sim " + f.model + " --duration 0.02 --quiet -o " + f.out.str("l.csv") + " ";
