@@ -3,29 +3,78 @@
 // demonstration CSV per demonstration (DIR/demo_01.csv, ...).
 #include <sys/stat.h>
 
-#include <cerrno>
-#include <cstdio>
+#include <algorithm>
+#include <climits>
 #include <cmath>
-#include <cstring>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "bipose/sim/demos.hpp"
+#include "bipose/train/bimanual.hpp"
 #include "bipose/train/files.hpp"
 #include "cli.hpp"
 
 namespace {
 
-void make_dir(const std::string& dir) {
-  std::string cur;
-  for (size_t i = 0; i <= dir.size(); ++i) {
-    if (i == dir.size() || dir[i] == '/') {
-      if (!cur.empty() && ::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
-        throw std::runtime_error("cannot create directory " + cur + ": " + std::strerror(errno));
+// Every demonstration must be one `bipose train` reads: at least
+// kMinDemoRows rows (train/include/bipose/train/bimanual.hpp), checked from
+// the sample counts before any simulation.
+// The fewest rows any demonstration of `cfg` has, and that demonstration's
+// written duration.
+long fewest_rows(const bipose::sim::DemoConfig& cfg, double* duration) {
+  long fewest = LONG_MAX;
+  for (const auto& var : bipose::sim::demo_variations(cfg)) {
+    const long n = bipose::sim::demo_sample_count(cfg, var);
+    if (n < fewest) {
+      fewest = n;
+      if (duration) *duration = bipose::sim::demo_written_duration(cfg, var);
     }
-    if (i < dir.size()) cur += dir[i];
   }
+  return fewest;
+}
+
+void check_rows(const bipose::sim::DemoConfig& cfg) {
+  double shortest = 0;
+  const long fewest = fewest_rows(cfg, &shortest);
+  if (fewest >= bipose::train::kMinDemoRows) return;
+  // The least rate to suggest: three significant digits, rounded up and
+  // checked with the same count, so that the rate printed is one accepted.
+  bipose::sim::DemoConfig c = cfg;
+  const double need = (bipose::train::kMinDemoRows - 1) / shortest;
+  const double unit = std::pow(10.0, std::floor(std::log10(need)) - 2);
+  for (double k = std::ceil(need / unit - 1e-6); k < 2000; ++k) {
+    c.rate = std::strtod(bipose::cli::format("%.3g", k * unit).c_str(), nullptr);  // as printed
+    if (fewest_rows(c, nullptr) >= bipose::train::kMinDemoRows) break;
+  }
+  throw bipose::cli::UsageError(bipose::cli::format(
+      "--rate %g: a demonstration of %g s would have %ld row(s); bipose train needs at least %d per demonstration "
+      "(--rate %.3g or more)",
+      cfg.rate, shortest, fewest, bipose::train::kMinDemoRows, c.rate));
+}
+
+// A new set never joins an old one: `bipose train DIR` would learn from both.
+// Refused rather than replaced: replacing would delete files the user may
+// want (a recording of their own named demo_01.csv), and refusing costs one
+// `rm` or another folder name. What counts as a demonstration is train's rule
+// (demonstration_name: *.csv, and the names train refuses, such as *.CSV).
+void check_no_demonstrations(const std::string& dir) {
+  struct stat st;
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) return;  // NewDirectories reports the rest
+  std::error_code ec;
+  std::vector<std::string> found;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (bipose::train::demonstration_name(e.path().filename().string()) != 0) found.push_back(e.path().filename().string());
+  if (ec) throw std::runtime_error(dir + " (-o): cannot list directory (" + ec.message() + ")");
+  if (found.empty()) return;
+  std::sort(found.begin(), found.end());
+  throw std::runtime_error(dir + " (-o): already holds demonstrations (" + found[0] +
+                           (found.size() > 1 ? " and " + std::to_string(found.size() - 1) + " more" : std::string()) +
+                           "); bipose demos writes a set into a new or demonstration-free folder, so that bipose "
+                           "train never mixes two sets: remove them or choose another folder");
 }
 
 // Defaults are DemoConfig's (sim/include/bipose/sim/demos.hpp), printed from it.
@@ -103,7 +152,11 @@ int run_demos(const bipose::cli::Args& args) {
   cfg.stance_yaw_var = ranged(ap, "--stance-yaw-var", 0.0, 30.0, cfg.stance_yaw_var, "deg");
   const bool quiet = ap.flag("--quiet");
   if (!ap.positionals().empty()) throw UsageError("unexpected argument");
-  make_dir(out);
+  check_rows(cfg);
+  check_no_demonstrations(out);
+  // The folder (and missing parents) removed again if the command fails or
+  // is ended by a signal before the set is complete.
+  bipose::train::NewDirectories folder(out, "-o");
   // Every file is checked before the (slow) generation and written together.
   bipose::train::OutputFiles outputs;
   std::vector<std::string> paths;
@@ -123,6 +176,7 @@ int run_demos(const bipose::cli::Args& args) {
     contents.push_back(f.str());
   }
   outputs.commit(contents);
+  folder.keep();
   for (size_t k = 0; k < demos.size(); ++k) {
     const std::string& path = paths[k];
     if (!quiet) {

@@ -85,6 +85,28 @@ std::vector<Pose<double>> demo_object_frames(const DemoConfig& config) {
   return out;
 }
 
+namespace {
+// Sample n is taken at real time n * step: the nominal time axis (time
+// aligned) runs at `rate` samples per second, real time at rate / scale.
+double sample_step(const DemoConfig& config, const SweepVariation& variation) {
+  const double scale = config.time_align ? variation.time_scale : 1.0;
+  return scale / config.rate;
+}
+long last_sample(const DemoConfig& config, const SweepVariation& variation) {
+  const SweepTask task(config.plant.geometry, variation);
+  return std::lround(std::floor(task.duration() / sample_step(config, variation) + 1e-9));
+}
+}  // namespace
+
+long demo_sample_count(const DemoConfig& config, const SweepVariation& variation) {
+  return last_sample(config, variation) + 1;
+}
+
+double demo_written_duration(const DemoConfig& config, const SweepVariation& variation) {
+  const SweepTask task(config.plant.geometry, variation);
+  return config.time_align ? task.duration() / variation.time_scale : task.duration();
+}
+
 std::vector<Demo> generate_demos(const DemoConfig& config) {
   const std::vector<Pose<double>> objects = demo_object_frames(config);
   const std::vector<SweepVariation> variations = demo_variations(config);
@@ -102,9 +124,8 @@ std::vector<Demo> generate_demos(const DemoConfig& config) {
     // Sample n is taken at real time n * step and written at n / rate (time
     // aligned) or at its real time; between two ticks the measured pose is
     // interpolated (1 ms apart: linear position, normalised linear quaternion).
-    const double scale = config.time_align ? d.variation.time_scale : 1.0;
-    const double step = scale / config.rate;
-    const long n_samples = std::lround(std::floor(task.duration() / step + 1e-9));
+    const double step = sample_step(config, d.variation);
+    const long n_samples = last_sample(config, d.variation);
     // The stance: the sweep is performed in `guided` = object * S, S a turn
     // about the object's x3 through the Cardan's start point C; the recorded
     // object frame stays d.object.

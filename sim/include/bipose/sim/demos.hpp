@@ -78,6 +78,11 @@ struct Demo {
 
 /// The object frames the generator uses for config (no simulation).
 std::vector<Pose<double>> demo_object_frames(const DemoConfig& config);
+/// The rows generate_demos records for a demonstration with `variation` (no
+/// simulation), and its last time stamp: one sample every 1 / rate seconds of
+/// the written time axis, from 0 to the end of the sweep.
+long demo_sample_count(const DemoConfig& config, const SweepVariation& variation);
+double demo_written_duration(const DemoConfig& config, const SweepVariation& variation);
 /// Runs the plant; throws std::runtime_error when a demo's start is out of reach.
 std::vector<Demo> generate_demos(const DemoConfig& config);
 
