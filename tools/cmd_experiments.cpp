@@ -217,7 +217,14 @@ int run_experiments(const bipose::cli::Args& args) {
 
   const auto t_start = std::chrono::steady_clock::now();
   const std::string out = fs::absolute(out_arg).lexically_normal().string();
+  // The two folders a run writes afresh: deleted only when an earlier run
+  // made them and they hold only what it wrote (its record in DIR); anything
+  // else is refused here, before any work.
+  const std::string demos_dir = out + "/demos", loo_dir = out + "/demos_loo";
+  bipose::train::WrittenRecord written(out + "/.experiments-written", "bipose experiments");
+  for (const std::string& d : {demos_dir, loo_dir}) written.check_removable(d);
   fs::create_directories(out);
+  for (const std::string& d : {demos_dir, loo_dir}) written.remove(d);
   Runner R(out);
   // "`rev`", with " (with uncommitted changes)" when the tracked files differ
   // from it: taken before the run writes docs/results.md and its figures.
@@ -233,9 +240,8 @@ int run_experiments(const bipose::cli::Args& args) {
         revision += " (with uncommitted changes)";
     }
   }
-  const std::string demos_dir = out + "/demos";
-  fs::remove_all(demos_dir);
   R.run({"demos", "-o", demos_dir, "--seed", seed}, "generating demonstrations");
+  written.record(demos_dir);  // made by `bipose demos`: the folder was gone
   const std::vector<std::string> demo_files = bipose::train::demonstration_files(demos_dir);
   std::vector<Log> demos;
   for (const std::string& f : demo_files) demos.push_back(load_log(f));
@@ -250,11 +256,11 @@ int run_experiments(const bipose::cli::Args& args) {
           "training P = " + std::to_string(P));
   }
   // Leave-one-out: trained on all but the last demonstration.
-  const std::string loo_dir = out + "/demos_loo";
-  fs::remove_all(loo_dir);
-  fs::create_directories(loo_dir);
+  if (!fs::create_directory(loo_dir)) throw std::runtime_error(loo_dir + ": appeared during the run; not touched");
+  written.record(loo_dir);
   for (std::size_t i = 0; i + 1 < demo_files.size(); ++i)
     fs::copy_file(demo_files[i], loo_dir + "/" + fs::path(demo_files[i]).filename().string());
+  written.record(loo_dir);
   models["loo"] = out + "/model_P2_loo.bpm";
   R.run({"train", loo_dir, "--states", states, "--frames", "2", "--quiet", "-o", models["loo"]},
         "training P = 2 on all but the last demonstration");
