@@ -16,7 +16,8 @@
 // replaced by a directory between add() and commit() (the rename fails).
 //
 // Invariants (abort): the only failure is a thrown std::exception; a
-// demonstration's file is in the directory; an output that is an input (any
+// demonstration's file is in the directory and has a demonstration's name
+// (bipose::train::demonstration_name: *.csv, not hidden); an output that is an input (any
 // spelling) is refused; a path that cannot be a regular file is refused; a
 // commit that fails while writing leaves every existing target byte-identical;
 // no TARGET.tmp.* is ever left behind; a commit that succeeds leaves exactly
@@ -169,6 +170,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const auto ds = bipose::train::load_bimanual_dir(demos, warnings);
     for (const auto& d : ds) {
       if (d.file.compare(0, demos.size() + 1, demos + "/") != 0) fail("a demonstration outside its directory");
+      if (bipose::train::demonstration_name(fs::path(d.file).filename().string()) != 1)
+        fail("read a file the one rule for names does not call a demonstration (hidden, or not *.csv)");
       inputs.push_back(d.file);
     }
   });
