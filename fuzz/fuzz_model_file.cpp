@@ -165,7 +165,7 @@ void check_all(const std::uint8_t* data, std::size_t size) {
 }
 
 void fix_crc(std::vector<std::uint8_t>& b) {
-  if (b.size() < kModelHeaderSize + 4u) return;
+  if (b.size() < kModelHeaderSizeV1 + 4u) return;
   const std::size_t body = b.size() - 4u;
   detail::put_u32(b.data() + body, crc32(b.data(), body));
 }
@@ -176,7 +176,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // 1. As given (an exact-size copy, so ASan sees any read past the end).
   std::vector<std::uint8_t> raw(data, data + size);
   check_all(raw.empty() ? nullptr : raw.data(), raw.size());
-  if (size < kModelHeaderSize + 4u) return 0;
+  if (size < kModelHeaderSizeV1 + 4u) return 0;
   // 2. CRC recomputed.
   std::vector<std::uint8_t> fixed(raw);
   fix_crc(fixed);
@@ -184,6 +184,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // 3. Sized from the header's dims (bounded: the runtime's capacities with
   //    some margin, so dims_exceed_capacity stays reachable without huge buffers).
   ModelInfo m;
+  m.version = detail::get_u16(raw.data() + 8) == 1 ? 1 : kModelFormatVersion;  // the header size
   m.scalar = raw[11] == 1 ? PayloadScalar::f32 : PayloadScalar::f64;
   m.D = detail::get_u16(raw.data() + 12);
   m.K = detail::get_u16(raw.data() + 14);

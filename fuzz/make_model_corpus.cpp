@@ -1,6 +1,7 @@
 // Writes the committed seed corpus of fuzz_model_file: small valid model files
 // (bimanual P = 1, 2; generic D = 2..4, P = 1..3; float32 and float64
-// payloads), deterministic for the fixed seed.
+// payloads), deterministic for the fixed seed, in the writer's format version
+// (the regression_*.bpm seeds stay in the version they were found in).
 //   make_model_corpus OUT_DIR
 #include <Eigen/Dense>
 #include <cstdio>
@@ -34,6 +35,11 @@ std::vector<std::uint8_t> make(std::mt19937_64& g, bool bim, int D, int K, int P
     }
     const ArmGains<double> gains[2] = {paper_gains_left<double>(), paper_gains_right<double>()};
     set_bimanual_header(info, P, refs, gains);
+    // The attractor guard (format 2): a bound per arm, so the fuzzer mutates live fields.
+    for (int a = 0; a < 2; ++a) {
+      info.max_attractor_speed[a] = 0.5 + 0.25 * a;
+      info.max_attractor_rate[a] = 2.0 + a;
+    }
   }
   info.iterations = 7;
   info.loglik = 1.5;

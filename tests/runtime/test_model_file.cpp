@@ -197,7 +197,17 @@ TEST_CASE("corpus: each header field out of range (valid CRC) -> the right statu
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<Case> cases = {
       {"magic", [](auto& b) { b[3] = 'X'; }, Status::bad_magic, true},
-      {"version 2", [](auto& b) { detail::put_u16(b.data() + 8, 2); }, Status::unknown_version, true},
+      {"version 3", [](auto& b) { detail::put_u16(b.data() + 8, 3); }, Status::unknown_version, true},
+      {"version 1 with a version-2 header (sizes disagree)", [](auto& b) { detail::put_u16(b.data() + 8, 1); },
+       Status::size_mismatch, true},
+      {"attractor speed NaN", [=](auto& b) { detail::put_f64(b.data() + 524, nan); }, Status::non_finite_value, true},
+      {"attractor rate inf", [](auto& b) { detail::put_f64(b.data() + 548, std::numeric_limits<double>::infinity()); },
+       Status::non_finite_value, true},
+      {"attractor speed negative", [](auto& b) { detail::put_f64(b.data() + 532, -0.5); }, Status::bad_header_field, true},
+      {"attractor rate 1.0000001e12", [](auto& b) { detail::put_f64(b.data() + 540, 1.0000001e12); },
+       Status::bad_header_field, true},
+      {"attractor speed -0 (no guard)", [](auto& b) { detail::put_f64(b.data() + 524, -0.0); }, Status::ok, true},
+      {"attractor rate 1e12 (the bound)", [](auto& b) { detail::put_f64(b.data() + 540, 1e12); }, Status::ok, true},
       {"version 0", [](auto& b) { detail::put_u16(b.data() + 8, 0); }, Status::unknown_version, true},
       {"schema 3", [](auto& b) { b[10] = 3; }, Status::bad_schema, true},
       {"schema 0", [](auto& b) { b[10] = 0; }, Status::bad_schema, true},

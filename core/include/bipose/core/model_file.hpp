@@ -25,9 +25,14 @@
 //   504     8  BIC (f64)
 //   512     8  regularisation used in training (f64; GMR output covariance)
 //   520     4  payload length in bytes (u32)
-//   524        payload: D names (16 bytes each, NUL padded), priors[K],
+//   524    16  largest attractor speed, m/s, left and right (f64 x 2; 0 = no guard)
+//   540    16  largest attractor angular rate, rad/s, left and right (f64 x 2; 0 = no guard)
+//   556        payload: D names (16 bytes each, NUL padded), priors[K],
 //              mu[P][K][D], sigma[P][K][D][D] (frame-local, row-major), scalars
-//   524+L   4  CRC-32
+//   556+L   4  CRC-32
+//
+// Version 1 had no attractor bounds: its payload starts at 524. It is still
+// read, with both bounds 0 (no guard), so its outputs are those of before.
 #pragma once
 
 #include <cmath>
@@ -43,11 +48,18 @@
 
 namespace bipose {
 
-constexpr std::uint16_t kModelFormatVersion = 1;
+constexpr std::uint16_t kModelFormatVersion = 2;
+/// The oldest version read_model accepts (its header has no attractor bounds).
+constexpr std::uint16_t kModelFormatVersionMin = 1;
 constexpr int kMaxQuatBlocks = 8;
 constexpr int kMaxFramesInFile = 8;
 constexpr int kVarNameLen = 16;
-constexpr std::size_t kModelHeaderSize = 524;
+/// Header size of the version the writer writes; version 1's was kModelHeaderSizeV1.
+constexpr std::size_t kModelHeaderSize = 556;
+constexpr std::size_t kModelHeaderSizeV1 = 524;
+constexpr std::size_t model_header_size(std::uint16_t version) noexcept {
+  return version == 1 ? kModelHeaderSizeV1 : kModelHeaderSize;
+}
 constexpr double kPriorSumTolerance = 1e-6;
 /// The regularisation a model may carry: a variance added to every covariance
 /// in training and to the GMR output covariance, 0 <= reg <= kMaxReg (train
@@ -99,6 +111,14 @@ struct ModelInfo {
   double bic = 0.0;
   double reg = 0.0;
   std::uint32_t payload_len = 0;
+  /// The version read (the writer always writes kModelFormatVersion); it sets the header size.
+  std::uint16_t version = kModelFormatVersion;
+  /// The runtime's attractor guard (docs/runtime.md "Attractor guard"): the
+  /// largest speed [m/s] and angular rate [rad/s] of each arm's attractor
+  /// (0 left, 1 right); 0 = no guard (and every version-1 file). Finite,
+  /// 0 <= value <= kMaxInputMagnitude.
+  double max_attractor_speed[2] = {0.0, 0.0};
+  double max_attractor_rate[2] = {0.0, 0.0};
 };
 
 /// The bimanual schema's header fields, the one place they are set: D = 15,
@@ -247,8 +267,12 @@ inline std::size_t model_payload_size(const ModelInfo& m) noexcept {
 
 /// Total file size implied by the dimensions.
 inline std::size_t model_file_size(const ModelInfo& m) noexcept {
-  return kModelHeaderSize + model_payload_size(m) + 4u;
+  return model_header_size(m.version) + model_payload_size(m) + 4u;
 }
+
+/// An attractor bound the file may hold: a number in [0, kMaxInputMagnitude]
+/// (0: no guard). NaN fails both comparisons.
+constexpr bool attractor_bound_ok(double v) noexcept { return v >= 0.0 && v <= kMaxInputMagnitude; }
 
 /// Public CRC-32 (IEEE) of a byte range.
 inline std::uint32_t crc32(const std::uint8_t* p, std::size_t n) noexcept { return detail::crc32_update(0u, p, n); }
@@ -256,14 +280,21 @@ inline std::uint32_t crc32(const std::uint8_t* p, std::size_t n) noexcept { retu
 /// Writes a model: names[D] (may be null: "v0", "v1", ...; a name that breaks
 /// the rule above is refused with bad_var_name, uniqueness is the reader's), priors[K],
 /// mu[(p*K + k)*D + d], sigma[((p*K + k)*D + r)*D + c]. `info.payload_len` is
-/// ignored (computed). Returns buffer_too_small if cap < model_file_size(info).
-inline Status write_model(const ModelInfo& info, const char* const* names, const double* priors, const double* mu,
+/// ignored (computed), and so is `info.version`: the file is version
+/// kModelFormatVersion. Returns buffer_too_small if cap < model_file_size(info)
+/// (of the current version).
+inline Status write_model(const ModelInfo& in, const char* const* names, const double* priors, const double* mu,
                           const double* sigma, std::uint8_t* out, std::size_t cap,
                           std::size_t* written) noexcept {
   using namespace detail;
+  ModelInfo info = in;
+  info.version = kModelFormatVersion;
   if (info.D == 0 || info.K == 0 || info.P == 0 || info.P > kMaxFramesInFile || info.Q > kMaxQuatBlocks ||
       info.iterations > kEmIterationsMask)
     return Status::bad_header_field;
+  for (int a = 0; a < 2; ++a)
+    if (!attractor_bound_ok(info.max_attractor_speed[a]) || !attractor_bound_ok(info.max_attractor_rate[a]))
+      return Status::bad_header_field;
   const std::size_t total = model_file_size(info);
   if (cap < total) return Status::buffer_too_small;
   for (std::size_t i = 0; i < total; ++i) out[i] = 0;
@@ -289,6 +320,10 @@ inline Status write_model(const ModelInfo& info, const char* const* names, const
   put_f64(out + 504, info.bic);
   put_f64(out + 512, info.reg);
   put_u32(out + 520, static_cast<std::uint32_t>(model_payload_size(info)));
+  for (int a = 0; a < 2; ++a) {
+    put_f64(out + 524 + 8 * a, info.max_attractor_speed[a]);
+    put_f64(out + 540 + 8 * a, info.max_attractor_rate[a]);
+  }
   std::uint8_t* p = out + kModelHeaderSize;
   for (int d = 0; d < info.D; ++d, p += kVarNameLen) {
     if (names && names[d]) {
@@ -368,9 +403,16 @@ struct ModelView {
   V reg_as() const noexcept {
     return detail::decode_f64<V>(detail::get_u64(data + 512));
   }
+  /// The attractor bounds decoded as V: speed [m/s] (rate false) or angular
+  /// rate [rad/s] (rate true) of arm 0 (left) or 1; 0 (no guard) in version 1.
+  template <class V>
+  V attractor_bound_as(int arm, bool rate) const noexcept {
+    if (info.version < 2) return V(0);
+    return detail::decode_f64<V>(detail::get_u64(data + 524 + (rate ? 16 : 0) + 8 * arm));
+  }
   /// Variable name d (NUL-terminated copy into out[kVarNameLen]).
   void name(int d, char* out) const noexcept {
-    const std::uint8_t* p = data + kModelHeaderSize + std::size_t(d) * kVarNameLen;
+    const std::uint8_t* p = data + model_header_size(info.version) + std::size_t(d) * kVarNameLen;
     for (int c = 0; c < kVarNameLen - 1; ++c) out[c] = static_cast<char>(p[c]);
     out[kVarNameLen - 1] = '\0';
   }
@@ -392,7 +434,7 @@ struct ModelView {
 
  private:
   std::size_t scalar_offset(std::size_t i) const noexcept {
-    return kModelHeaderSize + std::size_t(info.D) * kVarNameLen + i * detail::scalar_size(info.scalar);
+    return model_header_size(info.version) + std::size_t(info.D) * kVarNameLen + i * detail::scalar_size(info.scalar);
   }
   template <class V>
   V scalar_at(std::size_t i) const noexcept {
@@ -435,9 +477,13 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
   const char magic[8] = {'B', 'I', 'P', 'O', 'S', 'E', 'M', 'F'};
   for (int i = 0; i < 8; ++i)
     if (data[i] != static_cast<std::uint8_t>(magic[i])) return Status::bad_magic;
-  if (size < kModelHeaderSize + 4u) return Status::size_mismatch;
-  if (get_u16(data + 8) != kModelFormatVersion) return Status::unknown_version;
+  if (size < kModelHeaderSizeV1 + 4u) return Status::size_mismatch;
+  const std::uint16_t version = get_u16(data + 8);
+  if (version < kModelFormatVersionMin || version > kModelFormatVersion) return Status::unknown_version;
   ModelInfo m;
+  m.version = version;
+  const std::size_t header = model_header_size(version);
+  if (size < header + 4u) return Status::size_mismatch;
   const std::uint8_t schema = data[10], scalar = data[11];
   if (schema != 1 && schema != 2) return Status::bad_schema;
   if (scalar != 1 && scalar != 2) return Status::bad_header_field;
@@ -528,10 +574,21 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
     const V r = decode_f64<V>(bits);
     if (!(r >= V(0) && r <= V(kMaxReg))) return Status::reg_out_of_range;
   }
+  // Attractor bounds (version 2 on; version 1: 0, no guard). Compared on the
+  // bits, as the input range: no arithmetic in V.
+  if (version >= 2)
+    for (int a = 0; a < 2; ++a)
+      for (int f = 0; f < 2; ++f) {
+        const std::uint64_t bits = get_u64(data + 524 + 16 * f + 8 * a);
+        if (!f64_bits_finite(bits)) return Status::non_finite_value;
+        if ((bits >> 63) != 0 && (bits << 1) != 0) return Status::bad_header_field;  // negative (-0 is 0)
+        if ((bits & 0x7FFFFFFFFFFFFFFFu) > f64_bits(kMaxInputMagnitude)) return Status::bad_header_field;
+        (f == 0 ? m.max_attractor_speed : m.max_attractor_rate)[a] = (bits << 1) == 0 ? 0.0 : bits_f64(bits);
+      }
   v.info = m;
   // Names: the rule of kVarNameMax, NUL padding, distinct.
   for (int d = 0; d < m.D; ++d) {
-    const std::uint8_t* nd = data + kModelHeaderSize + std::size_t(d) * kVarNameLen;
+    const std::uint8_t* nd = data + header + std::size_t(d) * kVarNameLen;
     if (nd[0] == 0) return Status::bad_var_name;
     bool ended = false;
     for (int c = 0; c < kVarNameLen; ++c) {
@@ -539,7 +596,7 @@ inline Status read_model(const std::uint8_t* data, std::size_t size, ModelView& 
       else if (ended || c == kVarNameMax || !var_name_char(static_cast<char>(nd[c]))) return Status::bad_var_name;
     }
     for (int e = 0; e < d; ++e) {
-      const std::uint8_t* ne = data + kModelHeaderSize + std::size_t(e) * kVarNameLen;
+      const std::uint8_t* ne = data + header + std::size_t(e) * kVarNameLen;
       bool same = true;
       for (int c = 0; c < kVarNameLen && same; ++c) same = nd[c] == ne[c];
       if (same) return Status::bad_var_name;
