@@ -67,6 +67,7 @@ struct Stats {
   // Known runtime bug R2 (docs/reliability.md): ok with a non-unit attractor quaternion.
   Violation ok_non_unit_attractor;
   Violation clamp_status;  // time_clamped on a valid tick iff t is outside the model's trained range
+  Violation beyond_guard;  // an ok (or limited) tick whose attractor stepped further than the guard's bound
 };
 
 template <class S>
@@ -110,7 +111,16 @@ void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol
   ++st.models;
   wa->reset();
   wb->reset();
-  const FaultLimits<S> lim;
+  // Half the cases with a random attractor guard (0.01..10 m/s, 0.01..30 rad/s per arm).
+  FaultLimits<S> lim;
+  const bool guarded = chance(g, 0.5);
+  if (guarded)
+    for (int a = 0; a < 2; ++a) {
+      lim.max_attractor_speed[a] = S(std::pow(10.0, -2.0 + 3.0 * double(uint_in(g, 0, 1000)) / 1000.0));
+      lim.max_attractor_rate[a] = S(std::pow(10.0, -2.0 + 3.5 * double(uint_in(g, 0, 1000)) / 1000.0));
+    }
+  double last_t = 0;
+  const double gtol = sizeof(S) == 4 ? 2e-3 : 1e-9;
   InputGen gen(g);
   bool have_ok = false;
   int stuck_run = 0;
@@ -153,7 +163,25 @@ void run_case(std::mt19937_64& g, std::uint64_t ticks, Stats& st, double inv_tol
     if (outputs_valid(sa) && (sa == Status::time_clamped) != (in.t < model->input_range.begin ||
                                                                in.t > model->input_range.end))
       st.clamp_status.add(where("time_clamped does not match t against the trained range"));
-    if (outputs_valid(sa)) {
+    // The guard: no tick handing out a new attractor steps beyond the bound.
+    if ((outputs_valid(sa) || sa == Status::attractor_limited) && have_ok && guarded) {
+      const ArmOutput<S>* held[2] = {&last_ok.left, &last_ok.right};
+      const double dt = double(in.t) - last_t;
+      for (int a = 0; a < 2; ++a) {
+        const double dp = double((arms[a]->attractor_p - held[a]->attractor_p).norm());
+        const double da = double(quat_angle(Quat<double>(arms[a]->attractor_q.template cast<double>()),
+                                            Quat<double>(held[a]->attractor_q.template cast<double>())));
+        const double bp = double(lim.max_attractor_speed[a]) * dt, ba = double(lim.max_attractor_rate[a]) * dt;
+        if (dp > bp * (1 + gtol) + gtol * 1e-3 || (ba < 3.1 && da > ba * (1 + gtol) + (sizeof(S) == 4 ? 2e-3 : 1e-7)))
+          st.beyond_guard.add(where("attractor stepped beyond the guard's bound"));
+      }
+    }
+    if (sa == Status::attractor_limited) {
+      have_ok = true;
+      last_ok = oa;
+      last_t = double(in.t);
+    } else if (outputs_valid(sa)) {
+      last_t = double(in.t);
       for (int a = 0; a < 2; ++a) {
         const S n = arms[a]->attractor_q.norm();
         if (!(std::fabs(double(n) - 1.0) < (sizeof(S) == 4 ? 1e-5 : 1e-9)))
@@ -226,7 +254,7 @@ void report(const char* name, const Stats& st, double secs) {
 void check_hard(const Stats& st) {
   const Violation* v[] = {&st.bad_status, &st.non_finite_output, &st.twin_status, &st.nan_not_reported,
                           &st.non_unit_not_reported, &st.eq5, &st.not_held, &st.not_damping, &st.invariance,
-                          &st.clamp_status};
+                          &st.clamp_status, &st.beyond_guard};
   for (const Violation* x : v) {
     INFO(x->count << " x " << x->first);
     CHECK(x->count == 0);
@@ -254,7 +282,8 @@ TEST_CASE("runtime property: random models x random inputs, finite outputs, mean
   // Every hostile kind was actually tried, and most ticks were valid.
   if (bipose_test::prop_count() >= 50) {
     for (int k = 0; k < 8; ++k) CHECK(st.by_kind[k] > 0);
-    CHECK(st.by_status[int(Status::ok)] + st.by_status[int(Status::time_clamped)] > st.inputs / 2);
+    CHECK(st.by_status[int(Status::ok)] + st.by_status[int(Status::time_clamped)] +
+            st.by_status[int(Status::attractor_limited)] > st.inputs / 2);
     CHECK(st.by_status[int(Status::object_frame_jump)] > 0);
     CHECK(st.by_status[int(Status::time_backwards)] > 0);
   }

@@ -479,3 +479,133 @@ TEST_CASE("time weights' floor: the default floors nothing the straightforward n
     CHECK(moved <= 16 * std::numeric_limits<double>::epsilon());
   }
 }
+
+namespace {
+
+/// The same model in format version 1 (no attractor bounds in the header).
+std::vector<std::uint8_t> as_version1(std::vector<std::uint8_t> b) {
+  b.erase(b.begin() + std::ptrdiff_t(kModelHeaderSizeV1), b.begin() + std::ptrdiff_t(kModelHeaderSize));
+  detail::put_u16(b.data() + 8, 1);
+  detail::put_u32(b.data() + b.size() - 4, crc32(b.data(), b.size() - 4));
+  return b;
+}
+
+/// A model file with the given attractor bounds (the factory's, rewritten).
+std::vector<std::uint8_t> with_bounds(std::vector<std::uint8_t> b, double speed, double rate) {
+  for (int a = 0; a < 2; ++a) {
+    detail::put_f64(b.data() + 524 + 8 * a, speed);
+    detail::put_f64(b.data() + 540 + 8 * a, rate);
+  }
+  detail::put_u32(b.data() + b.size() - 4, crc32(b.data(), b.size() - 4));
+  return b;
+}
+
+template <class S>
+TickInput<S> cast_input(const TickInput<double>& in) {
+  TickInput<S> o;
+  o.t = S(in.t);
+  const ArmMeasurement<double>* a[2] = {&in.left, &in.right};
+  ArmMeasurement<S>* b[2] = {&o.left, &o.right};
+  for (int i = 0; i < 2; ++i) {
+    b[i]->p = a[i]->p.cast<S>();
+    b[i]->q = a[i]->q.cast<S>();
+    b[i]->v = a[i]->v.cast<S>();
+    b[i]->w = a[i]->w.cast<S>();
+  }
+  o.object.p = in.object.p.cast<S>();
+  o.object.q = in.object.q.cast<S>();
+  return o;
+}
+
+template <class S>
+double step_angle(const Quat<S>& a, const Quat<S>& b) {
+  return double(quat_angle(Quat<double>(a.template cast<double>()), Quat<double>(b.template cast<double>())));
+}
+
+/// A settled reproduction, then the object moved by less than the object
+/// jump thresholds: the attractors jump, and the guard cuts each step to
+/// exactly speed dt and rate dt, with eqs. (5), (7) from the limited
+/// attractor; with a looser bound the reproduction catches up and is ok again.
+template <class S, class R>
+void forced_jump(R& rep, const std::vector<std::uint8_t>& bytes, double tol) {
+  auto g = bipose_test::rng(431);
+  REQUIRE(rep.load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
+  const double speed = 1.0, rate = 1.0, dt = 1e-3;
+  CHECK(double(rep.limits().max_attractor_speed[0]) == Approx(speed));
+  CHECK(double(rep.limits().max_attractor_rate[1]) == Approx(rate));
+  TickInput<double> ind = random_input(g, 1.0);
+  TickOutput<S> prev, out;
+  REQUIRE(rep.tick(cast_input<S>(ind), prev) == Status::ok);
+  ind.object.p += Vec3<double>(0.03, -0.02, 0.01);
+  ind.object.q = qmul(ind.object.q, qexp(Vec3<double>(0.04, 0.0, -0.03))).normalized();
+  for (int n = 1; n <= 3; ++n) {
+    ind.t = 1.0 + n * dt;
+    const Status st = rep.tick(cast_input<S>(ind), out);
+    REQUIRE(st == Status::attractor_limited);
+    CHECK(out.status == Status::attractor_limited);
+    const ArmOutput<S>* o[2] = {&out.left, &out.right};
+    const ArmOutput<S>* p[2] = {&prev.left, &prev.right};
+    const ArmMeasurement<double>* m[2] = {&ind.left, &ind.right};
+    for (int a = 0; a < 2; ++a) {
+      CHECK(double((o[a]->attractor_p - p[a]->attractor_p).norm()) == Approx(speed * dt).epsilon(tol));
+      CHECK(step_angle(o[a]->attractor_q, p[a]->attractor_q) == Approx(rate * dt).epsilon(tol));
+      const ArmGains<double> gains = a == 0 ? paper_gains_left<double>() : paper_gains_right<double>();
+      const Vec3<double> e5 = position_command(gains, Vec3<double>(o[a]->attractor_p.template cast<double>()), m[a]->p,
+                                               m[a]->v);
+      CHECK((e5 - o[a]->acc_lin.template cast<double>()).norm() < 1e-3 * std::max(1.0, e5.norm()));
+    }
+    prev = out;
+  }
+  // A looser bound: the attractor catches up within a bounded number of ticks.
+  for (int a = 0; a < 2; ++a) {
+    rep.limits().max_attractor_speed[a] = S(10);
+    rep.limits().max_attractor_rate[a] = S(20);
+  }
+  int limited = 0;
+  Status st = Status::attractor_limited;
+  for (int n = 4; n < 2000 && st == Status::attractor_limited; ++n, ++limited) {
+    ind.t = 1.0 + n * dt;
+    st = rep.tick(cast_input<S>(ind), out);
+  }
+  CHECK(outputs_valid(st));
+  CHECK(limited > 1);
+}
+
+}  // namespace
+
+TEST_CASE("attractor guard: a version-1 file loads with no guard and the outputs of a guard-free version-2 file",
+          "[runtime][guard][model_file]") {
+  auto g = bipose_test::rng(430);
+  const auto v2 = bipose_test::make_model_file(g, FactoryOptions{});
+  const auto v1 = as_version1(v2);
+  ModelView view;
+  REQUIRE(read_model<15, 16, 2>(v1.data(), v1.size(), view) == Status::ok);
+  CHECK(view.info.version == 1);
+  CHECK(view.info.max_attractor_speed[0] == 0.0);
+  CHECK(view.info.max_attractor_rate[1] == 0.0);
+  for (ReproductionOrder order : kOrders) {
+    auto a = std::make_unique<Rep>(), b = std::make_unique<Rep>();
+    // A guard set before load is replaced by the file's (none).
+    a->limits().max_attractor_speed[0] = 1e-9;
+    REQUIRE(a->load(v1.data(), v1.size(), order) == Status::ok);
+    REQUIRE(b->load(v2.data(), v2.size(), order) == Status::ok);
+    CHECK(a->limits().max_attractor_speed[0] == 0.0);
+    for (int n = 0; n < 200; ++n) {
+      const TickInput<double> in = random_input(g, 0.01 * n);
+      TickOutput<double> oa, ob;
+      const Status sa = a->tick(in, oa), sb = b->tick(in, ob);
+      CHECK(sa == sb);
+      CHECK(sa != Status::attractor_limited);
+      CHECK(max_diff(oa, ob) == 0.0);
+    }
+  }
+}
+
+TEST_CASE("attractor guard: a forced jump is cut to exactly the bound (double, float)", "[runtime][guard]") {
+  auto g = bipose_test::rng(432);
+  const auto bytes = with_bounds(bipose_test::make_model_file(g, FactoryOptions{}), 1.0, 1.0);
+  auto d = std::make_unique<Rep>();
+  forced_jump<double>(*d, bytes, 1e-6);
+  auto f = std::make_unique<RepF>();
+  forced_jump<float>(*f, bytes, 1e-3);
+}

@@ -42,10 +42,14 @@ enum class Status : std::uint8_t {
   unsupported_order,
   // Model-file reader (appended): a value the runtime cannot use.
   mean_out_of_range,  // a mean outside +-kMaxInputMagnitude (core/limits.hpp)
+  // Runtime tick (appended): the regressed attractor moved further than
+  // FaultLimits' speed bound times dt since the last accepted tick; the
+  // output is the rate-limited step toward it (docs/runtime.md "Attractor guard").
+  attractor_limited,
 };
 
 /// Number of status codes (the values are 0 .. kStatusCount - 1; append above the last).
-constexpr int kStatusCount = int(Status::mean_out_of_range) + 1;
+constexpr int kStatusCount = int(Status::attractor_limited) + 1;
 
 /// Short stable name of a status (for logs and tools).
 constexpr const char* status_name(Status s) noexcept {
@@ -78,6 +82,7 @@ constexpr const char* status_name(Status s) noexcept {
     case Status::time_clamped: return "time_clamped";
     case Status::unsupported_order: return "unsupported_order";
     case Status::mean_out_of_range: return "mean_out_of_range";
+    case Status::attractor_limited: return "attractor_limited";
   }
   return "unknown";
 }
@@ -111,7 +116,9 @@ constexpr bool is_reader_status(Status s) noexcept {
 
 /// Whether a regression or tick status comes with valid outputs: ok, or
 /// time_clamped (the input was outside the trained range and was clamped into
-/// it; the caller is told, nothing is held). Everything else is a fault.
+/// it; the caller is told, nothing is held). Everything else is a fault,
+/// attractor_limited included: its attractor is not the model's but the
+/// rate-limited step toward it.
 constexpr bool outputs_valid(Status s) noexcept { return s == Status::ok || s == Status::time_clamped; }
 
 /// The statuses a runtime tick may return (runtime/reproducer.hpp,
@@ -127,6 +134,7 @@ constexpr bool is_tick_status(Status s) noexcept {
     case Status::time_backwards:
     case Status::time_jump:
     case Status::numerical_failure:
+    case Status::attractor_limited:
       return true;
     default:
       return false;

@@ -8,7 +8,11 @@
 //   running   the last tick was ok
 //   degraded  the last tick had a fault (runtime status, sensor read): the
 //             runtime's safe output (last valid attractor, damping only) or
-//             the loop's hold command went out; recovers by itself
+//             the loop's hold command went out; recovers by itself. Also
+//             after an attractor_limited tick: its rate-limited command went
+//             out, and it neither counts toward nor breaks the latch's run of
+//             faults (it is a computed, continuous command catching up, which
+//             a latch would freeze)
 //   faulted   `max_consecutive_faults` faulty ticks in a row: latched until
 //             reset(); every tick writes the hold command (attractor = the
 //             measured pose if finite, else the previous one; acc = -hold_kv v,
@@ -48,6 +52,7 @@ struct LoopStats {
   std::uint32_t overruns = 0;
   std::uint32_t runtime_faults = 0;  // ticks whose runtime status was a fault (not ok, not time_clamped)
   std::uint32_t time_clamped = 0;    // ticks past (or before) the model's trained time range: goal held, no fault
+  std::uint32_t attractor_limited = 0;  // ticks whose attractor the runtime's guard rate-limited (not in runtime_faults)
   std::uint32_t sensor_faults = 0;   // failed read_arms()
   std::uint32_t object_faults = 0;   // failed read_object()
   std::uint32_t consecutive_faults = 0;
@@ -85,7 +90,7 @@ class ControlLoop {
     if (state_ == LoopState::idle) return state_;
     const std::uint32_t c0 = hal_.cycle_counter();
     const std::uint32_t n = stats_.ticks++;
-    bool fault = false;
+    bool fault = false, limited = false;
 
     const bool arms_ok = hal_.read_arms(in_.left, in_.right);
     if (!arms_ok) {
@@ -111,7 +116,11 @@ class ControlLoop {
       const Status st = rt_.tick(in_, out_);
       stats_.last_status = st;
       if (st == Status::time_clamped) ++stats_.time_clamped;
-      if (!outputs_valid(st)) {
+      if (st == Status::attractor_limited) {
+        ++stats_.attractor_limited;
+        hal_.report_fault(FaultEvent{FaultKind::runtime_status, st, n});
+        limited = true;
+      } else if (!outputs_valid(st)) {
         ++stats_.runtime_faults;
         hal_.report_fault(FaultEvent{FaultKind::runtime_status, st, n});
         fault = true;
@@ -132,6 +141,8 @@ class ControlLoop {
       } else if (state_ != LoopState::faulted) {
         state_ = LoopState::degraded;
       }
+    } else if (limited) {
+      if (state_ != LoopState::faulted) state_ = LoopState::degraded;
     } else {
       stats_.consecutive_faults = 0;
       if (state_ != LoopState::faulted) state_ = LoopState::running;

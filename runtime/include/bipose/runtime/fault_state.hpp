@@ -6,10 +6,15 @@
 // Precedence when several faults apply: no_model, non_finite_input,
 // non_unit_quaternion, time_backwards, time_jump, object_frame_jump, then
 // whatever the regression and the command return (numerical_failure for a
-// command that is not usable). On a fault: the safe output, the last valid
-// attractor held. The time base and the held attractor advance only on a
-// tick with valid outputs (ok or time_clamped); the object's history
-// advances on every tick that reaches the object check.
+// command that is not usable), then attractor_limited (the guard can only
+// judge a regressed attractor). On a fault but the last: the safe output, the
+// last valid attractor held. attractor_limited's output is the rate-limited
+// step instead: the held attractor moved toward the regressed one by at most
+// the bound, commands from it; it becomes the held attractor, so the command
+// stays continuous and catches up. The time base and the held attractor
+// advance only on a tick with valid outputs (ok or time_clamped) or
+// attractor_limited; the object's history advances on every tick that
+// reaches the object check.
 #pragma once
 
 #include <cstdint>
@@ -49,6 +54,9 @@ struct FaultState {
   ///   const Pose& normalise()                        the measured quaternions normalised; the object
   ///   bool object_jumped(const Pose& now, const Pose& last); int settle_ticks()
   ///   Status command()                               regression and commands (a fault: not outputs_valid)
+  ///   bool limit(const Pose* held, Time last)        the guard: an attractor beyond the bound since
+  ///                                                  `last` replaced by the limited step (commands
+  ///                                                  from it); true when one was
   ///   Pose attractor(int arm)                        the command's attractor, to hold
   ///   Status accept(Status)                          the outputs written
   ///   void safe_output(const Pose* held, Status)     held: null without a valid attractor yet
@@ -72,8 +80,9 @@ struct FaultState {
     have_object = true;
     last_object = object;
     if (settle < s.settle_ticks()) return fault(s, Status::object_frame_jump);
-    const Status st = s.command();
+    Status st = s.command();
     if (!outputs_valid(st)) return fault(s, st);
+    if (have_hold && s.limit(hold, last_t)) st = Status::attractor_limited;
     have_t = true;
     last_t = s.t();
     have_hold = true;

@@ -115,6 +115,54 @@ struct TickSteps {
     }
     return st;
   }
+  /// The attractor guard (docs/runtime.md "Attractor guard"): per arm, a
+  /// step from the held attractor longer than speed dt, or a turn larger than
+  /// rate dt (|held . e^| < cos(rate dt / 2)), is cut to that length along
+  /// the segment, or to that angle along the geodesic (held * (cos h, sin h u),
+  /// u the axis of conj(held) e^); the commands follow the limited attractor.
+  bool limit(const Pose<S>* held, S last) noexcept {
+    const S dt = in.t - last;
+    bool any = false;
+    ArmOutput<S>* arm[2] = {&out.left, &out.right};
+    const ArmMeasurement<S>* meas[2] = {&in.left, &in.right};
+    const Quat<S>* qm[2] = {&left.q, &right.q};
+    for (int a = 0; a < 2; ++a) {
+      const S vmax = lim.max_attractor_speed[a], wmax = lim.max_attractor_rate[a];
+      bool limited = false;
+      if (vmax > S(0) && vmax < std::numeric_limits<S>::infinity()) {
+        const Vec3<S> step = arm[a]->attractor_p - held[a].p;
+        const S n2 = step.squaredNorm(), b = vmax * dt;
+        if (n2 > b * b) {
+          arm[a]->attractor_p = held[a].p + step * (b / std::sqrt(n2));
+          limited = true;
+        }
+      }
+      const S half = wmax * dt / S(2);
+      if (wmax > S(0) && half < S(1.5707963267948966)) {
+        const S c = std::cos(half), d = held[a].q.dot(arm[a]->attractor_q);
+        if ((d < S(0) ? -d : d) < c) {
+          const Quat<S> rel = qmul(qconj(held[a].q), d < S(0) ? Quat<S>(-arm[a]->attractor_q) : arm[a]->attractor_q);
+          const Vec3<S> v = rel.template tail<3>();
+          const S vn = v.norm();
+          Quat<S> step = quat_identity<S>();  // vn = 0: no axis, no turn
+          if (vn > S(0)) {
+            const S sh = std::sin(half) / vn;
+            step = Quat<S>(c, sh * v[0], sh * v[1], sh * v[2]);
+          }
+          arm[a]->attractor_q = qmul(held[a].q, step).normalized();
+          limited = true;
+        }
+      }
+      if (!limited) continue;
+      any = true;
+      arm[a]->acc_lin = position_command(m.gains[a], arm[a]->attractor_p, meas[a]->p, meas[a]->v);
+      arm[a]->acc_ang = orientation_command(m.gains[a], arm[a]->attractor_q, *qm[a], meas[a]->w);
+    }
+    // The covariance is the regressed attractor's, not the limited one's.
+    if constexpr (kWithCovariance<Cov>)
+      if (any && cov != nullptr) cov->valid = false;
+    return any;
+  }
   Pose<S> attractor(int a) const noexcept {
     const ArmOutput<S>& o = a == 0 ? out.left : out.right;
     Pose<S> h;
@@ -184,16 +232,18 @@ class Reproducer {
   /// Validates and precomputes; refuses non-bimanual files (bad_schema).
   /// Starts a new reproduction; on refusal no model is loaded (ticks:
   /// no_model). To replace a running model use swap().
+  /// The model's attractor bounds replace limits()' (0 for a version-1 file: no guard).
   Status load(const std::uint8_t* bytes, std::size_t size,
               ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept {
     ws_.reset();
-    const Status st = model_.load(bytes, size, order);
-    if (st != Status::ok) return st;
-    if (model_.info.schema != Schema::bimanual) {
-      model_.unload();
-      return Status::bad_schema;
-    }
-    return Status::ok;
+    model_.unload();
+    ModelView v;
+    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    if (vst != Status::ok) return vst;
+    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
+    const Status st = model_.load(v, order);
+    if (st == Status::ok) set_bounds(v);
+    return st;
   }
   /// Model swap at run time: an accepted file starts a new reproduction on
   /// it (as load()); a refused one returns the reader's status (the swap was
@@ -209,7 +259,9 @@ class Reproducer {
     if (vst != Status::ok) return vst;
     if (v.info.schema != Schema::bimanual) return Status::bad_schema;
     ws_.reset();
-    return model_.load(v, order);
+    const Status st = model_.load(v, order);
+    if (st == Status::ok) set_bounds(v);
+    return st;
   }
   /// No model: every tick is no_model (safe output; ControlLoop damps it).
   void unload() noexcept {
@@ -231,9 +283,17 @@ class Reproducer {
 
   const ModelType& model() const noexcept { return model_; }
   WorkspaceType& workspace() noexcept { return ws_; }
+  /// The tick's fault thresholds; load() and swap() set the attractor bounds from the file.
   FaultLimits<S>& limits() noexcept { return limits_; }
 
  private:
+  void set_bounds(const ModelView& v) noexcept {
+    for (int a = 0; a < 2; ++a) {
+      limits_.max_attractor_speed[a] = v.attractor_bound_as<S>(a, false);
+      limits_.max_attractor_rate[a] = v.attractor_bound_as<S>(a, true);
+    }
+  }
+
   ModelType model_;
   WorkspaceType ws_;
   FaultLimits<S> limits_;

@@ -55,6 +55,13 @@ struct FaultLimits {
   S object_jump_angle = S(0.1);  ///< rad between consecutive ticks
   int object_settle_ticks = 10;  ///< steady ticks needed before a jumped object is accepted
   S max_time_step = S(0.5);      ///< s; a larger forward step of t is a time_jump (call reset() to restart)
+  /// The attractor guard, per arm (0 left, 1 right): the attractor moves at
+  /// most max_attractor_speed * dt [m] and max_attractor_rate * dt [rad] per
+  /// tick, dt = t - the last accepted t; beyond, attractor_limited. 0 or
+  /// infinity: no guard. Reproducer::load / swap set them from the model file
+  /// (trained from the demonstrations); override them after.
+  S max_attractor_speed[2] = {S(0), S(0)};
+  S max_attractor_rate[2] = {S(0), S(0)};
 };
 
 }  // namespace bipose

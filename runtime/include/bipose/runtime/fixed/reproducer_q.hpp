@@ -15,7 +15,8 @@
 // Fault precedence (fault_state.hpp): no_model, non_finite_input,
 // non_unit_quaternion, time_backwards, time_jump, object_frame_jump,
 // numerical_failure (here also: a command that reached the Q16 saturation
-// bound). Safe output: the last valid attractor held (else the measured pose, else
+// bound), attractor_limited (the rate-limited step, as the float tick's).
+// Safe output: the last valid attractor held (else the measured pose, else
 // the origin / identity), damping only (-Kv v, -Kw w). No heap, no
 // exceptions, bounded loops.
 #pragma once
@@ -62,7 +63,29 @@ constexpr i64 q_const(double v, int frac) noexcept {
   for (int i = 0; i < frac; ++i) s *= 2;
   return i64(s < 0 ? s - 0.5 : s + 0.5);
 }
+/// A bound of the attractor guard in Q16 per second: 0 (no guard) when not
+/// positive or not below 32768 /s (infinity included).
+constexpr i32 guard_q16(double v) noexcept { return v > 0 && v < 32768 ? i32(q_const(v, 16)) : 0; }
+
+/// pi/2 in Q30, and the Taylor coefficients in x^2 of cos x and sin x / x to
+/// x^14 (error < 1e-8 for |x| <= pi/2), Q30.
+constexpr i64 kHalfPiQ30 = 1686629713;
+constexpr double factorial(int n) noexcept { return n <= 1 ? 1.0 : n * factorial(n - 1); }
+constexpr i64 taylor_q30(int n, int first) noexcept {
+  return q_const((n % 2 == 0 ? 1.0 : -1.0) / factorial(2 * n + first), 30);
+}
+/// c_0 + c_1 x^2 + ... + c_7 x^14 by Horner, x in Q30 (|x| < 2^31), Q30.
+inline i64 even_series_q30(i64 x, int first) noexcept {
+  const i64 x2 = (x * x) >> 30;
+  i64 p = taylor_q30(7, first);
+  for (int n = 6; n >= 0; --n) p = taylor_q30(n, first) + ((p * x2) >> 30);
+  return p;
+}
 }  // namespace detail
+
+/// cos x and sin x in Q30 for 0 <= x < pi/2 (x Q30): no libm, bounded work.
+inline i64 cos_q30(i64 x) noexcept { return detail::even_series_q30(x, 0); }
+inline i64 sin_q30(i64 x) noexcept { return (detail::even_series_q30(x, 1) * x) >> 30; }
 
 /// FaultLimits<S> (runtime/types.hpp, the one definition of the defaults) in
 /// the integer forms the tick compares against.
@@ -72,6 +95,8 @@ struct FaultLimitsQ {
   i64 jump_cos_half = 0;         ///< cos(object_jump_angle / 2), Q30
   int settle_ticks = 0;
   i32 max_time_step = 0;         ///< Q16 s
+  i32 att_speed[2] = {0, 0};     ///< max_attractor_speed, Q16 m/s (0: no guard, as guard_q16)
+  i32 att_rate[2] = {0, 0};      ///< max_attractor_rate, Q16 rad/s
 
   template <class S>
   static constexpr FaultLimitsQ of(const FaultLimits<S>& l) noexcept {
@@ -85,6 +110,10 @@ struct FaultLimitsQ {
     q.settle_ticks = l.object_settle_ticks;
     const double step = double(l.max_time_step);
     q.max_time_step = step >= 32767 ? INT32_MAX : i32(detail::q_const(step, kTFrac));
+    for (int a = 0; a < 2; ++a) {
+      q.att_speed[a] = detail::guard_q16(double(l.max_attractor_speed[a]));
+      q.att_rate[a] = detail::guard_q16(double(l.max_attractor_rate[a]));
+    }
     return q;
   }
 };
@@ -210,11 +239,18 @@ class ReproducerQ {
   /// Refuses non-bimanual files (bad_schema) and product_then_gmr
   /// (unsupported_order). Starts a new reproduction; on refusal no model is
   /// loaded (ticks: no_model).
+  /// The model's attractor bounds replace limits()' (0 for a version-1 file: no guard).
   template <class S = float>
   Status load(const std::uint8_t* bytes, std::size_t size,
               ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
     reset();
-    return model_.template load<S>(bytes, size, order);
+    model_.loaded = false;
+    ModelView v;
+    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    if (vst != Status::ok) return vst;
+    const Status st = model_.template load<S>(v, order);
+    if (st == Status::ok) set_bounds<S>(v);
+    return st;
   }
   /// As Reproducer::swap: a refused file (reader status, bad_schema,
   /// unsupported_order) leaves the current model and reproduction running.
@@ -227,7 +263,9 @@ class ReproducerQ {
     if (v.info.schema != Schema::bimanual) return Status::bad_schema;
     if (order != ReproductionOrder::gmr_then_product) return Status::unsupported_order;
     reset();
-    return model_.template load<S>(v, order);
+    const Status st = model_.template load<S>(v, order);
+    if (st == Status::ok) set_bounds<S>(v);
+    return st;
   }
   void unload() noexcept {
     model_.loaded = false;
@@ -291,6 +329,26 @@ class ReproducerQ {
   }
 
  private:
+  /// The file's bounds in Q16 from their S values (integer conversion: no
+  /// double arithmetic on the target); not representable (>= 32768 /s): no guard.
+  template <class S>
+  void set_bounds(const ModelView& v) noexcept {
+    for (int a = 0; a < 2; ++a) {
+      if (!detail::ieee_to_q(v.attractor_bound_as<S>(a, false), 16, lim_.att_speed[a])) lim_.att_speed[a] = 0;
+      if (!detail::ieee_to_q(v.attractor_bound_as<S>(a, true), 16, lim_.att_rate[a])) lim_.att_rate[a] = 0;
+    }
+  }
+
+  /// out = conj(a) * b (conj_a) or a * b, Q30 unit quaternions (rounded).
+  static void qmul_q30(const i32* a, const i32* b, bool conj_a, i32* out) noexcept {
+    const i64 s = conj_a ? -1 : 1;
+    const i64 aw = a[0], ax = s * a[1], ay = s * a[2], az = s * a[3];
+    const i64 bw = b[0], bx = b[1], by = b[2], bz = b[3];
+    const i64 e[4] = {aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw};
+    for (int c = 0; c < 4; ++c) out[c] = sat32((e[c] + (i64(1) << 29)) >> 30);
+  }
+
   /// A quaternion that is not representable becomes 0 (not usable: identity in the safe output).
   template <class S>
   static bool quat_to_q(const Quat<S>& q, i32* out) noexcept {
@@ -355,6 +413,66 @@ class ReproducerQ {
             if (x == INT32_MAX || x <= -INT32_MAX) return Status::numerical_failure;
         }
       return st;
+    }
+    /// The attractor guard, as the float tick's (reproducer.hpp) in integers:
+    /// the step's squared length (Q48) against (speed dt)^2, |held . e^|
+    /// (Q60) against cos(rate dt / 2) by a series (no acos, no libm); a
+    /// limited step is cut along the segment, or along the geodesic to
+    /// held * (cos h, sin h u).
+    bool limit(const PoseQ* held, i32 last) noexcept {
+      i64 dt = i64(in.t) - last;  // >= 0: time_backwards came first
+      if (dt > INT32_MAX) dt = INT32_MAX;
+      bool any = false;
+      for (int a = 0; a < 2; ++a) {
+        ArmCommandQ& o = cmd[a];
+        bool limited = false;
+        const i64 b26 = (i64(r.lim_.att_speed[a]) * dt) >> 6;  // Q32 m -> Q26
+        // From 128 m on no step of two attractors (|p| < 32 m) reaches the bound.
+        if (r.lim_.att_speed[a] > 0 && b26 < (i64(1) << 33)) {
+          i64 d[3];
+          u64 n2 = 0;  // Q48: each d >> 2 below 2^30, the sum below 2^62
+          for (int i = 0; i < 3; ++i) {
+            d[i] = i64(o.attractor.p[i]) - held[a].p[i];
+            const i64 d24 = d[i] >> 2;
+            n2 += u64(d24 * d24);
+          }
+          const i64 b24 = b26 >> 2;
+          if (n2 > u64(b24 * b24)) {
+            const i64 n = i64(isqrt64(n2));          // Q24, >= b24 and > 0
+            const i64 ratio = (b24 << 30) / n;        // Q30, <= 1
+            for (int i = 0; i < 3; ++i) o.attractor.p[i] = sat32(held[a].p[i] + ((d[i] * ratio) >> 30));
+            limited = true;
+          }
+        }
+        const i64 h = (i64(r.lim_.att_rate[a]) * dt) >> 3;  // rate dt / 2: Q32 / 2 -> Q30
+        if (r.lim_.att_rate[a] > 0 && h < detail::kHalfPiQ30) {
+          const i64 c = cos_q30(h);
+          i64 dot = 0;  // Q60
+          for (int k = 0; k < 4; ++k) dot += i64(held[a].q[k]) * o.attractor.q[k];
+          const bool neg = dot < 0;
+          if ((neg ? -dot : dot) < (c << 30)) {
+            i32 target[4], rel[4], step[4] = {i32(1) << 30, 0, 0, 0};
+            for (int k = 0; k < 4; ++k) target[k] = neg ? -o.attractor.q[k] : o.attractor.q[k];
+            qmul_q30(held[a].q, target, true, rel);
+            const u64 v2 = u64(i64(rel[1]) * rel[1]) + u64(i64(rel[2]) * rel[2]) + u64(i64(rel[3]) * rel[3]);
+            const i32 vn = i32(isqrt64(v2));  // Q30
+            if (vn > 0) {  // else no axis, no turn
+              const Recip inv = recip_q30(vn);
+              const i64 sn = sin_q30(h);
+              step[0] = sat32(c);
+              for (int k = 1; k < 4; ++k) step[k] = sat32((sn * mul64x32(rel[k], inv.mant, inv.sh)) >> 30);
+            }
+            i32 q[4];
+            qmul_q30(held[a].q, step, false, q);
+            normalise_q(q, o.attractor.q);
+            limited = true;
+          }
+        }
+        if (!limited) continue;
+        any = true;
+        arm_command_q(r.model_, a, a == 0 ? left : right, o);
+      }
+      return any;
     }
     const PoseQ& attractor(int a) const noexcept { return cmd[a].attractor; }
     Status accept(Status st) noexcept {

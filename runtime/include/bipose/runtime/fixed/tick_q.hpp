@@ -68,6 +68,22 @@ inline void quat_error_q(const i32* a, const i32* b, i32* r) noexcept {
   for (int c = 0; c < 3; ++c) r[c] = sat32((f * q[c + 1]) >> 31);  // 2 f u: Q30 * Q30 >> 31 = Q28
 }
 
+/// Eqs. (5), (7) of arm a from o.attractor (the tick's, or the attractor
+/// guard's limited step) and the measured state.
+template <int K_MAX, int P_MAX>
+BIPOSE_FX_INLINE void arm_command_q(const BimanualModelQ<K_MAX, P_MAX>& m, int a, const ArmStateQ& meas,
+                                    ArmCommandQ& o) noexcept {
+  i32 r[3];
+  quat_error_q(o.attractor.q, meas.pose.q, r);
+  for (int i = 0; i < 3; ++i) {
+    const i64 dx = i64(o.attractor.p[i]) - meas.pose.p[i];  // Q26
+    const i64 lin = ((i64(m.kp[a][i]) * dx) >> 26) - ((i64(m.kv[a][i]) * meas.v[i]) >> 16);
+    o.acc_lin[i] = sat32(lin);
+    const i64 ang = ((i64(m.ko[a][i]) * r[i]) >> 28) - ((i64(m.kw[a][i]) * meas.w[i]) >> 16);
+    o.acc_ang[i] = sat32(ang);
+  }
+}
+
 /// Regression + commands for both arms (0 left, 1 right). Returns the
 /// regression's status: ok or time_clamped with out written, else a fault and
 /// out untouched.
@@ -86,15 +102,7 @@ inline Status tick_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& w
     ArmCommandQ& o = out[a];
     for (int i = 0; i < 3; ++i) o.attractor.p[i] = xi[pos + i];
     for (int i = 0; i < 4; ++i) o.attractor.q[i] = xi[quat + i];
-    i32 r[3];
-    quat_error_q(o.attractor.q, meas[a]->pose.q, r);
-    for (int i = 0; i < 3; ++i) {
-      const i64 dx = i64(o.attractor.p[i]) - meas[a]->pose.p[i];  // Q26
-      const i64 lin = ((i64(m.kp[a][i]) * dx) >> 26) - ((i64(m.kv[a][i]) * meas[a]->v[i]) >> 16);
-      o.acc_lin[i] = sat32(lin);
-      const i64 ang = ((i64(m.ko[a][i]) * r[i]) >> 28) - ((i64(m.kw[a][i]) * meas[a]->w[i]) >> 16);
-      o.acc_ang[i] = sat32(ang);
-    }
+    arm_command_q(m, a, *meas[a], o);
   }
   return st;
 }
