@@ -289,3 +289,60 @@ TEST_CASE("fixed-point runtime: load and ticks allocate nothing", "[fixed_point]
   }
   CHECK(scope.count() == 0);
 }
+
+TEST_CASE("fixed-point runtime: the attractor guard cuts a jump to the bound, as the double runtime does",
+          "[fixed_point][runtime][guard]") {
+  auto d = std::make_unique<DRep>();
+  auto q = std::make_unique<QRep>();
+  REQUIRE(d->load(bipose_replay_model, bipose_replay_model_size, ReproductionOrder::gmr_then_product) == Status::ok);
+  REQUIRE(q->load(bipose_replay_model, bipose_replay_model_size) == Status::ok);
+  FaultLimits<double> lim;
+  for (int a = 0; a < 2; ++a) {
+    lim.max_attractor_speed[a] = 0.5;
+    lim.max_attractor_rate[a] = 1.0;
+  }
+  d->limits() = lim;
+  q->set_limits(lim);
+  TickOutput<double> pd, pq;
+  int limited = 0;
+  double prev_t = 0;
+  for (int i = 0; i < 80; ++i) {
+    TickInput<double> in = bipose_target::trace_input<double>(i);
+    if (i >= 40) {  // the object moved by less than the object-jump thresholds
+      in.object.p += Vec3<double>(0.03, -0.02, 0.0);
+      in.object.q = qmul(in.object.q, qexp(Vec3<double>(0.0, 0.0, 0.045))).normalized();
+    }
+    TickOutput<double> od, oq;
+    const Status sd = d->tick(in, od), sq = q->tick(in, oq);
+    INFO("tick " << i);
+    REQUIRE(sd == sq);
+    if (sq == Status::attractor_limited) {
+      ++limited;
+      const double dt = in.t - prev_t;
+      const ArmOutput<double>* o[2] = {&oq.left, &oq.right};
+      const ArmOutput<double>* p[2] = {&pq.left, &pq.right};
+      // t is Q16 in the fixed tick: dt within 2^-15 s of the double dt.
+      const double tq = 1.0 / 32768;
+      bool at_bound = false;  // the limited quantity is at its bound
+      for (int a = 0; a < 2; ++a) {
+        const double dp = (o[a]->attractor_p - p[a]->attractor_p).norm();
+        const double da = quat_angle(o[a]->attractor_q, p[a]->attractor_q);
+        CHECK(dp <= 0.5 * (dt + tq) + 1e-6);
+        CHECK(da <= 1.0 * (dt + tq) + 1e-5);
+        at_bound = at_bound || dp >= 0.5 * (dt - tq) - 1e-6 || da >= 1.0 * (dt - tq) - 1e-5;
+      }
+      CHECK(at_bound);
+      Diff df;
+      compare(od, oq, df);
+      CHECK(df.p < kPosTol);
+      CHECK(df.q < kQuatTol);
+      CHECK(df.acc < kAccTol);
+    }
+    if (outputs_valid(sq) || sq == Status::attractor_limited) {
+      prev_t = in.t;
+      pd = od;
+      pq = oq;
+    }
+  }
+  CHECK(limited > 0);
+}
