@@ -357,9 +357,11 @@ Quat<double> consistent_quaternion_streams(std::vector<std::vector<Quat<double>>
     for (const auto& q : s) flipped += q.dot(ref) < 0.0 ? 1 : 0;
   // Canonical sign (the first non-zero component positive), so sign-flipped
   // input gives bit-identical data; the model reader requires it.
-  ref = bipose::canonical_sign(ref);
+  // + 0.0 turns -0 into +0 (and changes nothing else): a zero component
+  // negated is -0, which would make q and -q differ in the model's bytes.
+  ref = bipose::canonical_sign(ref) + Quat<double>::Zero();
   for (auto& s : streams)
-    for (auto& q : s) q = bipose::align_hemisphere(q, ref);
+    for (auto& q : s) q = bipose::align_hemisphere(q, ref) + Quat<double>::Zero();
   if (flipped > 0)
     warnings.push_back(name + " quaternions span more than a hemisphere around their reference: " +
                        std::to_string(flipped) + " sample(s) flipped into it (some orientations are more than " +
@@ -487,7 +489,47 @@ Eigen::MatrixXd attractor_samples(const BimanualDemo& d, const BimanualOptions& 
   return xi;
 }
 
-TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs) {
+AttractorGuard attractor_guard(const std::vector<Eigen::MatrixXd>& samples, double factor) {
+  using namespace bipose::bimanual;
+  AttractorGuard g;
+  if (!(factor > 0)) return g;
+  const int pos[2] = {kLeftPos, kRightPos}, qs[2] = {kLeftQuat, kRightQuat};
+  for (int a = 0; a < 2; ++a) {
+    std::vector<double> v, w;
+    // Over kGuardWindow (or the next sample, if later): per-sample steps are
+    // the derivatives' noise as much as motion (eqs. 6, 8 differentiate twice).
+    for (const Eigen::MatrixXd& xi : samples)
+      for (Eigen::Index n = 0, m = 1; m < xi.cols(); ++n) {
+        if (m <= n) m = n + 1;
+        while (m + 1 < xi.cols() && xi(kTime, m) - xi(kTime, n) < kGuardWindow) ++m;
+        if (m >= xi.cols()) break;
+        const double dt = xi(kTime, m) - xi(kTime, n);
+        if (!(dt > 0)) continue;
+        v.push_back((xi.block<3, 1>(pos[a], m) - xi.block<3, 1>(pos[a], n)).norm() / dt);
+        const Quat<double> e1 = xi.block<4, 1>(qs[a], m), e0 = xi.block<4, 1>(qs[a], n);
+        w.push_back(bipose::quat_angle(e1, e0) / dt);
+        if (xi(kTime, m) - xi(kTime, n) < kGuardWindow) break;  // the last window of this demonstration
+      }
+    auto quantile = [](std::vector<double>& x) {
+      if (x.empty()) return 0.0;
+      const std::size_t k = std::min(x.size() - 1, static_cast<std::size_t>(kGuardQuantile * double(x.size())));
+      std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(k), x.end());
+      return x[k];
+    };
+    // Within what a model file holds (bipose::attractor_bound_ok); a
+    // non-finite speed (no motion at all gives 0: no guard) is no guard.
+    auto bound = [&](double q) {
+      const double b = factor * q;
+      return bipose::attractor_bound_ok(b) ? b : 0.0;
+    };
+    g.speed[a] = bound(quantile(v));
+    g.rate[a] = bound(quantile(w));
+  }
+  return g;
+}
+
+TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs,
+                       AttractorGuard* guard) {
   using namespace bipose::bimanual;
   if (opt.frames != 1 && opt.frames != 2) throw std::runtime_error("--frames must be 1 or 2");
   Eigen::Index N = 0;
@@ -498,8 +540,10 @@ TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOpt
   data.X.assign(std::size_t(opt.frames), Eigen::MatrixXd(D, N));
   Eigen::Index col = 0;
   bipose::Frame<double, D> fr[2];
+  std::vector<Eigen::MatrixXd> samples;
   for (const auto& d : demos) {
-    const Eigen::MatrixXd xi = attractor_samples(d, opt, refs);
+    samples.push_back(attractor_samples(d, opt, refs));
+    const Eigen::MatrixXd& xi = samples.back();
     for (std::size_t n = 0; n < d.size(); ++n, ++col) {
       data.input[col] = d.t[n];
       bipose::bimanual_task_frames(opt.frames, d.left[n], d.right[n], d.object[n], fr);
@@ -507,6 +551,7 @@ TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOpt
         data.X[std::size_t(j)].col(col) = fr[j].A.transpose() * (xi.col(static_cast<Eigen::Index>(n)) - fr[j].b);
     }
   }
+  if (guard) *guard = attractor_guard(samples, opt.guard_factor);
   return data;
 }
 
@@ -518,7 +563,7 @@ TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptio
     for (auto& d : demos) smooth_arm_poses(d, opt.smooth_window, opt.smooth_order);
     refs = make_hemisphere_consistent(demos, warnings);
   }
-  return bimanual_tpdata(demos, opt, refs);
+  return bimanual_tpdata(demos, opt, refs, &refs.guard);
 }
 
 bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs) {
@@ -527,6 +572,10 @@ bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs
   const Quat<double> r[3] = {refs.left, refs.right, refs.object};
   const bipose::ArmGains<double> g[2] = {opt.left, opt.right};
   bipose::set_bimanual_header(in, opt.frames, r, g);
+  for (int a = 0; a < 2; ++a) {
+    in.max_attractor_speed[a] = refs.guard.speed[a];
+    in.max_attractor_rate[a] = refs.guard.rate[a];
+  }
   return in;
 }
 

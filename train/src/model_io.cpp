@@ -192,6 +192,11 @@ std::string model_json(const HostModel& m) {
   o << "  \"loglik\": " << jnum(in.loglik) << ",\n";
   o << "  \"bic\": " << jnum(in.bic) << ",\n";
   o << "  \"reg\": " << jnum(in.reg) << ",\n";
+  o << "  \"format_version\": " << in.version << ",\n";
+  o << "  \"max_attractor_speed\": [" << jnum(in.max_attractor_speed[0]) << ", " << jnum(in.max_attractor_speed[1])
+    << "],\n";
+  o << "  \"max_attractor_rate\": [" << jnum(in.max_attractor_rate[0]) << ", " << jnum(in.max_attractor_rate[1])
+    << "],\n";
   o << "  \"priors\": [";
   for (int k = 0; k < g.K; ++k) o << (k ? ", " : "") << jnum(g.priors[std::size_t(k)]);
   o << "],\n  \"mu\": [";
@@ -227,7 +232,7 @@ std::string model_summary(const HostModel& m, const std::string& path) {
   const bipose::ModelInfo& in = m.info;
   std::ostringstream o;
   char buf[256];
-  o << path << ": bipose model, format " << bipose::kModelFormatVersion << ", schema "
+  o << path << ": bipose model, format " << in.version << ", schema "
     << (in.schema == bipose::Schema::bimanual ? "bimanual" : "generic") << ", "
     << (in.scalar == bipose::PayloadScalar::f32 ? "float32" : "float64") << "\n";
   o << "  D = " << g.D << " variables:";
@@ -250,6 +255,13 @@ std::string model_summary(const HostModel& m, const std::string& path) {
                     in.gains[a][0][0], in.gains[a][0][1], in.gains[a][0][2], in.gains[a][1][0], in.gains[a][1][1],
                     in.gains[a][1][2], in.gains[a][2][0], in.gains[a][2][1], in.gains[a][2][2], in.gains[a][3][0],
                     in.gains[a][3][1], in.gains[a][3][2]);
+      o << buf;
+    }
+    for (int a = 0; a < 2; ++a) {
+      const double v = in.max_attractor_speed[a], w = in.max_attractor_rate[a];
+      std::snprintf(buf, sizeof buf, "  attractor guard %-5s %s m/s, %s rad/s%s\n", arm[a],
+                    v > 0 ? format_g6(v).c_str() : "none", w > 0 ? format_g6(w).c_str() : "none",
+                    in.version < 2 ? " (format 1: no guard)" : "");
       o << buf;
     }
   }

@@ -106,10 +106,21 @@ int demonstration_name(const std::string& filename);
 /// rates differ between demonstrations.
 std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& warnings);
 
+/// The runtime's attractor guard as measured on the demonstrations
+/// (docs/training.md "Attractor guard"): per arm (0 left, 1 right) the
+/// largest speed [m/s] and angular rate [rad/s] the model file stores; 0 = no guard.
+struct AttractorGuard {
+  double speed[2] = {0.0, 0.0};
+  double rate[2] = {0.0, 0.0};
+};
+
+/// What preprocessing found that the model header holds: the hemisphere
+/// references and (preprocess_bimanual) the attractor guard.
 struct HemisphereRefs {
   bipose::Quat<double> left = bipose::quat_identity<double>();
   bipose::Quat<double> right = bipose::quat_identity<double>();
   bipose::Quat<double> object = bipose::quat_identity<double>();
+  AttractorGuard guard;
 };
 HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings);
 /// Step 2 for one quaternion stream per demonstration (docs/training.md): each
@@ -130,22 +141,44 @@ Eigen::MatrixXd savgol(const Eigen::MatrixXd& x, int window, int order);
 /// Smooths the left and right poses of a demo (quaternions renormalised).
 void smooth_arm_poses(BimanualDemo& demo, int window, int order);
 
+/// Safety factor of the attractor guard over the demonstrations' fastest motion.
+constexpr double kDefaultGuardFactor = 3.0;
+/// The quantile of the attractor samples' speeds taken as their robust
+/// maximum (the largest 1% are differentiation noise as often as motion).
+constexpr double kGuardQuantile = 0.99;
+/// The time over which a sample's speed is measured [s]: long enough to
+/// average the noise of the attractors' second derivatives, short against a
+/// task's motions.
+constexpr double kGuardWindow = 0.1;
+
+/// The guard of attractor samples (xi of attractor_samples, one matrix per
+/// demonstration): factor times the kGuardQuantile quantile of each arm's
+/// speed |x^_m - x^_n| / (t_m - t_n) and angular rate angle(e^_m, e^_n) /
+/// (t_m - t_n), m the first sample kGuardWindow after n.
+AttractorGuard attractor_guard(const std::vector<Eigen::MatrixXd>& samples, double factor);
+
 struct BimanualOptions {
   int frames = 2;            // 2: {partner, object}; 1: {object}
   int smooth_window = 0;     // 0: no smoothing
   int smooth_order = 2;
   bipose::ArmGains<double> left = bipose::paper_gains_left<double>();
   bipose::ArmGains<double> right = bipose::paper_gains_right<double>();
+  /// The attractor guard: this factor times the robust maximum of the
+  /// demonstrated attractors' speed and rate (docs/training.md); 0 = no guard.
+  double guard_factor = kDefaultGuardFactor;
 };
 
 /// xi (15 x N) of one demonstration: [t, attractor of the left arm, of the right arm].
 Eigen::MatrixXd attractor_samples(const BimanualDemo& demo, const BimanualOptions& opt, const HemisphereRefs& refs);
-/// Frame-local training data of all demonstrations.
-TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs);
-/// Steps 2-4 (smoothing, hemisphere, attractors, frames) in place on loaded demos.
+/// Frame-local training data of all demonstrations; with guard, the attractor
+/// guard of their samples (attractor_guard, opt.guard_factor) too.
+TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs,
+                       AttractorGuard* guard = nullptr);
+/// Steps 2-4 (smoothing, hemisphere, attractors, frames) in place on loaded
+/// demos; refs gets the references and the attractor guard.
 TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptions& opt, HemisphereRefs& refs,
                            Warnings& warnings);
-/// Model-file header of a bimanual model (schema, frame kinds, references, gains).
+/// Model-file header of a bimanual model (schema, frame kinds, references, gains, attractor guard).
 bipose::ModelInfo bimanual_info(const BimanualOptions& opt, const HemisphereRefs& refs);
 
 }  // namespace bipose::train
