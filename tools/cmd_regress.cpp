@@ -16,6 +16,26 @@
 #include "cli.hpp"
 
 namespace {
+
+/// The runtime's attractor guard (runtime/reproducer.hpp, TickSteps::limit)
+/// on two consecutive regressions mu (the outputs after t): whether either
+/// arm's step is beyond speed dt or rate dt.
+struct GuardCheck {
+  const bipose::ModelInfo& info;
+  bool beyond(double dt, const Eigen::VectorXd& a, const Eigen::VectorXd& b) const {
+    using namespace bipose::bimanual;
+    if (!(dt >= 0) || a.size() < D - 1 || b.size() < D - 1) return false;
+    const int pos[2] = {kLeftPos - 1, kRightPos - 1}, qs[2] = {kLeftQuat - 1, kRightQuat - 1};
+    for (int k = 0; k < 2; ++k) {
+      const double v = info.max_attractor_speed[k], w = info.max_attractor_rate[k];
+      if (v > 0 && (b.segment<3>(pos[k]) - a.segment<3>(pos[k])).norm() > v * dt) return true;
+      const bipose::Quat<double> qa = a.segment<4>(qs[k]).normalized(), qb = b.segment<4>(qs[k]).normalized();
+      if (w > 0 && bipose::quat_angle(qa, qb) > w * dt) return true;
+    }
+    return false;
+  }
+};
+
 using bipose::cli::UsageError;
 
 const char* kUsage =
@@ -72,7 +92,8 @@ int run_regress(const bipose::cli::Args& args) {
   // refused, naming the input row.
   // Inputs outside the trained range are evaluated at its nearest end (as the
   // runtime does); counted and named once on stderr, the output keeps the input.
-  std::size_t clamped = 0, rows = 0;
+  std::size_t clamped = 0, rows = 0, guarded = 0;
+  std::string first_guarded;
   std::string first_where;
   double first_input = 0;
   auto count = [&](const std::string& where, double first, const bipose::train::Reproduction& rep) {
@@ -99,11 +120,17 @@ int run_regress(const bipose::cli::Args& args) {
     for (int i = 1; i < g.D; ++i) csv += "," + bipose::train::bimanual_vars()[std::size_t(i)];
     if (raw_norms) csv += ",l_att_qnorm_raw,r_att_qnorm_raw";
     csv += "\n";
+    // The runtime's attractor guard on consecutive rows (dt = the rows' t
+    // step): rows whose step it would rate-limit (status attractor_limited).
+    const GuardCheck guard{m.info};
+    Eigen::VectorXd prev_mu;
     for (std::size_t n = 0; n < d.size(); ++n) {
       const std::string where = poses + ":" + std::to_string(d.line[n]) + ": ";
       const bipose::train::Reproduction rep =
           bipose::train::reproduce_bimanual(g, m.info, d.t[n], d.left[n], d.right[n], d.object[n], order, weights);
       count(where, d.t[n], rep);
+      if (n > 0 && guard.beyond(d.t[n] - d.t[n - 1], prev_mu, rep.mu) && guarded++ == 0) first_guarded = where;
+      prev_mu = rep.mu;
       Eigen::VectorXd mu = rep.mu;
       if (raw_norms) {
         // Same frames, no normalisation of the quaternion blocks.
@@ -143,6 +170,12 @@ int run_regress(const bipose::cli::Args& args) {
                  clamped, rows, g.vars.empty() ? "t" : g.vars[0].c_str(), tr.begin, tr.end, first_where.c_str(),
                  first_input);
   }
+  if (guarded > 0)
+    std::fprintf(stderr,
+                 "bipose regress: warning: %zu of %zu row(s) step further from the previous row than the model's "
+                 "attractor guard allows (first %s): the runtime would rate-limit them (status attractor_limited); "
+                 "the output is the regression itself\n",
+                 guarded, rows, first_guarded.c_str());
   if (have_out)
     outputs.commit({csv});
   else

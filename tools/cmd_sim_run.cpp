@@ -264,10 +264,11 @@ int run_sim(const bipose::cli::Args& args) {
   }
   outputs.commit(texts);
   if (!quiet)
-    std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, %u overruns, "
-                "max grip error %.2g m%s\n",
+    std::printf("%s: %.3f s simulated in %.3f s wall (%.2fx real time), %u ticks, %u runtime faults, "
+                "%u attractor-limited, %u overruns, max grip error %.2g m%s\n",
                 out.c_str(), res.sim_seconds, res.wall_seconds, res.sim_seconds / std::max(res.wall_seconds, 1e-9),
-                res.stats.ticks, res.stats.runtime_faults, res.stats.overruns, res.max_grip_error,
+                res.stats.ticks, res.stats.runtime_faults, res.stats.attractor_limited, res.stats.overruns,
+                res.max_grip_error,
                 res.start_reached ? "" : " (start pose NOT reached exactly)");
   // Not a fault, but the user should know the run outlasted the demonstrations.
   if (res.stats.time_clamped > 0)
@@ -275,6 +276,11 @@ int run_sim(const bipose::cli::Args& args) {
                  "bipose sim: note: %u tick(s) past the model's trained time range: the attractors hold the "
                  "range's end (status time_clamped)\n",
                  res.stats.time_clamped);
+  if (res.stats.attractor_limited > 0)
+    std::fprintf(stderr,
+                 "bipose sim: warning: %u tick(s) where the regressed attractor moved faster than the model's "
+                 "attractor guard allows: the command followed the rate-limited step (status attractor_limited)\n",
+                 res.stats.attractor_limited);
   return 0;
 }
 
