@@ -113,6 +113,73 @@ void check_quat_frame(const TaskFrame& f, int start, const std::string& block_na
                      ": a declared quaternion block needs A's rows and columns of the block apart from the other "
                      "variables, that 4x4 block orthogonal, and b zero there");
   }
+  // An orthogonal block that is not +-E(q) (E(q) p = q * p, its first column
+  // q) would be accepted by the test above but is another map of S^3: most
+  // often the right-product matrix p -> p * q that some libraries write.
+  const bipose::Quat<double> q = E.col(0);
+  if (!((E - bipose::qmatrix(q)).cwiseAbs().maxCoeff() <= 1e-6)) {
+    Eigen::Matrix4d R;  // right product p -> p * q, column i = e_i * q
+    for (int i = 0; i < 4; ++i) R.col(i) = bipose::qmul(bipose::Quat<double>(Eigen::Vector4d::Unit(i)), q);
+    const bool right = (E - R).cwiseAbs().maxCoeff() <= 1e-6;
+    throw InputError(where + "the 4x4 block of quaternion block '" + block_name + "' (variables " +
+                     std::to_string(start) + ".." + std::to_string(start + 3) + ") is orthogonal but " +
+                     (right ? "it is the right-product matrix p -> p * q" : "not a quaternion-product matrix") +
+                     ": the format expects the left-product matrix E(q) (E(q) p = q * p, first column q, "
+                     "either sign), which rotates a frame-local orientation p into q * p");
+  }
+}
+
+namespace {
+// The quaternion of a frame's block (its first column; +-E(q) has +-q there).
+bipose::Quat<double> frame_quat(const TaskFrame& f, int start) {
+  const bipose::Quat<double> q = f.A.block<4, 1>(start, start);
+  return q / q.norm();
+}
+// Every stream of frame quaternions (one per demonstration, or one per frame of
+// a reproduction) made continuous and put in the hemisphere of their canonical
+// mean (consistent_quaternion_streams), the block rewritten as E(q): so E(q)
+// and E(-q) give bit-identical frames. Negation is exact, so the streams'
+// arithmetic is the same for either sign.
+void canonical_frame_blocks(std::vector<std::vector<TaskFrame*>>& streams, int start) {
+  std::vector<std::vector<bipose::Quat<double>>> qs;
+  for (const auto& s : streams) {
+    if (s.empty()) continue;
+    qs.emplace_back();
+    for (const TaskFrame* f : s) qs.back().push_back(frame_quat(*f, start));
+  }
+  Warnings ignored;  // frames far apart are legitimate (a turned object); the data warn for themselves
+  consistent_quaternion_streams(qs, "frame", ignored);
+  std::size_t i = 0;
+  for (auto& s : streams) {
+    if (s.empty()) continue;
+    for (std::size_t n = 0; n < s.size(); ++n) s[n]->A.block<4, 4>(start, start) = bipose::qmatrix(qs[i][n]);
+    ++i;
+  }
+}
+}  // namespace
+
+void make_generic_signs_consistent(GenericData& g, Warnings* warnings) {
+  const int N = static_cast<int>(g.xi.cols());
+  Warnings local;
+  for (GenericQuat& q : g.quats) {
+    // Samples: one stream per demo (rows of a demo are contiguous, in order).
+    std::vector<std::vector<bipose::Quat<double>>> streams(g.demo_ids.size());
+    for (int n = 0; n < N; ++n)
+      streams[std::size_t(g.demo_of[std::size_t(n)])].push_back(g.xi.col(n).segment<4>(q.start));
+    q.ref = consistent_quaternion_streams(streams, "'" + g.vars[std::size_t(q.start)] + "'", warnings ? *warnings : local);
+    std::vector<std::size_t> next(g.demo_ids.size(), 0);
+    for (int n = 0; n < N; ++n) {
+      const std::size_t di = std::size_t(g.demo_of[std::size_t(n)]);
+      g.xi.col(n).segment<4>(q.start) = streams[di][next[di]++];
+    }
+    // Frames: frame j of each demo is one stream.
+    for (int j = 0; j < g.P; ++j) {
+      std::vector<std::vector<TaskFrame*>> fs(g.demo_ids.size());
+      for (int n = 0; n < N; ++n)
+        fs[std::size_t(g.demo_of[std::size_t(n)])].push_back(&g.frames[std::size_t(n)][std::size_t(j)]);
+      canonical_frame_blocks(fs, q.start);
+    }
+  }
 }
 
 GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv,
@@ -218,7 +285,8 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
     P = std::max(P, static_cast<int>(fr) + 1);
     const auto key = std::make_pair(di, static_cast<int>(fr));
     TaskFrame tf = frame_at(f, r, D, acol, bcol);
-    for (const GenericQuat& q : g.quats) check_quat_frame(tf, q.start, g.vars[std::size_t(q.start)], f.where(r));
+    for (const GenericQuat& q : g.quats)
+      check_quat_frame(tf, q.start, g.vars[std::size_t(q.start)], f.where(r, acol[std::size_t(q.start * (D + 1))]));
     if (st == -1) {
       if (stat.count(key) || per.count(key))
         throw InputError(f.where(r) + "duplicate frame " + std::to_string(fr) + " of demo " + std::to_string(id));
@@ -255,19 +323,8 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
       g.frames[std::size_t(n)].push_back(*tf);
     }
   }
-  // Hemispheres: one stream per demo (rows of a demo are contiguous, in order).
-  Warnings local;
-  for (GenericQuat& q : g.quats) {
-    std::vector<std::vector<bipose::Quat<double>>> streams(g.demo_ids.size());
-    for (int n = 0; n < N; ++n)
-      streams[std::size_t(g.demo_of[std::size_t(n)])].push_back(g.xi.col(n).segment<4>(q.start));
-    q.ref = consistent_quaternion_streams(streams, "'" + g.vars[std::size_t(q.start)] + "'", warnings ? *warnings : local);
-    std::vector<std::size_t> next(g.demo_ids.size(), 0);
-    for (int n = 0; n < N; ++n) {
-      const std::size_t di = std::size_t(g.demo_of[std::size_t(n)]);
-      g.xi.col(n).segment<4>(q.start) = streams[di][next[di]++];
-    }
-  }
+  // Hemispheres of the samples and the frames' quaternion blocks: any sign of either trains the same model.
+  make_generic_signs_consistent(g, warnings);
   return g;
 }
 
@@ -321,7 +378,8 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
       throw InputError(f.where(row, fs) + "step " + std::to_string(st) + " outside " + input_csv + " (0.." +
                        std::to_string(N - 1) + ", or -1)");
     storage.push_back(frame_at(f, row, D, acol, bcol));
-    for (const int q : quat_starts) check_quat_frame(storage.back(), q, "xi[" + std::to_string(q) + "]", f.where(row));
+    for (const int q : quat_starts)
+      check_quat_frame(storage.back(), q, "xi[" + std::to_string(q) + "]", f.where(row, acol[std::size_t(q * (D + 1))]));
     const std::size_t j = std::size_t(fr);
     if (have_static[j] || (st == -1 && !per[j].empty()) || (st >= 0 && per[j].count(static_cast<int>(st))))
       throw InputError(f.where(row) + "duplicate frame " + std::to_string(fr));
@@ -332,6 +390,16 @@ ReproInput load_repro(const std::string& input_csv, const std::string& frames_cs
       per[j][static_cast<int>(st)] = storage.size() - 1;
     }
   }
+  // Each frame's quaternion blocks in one hemisphere over its steps (any sign gives the same reproduction).
+  for (const int q : quat_starts)
+    for (int j = 0; j < P; ++j) {
+      std::vector<std::vector<TaskFrame*>> stream(1);
+      if (have_static[std::size_t(j)])
+        stream[0].push_back(&storage[stat_idx[std::size_t(j)]]);
+      else
+        for (const auto& kv : per[std::size_t(j)]) stream[0].push_back(&storage[kv.second]);
+      canonical_frame_blocks(stream, q);
+    }
   r.frames.resize(std::size_t(N));
   for (int n = 0; n < N; ++n)
     for (int j = 0; j < P; ++j) {

@@ -47,6 +47,12 @@ struct GenericData {
 /// warnings (a block spanning more than a hemisphere) go to `warnings` if given.
 GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv,
                          const std::vector<std::string>& quat_names = {}, Warnings* warnings = nullptr);
+/// Puts every declared quaternion block in one hemisphere: the samples (per
+/// demo streams, g.quats[].ref set) and the frames' blocks (rewritten as E(q)
+/// with q in one hemisphere per frame index), so that any sign of any input
+/// gives bit-identical data. load_generic calls it; so do readers that build a
+/// GenericData in code.
+void make_generic_signs_consistent(GenericData& g, Warnings* warnings = nullptr);
 /// Frame-local data X^(j) = A_j^-1 (xi - b_j).
 TPData generic_tpdata(const GenericData& g);
 
