@@ -1,0 +1,106 @@
+// Single-arm pose recordings as they are recorded (docs/real-data.md,
+// docs/data-formats.md "Pose recordings"): a folder of CSV files with columns
+// found by name (t, px, py, pz and a unit quaternion, scalar first or last),
+// each at its own sampling step or with jitter, trained as a generic pose model
+// [t, px, py, pz, qw, qx, qy, qz] whose task frames are built here from each
+// demonstration's first and/or last pose. Every refusal names FILE:LINE:COLUMN.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "bipose/core/model_file.hpp"
+#include "bipose/core/order.hpp"
+#include "bipose/core/quaternion.hpp"
+#include "bipose/train/generic.hpp"
+#include "bipose/train/tpgmm.hpp"
+
+namespace bipose::train {
+
+/// Where the quaternion's scalar is: by the column names qw, qx, qy, qz, or,
+/// for columns q0..q3 (or q1..q4) that do not say, by --quat-order.
+enum class QuatOrder { by_names, wxyz, xyzw };
+/// Time alignment: scale (default) maps every demonstration's duration
+/// linearly onto the mean duration; none keeps the recorded times.
+enum class TimeAlign { scale, none };
+
+/// The common grid every recording is resampled to, in Hz: well above the
+/// bandwidth of hand-guided motion and at or below the rate of robot logs, so
+/// no shape is lost and EM sees a few hundred samples per demonstration.
+constexpr double kDefaultPoseRate = 50.0;
+
+struct PoseOptions {
+  QuatOrder quat_order = QuatOrder::by_names;
+  double rate = 0.0;                 // Hz of files without a time column (0: a 't' column is needed)
+  double resample = kDefaultPoseRate;  // Hz of the common grid
+  TimeAlign align = TimeAlign::scale;
+  bool frame_start = true, frame_end = true;  // static frames at the first / last pose
+  bool frame_world = false;                   // the identity frame (no task frame)
+};
+
+/// One recording as read: times from its first row, positions, quaternions
+/// [w, x, y, z] made continuous (each within kQuatNormTol of unit, renormalised).
+struct PoseRecording {
+  std::string file;
+  std::vector<double> t;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<bipose::Quat<double>> q;
+  double duration() const { return t.back() - t.front(); }
+};
+
+PoseRecording load_pose_csv(const std::string& path, const PoseOptions& opt);
+/// load_pose_csv of every demonstration_files(dir).
+std::vector<PoseRecording> load_pose_dir(const std::string& dir, const PoseOptions& opt);
+
+/// A recording resampled onto k / resample, k = 0.. (times in aligned time;
+/// positions linear, quaternions slerp). `duration`: the aligned duration
+/// (scale), or the recording's own (none).
+struct Resampled {
+  std::vector<double> t;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<bipose::Quat<double>> q;
+  double factor = 1.0;  // aligned time / recorded time
+};
+Resampled resample(const PoseRecording& r, double duration, double rate);
+
+/// The static frames of a recording (opt's frames, in the order world, start, end):
+/// A = blkdiag(1, R(q), E(q)), b = [0, p, 0]; built here, so every sign is consistent.
+std::vector<TaskFrame> pose_frames(const PoseRecording& r, const PoseOptions& opt);
+int pose_frame_count(const PoseOptions& opt);
+
+/// What the alignment did (printed in the training summary).
+struct AlignmentReport {
+  TimeAlign align = TimeAlign::scale;
+  double rate = 0.0, duration = 0.0;          // grid rate; aligned duration (scale)
+  double min_duration = 0.0, max_duration = 0.0;
+  double min_step = 0.0, max_step = 0.0;      // recorded mean steps
+  double min_factor = 1.0, max_factor = 1.0;  // aligned / recorded time
+  double residual = 0.0;  // RMS distance (m) of the aligned positions from their mean, over the common span
+  std::string text() const;
+};
+
+/// The aligned duration of a set (mean duration for scale; 0 for none).
+double aligned_duration(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt);
+
+/// The generic training data of `recs` (their order = demo ids 0..), aligned to
+/// `duration` (aligned_duration when <= 0), with signs made consistent.
+GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt,
+                              double duration = 0.0, AlignmentReport* report = nullptr);
+
+/// Leave-one-out over the recordings: for each one, a model trained on the
+/// others (same options) reproduces it at its aligned times with its own frames,
+/// in both orders; RMSE of position (m) and orientation (degrees).
+struct LooRow {
+  std::string file;
+  int samples = 0;
+  double pos_rmse[2] = {0, 0};  // [product_then_gmr, gmr_then_product]
+  double ori_rmse_deg[2] = {0, 0};
+};
+struct LooResult {
+  std::vector<LooRow> rows;
+  double mean_pos[2] = {0, 0}, mean_ori[2] = {0, 0};  // means over the held-out demonstrations
+};
+LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions& opt, const EMOptions& em);
+
+}  // namespace bipose::train
