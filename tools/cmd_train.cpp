@@ -8,11 +8,10 @@
 #include <vector>
 
 #include "bipose/train/bimanual.hpp"
-#include "bipose/train/csv.hpp"
 #include "bipose/train/files.hpp"
-#include "bipose/train/generic.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/tpgmm.hpp"
+#include "bipose/train/train_model.hpp"
 #include "cli.hpp"
 
 namespace {
@@ -26,7 +25,6 @@ const char* kUsage =
 // Iteration counts beyond this are a typo, not a training plan.
 constexpr long long kMaxIterations = 1000000;
 constexpr long long kMaxSmoothWindow = 100001;
-constexpr int kAutoStatesMax = 15;
 
 std::string help() {
   using bipose::cli::format;
@@ -47,7 +45,7 @@ std::string help() {
       "                        quaternions, hemisphere-consistent, normalised in reproduction\n"
       "                        (docs/data-formats.md; default: none)\n" +
       format("  --states K|A:B|auto   number of states 1..%d, or a range / auto (1:%d) chosen by lowest BIC "
-             "(default %d)\n", bipose::train::kHostKMax, kAutoStatesMax, em.K) +
+             "(default %d)\n", bipose::train::kHostKMax, bipose::train::kAutoStatesMax, em.K) +
       format("  --frames 1|2          bimanual task frames: 2 = {partner, object}, 1 = {object} (default %d)\n",
              bo.frames) +
       "  --init time|kmeans    initialisation (default time)\n" +
@@ -191,56 +189,32 @@ int run_train(const bipose::cli::Args& args) {
   outputs.add(out, "-o");
 
   // States: K, A:B, or auto (1:kAutoStatesMax, capped where time bins run out of samples).
-  int kmin = 0, kmax = 0;
-  bool autoK = false;
+  bipose::train::TrainOptions to;
   if (states == "auto") {
-    kmin = 1;
-    kmax = kAutoStatesMax;
-    autoK = true;
+    to.kmin = 1;
+    to.kmax = bipose::train::kAutoStatesMax;
+    to.auto_states = true;
   } else if (states.find(':') != std::string::npos) {
     const std::size_t c = states.find(':');
-    kmin = static_cast<int>(bipose::cli::parse_int("--states", states.substr(0, c), 1, bipose::train::kHostKMax));
-    kmax = static_cast<int>(bipose::cli::parse_int("--states", states.substr(c + 1), 1, bipose::train::kHostKMax));
+    to.kmin = static_cast<int>(bipose::cli::parse_int("--states", states.substr(0, c), 1, bipose::train::kHostKMax));
+    to.kmax = static_cast<int>(bipose::cli::parse_int("--states", states.substr(c + 1), 1, bipose::train::kHostKMax));
   } else {
-    kmin = kmax = static_cast<int>(bipose::cli::parse_int("--states", states, 1, bipose::train::kHostKMax));
+    to.kmin = to.kmax = static_cast<int>(bipose::cli::parse_int("--states", states, 1, bipose::train::kHostKMax));
   }
-  if (kmin < 1 || kmax < kmin || kmax > bipose::train::kHostKMax)
+  if (to.kmin < 1 || to.kmax < to.kmin || to.kmax > bipose::train::kHostKMax)
     throw UsageError("--states: need 1 <= A <= B <= " + std::to_string(bipose::train::kHostKMax));
 
-  bipose::train::TPData data;
-  bipose::ModelInfo info;
-  bipose::train::Warnings warnings;
+  bipose::train::TrainingSet set;
   if (generic) {
     if (pos.size() != 2) throw UsageError("--generic needs samples.csv and frames.csv\n" + std::string(kUsage));
-    for (const auto& p : pos) outputs.not_input(p);
-    const bipose::train::GenericData gd = bipose::train::load_generic(pos[0], pos[1], quat_names, &warnings);
-    data = bipose::train::generic_tpdata(gd);
-    info.schema = bipose::Schema::generic;
-    info.Q = static_cast<std::uint16_t>(gd.quats.size());
-    for (std::size_t q = 0; q < gd.quats.size(); ++q) {
-      info.quat_start[q] = static_cast<std::uint16_t>(gd.quats[q].start);
-      for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = gd.quats[q].ref[c];
-    }
-    if (data.D() > bipose::train::kHostDMax) throw UsageError("D = " + std::to_string(data.D()) + " exceeds " + std::to_string(bipose::train::kHostDMax));
+    set = bipose::train::generic_set(pos[0], pos[1], quat_names, &outputs);
+    if (set.data.D() > bipose::train::kHostDMax)
+      throw UsageError("D = " + std::to_string(set.data.D()) + " exceeds " + std::to_string(bipose::train::kHostDMax));
   } else {
     if (pos.size() != 1) throw UsageError("expected one demonstration directory\n" + std::string(kUsage));
-    std::vector<bipose::train::BimanualDemo> demos = bipose::train::load_bimanual_dir(pos[0], warnings);
-    for (const auto& d : demos) outputs.not_input(d.file);
-    bipose::train::HemisphereRefs refs;
-    data = bipose::train::preprocess_bimanual(demos, bo, refs, warnings);
-    info = bipose::train::bimanual_info(bo, refs);
+    set = bipose::train::bimanual_set(pos[0], bo, &outputs);
   }
-  for (const auto& w : warnings) std::fprintf(stderr, "bipose train: warning: %s\n", w.c_str());
-  if (autoK) {
-    while (kmax > kmin) {
-      try {
-        bipose::train::check_time_bins(data, kmax, em.compat);
-        break;
-      } catch (const bipose::train::InputError&) {
-        --kmax;
-      }
-    }
-  }
+  for (const auto& w : set.warnings) std::fprintf(stderr, "bipose train: warning: %s\n", w.c_str());
   if (!quiet)
     em.progress = [](int it, double ll, double dll) {
       if (std::isnan(dll))
@@ -248,23 +222,19 @@ int run_train(const bipose::cli::Args& args) {
       else
         std::fprintf(stderr, "em: iter %3d  avg-loglik %.10g  change %.3e\n", it, ll, dll);
     };
-  bipose::train::EMResult r;
-  if (kmin == kmax) {
-    em.K = kmin;
-    r = bipose::train::train_tpgmm(data, em);
-  } else {
-    bipose::train::EMOptions sel_opt = em;
-    bipose::train::Selection sel = bipose::train::select_states(data, kmin, kmax, sel_opt);
+  to.em = em;
+  const bipose::train::TrainResult t = bipose::train::train_set(set, to);
+  const bipose::train::EMResult& r = t.em;
+  if (!t.table.empty()) {
     std::printf("%6s %10s %9s %18s %8s %18s\n", "states", "iterations", "converged", "avg-loglik", "params", "BIC");
-    for (const auto& row : sel.table) {
+    for (const auto& row : t.table) {
       if (!row.error.empty())
         std::printf("%6d %10s %9s %18s %8zu %18s  (failed: %s)\n", row.K, "-", "-", "-", row.params, "-",
                     row.error.c_str());
       else
         std::printf("%6d %10d %9s %18.10g %8zu %18.10g%s\n", row.K, row.iterations, row.capped ? "no" : "yes",
-                    row.loglik, row.params, row.bic, row.K == sel.best.model.K ? "  <- lowest BIC" : "");
+                    row.loglik, row.params, row.bic, row.K == r.model.K ? "  <- lowest BIC" : "");
     }
-    r = std::move(sel.best);
   }
   if (r.capped) {
     const std::size_t n = r.ll_history.size();
@@ -276,17 +246,12 @@ int run_train(const bipose::cli::Args& args) {
                  "not converged (bipose inspect). Raise --max-iter, or --tol\n",
                  r.iterations, last, em.tol);
   }
-  info.iterations = static_cast<std::uint32_t>(r.iterations);
-  info.em_capped = r.capped;
-  info.loglik = r.loglik;
-  info.bic = bipose::train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
-  const std::vector<std::uint8_t> bytes = bipose::train::model_bytes(r.model, info);
-  const bipose::train::HostModel written = bipose::train::parse_model(out, bytes);  // the rule every tool applies
+  const bipose::train::HostModel written = bipose::train::parse_model(out, t.bytes);  // the rule every tool applies
   if (written.float_status != bipose::Status::ok) bipose::train::warn_float(stderr, "bipose train", out, written);
-  outputs.commit({std::string(bytes.begin(), bytes.end())});
+  outputs.commit({std::string(t.bytes.begin(), t.bytes.end())});
   if (!quiet)
     std::fprintf(stderr, "bipose train: wrote %s (D = %d, K = %d, P = %d, %d iterations, avg-loglik %.10g, BIC %.10g)\n",
-                 out.c_str(), r.model.D, r.model.K, r.model.P, r.iterations, r.loglik, info.bic);
+                 out.c_str(), r.model.D, r.model.K, r.model.P, r.iterations, r.loglik, t.info.bic);
   return 0;
 }
 

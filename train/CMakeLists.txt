@@ -10,7 +10,8 @@ add_library(bipose_train STATIC
   src/model_io.cpp
   src/reproduce.cpp
   src/relevance.cpp
-  src/poses.cpp)
+  src/poses.cpp
+  src/train_model.cpp)
 add_library(bipose::train ALIAS bipose_train)
 set_target_properties(bipose_train PROPERTIES EXPORT_NAME train)
 target_include_directories(bipose_train PUBLIC
