@@ -8,6 +8,7 @@
 #include "bipose/train/files.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/poses.hpp"
+#include "bipose/train/train_model.hpp"
 #include "bipose/train/tpgmm.hpp"
 #include "cli.hpp"
 #include "pose_options.hpp"
@@ -50,20 +51,16 @@ int run_train_poses(const bipose::cli::Args& args) {
   }
   bipose::train::AlignmentReport report;
   const bipose::train::GenericData g = bipose::train::pose_generic_data(all, po, 0.0, &report);
-  const bipose::train::TPData data = bipose::train::generic_tpdata(g);
+  bipose::train::TrainingSet set;
+  set.data = bipose::train::generic_tpdata(g);
+  set.info = bipose::train::generic_info(g);
   if (!quiet) std::fprintf(stderr, "bipose train-poses: %zu recordings; %s\n", recs.size(), report.text().c_str());
-  const bipose::train::EMResult r = bipose::train::train_tpgmm(data, em);
-  bipose::ModelInfo info;  // generic, the one quaternion block and its reference
-  info.Q = static_cast<std::uint16_t>(g.quats.size());
-  for (std::size_t q = 0; q < g.quats.size(); ++q) {
-    info.quat_start[q] = static_cast<std::uint16_t>(g.quats[q].start);
-    for (int c = 0; c < 4; ++c) info.quat_ref[q][c] = g.quats[q].ref[c];
-  }
-  info.iterations = static_cast<std::uint32_t>(r.iterations);
-  info.em_capped = r.capped;
-  info.loglik = r.loglik;
-  info.bic = bipose::train::bic(r.loglik, data.N(), r.model.K, r.model.P, r.model.D);
-  const std::vector<std::uint8_t> bytes = bipose::train::model_bytes(r.model, info);
+  bipose::train::TrainOptions topt;
+  topt.em = em;
+  topt.kmin = topt.kmax = em.K;
+  const bipose::train::TrainResult trained = bipose::train::train_set(set, topt);
+  const bipose::train::EMResult& r = trained.em;
+  const std::vector<std::uint8_t>& bytes = trained.bytes;
   const bipose::train::HostModel written = bipose::train::parse_model(out, bytes);
   if (written.float_status != bipose::Status::ok) bipose::train::warn_float(stderr, "bipose train-poses", out, written);
   if (r.capped) std::fprintf(stderr, "bipose train-poses: warning: EM did not converge within %d iterations\n", r.iterations);
