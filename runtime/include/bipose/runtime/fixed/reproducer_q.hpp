@@ -74,11 +74,25 @@ constexpr double factorial(int n) noexcept { return n <= 1 ? 1.0 : n * factorial
 constexpr i64 taylor_q30(int n, int first) noexcept {
   return q_const((n % 2 == 0 ? 1.0 : -1.0) / factorial(2 * n + first), 30);
 }
-/// c_0 + c_1 x^2 + ... + c_7 x^14 by Horner, x in Q30 (|x| < 2^31), Q30.
+/// The coefficients as compile-time tables: computed in the loop below, they
+/// would be double arithmetic on the target (soft-float on a Cortex-M4F).
+struct TaylorQ30 {
+  i64 c[2][8];
+};
+constexpr TaylorQ30 taylor_tables() noexcept {
+  TaylorQ30 t{};
+  for (int first = 0; first < 2; ++first)
+    for (int n = 0; n < 8; ++n) t.c[first][n] = taylor_q30(n, first);
+  return t;
+}
+inline constexpr TaylorQ30 kTaylorQ30 = taylor_tables();
+/// c_0 + c_1 x^2 + ... + c_7 x^14 by Horner, x in Q30 (|x| < 2^31), Q30;
+/// first 0: cos x, 1: sin x / x.
 inline i64 even_series_q30(i64 x, int first) noexcept {
+  const i64* c = kTaylorQ30.c[first];
   const i64 x2 = (x * x) >> 30;
-  i64 p = taylor_q30(7, first);
-  for (int n = 6; n >= 0; --n) p = taylor_q30(n, first) + ((p * x2) >> 30);
+  i64 p = c[7];
+  for (int n = 6; n >= 0; --n) p = c[n] + ((p * x2) >> 30);
   return p;
 }
 }  // namespace detail
