@@ -66,6 +66,17 @@ int replay(const Run& run) {
     bipose_target::put_str("\n");
     return 1;
   }
+  // The recorded model is format 1 (no attractor guard); the gated tick is
+  // the one a trained format-2 model runs, with the guard on: bounds far
+  // above this trace's motion, so every tick checks and none is limited.
+  for (int a = 0; a < 2; ++a) {
+#ifdef BIPOSE_REPLAY_FIXED
+    constexpr fx::i32 kGuard = fx::detail::guard_q16(1000.0);
+    g_runtime.limits().att_speed[a] = g_runtime.limits().att_rate[a] = kGuard;
+#else
+    g_runtime.limits().max_attractor_speed[a] = g_runtime.limits().max_attractor_rate[a] = S(1000);
+#endif
+  }
   port::ControlLoop<bipose_target::ReplayHal, Runtime> loop(g_hal, g_runtime);
   g_hal.seek(0);
   loop.start();
