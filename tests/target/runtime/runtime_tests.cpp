@@ -16,7 +16,7 @@ using S = float;
 
 namespace {
 Reproducer<S, 10, 2> g_rep, g_rep2;
-std::uint8_t g_copy[20008];
+std::uint8_t g_copy[32768];  // room for the embedded model, whatever its format's header size
 
 bool finite(const TickOutput<S>& o) {
   return o.left.attractor_p.allFinite() && o.left.attractor_q.allFinite() && o.left.acc_lin.allFinite() &&
@@ -70,9 +70,10 @@ int main() {
     TARGET_CHECK(g_rep.tick(in, out) == Status::ok);
   }
   // A corrupted copy is refused with the right status.
-  std::memcpy(g_copy, bipose_target_model, sizeof g_copy);
+  TARGET_CHECK(bipose_target_model_size <= sizeof g_copy);
+  std::memcpy(g_copy, bipose_target_model, bipose_target_model_size);
   g_copy[1000] ^= 0x04;
-  TARGET_CHECK(g_rep.load(g_copy, sizeof g_copy) == Status::crc_mismatch);
+  TARGET_CHECK(g_rep.load(g_copy, bipose_target_model_size) == Status::crc_mismatch);
   TARGET_CHECK(!g_rep.loaded());
   TARGET_CHECK(g_rep.load(g_copy, 100) == Status::size_mismatch);
   return bipose_target::finish("runtime_tests (target)");
