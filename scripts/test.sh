@@ -94,18 +94,25 @@ step "host release build"
 cmake --preset release >/dev/null
 cmake --build build/release -j "$jobs"
 
+# The Cortex-M cross builds and their QEMU tests need nothing of the host
+# build: they run beside the host tests and the install check (whose CTest
+# tail leaves a core idle), and are waited for before the gates.
+cortex() {
+  for target in cortex-m4f cortex-m7 cortex-m3; do
+    echo "-- $target: cross build (-fno-exceptions -fno-rtti), target tests under QEMU"
+    cmake --preset "$target" >/dev/null
+    cmake --build "build/$target" -j "$jobs"
+    ctest --test-dir "build/$target" --output-on-failure -j "$jobs"
+  done
+}
+end_step
+bg_start "cortex-m4f m7 m3 builds + QEMU tests" cortex
+
 step "host release tests"
 ctest --test-dir build/release --output-on-failure -j "$jobs"
 
 step "install + consumer" "cmake --install, then a find_package(bipose) project"
 bash scripts/test-install.sh build/release
-
-for target in cortex-m4f cortex-m7 cortex-m3; do
-  step "$target build + QEMU tests" "cross build (-fno-exceptions -fno-rtti), target tests under QEMU"
-  cmake --preset "$target" >/dev/null
-  cmake --build "build/$target" -j "$jobs"
-  ctest --test-dir "build/$target" --output-on-failure -j "$jobs"
-done
 
 # The opt-in x86-64-v3 build (AVX2, FMA: 32-byte lanes) is gated too, where
 # the CPU can run it; only its callgrind drivers are built.
@@ -133,6 +140,7 @@ gates() {
   fi
 }
 end_step
+bg_wait "cortex-m4f m7 m3 builds + QEMU tests"
 bg_start "gates" gates
 
 step "ASan+UBSan build" "AddressSanitizer + UndefinedBehaviorSanitizer (-Og -g1), no simulation"
