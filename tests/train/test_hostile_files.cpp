@@ -204,6 +204,10 @@ TEST_CASE("files are created with the umask, a replaced file keeps its mode", "[
 
 // Class 3: demos into a folder of another set replaced some files and kept the rest.
 TEST_CASE("demos refuses a folder that holds demonstrations, other files are left alone", "[hostile][files]") {
+  if (!have_sim()) {
+    WARN("bipose built without the simulation: skipped");
+    return;
+  }
   TempDir d("hf_demos_mix");
   for (const std::string name : {"demo_02.csv", "take.CSV"}) {
     const std::string dir = d.str(name + ".dir");
@@ -216,10 +220,6 @@ TEST_CASE("demos refuses a folder that holds demonstrations, other files are lef
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK(listing(dir) == std::vector<std::string>{name});
     CHECK(read_text(dir + "/" + name) == "old\n");
-  }
-  if (!have_sim()) {
-    WARN("bipose built without the simulation: skipped");
-    return;
   }
   // A folder with other files (and a hidden *.csv, not a demonstration): written into, files kept.
   const std::string dir = d.str("notes");
@@ -344,6 +344,10 @@ TEST_CASE("a catchable signal ends a writing tool without a temporary or a half-
 
 // Class 5: `demos --rate 0.2` wrote demonstrations of 2 rows, which train refuses.
 TEST_CASE("demos refuses a rate whose demonstrations train would refuse, before any work", "[hostile][files]") {
+  if (!have_sim()) {
+    WARN("bipose built without the simulation: skipped");
+    return;
+  }
   TempDir d("hf_rate");
   for (const std::string rate : {"0.2", "0.1", "0.001"}) {
     const RunResult r = run_bipose("demos --rate " + rate + " -o " + d.str("x"));
@@ -353,10 +357,6 @@ TEST_CASE("demos refuses a rate whose demonstrations train would refuse, before 
                      " per demonstration") != std::string::npos);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK_FALSE(fs::exists(d.str("x")));
-  }
-  if (!have_sim()) {
-    WARN("bipose built without the simulation: skipped");
-    return;
   }
   // The rate it names as the least is accepted, and train reads what it wrote.
   const RunResult r = run_bipose("demos --rate 0.2 -o " + d.str("x"));
@@ -385,7 +385,11 @@ TEST_CASE("outputs: a dash, /dev/stdout into a pipe, a name too long for its tem
     const int st = std::system(sh.c_str());
     const std::string err = read_text(o + "/err.txt");
     INFO(cmd << ": " << err);
-    if (err.find("unknown subcommand") != std::string::npos) continue;  // built without the simulation
+    if (err.find("unknown subcommand") != std::string::npos) {  // built without the simulation
+      fs::remove(o + "/out.txt");
+      fs::remove(o + "/err.txt");
+      continue;
+    }
     CHECK(WEXITSTATUS(st) == 2);
     CHECK(err.find("bipose does not write to standard output") != std::string::npos);
     CHECK((err.find("- (-o): ") != std::string::npos || err.find("- (--cpp): ") != std::string::npos ||
