@@ -7,7 +7,7 @@
 #   scripts/fuzz.sh --merge         afterwards, minimise the grown corpus into fuzz/corpus/<harness>/
 #
 # Options: --time S (seconds per harness), --jobs J (harnesses in parallel,
-# default 2), --long, --merge, then optional harness names (fuzz_model_file,
+# default 2), --long, --merge, --build-only (configure and build, run nothing), then optional harness names (fuzz_model_file,
 # fuzz_bimanual_csv, fuzz_generic_csv, fuzz_cli_files, fuzz_cli_args). Builds build/fuzz with clang
 # (-fsanitize=fuzzer,address,undefined) first. Exits non-zero when a harness
 # crashed; the reproducer is in build/fuzz/artifacts/<harness>/ and the log in
@@ -19,6 +19,7 @@ time_per=60
 jobs=2
 long=0
 merge=0
+build_only=0
 harnesses=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -26,6 +27,7 @@ while [ $# -gt 0 ]; do
     --jobs) jobs=$2; shift 2 ;;
     --long) long=1; time_per=3600; shift ;;
     --merge) merge=1; shift ;;
+    --build-only) build_only=1; shift ;;
     -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     fuzz_*) harnesses+=("$1"); shift ;;
     *) echo "fuzz.sh: unknown argument '$1'" >&2; exit 2 ;;
@@ -40,6 +42,7 @@ if [ ! -f "$B/build.ninja" ]; then
     -DBIPOSE_BUILD_SIM=OFF -DBIPOSE_BUILD_TESTS=OFF -DBIPOSE_BUILD_BENCH=OFF >/dev/null
 fi
 cmake --build "$B" --target "${harnesses[@]}" -j "${BIPOSE_JOBS:-2}"
+[ "$build_only" = 0 ] || exit 0
 
 mkdir -p "$B/logs" "$B/artifacts" "$B/work"
 # Seconds for one harness: fuzz_cli_files and fuzz_cli_args have few paths to

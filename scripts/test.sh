@@ -149,8 +149,14 @@ cmake --build build/asan -j "$jobs"
 end_step
 bg_wait "gates"
 
+# The fuzzers' clang build needs nothing of the sanitizer tests: it runs beside them.
+bg_start "libFuzzer build" bash scripts/fuzz.sh --build-only
+
 step "ASan+UBSan tests"
 ctest --test-dir build/asan --output-on-failure -j "$jobs"
+
+end_step
+bg_wait "libFuzzer build"
 
 step "libFuzzer" "clang, ASan+UBSan, 30 s per harness; scripts/fuzz.sh --long for more"
 bash scripts/fuzz.sh --time 30
