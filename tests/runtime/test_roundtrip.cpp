@@ -1,12 +1,16 @@
 // Round trip: a model trained by bipose_train from synthetic demonstrations,
-// written to bytes, read by the runtime and stepped, gives the same attractors
-// as the host reproduction (bipose::train::reproduce_bimanual, what
-// `bipose regress` prints): 1e-12 in double, a stated tolerance in float.
+// written to bytes, read by the runtime and stepped, gives the attractors of
+// the dense reference (testkit's DenseReference, on the same bytes): 1e-12 in
+// double, a stated tolerance in float. The host reproduction
+// (bipose::train::reproduce_bimanual, what `bipose regress` prints, a product,
+// not the reference) is checked against the same reference, so the tool and
+// the runtime agree.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <memory>
 
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
@@ -46,7 +50,7 @@ std::vector<bipose::train::BimanualDemo> synth_demos(int n) {
 
 }  // namespace
 
-TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both orders, P = 1 and 2",
+TEST_CASE("trained model: runtime tick and host reproduction == dense reference (1e-12 double), both orders, P = 1 and 2",
           "[runtime][roundtrip]") {
   for (int P : {2, 1}) {
     auto demos = synth_demos(4);
@@ -64,37 +68,41 @@ TEST_CASE("trained model: runtime tick == host reproduction (1e-12 double), both
     info.loglik = em.loglik;
     const std::vector<std::uint8_t> bytes = bipose::train::model_bytes(em.model, info);
     const bipose::train::HostModel hm = bipose::train::parse_model("roundtrip", bytes);
+    const bipose_test::DenseReference ref(bytes);
     for (auto order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
       auto rd = std::make_unique<Reproducer<double, 16, 2>>();
       auto rf = std::make_unique<Reproducer<float, 16, 2>>();
       REQUIRE(rd->load(bytes.data(), bytes.size(), order) == Status::ok);
       REQUIRE(rf->load(bytes.data(), bytes.size(), order) == Status::ok);
-      double worst_d = 0, worst_fp = 0, worst_fq = 0;
+      double worst_d = 0, worst_fp = 0, worst_fq = 0, worst_host = 0;
       int steps = 0;
       for (const auto& demo : demos)
         for (std::size_t i = 0; i < demo.size(); i += 3, ++steps) {
           Pose<double> l = demo.left[i], r = demo.right[i], o = demo.object[i];
           if (i % 2) r.q = -r.q;  // the runtime aligns signs itself
+          const Eigen::VectorXd x = ref.bimanual(order, demo.t[i], l, r, o).x;
           const Eigen::VectorXd host =
               bipose::train::reproduce_bimanual(hm.gmm, hm.info, demo.t[i], l, r, o, order).mu;
+          worst_host = std::max(worst_host, (host - x).lpNorm<Eigen::Infinity>());
           double xd[14] = {};
           REQUIRE(regress_bimanual(rd->model(), rd->workspace(), demo.t[i], l, r, o, xd) == Status::ok);
           Pose<float> lf{l.p.cast<float>(), l.q.cast<float>()}, rf_{r.p.cast<float>(), r.q.cast<float>()},
               of{o.p.cast<float>(), o.q.cast<float>()};
           float xf[14] = {};
           REQUIRE(regress_bimanual(rf->model(), rf->workspace(), float(demo.t[i]), lf, rf_, of, xf) == Status::ok);
-          for (int k = 0; k < 14; ++k) worst_d = std::max(worst_d, std::abs(xd[k] - host[k]));
-          for (int k : {0, 1, 2, 7, 8, 9}) worst_fp = std::max(worst_fp, std::abs(double(xf[k]) - host[k]));
-          for (int k : {3, 4, 5, 6, 10, 11, 12, 13}) worst_fq = std::max(worst_fq, std::abs(double(xf[k]) - host[k]));
+          for (int k = 0; k < 14; ++k) worst_d = std::max(worst_d, std::abs(xd[k] - x[k]));
+          for (int k : {0, 1, 2, 7, 8, 9}) worst_fp = std::max(worst_fp, std::abs(double(xf[k]) - x[k]));
+          for (int k : {3, 4, 5, 6, 10, 11, 12, 13}) worst_fq = std::max(worst_fq, std::abs(double(xf[k]) - x[k]));
         }
       INFO("P " << P << " order " << order_name(order) << " steps " << steps << " double " << worst_d << " float pos "
-                << worst_fp << " m, float quat " << worst_fq);
+                << worst_fp << " m, float quat " << worst_fq << ", host " << worst_host);
       CHECK(worst_d < 1e-12);
+      CHECK(worst_host < 1e-12);
       // Stated float tolerance (docs/runtime.md): 1e-4 m, 1e-3 per quaternion component.
       CHECK(worst_fp < 1e-4);
       CHECK(worst_fq < 1e-3);
-      WARN("P " << P << " order " << order_name(order) << " steps " << steps << " double " << worst_d << " float pos "
-                << worst_fp << " m, float quat " << worst_fq);
+      WARN("vs reference: P " << P << " order " << order_name(order) << " steps " << steps << " double " << worst_d
+                               << " float pos " << worst_fp << " m, float quat " << worst_fq << ", host " << worst_host);
     }
   }
 }

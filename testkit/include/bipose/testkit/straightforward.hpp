@@ -1,18 +1,22 @@
 // The dense reference: the straightforward reproduction (as the PbDlib C++
 // port writes it), dynamic Eigen matrices, every frame's A Sigma A^T and an
-// inverse per frame and component every tick, then the product and GMR.
-// Heap-allocating on purpose. The one reference the conformance tests compare
-// the runtime with, and the baseline of bench/bench_runtime.cpp. Independent
-// of runtime/ and of la:: (shares only core's frames and core's rule for an
-// input outside the trained range, core/mixture.hpp).
+// inverse per frame and component every tick, then the product and GMR, the
+// attractors' covariance by the law of total covariance, and the input held
+// inside the trained range. Heap-allocating on purpose. The one reference the
+// runtime's conformance tests compare it with (through reference.hpp, compiled
+// once in bipose_testkit_reference), and the baseline of bench/bench_runtime.cpp
+// and bench/gate_tick.cpp. Written from the equations (paper eq. 4, GMR;
+// docs/runtime.md for the hemisphere rule and the trained range), independent
+// of runtime/, of la:: and of train/ (the host reproduction there is a product
+// the tools use, not a reference); it shares only core's frames and quaternions.
 #pragma once
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "bipose/core/frames.hpp"
-#include "bipose/core/mixture.hpp"
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 
@@ -111,29 +115,69 @@ inline Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> hemisphere_flip(const bi
   return F;
 }
 
-/// Straightforward evaluation for dense frames A[j], b[j] (D x D, D).
+/// The trained range of the input (docs/runtime.md "Past the trained time
+/// range"): frame 0's marginal of the input, sum_k pi_k N(mu_t,k, Sigma_tt,k),
+/// has mean mean and variance var; the range is mean -+ sqrt(3 var) (the
+/// support of the uniform distribution with those moments), mapped to the world
+/// by frame 0's input row a t' + b. The whole line when it overflows.
 template <class S>
-inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
-    const DenseModel<S>& m, bool gmr_first, const std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>& A,
-    const std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>>& b, S t) {
+inline void dense_input_range(const DenseModel<S>& m, S a, S b, S& lo, S& hi) {
+  using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+  Vec pi(m.K), mt(m.K), vt(m.K);
+  for (int k = 0; k < m.K; ++k) {
+    pi[k] = m.priors[std::size_t(k)];
+    mt[k] = m.mu[0][std::size_t(k)][0];
+    vt[k] = m.sigma[0][std::size_t(k)](0, 0);
+  }
+  const S mean = pi.dot(mt);
+  const S var = pi.dot(vt + (mt.array() - mean).square().matrix());
+  const S h = std::sqrt(S(3) * var);
+  const S x0 = a * (mean - h) + b, x1 = a * (mean + h) + b;
+  lo = -std::numeric_limits<S>::infinity();
+  hi = std::numeric_limits<S>::infinity();
+  if (std::isfinite(x0) && std::isfinite(x1)) {
+    lo = std::min(x0, x1);
+    hi = std::max(x0, x1);
+  }
+}
+
+/// Everything the reference gives for one input: x, the outputs (D - 1) with
+/// each quaternion block normalised; raw, the same before normalisation; cov,
+/// the covariance of raw ((D - 1) x (D - 1), only when asked for); clamped, the
+/// input was outside the trained range and was evaluated at its nearest end.
+template <class S>
+struct DenseResult {
+  Eigen::Matrix<S, Eigen::Dynamic, 1> x, raw;
+  Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> cov;
+  bool clamped = false;
+};
+
+/// Straightforward reproduction for dense frames A[j], b[j] (D x D, D).
+template <class S>
+inline DenseResult<S> straightforward_full(const DenseModel<S>& m, bool gmr_first,
+                                           const std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>& A,
+                                           const std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>>& b, S t,
+                                           bool with_cov) {
   using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
   using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
   const int D = m.D, K = m.K, P = m.P, O = D - 1;
-  // Outside the trained range the input is clamped into it (frame 0's range,
-  // mapped by its input row), as every reproduction path does, when every
-  // frame leaves the input apart.
+  const S reg = static_cast<S>(m.info.reg);
+  DenseResult<S> r;
+  // Outside the trained range the input is held at its nearest end, when
+  // every frame leaves the input apart (else it has no world range of its own).
   bool decoupled = true;
   for (int j = 0; j < P; ++j) {
     decoupled = decoupled && A[std::size_t(j)](0, 0) != S(0);
     for (int c = 1; c < D; ++c)
       decoupled = decoupled && A[std::size_t(j)](0, c) == S(0) && A[std::size_t(j)](c, 0) == S(0);
   }
-  bool clamped = false;
-  const bipose::InputRange<S> range = bipose::trained_input_range<S>(
-      K, [&m](int k) { return m.priors[std::size_t(k)]; }, [&m](int k) { return m.mu[0][std::size_t(k)][0]; },
-      [&m](int k) { return m.sigma[0][std::size_t(k)](0, 0); });
-  if (decoupled) t = bipose::clamp_input(t, bipose::map_input_range(range, A[0](0, 0), b[0][0]), clamped);
-  Vec out;
+  if (decoupled) {
+    S lo, hi;
+    dense_input_range<S>(m, A[0](0, 0), b[0][0], lo, hi);
+    r.clamped = t < lo || t > hi;
+    t = std::min(std::max(t, lo), hi);
+  }
+  Vec& out = r.raw;
   if (!gmr_first) {
     std::vector<Vec> mus(static_cast<std::size_t>(K));
     std::vector<Mat> sigmas(static_cast<std::size_t>(K));
@@ -156,10 +200,11 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
       mus[std::size_t(k)] = sigmas[std::size_t(k)] * eta;
     }
     if (!decoupled) {
-      dense_gmr<S>(m.priors, mus, sigmas, t, S(0), out, nullptr);
+      dense_gmr<S>(m.priors, mus, sigmas, t, reg, out, with_cov ? &r.cov : nullptr);
     } else {
       // Time weights from frame 0's marginal of the input; each component's
-      // product conditioned on t.
+      // product conditioned on t (mean y_k, covariance C_k), then the law of
+      // total covariance + reg I.
       std::vector<S> w(static_cast<std::size_t>(K));
       S wsum = 0;
       for (int k = 0; k < K; ++k) {
@@ -169,11 +214,17 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
         wsum += w[std::size_t(k)];
       }
       out = Vec::Zero(O);
+      if (with_cov) r.cov = Mat::Zero(O, O);
       for (int k = 0; k < K; ++k) {
         const Vec& mk = mus[std::size_t(k)];
         const Mat& sk = sigmas[std::size_t(k)];
-        out += (w[std::size_t(k)] / wsum) * (mk.tail(O) + sk.col(0).tail(O) * ((t - mk[0]) / sk(0, 0)));
+        const S h = w[std::size_t(k)] / wsum;
+        const Vec y = mk.tail(O) + sk.col(0).tail(O) * ((t - mk[0]) / sk(0, 0));
+        out += h * y;
+        if (with_cov)
+          r.cov += h * (sk.bottomRightCorner(O, O) - sk.col(0).tail(O) * sk.row(0).tail(O) / sk(0, 0) + y * y.transpose());
       }
+      if (with_cov) r.cov += reg * Mat::Identity(O, O) - out * out.transpose();
     }
   } else {
     Mat lam = Mat::Zero(O, O);
@@ -182,7 +233,7 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
       Vec mj;
       Mat sj;
       const S tj = (t - b[std::size_t(j)][0]) / A[std::size_t(j)](0, 0);
-      dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], tj, static_cast<S>(m.info.reg), mj, &sj);
+      dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], tj, reg, mj, &sj);
       const Mat Ao = A[std::size_t(j)].bottomRightCorner(O, O);
       Mat sw = Ao * sj * Ao.transpose();
       Vec mw = Ao * mj + b[std::size_t(j)].tail(O);
@@ -194,33 +245,56 @@ inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
       lam += lj;
       eta += lj * mw;
     }
-    out = lam.inverse() * eta;
+    const Mat s = lam.inverse();
+    out = s * eta;
+    if (with_cov) r.cov = s;
   }
+  r.x = out;
   for (int q = 0; q < m.info.Q; ++q) {
     const int s = m.info.quat_start[q];
     if (s == 0) continue;
-    out.segment(s - 1, 4).normalize();
+    r.x.segment(s - 1, 4).normalize();
   }
-  return out;
+  return r;
 }
 
-/// Straightforward bimanual regression at t for measured poses (with the
-/// same hemisphere alignment as the runtime: left -> ref 0, right -> ref 1, object -> ref 2).
+/// The normalised outputs of straightforward_full.
 template <class S>
-inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_bimanual(const DenseModel<S>& m, bool gmr_first, S t,
-                                                                     bipose::Pose<S> left, bipose::Pose<S> right,
-                                                                     bipose::Pose<S> object) {
+inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_eval(
+    const DenseModel<S>& m, bool gmr_first, const std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>& A,
+    const std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>>& b, S t) {
+  return straightforward_full<S>(m, gmr_first, A, b, t, false).x;
+}
+
+/// The bimanual task frames for measured poses (with the same hemisphere
+/// alignment as the runtime: left -> ref 0, right -> ref 1, object -> ref 2).
+template <class S>
+inline void straightforward_frames(const DenseModel<S>& m, bipose::Pose<S> left, bipose::Pose<S> right,
+                                   bipose::Pose<S> object,
+                                   std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>& A,
+                                   std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>>& b) {
   using namespace bipose;
   left.q = align_hemisphere(left.q, m.ref[0]);
   right.q = align_hemisphere(right.q, m.ref[1]);
   object.q = align_hemisphere(object.q, m.ref[2]);
-  std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>> A(static_cast<std::size_t>(m.P));
-  std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>> b(static_cast<std::size_t>(m.P));
+  A.resize(static_cast<std::size_t>(m.P));
+  b.resize(static_cast<std::size_t>(m.P));
   for (int j = 0; j < m.P; ++j) {
     const Frame<S, 15> f = m.info.frame_kind[j] == FrameKind::partner ? partner_frame(left, right) : object_frame(object);
     A[std::size_t(j)] = f.A;
     b[std::size_t(j)] = f.b;
   }
+}
+
+/// Straightforward bimanual regression at t for measured poses.
+template <class S>
+inline Eigen::Matrix<S, Eigen::Dynamic, 1> straightforward_bimanual(const DenseModel<S>& m, bool gmr_first, S t,
+                                                                     const bipose::Pose<S>& left,
+                                                                     const bipose::Pose<S>& right,
+                                                                     const bipose::Pose<S>& object) {
+  std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>> A;
+  std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>> b;
+  straightforward_frames<S>(m, left, right, object, A, b);
   return straightforward_eval<S>(m, gmr_first, A, b, t);
 }
 
