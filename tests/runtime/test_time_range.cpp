@@ -2,11 +2,15 @@
 // the range derived from the time marginal, the runtime in double, float and
 // fixed point and the host reproduction hold the attractor at the range's end
 // for t far past it (60 s, 1e6 s on 8 s demonstrations) or before it (t < 0),
-// report time_clamped (not a fault), stay finite and allocate nothing.
+// report time_clamped (not a fault), stay finite and allocate nothing. The
+// double runtime's clamped attractors are compared with the dense reference
+// (testkit's DenseReference, which computes the range densely on its own); the
+// host reproduction (a product the tools use, not the reference) with both.
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -20,6 +24,7 @@
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
 #include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "property.hpp"
 #include "reliability_support.hpp"
 #include "bipose/testkit/trace.hpp"
@@ -174,13 +179,13 @@ TEST_CASE("time past the trained range: double and float runtime hold the end at
 
 TEST_CASE("time past the trained range: the fixed-point tick holds the end attractor, time_clamped, no heap",
           "[runtime][time_range][fixed_point]") {
+  double worst_fixed = 0;
   for (const auto& bytes : trained_models()) {
     REQUIRE(!bytes.empty());
     auto md = std::make_unique<Model<double, 15, KM, PM>>();
     auto mf = std::make_unique<Model<float, 15, KM, PM>>();
     REQUIRE(md->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
     REQUIRE(mf->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
-    auto ws = std::make_unique<Workspace<double, KM>>();
     auto qws = std::make_unique<fx::WorkspaceQ<KM>>();
     for (int from_float = 0; from_float < 2; ++from_float) {
       auto qm = std::make_unique<QModel>();
@@ -204,13 +209,18 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
       fx::ArmCommandQ end_cmd[2], begin_cmd[2], cmd[2];
       REQUIRE(fx::tick_q(*qm, *qws, qm->t_end, arm[0], arm[1], obj, end_cmd) == Status::ok);
       REQUIRE(fx::tick_q(*qm, *qws, qm->t_begin, arm[0], arm[1], obj, begin_cmd) == Status::ok);
-      // Against the double runtime at the range's end: the fixed-point accuracy.
-      double xd[14];
-      REQUIRE(regress_bimanual(*md, *ws, md->input_range.end, Pose<double>{in.left.p, in.left.q},
-                               Pose<double>{in.right.p, in.right.q}, in.object, xd) == Status::ok);
+      // Against the dense reference at the range's end: the fixed-point accuracy.
+      const Eigen::VectorXd xd =
+          bipose_test::DenseReference(bytes)
+              .bimanual(ReproductionOrder::gmr_then_product, md->input_range.end, Pose<double>{in.left.p, in.left.q},
+                        Pose<double>{in.right.p, in.right.q}, in.object)
+              .x;
       for (int a = 0; a < 2; ++a)
-        for (int i = 0; i < 3; ++i)
-          CHECK(std::fabs(std::ldexp(double(end_cmd[a].attractor.p[i]), -fx::kPFrac) - xd[7 * a + i]) < 1e-4);
+        for (int i = 0; i < 3; ++i) {
+          const double e = std::fabs(std::ldexp(double(end_cmd[a].attractor.p[i]), -fx::kPFrac) - xd[7 * a + i]);
+          worst_fixed = std::fmax(worst_fixed, e);
+          CHECK(e < 1e-4);
+        }
       // The caller's seconds -> Q16 conversion saturates (q_of), so 1e6 s
       // cannot overflow the int32 input.
       CHECK(fx::q_of(1e6, fx::kTFrac) == INT32_MAX);
@@ -233,12 +243,15 @@ TEST_CASE("time past the trained range: the fixed-point tick holds the end attra
       }
     }
   }
+  std::printf("time range: fixed-point end attractor vs reference worst %.3g m\n", worst_fixed);
 }
 
-TEST_CASE("time past the trained range: the host reproduction clamps as the runtime does",
+TEST_CASE("time past the trained range: the double runtime clamps as the dense reference does, and so does the host",
           "[runtime][time_range][host]") {
+  double worst_ref = 0, worst_host = 0;
   for (const auto& bytes : trained_models()) {
     REQUIRE(!bytes.empty());
+    const bipose_test::DenseReference ref(bytes);
     const bipose::train::HostModel hm = bipose::train::parse_model("model", bytes);
     const InputRange<double> r = bipose::train::trained_range(hm.gmm);
     const TickInput<double> in = last_row_at<double>(0.0);
@@ -249,17 +262,31 @@ TEST_CASE("time past the trained range: the host reproduction clamps as the runt
       auto md = std::make_unique<Model<double, 15, KM, PM>>();
       REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
       auto ws = std::make_unique<Workspace<double, KM>>();
-      for (double t : {60.0, 1e6, -1.0}) {
-        const auto rep = bipose::train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
-        CHECK(rep.input_clamped);
-        const auto& ref = t > 0 ? end : bipose::train::reproduce_bimanual(hm.gmm, hm.info, r.begin, l, rr, in.object, o);
-        CHECK((rep.mu - ref.mu).lpNorm<Eigen::Infinity>() == 0.0);
+      // The reference's own range has the runtime's ends (to rounding).
+      const InputRange<double> rt = md->input_range;
+      CHECK(!ref.bimanual(o, rt.end - 1e-9, l, rr, in.object).clamped);
+      CHECK(!ref.bimanual(o, rt.begin + 1e-9, l, rr, in.object).clamped);
+      CHECK(ref.bimanual(o, rt.end + 1e-9, l, rr, in.object).clamped);
+      CHECK(ref.bimanual(o, rt.begin - 1e-9, l, rr, in.object).clamped);
+      for (double t : {60.0, 1e6, -1.0, std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest()}) {
+        INFO("order " << order_name(o) << " t " << t);
         double x[14];
         CHECK(regress_bimanual(*md, *ws, t, l, rr, in.object, x) == Status::time_clamped);
-        for (int i = 0; i < 14; ++i) CHECK(std::fabs(x[i] - rep.mu[i]) < 1e-12);
+        const bipose_test::Reference dense = ref.bimanual(o, t, l, rr, in.object);
+        CHECK(dense.clamped);
+        for (int i = 0; i < 14; ++i) worst_ref = std::fmax(worst_ref, std::fabs(x[i] - dense.x[i]));
+        // The host path: clamps, holds the end exactly, agrees with the runtime.
+        const auto rep = bipose::train::reproduce_bimanual(hm.gmm, hm.info, t, l, rr, in.object, o);
+        CHECK(rep.input_clamped);
+        const auto& held = t > 0 ? end : bipose::train::reproduce_bimanual(hm.gmm, hm.info, r.begin, l, rr, in.object, o);
+        CHECK((rep.mu - held.mu).lpNorm<Eigen::Infinity>() == 0.0);
+        for (int i = 0; i < 14; ++i) worst_host = std::fmax(worst_host, std::fabs(x[i] - rep.mu[i]));
       }
     }
   }
+  std::printf("time range, clamped: double runtime vs reference worst %.3g, vs host %.3g\n", worst_ref, worst_host);
+  CHECK(worst_ref < 1e-12);
+  CHECK(worst_host < 1e-12);
 }
 
 TEST_CASE("time past the trained range: generic models clamp the input through frame 0's input row",
@@ -272,6 +299,7 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
   const auto bytes = bipose_test::make_model_file(g, o, false, 4);
   REQUIRE(!bytes.empty());
   const bipose::train::HostModel hm = bipose::train::parse_model("generic", bytes);
+  double worst_ref = 0;
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
     auto m = std::make_unique<Model<double, DM, 4, 2>>();
     auto ws = std::make_unique<GenericWorkspace<double, DM, 4, 2>>();
@@ -291,6 +319,9 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
     f[1].b[0] = 1.0;
     hf[0] = bipose::train::TaskFrame{f[0].A, f[0].b};
     hf[1] = bipose::train::TaskFrame{f[1].A, f[1].b};
+    const bipose_test::DenseReference ref(bytes);
+    const std::vector<Eigen::MatrixXd> RA{hf[0].A, hf[1].A};
+    const std::vector<Eigen::VectorXd> Rb{hf[0].b, hf[1].b};
     const double end = 2.0 * m->input_range.end + 1.0;
     double at_end[DM], out[DM];
     REQUIRE(evaluate(*m, *ws, f, end, at_end) == Status::ok);
@@ -300,6 +331,9 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       CHECK(evaluate(*m, *ws, f, t, out) == Status::time_clamped);
       CHECK(scope.count() == 0);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(out[i] - at_end[i]) < 1e-12);
+      const bipose_test::Reference dense = ref.eval(order, RA, Rb, t);
+      CHECK(dense.clamped);
+      for (int i = 0; i < 3; ++i) worst_ref = std::fmax(worst_ref, std::fabs(dense.x[i] - out[i]));
       const auto h = bipose::train::reproduce(hm.gmm, t, hf, order);
       CHECK(h.input_clamped);
       for (int i = 0; i < 3; ++i) CHECK(std::fabs(h.mu[i] - out[i]) < 1e-9);
@@ -311,6 +345,9 @@ TEST_CASE("time past the trained range: generic models clamp the input through f
       CHECK(evaluate(*m, *ws, f, end + 1.0, out) == Status::ok);
       hf[0] = bipose::train::TaskFrame{f[0].A, f[0].b};
       CHECK(!bipose::train::reproduce(hm.gmm, end + 1.0, hf, ReproductionOrder::product_then_gmr).input_clamped);
+      CHECK(!ref.eval(order, {hf[0].A, hf[1].A}, Rb, end + 1.0).clamped);
     }
   }
+  std::printf("time range, generic, clamped: runtime vs reference worst %.3g\n", worst_ref);
+  CHECK(worst_ref < 1e-12);
 }
