@@ -26,7 +26,7 @@ DOCS = {
         "bash scripts/run.sh"),
     "docs/performance.md": (
         r"Measured on: git ([0-9a-f]{7,40})",
-        ["core", "runtime", "train", "sim", "bench", "testkit", "scripts/perf_report.py", "scripts/bench_gate.py",
+        ["core", "runtime", "train", "sim", "bench", "testkit", "python/src", "scripts/perf_report.py", "scripts/bench_gate.py",
          ":(exclude)bench/budgets"],
         "/usr/bin/python3 scripts/perf_report.py"),
     "docs/target-measurements.md": (

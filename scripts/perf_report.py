@@ -136,6 +136,94 @@ def budgets_at(rev, path):
         return None
 
 
+# ----------------------------------------------------------------------------
+# the Python package (bench/bench_python.py)
+# ----------------------------------------------------------------------------
+PY_HEADING = "## The Python package against the native tick (bench/bench_python.py)"
+
+
+def python_bench(build_dir, reps):
+    """bench/bench_python.py's figures ({"model", "cases"}), or None without the package built."""
+    if not os.path.exists(os.path.join(build_dir, "python", "bipose", "__init__.py")):
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "py.json")
+        p = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "bench_python.py"), "--build-dir", build_dir,
+                            "--repeats", str(reps), "--json", out], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+        if p.returncode != 0:
+            print(p.stderr, file=sys.stderr)
+            return None
+        with open(out) as f:
+            return json.load(f)
+
+
+def python_rows(py, cmd):
+    """The summary table's rows of the Python package."""
+    rows = []
+    for c in py["cases"]:
+        rows.append(f"| Python batch `reproduce` of {c['ticks']:,} ticks, {c['precision']} {c['order']}: tick rate / native "
+                    f"tick rate (ns/tick batch, native) | **{100 * c['batch_rate_ratio']:.0f}%** ({c['batch_ns']:,.0f}, "
+                    f"{c['native_ns']:,.0f}) | {cmd} |")
+        rows.append(f"| Python `tick()` call, {c['precision']} {c['order']}: ns above the native tick, new outputs / "
+                    f"`out=` arrays | **{c['tick_overhead_ns']:,.0f} / {c['tick_out_overhead_ns']:,.0f}** | {cmd} |")
+    return rows
+
+
+def python_section(py, cmd, reps):
+    L = [PY_HEADING + "\n"]
+    w = L.append
+    w(f"Measured at git {git_rev()}.\n")
+    w(f"{cmd}: the host gate's trained K = 10, P = 2 model and its 300-row trace (testkit/data, as")
+    w("`gate_tick`), resampled to the rows of each measurement over the same 3 s, so every tick moves. *Native*")
+    w("is the runtime's tick alone over the same rows, compiled in the same extension (`Reproducer._native_seconds`:")
+    w("inputs converted before the loop; the extension's capacity, K <= 64); the batch and the Python loop convert")
+    w("theirs. Thread CPU time, medians")
+    w(f"over {reps} interleaved rounds; each round's ratio is taken within the round, so the machine's load cancels.")
+    w(f"The per-call cost is a Python loop of `tick(t, left, right, object)` over {py['cases'][0]['tick_rows']:,} rows (arguments prepared")
+    w("as float64 row views), minus the native tick over the same rows: with new output arrays, and with `out=`")
+    w("arrays written in place.\n")
+    w("| precision | order | batch ns/tick | native ns/tick | batch rate / native | tick() ns | tick(out=) ns | native ns | above native: new / out= |")
+    w("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for c in py["cases"]:
+        w(f"| {c['precision']} | {c['order']} | {c['batch_ns']:,.0f} | {c['native_ns']:,.0f} | {100 * c['batch_rate_ratio']:.0f}% | "
+          f"{c['tick_ns']:,.0f} | {c['tick_out_ns']:,.0f} | {c['tick_native_ns']:,.0f} | {c['tick_overhead_ns']:,.0f} / "
+          f"{c['tick_out_overhead_ns']:,.0f} |")
+    w("")
+    w("A float64 C-contiguous numpy argument is read in place from the array object (no call into numpy), the")
+    w("status string is made once, the GIL is kept for a tick (releasing it costs more than it saves) and released")
+    w("for a batch. What remains of a call is pybind11's dispatch, the output arrays and the tuple, and the Python")
+    w("loop itself.\n")
+    return L
+
+
+def python_only(a, bd):
+    """--python-only: measures the Python package and replaces that section (and its summary rows) in the page."""
+    py = python_bench(bd, a.reps)
+    if py is None:
+        print("perf_report: no Python package in " + bd, file=sys.stderr)
+        return 1
+    cmd = f"`/usr/bin/python3 bench/bench_python.py --build-dir {os.path.relpath(bd, ROOT)} --repeats {a.reps}`"
+    with open(a.o) as f:
+        lines = f.read().split("\n")
+    lines = [ln for ln in lines if not ln.startswith("| Python ")]
+    if PY_HEADING in lines:
+        i = lines.index(PY_HEADING)
+        j = next(k for k in range(i + 1, len(lines)) if lines[k].startswith("## "))
+        del lines[i:j]
+    else:
+        i = lines.index("## The gate (README command (2))")
+    lines[i:i] = "\n".join(python_section(py, cmd, a.reps)).split("\n")
+    # The summary rows go at the end of the "Every figure" table.
+    t = lines.index("## Every figure")
+    end = next(k for k in range(t + 3, len(lines)) if not lines[k].startswith("|"))
+    lines[end:end] = python_rows(py, cmd)
+    with open(a.o, "w") as f:
+        f.write("\n".join(lines))
+    print(f"wrote {a.o} (Python section only)")
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.path.join(ROOT, "build", "bench"))
@@ -145,9 +233,16 @@ def main():
     ap.add_argument("--reps", type=int, default=5, help="Google Benchmark repetitions (default 5)")
     ap.add_argument("--v3-build-dir", default=os.path.join(ROOT, "build", "release-v3"),
                     help="the x86-64-v3 build (preset release-v3) measured beside it; skipped if not configured")
+    ap.add_argument("--python-only", action="store_true",
+                    help="measure only the Python package (bench/bench_python.py; builds bipose_python) and "
+                         "replace its section and rows in the existing page")
     ap.add_argument("-o", default=os.path.join(ROOT, "docs", "performance.md"))
     a = ap.parse_args()
     bd = os.path.abspath(a.build_dir)
+    if a.python_only:
+        if not a.no_build and os.path.isdir(os.path.join(bd, "python")):
+            ensure_built(bd, ["bipose_python"])
+        return python_only(a, bd)
     bin_dir = os.path.join(bd, "bench")
     rel_bd = os.path.relpath(bd, ROOT)
     rb = rel_bd + "/bench"  # for the commands printed in the doc
@@ -157,6 +252,8 @@ def main():
     have_v3 = os.path.exists(os.path.join(v3d, "CMakeCache.txt"))
     if have_v3 and not a.no_build:
         ensure_built(v3d, ["gate_tick", "bench_runtime"])
+    if not a.no_build and os.path.isdir(os.path.join(bd, "python")):
+        ensure_built(bd, ["bipose_python"])  # the Python package, where it is configured
     load_schema(bd)
     figdir = os.path.join(ROOT, "docs", "figures")
     os.makedirs(figdir, exist_ok=True)
@@ -199,7 +296,7 @@ def main():
     tr_secs = {s: cg(bin_dir, "gate_train", ["2", str(s), "10", str(IT)]) for s in (2, 4, 8)}
     tr_K = {K: cg(bin_dir, "gate_train", ["2", "4", str(K), str(IT)]) for K in (2, 5, 10, 15)}
 
-    gb_rt = gb_tr = gb_sim = None
+    gb_rt = gb_tr = gb_sim = gb_py = None
     if not a.no_wallclock:
         print("perf_report: bench_runtime", flush=True)
         gb_rt = gbench(os.path.join(bin_dir, "bench_runtime"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.05"])
@@ -212,6 +309,8 @@ def main():
             rounds = [(gbench(os.path.join(bin_dir, "bench_runtime"), [flt, "--benchmark_repetitions=3", "--benchmark_min_time=0.3"]),
                        gbench(os.path.join(v3d, "bench", "bench_runtime"), [flt, "--benchmark_repetitions=3", "--benchmark_min_time=0.3"]))
                       for _ in range(3)]
+        print("perf_report: bench_python", flush=True)
+        gb_py = python_bench(bd, a.reps)
         print("perf_report: bench_sim", flush=True)
         gb_sim = gbench(os.path.join(bin_dir, "bench_sim"), [f"--benchmark_repetitions={a.reps}", "--benchmark_min_time=0.2"])
 
@@ -329,6 +428,10 @@ def main():
                 st = gb_sim[f"BM_PlantStep/integrator:{i}"]["median"].get("integrator_steps_per_tick", 0)
                 w(f"| Simbody plant, one 1 ms control tick ({n}): µs median / max / worst tick | {c[0]:.0f} / {c[1]:.0f} / {c[2]:.0f} "
                   f"({st:.1f} integrator steps/tick) | `{rb}/bench_sim --benchmark_repetitions={a.reps}` |")
+    py_cmd = f"`/usr/bin/python3 bench/bench_python.py --build-dir {rel_bd} --repeats {a.reps}`"
+    if gb_py:
+        for row in python_rows(gb_py, py_cmd):
+            w(row)
     if a.no_wallclock:
         w("| wall-clock figures | skipped (`--no-wallclock`) | |")
     w("")
@@ -603,6 +706,9 @@ def main():
             pp = gb_cell(gb_tr, f"BM_Preprocess/demos:{d}/seconds:{s}", "ms")
             w(f"| {d} | {s} | {K} | {d * s * 100:,} | {f'{c[0]:.1f} ({c[1]:.1f})' if c else '–'} | {f'{pp[0]:.2f} ({pp[1]:.2f})' if pp and K == 10 else ''} |")
         w("")
+
+    if gb_py:
+        L.extend(python_section(gb_py, py_cmd, a.reps))
 
     # ------------------------------------------------------------------ gate
     w("## The gate (README command (2))\n")
