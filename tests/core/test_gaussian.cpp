@@ -13,6 +13,7 @@
 
 #include "bipose/core/linalg.hpp"
 #include "bipose/core/mixture.hpp"
+#include "bipose/testkit/packed.hpp"
 #include "bipose/testkit/random_draws.hpp"
 #include "property.hpp"
 
@@ -34,26 +35,15 @@ Vec random_vec(std::mt19937_64& g, int n) {
   return v;
 }
 Mat spd(std::mt19937_64& g, int n, double lo, double hi) { return bipose_test::random_spd<Eigen::Dynamic>(g, n, lo, hi); }
-std::vector<double> pack(const Mat& A) {
-  const int n = int(A.rows());
-  std::vector<double> p(std::size_t(la::packed_size(n)));
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c <= r; ++c) p[std::size_t(la::pidx(r, c))] = A(r, c);
-  return p;
-}
-Mat unpack(const double* p, int n) {
-  Mat A(n, n);
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c < n; ++c) A(r, c) = p[la::pidx(r, c)];
-  return A;
-}
+using bipose_test::pack_lower;
+using bipose_test::unpack_symmetric;
 // A^-1 from the packed factor of A (block SKIP.. of a), as the runtime forms a covariance.
 template <int SKIP = 0>
 Mat inverse_from_factor(const double* a, const double* inv_diag, int n) {
   std::vector<double> Z(std::size_t(la::packed_size(n))), out(Z.size());
   la::lower_inverse<0, SKIP>(a, inv_diag, n, Z.data());
   la::lower_gram(Z.data(), n, out.data());
-  return unpack(out.data(), n);
+  return unpack_symmetric(out.data(), n);
 }
 }  // namespace
 
@@ -65,14 +55,14 @@ TEST_CASE("log-densities from the factor of the covariance and of the precision 
     const Mat S = spd(g, n, 0.05, 3.0);
     const Vec mu = random_vec(g, n), x = random_vec(g, n);
     const double ref = dense_log_pdf(x, mu, S);
-    std::vector<double> a = pack(S), inv_diag(static_cast<std::size_t>(n));
+    std::vector<double> a = pack_lower(S), inv_diag(static_cast<std::size_t>(n));
     REQUIRE(la::cholesky<0>(a.data(), n, inv_diag.data()));
     Vec z = x - mu;
     la::forward<0>(a.data(), inv_diag.data(), n, z.data());
     const double from_factor = -0.5 * (n * la::kLog2Pi<double> + la::log_det(a.data(), n) + z.squaredNorm());
     REQUIRE(from_factor == Approx(ref).epsilon(1e-11));
     // Precision form: log det Lambda = -log det Sigma, quadratic d^T Lambda d.
-    const std::vector<double> lam = pack(S.inverse());
+    const std::vector<double> lam = pack_lower(S.inverse());
     std::vector<double> l = lam, ld(static_cast<std::size_t>(n));
     REQUIRE(la::cholesky<0>(l.data(), n, ld.data()));
     const Vec d = x - mu;
@@ -99,7 +89,7 @@ TEST_CASE("product of Gaussians from summed precisions equals the dense formula"
       sum_inv += Lj;
       sum_eta += Lj * mus[j];
       // la: Lambda += Lambda_j, eta += Lambda_j mu_j.
-      const std::vector<double> pj = pack(Lj);
+      const std::vector<double> pj = pack_lower(Lj);
       for (std::size_t e = 0; e < pj.size(); ++e) lam[e] += pj[e];
       std::vector<double> ej(static_cast<std::size_t>(n));
       la::sym_mv(pj.data(), n, mus[j].data(), ej.data());
@@ -130,9 +120,9 @@ TEST_CASE("orthogonal A: the congruence A Lambda A^T is the precision of A Sigma
     const Mat A = bipose_test::random_orthogonal(g, n);
     // congruence_t forms B^T Lambda B: B = A^T, row-major, is A's column-major storage.
     std::vector<double> W(std::size_t(n * n)), out(std::size_t(la::packed_size(n)));
-    la::congruence_t(pack(S.inverse()).data(), A.data(), n, n, W.data(), out.data());
+    la::congruence_t(pack_lower(S.inverse()).data(), A.data(), n, n, W.data(), out.data());
     const Mat slow = (A * S * A.transpose()).inverse();
-    REQUIRE((unpack(out.data(), n) - slow).norm() < 1e-10 * slow.norm());
+    REQUIRE((unpack_symmetric(out.data(), n) - slow).norm() < 1e-10 * slow.norm());
   }
 }
 
@@ -144,7 +134,7 @@ TEST_CASE("conditioning the joint precision on the first variable is the closed-
     const Mat S = spd(g, n, 0.1, 2.0);
     const Vec mu = random_vec(g, n);
     const double t = random_vec(g, 1)[0];
-    std::vector<double> M = pack(S.inverse()), inv_diag(static_cast<std::size_t>(o)), u(static_cast<std::size_t>(o)), v(static_cast<std::size_t>(o));
+    std::vector<double> M = pack_lower(S.inverse()), inv_diag(static_cast<std::size_t>(o)), u(static_cast<std::size_t>(o)), v(static_cast<std::size_t>(o));
     const Vec eta = S.inverse() * mu;
     double schur = 0.0, uv = 0.0;
     REQUIRE(la::condition_on_first<0>(M.data(), eta.data(), o, inv_diag.data(), u.data(), v.data(), schur, &uv));

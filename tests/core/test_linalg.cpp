@@ -9,6 +9,7 @@
 #include <random>
 
 #include "bipose/core/linalg.hpp"
+#include "bipose/testkit/packed.hpp"
 #include "bipose/testkit/random_draws.hpp"
 
 namespace {
@@ -18,20 +19,8 @@ using Vec = Eigen::VectorXd;
 
 Mat random_spd(std::mt19937_64& g, int n) { return bipose_test::random_spd<Eigen::Dynamic>(g, n, 0.1, 3.0); }
 
-std::vector<double> pack(const Mat& A) {
-  const int n = int(A.rows());
-  std::vector<double> p(std::size_t(bipose::la::packed_size(n)));
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c <= r; ++c) p[std::size_t(bipose::la::pidx(r, c))] = A(r, c);
-  return p;
-}
-
-Mat unpack(const double* p, int n) {
-  Mat A(n, n);
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c < n; ++c) A(r, c) = p[bipose::la::pidx(r, c)];
-  return A;
-}
+using bipose_test::pack_lower;
+using bipose_test::unpack_symmetric;
 
 double rel(const Mat& a, const Mat& b) { return (a - b).norm() / b.norm(); }
 
@@ -41,7 +30,7 @@ TEST_CASE("la: Cholesky, solves, log det and inverse agree with Eigen", "[linalg
   std::mt19937_64 g(7);
   for (int n = 1; n <= 16; ++n) {
     const Mat A = random_spd(g, n);
-    std::vector<double> a = pack(A);
+    std::vector<double> a = pack_lower(A);
     std::vector<double> inv_diag(static_cast<std::size_t>(n));
     REQUIRE(bipose::la::cholesky<0>(a.data(), n, inv_diag.data()));
     const Eigen::LLT<Mat> llt(A);
@@ -56,9 +45,9 @@ TEST_CASE("la: Cholesky, solves, log det and inverse agree with Eigen", "[linalg
     std::vector<double> Z(a.size()), Ai(a.size());
     bipose::la::lower_inverse<0>(a.data(), inv_diag.data(), n, Z.data());
     bipose::la::lower_gram(Z.data(), n, Ai.data());
-    CHECK(rel(unpack(Ai.data(), n), A.inverse()) < 1e-10);
+    CHECK(rel(unpack_symmetric(Ai.data(), n), A.inverse()) < 1e-10);
     Vec y(n);
-    bipose::la::sym_mv(pack(A).data(), n, b.data(), y.data());
+    bipose::la::sym_mv(pack_lower(A).data(), n, b.data(), y.data());
     CHECK((y - A * b).norm() < 1e-12 * (A.norm() * b.norm()));
   }
 }
@@ -67,7 +56,7 @@ TEST_CASE("la: compile-time sizes equal run-time sizes bit for bit, also on a tr
   std::mt19937_64 g(11);
   constexpr int n = 14;
   const Mat A = random_spd(g, n + 1);
-  std::vector<double> a0 = pack(A), a1 = a0;
+  std::vector<double> a0 = pack_lower(A), a1 = a0;
   double d0[n], d1[n];
   REQUIRE(bipose::la::cholesky<0, 1>(a0.data(), n, d0));
   REQUIRE(bipose::la::cholesky<n, 1>(a1.data(), n, d1));
@@ -109,29 +98,29 @@ TEST_CASE("la: congruences and the dense inverse agree with Eigen", "[linalg]") 
     std::vector<double> Br(std::size_t(n * n)), W(std::size_t(n * n)), out(std::size_t(bipose::la::packed_size(n)));
     for (int r = 0; r < n; ++r)
       for (int c = 0; c < n; ++c) Br[std::size_t(r * n + c)] = B(r, c);
-    bipose::la::congruence_t(pack(A).data(), Br.data(), n, n, W.data(), out.data());
-    CHECK(rel(unpack(out.data(), n), B.transpose() * A * B) < 1e-12);
+    bipose::la::congruence_t(pack_lower(A).data(), Br.data(), n, n, W.data(), out.data());
+    CHECK(rel(unpack_symmetric(out.data(), n), B.transpose() * A * B) < 1e-12);
     // The same from A's lower-triangular factor Z = L^-1, L the Cholesky
     // factor of A^-1 (A = Z^T Z, as Model::load factors a precision), and Z x.
     {
       const Mat Zd = Mat(Eigen::LLT<Mat>(A.inverse()).matrixL()).inverse();  // lower, Z^T Z = A
-      const std::vector<double> Z = pack(Zd);  // the lower triangle
+      const std::vector<double> Z = pack_lower(Zd);  // the lower triangle
       const std::size_t un = static_cast<std::size_t>(n);
       std::vector<double> Y(un * un), fout(out.size()), x(un), y(un);
       bipose::la::factor_congruence(Z.data(), Br.data(), n, n, Y.data(), fout.data());
-      CHECK(rel(unpack(fout.data(), n), B.transpose() * A * B) < 1e-12);
+      CHECK(rel(unpack_symmetric(fout.data(), n), B.transpose() * A * B) < 1e-12);
       for (int i = 0; i < n; ++i) x[std::size_t(i)] = B(i, 0);  // no draw: the later cases keep their numbers
       bipose::la::lower_mv(Z.data(), n, x.data(), y.data());
       const Eigen::VectorXd yr = Zd * Eigen::Map<const Eigen::VectorXd>(x.data(), n);
       for (int i = 0; i < n; ++i) CHECK(std::abs(y[std::size_t(i)] - yr[i]) < 1e-12 * (1 + yr.norm()));
     }
     // W = L^-1 B, then W^T W = B^T A^-1 B.
-    std::vector<double> a = pack(A), inv_diag(static_cast<std::size_t>(n));
+    std::vector<double> a = pack_lower(A), inv_diag(static_cast<std::size_t>(n));
     REQUIRE(bipose::la::cholesky<0>(a.data(), n, inv_diag.data()));
     std::vector<double> Wl = Br;
     bipose::la::forward_rows(a.data(), inv_diag.data(), n, Wl.data(), n, n);
     bipose::la::gram_rows(Wl.data(), Wl.data(), n, n, n, out.data());
-    CHECK(rel(unpack(out.data(), n), B.transpose() * A.inverse() * B) < 1e-10);
+    CHECK(rel(unpack_symmetric(out.data(), n), B.transpose() * A.inverse() * B) < 1e-10);
     // Gauss-Jordan inverse against FullPivLU.
     std::vector<double> Bi(std::size_t(n * n)), G(std::size_t(2 * n * n));
     REQUIRE(bipose::la::invert(Br.data(), n, n, Bi.data(), G.data()));
@@ -157,7 +146,7 @@ TEST_CASE("la: conditioning at a known first variable gives Eigen's conditional 
     const double t = 0.37;
     // y(t) = Lambda_yy^-1 (eta_y - Lambda_yt t), by Eigen's LLT.
     const Vec want = A.bottomRightCorner(o, o).llt().solve(eta.tail(o) - A.col(0).tail(o) * t);
-    std::vector<double> a = pack(A), b = a;
+    std::vector<double> a = pack_lower(A), b = a;
     const std::size_t uo = static_cast<std::size_t>(o);
     std::vector<double> z(uo), d(uo);
     REQUIRE(bipose::la::condition_at_first<0>(a.data(), eta.data(), o, t, d.data(), z.data()));

@@ -25,7 +25,8 @@ if(TARGET bipose_port AND TARGET bipose_sim_plant)
 endif()
 
 if(TARGET bipose_runtime AND TARGET bipose_train)
-  bipose_add_test(test_reliability_fuzz_replay
+  # The replay files are the fuzz harnesses, each one translation unit.
+  bipose_add_test(test_reliability_fuzz_replay SEPARATE_UNITS
     SOURCES test_fuzz_replay.cpp replay_model_file.cpp replay_bimanual_csv.cpp replay_generic_csv.cpp
             replay_cli_files.cpp
     LIBS bipose_core bipose_runtime bipose_train)

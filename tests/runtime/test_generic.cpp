@@ -12,20 +12,20 @@
 using namespace bipose;
 
 namespace {
-constexpr int DM = 16, KM = 12, PM = 3;
-using GModel = Model<double, DM, KM, PM>;
-using GWs = GenericWorkspace<double, DM, KM, PM>;
+constexpr int GDM = 16, GKM = 12, GPM = 3;
+using GModel = Model<double, GDM, GKM, GPM>;
+using GWs = GenericWorkspace<double, GDM, GKM, GPM>;
 
-void random_frame(std::mt19937_64& g, int D, bool decoupled_input, TaskFrame<double, DM>& f) {
+void random_frame(std::mt19937_64& g, int D, bool decoupled_input, TaskFrame<double, GDM>& f) {
   std::normal_distribution<double> n(0.0, 1.0);
-  f.A = MatN<double, DM>::Identity(D, D);
+  f.A = MatN<double, GDM>::Identity(D, D);
   for (int r = 0; r < D; ++r)
     for (int c = 0; c < D; ++c) f.A(r, c) += 0.4 * n(g);
   if (decoupled_input) {
     for (int c = 1; c < D; ++c) f.A(0, c) = f.A(c, 0) = 0;
     f.A(0, 0) = 1.0 + 0.1 * n(g);
   }
-  f.b = VecN<double, DM>::Zero(D);
+  f.b = VecN<double, GDM>::Zero(D);
   for (int r = 0; r < D; ++r) f.b[r] = 0.3 * n(g);
 }
 }  // namespace
@@ -47,9 +47,9 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
         auto ws = std::make_unique<GWs>();
         REQUIRE(m->load(bytes.data(), bytes.size(), order) == Status::ok);
         ModelView v;
-        REQUIRE(read_model<DM, KM, PM>(bytes.data(), bytes.size(), v) == Status::ok);
+        REQUIRE(read_model<GDM, GKM, GPM>(bytes.data(), bytes.size(), v) == Status::ok);
         const auto dm = bipose_test::dense_model<double>(v);
-        TaskFrame<double, DM> frames[PM];
+        TaskFrame<double, GDM> frames[GPM];
         double worst = 0;
         for (int c = 0; c < 40; ++c) {
           if (c % 4 == 0)  // frames change every 4th call; cached in between
@@ -61,7 +61,7 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
             b.emplace_back(frames[j].b);
           }
           const double t = 8.0 * std::uniform_real_distribution<double>(0, 1)(g);
-          double out[DM];
+          double out[GDM];
           REQUIRE(outputs_valid(evaluate(*m, *ws, frames, t, out)));
           const Eigen::VectorXd ref =
               bipose_test::straightforward_eval<double>(dm, order == ReproductionOrder::gmr_then_product, A, b, t);
@@ -86,9 +86,9 @@ TEST_CASE("generic evaluate after another model is loaded and reset() equals a f
   auto m = std::make_unique<GModel>();
   auto ws = std::make_unique<GWs>();
   auto fresh = std::make_unique<GWs>();
-  TaskFrame<double, DM> frames[PM];
+  TaskFrame<double, GDM> frames[GPM];
   for (int j = 0; j < o.P; ++j) random_frame(g, D, false, frames[j]);
-  double out[DM], ref[DM];
+  double out[GDM], ref[GDM];
   REQUIRE(m->load(first.data(), first.size()) == Status::ok);
   REQUIRE(outputs_valid(evaluate(*m, *ws, frames, 1.5, out)));
   REQUIRE(m->load(second.data(), second.size()) == Status::ok);
@@ -106,20 +106,20 @@ TEST_CASE("generic evaluate refuses singular / coupled frames", "[runtime][gener
   const auto bytes = bipose_test::make_model_file(g, o, false, 4);
   auto m = std::make_unique<GModel>();
   auto ws = std::make_unique<GWs>();
-  double out[DM];
-  TaskFrame<double, DM> f;
-  f.A = MatN<double, DM>::Zero(4, 4);
-  f.b = VecN<double, DM>::Zero(4);
+  double out[GDM];
+  TaskFrame<double, GDM> f;
+  f.A = MatN<double, GDM>::Zero(4, 4);
+  f.b = VecN<double, GDM>::Zero(4);
   CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::no_model);
   REQUIRE(m->load(bytes.data(), bytes.size()) == Status::ok);
   CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);
-  f.A = MatN<double, DM>::Identity(5, 5);
-  f.b = VecN<double, DM>::Zero(5);
+  f.A = MatN<double, GDM>::Identity(5, 5);
+  f.b = VecN<double, GDM>::Zero(5);
   CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);  // wrong size
   REQUIRE(m->load(bytes.data(), bytes.size(), ReproductionOrder::gmr_then_product) == Status::ok);
   ws->reset();
-  f.A = MatN<double, DM>::Identity(4, 4);
-  f.b = VecN<double, DM>::Zero(4);
+  f.A = MatN<double, GDM>::Identity(4, 4);
+  f.b = VecN<double, GDM>::Zero(4);
   f.A(0, 2) = 0.5;  // input coupled to an output: not allowed in gmr_then_product
   CHECK(evaluate(*m, *ws, &f, 0.0, out) == Status::bad_argument);
   f.A(0, 2) = 0.0;
@@ -147,14 +147,14 @@ TEST_CASE("bimanual fast path equals the generic path on the same frames", "[run
       r.q = bipose_test::random_quat(g);
       o.q = bipose_test::random_quat(g);
       const double t = 0.15 * c;
-      double xb[14] = {}, xg[DM] = {};
+      double xb[14] = {}, xg[GDM] = {};
       REQUIRE(outputs_valid(regress_bimanual(rep->model(), rep->workspace(), t, l, r, o, xb)));
       // Generic frames built from the aligned poses, as the runtime aligns them.
       const Quat<double>* refs = rep->model().quat_ref;
       l.q = align_hemisphere(l.q, refs[0]);
       r.q = align_hemisphere(r.q, refs[1]);
       o.q = align_hemisphere(o.q, refs[2]);
-      TaskFrame<double, DM> fr[2];
+      TaskFrame<double, GDM> fr[2];
       const Frame<double, 15> f1 = partner_frame(l, r), f2 = object_frame(o);
       fr[0].A = f1.A;
       fr[0].b = f1.b;

@@ -22,11 +22,13 @@ using bipose::train::WrittenRecord;
 
 namespace {
 
-struct Trained {
+// A tiny trained model (3 demonstrations of 2 s at 25 Hz, K = 2): the files these tests
+// write and delete, not its numbers, matter.
+struct TinyModel {
   TempDir demos{"hf_demos"};
   TempDir out{"hf_out"};
   std::string model;
-  Trained() {
+  TinyModel() {
     write_synth_demos(demos.str(), 3, SynthOptions{2.0, 25.0, false});
     model = out.str("m.bin");
     const RunResult r = run_bipose("train " + demos.str() + " -o " + model + " --quiet --states 2");
@@ -154,7 +156,7 @@ TEST_CASE("experiments deletes only folders it made and files it wrote, anything
 
 // Class 2: every file was created 0666 whatever the umask.
 TEST_CASE("files are created with the umask, a replaced file keeps its mode", "[hostile][files]") {
-  Trained t;
+  TinyModel t;
   const bool sim = have_sim();
   for (const mode_t um : {mode_t(077), mode_t(022)}) {
     const Umask guard(um);
@@ -295,7 +297,7 @@ TEST_CASE("a catchable signal at any moment of the write phase leaves no tempora
 }
 
 TEST_CASE("a catchable signal ends a writing tool without a temporary or a half-made folder", "[hostile][files]") {
-  Trained t;
+  TinyModel t;
   std::mt19937 g(11);
   const int sigs[3] = {SIGTERM, SIGINT, SIGHUP};
   // train at random moments: the old model or the new one, nothing else.
@@ -374,7 +376,7 @@ TEST_CASE("demos refuses a rate whose demonstrations train would refuse, before 
 // Class 6: "-", /dev/stdout into a pipe, a name too long for its temporary: refused before any work.
 TEST_CASE("outputs: a dash, /dev/stdout into a pipe, a name too long for its temporary are refused before any work",
           "[hostile][files]") {
-  Trained t;
+  TinyModel t;
   const std::string o = t.out.str();
   const std::string train = "train " + t.demos.str() + " --states 2 -o ";  // not --quiet: no EM line may appear
   const std::vector<std::string> dash = {train + "-", "regress " + t.model + " --poses " + t.demos.str("demo0.csv") + " -o -",
