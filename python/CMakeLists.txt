@@ -14,7 +14,8 @@ foreach(lib bipose_cli bipose_train bipose_runtime_kernels)
   set_property(TARGET ${lib} PROPERTY POSITION_INDEPENDENT_CODE ON)
   target_compile_options(${lib} PRIVATE -fno-semantic-interposition)
 endforeach()
-target_link_libraries(bipose_python PRIVATE bipose_warnings bipose_cli bipose_train bipose_runtime_kernels)
+# bipose_port: the gain profile's start pose (bipose/train/gain_profile.hpp).
+target_link_libraries(bipose_python PRIVATE bipose_warnings bipose_cli bipose_train bipose_runtime_kernels bipose_port)
 
 # The pure-Python files next to the extension (the package as it is installed).
 file(GLOB BIPOSE_PY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bipose/*.py)

@@ -2,19 +2,13 @@
 // `bipose inspect MODEL --frame-relevance json|csv [--step DT]`: each frame's
 // weight for each output block over time (bipose/train/relevance.hpp).
 // `bipose inspect MODEL --gain-profile csv [--step DT]`: the variable-impedance
-// policy's stiffness eigenvalues over the trained time range (impedance.hpp).
+// policy's stiffness eigenvalues over the trained time range (bipose/train/gain_profile.hpp).
 #include <cstdio>
-#include <memory>
-#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <vector>
-
-#include "bipose/core/columns.hpp"
-#include "bipose/port/start_pose.hpp"
-#include "bipose/runtime/impedance.hpp"
 
 #include "bipose/train/csv.hpp"
+#include "bipose/train/gain_profile.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
 #include "cli.hpp"
@@ -40,62 +34,6 @@ std::string help() {
       "input (frame 0's marginal, the range the runtime clamps to; its centre alone when DT is wider), at\n"
       "most %zu; a DT that would give more is widened to the range / %zu, with a warning on stderr.\n",
       tr::kMinProfileStep, tr::kMaxProfileStep, tr::kDefaultProfileStep, tr::kMaxProfileRows, tr::kMaxProfileRows - 1);
-}
-
-// Open loop: the eigenvalues do not depend on where the whole scene is (the
-// attractors and their covariances move with it), so the object sits at the origin.
-std::string gain_profile(const std::string& path, const tr::ProfileTimes& times) {
-  const double step = times.step;
-  const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(path);
-  constexpr int kFrames = 2;  // a bimanual model's frames: partner and object
-  auto rt = std::make_unique<bipose::ImpedanceReproducer<double, bipose::train::kHostKMax, kFrames>>();
-  if (rt->load(bytes.data(), bytes.size()) != bipose::Status::ok)
-    throw std::runtime_error(path + ": the runtime refuses the model (capacities K <= " +
-                             std::to_string(bipose::train::kHostKMax) + ", P <= " + std::to_string(kFrames) +
-                             ", bimanual)");
-  bipose::ImpedanceConfig<double> cfg;
-  cfg.period = step;
-  cfg.staged = false;  // every part at every step: the profile at the steps asked for, not staggered
-  if (rt->configure(cfg) != bipose::Status::ok)
-    throw std::runtime_error(path + ": a gain profile at a step of " + tr::format_g6(step) +
-                             " s (trained range [" + tr::format_g6(times.begin) + ", " + tr::format_g6(times.end) +
-                             "]): the variable-gain policy refuses that period (at most 1 s, runtime/impedance.hpp)");
-  // Each row one tick: a step above the tick's time-jump limit is no fault here.
-  if (rt->reproducer().limits().max_time_step < step) rt->reproducer().limits().max_time_step = step;
-  // The start: each arm at its own attractor at t = 0 (clamped by the runtime
-  // into the trained range when 0 is outside it).
-  bipose::TickInput<double> in;
-  bipose::Pose<double> l, r;
-  (void)bipose::port::start_attractors(*rt, in.object, l, r, 20);
-  in.left.p = l.p;
-  in.left.q = l.q;
-  in.right.p = r.p;
-  in.right.q = r.q;
-  bipose::TickOutput<double> out;
-  rt->set_variable(true);
-  std::ostringstream head;
-  head << "t";
-  bipose::columns::put(head, bipose::columns::kStiffness, 0, true);
-  std::string s = head.str() + "\n";
-  char buf[64];
-  const std::vector<std::string> t_text = tr::format_times(times.t);
-  for (std::size_t i = 0; i < times.t.size(); ++i) {
-    in.t = times.t[i];
-    rt->tick(in, out);
-    s += t_text[i];
-    for (int a = 0; a < 2; ++a)
-      for (int p = 0; p < 2; ++p)
-        for (int k = 0; k < 3; ++k) {
-          std::snprintf(buf, sizeof buf, ",%.6g", rt->impedance().part[a][p].k[k]);
-          s += buf;
-        }
-    s += std::string(",") + bipose::gain_source_name(rt->gain_source()) + "\n";
-    in.left.p = out.left.attractor_p;
-    in.left.q = out.left.attractor_q;
-    in.right.p = out.right.attractor_p;
-    in.right.q = out.right.attractor_q;
-  }
-  return s;
 }
 
 int run_inspect(const bipose::cli::Args& args) {
@@ -133,7 +71,7 @@ int run_inspect(const bipose::cli::Args& args) {
                    "of '%s'; step widened to %g s\n",
                    step, tr::kMaxProfileRows, times.begin, times.end, m.gmm.vars[0].c_str(), times.step);
     if (want_profile) {
-      s = gain_profile(pos[0], times);
+      s = tr::gain_profile_csv(tr::gain_profile(tr::read_model_bytes(pos[0]), pos[0], times));
     } else {
       const auto r = tr::frame_relevance(m.gmm, m.info, times.t);
       s = relevance == "json" ? tr::relevance_json(r) : tr::relevance_csv(r);

@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -24,6 +25,7 @@
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/train/files.hpp"
+#include "bipose/train/gain_profile.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
 #include "bipose/train/reproduce.hpp"
@@ -506,6 +508,35 @@ PYBIND11_MODULE(_bipose, m) {
            },
            py::arg("step") = tr::kDefaultProfileStep,
            "what `bipose inspect MODEL --frame-relevance json --step STEP` prints")
+      .def("gain_profile",
+           [](const PyModel& pm, double step) {
+             const tr::ProfileTimes times = tr::profile_times(pm.m.gmm, step);
+             const tr::GainProfile g = tr::gain_profile(pm.bytes, pm.name, times);
+             const py::ssize_t n = py::ssize_t(g.t.size());
+             py::array_t<double> t(n), k({n, py::ssize_t(12)});
+             std::copy(g.t.begin(), g.t.end(), t.mutable_data());
+             for (py::ssize_t i = 0; i < n; ++i)
+               std::copy(g.stiffness[std::size_t(i)].begin(), g.stiffness[std::size_t(i)].end(), k.mutable_data(i, 0));
+             py::list names, source;
+             for (int c = 0; c < 12; ++c) names.append(bipose::columns::kStiffness[c]);
+             for (const auto s : g.source) source.append(bipose::gain_source_name(s));
+             py::dict d;
+             d["t"] = t;
+             d["step"] = times.step;  // wider than asked when the range would give too many rows
+             d["columns"] = names;
+             d["stiffness"] = k;
+             d["source"] = source;
+             return d;
+           },
+           py::arg("step") = tr::kDefaultProfileStep,
+           "the variable-gain policy's stiffness eigenvalues [1/s^2] over the trained range, as\n"
+           "`bipose inspect MODEL --gain-profile csv --step STEP` computes them (bipose/train/gain_profile.hpp):\n"
+           "{'t': [N], 'step', 'columns': 12 names, 'stiffness': [N, 12], 'source': N gain-source names}")
+      .def("gain_profile_csv",
+           [](const PyModel& pm, double step) {
+             return tr::gain_profile_csv(tr::gain_profile(pm.bytes, pm.name, tr::profile_times(pm.m.gmm, step)));
+           },
+           py::arg("step") = tr::kDefaultProfileStep, "the text `bipose inspect MODEL --gain-profile csv --step STEP` prints")
       .def_property_readonly("name", [](const PyModel& pm) { return pm.name; })
       .def_property_readonly("D", [](const PyModel& pm) { return pm.m.gmm.D; })
       .def_property_readonly("K", [](const PyModel& pm) { return pm.m.gmm.K; })
