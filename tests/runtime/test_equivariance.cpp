@@ -2,8 +2,11 @@
 // "Hemispheres"): moving and turning the whole scene (both end-effectors and
 // the object) by any rigid motion g = (R, p) moves and turns the attractors
 // the same way, x' = p + R x and e' = q_g e (up to the sign of e), in every
-// path: the host reproduction (`bipose regress`), the runtime in double and
-// float, both orders, and the fixed-point runtime (gmr-then-product).
+// path: the dense reference (testkit's DenseReference), the host reproduction
+// (`bipose regress`, a product the tools use, not the reference), the runtime
+// in double and float, both orders, and the fixed-point runtime
+// (gmr-then-product). Each runtime path is also compared with the reference
+// on the unmoved scene.
 // Scenes come from the trained model with its recorded demonstration trace,
 // and from random models with random poses. Draws: --prop-count (default
 // 200 per source; CI runs a few thousand in all), e.g.
@@ -21,6 +24,7 @@
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
 #include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "property.hpp"
 #include "bipose/testkit/trace.hpp"
 #include "bipose/testkit/replay_model.hpp"
@@ -70,6 +74,7 @@ void compare(const Rigid& g, const double* x0, const double* x1, double& pos, do
 
 /// Every path's attractors for one model file and order.
 struct Paths {
+  bipose_test::DenseReference ref;
   bipose::train::HostModel host;
   ReproductionOrder order;
   std::unique_ptr<Model<double, 15, KM, PM>> md = std::make_unique<Model<double, 15, KM, PM>>();
@@ -79,12 +84,17 @@ struct Paths {
   std::unique_ptr<QModel> mq = std::make_unique<QModel>();
   std::unique_ptr<fx::WorkspaceQ<KM>> wq = std::make_unique<fx::WorkspaceQ<KM>>();
   bool fixed = false;
+  bool trained;
 
-  Paths(const std::vector<std::uint8_t>& bytes, ReproductionOrder o)
-      : host(bipose::train::parse_model("model", bytes)), order(o) {
+  Paths(const std::vector<std::uint8_t>& bytes, ReproductionOrder o, bool trained_model)
+      : ref(bytes), host(bipose::train::parse_model("model", bytes)), order(o), trained(trained_model) {
     REQUIRE(md->load(bytes.data(), bytes.size(), o) == Status::ok);
     REQUIRE(mf->load(bytes.data(), bytes.size(), o) == Status::ok);
     fixed = o == ReproductionOrder::gmr_then_product && mq->load<double>(bytes.data(), bytes.size()) == Status::ok;
+  }
+  void ref_x(const Scene& s, double* x) const {
+    const Eigen::VectorXd r = ref.bimanual(order, s.t, s.left, s.right, s.object).x;
+    for (int i = 0; i < 14; ++i) x[i] = r[i];
   }
   void host_x(const Scene& s, double* x) const {
     const auto r = bipose::train::reproduce_bimanual(host.gmm, host.info, s.t, s.left, s.right, s.object,
@@ -138,48 +148,72 @@ struct Worst {
   }
 };
 
+enum { kHost, kDouble, kFloat, kFixed, kReference, kPaths };
+
 /// Checks one scene and motion on every path; tolerances: 1e-9 (m, rad) in
 /// double, 1e-4 in float, the fixed point's documented accuracy
-/// (docs/fixed-point.md: 0.05 mm and 0.01 degree, five times its measured worst).
-void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w) {
+/// (docs/fixed-point.md: 0.05 mm and 0.01 degree, five times its measured
+/// worst). w[path]: equivariance; c[path]: the path against the reference on
+/// the unmoved scene, to the same tolerances.
+void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w, Worst* c) {
   Scene m;
   m.t = s.t;
   m.left = g.apply(s.left);
   m.right = g.apply(s.right);
   m.object = g.apply(s.object);
-  double x0[14], x1[14], pos, ang;
+  const Rigid same{Quat<double>(1, 0, 0, 0), Vec3<double>::Zero()};
+  double r0[14], x0[14], x1[14], pos, ang;
+  auto check = [&](Worst& into, double tol_pos, double tol_ang) {
+    into.add(pos, ang);
+    CHECK(pos <= tol_pos);
+    CHECK(ang <= tol_ang);
+  };
+  p.ref_x(s, r0);
+  p.ref_x(m, x1);
+  compare(g, r0, x1, pos, ang);
+  check(w[kReference], 1e-9, 1e-9);
   p.host_x(s, x0);
   p.host_x(m, x1);
   compare(g, x0, x1, pos, ang);
-  w[0].add(pos, ang);
-  CHECK(pos <= 1e-9);
-  CHECK(ang <= 1e-9);
+  check(w[kHost], 1e-9, 1e-9);
+  compare(same, r0, x0, pos, ang);
+  check(c[kHost], 1e-9, 1e-9);
   REQUIRE(p.double_x(s, x0));
   REQUIRE(p.double_x(m, x1));
   compare(g, x0, x1, pos, ang);
-  w[1].add(pos, ang);
-  CHECK(pos <= 1e-9);
-  CHECK(ang <= 1e-9);
+  check(w[kDouble], 1e-9, 1e-9);
+  compare(same, r0, x0, pos, ang);
+  check(c[kDouble], 1e-9, 1e-9);
   if (p.float_x(s, x0) && p.float_x(m, x1)) {
     compare(g, x0, x1, pos, ang);
-    w[2].add(pos, ang);
-    CHECK(pos <= 1e-4);
-    CHECK(ang <= 1e-4);
+    check(w[kFloat], 1e-4, 1e-4);
+    compare(same, r0, x0, pos, ang);
+    check(c[kFloat], 1e-4, 1e-4);
   }
   if (p.fixed && p.fixed_x(s, x0) && p.fixed_x(m, x1)) {
     compare(g, x0, x1, pos, ang);
-    w[3].add(pos, ang);
-    CHECK(pos <= 5e-5);
-    CHECK(ang <= 0.01 * M_PI / 180);
+    check(w[kFixed], 5e-5, 0.01 * M_PI / 180);
+    compare(same, r0, x0, pos, ang);
+    // The documented accuracy holds for trained models; random factory models
+    // (scales and poses the fixed point's formats were not sized for) get a
+    // looser bound that still catches a broken path.
+    if (p.trained)
+      check(c[kFixed], 5e-5, 0.01 * M_PI / 180);
+    else
+      check(c[kFixed], 1e-3, 1e-2);
   }
 }
 
-void report(const char* what, const Worst* w) {
-  const char* names[4] = {"host", "double", "float", "fixed"};
-  for (int i = 0; i < 4; ++i)
+void report(const char* what, const Worst* w, const Worst* c) {
+  const char* names[kPaths] = {"host", "double", "float", "fixed", "reference"};
+  for (int i = 0; i < kPaths; ++i)
     if (w[i].n > 0)
       std::printf("equivariance %s %s: %d draws, worst %.3g m, %.3g rad\n", what, names[i], w[i].n, w[i].pos,
                   w[i].ang);
+  for (int i = 0; i < kPaths; ++i)
+    if (c[i].n > 0)
+      std::printf("vs reference %s %s: %d draws, worst %.3g m, %.3g rad\n", what, names[i], c[i].n, c[i].pos,
+                  c[i].ang);
 }
 
 }  // namespace
@@ -191,16 +225,16 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: trained m
   std::uniform_int_distribution<int> row(0, bipose_target::kTraceRows - 1);
   std::normal_distribution<double> off(0.0, 0.03);
   for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-    Paths p(bytes, o);
-    Worst w[4];
+    Paths p(bytes, o, true);
+    Worst w[kPaths], c[kPaths];
     for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
       Scene s = trace_scene(row(g));
       // Hands off the demonstrated pose (a push): the frames disagree.
       s.right.p += Vec3<double>(off(g), off(g), off(g));
       s.right.q = qmul(qexp(Vec3<double>(4 * off(g), 4 * off(g), 4 * off(g))), s.right.q);
-      check_scene(p, s, random_motion(g), w);
+      check_scene(p, s, random_motion(g), w, c);
     }
-    report((std::string("trained ") + order_name(o)).c_str(), w);
+    report((std::string("trained ") + order_name(o)).c_str(), w, c);
   }
 }
 
@@ -215,8 +249,8 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: random mo
     const std::vector<std::uint8_t> bytes = bipose_test::make_model_file(g, fo);
     REQUIRE(!bytes.empty());
     for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-      Paths p(bytes, o);
-      Worst w[4];
+      Paths p(bytes, o, false);
+      Worst w[kPaths], c[kPaths];
       for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
         Scene s;
         s.t = ut(g);
@@ -225,9 +259,9 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: random mo
           q->p = Vec3<double>(u(g), u(g), u(g));
           q->q = bipose_test::random_quat(g);
         }
-        check_scene(p, s, random_motion(g), w);
+        check_scene(p, s, random_motion(g), w, c);
       }
-      report((std::string(P == 2 ? "random P=2 " : "random P=1 ") + order_name(o)).c_str(), w);
+      report((std::string(P == 2 ? "random P=2 " : "random P=1 ") + order_name(o)).c_str(), w, c);
     }
   }
 }
