@@ -39,13 +39,6 @@ std::string pose_frame_row(const std::string& keys, const bipose::Quat<double>& 
   for (int i = 0; i < 4; ++i) s += ",0";
   return s + "\n";
 }
-std::string frame_header(bool with_demo) {
-  std::string h = with_demo ? "demo,step,frame" : "step,frame";
-  for (int r = 0; r < kD; ++r)
-    for (int c = 0; c < kD; ++c) h += ",A" + std::to_string(r) + std::to_string(c);
-  for (int i = 0; i < kD; ++i) h += ",b" + std::to_string(i);
-  return h + "\n";
-}
 bipose::Quat<double> object_q(int d) { return yaw(0.4 * d - 0.3); }
 Eigen::Vector3d object_p(int d) { return Eigen::Vector3d(0.1 * d, -0.05 * d, 0.02); }
 
@@ -54,7 +47,7 @@ Eigen::Vector3d object_p(int d) { return Eigen::Vector3d(0.1 * d, -0.05 * d, 0.0
 // one sample's quaternion (1 = unit).
 void write_task(const TempDir& dir, bool flip, double norm = 1.0, double couple = 0.0) {
   std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n";
-  std::string f = frame_header(true);
+  std::string f = frame_header(kD, true);
   for (int d = 0; d < 3; ++d) {
     for (int n = 0; n < 40; ++n) {
       const double t = 0.05 * n;
@@ -85,7 +78,7 @@ double regress_quat_norm_error(const TempDir& out, const std::string& model, con
   std::string in = "t\n";
   for (int n = 0; n < 40; ++n) in += fmt(0.05 * n) + "\n";
   write_text(out.str("repro_input.csv"), in);
-  std::string f = frame_header(false);
+  std::string f = frame_header(kD, false);
   f += frames_extra.empty() ? pose_frame_row("-1,0", yaw(1.2), Eigen::Vector3d(0.3, 0.2, 0)) : frames_extra;
   f += pose_frame_row("-1,1", bipose::quat_identity<double>(), Eigen::Vector3d::Zero());
   write_text(out.str("repro_frames.csv"), f);

@@ -44,20 +44,13 @@ std::string frame_fields(const bipose::Quat<double>& q, const Eigen::Vector3d& p
   s += ",0," + fmt(p[0]) + "," + fmt(p[1]) + "," + fmt(p[2]) + ",0,0,0,0";
   return s;
 }
-std::string frame_header(bool with_demo) {
-  std::string h = with_demo ? "demo,step,frame" : "step,frame";
-  for (int r = 0; r < kD; ++r)
-    for (int c = 0; c < kD; ++c) h += ",A" + std::to_string(r) + std::to_string(c);
-  for (int i = 0; i < kD; ++i) h += ",b" + std::to_string(i);
-  return h + "\n";
-}
 
 // Three demos of 24 rows: frame 0 static at an object pose whose w is near 0
 // (where a w >= 0 rule would split similar frames), frame 1 moving per step.
 // `flip(i)` says whether the i-th quaternion written is negated.
 template <typename Flip>
 void write_generic(const TempDir& dir, Flip flip, bool right = false) {
-  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = frame_header(true);
+  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = frame_header(kD, true);
   for (int d = 0; d < 3; ++d) {
     const bipose::Quat<double> oq = axis_angle(1, 0.2 * d, 0, 3.1 + 0.1 * d);  // w about 0, either side
     const Eigen::Vector3d op(0.1 * d, 0.05, 0.0);
@@ -127,7 +120,7 @@ TEST_CASE("signs: any subset of sample and frame signs trains a byte-identical g
   write_text(out.str("in.csv"), in);
   std::vector<std::vector<double>> first;
   for (int trial = 0; trial < 3; ++trial) {
-    std::string f = frame_header(false);
+    std::string f = frame_header(kD, false);
     f += "-1,0" + frame_fields(axis_angle(1, 0.1, 0, 3.0), Eigen::Vector3d(0.2, 0, 0), trial == 1 ? -1.0 : 1.0) + "\n";
     for (int n = 0; n < 10; ++n)
       f += std::to_string(n) + ",1" +

@@ -95,6 +95,16 @@ inline std::string fmt(double v) {
   return b;
 }
 
+/// Header line of a generic frames CSV for dimension D: [demo,]step,frame,
+/// then A00 .. A(D-1)(D-1) row by row and b0 .. b(D-1).
+inline std::string frame_header(int D, bool with_demo) {
+  std::string h = with_demo ? "demo,step,frame" : "step,frame";
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) h += ",A" + std::to_string(r) + std::to_string(c);
+  for (int i = 0; i < D; ++i) h += ",b" + std::to_string(i);
+  return h + "\n";
+}
+
 /// One sweeping-like demonstration as CSV text (demo index d varies the
 /// object frame and the phase). Rows = duration * rate.
 inline std::string synth_demo_csv(int d, const SynthOptions& o = {}) {
