@@ -50,7 +50,7 @@ int run_train_poses(const bipose::cli::Args& args) {
     all.push_back(&r);
   }
   bipose::train::AlignmentReport report;
-  const bipose::train::GenericData g = bipose::train::pose_generic_data(all, po, 0.0, &report);
+  const bipose::train::GenericData g = bipose::train::pose_generic_data(all, po, nullptr, &report);
   bipose::train::TrainingSet set;
   set.data = bipose::train::generic_tpdata(g);
   set.info = bipose::train::generic_info(g);

@@ -20,8 +20,13 @@ inline std::string pose_options_help() {
          "  --rate HZ             sampling rate of recordings without a time column 't' (default: a 't' column)\n" +
          format("  --resample HZ         the one rate every recording is resampled to (positions linear,\n"
                 "                        quaternions slerp), (0, 10000] (default %s)\n", format_number(po.resample).c_str()) +
-         "  --align scale|none    time alignment: scale = each duration linearly onto the mean duration,\n"
-         "                        none = recorded times (default scale)\n"
+         "  --align scale|none|dtw time alignment: scale = each duration linearly onto the mean duration,\n"
+         "                        none = recorded times, dtw = dynamic time warping of positions and\n"
+         "                        orientations onto the median-duration recording (default " +
+         std::string(bipose::train::align_name(po.align)) + ")\n"
+         "  --phase-column NAME   align piecewise linearly between the phases of the integer column NAME,\n"
+         "                        each phase scaled to its mean duration (the same phases, in the same\n"
+         "                        order, in every recording)\n" +
          "  --frames-from LIST    task frames, a comma list of start, end (static frames at each\n"
          "                        demonstration's first / last pose) and world (identity) (default start,end)\n" +
          format("  --states K            number of states 1..%d (default %d)\n", bipose::train::kHostKMax, em.K) +
@@ -50,13 +55,25 @@ inline void parse_pose_options(ArgParser& ap, bipose::train::PoseOptions& po, bi
     if (!(po.resample > 0.0 && po.resample <= kMaxRate))
       throw_outside("--resample", po.resample, 0.0, kMaxRate, " Hz (above 0)");
   }
-  const std::string align = ap.option_or("--align", "scale");
-  if (align == "scale")
+  std::string align;
+  const bool align_given = ap.option("--align", align);
+  if (!align_given)
+    ;
+  else if (align == "scale")
     po.align = bipose::train::TimeAlign::scale;
   else if (align == "none")
     po.align = bipose::train::TimeAlign::none;
+  else if (align == "dtw")
+    po.align = bipose::train::TimeAlign::dtw;
   else
-    throw UsageError("--align must be scale or none, got '" + align + "'");
+    throw UsageError("--align must be scale, none or dtw, got '" + align + "'");
+  if (ap.option("--phase-column", po.phase_column)) {
+    if (po.phase_column.empty()) throw UsageError("--phase-column: empty column name");
+    if (align_given)
+      throw UsageError("--phase-column aligns piecewise between the phases; it replaces --align " + align +
+                       " (drop one)");
+    po.align = bipose::train::TimeAlign::phase;
+  }
   if (ap.option("--frames-from", v)) {
     po.frame_start = po.frame_end = po.frame_world = false;
     std::size_t start = 0;

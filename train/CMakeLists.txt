@@ -10,6 +10,7 @@ add_library(bipose_train STATIC
   src/model_io.cpp
   src/reproduce.cpp
   src/relevance.cpp
+  src/align.cpp
   src/poses.cpp
   src/train_model.cpp)
 add_library(bipose::train ALIAS bipose_train)

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "bipose/train/csv.hpp"
 #include "bipose/train/reproduce.hpp"
@@ -13,6 +14,34 @@ namespace bipose::train {
 namespace {
 
 std::string col_name(const CsvTable& t, int c) { return t.header()[std::size_t(c)]; }
+
+// The nine rotation-matrix columns r11..r33 (row-major), or none (all -1).
+std::array<int, 9> rotation_columns(const CsvTable& t) {
+  std::array<int, 9> c{};
+  int found = 0;
+  for (int i = 0; i < 9; ++i) found += int((c[std::size_t(i)] = t.find("r" + std::to_string(11 + 10 * (i / 3) + i % 3))) >= 0);
+  if (found > 0 && found < 9)
+    for (int i = 0; i < 9; ++i)
+      if (c[std::size_t(i)] < 0)
+        throw InputError(t.file() + ":1: missing column 'r" + std::to_string(11 + 10 * (i / 3) + i % 3) +
+                         "' (the header has some of the rotation matrix r11..r33)");
+  if (found == 0) c.fill(-1);
+  return c;
+}
+
+// The unit quaternion of the rotation matrix at row n, refused at its first
+// column unless orthonormal with det +1 within kRotationTol.
+bipose::Quat<double> rotation_quat(const CsvTable& t, std::size_t n, const std::array<int, 9>& rc) {
+  bipose::Mat3<double> R;
+  for (int i = 0; i < 9; ++i) R(i / 3, i % 3) = t.number(n, rc[std::size_t(i)]);
+  const double ortho = (R.transpose() * R - bipose::Mat3<double>::Identity()).cwiseAbs().maxCoeff();
+  const double det = R.col(0).dot(bipose::cross3<double>(R.col(1), R.col(2)));  // core has no Eigen/LU
+  if (!(ortho <= kRotationTol) || !(std::fabs(det - 1.0) <= kRotationTol))
+    throw InputError(t.where(n, rc[0]) + "r11..r33 is not a rotation matrix: max |R^T R - I| = " + format_g6(ortho) +
+                     ", det = " + format_g6(det) + " (a rotation needs both within " + format_double(kRotationTol) +
+                     " of orthonormal and +1" + (det < 0.0 ? "; a negative determinant is a reflection" : "") + ")");
+  return bipose::rotation_to_quat(R);
+}
 
 // The four quaternion columns in w, x, y, z order.
 std::array<int, 4> quat_columns(const CsvTable& t, QuatOrder order) {
@@ -49,8 +78,8 @@ std::array<int, 4> quat_columns(const CsvTable& t, QuatOrder order) {
     if (order == QuatOrder::wxyz) return {c[0], c[1], c[2], c[3]};
     return {c[3], c[0], c[1], c[2]};
   }
-  throw InputError(t.file() + ":1: missing quaternion columns: qw, qx, qy, qz (any order), or q0..q3 / q1..q4 with "
-                   "--quat-order");
+  throw InputError(t.file() + ":1: missing orientation columns: qw, qx, qy, qz (any order), q0..q3 / q1..q4 with "
+                   "--quat-order, or a rotation matrix r11..r33");
 }
 
 }  // namespace
@@ -66,7 +95,15 @@ PoseRecording load_pose_csv(const std::string& path, const PoseOptions& opt) {
   if (tc < 0 && !(opt.rate > 0.0))
     throw InputError(path + ":1: missing column 't' (seconds); for a recording without times give its rate, --rate HZ");
   const int pc[3] = {t.require("px"), t.require("py"), t.require("pz")};
-  const std::array<int, 4> qc = quat_columns(t, opt.quat_order);
+  // Quaternion columns when there are any (the names decide), else a rotation matrix.
+  const bool has_quat = t.find("qw") >= 0 || t.find("qx") >= 0 || t.find("qy") >= 0 || t.find("qz") >= 0 ||
+                        t.find("q0") >= 0 || t.find("q1") >= 0;
+  const std::array<int, 9> rc = has_quat ? std::array<int, 9>{-1, -1, -1, -1, -1, -1, -1, -1, -1} : rotation_columns(t);
+  if (rc[0] >= 0 && opt.quat_order != QuatOrder::by_names)
+    throw InputError(t.file() + ":1:" + std::to_string(rc[0] + 1) +
+                     ": the orientation is a rotation matrix r11..r33; --quat-order is for quaternion columns (drop it)");
+  const std::array<int, 4> qc = rc[0] >= 0 ? std::array<int, 4>{-1, -1, -1, -1} : quat_columns(t, opt.quat_order);
+  const int phc = opt.phase_column.empty() ? -1 : t.require(opt.phase_column);
   const std::size_t N = t.rows();
   if (N < std::size_t(kMinDemoRows))
     throw InputError(path + ": " + std::to_string(N) + " data row(s), at least " + std::to_string(kMinDemoRows) +
@@ -78,13 +115,26 @@ PoseRecording load_pose_csv(const std::string& path, const PoseOptions& opt) {
                        format_g6(r.t.back()) + ")");
     r.t.push_back(tn);
     r.p.emplace_back(t.number(n, pc[0]), t.number(n, pc[1]), t.number(n, pc[2]));
-    bipose::Quat<double> q(t.number(n, qc[0]), t.number(n, qc[1]), t.number(n, qc[2]), t.number(n, qc[3]));
-    const double norm = q.norm();
-    if (!(std::fabs(norm - 1.0) <= kQuatNormTol))
-      throw InputError(t.where(n, qc[0]) + "quaternion (" + col_name(t, qc[0]) + ", " + col_name(t, qc[1]) + ", " +
-                       col_name(t, qc[2]) + ", " + col_name(t, qc[3]) + ") has norm " + format_g6(norm) +
-                       "; a unit quaternion is needed (within " + format_double(kQuatNormTol) + ")");
-    q /= norm;
+    bipose::Quat<double> q;
+    if (rc[0] >= 0) {
+      q = rotation_quat(t, n, rc);
+    } else {
+      q = bipose::Quat<double>(t.number(n, qc[0]), t.number(n, qc[1]), t.number(n, qc[2]), t.number(n, qc[3]));
+      const double norm = q.norm();
+      if (!(std::fabs(norm - 1.0) <= kQuatNormTol))
+        throw InputError(t.where(n, qc[0]) + "quaternion (" + col_name(t, qc[0]) + ", " + col_name(t, qc[1]) + ", " +
+                         col_name(t, qc[2]) + ", " + col_name(t, qc[3]) + ") has norm " + format_g6(norm) +
+                         "; a unit quaternion is needed (within " + format_double(kQuatNormTol) + ")");
+      q /= norm;
+    }
+    if (phc >= 0) {
+      const double v = t.number(n, phc);
+      if (!(v == std::floor(v) && std::fabs(v) <= double(std::numeric_limits<int>::max())))
+        throw InputError(t.where(n, phc) + "phase label " + t.field(n, phc) + " is not an integer (column '" +
+                         opt.phase_column + "')");
+      if (r.phases.empty() || r.phases.back().label != long(v)) r.phases.push_back({long(v), n, t.where(n, phc)});
+      if (n + 1 == N) r.end_where = t.where(n, phc);
+    }
     r.q.push_back(n > 0 ? bipose::align_hemisphere(q, r.q.back()) : q);
   }
   const double t0 = r.t.front();
@@ -97,24 +147,6 @@ std::vector<PoseRecording> load_pose_dir(const std::string& dir, const PoseOptio
   for (const std::string& f : demonstration_files(dir)) out.push_back(load_pose_csv(f, opt));
   if (out.size() < 2) throw InputError(dir + ": " + std::to_string(out.size()) + " recording(s); at least 2 are needed");
   return out;
-}
-
-Resampled resample(const PoseRecording& r, double duration, double rate) {
-  Resampled s;
-  s.factor = duration / r.duration();
-  const double step = 1.0 / rate;
-  const long M = static_cast<long>(std::floor(duration * rate + 1e-9));
-  std::size_t i = 0;
-  for (long k = 0; k <= M; ++k) {
-    const double ta = double(k) * step;
-    const double tr = std::min(ta / s.factor, r.t.back());  // recorded time
-    while (i + 2 < r.t.size() && r.t[i + 1] <= tr) ++i;
-    const double u = std::clamp((tr - r.t[i]) / (r.t[i + 1] - r.t[i]), 0.0, 1.0);
-    s.t.push_back(ta);
-    s.p.push_back(r.p[i] + u * (r.p[i + 1] - r.p[i]));
-    s.q.push_back(bipose::slerp(r.q[i], r.q[i + 1], u));
-  }
-  return s;
 }
 
 int pose_frame_count(const PoseOptions& opt) {
@@ -138,33 +170,36 @@ std::vector<TaskFrame> pose_frames(const PoseRecording& r, const PoseOptions& op
   return fs;
 }
 
-double aligned_duration(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt) {
-  if (opt.align == TimeAlign::none || recs.empty()) return 0.0;
-  double sum = 0.0;
-  for (const PoseRecording* r : recs) sum += r->duration();
-  return sum / double(recs.size());
-}
-
 std::string AlignmentReport::text() const {
-  char buf[512];
-  if (align == TimeAlign::scale)
-    std::snprintf(buf, sizeof buf,
-                  "alignment scale: durations %.4g..%.4g s (recorded steps %.4g..%.4g ms) scaled to %.4g s (time "
-                  "factors %.3g..%.3g), resampled at %g Hz; residual %.4g m (RMS distance of the aligned positions "
-                  "from their mean)",
-                  min_duration, max_duration, 1e3 * min_step, 1e3 * max_step, duration, min_factor, max_factor, rate,
-                  residual);
+  char head[256], tail[256];
+  std::snprintf(head, sizeof head, "alignment %s: durations %.4g..%.4g s (recorded steps %.4g..%.4g ms) ",
+                align_name(align), min_duration, max_duration, 1e3 * min_step, 1e3 * max_step);
+  std::string s = head;
+  const std::string ref = reference.substr(reference.find_last_of('/') + 1);
+  if (align == TimeAlign::none)
+    s += "kept";
+  else if (align == TimeAlign::scale)
+    s += "scaled to their mean, " + format_g6(duration) + " s";
+  else if (align == TimeAlign::dtw)
+    s += "warped (DTW, Sakoe-Chiba slope P = 1, 1 rad as " + format_g6(metres_per_radian) + " m) onto " + ref + ", " +
+         format_g6(duration) + " s";
   else
-    std::snprintf(buf, sizeof buf,
-                  "alignment none: durations %.4g..%.4g s (recorded steps %.4g..%.4g ms) kept, resampled at %g Hz; "
-                  "residual %.4g m (RMS distance of the positions from their mean over the common %.4g s)",
-                  min_duration, max_duration, 1e3 * min_step, 1e3 * max_step, rate, residual, min_duration);
-  return buf;
+    s += "piecewise linear between " + std::to_string(phases) + " phases, each scaled to its mean duration, " +
+         format_g6(duration) + " s";
+  std::snprintf(tail, sizeof tail,
+                " (time factors %.3g..%.3g), resampled at %g Hz; residual %.4g m, %.4g deg (RMS distance and angle "
+                "of the aligned poses to the median-duration recording %s)",
+                min_factor, max_factor, rate, residual_pos, residual_deg, ref.c_str());
+  return s + tail;
 }
 
-GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt, double duration,
-                              AlignmentReport* report) {
-  if (duration <= 0.0) duration = aligned_duration(recs, opt);
+GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt,
+                              const AlignTarget* target, AlignmentReport* report) {
+  AlignTarget own;
+  if (!target) {
+    own = align_target(recs, opt.align, opt.resample);
+    target = &own;
+  }
   GenericData g;
   g.vars = {"t", "px", "py", "pz", "qw", "qx", "qy", "qz"};
   g.P = pose_frame_count(opt);
@@ -172,7 +207,7 @@ GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, con
   std::vector<Resampled> rs;
   std::size_t N = 0;
   for (const PoseRecording* r : recs) {
-    rs.push_back(resample(*r, opt.align == TimeAlign::scale ? duration : r->duration(), opt.resample));
+    rs.push_back(align_recording(*r, *target));
     N += rs.back().t.size();
   }
   g.xi.resize(8, Eigen::Index(N));
@@ -191,27 +226,32 @@ GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, con
   make_generic_signs_consistent(g, nullptr);
   if (report) {
     AlignmentReport& a = *report;
-    a.align = opt.align;
-    a.rate = opt.resample;
-    a.duration = duration;
+    a.align = target->align;
+    a.rate = target->rate;
+    a.duration = target->duration;
+    a.reference = target->reference_file;
+    a.metres_per_radian = target->metres_per_radian;
+    a.phases = target->phase_labels.size();
     a.min_duration = a.min_step = a.min_factor = 1e300;
     a.max_duration = a.max_step = a.max_factor = 0.0;
-    std::size_t common = static_cast<std::size_t>(-1);
+    const std::size_t ref = median_duration_index(recs);
+    double sp = 0.0, sa = 0.0;
+    std::size_t count = 0;
     for (std::size_t d = 0; d < recs.size(); ++d) {
       const double T = recs[d]->duration(), step = T / double(recs[d]->t.size() - 1);
       a.min_duration = std::min(a.min_duration, T), a.max_duration = std::max(a.max_duration, T);
       a.min_step = std::min(a.min_step, step), a.max_step = std::max(a.max_step, step);
       a.min_factor = std::min(a.min_factor, rs[d].factor), a.max_factor = std::max(a.max_factor, rs[d].factor);
-      common = std::min(common, rs[d].t.size());
+      if (d == ref) continue;
+      for (std::size_t k = 0; k < std::min(rs[d].t.size(), rs[ref].t.size()); ++k, ++count) {
+        sp += (rs[d].p[k] - rs[ref].p[k]).squaredNorm();
+        const double ang = bipose::quat_angle(rs[d].q[k], rs[ref].q[k]);
+        sa += ang * ang;
+      }
     }
-    double sq = 0.0;
-    for (std::size_t k = 0; k < common; ++k) {
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      for (const Resampled& r : rs) mean += r.p[k];
-      mean /= double(rs.size());
-      for (const Resampled& r : rs) sq += (r.p[k] - mean).squaredNorm();
-    }
-    a.residual = std::sqrt(sq / double(common * rs.size()));
+    if (a.align == TimeAlign::none) a.duration = a.max_duration;
+    a.residual_pos = count ? std::sqrt(sp / double(count)) : 0.0;
+    a.residual_deg = count ? std::sqrt(sa / double(count)) * 180.0 / M_PI : 0.0;
   }
   return g;
 }
@@ -224,12 +264,12 @@ LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions
     std::vector<const PoseRecording*> train;
     for (std::size_t d = 0; d < recs.size(); ++d)
       if (d != h) train.push_back(&recs[d]);
-    const double duration = aligned_duration(train, opt);
-    const GenericData g = pose_generic_data(train, opt, duration);
+    const AlignTarget target = align_target(train, opt.align, opt.resample);
+    const GenericData g = pose_generic_data(train, opt, &target);
     const TPData data = generic_tpdata(g);
     const EMResult r = train_tpgmm(data, em);
-    // The held-out demonstration on the training set's time axis, with its own frames.
-    const Resampled s = resample(recs[h], opt.align == TimeAlign::scale ? duration : recs[h].duration(), opt.resample);
+    // The held-out demonstration aligned to the training set's target, with its own frames.
+    const Resampled s = align_recording(recs[h], target);
     const std::vector<TaskFrame> frames = pose_frames(recs[h], opt);
     LooRow row;
     row.file = recs[h].file;

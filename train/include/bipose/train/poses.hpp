@@ -1,6 +1,7 @@
 // Single-arm pose recordings as they are recorded (docs/real-data.md,
 // docs/data-formats.md "Pose recordings"): a folder of CSV files with columns
-// found by name (t, px, py, pz and a unit quaternion, scalar first or last),
+// found by name (t, px, py, pz and a unit quaternion, scalar first or last, or
+// a rotation matrix r11..r33; optionally an integer phase column),
 // each at its own sampling step or with jitter, trained as a generic pose model
 // [t, px, py, pz, qw, qx, qy, qz] whose task frames are built here from each
 // demonstration's first and/or last pose. Every refusal names FILE:LINE:COLUMN.
@@ -13,6 +14,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/order.hpp"
 #include "bipose/core/quaternion.hpp"
+#include "bipose/train/align.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/tpgmm.hpp"
 
@@ -21,10 +23,6 @@ namespace bipose::train {
 /// Where the quaternion's scalar is: by the column names qw, qx, qy, qz, or,
 /// for columns q0..q3 (or q1..q4) that do not say, by --quat-order.
 enum class QuatOrder { by_names, wxyz, xyzw };
-/// Time alignment: scale (default) maps every demonstration's duration
-/// linearly onto the mean duration; none keeps the recorded times.
-enum class TimeAlign { scale, none };
-
 /// The common grid every recording is resampled to, in Hz: well above the
 /// bandwidth of hand-guided motion and at or below the rate of robot logs, so
 /// no shape is lost and EM sees a few hundred samples per demonstration.
@@ -34,35 +32,20 @@ struct PoseOptions {
   QuatOrder quat_order = QuatOrder::by_names;
   double rate = 0.0;                 // Hz of files without a time column (0: a 't' column is needed)
   double resample = kDefaultPoseRate;  // Hz of the common grid
-  TimeAlign align = TimeAlign::scale;
+  TimeAlign align = TimeAlign::scale;  // phase when phase_column is given
+  std::string phase_column;            // integer phase labels (empty: none)
   bool frame_start = true, frame_end = true;  // static frames at the first / last pose
   bool frame_world = false;                   // the identity frame (no task frame)
 };
 
-/// One recording as read: times from its first row, positions, quaternions
-/// [w, x, y, z] made continuous (each within kQuatNormTol of unit, renormalised).
-struct PoseRecording {
-  std::string file;
-  std::vector<double> t;
-  std::vector<Eigen::Vector3d> p;
-  std::vector<bipose::Quat<double>> q;
-  double duration() const { return t.back() - t.front(); }
-};
+/// How far a rotation matrix read from r11..r33 may be from one: max |R^T R - I|
+/// and |det R - 1|. The quaternion rule's tolerance (kQuatNormTol): a matrix
+/// within it gives a quaternion as close to unit as an accepted quaternion.
+constexpr double kRotationTol = kQuatNormTol;
 
 PoseRecording load_pose_csv(const std::string& path, const PoseOptions& opt);
 /// load_pose_csv of every demonstration_files(dir).
 std::vector<PoseRecording> load_pose_dir(const std::string& dir, const PoseOptions& opt);
-
-/// A recording resampled onto k / resample, k = 0.. (times in aligned time;
-/// positions linear, quaternions slerp). `duration`: the aligned duration
-/// (scale), or the recording's own (none).
-struct Resampled {
-  std::vector<double> t;
-  std::vector<Eigen::Vector3d> p;
-  std::vector<bipose::Quat<double>> q;
-  double factor = 1.0;  // aligned time / recorded time
-};
-Resampled resample(const PoseRecording& r, double duration, double rate);
 
 /// The static frames of a recording (opt's frames, in the order world, start, end):
 /// A = blkdiag(1, R(q), E(q)), b = [0, p, 0]; built here, so every sign is consistent.
@@ -72,24 +55,29 @@ int pose_frame_count(const PoseOptions& opt);
 /// What the alignment did (printed in the training summary).
 struct AlignmentReport {
   TimeAlign align = TimeAlign::scale;
-  double rate = 0.0, duration = 0.0;          // grid rate; aligned duration (scale)
+  double rate = 0.0, duration = 0.0;          // grid rate; aligned duration (none: the longest)
   double min_duration = 0.0, max_duration = 0.0;
   double min_step = 0.0, max_step = 0.0;      // recorded mean steps
-  double min_factor = 1.0, max_factor = 1.0;  // aligned / recorded time
-  double residual = 0.0;  // RMS distance (m) of the aligned positions from their mean, over the common span
+  double min_factor = 1.0, max_factor = 1.0;  // aligned / recorded duration
+  std::string reference;                      // the median-duration recording
+  double metres_per_radian = 0.0;             // dtw
+  std::size_t phases = 0;                     // phase
+  // Residual: RMS distance (m) of the aligned positions to the reference's, and
+  // RMS angle (degrees) of the orientations to its, sample by sample over the
+  // common span, of every recording but the reference (the same measure for
+  // every alignment, so they compare).
+  double residual_pos = 0.0, residual_deg = 0.0;
   std::string text() const;
 };
 
-/// The aligned duration of a set (mean duration for scale; 0 for none).
-double aligned_duration(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt);
-
 /// The generic training data of `recs` (their order = demo ids 0..), aligned to
-/// `duration` (aligned_duration when <= 0), with signs made consistent.
+/// `target` (align_target(recs) when null), with signs made consistent.
 GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, const PoseOptions& opt,
-                              double duration = 0.0, AlignmentReport* report = nullptr);
+                              const AlignTarget* target = nullptr, AlignmentReport* report = nullptr);
 
 /// Leave-one-out over the recordings: for each one, a model trained on the
-/// others (same options) reproduces it at its aligned times with its own frames,
+/// others (same options) reproduces it at its times aligned to that training
+/// set's target (so the figure measures the model, given the timing) with its own frames,
 /// in both orders; RMSE of position (m) and orientation (degrees).
 struct LooRow {
   std::string file;
