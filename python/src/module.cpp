@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "bipose/core/columns.hpp"
 #include "bipose/core/order.hpp"
 #include "bipose/core/status.hpp"
@@ -440,15 +442,60 @@ py::tuple tick(PyReproducer& r, double t, py::handle left, py::handle right, py:
   return py::make_tuple(status_str(st), att, acc);
 }
 
-// `bipose train ARGS` in process (tools/cmd_train.cpp, compiled into the module):
-// the CLI's options, defaults, refusals and messages.
-int run_subcommand(const std::string& name, const std::vector<std::string>& args) {
+// A subcommand compiled into the module (tools/cmd_train.cpp, cmd_train_poses.cpp,
+// cmd_evaluate.cpp) run in process: the CLI's options, defaults, refusals and messages.
+// With capture, what it writes to stdout (file descriptor 1) is returned instead.
+class StdoutCapture {
+ public:
+  StdoutCapture() {
+    std::fflush(stdout);
+    file_ = std::tmpfile();
+    saved_ = dup(1);
+    if (!file_ || saved_ < 0 || dup2(fileno(file_), 1) < 0) {
+      restore();
+      throw std::runtime_error("bipose: cannot capture the standard output");
+    }
+  }
+  StdoutCapture(const StdoutCapture&) = delete;
+  StdoutCapture& operator=(const StdoutCapture&) = delete;
+  ~StdoutCapture() { restore(); }
+  std::string text() {
+    std::fflush(stdout);
+    std::string s;
+    std::rewind(file_);
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, file_)) > 0) s.append(buf, n);
+    return s;
+  }
+
+ private:
+  void restore() {
+    std::fflush(stdout);
+    if (saved_ >= 0) {
+      dup2(saved_, 1);
+      close(saved_);
+      saved_ = -1;
+    }
+    if (file_) {
+      std::fclose(file_);
+      file_ = nullptr;
+    }
+  }
+  std::FILE* file_ = nullptr;
+  int saved_ = -1;
+};
+
+py::object run_subcommand(const std::string& name, const std::vector<std::string>& args, bool capture) {
   for (const auto& s : bipose::cli::subcommands()) {
     if (name != s.name) continue;
     // The message the command line prints (tools/main.cpp): "bipose NAME: reason".
     const std::string who = "bipose " + name + ": ";
     try {
-      return s.run(args);
+      if (!capture) return py::int_(s.run(args));
+      StdoutCapture out;
+      const int code = s.run(args);
+      return py::make_tuple(code, out.text());
     } catch (const bipose::cli::UsageError& e) {
       throw bipose::cli::UsageError(who + e.what());
     } catch (const std::exception& e) {
@@ -481,8 +528,9 @@ PYBIND11_MODULE(_bipose, m) {
     if (s < 0 || s >= bipose::kStatusCount) throw py::value_error("no status " + std::to_string(s));
     return std::string(bipose::status_name(bipose::Status(s)));
   });
-  m.def("_run", &run_subcommand, py::arg("subcommand"), py::arg("args"),
-        "runs a subcommand compiled into the module (train) with command-line arguments; returns its exit code");
+  m.def("_run", &run_subcommand, py::arg("subcommand"), py::arg("args"), py::arg("capture") = false,
+        "runs a subcommand compiled into the module (train, train-poses, evaluate) with command-line arguments;\n"
+        "returns its exit code, or (exit code, its standard output) with capture");
 
   py::class_<PyModel>(m, "Model")
       .def_static("load",
