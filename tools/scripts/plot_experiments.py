@@ -1,16 +1,25 @@
 #!/usr/bin/env python3
 """The figures of `bipose experiments` (docs/results.md), drawn from the files
 that command wrote into DIR: the demonstrations and run logs (CSV), plot/*.csv
-(poses in their area frames, Euler angles, rotation matrices, the spread),
-metrics.json and frame_relevance.json. Every quantity is computed by the C++
-pipeline (tools/experiments/); this script only draws, and writes the list of
-figures it drew (name TAB caption) to DIR/figures.tsv.
+(poses in their area frames, Euler angles, rotation matrices, the spread) and
+metrics.json. Every quantity is computed by the C++ pipeline (tools/experiments/);
+this script only draws, and writes the list of figures it drew (name TAB caption)
+to DIR/figures.tsv.
+
+The column names of the demonstrations, attractors and gains are the schema's
+and the frame relevance is the P = 2 model's (DIR/model_P2.bpm), both from the
+bipose Python package (installed, or the release build's, build/release/python).
+Without the package (a build without Python) the schema comes from `bipose schema
+--json` (BIPOSE, the release build's executable, or PATH) and the relevance from
+DIR/frame_relevance.json, which the experiments write with the same function.
 
 usage: plot_experiments.py DIR
 """
 import glob
 import json
 import os
+import shutil
+import subprocess
 import sys
 
 import matplotlib
@@ -19,6 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
 XYZ, WXYZ, EULER = "xyz", "wxyz", ("alpha", "beta", "gamma")
 EULER_LABELS = ("alpha (x3)", "beta (x2)", "gamma (x1)")
@@ -41,6 +51,62 @@ def load_csv(path):
 
 def cols(log, prefix, names):
     return np.stack([log[f"{prefix}{n}"] for n in names], axis=-1)
+
+
+def import_bipose():
+    """The bipose package, installed or in the release build; None without it."""
+    for path in (None, os.path.join(ROOT, "build", "release", "python")):
+        if path:
+            if not os.path.isdir(os.path.join(path, "bipose")):
+                continue
+            sys.path.insert(0, path)
+        try:
+            import bipose
+            return bipose
+        except ImportError:
+            if path:
+                sys.path.remove(path)
+    return None
+
+
+BIPOSE = import_bipose()
+
+
+def schema_columns():
+    """The schema's column groups (demo, attractor, acceleration, stiffness)."""
+    if BIPOSE:
+        return BIPOSE.schema()["columns"]
+    built = os.path.join(ROOT, "build", "release", "tools", "bipose")
+    exe = os.environ.get("BIPOSE") or (built if os.path.exists(built) else shutil.which("bipose"))
+    if not exe:
+        raise SystemExit("plot_experiments.py: neither the bipose package nor the bipose executable (set BIPOSE)")
+    return json.loads(subprocess.run([exe, "schema", "--json"], stdout=subprocess.PIPE, check=True, text=True).stdout)["columns"]
+
+
+COLUMNS = schema_columns()
+
+
+def names(group, prefix):
+    """The columns of a schema group named prefix + one character (l_p: l_px, l_py, l_pz), in the schema's order."""
+    return [c for c in COLUMNS[group] if c.startswith(prefix) and len(c) == len(prefix) + 1]
+
+
+def pos(arm, attractor=False):
+    """An arm's position columns, measured (demo) or its attractor's."""
+    return names("attractor", f"{arm}_att_p") if attractor else names("demo", f"{arm}_p")
+
+
+def block(log, columns):
+    return np.stack([log[c] for c in columns], axis=-1)
+
+
+def frame_relevance(out):
+    """The P = 2 model's frame relevance (bipose inspect --frame-relevance json); None without it."""
+    model = os.path.join(out, "model_P2.bpm")
+    if BIPOSE and os.path.exists(model):
+        return BIPOSE.Model.load(model).frame_relevance()
+    path = os.path.join(out, "frame_relevance.json")
+    return json.load(open(path)) if os.path.exists(path) else None
 
 
 def main():
@@ -118,11 +184,12 @@ def main():
         # Fig. 4: both arms and their attractors along x2, and the force.
         fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
         for r, (arm, name) in enumerate((("r", "right"), ("l", "left"))):
-            ax[r].plot(demos[0]["t"], demos[0][f"{arm}_py"], color=GREY, lw=1, label="demonstration 1")
+            x2, att_x2 = pos(arm)[1], pos(arm, True)[1]
+            ax[r].plot(demos[0]["t"], demos[0][x2], color=GREY, lw=1, label="demonstration 1")
             for P, ls in ((2, "-"), (1, "--")):
                 b = log(f"perturbed_P{P}")
-                ax[r].plot(b["t"], b[f"{arm}_py"], color=BLUE, ls=ls, label=f"{name} x2, P = {P}")
-                ax[r].plot(b["t"], b[f"{arm}_att_py"], color=RED, ls=ls, lw=0.8, label=f"{name} attractor x2, P = {P}")
+                ax[r].plot(b["t"], b[x2], color=BLUE, ls=ls, label=f"{name} x2, P = {P}")
+                ax[r].plot(b["t"], b[att_x2], color=RED, ls=ls, lw=0.8, label=f"{name} attractor x2, P = {P}")
             ax[r].set_ylabel(f"{name} EE x2 [m]")
         applied(ax, "f", "force on right EE [N]", (t0p, t1p))
         fig.suptitle("Perturbation of the right end-effector: with P = 2 (solid) the left attractor follows it, "
@@ -177,10 +244,9 @@ def main():
                      "Extrapolation, area frame: the reproduction in the new area lies in the demonstrations' band")
 
     def fig_relevance():
-        path = os.path.join(out, "frame_relevance.json")
-        if not os.path.exists(path):
+        rel = frame_relevance(out)
+        if rel is None:
             return
-        rel = json.load(open(path))
         fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True, sharey=True)
         for i, b in enumerate(rel["blocks"]):
             a = ax[i // 2, i % 2]
@@ -210,7 +276,7 @@ def main():
         from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
         times = np.linspace(0.0, demos[0]["t"][-1], 6)
         fig = plt.figure(figsize=(16, 4.4))
-        pl, pr = cols(nom, "l_p", XYZ), cols(nom, "r_p", XYZ)
+        pl, pr = block(nom, pos("l")), block(nom, pos("r"))
         chains = opt(os.path.join(out, f"nominal_P2_{order}_arm_points.csv"))
         op0 = np.array(areas["nominal"]["p"])
         R0 = np.array(areas["nominal"]["R"]).reshape(3, 3)
@@ -252,10 +318,10 @@ def main():
         fig, ax = plt.subplots(1, 1, figsize=(7, 6))
         for d in demos:
             for arm in ("l", "r"):
-                ax.plot(d[f"{arm}_px"], d[f"{arm}_py"], color=GREY, lw=1)
+                ax.plot(d[pos(arm)[0]], d[pos(arm)[1]], color=GREY, lw=1)
         for arm in ("l", "r"):
-            ax.plot(ex[f"{arm}_px"], ex[f"{arm}_py"], color=BLUE, lw=1.5)
-            ax.plot(ex[f"{arm}_att_px"], ex[f"{arm}_att_py"], color=RED, lw=0.8)
+            ax.plot(ex[pos(arm)[0]], ex[pos(arm)[1]], color=BLUE, lw=1.5)
+            ax.plot(ex[pos(arm, True)[0]], ex[pos(arm, True)[1]], color=RED, lw=0.8)
         for area, style in (("nominal", "-"), ("extrapolation", "--")):
             op, R = np.array(areas[area]["p"]), np.array(areas[area]["R"]).reshape(3, 3)
             for c, col in ((0, "r"), (1, "g")):
@@ -279,12 +345,13 @@ def main():
         ax[0].set_ylabel("demos' spread [mm]")
         ax[0].set_title("right hand: the demonstrations' RMS distance to their mean (object frame)", fontsize=9)
         for b, col, label in ((b_v, RED, "variable (mean eigenvalue)"), (b_f, BLUE, "fixed")):
-            ax[1].plot(b["t"], np.mean([b[f"r_kp_{i}"] for i in range(3)], axis=0), color=col, lw=1.5, label=label)
+            kp = [c for c in COLUMNS["stiffness"] if c.startswith("r_kp_")]  # the right arm's position gains
+            ax[1].plot(b["t"], np.mean([b[c] for c in kp], axis=0), color=col, lw=1.5, label=label)
         ax[1].set_ylabel("stiffness [1/s^2]")
         ax[1].legend(fontsize=7)
         for name, a, b, col in (("fixed", a_f, b_f, BLUE), ("variable", a_v, b_v, RED)):
             n = min(len(a["t"]), len(b["t"]))
-            d = cols(b, "r_p", XYZ)[:n] - cols(a, "r_p", XYZ)[:n]
+            d = block(b, pos("r"))[:n] - block(a, pos("r"))[:n]
             ax[2].plot(b["t"][:n], 1000 * np.linalg.norm(d, axis=-1), color=col, lw=1.5, label=name)
         ax[2].set_ylabel("deviation [mm]")
         ax[2].set_xlabel("t [s]")
