@@ -45,9 +45,10 @@ Reference DenseReference::bimanual(bipose::ReproductionOrder order, double t, co
 }
 
 Reference DenseReference::eval(bipose::ReproductionOrder order, const std::vector<Eigen::MatrixXd>& A,
-                               const std::vector<Eigen::VectorXd>& b, double t, bool cov) const {
+                               const std::vector<Eigen::VectorXd>& b, double t, bool cov,
+                               bool product_marginal) const {
   return to_reference(straightforward_full<double>(impl_->model, order == bipose::ReproductionOrder::gmr_then_product,
-                                                   A, b, t, cov));
+                                                   A, b, t, cov, product_marginal));
 }
 
 }  // namespace bipose_test

@@ -1,13 +1,18 @@
 // Conformance with pbdlib-matlab v1.0 on ../shared/data/pbdlib-data02:
 // `--compat pbdlib --reg 1e-4 --states 3` reproduces reference/*/model.json and
-// both reference/*/regress.csv to 1e-9, through the library and through the
-// CLI. Skips (WARN) when the shared directory is absent.
+// both reference/*/regress.csv to 1e-9, through the library's host
+// reproduction (a product, bipose::train::reproduce) and through the CLI; the
+// same model file through testkit's dense reference (the one the runtime
+// conforms to) reproduces both regress.csv too, so that reference is checked
+// against pbdlib itself. Skips (WARN) when the shared directory is absent.
 #include <catch2/catch.hpp>
 
 #include "bipose/train/csv.hpp"
 #include "bipose/train/generic.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/reproduce.hpp"
+#include "bipose/train/train_model.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "train_helpers.hpp"
 
 using namespace bipose::train;
@@ -89,6 +94,33 @@ TEST_CASE("pbdlib conformance: regress.csv in both orders (library)", "[train][c
       for (int c = 0; c < 2; ++c) e = std::max(e, std::fabs(y[c] - ref.number(n, c)));
     }
     INFO(order_name(o) << ": max |regress - reference| = " << e);
+    CHECK(e < 1e-9);
+  }
+}
+
+TEST_CASE("pbdlib conformance: regress.csv in both orders (the dense reference, on the model file)",
+          "[train][conformance]") {
+  if (!have_reference()) return;
+  const EMResult r = train_reference();
+  const GenericData g = load_generic(pbdlib_dir() + "/samples.csv", pbdlib_dir() + "/frames.csv");
+  const bipose_test::DenseReference dense(model_bytes(r.model, generic_info(g)));
+  const ReproInput in = load_repro(pbdlib_dir() + "/repro_input.csv", pbdlib_dir() + "/repro_frames.csv", 3, 2);
+  for (bipose::ReproductionOrder o : {bipose::ReproductionOrder::product_then_gmr, bipose::ReproductionOrder::gmr_then_product}) {
+    const CsvTable ref = CsvTable::read(pbdlib_dir() + "/reference/" + order_name(o) + "/regress.csv");
+    REQUIRE(ref.rows() == in.input.size());
+    double e = 0.0;
+    for (std::size_t n = 0; n < in.input.size(); ++n) {
+      std::vector<Eigen::MatrixXd> A;
+      std::vector<Eigen::VectorXd> b;
+      for (const TaskFrame& f : in.frames[n]) {
+        A.push_back(f.A);
+        b.push_back(f.b);
+      }
+      const Eigen::VectorXd y = dense.eval(o, A, b, in.input[n], false, /*product_marginal=*/true).x;
+      for (int c = 0; c < 2; ++c) e = std::max(e, std::fabs(y[c] - ref.number(n, c)));
+    }
+    INFO(order_name(o) << ": max |dense reference - pbdlib| = " << e);
+    WARN(order_name(o) << ": max |dense reference - pbdlib| = " << e);
     CHECK(e < 1e-9);
   }
 }

@@ -36,9 +36,12 @@ class DenseReference {
   /// Bimanual model: the frames from the measured poses.
   Reference bimanual(bipose::ReproductionOrder order, double t, const bipose::Pose<double>& left,
                      const bipose::Pose<double>& right, const bipose::Pose<double>& object, bool cov = false) const;
-  /// Any model: dense frames A[j] (D x D), b[j] (D).
+  /// Any model: dense frames A[j] (D x D), b[j] (D). product_marginal:
+  /// product-then-gmr's weights from the product's marginal of the input
+  /// (pbdlib-matlab's), not frame 0's (straightforward_full).
   Reference eval(bipose::ReproductionOrder order, const std::vector<Eigen::MatrixXd>& A,
-                 const std::vector<Eigen::VectorXd>& b, double t, bool cov = false) const;
+                 const std::vector<Eigen::VectorXd>& b, double t, bool cov = false,
+                 bool product_marginal = false) const;
 
  private:
   struct Impl;

@@ -153,11 +153,15 @@ struct DenseResult {
 };
 
 /// Straightforward reproduction for dense frames A[j], b[j] (D x D, D).
+/// product_then_gmr weighs each component by frame 0's marginal of the input
+/// (the input is observed), or with product_marginal by the marginal of the
+/// product of the frames (pbdlib-matlab's productTPGMM0 + GMR); frames that
+/// couple the input to the outputs always use the product's.
 template <class S>
 inline DenseResult<S> straightforward_full(const DenseModel<S>& m, bool gmr_first,
                                            const std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>& A,
                                            const std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>>& b, S t,
-                                           bool with_cov) {
+                                           bool with_cov, bool product_marginal = false) {
   using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
   using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
   const int D = m.D, K = m.K, P = m.P, O = D - 1;
@@ -199,7 +203,7 @@ inline DenseResult<S> straightforward_full(const DenseModel<S>& m, bool gmr_firs
       sigmas[std::size_t(k)] = lam.inverse();
       mus[std::size_t(k)] = sigmas[std::size_t(k)] * eta;
     }
-    if (!decoupled) {
+    if (!decoupled || product_marginal) {
       dense_gmr<S>(m.priors, mus, sigmas, t, reg, out, with_cov ? &r.cov : nullptr);
     } else {
       // Time weights from frame 0's marginal of the input; each component's
