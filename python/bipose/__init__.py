@@ -10,10 +10,10 @@ import tempfile as _tempfile
 
 import numpy as _np
 
-from ._bipose import Error, Model, Reproducer, UsageError, status_name
+from ._bipose import Error, Model, Reproducer, UsageError, read_csv, status_name
 from . import _bipose
 
-__all__ = ["Error", "UsageError", "Model", "Reproducer", "evaluate", "schema", "status_name", "train", "train_generic",
+__all__ = ["Error", "UsageError", "Model", "Reproducer", "evaluate", "read_csv", "schema", "status_name", "train", "train_generic",
            "train_poses"]
 
 

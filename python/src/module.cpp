@@ -26,6 +26,7 @@
 #include "bipose/runtime/covariance.hpp"
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/train/csv.hpp"
 #include "bipose/train/files.hpp"
 #include "bipose/train/gain_profile.hpp"
 #include "bipose/train/model_io.hpp"
@@ -524,6 +525,39 @@ PYBIND11_MODULE(_bipose, m) {
   });
 
   m.def("schema_json", &bipose::cli::schema_json, "the text `bipose schema --json` prints");
+  m.def("read_csv",
+        [](const std::string& path) {
+          // The reader every tool applies (train/csv.hpp): a column whose every field is a
+          // number within the input range is float64, any other (status names) text.
+          const tr::CsvTable tab = tr::CsvTable::read(path);
+          const py::ssize_t n = py::ssize_t(tab.rows());
+          py::dict d;
+          for (std::size_t c = 0; c < tab.header().size(); ++c) {
+            const int col = int(c);
+            if (tab.find(tab.header()[c]) != col) throw std::runtime_error(tab.where(0, col) + "duplicate column name");
+            py::array_t<double> a(n);
+            double* p = a.mutable_data();
+            bool numbers = true;
+            for (py::ssize_t i = 0; i < n && numbers; ++i) {
+              try {
+                p[i] = tab.number(std::size_t(i), col);
+              } catch (const tr::InputError&) {
+                numbers = false;
+              }
+            }
+            if (numbers) {
+              d[py::str(tab.header()[c])] = a;
+            } else {
+              py::list words;
+              for (py::ssize_t i = 0; i < n; ++i) words.append(tab.field(std::size_t(i), col));
+              d[py::str(tab.header()[c])] = py::module_::import("numpy").attr("array")(words, "str");
+            }
+          }
+          return d;
+        },
+        py::arg("path"),
+        "a CSV file by column (header order): float64 arrays, or numpy str arrays for word columns;\n"
+        "read by the reader every tool applies (errors FILE:LINE:COL)");
   m.def("status_name", [](int s) {
     if (s < 0 || s >= bipose::kStatusCount) throw py::value_error("no status " + std::to_string(s));
     return std::string(bipose::status_name(bipose::Status(s)));

@@ -189,3 +189,16 @@ def test_train_poses_and_evaluate_are_the_clis(cli, tmp_path):
     with pytest.raises(bipose.UsageError) as e:
         bipose.evaluate(str(recs), states=3, align="bogus")
     assert str(e.value) == r.stderr.strip().splitlines()[0]
+
+
+def test_read_csv_is_the_tools_reader(work, tmp_path):
+    demo = sorted((work / "demos").glob("*.csv"))[0]
+    d = bipose.read_csv(str(demo))
+    assert list(d) == bipose.schema()["columns"]["demo"]
+    assert np.array_equal(np.column_stack(list(d.values())), np.loadtxt(demo, delimiter=",", skiprows=1))
+    (tmp_path / "w.csv").write_text("t,x,status\n0,1.5,ok\n0.1,2,time_clamped\n")
+    w = bipose.read_csv(str(tmp_path / "w.csv"))
+    assert w["x"].dtype == np.float64 and list(w["status"]) == ["ok", "time_clamped"]
+    (tmp_path / "r.csv").write_text("t,x\n0,1\n0.1\n")
+    with pytest.raises(bipose.Error, match="r.csv:3"):
+        bipose.read_csv(str(tmp_path / "r.csv"))

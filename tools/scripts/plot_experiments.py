@@ -6,12 +6,14 @@ metrics.json. Every quantity is computed by the C++ pipeline (tools/experiments/
 this script only draws, and writes the list of figures it drew (name TAB caption)
 to DIR/figures.tsv.
 
-The column names of the demonstrations, attractors and gains are the schema's
-and the frame relevance is the P = 2 model's (DIR/model_P2.bpm), both from the
-bipose Python package (installed, or the release build's, build/release/python).
-Without the package (a build without Python) the schema comes from `bipose schema
---json` (BIPOSE, the release build's executable, or PATH) and the relevance from
-DIR/frame_relevance.json, which the experiments write with the same function.
+The CSV files are read, the column names of the demonstrations, attractors and
+gains taken from the schema and the frame relevance computed from the P = 2 model
+(DIR/model_P2.bpm) by the bipose Python package (installed, or the release
+build's, build/release/python). It also runs without the package (a build
+without Python): the CSV files are then parsed here, the schema comes from
+`bipose schema --json` (BIPOSE, the release build's executable, or PATH) and the
+relevance from DIR/frame_relevance.json, which the experiments write with the
+same function; the figures are the same bytes either way.
 
 usage: plot_experiments.py DIR
 """
@@ -34,8 +36,8 @@ XYZ, WXYZ, EULER = "xyz", "wxyz", ("alpha", "beta", "gamma")
 EULER_LABELS = ("alpha (x3)", "beta (x2)", "gamma (x1)")
 
 
-def load_csv(path):
-    """Columns by name: numbers as float arrays, word columns as string arrays."""
+def parse_csv(path):
+    """Columns by name: numbers as float arrays, word columns as string arrays (load_csv without the package)."""
     with open(path) as f:
         header = [h.strip() for h in f.readline().strip().split(",")]
         cells = np.array([line.rstrip("\n").split(",") for line in f if line.strip()], dtype=str)
@@ -70,6 +72,8 @@ def import_bipose():
 
 
 BIPOSE = import_bipose()
+# The CSV reader every bipose tool applies, where the package is.
+load_csv = BIPOSE.read_csv if BIPOSE else parse_csv
 
 
 def schema_columns():
