@@ -12,12 +12,17 @@ Reads every *.csv of DEMO_DIR (bimanual demonstration CSVs, e.g. from
          (one curve per demonstration: they coincide, the task lives there);
   right  quaternions of both end-effectors in the object frame over time.
 The poses in the object frame and the frames' axes come from `bipose view`
-(the experiments' own code); this script only draws them. Needs numpy and
-matplotlib (Debian: python3-numpy python3-matplotlib).
+(the experiments' own code), the column names of the demonstrations from the
+schema (`bipose schema --json`); this script only draws them. The CSV files are
+read by the bipose Python package's read_csv (the tools' reader) where the package
+is (installed, or the release build's, build/release/python), else parsed here:
+the same figure either way. Needs numpy and matplotlib (Debian: python3-numpy
+python3-matplotlib).
 """
 import argparse
 import csv
 import glob
+import json
 import os
 import subprocess
 import sys
@@ -32,14 +37,41 @@ import matplotlib.pyplot as plt  # noqa: E402
 ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 
 
-def load(path):
+def parse(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
 
 
-def cols(d, prefix, names):
-    return np.stack([d[f"{prefix}{c}"] for c in names], axis=-1)
+def csv_reader():
+    """The bipose package's read_csv (installed or in the release build), else parse."""
+    for path in (None, os.path.join(ROOT, "build", "release", "python")):
+        if path:
+            if not os.path.isdir(os.path.join(path, "bipose")):
+                continue
+            sys.path.insert(0, path)
+        try:
+            import bipose
+            return bipose.read_csv
+        except ImportError:
+            if path:
+                sys.path.remove(path)
+    return parse
+
+
+load = csv_reader()
+
+
+def schema_columns(bipose):
+    r = subprocess.run([bipose, "schema", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        sys.exit(f"plot_demos.py: `bipose schema --json` failed: {r.stderr.strip()}")
+    return json.loads(r.stdout)["columns"]
+
+
+def names(columns, prefix):
+    """The columns named prefix + one character (l_p: l_px, l_py, l_pz), in the schema's order."""
+    return [c for c in columns if c.startswith(prefix) and len(c) == len(prefix) + 1]
 
 
 def views(bipose, files):
@@ -70,12 +102,14 @@ def main():
         sys.exit(f"plot_demos.py: no *.csv in {a.dir}")
     demos = [load(f) for f in files]
     vs = views(a.bipose, files)
+    demo_cols = schema_columns(a.bipose)["demo"]
+    lp, rp, op = names(demo_cols, "l_p"), names(demo_cols, "r_p"), names(demo_cols, "o_p")
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(demos)))
     fig = plt.figure(figsize=(15, 7.5))
     gs = fig.add_gridspec(3, 3, width_ratios=[1.3, 1, 1])
     top = fig.add_subplot(gs[:, 0])
     for d, v, c, f in zip(demos, vs, colors, files):
-        L, R = cols(d, "l_p", "xyz"), cols(d, "r_p", "xyz")
+        L, R = np.stack([d[c] for c in lp], axis=-1), np.stack([d[c] for c in rp], axis=-1)
         u = (L - R) / np.linalg.norm(L - R, axis=-1, keepdims=True)
         head = R + a.broom_length * u
         top.plot(L[:, 0], L[:, 1], color=c, lw=1.5)
@@ -83,7 +117,7 @@ def main():
         top.plot(head[:, 0], head[:, 1], color=c, lw=0.8, alpha=0.6)
         for i in range(0, len(d["t"]), 100):
             top.plot([R[i, 0], head[i, 0]], [R[i, 1], head[i, 1]], color=c, lw=0.4, alpha=0.4)
-        o = np.array([d["o_px"][0], d["o_py"][0]])
+        o = np.array([d[op[0]][0], d[op[1]][0]])
         ex = 0.12 * np.array([v["o_R00"][0], v["o_R10"][0]])  # the object's x1 and x2 axes in W
         ey = 0.12 * np.array([v["o_R01"][0], v["o_R11"][0]])
         top.annotate("", o + ex, o, arrowprops=dict(arrowstyle="->", color="r"))
