@@ -34,8 +34,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
-
+from bipose_package import ROOT, import_bipose, names  # noqa: E402
 
 def parse(path):
     with open(path) as f:
@@ -43,23 +42,8 @@ def parse(path):
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
 
 
-def csv_reader():
-    """The bipose package's read_csv (installed or in the release build), else parse."""
-    for path in (None, os.path.join(ROOT, "build", "release", "python")):
-        if path:
-            if not os.path.isdir(os.path.join(path, "bipose")):
-                continue
-            sys.path.insert(0, path)
-        try:
-            import bipose
-            return bipose.read_csv
-        except ImportError:
-            if path:
-                sys.path.remove(path)
-    return parse
-
-
-load = csv_reader()
+BIPOSE = import_bipose()
+load = BIPOSE.read_csv if BIPOSE else parse  # the tools' CSV reader where the package is
 
 
 def schema_columns(bipose):
@@ -67,11 +51,6 @@ def schema_columns(bipose):
     if r.returncode != 0:
         sys.exit(f"plot_demos.py: `bipose schema --json` failed: {r.stderr.strip()}")
     return json.loads(r.stdout)["columns"]
-
-
-def names(columns, prefix):
-    """The columns named prefix + one character (l_p: l_px, l_py, l_pz), in the schema's order."""
-    return [c for c in columns if c.startswith(prefix) and len(c) == len(prefix) + 1]
 
 
 def views(bipose, files):

@@ -30,7 +30,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bipose_package import ROOT, import_bipose, names  # noqa: E402
+
 GREY, RED, BLUE = "0.7", "tab:red", "tab:blue"
 XYZ, WXYZ, EULER = "xyz", "wxyz", ("alpha", "beta", "gamma")
 EULER_LABELS = ("alpha (x3)", "beta (x2)", "gamma (x1)")
@@ -55,22 +56,6 @@ def cols(log, prefix, names):
     return np.stack([log[f"{prefix}{n}"] for n in names], axis=-1)
 
 
-def import_bipose():
-    """The bipose package, installed or in the release build; None without it."""
-    for path in (None, os.path.join(ROOT, "build", "release", "python")):
-        if path:
-            if not os.path.isdir(os.path.join(path, "bipose")):
-                continue
-            sys.path.insert(0, path)
-        try:
-            import bipose
-            return bipose
-        except ImportError:
-            if path:
-                sys.path.remove(path)
-    return None
-
-
 BIPOSE = import_bipose()
 # The CSV reader every bipose tool applies, where the package is.
 load_csv = BIPOSE.read_csv if BIPOSE else parse_csv
@@ -90,14 +75,9 @@ def schema_columns():
 COLUMNS = schema_columns()
 
 
-def names(group, prefix):
-    """The columns of a schema group named prefix + one character (l_p: l_px, l_py, l_pz), in the schema's order."""
-    return [c for c in COLUMNS[group] if c.startswith(prefix) and len(c) == len(prefix) + 1]
-
-
 def pos(arm, attractor=False):
     """An arm's position columns, measured (demo) or its attractor's."""
-    return names("attractor", f"{arm}_att_p") if attractor else names("demo", f"{arm}_p")
+    return names(COLUMNS["attractor"], f"{arm}_att_p") if attractor else names(COLUMNS["demo"], f"{arm}_p")
 
 
 def block(log, columns):
