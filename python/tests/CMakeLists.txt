@@ -7,3 +7,9 @@ if(TARGET bipose)
     TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BIPOSE_CLI=$<TARGET_FILE:bipose>;BIPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
+
+# The package as pip builds it (pip install --no-build-isolation ./python, README), from
+# this build tree's module: skipped (77) without pip, setuptools or wheel.
+add_test(NAME python:pip-wheel
+         COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/pip_check.py ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(python:pip-wheel PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 DEPENDS python:pytest)
