@@ -63,6 +63,9 @@ std::string help() {
       format("  --smooth W            Savitzky-Golay window in samples, odd, 3..%lld (default off)\n",
              kMaxSmoothWindow) +
       format("  --smooth-order O      its polynomial order, 0..W-1, with --smooth (default %d)\n", bo.smooth_order) +
+      format("  --guard-factor F      bimanual: the attractor guard's bound = F times the demonstrations' fastest\n"
+             "                        attractor motion (99%% quantile over %s s windows), (0, %s] (default %s)\n",
+             num(bipose::train::kGuardWindow), num(bipose::train::kMaxGuardFactor), num(bo.guard_factor)) +
       "  --quiet               no progress lines (warnings are still printed)\n";
   for (int a = 0; a < 2; ++a) {
     const bipose::ArmGains<double>& g = a == 0 ? bo.left : bo.right;
@@ -151,6 +154,13 @@ int run_train(const bipose::cli::Args& args) {
     bo.frames = frames == "1" ? 1 : 2;
   else
     throw UsageError("--frames must be 1 or 2");
+  if (ap.option("--guard-factor", v)) {
+    bo.guard_factor = bipose::cli::parse_double("--guard-factor", v);
+    if (!(bo.guard_factor > 0.0 && bo.guard_factor <= bipose::train::kMaxGuardFactor))
+      throw UsageError("--guard-factor: " + bipose::cli::format_number(bo.guard_factor) + " is not in (0, " +
+                       bipose::cli::format_number(bipose::train::kMaxGuardFactor) +
+                       "]: the factor over the demonstrations' fastest motion must be positive");
+  }
   if (ap.option("--smooth", v)) bo.smooth_window = static_cast<int>(bipose::cli::parse_int("--smooth", v, 0, kMaxSmoothWindow));
   if (ap.option("--smooth-order", v))
     bo.smooth_order = static_cast<int>(bipose::cli::parse_int("--smooth-order", v, 0, kMaxSmoothWindow - 1));
@@ -171,6 +181,7 @@ int run_train(const bipose::cli::Args& args) {
   // Options that cannot take effect are refused, never dropped (bipose::cli::ArgParser::only_if).
   ap.only_if(generic, {"--quat"},
              "without --generic (--quat declares quaternion blocks of --generic data; bimanual data have theirs)");
+  ap.only_if(!generic, {"--guard-factor"}, "with --generic (the attractor guard bounds the bimanual attractors)");
   ap.only_if(!generic, {"--frames", "--smooth", "--smooth-order"},
              "with --generic (the frames and the smoothing are those of bimanual demonstrations)");
   for (int a = 0; a < 2; ++a)

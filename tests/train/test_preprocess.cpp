@@ -82,8 +82,8 @@ TEST_CASE("hemisphere consistency: sign flips give identical data and kept refer
   auto a = synth_loaded(3, SynthOptions{2.0, 50.0, false}, "hemi_a");
   auto b = synth_loaded(3, SynthOptions{2.0, 50.0, true}, "hemi_b");
   Warnings w;
-  const HemisphereRefs ra = make_hemisphere_consistent(a, w);
-  const HemisphereRefs rb = make_hemisphere_consistent(b, w);
+  const HemisphereRefs ra = make_hemisphere_consistent(a);
+  const HemisphereRefs rb = make_hemisphere_consistent(b);
   for (const auto& x : w) WARN(x);
   CHECK(w.empty());
   CHECK(ra.left == rb.left);
@@ -107,20 +107,36 @@ TEST_CASE("hemisphere consistency: sign flips give identical data and kept refer
   CHECK(da.X[1] == db.X[1]);
 }
 
-TEST_CASE("a stream rotating by more than 360 degrees warns", "[train][preprocess]") {
-  auto demos = synth_loaded(1, SynthOptions{1.0, 50.0, false}, "hemi_c");
-  for (std::size_t n = 0; n < demos[0].size(); ++n)
-    demos[0].left[n].q = bipose::qexp<double>(Vec3<double>(0.0, 0.0, 0.5 * 8.0 * demos[0].t[n]));  // 450 degrees
+TEST_CASE("a stream rotating by more than 360 degrees: no warning, frame-local data continuous", "[train][preprocess]") {
+  auto demos = synth_loaded(2, SynthOptions{1.0, 50.0, false}, "hemi_c");
+  for (auto& d : demos)
+    for (std::size_t n = 0; n < d.size(); ++n)
+      d.left[n].q = bipose::qexp<double>(Vec3<double>(0.0, 0.0, 0.5 * 8.0 * d.t[n]));  // 450 degrees
   Warnings w;
-  make_hemisphere_consistent(demos, w);
-  REQUIRE(w.size() == 1);
-  CHECK(w[0].find("left quaternions span more than a hemisphere") == 0);
+  HemisphereRefs refs;
+  const TPData data = preprocess_bimanual(demos, BimanualOptions{}, refs, w);
+  CHECK(w.empty());
+  // The measured samples take the reference's hemisphere (the runtime's inputs
+  // do), so the stream flips; the frame-local data do not.
+  int flips = 0;
+  for (std::size_t n = 1; n < demos[0].size(); ++n) flips += demos[0].left[n].q.dot(demos[0].left[n - 1].q) < 0.0;
+  CHECK(flips > 0);
+  const Eigen::Index N = static_cast<Eigen::Index>(demos[0].size());
+  for (const Eigen::MatrixXd& X : data.X)
+    for (const int s : {bipose::bimanual::kLeftQuat, bipose::bimanual::kRightQuat})
+      for (Eigen::Index d = 0; d < 2; ++d)
+        for (Eigen::Index n = 1; n < N; ++n) {
+          const Eigen::Index c = d * N + n;
+          CHECK(X.block<4, 1>(s, c).dot(X.block<4, 1>(s, c - 1)) > 0.5);
+          // Whole demonstrations in the first one's sign at matched times.
+          if (d == 1) CHECK(X.block<4, 1>(s, c).dot(X.block<4, 1>(s, n)) > 0.0);
+        }
 }
 
 TEST_CASE("attractors invert the dynamical systems (eqs. 5-8)", "[train][preprocess]") {
   auto demos = synth_loaded(1, SynthOptions{2.0, 100.0, false}, "att");
   Warnings w;
-  const HemisphereRefs refs = make_hemisphere_consistent(demos, w);
+  const HemisphereRefs refs = make_hemisphere_consistent(demos);
   BimanualOptions opt;
   opt.right.kp = Vec3<double>(300, 200, 100);
   const Eigen::MatrixXd xi = attractor_samples(demos[0], opt, refs);
@@ -154,7 +170,7 @@ TEST_CASE("attractors invert the dynamical systems (eqs. 5-8)", "[train][preproc
 TEST_CASE("task parameters: frames 1 and 2 of section V-A", "[train][preprocess]") {
   auto demos = synth_loaded(2, SynthOptions{1.0, 50.0, false}, "tp");
   Warnings w;
-  const HemisphereRefs refs = make_hemisphere_consistent(demos, w);
+  const HemisphereRefs refs = make_hemisphere_consistent(demos);
   BimanualOptions o2, o1;
   o1.frames = 1;
   const TPData d2 = bimanual_tpdata(demos, o2, refs), d1 = bimanual_tpdata(demos, o1, refs);

@@ -337,8 +337,7 @@ std::vector<BimanualDemo> load_bimanual_dir(const std::string& dir, Warnings& wa
   return demos;
 }
 
-Quat<double> consistent_quaternion_streams(std::vector<std::vector<Quat<double>>>& streams, const std::string& name,
-                                           Warnings& warnings) {
+Quat<double> consistent_quaternion_streams(std::vector<std::vector<Quat<double>>>& streams) {
   if (streams.empty() || streams[0].empty()) return bipose::quat_identity<double>();
   for (auto& s : streams)
     for (std::size_t n = 1; n < s.size(); ++n) s[n] = bipose::align_hemisphere(s[n], s[n - 1]);
@@ -350,35 +349,29 @@ Quat<double> consistent_quaternion_streams(std::vector<std::vector<Quat<double>>
   for (const auto& s : streams)
     for (const auto& q : s) sum += q;
   Quat<double> ref = sum.norm() > 1e-9 ? Quat<double>(sum.normalized()) : first;
-  // Samples outside the mean's hemisphere: the orientations really span more
-  // than a hemisphere of S^3 (some are > 180 degrees from the mean rotation).
-  int flipped = 0;
-  for (const auto& s : streams)
-    for (const auto& q : s) flipped += q.dot(ref) < 0.0 ? 1 : 0;
   // Canonical sign (the first non-zero component positive), so sign-flipped
   // input gives bit-identical data; the model reader requires it.
   // + 0.0 turns -0 into +0 (and changes nothing else): a zero component
   // negated is -0, which would make q and -q differ in the model's bytes.
   ref = bipose::canonical_sign(ref) + Quat<double>::Zero();
+  // Samples beyond the reference's hemisphere (a stream turning further) flip
+  // here, as the runtime's inputs do; the frame-local data are made
+  // continuous again after the frames are applied (make_local_quats_continuous).
   for (auto& s : streams)
     for (auto& q : s) q = bipose::align_hemisphere(q, ref) + Quat<double>::Zero();
-  if (flipped > 0)
-    warnings.push_back(name + " quaternions span more than a hemisphere around their reference: " +
-                       std::to_string(flipped) + " sample(s) flipped into it (some orientations are more than " +
-                       "180 degrees from the mean orientation; the model may be discontinuous there)");
   return ref;
 }
 
 namespace {
 // One measured stream (`get` selects it) through consistent_quaternion_streams.
 template <typename Get>
-Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const char* name, Warnings& warnings) {
+Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get) {
   std::vector<std::vector<Quat<double>>> streams;
   for (auto& d : demos) {
     streams.emplace_back();
     for (const auto& p : get(d)) streams.back().push_back(p.q);
   }
-  const Quat<double> ref = consistent_quaternion_streams(streams, name, warnings);
+  const Quat<double> ref = consistent_quaternion_streams(streams);
   for (std::size_t i = 0; i < demos.size(); ++i) {
     auto& s = get(demos[i]);
     for (std::size_t n = 0; n < s.size(); ++n) s[n].q = streams[i][n];
@@ -387,12 +380,12 @@ Quat<double> consistent_stream(std::vector<BimanualDemo>& demos, Get get, const 
 }
 }  // namespace
 
-HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings) {
+HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos) {
   HemisphereRefs r;
   if (demos.empty()) return r;
-  r.left = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.left; }, "left", warnings);
-  r.right = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.right; }, "right", warnings);
-  r.object = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.object; }, "object", warnings);
+  r.left = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.left; });
+  r.right = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.right; });
+  r.object = consistent_stream(demos, [](BimanualDemo& d) -> std::vector<Pose<double>>& { return d.object; });
   return r;
 }
 
@@ -447,9 +440,13 @@ void smooth_arm_poses(BimanualDemo& d, int window, int order) {
   const Eigen::Index N = static_cast<Eigen::Index>(d.size());
   for (auto* s : {&d.left, &d.right}) {
     Eigen::MatrixXd m(N, 7);
+    // The quaternions filtered as one continuous stream: the reference
+    // alignment flips a stream that turns beyond a hemisphere.
+    Quat<double> prev = N > 0 ? (*s)[0].q : bipose::quat_identity<double>();
     for (Eigen::Index n = 0; n < N; ++n) {
+      prev = bipose::align_hemisphere((*s)[std::size_t(n)].q, prev);
       m.block<1, 3>(n, 0) = (*s)[std::size_t(n)].p.transpose();
-      m.block<1, 4>(n, 3) = (*s)[std::size_t(n)].q.transpose();
+      m.block<1, 4>(n, 3) = prev.transpose();
     }
     const Eigen::MatrixXd y = savgol(m, window, order);
     for (Eigen::Index n = 0; n < N; ++n) {
@@ -516,14 +513,16 @@ AttractorGuard attractor_guard(const std::vector<Eigen::MatrixXd>& samples, doub
       std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(k), x.end());
       return x[k];
     };
-    // Within what a model file holds (bipose::attractor_bound_ok); a
-    // non-finite speed (no motion at all gives 0: no guard) is no guard.
-    auto bound = [&](double q) {
-      const double b = factor * q;
+    // At least the floor: an arm held still has speeds of rounding size
+    // (1e-15 rad/s), and a bound of that size limits every tick of a float
+    // runtime. Within what a model file holds (bipose::attractor_bound_ok);
+    // a non-finite speed is no guard.
+    auto bound = [&](double q, double floor) {
+      const double b = factor * std::max(q, floor);
       return bipose::attractor_bound_ok(b) ? b : 0.0;
     };
-    g.speed[a] = bound(quantile(v));
-    g.rate[a] = bound(quantile(w));
+    g.speed[a] = bound(quantile(v), kGuardMinSpeed);
+    g.rate[a] = bound(quantile(w), kGuardMinRate);
   }
   return g;
 }
@@ -551,17 +550,23 @@ TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOpt
         data.X[std::size_t(j)].col(col) = fr[j].A.transpose() * (xi.col(static_cast<Eigen::Index>(n)) - fr[j].b);
     }
   }
+  // Frame-local orientations continuous in time: EM fits each component on
+  // one side of q/-q (docs/runtime.md "Hemispheres").
+  std::vector<std::vector<Eigen::Index>> cols(demos.size());
+  for (Eigen::Index c = 0, i = 0; i < Eigen::Index(demos.size()); ++i)
+    for (std::size_t n = 0; n < demos[std::size_t(i)].size(); ++n) cols[std::size_t(i)].push_back(c++);
+  make_local_quats_continuous(data, {kLeftQuat, kRightQuat}, cols);
   if (guard) *guard = attractor_guard(samples, opt.guard_factor);
   return data;
 }
 
 TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptions& opt, HemisphereRefs& refs,
-                           Warnings& warnings) {
+                           Warnings& /*warnings*/) {
   if (demos.empty()) throw InputError("no demonstrations");
-  refs = make_hemisphere_consistent(demos, warnings);
+  refs = make_hemisphere_consistent(demos);
   if (opt.smooth_window > 0) {
     for (auto& d : demos) smooth_arm_poses(d, opt.smooth_window, opt.smooth_order);
-    refs = make_hemisphere_consistent(demos, warnings);
+    refs = make_hemisphere_consistent(demos);
   }
   return bimanual_tpdata(demos, opt, refs, &refs.guard);
 }

@@ -147,8 +147,7 @@ void canonical_frame_blocks(std::vector<std::vector<TaskFrame*>>& streams, int s
     qs.emplace_back();
     for (const TaskFrame* f : s) qs.back().push_back(frame_quat(*f, start));
   }
-  Warnings ignored;  // frames far apart are legitimate (a turned object); the data warn for themselves
-  consistent_quaternion_streams(qs, "frame", ignored);
+  consistent_quaternion_streams(qs);
   std::size_t i = 0;
   for (auto& s : streams) {
     if (s.empty()) continue;
@@ -158,15 +157,14 @@ void canonical_frame_blocks(std::vector<std::vector<TaskFrame*>>& streams, int s
 }
 }  // namespace
 
-void make_generic_signs_consistent(GenericData& g, Warnings* warnings) {
+void make_generic_signs_consistent(GenericData& g, Warnings* /*warnings*/) {
   const int N = static_cast<int>(g.xi.cols());
-  Warnings local;
   for (GenericQuat& q : g.quats) {
     // Samples: one stream per demo (rows of a demo are contiguous, in order).
     std::vector<std::vector<bipose::Quat<double>>> streams(g.demo_ids.size());
     for (int n = 0; n < N; ++n)
       streams[std::size_t(g.demo_of[std::size_t(n)])].push_back(g.xi.col(n).segment<4>(q.start));
-    q.ref = consistent_quaternion_streams(streams, "'" + g.vars[std::size_t(q.start)] + "'", warnings ? *warnings : local);
+    q.ref = consistent_quaternion_streams(streams);
     std::vector<std::size_t> next(g.demo_ids.size(), 0);
     for (int n = 0; n < N; ++n) {
       const std::size_t di = std::size_t(g.demo_of[std::size_t(n)]);
@@ -346,6 +344,13 @@ TPData generic_tpdata(const GenericData& g) {
       }
       d.X[std::size_t(j)].col(n) = lu[std::size_t(j)].solve(g.xi.col(n) - f.b);
     }
+  // Declared quaternion blocks continuous in time per demonstration (a block
+  // turning beyond its reference's hemisphere flipped above).
+  std::vector<std::vector<Eigen::Index>> cols(g.demo_ids.size());
+  for (Eigen::Index n = 0; n < N; ++n) cols[std::size_t(g.demo_of[std::size_t(n)])].push_back(n);
+  std::vector<int> starts;
+  for (const GenericQuat& q : g.quats) starts.push_back(q.start);
+  make_local_quats_continuous(d, starts, cols);
   return d;
 }
 

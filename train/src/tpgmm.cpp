@@ -13,6 +13,33 @@
 
 namespace bipose::train {
 
+void make_local_quats_continuous(TPData& data, const std::vector<int>& quat_starts,
+                                 const std::vector<std::vector<Eigen::Index>>& demo_cols) {
+  for (Eigen::MatrixXd& X : data.X)
+    for (const int s : quat_starts) {
+      auto q = [&](Eigen::Index c) { return X.block<4, 1>(s, c); };
+      for (const auto& cols : demo_cols)
+        for (std::size_t n = 1; n < cols.size(); ++n)
+          if (q(cols[n]).dot(q(cols[n - 1])) < 0.0) q(cols[n]) = -q(cols[n]);
+      if (demo_cols.empty() || demo_cols[0].empty()) continue;
+      const std::vector<Eigen::Index>& first = demo_cols[0];
+      for (std::size_t i = 1; i < demo_cols.size(); ++i) {
+        const std::vector<Eigen::Index>& cols = demo_cols[i];
+        double agree = 0.0;
+        for (std::size_t n = 0; n < cols.size(); ++n) {
+          // The first demonstration's sample at the same fraction of its duration.
+          const std::size_t m =
+              cols.size() < 2 ? 0
+                              : static_cast<std::size_t>(std::lround(double(n) * double(first.size() - 1) /
+                                                                     double(cols.size() - 1)));
+          agree += q(cols[n]).dot(q(first[m]));
+        }
+        if (agree < 0.0)
+          for (const Eigen::Index c : cols) q(c) = -q(c);
+      }
+    }
+}
+
 namespace {
 constexpr double kLog2Pi = 1.8378770664093454835606594728112;
 

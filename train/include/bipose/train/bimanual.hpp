@@ -5,14 +5,16 @@
 //   2. make_hemisphere_consistent: every measured quaternion stream (left,
 //      right, object) made continuous in time, demonstrations aligned to each
 //      other, then every sample put in the hemisphere of a reference (the
-//      normalised mean), which the model file keeps for the runtime.
+//      normalised mean), which the model file keeps for the runtime (a stream
+//      turning beyond that hemisphere flips sign there, as the runtime's inputs do).
 //   3. differentiate / angular_velocity (central differences inside, one-sided
 //      at the ends; omega_n = 2 log(e_{n+1} e-bar_{n-1}) / (t_{n+1} - t_{n-1})),
 //      optional Savitzky-Golay smoothing of the arm poses (off by default),
 //      then the attractors of eqs. (6) and (8) with per-arm gains.
 //   4. bimanual_tpdata: task frames {partner, object} (P = 2) or {object}
 //      (P = 1) from the measured poses at each step; the frame-local data are
-//      A^T (xi - b) (every bimanual A is orthogonal).
+//      A^T (xi - b) (every bimanual A is orthogonal), their quaternion blocks
+//      then made sign-continuous per demonstration (make_local_quats_continuous).
 // Time is taken relative to the first row of each file.
 #pragma once
 
@@ -122,13 +124,13 @@ struct HemisphereRefs {
   bipose::Quat<double> object = bipose::quat_identity<double>();
   AttractorGuard guard;
 };
-HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos, Warnings& warnings);
+HemisphereRefs make_hemisphere_consistent(std::vector<BimanualDemo>& demos);
 /// Step 2 for one quaternion stream per demonstration (docs/training.md): each
 /// made continuous in time, whole streams aligned to the first, the reference =
 /// the normalised mean in its canonical sign, every sample put in its
-/// hemisphere (a warning naming `name` if some had to flip). Returns the reference.
-bipose::Quat<double> consistent_quaternion_streams(std::vector<std::vector<bipose::Quat<double>>>& streams,
-                                                   const std::string& name, Warnings& warnings);
+/// hemisphere (any range of orientations is fine: the frame-local data are
+/// made continuous after the frames). Returns the reference.
+bipose::Quat<double> consistent_quaternion_streams(std::vector<std::vector<bipose::Quat<double>>>& streams);
 
 /// d/dt of x: central differences inside, one-sided at both ends.
 std::vector<bipose::Vec3<double>> differentiate(const std::vector<double>& t, const std::vector<bipose::Vec3<double>>& x);
@@ -143,6 +145,9 @@ void smooth_arm_poses(BimanualDemo& demo, int window, int order);
 
 /// Safety factor of the attractor guard over the demonstrations' fastest motion.
 constexpr double kDefaultGuardFactor = 3.0;
+/// The largest factor `bipose train --guard-factor` takes: far beyond any
+/// useful margin, and a bound the model file can still hold for any real motion.
+constexpr double kMaxGuardFactor = 1e6;
 /// The quantile of the attractor samples' speeds taken as their robust
 /// maximum (the largest 1% are differentiation noise as often as motion).
 constexpr double kGuardQuantile = 0.99;
@@ -151,10 +156,18 @@ constexpr double kGuardQuantile = 0.99;
 /// task's motions.
 constexpr double kGuardWindow = 0.1;
 
+/// The smallest robust maximum of speed [m/s] and rate [rad/s] the guard takes
+/// (a slow hand-guided motion): an arm held still has speeds of rounding size,
+/// a bound float arithmetic alone exceeds, and its regression still moves a
+/// little (seen through a turning partner frame: 3 cm/s in tests/train/test_any_range.cpp).
+constexpr double kGuardMinSpeed = 0.05;
+constexpr double kGuardMinRate = 0.5;
+
 /// The guard of attractor samples (xi of attractor_samples, one matrix per
 /// demonstration): factor times the kGuardQuantile quantile of each arm's
 /// speed |x^_m - x^_n| / (t_m - t_n) and angular rate angle(e^_m, e^_n) /
-/// (t_m - t_n), m the first sample kGuardWindow after n.
+/// (t_m - t_n), m the first sample kGuardWindow after n; each at least
+/// kGuardMinSpeed, kGuardMinRate (times factor).
 AttractorGuard attractor_guard(const std::vector<Eigen::MatrixXd>& samples, double factor);
 
 struct BimanualOptions {
@@ -175,7 +188,8 @@ Eigen::MatrixXd attractor_samples(const BimanualDemo& demo, const BimanualOption
 TPData bimanual_tpdata(const std::vector<BimanualDemo>& demos, const BimanualOptions& opt, const HemisphereRefs& refs,
                        AttractorGuard* guard = nullptr);
 /// Steps 2-4 (smoothing, hemisphere, attractors, frames) in place on loaded
-/// demos; refs gets the references and the attractor guard.
+/// demos; refs gets the references and the attractor guard. `warnings`
+/// receives nothing today (orientations of any range are handled).
 TPData preprocess_bimanual(std::vector<BimanualDemo>& demos, const BimanualOptions& opt, HemisphereRefs& refs,
                            Warnings& warnings);
 /// Model-file header of a bimanual model (schema, frame kinds, references, gains, attractor guard).

@@ -44,7 +44,7 @@ struct GenericData {
 };
 
 /// `quat_names`: the w variable of each declared quaternion block (see above);
-/// warnings (a block spanning more than a hemisphere) go to `warnings` if given.
+/// `warnings` receives nothing today (blocks of any range are handled).
 GenericData load_generic(const std::string& samples_csv, const std::string& frames_csv,
                          const std::vector<std::string>& quat_names = {}, Warnings* warnings = nullptr);
 /// Puts every declared quaternion block in one hemisphere: the samples (per
@@ -53,7 +53,8 @@ GenericData load_generic(const std::string& samples_csv, const std::string& fram
 /// gives bit-identical data. load_generic calls it; so do readers that build a
 /// GenericData in code.
 void make_generic_signs_consistent(GenericData& g, Warnings* warnings = nullptr);
-/// Frame-local data X^(j) = A_j^-1 (xi - b_j).
+/// Frame-local data X^(j) = A_j^-1 (xi - b_j), the declared quaternion blocks
+/// then sign-continuous per demonstration (make_local_quats_continuous).
 TPData generic_tpdata(const GenericData& g);
 
 struct ReproInput {

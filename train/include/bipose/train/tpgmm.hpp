@@ -39,6 +39,18 @@ struct TPData {
   int P() const { return static_cast<int>(X.size()); }
 };
 
+/// Makes every frame-local quaternion block (rows start .. start + 3 of each
+/// X[j]) sign-continuous within each demonstration (a sample takes the sign
+/// nearest the previous one), then negates whole demonstrations, block by
+/// block, to agree with the first one (the sign of larger summed dot product
+/// at matched normalised time). The measured inputs were aligned to fixed
+/// hemisphere references, so a stream turning beyond one flips sign there;
+/// these data do not (docs/training.md "Hemisphere consistency"). q and -q
+/// are one rotation, so the frames' rotations are unchanged. demo_cols: each
+/// demonstration's columns, in time order.
+void make_local_quats_continuous(TPData& data, const std::vector<int>& quat_starts,
+                                 const std::vector<std::vector<Eigen::Index>>& demo_cols);
+
 struct TPGMM {
   int D = 0, K = 0, P = 0;
   std::vector<std::string> vars;
