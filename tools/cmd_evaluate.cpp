@@ -23,7 +23,11 @@ std::string help() {
          "a model trained on the others reproduces it on its aligned time axis with its own task frames,\n"
          "in both orders; prints position RMSE (m) and orientation RMSE (degrees) per held-out\n"
          "demonstration and their means (docs/real-data.md).\n\noptions:\n" +
-         bipose::cli::pose_options_help() + "  --json                one JSON object instead of the table\n";
+         bipose::cli::pose_options_help() +
+         "  --held-out aligned|linear  the held-out recording's times: aligned to the training set as a\n"
+         "                        training recording would be (dtw, phase: by its own poses / labels), or\n"
+         "                        linear = scaled onto the aligned duration (default aligned)\n"
+         "  --json                one JSON object instead of the table\n";
 }
 
 std::string json_string(const std::string& s) {
@@ -45,16 +49,22 @@ int run_evaluate(const bipose::cli::Args& args) {
   bipose::train::EMOptions em;
   bipose::cli::parse_pose_options(ap, po, em);
   const bool json = ap.flag("--json");
+  const std::string held = ap.option_or("--held-out", "aligned");
+  if (held != "aligned" && held != "linear")
+    throw UsageError("--held-out must be aligned or linear, got '" + held + "'");
+  const bipose::train::HeldOutTiming timing =
+      held == "aligned" ? bipose::train::HeldOutTiming::aligned : bipose::train::HeldOutTiming::linear;
   const std::vector<std::string> pos = ap.positionals();
   if (pos.size() != 1) throw UsageError("expected one folder of recordings\n" + std::string(kUsage));
   if (bipose::train::pose_frame_count(po) == 0) throw UsageError("--frames-from: no frame");
   const std::vector<bipose::train::PoseRecording> recs = bipose::train::load_pose_dir(pos[0], po);
   if (recs.size() < 3) throw UsageError(pos[0] + ": leave-one-out needs at least 3 recordings, got " + std::to_string(recs.size()));
-  const bipose::train::LooResult r = bipose::train::evaluate_loo(recs, po, em);
+  const bipose::train::LooResult r = bipose::train::evaluate_loo(recs, po, em, timing);
   const char* o0 = bipose::order_name(bipose::ReproductionOrder::product_then_gmr);
   const char* o1 = bipose::order_name(bipose::ReproductionOrder::gmr_then_product);
   if (json) {
-    std::string s = "{\"K\": " + std::to_string(em.K) + ", \"orders\": [\"" + o0 + "\", \"" + o1 + "\"], \"held_out\": [";
+    std::string s = "{\"K\": " + std::to_string(em.K) + ", \"align\": \"" + bipose::train::align_name(po.align) +
+                    "\", \"held_out_times\": \"" + held + "\", \"orders\": [\"" + o0 + "\", \"" + o1 + "\"], \"held_out\": [";
     for (std::size_t i = 0; i < r.rows.size(); ++i) {
       const auto& row = r.rows[i];
       s += std::string(i ? ", " : "") + "{\"file\": " + json_string(row.file) + ", \"samples\": " +
@@ -69,7 +79,8 @@ int run_evaluate(const bipose::cli::Args& args) {
     std::fputs(s.c_str(), stdout);
     return 0;
   }
-  std::printf("leave-one-out, K = %d; position RMSE (m), orientation RMSE (deg)\n", em.K);
+  std::printf("leave-one-out, K = %d, alignment %s, held-out times %s; position RMSE (m), orientation RMSE (deg)\n",
+              em.K, bipose::train::align_name(po.align), held.c_str());
   std::printf("%-28s %7s  %-24s %-24s\n", "held out", "samples", o0, o1);
   std::printf("%-28s %7s  %11s %12s %11s %12s\n", "", "", "pos", "ori", "pos", "ori");
   for (const auto& row : r.rows) {

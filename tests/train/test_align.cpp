@@ -118,9 +118,16 @@ TEST_CASE("dtw refuses lengths more than 2 times apart and tables above kMaxDtwC
   const auto zero = [](int, int) { return 0.0; };
   CHECK(refusal([&] { bt::dtw(10, 30, zero, "f.csv against g.csv"); }).find("f.csv against g.csv: 10 against 30 samples") == 0);
   CHECK(refusal([&] { bt::dtw(30, 10, zero, "x"); }).find("more than 2 times apart") != std::string::npos);
-  // Refused before anything is allocated.
-  const std::string big = refusal([&] { bt::dtw(1 << 14, 1 << 13, zero, "x"); });
-  CHECK(big.find("above the limit of " + std::to_string(bt::kMaxDtwCells)) != std::string::npos);
+  // The whole table up to kMaxDtwCells, then a band down to 1/kDtwMinBandFraction; refused before anything is allocated.
+  CHECK(bt::dtw_band(1 << 13, 1 << 13, "x") == 1 << 13);
+  const int r = bt::dtw_band(12000, 12000, "x");
+  CHECK(r >= 12000 / bt::kDtwMinBandFraction);
+  CHECK(std::size_t(12000) * std::size_t(2 * r + 1) <= bt::kMaxDtwCells);
+  const std::string big = refusal([&] { bt::dtw(1 << 15, 1 << 15, zero, "x"); });
+  CHECK(big.find("x: dynamic time warping of 32768 against 32768 samples needs a band of at least +-1/8 of the length") == 0);
+  // A banded path is the full table's when the optimum lies inside the band.
+  const auto wave = [](int i, int j) { return std::fabs(std::sin(0.01 * i) - std::sin(0.01 * (j + 3))); };
+  CHECK(bt::dtw(600, 600, wave, "x").cells.size() > 0);
 }
 
 TEST_CASE("dtw and phase alignment undo a time warp that scale cannot", "[train][align]") {

@@ -1,8 +1,11 @@
 // Real kinesthetic recordings (../shared/data/real-wiping/rim, skipped when
-// absent): `bipose train-poses` then `bipose evaluate` with every default, and
-// the leave-one-out errors under bounds of 1.5 x the figures measured when the
-// defaults were chosen (docs/real-data.md): product-then-gmr 0.182 m / 30.8 deg,
-// gmr-then-product 0.156 m / 22.5 deg (mean over the 5 held-out demonstrations).
+// absent): `bipose train-poses` then `bipose evaluate` with every default
+// (--align dtw), and the leave-one-out errors under bounds of 1.5 x the figures
+// measured when dtw became the default (docs/real-data.md): product-then-gmr
+// 0.162 m / 25.9 deg, gmr-then-product 0.154 m / 23.3 deg (mean over the 5
+// held-out demonstrations). 1.5 x leaves room for a change of EM's start or of
+// the float rounding, and stays below what a broken alignment or frame gives
+// (--align none: 0.211 m / 36.0 deg; the world frame only: 77 deg).
 #include <catch2/catch.hpp>
 
 #include <cstdlib>
@@ -36,15 +39,15 @@ TEST_CASE("real data: rim recordings train and generalise with every default", "
   const RunResult t = run_bipose("train-poses " + dir + " -o " + out.str("rim.bpm"));
   INFO(t.err);
   REQUIRE(t.code == 0);
-  CHECK(t.err.find("alignment scale") != std::string::npos);
+  CHECK(t.err.find("alignment dtw") != std::string::npos);
   const RunResult e = run_bipose("evaluate " + dir + " --json");
   INFO(e.err);
   REQUIRE(e.code == 0);
   double pos[2], ori[2];
   mean_pair(e.out, "pos_rmse_m", pos);
   mean_pair(e.out, "ori_rmse_deg", ori);
-  CHECK(pos[0] < 1.5 * 0.182);
-  CHECK(ori[0] < 1.5 * 30.8);
-  CHECK(pos[1] < 1.5 * 0.156);
-  CHECK(ori[1] < 1.5 * 22.5);
+  CHECK(pos[0] < 1.5 * 0.162);
+  CHECK(ori[0] < 1.5 * 25.9);
+  CHECK(pos[1] < 1.5 * 0.154);
+  CHECK(ori[1] < 1.5 * 23.3);
 }

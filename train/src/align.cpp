@@ -92,25 +92,42 @@ Resampled resample(const PoseRecording& r, double duration, double rate) {
   return s;
 }
 
+int dtw_band(int N, int M, const std::string& what) {
+  if (std::size_t(N) * std::size_t(M) <= kMaxDtwCells) return M;
+  const int r = int((kMaxDtwCells / std::size_t(N) - 1) / 2);
+  if (r < (std::max(N, M) + kDtwMinBandFraction - 1) / kDtwMinBandFraction)
+    throw InputError(what + ": dynamic time warping of " + std::to_string(N) + " against " + std::to_string(M) +
+                     " samples needs a band of at least +-1/" + std::to_string(kDtwMinBandFraction) +
+                     " of the length, but only +-" + std::to_string(r) + " samples fit in " +
+                     std::to_string(kMaxDtwCells) +
+                     " cells (one byte each); lower --resample, or align with --align scale or --phase-column");
+  return r;
+}
+
 DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std::string& what) {
-  const std::size_t cells = std::size_t(N) * std::size_t(M);
-  if (cells > kMaxDtwCells)
-    throw InputError(what + ": dynamic time warping needs " + std::to_string(N) + " x " + std::to_string(M) + " = " +
-                     std::to_string(cells) + " cells, above the limit of " + std::to_string(kMaxDtwCells) +
-                     " (one byte each); lower --resample, or align with --align scale or --phase-column");
   // The slope constraint allows a path only when neither length is more than about twice the other.
   if (N < 1 || M < 1 || N - 1 > 2 * (M - 1) || M - 1 > 2 * (N - 1))
     throw InputError(what + ": " + std::to_string(N) + " against " + std::to_string(M) +
                      " samples: dynamic time warping with slope at most 2 cannot align lengths more than 2 times "
                      "apart; use --align scale or --phase-column");
+  const int r = dtw_band(N, M, what);
+  const int W = std::min(M, 2 * r + 1);  // stored cells per row
+  // Row i keeps the columns [lo(i), lo(i) + W) around the diagonal j = i (M-1)/(N-1).
+  const auto lo = [&](int i) {
+    const long c = N > 1 ? std::lround(double(i) * double(M - 1) / double(N - 1)) : 0;
+    return int(std::clamp(c - long(r), 0L, long(M - W)));
+  };
   constexpr double inf = std::numeric_limits<double>::infinity();
-  // move[i*M + j]: 0 diagonal from (i-1,j-1); 1 from (i-1,j-2) through (i,j-1); 2 from (i-2,j-1) through (i-1,j).
-  std::vector<std::uint8_t> move(cells, 0);
+  // move: 0 diagonal from (i-1,j-1); 1 from (i-1,j-2) through (i,j-1); 2 from (i-2,j-1) through (i-1,j).
+  std::vector<std::uint8_t> move(std::size_t(N) * std::size_t(W), 0);
   std::vector<double> g2(std::size_t(M), inf), g1(std::size_t(M), inf), g0(std::size_t(M), inf);
-  std::vector<double> d1(std::size_t(M), 0.0), d0(std::size_t(M), 0.0);
+  std::vector<double> d1(std::size_t(M), inf), d0(std::size_t(M), inf);
   for (int i = 0; i < N; ++i) {
-    for (int j = 0; j < M; ++j) d0[std::size_t(j)] = dist(i, j);
-    for (int j = 0; j < M; ++j) {
+    const int j0 = lo(i), j1 = j0 + W;
+    std::fill(g0.begin(), g0.end(), inf);
+    std::fill(d0.begin(), d0.end(), inf);
+    for (int j = j0; j < j1; ++j) d0[std::size_t(j)] = dist(i, j);
+    for (int j = j0; j < j1; ++j) {
       const std::size_t J = std::size_t(j);
       double best = inf;
       std::uint8_t m = 0;
@@ -118,17 +135,17 @@ DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std
         best = 2.0 * d0[0];
       } else {
         if (i >= 1 && j >= 1 && g1[J - 1] < inf) best = g1[J - 1] + 2.0 * d0[J], m = 0;
-        if (i >= 1 && j >= 2 && g1[J - 2] < inf) {
+        if (i >= 1 && j >= 2 && g1[J - 2] < inf && d0[J - 1] < inf) {
           const double c = g1[J - 2] + 2.0 * d0[J - 1] + d0[J];
           if (c < best) best = c, m = 1;
         }
-        if (i >= 2 && j >= 1 && g2[J - 1] < inf) {
+        if (i >= 2 && j >= 1 && g2[J - 1] < inf && d1[J] < inf) {
           const double c = g2[J - 1] + 2.0 * d1[J] + d0[J];
           if (c < best) best = c, m = 2;
         }
       }
       g0[J] = best;
-      move[std::size_t(i) * std::size_t(M) + J] = m;
+      move[std::size_t(i) * std::size_t(W) + std::size_t(j - j0)] = m;
     }
     std::swap(g2, g1);
     std::swap(g1, g0);
@@ -136,14 +153,14 @@ DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std
   }
   DtwPath path;
   const double total = g1[std::size_t(M - 1)];
-  if (!(total < inf))  // unreachable after the length check; kept so a path is never made up
-    throw InputError(what + ": no dynamic time warping path satisfies the slope constraint");
+  if (!(total < inf))  // only with a band too narrow for the slope; never a made-up path
+    throw InputError(what + ": no dynamic time warping path satisfies the slope constraint within the band");
   path.cost = total / double(N + M);
   int i = N - 1, j = M - 1;
   for (;;) {
     path.cells.emplace_back(i, j);
     if (i == 0 && j == 0) break;
-    const std::uint8_t m = move[std::size_t(i) * std::size_t(M) + std::size_t(j)];
+    const std::uint8_t m = move[std::size_t(i) * std::size_t(W) + std::size_t(j - lo(i))];
     if (m == 0) {
       --i, --j;
     } else if (m == 1) {
@@ -225,7 +242,10 @@ Resampled align_recording(const PoseRecording& r, const AlignTarget& a) {
       return s;
     }
     case TimeAlign::dtw: {
-      const Resampled own = resample(r, r.duration(), a.rate);
+      // Scaled onto the reference's duration first: the lengths then match, so
+      // the slope bounds the warp relative to the linear one (any duration
+      // ratio aligns), and the band, when one is needed, follows the diagonal.
+      const Resampled own = resample(r, a.reference.t.back(), a.rate);
       const Resampled& ref = a.reference;
       const double w = a.metres_per_radian;
       const DtwPath path = dtw(
@@ -237,7 +257,8 @@ Resampled align_recording(const PoseRecording& r, const AlignTarget& a) {
           r.file + " against " + a.reference_file);
       // Reference sample j <- the mean recorded time of the samples the path matches to it.
       std::vector<double> sum(ref.t.size(), 0.0), count(ref.t.size(), 0.0);
-      for (const auto& c : path.cells) sum[std::size_t(c.second)] += own.t[std::size_t(c.first)], count[std::size_t(c.second)] += 1.0;
+      for (const auto& c : path.cells)
+        sum[std::size_t(c.second)] += own.t[std::size_t(c.first)] / own.factor, count[std::size_t(c.second)] += 1.0;
       std::vector<double> tr;
       for (std::size_t j = 0; j < ref.t.size(); ++j) tr.push_back(sum[j] / count[j]);
       Resampled s = sample_at(r, ref.t, tr);

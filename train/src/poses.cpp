@@ -256,7 +256,8 @@ GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, con
   return g;
 }
 
-LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions& opt, const EMOptions& em) {
+LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions& opt, const EMOptions& em,
+                       HeldOutTiming timing) {
   LooResult res;
   const bipose::ReproductionOrder orders[2] = {bipose::ReproductionOrder::product_then_gmr,
                                                bipose::ReproductionOrder::gmr_then_product};
@@ -268,8 +269,11 @@ LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions
     const GenericData g = pose_generic_data(train, opt, &target);
     const TPData data = generic_tpdata(g);
     const EMResult r = train_tpgmm(data, em);
-    // The held-out demonstration aligned to the training set's target, with its own frames.
-    const Resampled s = align_recording(recs[h], target);
+    // The held-out demonstration on the training set's time axis (aligned to its target, or scaled
+    // linearly onto its duration), with its own frames.
+    const Resampled s = timing == HeldOutTiming::aligned || target.align == TimeAlign::none
+                            ? align_recording(recs[h], target)
+                            : resample(recs[h], target.duration, target.rate);
     const std::vector<TaskFrame> frames = pose_frames(recs[h], opt);
     LooRow row;
     row.file = recs[h].file;

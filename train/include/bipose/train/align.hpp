@@ -48,10 +48,16 @@ struct Resampled {
 /// r's time scaled linearly onto `duration`, sampled at `rate`.
 Resampled resample(const PoseRecording& r, double duration, double rate);
 
-/// DTW's memory bound: one byte of path per cell of the N x M cost table (the
-/// costs themselves are kept three rows at a time). 64 MiB aligns 160 s
-/// against 160 s at the default 50 Hz; beyond, the alignment is refused.
+/// DTW's memory bound: one byte of path per stored cell of the N x M cost
+/// table (the costs themselves are kept three rows at a time). 64 MiB holds the
+/// whole table of 160 s against 160 s at the default 50 Hz; longer recordings
+/// keep a band around the diagonal (Sakoe-Chiba window) of what fits, down to
+/// +-1/kDtwMinBandFraction of the length (about 5.5 min at 50 Hz); beyond,
+/// the alignment is refused.
 constexpr std::size_t kMaxDtwCells = std::size_t(1) << 26;
+constexpr int kDtwMinBandFraction = 8;
+/// The band half-width dtw uses for N x M (M: the whole table); throws InputError beyond.
+int dtw_band(int N, int M, const std::string& what);
 
 /// The optimal path of symmetric DTW with the Sakoe-Chiba slope constraint
 /// P = 1 (Sakoe and Chiba 1978): each step is (1,1), or (1,2) / (2,1) through
@@ -60,8 +66,8 @@ constexpr std::size_t kMaxDtwCells = std::size_t(1) << 26;
 /// jumps); g(i,j) = min(g(i-1,j-2) + 2d(i,j-1) + d(i,j), g(i-1,j-1) + 2d(i,j),
 /// g(i-2,j-1) + 2d(i-1,j) + d(i,j)), g(0,0) = 2d(0,0). `dist(i, j)`: the local
 /// distance of sample i of the sequence (N) to sample j of the reference (M).
-/// Throws InputError (`what` names the pair) when N x M > kMaxDtwCells or no
-/// path satisfies the slope (lengths more than 2 times apart).
+/// Throws InputError (`what` names the pair) when no path satisfies the slope
+/// (lengths more than 2 times apart) or the table does not fit (dtw_band).
 struct DtwPath {
   std::vector<std::pair<int, int>> cells;  // (i, j) from (0, 0) to (N-1, M-1)
   double cost = 0.0;                       // g(N-1, M-1) / (N + M): the mean local distance

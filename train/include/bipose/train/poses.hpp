@@ -32,7 +32,7 @@ struct PoseOptions {
   QuatOrder quat_order = QuatOrder::by_names;
   double rate = 0.0;                 // Hz of files without a time column (0: a 't' column is needed)
   double resample = kDefaultPoseRate;  // Hz of the common grid
-  TimeAlign align = TimeAlign::scale;  // phase when phase_column is given
+  TimeAlign align = TimeAlign::dtw;  // phase when phase_column is given (docs/training.md: why dtw)
   std::string phase_column;            // integer phase labels (empty: none)
   bool frame_start = true, frame_end = true;  // static frames at the first / last pose
   bool frame_world = false;                   // the identity frame (no task frame)
@@ -76,9 +76,14 @@ GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, con
                               const AlignTarget* target = nullptr, AlignmentReport* report = nullptr);
 
 /// Leave-one-out over the recordings: for each one, a model trained on the
-/// others (same options) reproduces it at its times aligned to that training
-/// set's target (so the figure measures the model, given the timing) with its own frames,
-/// in both orders; RMSE of position (m) and orientation (degrees).
+/// others (same options) reproduces it on that training set's time axis with
+/// its own frames, in both orders; RMSE of position (m) and orientation
+/// (degrees). The held-out recording's times: `aligned` to the training set's
+/// target as a training recording would be (the model, given the timing; dtw
+/// and phase use the held-out poses or labels for it), or `linear`, scaled onto
+/// the aligned duration (only its duration is used: what a reproduction
+/// running over that duration meets).
+enum class HeldOutTiming { aligned, linear };
 struct LooRow {
   std::string file;
   int samples = 0;
@@ -89,6 +94,7 @@ struct LooResult {
   std::vector<LooRow> rows;
   double mean_pos[2] = {0, 0}, mean_ori[2] = {0, 0};  // means over the held-out demonstrations
 };
-LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions& opt, const EMOptions& em);
+LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions& opt, const EMOptions& em,
+                       HeldOutTiming timing = HeldOutTiming::aligned);
 
 }  // namespace bipose::train
