@@ -33,7 +33,12 @@ def test_tick_out_arrays_are_written_in_place(work, trace, precision):
         s2, att2, acc2 = b.tick(*tick_args(poses, vel, i), out=out)
         assert s1 == s2 and att2 is out[0] and acc2 is out[1]
         assert np.array_equal(att, att2) and np.array_equal(acc, acc2)
-    # Lists and other dtypes are converted; a wrong output array is refused.
+    # Strided views, float32 and lists are converted (the same values); a wrong output array is refused.
+    t, l, r, o = tick_args(poses, vel, 3)
+    o32 = o.astype(np.float32)
+    ref = bipose.Reproducer(m, precision).tick(t, l, r, o32.astype(np.float64))
+    alt = bipose.Reproducer(m, precision).tick(t, np.repeat(l, 2)[::2], list(r), o32)
+    assert ref[0] == alt[0] and np.array_equal(ref[1], alt[1]) and np.array_equal(ref[2], alt[2])
     s, att, _ = bipose.Reproducer(m, precision).tick(*[list(x) if i else x for i, x in enumerate(tick_args(poses, vel, 0))])
     assert s == "ok"
     with pytest.raises(ValueError, match="out\\[0\\]"):
