@@ -2,10 +2,10 @@
 // port writes it), dynamic Eigen matrices, every frame's A Sigma A^T and an
 // inverse per frame and component every tick, then the product and GMR, the
 // attractors' covariance by the law of total covariance, and the input held
-// inside the trained range. Heap-allocating on purpose. The one reference the
-// runtime's conformance tests compare it with (through reference.hpp, compiled
-// once in bipose_testkit_reference), and the baseline of bench/bench_runtime.cpp
-// and bench/gate_tick.cpp. Written from the equations (paper eq. 4, GMR;
+// inside the trained range. Heap-allocating on purpose. The one reference:
+// every conformance test compares the runtime with it (through reference.hpp,
+// compiled once in bipose_testkit_reference); and the baseline of
+// bench/bench_runtime.cpp and bench/gate_tick.cpp. Written from the equations (paper eq. 4, GMR;
 // docs/runtime.md for the hemisphere rule and the trained range), independent
 // of runtime/, of la:: and of train/ (the host reproduction there is a product
 // the tools use, not a reference); it shares only core's frames and quaternions.
