@@ -281,6 +281,9 @@ TEST_CASE("pose options: refusals of train-poses and evaluate", "[train][align][
       CHECK(r.err.find(c.message) != std::string::npos);
     }
   }
+  const RunResult h = run_bipose("evaluate " + dir + " --held-out future");
+  CHECK(h.code == 2);
+  CHECK(h.err.find("--held-out must be aligned or linear, got 'future'") != std::string::npos);
   // dtw and phase through the command line, with the alignment in the summary.
   TempDir out("align_out");
   const RunResult t = run_bipose("train-poses " + dir + " -o " + out.str("m.bpm") + " --align dtw --states 3");
