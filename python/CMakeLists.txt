@@ -2,11 +2,12 @@
 # the extension bipose._bipose (src/module.cpp), assembled in the build tree at
 # ${CMAKE_CURRENT_BINARY_DIR} (PYTHONPATH=build/release/python) and installed
 # into the interpreter's site directory under CMAKE_INSTALL_PREFIX.
-# tools/cmd_train.cpp, cmd_train_poses.cpp and cmd_evaluate.cpp are compiled in, so that
-# bipose.train(), train_poses() and evaluate() are those subcommands.
+# tools/cmd_train.cpp, cmd_train_poses.cpp, cmd_evaluate.cpp and cmd_regress.cpp are compiled in,
+# so that bipose.train(), train_poses(), evaluate() and regress() are those subcommands.
 # NO_EXTRAS: no -flto (a long link for nothing the tests measure) and no strip.
 pybind11_add_module(bipose_python MODULE NO_EXTRAS src/module.cpp ${PROJECT_SOURCE_DIR}/tools/cmd_train.cpp
-                    ${PROJECT_SOURCE_DIR}/tools/cmd_train_poses.cpp ${PROJECT_SOURCE_DIR}/tools/cmd_evaluate.cpp)
+                    ${PROJECT_SOURCE_DIR}/tools/cmd_train_poses.cpp ${PROJECT_SOURCE_DIR}/tools/cmd_evaluate.cpp
+                    ${PROJECT_SOURCE_DIR}/tools/cmd_regress.cpp)
 set_target_properties(bipose_python PROPERTIES
   OUTPUT_NAME _bipose
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bipose)

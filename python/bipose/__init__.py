@@ -14,7 +14,7 @@ from ._bipose import Error, Model, Reproducer, UsageError, read_csv, status_name
 from . import _bipose
 
 __all__ = ["Error", "UsageError", "Model", "Reproducer", "evaluate", "read_csv", "schema", "status_name", "train", "train_generic",
-           "train_poses"]
+           "train_poses", "regress"]
 
 
 def schema():
@@ -102,6 +102,31 @@ def train(data, **options):
                           (r"demo_(\d+)\.csv", lambda m: "demos[%d]" % int(m.group(1))))
 
 
+def _frame_columns(D):
+    """frames.csv's A and b columns (by name for D <= 10, read by position above)."""
+    return (["A%d%d" % (r, c) if D <= 10 else "A%d_%d" % (r, c) for r in range(D) for c in range(D)] +
+            ["b%d" % r for r in range(D)])
+
+
+def _frame_rows(fr, D, n, what):
+    """(step, frame, A.., b..) rows of P frames (A, b): static (step -1) or one per step."""
+    rows = []
+    for j, (A, b) in enumerate(fr):
+        A, b = _np.asarray(A, dtype=_np.float64), _np.asarray(b, dtype=_np.float64)
+        if A.shape == (D, D) and b.shape == (D,):
+            rows.append(_np.r_[-1, j, A.ravel(), b])
+        elif A.shape == (n, D, D) and b.shape == (n, D):
+            rows.extend(_np.r_[i, j, A[i].ravel(), b[i]] for i in range(n))
+        else:
+            raise ValueError("%s[%d]: A (D, D) and b (D,), or A (N, D, D) and b (N, D), D = %d" % (what, j, D))
+    return rows
+
+
+def _write_rows(f, rows, ints):
+    for v in rows:
+        f.write(",".join(["%d" % int(x) for x in v[:ints]] + ["%.17g" % x for x in v[ints:]]) + "\n")
+
+
 def train_generic(samples, frames, names, quat=None, **options):
     """Trains a generic TP-GMM: ``bipose train --generic samples.csv frames.csv`` in process.
 
@@ -124,18 +149,8 @@ def train_generic(samples, frames, names, quat=None, **options):
         x = _np.asarray(x, dtype=_np.float64)
         if x.ndim != 2 or x.shape[1] != D:
             raise ValueError("samples[%d]: expected an array of shape (N, %d)" % (d, D))
-        rows.append(_np.column_stack([_np.full(len(x), d, dtype=_np.float64), x]))
-        for j, (A, b) in enumerate(fr):
-            A, b = _np.asarray(A, dtype=_np.float64), _np.asarray(b, dtype=_np.float64)
-            if A.shape == (D, D) and b.shape == (D,):
-                frows.append(_np.r_[d, -1, j, A.ravel(), b])
-            elif A.shape == (len(x), D, D) and b.shape == (len(x), D):
-                for i in range(len(x)):
-                    frows.append(_np.r_[d, i, j, A[i].ravel(), b[i]])
-            else:
-                raise ValueError("frames[%d][%d]: A (D, D) and b (D,), or A (N, D, D) and b (N, D), D = %d" % (d, j, D))
-    fnames = ["demo", "step", "frame"] + ["A%d%d" % (r, c) if D <= 10 else "A%d_%d" % (r, c)
-                                          for r in range(D) for c in range(D)] + ["b%d" % r for r in range(D)]
+        rows.extend(_np.r_[d, v] for v in x)
+        frows.extend(_np.r_[d, r] for r in _frame_rows(fr, D, len(x), "frames[%d]" % d))
     args = _args(options) + (["--quiet"] if quiet else [])
     if quat:
         args.append("--quat=" + ",".join(quat))
@@ -143,13 +158,10 @@ def train_generic(samples, frames, names, quat=None, **options):
         sp, fp = _os.path.join(tmp, "samples.csv"), _os.path.join(tmp, "frames.csv")
         with open(sp, "w") as f:
             f.write(",".join(["demo"] + names) + "\n")
-            for r in rows:
-                for v in r:
-                    f.write("%d,%s\n" % (int(v[0]), ",".join("%.17g" % x for x in v[1:])))
+            _write_rows(f, rows, 1)
         with open(fp, "w") as f:
-            f.write(",".join(fnames) + "\n")
-            for v in frows:
-                f.write("%d,%d,%d,%s\n" % (int(v[0]), int(v[1]), int(v[2]), ",".join("%.17g" % x for x in v[3:])))
+            f.write(",".join(["demo", "step", "frame"] + _frame_columns(D)) + "\n")
+            _write_rows(f, frows, 3)
         return _model_out("train", ["--generic"] + args + ["--", sp, fp], tmp, tmp)
 
 
@@ -173,3 +185,40 @@ def evaluate(folder, **options):
     the same options as train_poses; returns the dictionary it prints."""
     _, text = _bipose._run("evaluate", _args(options) + ["--json", "--", _os.fspath(folder)], True)
     return _json.loads(text)
+
+
+def regress(model, poses=None, input=None, frames=None, **options):
+    """Open-loop GMR of a model: ``bipose regress`` in process; returns read_csv of what it writes.
+
+    Bimanual model: poses (N, 22), the demonstration columns (``--poses``). Generic model:
+    input (N,) the GMR input and frames P pairs (A, b), static (D, D), (D,) or per row
+    (N, D, D), (N, D) (``--input``, ``--frames``). options: the command line's (order,
+    compat, raw_quat_norms, ...). Errors name the files the arrays were written to.
+    """
+    info = model.info()
+    with _tempfile.TemporaryDirectory(prefix="bipose-regress-") as tmp:
+        mp, out = _os.path.join(tmp, "model.bpm"), _os.path.join(tmp, "regress.csv")
+        model.save(mp)
+        args = ["-o", out] + _args(options)
+        if poses is not None:
+            columns = schema()["columns"]["demo"]
+            a = _np.asarray(poses, dtype=_np.float64)
+            if a.ndim != 2 or a.shape[1] != len(columns):
+                raise ValueError("poses: expected an array of shape (N, %d)" % len(columns))
+            pp = _os.path.join(tmp, "poses.csv")
+            _savetxt(pp, a, ",".join(columns))
+            args += ["--poses", pp]
+        if input is not None or frames is not None:
+            D = info["D"]
+            x = _np.asarray(input, dtype=_np.float64).ravel()
+            ip, fp = _os.path.join(tmp, "input.csv"), _os.path.join(tmp, "frames.csv")
+            _savetxt(ip, x[:, None], info["vars"][0])
+            with open(fp, "w") as f:
+                f.write(",".join(["step", "frame"] + _frame_columns(D)) + "\n")
+                _write_rows(f, _frame_rows(frames, D, len(x), "frames"), 2)
+            args += ["--input", ip, "--frames", fp]
+        try:
+            _bipose._run("regress", args + ["--", mp])
+        except Error as e:
+            raise _renamed(e, tmp) from None
+        return read_csv(out)

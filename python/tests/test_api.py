@@ -207,3 +207,37 @@ def test_read_csv_is_the_tools_reader(work, tmp_path):
     (tmp_path / "r.csv").write_text("t,x\n0,1\n0.1\n")
     with pytest.raises(bipose.Error, match="r.csv:3"):
         bipose.read_csv(str(tmp_path / "r.csv"))
+
+
+@pytest.mark.parametrize("order", ["product-then-gmr", "gmr-then-product"])
+def test_regress_is_bipose_regress(cli, work, tmp_path, order):
+    # Bimanual: --poses.
+    demo = sorted((work / "demos").glob("*.csv"))[0]
+    assert run(cli, "regress", "model.bpm", "--poses", str(demo), "--order", order, "-o", str(tmp_path / "b.csv"),
+               cwd=work).returncode == 0
+    got = bipose.regress(bipose.Model.load(str(work / "model.bpm")), poses=np.loadtxt(demo, delimiter=",", skiprows=1),
+                         order=order)
+    want = bipose.read_csv(str(tmp_path / "b.csv"))
+    assert list(got) == list(want) and all(np.array_equal(got[k], want[k]) for k in want)
+    # Generic: --input and --frames (the training frames of demonstration 1, static).
+    samples, frames, names = generic_pose_data()
+    write_generic(tmp_path, samples, frames, names)
+    assert run(cli, "train", "--generic", "samples.csv", "frames.csv", "--quat", "qw", "--states", "3", "--quiet",
+               "-o", "g.bpm", cwd=tmp_path).returncode == 0
+    x = samples[1][:, 0]
+    np.savetxt(tmp_path / "in.csv", x[:, None], fmt="%.17g", header="t", comments="")
+    with open(tmp_path / "rf.csv", "w") as f:
+        f.write(",".join(["step", "frame"] + ["A%d%d" % (r, c) for r in range(8) for c in range(8)] +
+                         ["b%d" % r for r in range(8)]) + "\n")
+        for j, (A, b) in enumerate(frames[1]):
+            f.write("-1,%d,%s\n" % (j, ",".join(repr(float(v)) for v in np.r_[A.ravel(), b])))
+    r = run(cli, "regress", "g.bpm", "--input", "in.csv", "--frames", "rf.csv", "--order", order, "-o", "g.csv",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    got = bipose.regress(bipose.Model.load(str(tmp_path / "g.bpm")), input=x, frames=frames[1], order=order)
+    want = bipose.read_csv(str(tmp_path / "g.csv"))
+    assert list(got) == names and all(np.array_equal(got[k], want[k]) for k in want)
+    r = run(cli, "regress", "g.bpm", "--input", "in.csv", "--frames", "rf.csv", "--order", "sideways", cwd=tmp_path)
+    with pytest.raises(bipose.Error) as e:
+        bipose.regress(bipose.Model.load(str(tmp_path / "g.bpm")), input=x, frames=frames[1], order="sideways")
+    assert r.returncode != 0 and str(e.value) == r.stderr.strip()
