@@ -218,6 +218,11 @@ TEST_CASE("a generic pose block turning 330 degrees reproduces without a jump", 
   const TrainResult tr = train_set(set, to);
   const HostModel m = parse_model("generic", tr.bytes);
   CHECK(overlapping_opposite(m.gmm, {kQ}) == 0);
+  {
+    TrainOptions km = to;  // k-means clusters the same continuous data
+    km.em.init = Init::kmeans;
+    CHECK(overlapping_opposite(parse_model("kmeans", train_set(set, km).bytes).gmm, {kQ}) == 0);
+  }
   const bipose::InputRange<double> range = trained_range(m.gmm);
   std::vector<double> input;
   std::vector<std::pair<std::size_t, Quat<double>>> ref;
