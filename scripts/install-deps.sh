@@ -8,7 +8,7 @@ PKGS=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
   qemu-system-arm valgrind python3-matplotlib python3-numpy
   clang libclang-rt-14-dev
-  pybind11-dev python3-dev python3-pytest
+  pybind11-dev python3-dev python3-pytest python3-pip python3-setuptools python3-wheel
 )
 missing=()
 for p in "${PKGS[@]}"; do
