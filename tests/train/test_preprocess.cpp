@@ -131,6 +131,20 @@ TEST_CASE("a stream rotating by more than 360 degrees: no warning, frame-local d
           // Whole demonstrations in the first one's sign at matched times.
           if (d == 1) CHECK(X.block<4, 1>(s, c).dot(X.block<4, 1>(s, n)) > 0.0);
         }
+  // Smoothing filters the stream as one continuous path: across the flips the
+  // smoothed orientations stay on the measured ones.
+  auto smoothed = synth_loaded(1, SynthOptions{1.0, 50.0, false}, "hemi_s");
+  for (std::size_t n = 0; n < smoothed[0].size(); ++n)
+    smoothed[0].left[n].q = bipose::qexp<double>(Vec3<double>(0.0, 0.0, 0.5 * 8.0 * smoothed[0].t[n]));
+  const std::vector<BimanualDemo> raw = smoothed;
+  BimanualOptions so;
+  so.smooth_window = 9;
+  HemisphereRefs srefs;
+  (void)preprocess_bimanual(smoothed, so, srefs, w);
+  double worst = 0.0;
+  for (std::size_t n = 0; n < raw[0].size(); ++n)
+    worst = std::max(worst, bipose::quat_angle(smoothed[0].left[n].q, raw[0].left[n].q));
+  CHECK(worst < 0.01);  // a quadratic fit of sinusoids; a filter across a flip would be ~pi off
 }
 
 TEST_CASE("attractors invert the dynamical systems (eqs. 5-8)", "[train][preprocess]") {
