@@ -13,8 +13,8 @@ import numpy as _np
 from ._bipose import Error, Model, Reproducer, UsageError, read_csv, status_name
 from . import _bipose
 
-__all__ = ["Error", "UsageError", "Model", "Reproducer", "evaluate", "read_csv", "schema", "status_name", "train", "train_generic",
-           "train_poses", "regress"]
+__all__ = ["Error", "UsageError", "Model", "Reproducer", "evaluate", "read_csv", "regress", "schema", "status_name",
+           "train", "train_generic", "train_poses"]
 
 
 def schema():
