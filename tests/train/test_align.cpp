@@ -125,9 +125,18 @@ TEST_CASE("dtw refuses lengths more than 2 times apart and tables above kMaxDtwC
   CHECK(std::size_t(12000) * std::size_t(2 * r + 1) <= bt::kMaxDtwCells);
   const std::string big = refusal([&] { bt::dtw(1 << 15, 1 << 15, zero, "x"); });
   CHECK(big.find("x: dynamic time warping of 32768 against 32768 samples needs a band of at least +-1/8 of the length") == 0);
-  // A banded path is the full table's when the optimum lies inside the band.
-  const auto wave = [](int i, int j) { return std::fabs(std::sin(0.01 * i) - std::sin(0.01 * (j + 3))); };
-  CHECK(bt::dtw(600, 600, wave, "x").cells.size() > 0);
+  // A banded path (a table of 400 x 101 cells for 400 x 400, the narrowest allowed) is the
+  // whole table's when the optimum lies inside the band: a warp of at most 30 samples.
+  const auto warp = [](int i) { return double(i) + 30.0 * std::sin(M_PI * double(i) / 399.0); };
+  const auto wave = [&](int i, int j) { return std::fabs(std::sin(0.05 * warp(i)) - std::sin(0.05 * double(j))); };
+  const bt::DtwPath full = bt::dtw(400, 400, wave, "x");
+  const bt::DtwPath band = bt::dtw(400, 400, wave, "x", 400 * 101);
+  CHECK(bt::dtw_band(400, 400, "x", 400 * 101) == 50);
+  CHECK(band.cells == full.cells);
+  CHECK(band.cost == full.cost);
+  CHECK(refusal([&] { bt::dtw(400, 400, wave, "x", 400 * 99); })
+            .find("x: dynamic time warping of 400 against 400 samples needs a band of at least +-1/8 of the length, "
+                  "but only +-49 samples fit in 39600 cells") == 0);
 }
 
 TEST_CASE("dtw and phase alignment undo a time warp that scale cannot", "[train][align]") {

@@ -92,25 +92,26 @@ Resampled resample(const PoseRecording& r, double duration, double rate) {
   return s;
 }
 
-int dtw_band(int N, int M, const std::string& what) {
-  if (std::size_t(N) * std::size_t(M) <= kMaxDtwCells) return M;
-  const int r = int((kMaxDtwCells / std::size_t(N) - 1) / 2);
+int dtw_band(int N, int M, const std::string& what, std::size_t max_cells) {
+  if (std::size_t(N) * std::size_t(M) <= max_cells) return M;
+  const int r = int((max_cells / std::size_t(N) - 1) / 2);
   if (r < (std::max(N, M) + kDtwMinBandFraction - 1) / kDtwMinBandFraction)
     throw InputError(what + ": dynamic time warping of " + std::to_string(N) + " against " + std::to_string(M) +
                      " samples needs a band of at least +-1/" + std::to_string(kDtwMinBandFraction) +
                      " of the length, but only +-" + std::to_string(r) + " samples fit in " +
-                     std::to_string(kMaxDtwCells) +
+                     std::to_string(max_cells) +
                      " cells (one byte each); lower --resample, or align with --align scale or --phase-column");
   return r;
 }
 
-DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std::string& what) {
+DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std::string& what,
+            std::size_t max_cells) {
   // The slope constraint allows a path only when neither length is more than about twice the other.
   if (N < 1 || M < 1 || N - 1 > 2 * (M - 1) || M - 1 > 2 * (N - 1))
     throw InputError(what + ": " + std::to_string(N) + " against " + std::to_string(M) +
                      " samples: dynamic time warping with slope at most 2 cannot align lengths more than 2 times "
                      "apart; use --align scale or --phase-column");
-  const int r = dtw_band(N, M, what);
+  const int r = dtw_band(N, M, what, max_cells);
   const int W = std::min(M, 2 * r + 1);  // stored cells per row
   // Row i keeps the columns [lo(i), lo(i) + W) around the diagonal j = i (M-1)/(N-1).
   const auto lo = [&](int i) {

@@ -56,8 +56,9 @@ Resampled resample(const PoseRecording& r, double duration, double rate);
 /// the alignment is refused.
 constexpr std::size_t kMaxDtwCells = std::size_t(1) << 26;
 constexpr int kDtwMinBandFraction = 8;
-/// The band half-width dtw uses for N x M (M: the whole table); throws InputError beyond.
-int dtw_band(int N, int M, const std::string& what);
+/// The band half-width dtw uses for N x M within max_cells (M: the whole
+/// table); throws InputError beyond. max_cells is kMaxDtwCells but in tests.
+int dtw_band(int N, int M, const std::string& what, std::size_t max_cells = kMaxDtwCells);
 
 /// The optimal path of symmetric DTW with the Sakoe-Chiba slope constraint
 /// P = 1 (Sakoe and Chiba 1978): each step is (1,1), or (1,2) / (2,1) through
@@ -72,7 +73,8 @@ struct DtwPath {
   std::vector<std::pair<int, int>> cells;  // (i, j) from (0, 0) to (N-1, M-1)
   double cost = 0.0;                       // g(N-1, M-1) / (N + M): the mean local distance
 };
-DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std::string& what);
+DtwPath dtw(int N, int M, const std::function<double(int, int)>& dist, const std::string& what,
+            std::size_t max_cells = kMaxDtwCells);
 
 /// What a set of training recordings is aligned to; the held-out recording of
 /// a leave-one-out fold is aligned to its training set's target.
