@@ -164,6 +164,23 @@ TEST_CASE("dtw and phase alignment undo a time warp that scale cannot", "[train]
   }
 }
 
+TEST_CASE("dtw aligns durations more than 2 times apart: each recording is scaled onto the reference first",
+          "[train][align]") {
+  TempDir d("align_ratio");
+  write_text(d.str("a.csv"), recording(1.0, 1.3));
+  write_text(d.str("b.csv"), recording(3.0, 1.0));
+  write_text(d.str("c.csv"), recording(7.0, 0.8));
+  const std::vector<bt::PoseRecording> recs = bt::load_pose_dir(d.str(), {});
+  const bt::AlignTarget target = bt::align_target({&recs[0], &recs[1], &recs[2]}, bt::TimeAlign::dtw, 50.0);
+  CHECK(target.reference_file == recs[1].file);
+  for (const bt::PoseRecording& r : recs) {
+    const bt::Resampled s = bt::align_recording(r, target);
+    REQUIRE(s.t.size() == target.reference.t.size());
+    CHECK((s.p.back() - r.p.back()).norm() < 0.01);  // the ends meet the ends (within a sample's motion)
+    CHECK((s.p.front() - r.p.front()).norm() < 0.01);
+  }
+}
+
 TEST_CASE("phase alignment refuses phases out of order, missing, extra or not integer, at FILE:LINE:COLUMN",
           "[train][align]") {
   TempDir d("phase_bad");
