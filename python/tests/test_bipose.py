@@ -96,3 +96,22 @@ def test_reproducer_refusals(work):
         bipose.Reproducer(m, "half")
     with pytest.raises(ValueError):
         bipose.Reproducer(m).reproduce(np.zeros((3, 5)))
+
+
+def test_batch_is_the_runtime_in_the_plant(cli, work):
+    # bipose sim runs the double runtime in the closed loop and logs what each tick was given
+    # (poses to 12 digits, quaternions to 17) and gave (attractors to 9 significant digits,
+    # port/sim/src/reproduction.cpp): the batch on the logged poses gives those attractors
+    # to the digits logged.
+    if run(cli, "sim", "--help").returncode != 0:
+        pytest.skip("bipose built without the simulation")
+    assert run(cli, "sim", "model.bpm", "-o", "sim.csv", "--duration", "1", "--quiet", cwd=work).returncode == 0
+    log = bipose.read_csv(str(work / "sim.csv"))
+    cols = bipose.schema()["columns"]
+    att, _, st = bipose.Reproducer(bipose.Model.load(str(work / "model.bpm"))).reproduce(
+        np.column_stack([log[c] for c in cols["demo"]]))
+    logged = np.column_stack([log[c] for c in cols["attractor"][1:]])
+    assert [bipose.status_name(int(s)) for s in st] == list(log["status"])
+    # Half a unit in the 9th significant digit, plus what the poses' 12 digits move the input by.
+    half = 0.5 * 10.0 ** (np.floor(np.log10(np.maximum(np.abs(logged), 1e-300))) - 8)
+    assert np.all(np.abs(att - logged) <= half + 1e-11)
