@@ -19,6 +19,9 @@ scripts/target_gates.py), next to the command that reproduces it:
   - the opt-in x86-64-v3 build (preset release-v3, if configured): its
     instruction counts, and its tick against the baseline build's in
     interleaved rounds of one run (their ratio);
+  - the Python package (where BUILD_DIR has it): bench/bench_python.py, its batch and
+    its tick() against the native tick in one run (--python-only: that section alone,
+    replaced in the existing page);
   - the arithmetic the tick executes: the floating-point multiplications of the
     same callgrind runs, per instruction (bench_gate.callgrind_profile: every
     multiply or FMA instruction executed, times its lanes), in total and by
