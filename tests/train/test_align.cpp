@@ -93,7 +93,7 @@ bt::PoseRecording load(const TempDir& d, const std::string& name, const std::str
 
 }  // namespace
 
-TEST_CASE("dtw: identical sequences follow the diagonal at zero cost; the slope is at most 2", "[train][align]") {
+TEST_CASE("dtw: identical sequences follow the diagonal at zero cost, and the slope is at most 2", "[train][align]") {
   const std::vector<double> a = {0, 1, 2, 3, 4, 5};
   const bt::DtwPath p = bt::dtw(6, 6, [&](int i, int j) { return std::fabs(a[std::size_t(i)] - a[std::size_t(j)]); }, "x");
   REQUIRE(p.cells.size() == 6);
