@@ -2,23 +2,22 @@
 # the extension bipose._bipose (src/module.cpp), assembled in the build tree at
 # ${CMAKE_CURRENT_BINARY_DIR} (PYTHONPATH=build/release/python) and installed
 # into the interpreter's site directory under CMAKE_INSTALL_PREFIX.
-# tools/cmd_train.cpp, cmd_train_poses.cpp, cmd_evaluate.cpp and cmd_regress.cpp are compiled in,
-# so that bipose.train(), train_poses(), evaluate() and regress() are those subcommands.
+# The subcommands of bipose_commands (tools/CMakeLists.txt: train, train-poses, evaluate,
+# regress) are linked in, so that bipose.train(), train_poses(), evaluate() and regress()
+# are those subcommands.
 # NO_EXTRAS: no -flto (a long link for nothing the tests measure) and no strip.
-pybind11_add_module(bipose_python MODULE NO_EXTRAS src/module.cpp ${PROJECT_SOURCE_DIR}/tools/cmd_train.cpp
-                    ${PROJECT_SOURCE_DIR}/tools/cmd_train_poses.cpp ${PROJECT_SOURCE_DIR}/tools/cmd_evaluate.cpp
-                    ${PROJECT_SOURCE_DIR}/tools/cmd_regress.cpp)
+pybind11_add_module(bipose_python MODULE NO_EXTRAS src/module.cpp)
 set_target_properties(bipose_python PROPERTIES
   OUTPUT_NAME _bipose
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bipose)
 # The static libraries the module links must be position-independent (a shared object);
 # without semantic interposition, so -fPIC inlines as -fPIE did (same code, same speed).
-foreach(lib bipose_cli bipose_train bipose_runtime_kernels)
+foreach(lib bipose_commands bipose_cli bipose_train bipose_runtime_kernels)
   set_property(TARGET ${lib} PROPERTY POSITION_INDEPENDENT_CODE ON)
   target_compile_options(${lib} PRIVATE -fno-semantic-interposition)
 endforeach()
 # bipose_port: the gain profile's start pose (bipose/train/gain_profile.hpp).
-target_link_libraries(bipose_python PRIVATE bipose_warnings bipose_cli bipose_train bipose_runtime_kernels bipose_port)
+target_link_libraries(bipose_python PRIVATE bipose_warnings bipose_commands bipose_cli bipose_train bipose_runtime_kernels bipose_port)
 
 # The pure-Python files next to the extension (the package as it is installed).
 file(GLOB BIPOSE_PY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bipose/*.py)
