@@ -207,9 +207,15 @@ DemoSpread demos_in_object(const std::vector<Log>& demos, const std::string& arm
     s.P.push_back(std::move(P));
     s.Qs.push_back(continuous(std::move(Qv)));
   }
-  const Q ref = s.Qs[0][0];
-  for (std::vector<Q>& qs : s.Qs)
-    for (Q& q : qs) q = hemi(q, ref);
+  // Each stream is continuous; a whole demonstration takes the sign that agrees
+  // with the first one over the common rows (a per-sample alignment to one
+  // reference would split a stream that turns further than a hemisphere).
+  for (std::vector<Q>& qs : s.Qs) {
+    double agree = 0.0;
+    for (std::size_t i = 0; i < n; ++i) agree += qs[i].dot(s.Qs[0][i]);
+    if (agree < 0.0)
+      for (Q& q : qs) q = -q;
+  }
   const std::size_t nd = demos.size();
   s.t.assign(demos[0].t().begin(), demos[0].t().begin() + long(n));
   s.mu_p.assign(n, V3::Zero());
@@ -413,7 +419,12 @@ std::string plot_view_csv(const Log& log, const V3& op, const Q& oq, const ViewR
     std::vector<Q> lq(n);
     for (std::size_t i = 0; i < n; ++i) in_object(s.p[i], s.q[i], op, oq, lp[i], lq[i]);
     lq = continuous(lq);
-    for (Q& q : lq) q = hemi(q, refs.ref_q[b.arm]);
+    // The whole stream in the sign that agrees best with the model's reference
+    // (per sample, a stream turning further than a hemisphere would jump).
+    double agree = 0.0;
+    for (const Q& q : lq) agree += q.dot(refs.ref_q[b.arm]);
+    if (agree < 0.0)
+      for (Q& q : lq) q = -q;
     for (int k = 0; k < 3; ++k) {
       std::vector<double> v(n);
       for (std::size_t i = 0; i < n; ++i) v[i] = lp[i][k];
