@@ -2,11 +2,13 @@
 // `bipose train-poses DIR` trains (same options): position and orientation
 // RMSE of each held-out demonstration's reproduction, both orders.
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "bipose/core/order.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/files.hpp"
 #include "bipose/train/poses.hpp"
 #include "cli.hpp"
 #include "pose_options.hpp"
@@ -27,7 +29,10 @@ std::string help() {
          "  --held-out aligned|linear  the held-out recording's times: aligned to the training set as a\n"
          "                        training recording would be (dtw, phase: by its own poses / labels), or\n"
          "                        linear = scaled onto the aligned duration (default aligned)\n"
-         "  --json                one JSON object instead of the table\n";
+         "  --json                one JSON object instead of the table\n"
+         "  --reproductions DIR   also write, for each held-out recording, DIR/<its file name>: t, the\n"
+         "                        recording and its reproduction in both orders, the poses the RMSEs\n"
+         "                        compare (columns: docs/real-data.md; default: none)\n";
 }
 
 std::string json_string(const std::string& s) {
@@ -49,6 +54,8 @@ int run_evaluate(const bipose::cli::Args& args) {
   bipose::train::EMOptions em;
   bipose::cli::parse_pose_options(ap, po, em);
   const bool json = ap.flag("--json");
+  std::string rep_dir;
+  const bool reps = ap.option("--reproductions", rep_dir);
   const std::string held = ap.option_or("--held-out", "aligned");
   if (held != "aligned" && held != "linear")
     throw UsageError("--held-out must be aligned or linear, got '" + held + "'");
@@ -59,7 +66,30 @@ int run_evaluate(const bipose::cli::Args& args) {
   if (bipose::train::pose_frame_count(po) == 0) throw UsageError("--frames-from: no frame");
   const std::vector<bipose::train::PoseRecording> recs = bipose::train::load_pose_dir(pos[0], po);
   if (recs.size() < 3) throw UsageError(pos[0] + ": leave-one-out needs at least 3 recordings, got " + std::to_string(recs.size()));
+  // Every reproduction file is checked before the work and written together after it; the
+  // folder (and missing parents) is removed again when the command fails.
+  std::unique_ptr<bipose::train::NewDirectories> folder;
+  bipose::train::OutputFiles outputs;
+  std::vector<std::string> rep_paths;
+  if (reps) {
+    folder = std::make_unique<bipose::train::NewDirectories>(rep_dir, "--reproductions");
+    for (const auto& rec : recs) {
+      rep_paths.push_back(rep_dir + "/" + rec.file.substr(rec.file.find_last_of('/') + 1));
+      outputs.add(rep_paths.back(), "--reproductions");
+      outputs.not_input(rec.file);
+    }
+  }
   const bipose::train::LooResult r = bipose::train::evaluate_loo(recs, po, em, timing);
+  if (reps) {
+    std::vector<std::string> contents;
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+      contents.push_back(bipose::train::loo_csv(r.rows[i]));
+      if (const int line = bipose::train::first_non_finite_line(contents.back()))
+        throw std::runtime_error(rep_paths[i] + ": row " + std::to_string(line) + " of the reproductions is not finite");
+    }
+    outputs.commit(contents);
+    folder->keep();
+  }
   const char* o0 = bipose::order_name(bipose::ReproductionOrder::product_then_gmr);
   const char* o1 = bipose::order_name(bipose::ReproductionOrder::gmr_then_product);
   if (json) {
@@ -71,7 +101,7 @@ int run_evaluate(const bipose::cli::Args& args) {
            std::to_string(row.samples) + ", \"pos_rmse_m\": [" + bipose::train::format_double(row.pos_rmse[0]) + ", " +
            bipose::train::format_double(row.pos_rmse[1]) + "], \"ori_rmse_deg\": [" +
            bipose::train::format_double(row.ori_rmse_deg[0]) + ", " + bipose::train::format_double(row.ori_rmse_deg[1]) +
-           "]}";
+           "]" + (reps ? ", \"reproductions\": " + json_string(rep_paths[i]) : std::string()) + "}";
     }
     s += "], \"mean\": {\"pos_rmse_m\": [" + bipose::train::format_double(r.mean_pos[0]) + ", " +
          bipose::train::format_double(r.mean_pos[1]) + "], \"ori_rmse_deg\": [" +

@@ -278,6 +278,12 @@ LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions
     LooRow row;
     row.file = recs[h].file;
     row.samples = int(s.t.size());
+    row.table.resize(Eigen::Index(s.t.size()), kLooColumnCount);
+    for (std::size_t k = 0; k < s.t.size(); ++k) {
+      row.table(Eigen::Index(k), 0) = s.t[k];
+      row.table.row(Eigen::Index(k)).segment<3>(1) = s.p[k].transpose();
+      row.table.row(Eigen::Index(k)).segment<4>(4) = s.q[k].transpose();
+    }
     for (int o = 0; o < 2; ++o) {
       double sp = 0.0, sa = 0.0;
       for (std::size_t k = 0; k < s.t.size(); ++k) {
@@ -287,6 +293,8 @@ LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions
         sp += (p - s.p[k]).squaredNorm();
         const double a = bipose::quat_angle(q, s.q[k]);
         sa += a * a;
+        row.table.row(Eigen::Index(k)).segment<3>(8 + 7 * o) = p.transpose();
+        row.table.row(Eigen::Index(k)).segment<4>(11 + 7 * o) = bipose::align_hemisphere(q, s.q[k]).transpose();
       }
       row.pos_rmse[o] = std::sqrt(sp / double(s.t.size()));
       row.ori_rmse_deg[o] = std::sqrt(sa / double(s.t.size())) * 180.0 / M_PI;
@@ -296,6 +304,17 @@ LooResult evaluate_loo(const std::vector<PoseRecording>& recs, const PoseOptions
     res.rows.push_back(row);
   }
   return res;
+}
+
+std::string loo_csv(const LooRow& row) {
+  std::string s;
+  for (int c = 0; c < kLooColumnCount; ++c) s += std::string(c ? "," : "") + kLooColumns[c];
+  s += "\n";
+  for (Eigen::Index k = 0; k < row.table.rows(); ++k) {
+    for (int c = 0; c < kLooColumnCount; ++c) s += (c ? "," : "") + format_double(row.table(k, c));
+    s += "\n";
+  }
+  return s;
 }
 
 }  // namespace bipose::train

@@ -84,12 +84,25 @@ GenericData pose_generic_data(const std::vector<const PoseRecording*>& recs, con
 /// the aligned duration (only its duration is used: what a reproduction
 /// running over that duration meets).
 enum class HeldOutTiming { aligned, linear };
+/// Columns of a held-out demonstration's reproductions (LooRow::table, written by
+/// `bipose evaluate --reproductions DIR`, docs/real-data.md): t on the training
+/// set's time axis, the held-out demonstration there (demo_), and the model's
+/// reproduction of it in each order (pg_: product-then-gmr, gp_: gmr-then-product),
+/// each quaternion in the demonstration's hemisphere; the RMSEs are of these columns.
+constexpr int kLooColumnCount = 22;
+constexpr const char* kLooColumns[kLooColumnCount] = {
+    "t",     "demo_px", "demo_py", "demo_pz", "demo_qw", "demo_qx", "demo_qy", "demo_qz",
+    "pg_px", "pg_py",   "pg_pz",   "pg_qw",   "pg_qx",   "pg_qy",   "pg_qz",   "gp_px",
+    "gp_py", "gp_pz",   "gp_qw",   "gp_qx",   "gp_qy",   "gp_qz"};
 struct LooRow {
   std::string file;
   int samples = 0;
   double pos_rmse[2] = {0, 0};  // [product_then_gmr, gmr_then_product]
   double ori_rmse_deg[2] = {0, 0};
+  Eigen::MatrixXd table;  // samples x kLooColumnCount
 };
+/// A row's table as CSV: the kLooColumns header, then every value exactly (format_double).
+std::string loo_csv(const LooRow& row);
 struct LooResult {
   std::vector<LooRow> rows;
   double mean_pos[2] = {0, 0}, mean_ori[2] = {0, 0};  // means over the held-out demonstrations
