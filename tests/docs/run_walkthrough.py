@@ -132,7 +132,7 @@ def main():
                         f" --update, then read the diff of {rel})")
                     break
     print(f"{rel}: {len(commands)} commands in {time.monotonic() - t0:.2f} s")
-    if update and edits:
+    if update and edits and not failures:  # a failed command's output is no output to show
         for out_start in sorted(edits, reverse=True):
             count, printed = edits[out_start]
             lines[out_start:out_start + count] = printed
