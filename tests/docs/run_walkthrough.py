@@ -82,8 +82,9 @@ def main():
     if not steps:
         sys.exit(f"{rel}: no command block (```sh)")
 
-    commands, data = [], set()  # (doc line, argv); the ../ paths they read
+    commands, data = [], set()  # per command block [(doc line, argv)]; the ../ paths they read
     for start, content, _ in steps:
+        commands.append([])
         for k, line in enumerate(content):
             words = shlex.split(line, comments=True)
             if not words:
@@ -93,7 +94,7 @@ def main():
             argv = [progs[words[0]]] + [from_source(w) for w in words[1:]]
             data |= {from_source(v) for v in (w.partition("=")[2] if w.startswith("-") else w for w in words[1:])
                      if v.startswith("../")}
-            commands.append((start + k + 1, argv))
+            commands[-1].append((start + k + 1, argv))
     absent = sorted(p for p in data if not os.path.exists(p))
     if absent:
         print(f"{rel}: skipped, {absent[0]} is not there")
@@ -104,18 +105,15 @@ def main():
     failures, edits = [], {}
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bipose-walkthrough-") as tmp:
-        i = 0
-        for start, content, output in steps:
+        for (start, _, output), block in zip(steps, commands):
             printed = []
-            n = sum(1 for line in content if shlex.split(line, comments=True))
-            for line_no, argv in commands[i:i + n]:
+            for line_no, argv in block:
                 t = time.monotonic()
                 r = subprocess.run(argv, cwd=tmp, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
                 print(f"{rel}:{line_no}: {time.monotonic() - t:.2f} s, exit {r.returncode}: {lines[line_no - 1].strip()}")
                 if r.returncode != 0:
                     failures.append(f"{rel}:{line_no}: exit {r.returncode}: {lines[line_no - 1].strip()}\n{r.stdout}")
                 printed += r.stdout.rstrip("\n").split("\n") if r.stdout else []
-            i += n
             if output is None:
                 continue
             out_start, shown = output
@@ -131,7 +129,7 @@ def main():
                         f"  {got}\n(regenerate: {' '.join(shlex.quote(a) for a in [sys.executable] + sys.argv[:1] + args)}"
                         f" --update, then read the diff of {rel})")
                     break
-    print(f"{rel}: {len(commands)} commands in {time.monotonic() - t0:.2f} s")
+    print(f"{rel}: {sum(map(len, commands))} commands in {time.monotonic() - t0:.2f} s")
     if update and edits and not failures:  # a failed command's output is no output to show
         for out_start in sorted(edits, reverse=True):
             count, printed = edits[out_start]
