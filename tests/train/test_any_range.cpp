@@ -117,7 +117,6 @@ const ReproductionOrder kOrders[2] = {ReproductionOrder::product_then_gmr, Repro
 
 // ---- generic: one pose block, turning 0 to 330 degrees ----------------------
 
-constexpr int kD = 8, kQ = 4;  // t, px, py, pz, qw, qx, qy, qz
 constexpr double kGenericT = 4.0;
 const Eigen::Vector3d kAxis(0.3, -0.2, 0.93);
 const Quat<double> kStart = turn(Eigen::Vector3d(1, 0, 0), 0.4);
@@ -127,10 +126,10 @@ Quat<double> generic_q(int d, double t) { return bipose::qmul(turn(kAxis, generi
 
 bipose::TaskFrame<double> pose_frame(const Quat<double>& q, const Eigen::Vector3d& p) {
   bipose::TaskFrame<double> f;
-  f.A = Eigen::MatrixXd::Identity(kD, kD);
+  f.A = Eigen::MatrixXd::Identity(kPoseD, kPoseD);
   f.A.block<3, 3>(1, 1) = bipose::quat_to_rotation(q);
-  f.A.block<4, 4>(kQ, kQ) = bipose::qmatrix(q);
-  f.b = Eigen::VectorXd::Zero(kD);
+  f.A.block<4, 4>(kPoseQ, kPoseQ) = bipose::qmatrix(q);
+  f.b = Eigen::VectorXd::Zero(kPoseD);
   f.b.segment<3>(1) = p;
   return f;
 }
@@ -140,11 +139,7 @@ std::vector<bipose::TaskFrame<double>> generic_frames() {
 }
 
 void write_generic(const TempDir& dir) {
-  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = "demo,step,frame";
-  for (int r = 0; r < kD; ++r)
-    for (int c = 0; c < kD; ++c) f += ",A" + std::to_string(r) + std::to_string(c);
-  for (int i = 0; i < kD; ++i) f += ",b" + std::to_string(i);
-  f += "\n";
+  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = frame_header(kPoseD, true);
   const auto frames = generic_frames();
   for (int d = 0; d < 3; ++d) {
     for (int n = 0; n <= 200; ++n) {
@@ -158,9 +153,9 @@ void write_generic(const TempDir& dir) {
     }
     for (int j = 0; j < 2; ++j) {
       f += std::to_string(d) + ",-1," + std::to_string(j);
-      for (int r = 0; r < kD; ++r)
-        for (int c = 0; c < kD; ++c) f += "," + fmt(frames[std::size_t(j)].A(r, c));
-      for (int i = 0; i < kD; ++i) f += "," + fmt(frames[std::size_t(j)].b[i]);
+      for (int r = 0; r < kPoseD; ++r)
+        for (int c = 0; c < kPoseD; ++c) f += "," + fmt(frames[std::size_t(j)].A(r, c));
+      for (int i = 0; i < kPoseD; ++i) f += "," + fmt(frames[std::size_t(j)].b[i]);
       f += "\n";
     }
   }
@@ -217,11 +212,11 @@ TEST_CASE("a generic pose block turning 330 degrees reproduces without a jump", 
   to.kmin = to.kmax = 16;
   const TrainResult tr = train_set(set, to);
   const HostModel m = parse_model("generic", tr.bytes);
-  CHECK(overlapping_opposite(m.gmm, {kQ}) == 0);
+  CHECK(overlapping_opposite(m.gmm, {kPoseQ}) == 0);
   {
     TrainOptions km = to;  // k-means clusters the same continuous data
     km.em.init = Init::kmeans;
-    CHECK(overlapping_opposite(parse_model("kmeans", train_set(set, km).bytes).gmm, {kQ}) == 0);
+    CHECK(overlapping_opposite(parse_model("kmeans", train_set(set, km).bytes).gmm, {kPoseQ}) == 0);
   }
   const bipose::InputRange<double> range = trained_range(m.gmm);
   std::vector<double> input;
@@ -236,12 +231,12 @@ TEST_CASE("a generic pose block turning 330 degrees reproduces without a jump", 
   for (const ReproductionOrder order : kOrders) {
     std::vector<Quat<double>> host;
     for (const double t : input) {
-      const Reproduction r = reproduce(m.gmm, t, frames, order, {kQ});
-      host.emplace_back(r.mu.segment<4>(kQ - 1));
+      const Reproduction r = reproduce(m.gmm, t, frames, order, {kPoseQ});
+      host.emplace_back(r.mu.segment<4>(kPoseQ - 1));
     }
     check(std::string("generic host ") + bipose::order_name(order), figures(host, nullptr, ref));
     for (const Precision p : {Precision::f64, Precision::f32}) {
-      const RuntimeRun run = run_generic_runtime(tr.bytes, order, p, input, frames, kQ);
+      const RuntimeRun run = run_generic_runtime(tr.bytes, order, p, input, frames, kPoseQ);
       REQUIRE(run.load == bipose::Status::ok);
       check(std::string("generic runtime ") + precision_name(p) + " " + bipose::order_name(order),
             figures(run.q[0], &run.status, ref));

@@ -18,8 +18,6 @@ using namespace train_test;
 
 namespace {
 
-constexpr int kD = 8;  // t, px, py, pz, qw, qx, qy, qz
-constexpr int kQ = 4;
 
 bipose::Quat<double> yaw(double a) { return bipose::Quat<double>(std::cos(a / 2), 0, 0, std::sin(a / 2)); }
 bipose::Quat<double> roll(double a) { return bipose::Quat<double>(std::cos(a / 2), std::sin(a / 2), 0, 0); }
@@ -27,13 +25,13 @@ bipose::Quat<double> roll(double a) { return bipose::Quat<double>(std::cos(a / 2
 // Frame row for D = 8: A = blkdiag(1, R(q), E(q)), b = [0, p, 0].
 std::string pose_frame_row(const std::string& keys, const bipose::Quat<double>& q, const Eigen::Vector3d& p,
                            double couple = 0.0) {
-  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(kD, kD);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(kPoseD, kPoseD);
   A.block<3, 3>(1, 1) = bipose::quat_to_rotation(q);
-  A.block<4, 4>(kQ, kQ) = bipose::qmatrix(q);
-  A(kQ, 1) = couple;
+  A.block<4, 4>(kPoseQ, kPoseQ) = bipose::qmatrix(q);
+  A(kPoseQ, 1) = couple;
   std::string s = keys;
-  for (int r = 0; r < kD; ++r)
-    for (int c = 0; c < kD; ++c) s += "," + fmt(A(r, c));
+  for (int r = 0; r < kPoseD; ++r)
+    for (int c = 0; c < kPoseD; ++c) s += "," + fmt(A(r, c));
   s += ",0";
   for (int i = 0; i < 3; ++i) s += "," + fmt(p[i]);
   for (int i = 0; i < 4; ++i) s += ",0";
@@ -47,7 +45,7 @@ Eigen::Vector3d object_p(int d) { return Eigen::Vector3d(0.1 * d, -0.05 * d, 0.0
 // one sample's quaternion (1 = unit).
 void write_task(const TempDir& dir, bool flip, double norm = 1.0, double couple = 0.0) {
   std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n";
-  std::string f = frame_header(kD, true);
+  std::string f = frame_header(kPoseD, true);
   for (int d = 0; d < 3; ++d) {
     for (int n = 0; n < 40; ++n) {
       const double t = 0.05 * n;
@@ -78,7 +76,7 @@ double regress_quat_norm_error(const TempDir& out, const std::string& model, con
   std::string in = "t\n";
   for (int n = 0; n < 40; ++n) in += fmt(0.05 * n) + "\n";
   write_text(out.str("repro_input.csv"), in);
-  std::string f = frame_header(kD, false);
+  std::string f = frame_header(kPoseD, false);
   f += frames_extra.empty() ? pose_frame_row("-1,0", yaw(1.2), Eigen::Vector3d(0.3, 0.2, 0)) : frames_extra;
   f += pose_frame_row("-1,1", bipose::quat_identity<double>(), Eigen::Vector3d::Zero());
   write_text(out.str("repro_frames.csv"), f);
@@ -90,7 +88,7 @@ double regress_quat_norm_error(const TempDir& out, const std::string& model, con
   double worst = 0.0;
   for (std::size_t n = 0; n < t.rows(); ++n) {
     double s2 = 0.0;
-    for (int c = kQ; c < kQ + 4; ++c) s2 += t.number(n, c) * t.number(n, c);
+    for (int c = kPoseQ; c < kPoseQ + 4; ++c) s2 += t.number(n, c) * t.number(n, c);
     worst = std::max(worst, std::fabs(std::sqrt(s2) - 1.0));
   }
   return worst;
@@ -107,7 +105,7 @@ TEST_CASE("generic --quat: a declared block is stored, hemisphere-consistent and
   REQUIRE(train(in, out, "plain.bin", "").code == 0);
   const HostModel m = load_model(out.str("q.bin"));
   REQUIRE(m.info.Q == 1);
-  CHECK(m.info.quat_start[0] == kQ);
+  CHECK(m.info.quat_start[0] == kPoseQ);
   const bipose::Quat<double> ref(m.info.quat_ref[0][0], m.info.quat_ref[0][1], m.info.quat_ref[0][2],
                                  m.info.quat_ref[0][3]);
   CHECK(std::fabs(ref.norm() - 1.0) < 1e-12);

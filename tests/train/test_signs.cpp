@@ -22,8 +22,6 @@ using namespace train_test;
 
 namespace {
 
-constexpr int kD = 8;  // t, px, py, pz, qw, qx, qy, qz
-constexpr int kQ = 4;
 
 bipose::Quat<double> axis_angle(double x, double y, double z, double a) {
   const Eigen::Vector3d u = Eigen::Vector3d(x, y, z).normalized() * std::sin(a / 2);
@@ -32,15 +30,15 @@ bipose::Quat<double> axis_angle(double x, double y, double z, double a) {
 
 // "A.., b.." of a pose frame; `sign` -1 writes the block as E(-q); `right` the right-product matrix.
 std::string frame_fields(const bipose::Quat<double>& q, const Eigen::Vector3d& p, double sign, bool right = false) {
-  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(kD, kD);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(kPoseD, kPoseD);
   A.block<3, 3>(1, 1) = bipose::quat_to_rotation(q);
   Eigen::Matrix4d E = bipose::qmatrix(q);
   if (right)
     for (int i = 0; i < 4; ++i) E.col(i) = bipose::qmul(bipose::Quat<double>(Eigen::Vector4d::Unit(i)), q);
-  A.block<4, 4>(kQ, kQ) = sign * E;
+  A.block<4, 4>(kPoseQ, kPoseQ) = sign * E;
   std::string s;
-  for (int r = 0; r < kD; ++r)
-    for (int c = 0; c < kD; ++c) s += "," + fmt(A(r, c));
+  for (int r = 0; r < kPoseD; ++r)
+    for (int c = 0; c < kPoseD; ++c) s += "," + fmt(A(r, c));
   s += ",0," + fmt(p[0]) + "," + fmt(p[1]) + "," + fmt(p[2]) + ",0,0,0,0";
   return s;
 }
@@ -50,7 +48,7 @@ std::string frame_fields(const bipose::Quat<double>& q, const Eigen::Vector3d& p
 // `flip(i)` says whether the i-th quaternion written is negated.
 template <typename Flip>
 void write_generic(const TempDir& dir, Flip flip, bool right = false) {
-  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = frame_header(kD, true);
+  std::string s = "demo,t,px,py,pz,qw,qx,qy,qz\n", f = frame_header(kPoseD, true);
   for (int d = 0; d < 3; ++d) {
     const bipose::Quat<double> oq = axis_angle(1, 0.2 * d, 0, 3.1 + 0.1 * d);  // w about 0, either side
     const Eigen::Vector3d op(0.1 * d, 0.05, 0.0);
@@ -120,16 +118,16 @@ TEST_CASE("signs: any subset of sample and frame signs trains a byte-identical g
   write_text(out.str("in.csv"), in);
   std::vector<std::vector<double>> first;
   for (int trial = 0; trial < 3; ++trial) {
-    std::string f = frame_header(kD, false);
+    std::string f = frame_header(kPoseD, false);
     f += "-1,0" + frame_fields(axis_angle(1, 0.1, 0, 3.0), Eigen::Vector3d(0.2, 0, 0), trial == 1 ? -1.0 : 1.0) + "\n";
     for (int n = 0; n < 10; ++n)
       f += std::to_string(n) + ",1" +
            frame_fields(axis_angle(0, 0, 1, 0.1 * n), Eigen::Vector3d::Zero(), (trial + n) % 2 ? -1.0 : 1.0) + "\n";
     write_text(out.str("fr.csv"), f);
-    const ReproInput ri = load_repro(out.str("in.csv"), out.str("fr.csv"), kD, 2, {kQ});
+    const ReproInput ri = load_repro(out.str("in.csv"), out.str("fr.csv"), kPoseD, 2, {kPoseQ});
     for (int n = 0; n < 10; ++n)
       for (auto order : {bipose::ReproductionOrder::product_then_gmr, bipose::ReproductionOrder::gmr_then_product}) {
-        const Reproduction rep = reproduce(m.gmm, ri.input[std::size_t(n)], ri.frames[std::size_t(n)], order, {kQ});
+        const Reproduction rep = reproduce(m.gmm, ri.input[std::size_t(n)], ri.frames[std::size_t(n)], order, {kPoseQ});
         std::vector<double> v(rep.mu.data(), rep.mu.data() + rep.mu.size());
         if (trial == 0)
           first.push_back(v);

@@ -95,6 +95,11 @@ inline std::string fmt(double v) {
   return b;
 }
 
+/// The generic pose sample of the training tests: t, px, py, pz, qw, qx, qy, qz, the
+/// quaternion block at kPoseQ.
+constexpr int kPoseD = 8;
+constexpr int kPoseQ = 4;
+
 /// Header line of a generic frames CSV for dimension D: [demo,]step,frame,
 /// then A00 .. A(D-1)(D-1) row by row and b0 .. b(D-1).
 inline std::string frame_header(int D, bool with_demo) {
