@@ -6,8 +6,8 @@
 
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/testkit/model_factory.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "property.hpp"
-#include "bipose/testkit/straightforward.hpp"
 
 using namespace bipose;
 
@@ -46,9 +46,7 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
         auto m = std::make_unique<GModel>();
         auto ws = std::make_unique<GWs>();
         REQUIRE(m->load(bytes.data(), bytes.size(), order) == Status::ok);
-        ModelView v;
-        REQUIRE(read_model<GDM, GKM, GPM>(bytes.data(), bytes.size(), v) == Status::ok);
-        const auto dm = bipose_test::dense_model<double>(v);
+        const bipose_test::DenseReference dense(bytes);
         TaskFrame<double, GDM> frames[GPM];
         double worst = 0;
         for (int c = 0; c < 40; ++c) {
@@ -63,8 +61,7 @@ TEST_CASE("generic evaluate equals the straightforward dense evaluation", "[runt
           const double t = 8.0 * std::uniform_real_distribution<double>(0, 1)(g);
           double out[GDM];
           REQUIRE(outputs_valid(evaluate(*m, *ws, frames, t, out)));
-          const Eigen::VectorXd ref =
-              bipose_test::straightforward_eval<double>(dm, order == ReproductionOrder::gmr_then_product, A, b, t);
+          const Eigen::VectorXd ref = dense.eval(order, A, b, t).x;
           for (int i = 0; i < D - 1; ++i) worst = std::max(worst, std::abs(out[i] - ref[i]) / (1 + std::abs(ref[i])));
         }
         INFO("D " << D << " P " << P << " order " << order_name(order) << " worst rel " << worst);
@@ -132,7 +129,8 @@ TEST_CASE("bimanual fast path equals the generic path on the same frames", "[run
   auto g = bipose_test::rng(603);
   for (ReproductionOrder order : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
     const auto bytes = bipose_test::make_model_file(g, bipose_test::FactoryOptions{});
-    auto rep = std::make_unique<Reproducer<double, 12, 3>>();
+    // test_reproducer.cpp's capacity: one instantiation per unity-built executable.
+    auto rep = std::make_unique<Reproducer<double, 16, 2>>();
     auto gm = std::make_unique<GModel>();
     auto gws = std::make_unique<GWs>();
     REQUIRE(rep->load(bytes.data(), bytes.size(), order) == Status::ok);

@@ -7,8 +7,8 @@
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
+#include "bipose/testkit/reference.hpp"
 #include "bipose/testkit/replay_model.hpp"
-#include "bipose/testkit/straightforward.hpp"
 #include "bipose/testkit/trace.hpp"
 
 // test_runtime_scalar compiles this file with -DBIPOSE_NO_SIMD: make sure that
@@ -87,17 +87,14 @@ TEST_CASE("regress_bimanual equals the straightforward dense reproduction", "[ru
       REQUIRE(!bytes.empty());
       auto rep = std::make_unique<Rep>();
       REQUIRE(rep->load(bytes.data(), bytes.size(), order) == Status::ok);
-      ModelView v;
-      REQUIRE(read_model<15, 16, 2>(bytes.data(), bytes.size(), v) == Status::ok);
-      const auto dm = bipose_test::dense_model<double>(v);
+      const bipose_test::DenseReference dense(bytes);
       double worst = 0;
       for (std::uint64_t c = 0; c < bipose_test::prop_count(); ++c) {
         const TickInput<double> in = random_input(g, std::uniform_real_distribution<double>(-1.0, 9.0)(g));
         Pose<double> l{in.left.p, in.left.q}, r{in.right.p, in.right.q};
         double xi[14];
         REQUIRE(outputs_valid(regress_bimanual(rep->model(), rep->workspace(), in.t, l, r, in.object, xi)));
-        const Eigen::VectorXd ref = bipose_test::straightforward_bimanual<double>(
-            dm, order == ReproductionOrder::gmr_then_product, in.t, l, r, in.object);
+        const Eigen::VectorXd ref = dense.bimanual(order, in.t, l, r, in.object).x;
         for (int i = 0; i < 14; ++i) worst = std::max(worst, std::abs(xi[i] - ref[i]));
       }
       INFO("P " << P << " order " << order_name(order) << " worst " << worst);
