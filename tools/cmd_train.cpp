@@ -25,6 +25,12 @@ const char* kUsage =
 // Iteration counts beyond this are a typo, not a training plan.
 constexpr long long kMaxIterations = 1000000;
 constexpr long long kMaxSmoothWindow = 100001;
+// Bimanual --reg default, above EMOptions' 1e-4 (kept for --generic): the partner frame
+// predicts each hand from the other, so in closed loop the pair's common motion is held
+// only by the object frame; its weight grows with the floor the regulariser puts under
+// the tight partner-frame covariances. At 1e-4, 5 of 16 `bipose demos` seeds drifted to
+// 10-15 mm in closed loop; at 1e-3 none above 7.5 mm (docs/training.md "Defaults").
+constexpr double kBimanualReg = 1e-3;
 
 std::string help() {
   using bipose::cli::format;
@@ -52,7 +58,8 @@ std::string help() {
       format("  --seed S              k-means seed (with --init kmeans), 0..2^63-1 (default %llu)\n",
              static_cast<unsigned long long>(em.seed)) +
       format("  --reg R               variance added to every covariance, [0, %s] (m^2 for positions, "
-             "quaternion units^2 for orientations; default %s)\n", num(bipose::kMaxReg), num(em.reg)) +
+             "quaternion units^2 for orientations; default %s, %s with --generic)\n", num(bipose::kMaxReg),
+             num(kBimanualReg), num(em.reg)) +
       format("  --min-iter N          no convergence test before iteration N+1, 0..%lld, below --max-iter "
              "(default %d)\n", kMaxIterations, em.min_iter) +
       format("  --max-iter N          EM iteration cap, 1..%lld (default %d; a warning when reached "
@@ -127,6 +134,7 @@ int run_train(const bipose::cli::Args& args) {
   const std::string compat = ap.option_or("--compat", "none");
   std::string v;
   if (ap.option("--reg", v)) em.reg = bipose::cli::parse_double("--reg", v);
+  else if (!generic) em.reg = kBimanualReg;
   if (ap.option("--min-iter", v)) em.min_iter = static_cast<int>(bipose::cli::parse_int("--min-iter", v, 0, kMaxIterations));
   if (ap.option("--max-iter", v)) em.max_iter = static_cast<int>(bipose::cli::parse_int("--max-iter", v, 1, kMaxIterations));
   if (ap.option("--tol", v)) em.tol = bipose::cli::parse_double("--tol", v);

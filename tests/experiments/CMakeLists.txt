@@ -9,8 +9,8 @@ if(TARGET bipose AND BIPOSE_BUILD_SIM)
            COMMAND sh -c "$<TARGET_FILE:bipose> experiments -o ${dir} && ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_goals.py ${dir}/metrics.json && ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_metrics.py ${dir}")
   set_tests_properties(experiments:goals PROPERTIES TIMEOUT 900 LABELS experiments)
   # Every default in closed loop (demos, train with no option, sim with no
-  # order option and with the other order), two seeds; about 50 s.
+  # order option and with the other order), four seeds; about 50 s.
   add_test(NAME experiments:defaults
-           COMMAND ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_defaults.py $<TARGET_FILE:bipose> ${CMAKE_CURRENT_BINARY_DIR}/defaults 1 2)
+           COMMAND ${BIPOSE_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_defaults.py $<TARGET_FILE:bipose> ${CMAKE_CURRENT_BINARY_DIR}/defaults)
   set_tests_properties(experiments:defaults PROPERTIES TIMEOUT 600 LABELS experiments)
 endif()

@@ -6,7 +6,10 @@ within the nominal goal of docs/results.md, as `bipose score` measures it, for
 every seed. The files the tools write start with the columns of
 `bipose schema --json` (core/include/bipose/core/columns.hpp).
 
-usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 by default)
+usage: check_defaults.py BIPOSE OUT_DIR [SEED ...]   (seeds 1 2 6 15 by default)
+
+Seeds 6 and 15 were the worst of 16 at the former bimanual `--reg 1e-4` (14.6 and 13.7 mm
+on the left hand: the pair drifted together in closed loop; docs/training.md "Defaults").
 """
 import json
 import os
@@ -47,7 +50,7 @@ def main():
     bipose, out = sys.argv[1], os.path.abspath(sys.argv[2])
     schema = json.loads(run(bipose, "schema", "--json"))
     demo_cols, att_cols, orders = schema["columns"]["demo"], schema["columns"]["attractor"], schema["orders"]
-    seeds = sys.argv[3:] or ["1", "2"]
+    seeds = sys.argv[3:] or ["1", "2", "6", "15"]
     os.makedirs(out, exist_ok=True)
     failed = 0
     for seed in seeds:
