@@ -59,7 +59,9 @@ if [ "$only" != factory ]; then
     cd "$tmp"
     mkdir -p testkit/data
     "$bipose" demos -o demos --seed 1 --quiet
-    "$bipose" train demos --states 10 --frames 2 --quiet -o model.bpm
+    # --reg 1e-4: the regulariser the committed model was trained with (the
+    # gates' budgets and the target measurements are of that model).
+    "$bipose" train demos --states 10 --frames 2 --reg 1e-4 --quiet -o model.bpm
     quiet "$bipose" export model.bpm --cpp testkit/data/model_k10p2_trained.cpp --name bipose_replay_model
     "$maker" trace demos/demo_01.csv --rows 300 -o trace.csv
     "$py" "$root/tools/scripts/trace_to_cpp.py" trace.csv -o testkit/data/trace.cpp
