@@ -43,7 +43,7 @@ target_link_libraries(bipose_runtime_kernels_scalar PUBLIC bipose_runtime PRIVAT
 # instantiates again (two of tests/runtime's files: 50 CPU-s apart, 33 s as
 # one). Names at file scope must therefore be unique within an executable.
 # Turn it off to iterate on one test file (-DBIPOSE_UNITY_TESTS=OFF).
-option(BIPOSE_UNITY_TESTS "Compile each test executable's files together (unity build)" OFF)
+option(BIPOSE_UNITY_TESTS "Compile each test executable's files together (unity build)" ON)
 
 # bipose_add_test(name SOURCES ... LIBS ... [SCALAR_KERNELS] [SEPARATE_UNITS])
 # SEPARATE_UNITS: files that must stay separate translation units.
