@@ -18,6 +18,8 @@
 #include "bipose/runtime/impedance.hpp"
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
+#include "bipose/train/gain_profile.hpp"
+#include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
 #include "experiments/report.hpp"
 
@@ -308,8 +310,26 @@ void calibrate_impedance(Runner& R, const std::string& out, const Models& models
   const Log prof = load_log(prof_path);
   sc.hm = bipose::train::load_model(models.at("P2"));
   sc.kp_fixed = sc.hm.info.gains[1][0][0];
-  const double sigma_default = bipose::ImpedanceConfig<double>().pos[0].sigma_ref;
-  sc.sigma = sigma_default * std::sqrt(sc.kp_fixed / median(mean_stiffness(prof, "r")));
+  // The reference deviation (--sigma-pos) at which the right arm's median
+  // stiffness over the task is its fixed gain: bisection on log sigma_ref. The
+  // median grows with sigma_ref, as sigma_ref^2 only where the policy does not
+  // clamp to [k_min, k_max], so one rescaling of the default profile is not enough.
+  const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(models.at("P2"));
+  const bipose::train::ProfileTimes times = bipose::train::profile_times(sc.hm.gmm, prof.t()[1] - prof.t()[0]);
+  auto median_right_kp = [&](double sigma) {
+    bipose::ImpedanceConfig<double> cfg;
+    for (auto& p : cfg.pos) p.sigma_ref = sigma;
+    const bipose::train::GainProfile g = bipose::train::gain_profile(bytes, models.at("P2"), times, cfg);
+    std::vector<double> k(g.t.size());
+    for (std::size_t i = 0; i < k.size(); ++i) k[i] = (g.stiffness[i][6] + g.stiffness[i][7] + g.stiffness[i][8]) / 3.0;
+    return median(k);
+  };
+  double lo = std::log(1e-4), hi = std::log(1.0);
+  for (int it = 0; it < 40; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (median_right_kp(std::exp(mid)) < sc.kp_fixed ? lo : hi) = mid;
+  }
+  sc.sigma = std::exp(0.5 * (lo + hi));
 }
 
 void reproduce_impedance_and_fixed_point(Runner& R, const std::string& out, const Models& models, const Scene& sc,

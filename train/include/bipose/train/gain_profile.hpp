@@ -34,20 +34,22 @@ struct GainProfile {
   std::vector<GainSource> source;
 };
 
-/// Open loop, default policy parameters, product-then-gmr: each arm at its
+/// Open loop, product-then-gmr, the policy parameters of `policy` (its period
+/// and staging aside; default: the runtime's defaults): each arm at its
 /// previous attractor (at its own attractor at t = 0 to start), the object
 /// frame at the origin (the eigenvalues do not depend on where the whole scene
 /// is: the attractors and their covariances move with it). `name` names the
 /// model in errors (std::runtime_error).
 inline GainProfile gain_profile(const std::vector<std::uint8_t>& bytes, const std::string& name,
-                                const ProfileTimes& times) {
+                                const ProfileTimes& times,
+                                const ImpedanceConfig<double>& policy = ImpedanceConfig<double>()) {
   const double step = times.step;
   constexpr int kFrames = 2;  // a bimanual model's frames: partner and object
   auto rt = std::make_unique<ImpedanceReproducer<double, kHostKMax, kFrames>>();
   if (rt->load(bytes.data(), bytes.size()) != Status::ok)
     throw std::runtime_error(name + ": the runtime refuses the model (capacities K <= " + std::to_string(kHostKMax) +
                              ", P <= " + std::to_string(kFrames) + ", bimanual)");
-  ImpedanceConfig<double> cfg;
+  ImpedanceConfig<double> cfg = policy;
   cfg.period = step;
   cfg.staged = false;  // every part at every step: the profile at the steps asked for, not staggered
   if (rt->configure(cfg) != Status::ok)
