@@ -316,10 +316,30 @@ TEST_CASE("pose options: refusals of train-poses and evaluate", "[train][align][
   INFO(t.err);
   CHECK(t.code == 0);
   CHECK(t.err.find("alignment dtw:") != std::string::npos);
-  const RunResult p = run_bipose("evaluate " + dir + " --phase-column phase --states 3 --json");
+  const RunResult p = run_bipose("evaluate " + dir + " --phase-column phase --states 3 --json --reproductions " +
+                                  out.str("reps"));
   INFO(p.err);
   CHECK(p.code == 0);
   CHECK(p.out.find("\"mean\"") != std::string::npos);
+  // One reproduction file per held-out recording, named like it and named in the JSON.
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".csv") continue;
+    ++files;
+    const std::string rep = out.str("reps/" + e.path().filename().string());
+    CHECK(fs::exists(rep));
+    CHECK(p.out.find(rep) != std::string::npos);
+  }
+  CHECK(files >= 3);
+  // The input folder as --reproductions: refused before any work, the recordings untouched.
+  std::vector<std::pair<std::string, std::string>> before;
+  for (const auto& e : fs::directory_iterator(dir)) before.emplace_back(e.path().string(), read_text(e.path().string()));
+  const RunResult in = run_bipose("evaluate " + dir + " --states 3 --reproductions " + dir);
+  INFO(in.err);
+  CHECK(in.code == 2);
+  CHECK(in.err.find("(--reproductions) is the input file") != std::string::npos);
+  CHECK(in.err.find("refusing to overwrite it") != std::string::npos);
+  for (const auto& b : before) CHECK(read_text(b.first) == b.second);
 }
 
 }  // namespace align_test
