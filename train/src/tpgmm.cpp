@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "bipose/core/linalg.hpp"
 #include "bipose/train/csv.hpp"
 
 namespace bipose::train {
@@ -41,8 +42,6 @@ void make_local_quats_continuous(TPData& data, const std::vector<int>& quat_star
 }
 
 namespace {
-constexpr double kLog2Pi = 1.8378770664093454835606594728112;
-
 // ---- blocked E- and M-step kernels ----------------------------------------
 // The samples are processed in blocks of kBlock: a block's data (transposed,
 // so that each variable's samples are contiguous) and scratch stay in cache,
@@ -426,7 +425,7 @@ double e_step(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
         for (int c = 0; c <= r; ++c) Lp[i++] = f(r, c);
         inv_diag[kj * std::size_t(D) + std::size_t(r)] = 1.0 / f(r, r);
       }
-      cst[kj] = D * kLog2Pi + 2.0 * logdet;
+      cst[kj] = D * la::kLog2Pi<double> + 2.0 * logdet;
     }
   if (gamma) gamma->resize(K, N);
   std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
