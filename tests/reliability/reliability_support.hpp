@@ -18,6 +18,7 @@
 #include "bipose/testkit/model_factory.hpp"
 #include "bipose/testkit/output_checks.hpp"
 #include "bipose/testkit/random_draws.hpp"
+#include "tick_input.hpp"
 
 namespace bipose_rel {
 
@@ -248,21 +249,6 @@ class InputGen {
   Pose<double> object_, left_, right_;
 };
 
-template <class S>
-TickInput<S> cast_input(const TickInput<double>& in) {
-  TickInput<S> o;
-  o.t = static_cast<S>(in.t);
-  const ArmMeasurement<double>* a[2] = {&in.left, &in.right};
-  ArmMeasurement<S>* b[2] = {&o.left, &o.right};
-  for (int i = 0; i < 2; ++i) {
-    b[i]->p = a[i]->p.template cast<S>();
-    b[i]->q = a[i]->q.template cast<S>();
-    b[i]->v = a[i]->v.template cast<S>();
-    b[i]->w = a[i]->w.template cast<S>();
-  }
-  o.object.p = in.object.p.template cast<S>();
-  o.object.q = in.object.q.template cast<S>();
-  return o;
-}
+using bipose_test::cast_input;  // tests/support/tick_input.hpp
 
 }  // namespace bipose_rel

@@ -7,6 +7,7 @@
 #include "bipose/runtime/reproducer.hpp"
 #include "bipose/testkit/model_factory.hpp"
 #include "property.hpp"
+#include "tick_input.hpp"
 #include "bipose/testkit/reference.hpp"
 #include "bipose/testkit/replay_model.hpp"
 #include "bipose/testkit/trace.hpp"
@@ -352,13 +353,7 @@ TEST_CASE("float agrees with double over a whole closed-loop reproduction", "[ru
       in.t = n * dt;
       TickOutput<double> od;
       TickOutput<float> of;
-      TickInput<float> inf;
-      inf.t = float(in.t);
-      inf.left = {in.left.p.cast<float>(), in.left.q.cast<float>(), in.left.v.cast<float>(), in.left.w.cast<float>()};
-      inf.right = {in.right.p.cast<float>(), in.right.q.cast<float>(), in.right.v.cast<float>(),
-                   in.right.w.cast<float>()};
-      inf.object.p = in.object.p.cast<float>();
-      inf.object.q = in.object.q.cast<float>();
+      const TickInput<float> inf = bipose_test::cast_input<float>(in);
       REQUIRE(outputs_valid(d->tick(in, od)));
       REQUIRE(outputs_valid(f->tick(inf, of)));
       const ArmOutput<double>* ad[2] = {&od.left, &od.right};
@@ -497,22 +492,7 @@ std::vector<std::uint8_t> with_bounds(std::vector<std::uint8_t> b, double speed,
   return b;
 }
 
-template <class S>
-TickInput<S> cast_input(const TickInput<double>& in) {
-  TickInput<S> o;
-  o.t = S(in.t);
-  const ArmMeasurement<double>* a[2] = {&in.left, &in.right};
-  ArmMeasurement<S>* b[2] = {&o.left, &o.right};
-  for (int i = 0; i < 2; ++i) {
-    b[i]->p = a[i]->p.cast<S>();
-    b[i]->q = a[i]->q.cast<S>();
-    b[i]->v = a[i]->v.cast<S>();
-    b[i]->w = a[i]->w.cast<S>();
-  }
-  o.object.p = in.object.p.cast<S>();
-  o.object.q = in.object.q.cast<S>();
-  return o;
-}
+using bipose_test::cast_input;
 
 template <class S>
 double step_angle(const Quat<S>& a, const Quat<S>& b) {
