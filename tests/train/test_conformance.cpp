@@ -80,22 +80,32 @@ TEST_CASE("pbdlib conformance: model.json", "[train][conformance]") {
   }
 }
 
-TEST_CASE("pbdlib conformance: regress.csv in both orders (library)", "[train][conformance]") {
-  if (!have_reference()) return;
-  const EMResult r = train_reference();
+// pbdlib's reproduction input and, for both orders, its regress.csv: the largest
+// |y[c] - regress.csv| over every row, y = repro(order, row), must stay below 1e-9.
+template <class Repro>
+void check_against_pbdlib_regress(const char* what, Repro repro) {
   const ReproInput in = load_repro(pbdlib_dir() + "/repro_input.csv", pbdlib_dir() + "/repro_frames.csv", 3, 2);
   for (bipose::ReproductionOrder o : {bipose::ReproductionOrder::product_then_gmr, bipose::ReproductionOrder::gmr_then_product}) {
     const CsvTable ref = CsvTable::read(pbdlib_dir() + "/reference/" + order_name(o) + "/regress.csv");
     REQUIRE(ref.rows() == in.input.size());
     double e = 0.0;
     for (std::size_t n = 0; n < in.input.size(); ++n) {
-      // pbdlib's product-then-gmr weighs components by the product's marginal of t.
-      const Eigen::VectorXd y = reproduce(r.model, in.input[n], in.frames[n], o, {}, TimeWeights::product_marginal).mu;
+      const Eigen::VectorXd y = repro(o, in.input[n], in.frames[n]);
       for (int c = 0; c < 2; ++c) e = std::max(e, std::fabs(y[c] - ref.number(n, c)));
     }
-    INFO(order_name(o) << ": max |regress - reference| = " << e);
+    INFO(order_name(o) << ": max |" << what << " - pbdlib| = " << e);
+    WARN(order_name(o) << ": max |" << what << " - pbdlib| = " << e);
     CHECK(e < 1e-9);
   }
+}
+
+TEST_CASE("pbdlib conformance: regress.csv in both orders (library)", "[train][conformance]") {
+  if (!have_reference()) return;
+  const EMResult r = train_reference();
+  check_against_pbdlib_regress("regress", [&](bipose::ReproductionOrder o, double t, const std::vector<TaskFrame>& f) {
+    // pbdlib's product-then-gmr weighs components by the product's marginal of t.
+    return Eigen::VectorXd(reproduce(r.model, t, f, o, {}, TimeWeights::product_marginal).mu);
+  });
 }
 
 TEST_CASE("pbdlib conformance: regress.csv in both orders (the dense reference, on the model file)",
@@ -104,25 +114,16 @@ TEST_CASE("pbdlib conformance: regress.csv in both orders (the dense reference, 
   const EMResult r = train_reference();
   const GenericData g = load_generic(pbdlib_dir() + "/samples.csv", pbdlib_dir() + "/frames.csv");
   const bipose_test::DenseReference dense(model_bytes(r.model, generic_info(g)));
-  const ReproInput in = load_repro(pbdlib_dir() + "/repro_input.csv", pbdlib_dir() + "/repro_frames.csv", 3, 2);
-  for (bipose::ReproductionOrder o : {bipose::ReproductionOrder::product_then_gmr, bipose::ReproductionOrder::gmr_then_product}) {
-    const CsvTable ref = CsvTable::read(pbdlib_dir() + "/reference/" + order_name(o) + "/regress.csv");
-    REQUIRE(ref.rows() == in.input.size());
-    double e = 0.0;
-    for (std::size_t n = 0; n < in.input.size(); ++n) {
-      std::vector<Eigen::MatrixXd> A;
-      std::vector<Eigen::VectorXd> b;
-      for (const TaskFrame& f : in.frames[n]) {
-        A.push_back(f.A);
-        b.push_back(f.b);
-      }
-      const Eigen::VectorXd y = dense.eval(o, A, b, in.input[n], false, /*product_marginal=*/true).x;
-      for (int c = 0; c < 2; ++c) e = std::max(e, std::fabs(y[c] - ref.number(n, c)));
+  check_against_pbdlib_regress("dense reference", [&](bipose::ReproductionOrder o, double t,
+                                                      const std::vector<TaskFrame>& frames) {
+    std::vector<Eigen::MatrixXd> A;
+    std::vector<Eigen::VectorXd> b;
+    for (const TaskFrame& f : frames) {
+      A.push_back(f.A);
+      b.push_back(f.b);
     }
-    INFO(order_name(o) << ": max |dense reference - pbdlib| = " << e);
-    WARN(order_name(o) << ": max |dense reference - pbdlib| = " << e);
-    CHECK(e < 1e-9);
-  }
+    return Eigen::VectorXd(dense.eval(o, A, b, t, false, /*product_marginal=*/true).x);
+  });
 }
 
 TEST_CASE("pbdlib conformance through the CLI (train, inspect --json, regress)", "[train][conformance][cli]") {
