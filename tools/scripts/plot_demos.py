@@ -67,6 +67,19 @@ def views(bipose, files):
     return out
 
 
+def time_column(fig, gs, col, vs, colors, rows, title):
+    """One grid column of curves over time: a row per (view column suffix, y label), both arms in each."""
+    for k, (suffix, ylabel) in enumerate(rows):
+        ax = fig.add_subplot(gs[k, col])
+        for v, c in zip(vs, colors):
+            for arm, ls in (("l", "-"), ("r", "--")):
+                ax.plot(v["t"], v[f"{arm}_{suffix}"], color=c, ls=ls, lw=1)
+        ax.set_ylabel(ylabel)
+        if k == 0:
+            ax.set_title(title)
+    ax.set_xlabel("t [s]")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("dir")
@@ -108,24 +121,10 @@ def main():
     top.set_title("top view in W: left hand (solid), right/Cardan (dashed),\n"
                   "broom head (thin), object frames (x1 red, x2 green)")
     top.legend(fontsize=8, loc="upper left")
-    for k, axis in enumerate("123"):
-        ax = fig.add_subplot(gs[k, 1])
-        for v, c in zip(vs, colors):
-            for arm, ls in (("l", "-"), ("r", "--")):
-                ax.plot(v["t"], v[f"{arm}_obj_p{'xyz'[k]}"], color=c, ls=ls, lw=1)
-        ax.set_ylabel(f"x{axis} in O [m]")
-        if k == 0:
-            ax.set_title("positions in the object frame (left solid, right dashed)")
-    ax.set_xlabel("t [s]")
-    for k, comp in enumerate(("w", "x", "y")):
-        ax = fig.add_subplot(gs[k, 2])
-        for v, c in zip(vs, colors):
-            for arm, ls in (("l", "-"), ("r", "--")):
-                ax.plot(v["t"], v[f"{arm}_obj_q{comp}"], color=c, ls=ls, lw=1)
-        ax.set_ylabel(f"q{comp} in O")
-        if k == 0:
-            ax.set_title("orientations in the object frame (qz omitted)")
-    ax.set_xlabel("t [s]")
+    time_column(fig, gs, 1, vs, colors, [(f"obj_p{x}", f"x{k + 1} in O [m]") for k, x in enumerate("xyz")],
+                "positions in the object frame (left solid, right dashed)")
+    time_column(fig, gs, 2, vs, colors, [(f"obj_q{q}", f"q{q} in O") for q in "wxy"],
+                "orientations in the object frame (qz omitted)")
     fig.suptitle(f"{len(demos)} sweep demonstrations ({os.path.basename(os.path.normpath(a.dir))})")
     fig.tight_layout()
     fig.savefig(a.o, dpi=110)
