@@ -40,18 +40,21 @@ import bench_gate  # noqa: E402
 from generated_docs import DOCS  # noqa: E402  (what the page describes)
 
 ROOT = bench_gate.ROOT
-# The orders, from `bipose schema --json` (load_schema).
-ORDERS = SHORT = None
+# The precisions in the page's order (double rows first); the orders, from `bipose schema --json`
+# (load_schema), and the gate's tick cases, every precision with every order.
+SCALARS = ("double", "float")
+ORDERS = SHORT = TICKS = None
 TARGETS = ["gate_tick", "gate_train", "bench_runtime", "bench_train", "bench_sim", "bipose"]
 
 
 def load_schema(build_dir):
-    global ORDERS, SHORT
+    global ORDERS, SHORT, TICKS
     exe = os.path.join(build_dir, "tools", "bipose")
     schema = json.loads(subprocess.run([exe, "schema", "--json"], stdout=subprocess.PIPE, check=True,
                                        text=True).stdout)
     ORDERS = tuple(schema["orders"])
     SHORT = {o: "".join(w[0] for w in o.split("-")) for o in ORDERS}  # ptg, gtp
+    TICKS = [(s, o) for s in SCALARS for o in ORDERS]
 
 
 # ----------------------------------------------------------------------------
@@ -268,19 +271,19 @@ def main():
     cxx = bench_gate.compiler_id(bd)
 
     print("perf_report: callgrind, gate cases", flush=True)
-    prof = {(s, o): cgp(bin_dir, "gate_tick", [s, o, "300"], 300) for s in ("double", "float") for o in ORDERS}
+    prof = {(s, o): cgp(bin_dir, "gate_tick", [s, o, "300"], 300) for s, o in TICKS}
     host = {k: v[0] for k, v in prof.items()}
     # With every component formed (the time weights' floor at 0): the bound of a tick at any t.
     every = {s: cg(bin_dir, "gate_tick", [s, "product-then-gmr", "300", "every-component"], 300)
-             for s in ("double", "float")}
+             for s in SCALARS}
     nsf = bench_gate.BASELINE_TICKS
     host_sf = {(s, o): cg(bin_dir, "gate_tick", [s, o, str(nsf), "straightforward"], nsf)
-               for s in ("double", "float") for o in ORDERS}
+               for s, o in TICKS}
     v3 = {}
     if have_v3:
         print("perf_report: callgrind, x86-64-v3 build", flush=True)
         v3p = {(s, o): cgp(os.path.join(v3d, "bench"), "gate_tick", [s, o, "300"], 300)
-               for s in ("double", "float") for o in ORDERS}
+               for s, o in TICKS}
         v3 = {k: v[0] for k, v in v3p.items()}
     with open(os.path.join(ROOT, "tests", "target", "budgets.json")) as f:
         tb = json.load(f)
@@ -327,6 +330,14 @@ def main():
         return med["cpu_time"] * f, mx["cpu_time"] * f, mx.get("worst_us")
 
     rt_cmd = f"`{rb}/bench_runtime --benchmark_repetitions={a.reps} --benchmark_filter='%s'`"
+
+    def vs_straightforward(fast, slow, row, speedup, cmd):
+        """Where a bench_runtime benchmark and its straightforward counterpart both ran: row(fast cell, slow
+        cell), then the speed-up (the ratio of their medians) labelled speedup, with the command cmd."""
+        f, sl = gb_cell(gb_rt, fast), gb_cell(gb_rt, slow)
+        if f and sl:
+            w(row(f, sl))
+            w(f"| **speed-up** {speedup} | **{sl[0] / f[0]:.1f}×** | {cmd} |")
     tr_cmd = f"`{rb}/bench_train --benchmark_repetitions={a.reps} --benchmark_filter='%s'`"
 
     L = []
@@ -350,14 +361,13 @@ def main():
     w("## Every figure\n")
     w("| figure | value | command |")
     w("|---|---:|---|")
-    for s in ("double", "float"):
+    for s in SCALARS:
         for o in ORDERS:
             w(f"| host {s} {o}, trained K=10 P=2, insn/tick (mean of 300) | {host[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
         w(f"| host {s} product-then-gmr with every component formed (the bound at any t), insn/tick | {every[s]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.product-then-gmr.every-component` |")
-    for s in ("double", "float"):
-        for o in ORDERS:
-            w(f"| host {s} {o}, the same ticks straightforward (dense, inverses), insn/tick | {host_sf[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
-            w(f"| **speed-up in instructions**, {s} {o} (deterministic) | **{host_sf[(s, o)] / host[(s, o)]:.1f}×** | (the two rows above) |")
+    for s, o in TICKS:
+        w(f"| host {s} {o}, the same ticks straightforward (dense, inverses), insn/tick | {host_sf[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --only tick.{s}.{o}` |")
+        w(f"| **speed-up in instructions**, {s} {o} (deterministic) | **{host_sf[(s, o)] / host[(s, o)]:.1f}×** | (the two rows above) |")
     for cpu in ("cortex-m4f", "cortex-m7", "cortex-m3"):
         if cpu not in tb:
             continue
@@ -375,12 +385,11 @@ def main():
         w(f"| generic path {o}: multiplications per call, and insn per multiplication | {gm:,} ({gi / gm:.2f}) | `callgrind_profile`, the same run |")
     w(f"| training: preprocess + {IT} EM iterations, 2 demos × 4 s, K=10, insn | {tr_K[10]:,} | `{rb}/gate_train 2 4 10 {IT}` under callgrind |")
     rv3 = os.path.relpath(v3d, ROOT)
-    for s in ("double", "float"):
-        for o in ORDERS:
-            if (s, o) in v3:
-                w(f"| host x86-64-v3 build (AVX2, FMA) {s} {o}, insn/tick | {v3[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --build-dir {rv3} --budget bench/budgets/host-v3.json --only tick.{s}.{o}` |")
+    for s, o in TICKS:
+        if (s, o) in v3:
+            w(f"| host x86-64-v3 build (AVX2, FMA) {s} {o}, insn/tick | {v3[(s, o)]:,} | `/usr/bin/python3 scripts/bench_gate.py --build-dir {rv3} --budget bench/budgets/host-v3.json --only tick.{s}.{o}` |")
     if have_v3 and not a.no_wallclock:
-        for s in ("double", "float"):
+        for s in SCALARS:
             for oi, o in enumerate(ORDERS):
                 name = f"BM_tick<{s}>/order:{oi}/obj_moves:0"
                 base = [gb_cell(r[0], name) for r in rounds]
@@ -390,24 +399,22 @@ def main():
                     w(f"| tick {s} {o}, object static: baseline / x86-64-v3 build, µs (median of 3 interleaved rounds) | "
                       f"{mb:.2f} / {mv:.2f} ({mb / mv:.2f}×) | `{rb}/bench_runtime` and `{rv3}/bench/bench_runtime`, --benchmark_filter='{name}' |")
     if gb_rt:
-        for s in ("double", "float"):
+        for s in SCALARS:
             for oi, o in enumerate(ORDERS):
                 for mv in (0, 1):
                     c = gb_cell(gb_rt, f"BM_tick<{s}>/order:{oi}/obj_moves:{mv}")
                     if c:
                         w(f"| tick {s} {o}, K=10 P=2, object {'moving' if mv else 'static'}: µs median / max / worst call | "
                           f"{c[0]:.2f} / {c[1]:.2f} / {c[2]:.1f} | {rt_cmd % f'BM_tick<{s}>/order:{oi}/obj_moves:{mv}'} |")
-                c = gb_cell(gb_rt, f"BM_straightforward<{s}>/order:{oi}")
-                r = gb_cell(gb_rt, f"BM_tick<{s}>/order:{oi}/obj_moves:0")
-                if c and r:
-                    w(f"| straightforward tick {s} {o} (dense, inverses): µs median / max | {c[0]:.2f} / {c[1]:.2f} | {rt_cmd % f'BM_straightforward<{s}>/order:{oi}'} |")
-                    w(f"| **speed-up** runtime vs straightforward, {s} {o} (medians) | **{c[0] / r[0]:.1f}×** | (the two rows above) |")
+                sf = f"BM_straightforward<{s}>/order:{oi}"
+                vs_straightforward(f"BM_tick<{s}>/order:{oi}/obj_moves:0", sf, lambda fast, slow: (
+                    f"| straightforward tick {s} {o} (dense, inverses): µs median / max | {slow[0]:.2f} / {slow[1]:.2f} | {rt_cmd % sf} |"),
+                    f"runtime vs straightforward, {s} {o} (medians)", "(the two rows above)")
             for oi, o in enumerate(ORDERS):
-                g = gb_cell(gb_rt, f"BM_generic_KP<{s}>/order:{oi}/K:10/P:3")
-                sf = gb_cell(gb_rt, f"BM_straightforward_generic<{s}>/order:{oi}/P:3")
-                if g and sf:
-                    w(f"| generic evaluate {s} {o}, K=10 P=3: µs median / max / worst call | {g[0]:.2f} / {g[1]:.2f} / {g[2]:.1f} | {rt_cmd % f'BM_generic_KP<{s}>/order:{oi}/K:10/P:3'} |")
-                    w(f"| **speed-up** generic vs straightforward, {s} {o}, P=3 | **{sf[0] / g[0]:.1f}×** | {rt_cmd % f'BM_straightforward_generic<{s}>/order:{oi}/P:3'} |")
+                gen, sf = f"BM_generic_KP<{s}>/order:{oi}/K:10/P:3", f"BM_straightforward_generic<{s}>/order:{oi}/P:3"
+                vs_straightforward(gen, sf, lambda fast, slow: (
+                    f"| generic evaluate {s} {o}, K=10 P=3: µs median / max / worst call | {fast[0]:.2f} / {fast[1]:.2f} / {fast[2]:.1f} | {rt_cmd % gen} |"),
+                    f"generic vs straightforward, {s} {o}, P=3", rt_cmd % sf)
             for oi, o in enumerate(ORDERS):
                 for K in (10, 16):
                     c = gb_cell(gb_rt, f"BM_load<{s}>/order:{oi}/K:{K}")
@@ -452,7 +459,7 @@ def main():
         w("| figure | before | now | ratio |")
         w("|---|---:|---:|---:|")
         rows = []
-        for s_ in ("double", "float"):
+        for s_ in SCALARS:
             for o in ORDERS:
                 rows.append((f"host {s_} {o}, K=10 P=2, insn/tick", hb["budgets"].get(f"tick.{s_}.{o}"), host[(s_, o)]))
             rows.append((f"host {s_} product-then-gmr, every component formed, insn/tick",
@@ -485,15 +492,10 @@ def main():
     w("and kernels\"). The driver's `run` holds `tick` and what it inlines.\n")
     w("| build | order | insn/tick | multiplications/tick | insn per multiplication |")
     w("|---|---|---:|---:|---:|")
-    for s in ("double", "float"):
-        for o in ORDERS:
-            i, m_, _ = prof[(s, o)]
-            w(f"| host {s} | {o} | {i:,} | {m_:,} | {i / m_:.2f} |")
-    if have_v3:
-        for s in ("double", "float"):
-            for o in ORDERS:
-                i, m_, _ = v3p[(s, o)]
-                w(f"| host x86-64-v3 {s} | {o} | {i:,} | {m_:,} | {i / m_:.2f} |")
+    for build, p in [("host", prof)] + ([("host x86-64-v3", v3p)] if have_v3 else []):
+        for s, o in TICKS:
+            i, m_, _ = p[(s, o)]
+            w(f"| {build} {s} | {o} | {i:,} | {m_:,} | {i / m_:.2f} |")
     w("")
 
     def short(fn):
@@ -630,11 +632,11 @@ def main():
         w("## Tick time versus K and P, wall clock (bench_runtime)\n")
         w(f"{rt_cmd % 'BM_tick_KP|BM_generic_KP'}: CPU time per call in µs, median (max over {a.reps} repetitions)")
         w("[worst single call]. Bimanual `BM_tick_KP`: P = 1 object alone (static), P = 2 partner moving.\n")
-        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in ("double", "float") for P in (1, 2) for o in ORDERS) + " |")
+        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in SCALARS for P in (1, 2) for o in ORDERS) + " |")
         w("|---:|" + "---:|" * 8)
         for K in [1, 2, 4, 6, 8, 10, 12, 14, 16]:
             cells = []
-            for s in ("double", "float"):
+            for s in SCALARS:
                 for P in (1, 2):
                     for oi, o in enumerate(ORDERS):
                         c = gb_cell(gb_rt, f"BM_tick_KP<{s}>/order:{oi}/K:{K}/P:{P}")
@@ -642,18 +644,18 @@ def main():
             w(f"| {K} | " + " | ".join(cells) + " |")
         w("")
         w("Generic `BM_generic_KP` (D = 15, frame 0 moving), and `BM_straightforward_generic` at K = 10:\n")
-        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in ("double", "float") for o in ORDERS for P in (1, 2, 3)) + " |")
+        w("| K | " + " | ".join(f"{s} P={P} {SHORT[o]}" for s in SCALARS for o in ORDERS for P in (1, 2, 3)) + " |")
         w("|---:|" + "---:|" * 12)
         for K in KsG:
             cells = []
-            for s in ("double", "float"):
+            for s in SCALARS:
                 for oi, o in enumerate(ORDERS):
                     for P in (1, 2, 3):
                         c = gb_cell(gb_rt, f"BM_generic_KP<{s}>/order:{oi}/K:{K}/P:{P}")
                         cells.append(f"{c[0]:.1f} ({c[1]:.1f})" if c else "–")
             w(f"| {K} | " + " | ".join(cells) + " |")
         cells = []
-        for s in ("double", "float"):
+        for s in SCALARS:
             for oi, o in enumerate(ORDERS):
                 for P in (1, 2, 3):
                     c = gb_cell(gb_rt, f"BM_straightforward_generic<{s}>/order:{oi}/P:{P}")
