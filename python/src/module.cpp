@@ -443,8 +443,9 @@ py::tuple tick(PyReproducer& r, double t, py::handle left, py::handle right, py:
   return py::make_tuple(status_str(st), att, acc);
 }
 
-// A subcommand compiled into the module (tools/cmd_train.cpp, cmd_train_poses.cpp,
-// cmd_evaluate.cpp, cmd_regress.cpp) run in process: the CLI's options, defaults, refusals and messages.
+// A subcommand of the bipose_commands OBJECT library (tools/CMakeLists.txt: cmd_train.cpp,
+// cmd_train_poses.cpp, cmd_evaluate.cpp, cmd_regress.cpp, the same objects the tool links) run in
+// process: the CLI's options, defaults, refusals and messages.
 // With capture, what it writes to stdout (file descriptor 1) is returned instead.
 class StdoutCapture {
  public:
@@ -563,7 +564,7 @@ PYBIND11_MODULE(_bipose, m) {
     return std::string(bipose::status_name(bipose::Status(s)));
   });
   m.def("_run", &run_subcommand, py::arg("subcommand"), py::arg("args"), py::arg("capture") = false,
-        "runs a subcommand compiled into the module (train, train-poses, evaluate, regress) with command-line arguments;\n"
+        "runs a subcommand linked into the module (train, train-poses, evaluate, regress) with command-line arguments;\n"
         "returns its exit code, or (exit code, its standard output) with capture");
 
   py::class_<PyModel>(m, "Model")
