@@ -3,15 +3,8 @@
 #   host/     replays a recorded CSV through the loop (bipose_port_host)
 #   sim/      the Simbody plant behind the HAL (bipose_port_sim; needs sim/)
 #   cortex_m/ startup, linker script, semihosting (cross builds)
-add_library(bipose_port INTERFACE)
-add_library(bipose::port ALIAS bipose_port)
-set_target_properties(bipose_port PROPERTIES EXPORT_NAME port)
-target_include_directories(bipose_port INTERFACE
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(bipose_port INTERFACE bipose_runtime)
-install(TARGETS bipose_port EXPORT biposeTargets)
-install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+include(${PROJECT_SOURCE_DIR}/cmake/BiposeHeaderLibrary.cmake)
+bipose_header_library(port LINKS bipose_runtime)
 
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(host)
