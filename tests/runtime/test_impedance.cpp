@@ -20,6 +20,7 @@
 #include "bipose/runtime/impedance.hpp"
 #include "kinematic_plant.hpp"
 #include "property.hpp"
+#include "tick_input.hpp"
 #include "bipose/testkit/random_draws.hpp"
 #include "trace_scene.hpp"
 #include "bipose/testkit/replay_model.hpp"
@@ -433,14 +434,7 @@ TEST_CASE("ImpedanceReproducer: zero allocations (load + 1e4 variable ticks, bot
     int ok = 0;
     for (int i = 0; i < 10000; ++i) {
       const TickInput<double> in = input_of(bipose_test::trace_scene(i % bipose_target::kTraceRows));
-      TickInput<float> inf;
-      inf.t = float(in.t);
-      inf.left.p = in.left.p.cast<float>();
-      inf.left.q = in.left.q.cast<float>();
-      inf.right.p = in.right.p.cast<float>();
-      inf.right.q = in.right.q.cast<float>();
-      inf.object.p = in.object.p.cast<float>();
-      inf.object.q = in.object.q.cast<float>();
+      const TickInput<float> inf = bipose_test::cast_input<float>(in);  // the same scene, velocities too
       if (i % bipose_target::kTraceRows == 0) {
         rd->reset();
         rf->reset();
