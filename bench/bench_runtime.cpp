@@ -82,35 +82,54 @@ TickInput<S> base_input() {
   return in;
 }
 
+/// Call n of a benchmark: its time t (1 ms steps, wrapping every 8 s) and a shift d of up to 1 mm that
+/// moves both arms from base_input's positions, so the partner frame changes every call.
+template <class S>
+struct Step {
+  S t, d;
+  explicit Step(std::uint32_t n) : t(S(n % 8000u) * S(1e-3)), d(S(1e-6) * S(n % 1000u)) {}
+  void move_arms(Vec3<S>& left_p, Vec3<S>& right_p) const {
+    left_p[0] = S(0.5) + d;
+    right_p[1] = S(-0.3) - d;
+  }
+};
+
+/// Loads bytes into m (a Reproducer or a Model); false, the benchmark marked skipped, if that fails.
+template <class M>
+bool load_or_skip(benchmark::State& state, M& m, const std::vector<std::uint8_t>& bytes, ReproductionOrder order) {
+  if (m.load(bytes.data(), bytes.size(), order) == Status::ok) return true;
+  state.SkipWithError("load failed");
+  return false;
+}
+
+/// The timed loop of call(), with the heap allocations per call as counter "allocs".
+template <class F>
+void timed_loop(benchmark::State& state, F&& call) {
+  const bipose_test::AllocationScope scope;
+  for (auto _ : state) call();
+  state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
+}
+
 template <class S>
 void BM_tick(benchmark::State& state) {
   const auto order = static_cast<ReproductionOrder>(state.range(0));
   const bool object_moves = state.range(1) != 0;
   static Reproducer<S, kK, kP> rep;  // static storage: nothing on the heap
-  const auto& bytes = model_bytes();
-  if (rep.load(bytes.data(), bytes.size(), order) != Status::ok) {
-    state.SkipWithError("load failed");
-    return;
-  }
+  if (!load_or_skip(state, rep, model_bytes(), order)) return;
   TickInput<S> in = base_input<S>();
   TickOutput<S> out;
   std::uint32_t n = 0;
   auto call = [&] {
-    in.t = S(n % 8000u) * S(1e-3);
+    const Step<S> step(n);
+    in.t = step.t;
     if (in.t == S(0)) rep.reset();
-    const S d = S(1e-6) * S(n % 1000u);
-    in.left.p[0] = S(0.5) + d;  // the arms move every tick: frame 1 changes
-    in.right.p[1] = S(-0.3) - d;
-    if (object_moves) in.object.p[2] = S(-0.1) + d;  // frame 2 recomputed every tick
+    step.move_arms(in.left.p, in.right.p);  // frame 1 changes every tick
+    if (object_moves) in.object.p[2] = S(-0.1) + step.d;  // frame 2 recomputed every tick
     rep.tick(in, out);
     benchmark::DoNotOptimize(out);
     ++n;
   };
-  {
-    const bipose_test::AllocationScope scope;
-    for (auto _ : state) call();
-    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
-  }
+  timed_loop(state, call);
   if (!outputs_valid(out.status)) state.SkipWithError(status_name(out.status));
   n = 0;  // worst-call pass from a reset (first tick rebuilds the caches)
   bipose_bench::worst_call(state, 2000, [&](int) { call(); });
@@ -122,21 +141,16 @@ void BM_tick_KP(benchmark::State& state) {
   const auto order = static_cast<ReproductionOrder>(state.range(0));
   const int K = int(state.range(1)), P = int(state.range(2));
   static Reproducer<S, kKMax, 2> rep;
-  const auto& bytes = factory_bytes(K, P, false);
-  if (rep.load(bytes.data(), bytes.size(), order) != Status::ok) {
-    state.SkipWithError("load failed");
-    return;
-  }
+  if (!load_or_skip(state, rep, factory_bytes(K, P, false), order)) return;
   TickInput<S> in = base_input<S>();
   TickOutput<S> out;
   std::uint32_t n = 0;
   Status bad = Status::ok;
   auto call = [&] {
-    in.t = S(n % 8000u) * S(1e-3);
+    const Step<S> step(n);
+    in.t = step.t;
     if (in.t == S(0)) rep.reset();
-    const S d = S(1e-6) * S(n % 1000u);
-    in.left.p[0] = S(0.5) + d;
-    in.right.p[1] = S(-0.3) - d;
+    step.move_arms(in.left.p, in.right.p);
     const Status st = rep.tick(in, out);
     if (!outputs_valid(st)) bad = st;  // time_clamped: valid outputs past the trained range
     benchmark::DoNotOptimize(out);
@@ -170,11 +184,7 @@ void BM_generic_KP(benchmark::State& state) {
   const int K = int(state.range(1)), P = int(state.range(2));
   static Model<S, 15, kKMax, kPMaxGeneric> m;
   static GenericWorkspace<S, 15, kKMax, kPMaxGeneric> ws;
-  const auto& bytes = factory_bytes(K, P, true);
-  if (m.load(bytes.data(), bytes.size(), order) != Status::ok) {
-    state.SkipWithError("load failed");
-    return;
-  }
+  if (!load_or_skip(state, m, factory_bytes(K, P, true), order)) return;
   ws.reset();
   TickInput<S> in = base_input<S>();
   TaskFrame<S, 15> frames[kPMaxGeneric];
@@ -182,21 +192,15 @@ void BM_generic_KP(benchmark::State& state) {
   std::uint32_t n = 0;
   Status bad = Status::ok;
   auto call = [&] {
-    const S t = S(n % 8000u) * S(1e-3);
-    const S d = S(1e-6) * S(n % 1000u);
-    in.left.p[0] = S(0.5) + d;  // frame 0 changes every call
-    in.right.p[1] = S(-0.3) - d;
+    const Step<S> step(n);
+    step.move_arms(in.left.p, in.right.p);  // frame 0 changes every call
     generic_frames(in, P, frames);
-    const Status st = evaluate(m, ws, frames, t, out);
+    const Status st = evaluate(m, ws, frames, step.t, out);
     if (!outputs_valid(st)) bad = st;
     benchmark::DoNotOptimize(out);
     ++n;
   };
-  {
-    const bipose_test::AllocationScope scope;
-    for (auto _ : state) call();
-    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
-  }
+  timed_loop(state, call);
   ws.reset();
   n = 0;
   bipose_bench::worst_call(state, 1000, [&](int) { call(); });
@@ -221,16 +225,14 @@ void BM_straightforward_generic(benchmark::State& state) {
   std::vector<Eigen::Matrix<S, Eigen::Dynamic, 1>> b(static_cast<std::size_t>(P));
   std::uint32_t n = 0;
   for (auto _ : state) {
-    const S t = S(n % 8000u) * S(1e-3);
-    const S d = S(1e-6) * S(n % 1000u);
-    in.left.p[0] = S(0.5) + d;
-    in.right.p[1] = S(-0.3) - d;
+    const Step<S> step(n);
+    step.move_arms(in.left.p, in.right.p);
     generic_frames(in, P, frames);
     for (int j = 0; j < P; ++j) {
       A[std::size_t(j)] = frames[j].A;
       b[std::size_t(j)] = frames[j].b;
     }
-    const auto y = bipose_test::straightforward_eval<S>(dm, gmr_first, A, b, t);
+    const auto y = bipose_test::straightforward_eval<S>(dm, gmr_first, A, b, step.t);
     benchmark::DoNotOptimize(y.data());
     ++n;
   }
@@ -248,11 +250,7 @@ void BM_load(benchmark::State& state) {
     if (st != Status::ok) bad = st;
     benchmark::ClobberMemory();
   };
-  {
-    const bipose_test::AllocationScope scope;
-    for (auto _ : state) call();
-    state.counters["allocs"] = benchmark::Counter(double(scope.count()), benchmark::Counter::kAvgIterations);
-  }
+  timed_loop(state, call);
   state.counters["bytes"] = double(bytes.size());
   bipose_bench::worst_call(state, 20, [&](int) { call(); });
   if (bad != Status::ok) state.SkipWithError(status_name(bad));
@@ -274,11 +272,9 @@ void BM_straightforward(benchmark::State& state) {
   std::uint32_t n = 0;
   const bipose_test::AllocationScope scope;
   for (auto _ : state) {
-    const S t = S(n % 8000u) * S(1e-3);
-    const S d = S(1e-6) * S(n % 1000u);
-    l.p[0] = S(0.5) + d;
-    r.p[1] = S(-0.3) - d;
-    const auto xi = bipose_test::straightforward_bimanual<S>(dm, gmr_first, t, l, r, in0.object);
+    const Step<S> step(n);
+    step.move_arms(l.p, r.p);
+    const auto xi = bipose_test::straightforward_bimanual<S>(dm, gmr_first, step.t, l, r, in0.object);
     // Same DS outputs as the tick (eqs. 5, 7).
     const Vec3<S> xl = xi.template segment<3>(0), xr = xi.template segment<3>(7);
     const Quat<S> ql = xi.template segment<4>(3), qr = xi.template segment<4>(10);
