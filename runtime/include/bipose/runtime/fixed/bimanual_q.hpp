@@ -18,14 +18,14 @@
 //   model      mu_t Q16; 1/sigma_t Q24 (<= 128 s^-1); lw0 = log pi - 1/2 log(2 pi S_tt) Q16;
 //              mu_y Q26; gain S_yt/S_tt Q(gain_frac) (gain_frac <= 30 chosen at load: max |gain| < 1 in it);
 //              conditional covariance C Q30 scaled by 2^(e_a + e_b), the largest
-//              diagonal (+ reg) of a block in [2^-5, 2^-3); reg Q40 scaled.
+//              diagonal (+ reg) of a block in [2^-5, 2^-3); reg Q44 scaled.
 //   log w_k    Q16 int64 = lw0 - z^2/2, z = (t - mu_t)/sigma_t Q16, |z| clamped at 2^14.
 //   w_k        Q30 (softmax_q30: max-subtraction, exp, one reciprocal).
 //   m_k        Q26 = mu_y + gain dt (int64 product, saturated to int32).
 //   m          Q26 = sum w_k m_k (int64).
-//   X_j        Q40 scaled, int64 = sum w (C + d d^T) + reg over w >= 2^-20, d = m_k - m in Q20
+//   X_j        Q44 scaled, int64 = sum w (C + d d^T) + reg over w >= 2^-20, d = m_k - m in Q20
 //              scaled (saturated at +-64 scaled units, ~180-350 standard deviations
-//              of the block's largest variance).
+//              of the block's largest variance), w d in Q24 (<= 2^30: int32).
 //   s_b        per tick, common to both frames: the largest diagonal of X_0, X_1 in
 //              block b lands in [2^25, 2^27) of Q30 (block floating point;
 //              the product formula is invariant under a common diagonal D).
@@ -123,7 +123,7 @@ struct BimanualModelQ {
   int gain_frac = 30;
   i32 cov[uP][uK][kOPacked] = {};  ///< packed upper (row-major), Q30 scaled
   int e[4] = {};                   ///< per-block exponents
-  i64 reg40[4] = {};               ///< reg scaled, Q40
+  i64 reg44[4] = {};               ///< reg scaled, Q44
   i32 kp[2][3] = {}, kv[2][3] = {}, ko[2][3] = {}, kw[2][3] = {};  ///< gains, Q16
   i32 t_begin = INT32_MIN, t_end = INT32_MAX;  ///< trained time range (Model::input_range), Q16
 
@@ -190,7 +190,7 @@ struct BimanualModelQ {
       for (int it = 0; it < 64 && x >= S(0.125f); ++it) { x *= S(0.25f); --eb; }
       for (int it = 0; it < 64 && x < S(0.03125f); ++it) { x *= S(4); ++eb; }
       e[b] = eb;
-      reg40[b] = i64(q_of(reg, 2 * eb + 30)) * 1024;  // Q30 (< 2^27: reg <= cmax) -> Q40; no float -> int64 conversion
+      reg44[b] = i64(q_of(reg, 2 * eb + 30)) * 16384;  // Q30 (< 2^27: reg <= cmax) -> Q44; no float -> int64 conversion
     }
     gain_frac = 30;
     while (gain_frac > 0 && std::ldexp(gmax, gain_frac) >= S(1073741824.0f)) --gain_frac;
@@ -228,7 +228,7 @@ struct WorkspaceQ {
   i32 w[uK];
   i32 mk[uK][kO];
   i32 mean[2][kO];       ///< per-frame world means, Q26
-  i64 X[2][kO * kO];     ///< per-frame GMR covariance, Q40 scaled (upper)
+  i64 X[2][kO * kO];     ///< per-frame GMR covariance, Q44 scaled (upper)
   i32 Xs[kO * kO];       ///< normalised, Q30
   i32 S0[kO * kO];       ///< frame 0, Q30 (upper)
   i32 M[kO * kO];        ///< S0 + S1 (upper) then L (lower, row-major)
@@ -318,7 +318,7 @@ inline void align_frame_quaternion_blocks_q(FrameQ& f, i32* mean, const i32* mea
 }
 
 /// GMR on t in frame j: means into ws.mk, mixture mean (frame-local, Q26)
-/// into mloc, covariance (Q40 scaled, upper triangle of row-major) into ws.X[xi].
+/// into mloc, covariance (Q44 scaled, upper triangle of row-major) into ws.X[xi].
 template <int K_MAX, int P_MAX>
 inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>& ws, int j, i32 t, i32* mloc,
                         int xi, bool with_cov) noexcept {
@@ -346,13 +346,16 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
   }
   for (int i = 0; i < kO; ++i) mloc[i] = sat32((acc[i] + (i64(1) << 29)) >> 30);
   if (!with_cov) return;
-  // X = reg I + sum over the active components of (w C) >> 20 (Q60 -> Q40) and
-  // w d d^T (Q40), d = m_k - m scaled (Q20). Component by component, so that
+  // X = reg I + sum over the active components of (w C) >> 16 (Q60 -> Q44) and
+  // (w d) d^T (Q24 x Q20 = Q44), d = m_k - m scaled (Q20). w d in Q24, not
+  // Q20: truncated to Q20 it cost X 2^-20 |d| per component, which the
+  // product amplifies by (S0 + S1)^-1 (mu1 - mu0) (0.08 mm on random models
+  // whose components lie far apart). Component by component, so that
   // the inner loop walks C and X with pointers (the entry-by-entry order
   // spilled its index arithmetic on the M3).
   i64* X = ws.X[xi];
   for (int r = 0; r < kO; ++r)
-    for (int c = r; c < kO; ++c) X[r * kO + c] = r == c ? m.reg40[block_of(r)] : 0;
+    for (int c = r; c < kO; ++c) X[r * kO + c] = r == c ? m.reg44[block_of(r)] : 0;
   for (int k = 0; k < K; ++k) {
     const i32 w = ws.w[k];
     // Components below 2^-20 are left out of the covariance only (the mean
@@ -364,13 +367,13 @@ inline void gmr_frame_q(const BimanualModelQ<K_MAX, P_MAX>& m, WorkspaceQ<K_MAX>
       const i64 di = shift64(i64(ws.mk[k][i]) - mloc[i], m.e[block_of(i)] - 6);  // Q20 scaled
       const i64 lim = i64(1) << 26;
       d[i] = i32(di > lim ? lim : (di < -lim ? -lim : di));
-      wd[i] = i32((i64(w) * d[i]) >> 30);
+      wd[i] = i32((i64(w) * d[i]) >> 26);  // |w d| <= 2^30 2^26 2^-26
     }
     const i32* cv = m.cov[j][k];
     for (int r = 0; r < kO; ++r) {
       const i32 wdr = wd[r];
       i64* x = X + r * kO + r;
-      for (const i32* dc = d + r; dc != d + kO; ++dc) *x++ += ((i64(w) * *cv++) >> 20) + i64(wdr) * *dc;
+      for (const i32* dc = d + r; dc != d + kO; ++dc) *x++ += ((i64(w) * *cv++) >> 16) + i64(wdr) * *dc;
     }
   }
 }
@@ -497,14 +500,14 @@ inline Status regress_bimanual_q(const BimanualModelQ<K_MAX, P_MAX>& m, Workspac
         mx = v > mx ? v : mx;
       }
     if (mx <= 0) return Status::numerical_failure;
-    sb[b] = (bits64(u64(mx)) - 37 + 1) >> 1;  // top bit of mx >> (2 s_b + 10) at 25 or 26
+    sb[b] = (bits64(u64(mx)) - 41 + 1) >> 1;  // top bit of mx >> (2 s_b + 14) at 25 or 26
   }
   for (int j = 1; j >= 0; --j) {
-    // Q40 -> Q30 by 2^-(s_a + s_b + 10), one shift per block pair (a right
-    // shift unless X is tiny: s_b >= -18).
+    // Q44 -> Q30 by 2^-(s_a + s_b + 14), one shift per block pair (a right
+    // shift unless X is tiny: s_a + s_b > -14).
     for (int ba = 0; ba < 4; ++ba)
       for (int bb = ba; bb < 4; ++bb) {
-        const int sh = sb[ba] + sb[bb] + 10;
+        const int sh = sb[ba] + sb[bb] + 14;
         for (int r = output_offset(ba); r < output_offset(ba) + output_size(ba); ++r)
           for (int c = bb == ba ? r : output_offset(bb); c < output_offset(bb) + output_size(bb); ++c) {
             const i64 x = ws.X[j][r * kO + c];
