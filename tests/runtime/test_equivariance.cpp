@@ -11,9 +11,13 @@
 // and from random models with random poses. Draws: --prop-count (default
 // 200 per source; CI runs a few thousand in all), e.g.
 //   build/release/tests/runtime/test_equivariance --prop-count 1000000
+// BIPOSE_EQUIVARIANCE_MODELS=N draws N random models per P instead of one
+// (the first is the default's), each reported with its fixed point's worst
+// scene against the reference (t, position and rotation error).
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <random>
 #include <vector>
@@ -140,10 +144,11 @@ struct Paths {
 
 struct Worst {
   double pos = 0, ang = 0;
+  double t_pos = 0, t_ang = 0;  ///< the scene times of the two worsts
   int n = 0;
-  void add(double p, double a) {
-    pos = std::fmax(pos, p);
-    ang = std::fmax(ang, a);
+  void add(double p, double a, double t) {
+    if (p > pos) pos = p, t_pos = t;
+    if (a > ang) ang = a, t_ang = t;
     ++n;
   }
 };
@@ -164,7 +169,7 @@ void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w, Worst* c) {
   const Rigid same{Quat<double>(1, 0, 0, 0), Vec3<double>::Zero()};
   double r0[14], x0[14], x1[14], pos, ang;
   auto check = [&](Worst& into, double tol_pos, double tol_ang) {
-    into.add(pos, ang);
+    into.add(pos, ang, s.t);
     CHECK(pos <= tol_pos);
     CHECK(ang <= tol_ang);
   };
@@ -194,13 +199,20 @@ void check_scene(Paths& p, const Scene& s, const Rigid& g, Worst* w, Worst* c) {
     compare(g, x0, x1, pos, ang);
     check(w[kFixed], 5e-5, 0.01 * M_PI / 180);
     compare(same, r0, x0, pos, ang);
-    // The documented accuracy holds for trained models; random factory models
-    // (scales and poses the fixed point's formats were not sized for) get a
-    // looser bound that still catches a broken path.
+    // The documented accuracy holds for trained models. Random factory models
+    // get 2e-4 m, 2e-3 rad (measured worst 5.0e-5 m, 5.6e-4 rad over 10
+    // models x 20 000 draws, BIPOSE_EQUIVARIANCE_MODELS=10 --prop-count
+    // 20000): their components' means lie far apart (positions +-0.4 m and
+    // orientations independent on S^3, where a trained model's neighbours
+    // are close), so the mixture's spread d = m_k - m is ~1 instead of
+    // ~0.01, and the random poses make the frames disagree by ~1 (m, and in
+    // quaternion components): the covariance's 2^-20 weight cut and the Q16
+    // time and log weights are amplified by both, the rotation also by the
+    // short mixture quaternion (|q| down to ~0.05 before normalisation).
     if (p.trained)
       check(c[kFixed], 5e-5, 0.01 * M_PI / 180);
     else
-      check(c[kFixed], 1e-3, 1e-2);
+      check(c[kFixed], 2e-4, 2e-3);
   }
 }
 
@@ -242,26 +254,32 @@ TEST_CASE("rigid motions of the whole scene move the attractors alike: random mo
           "[runtime][equivariance][property]") {
   auto g = bipose_test::rng(0xEA);
   std::uniform_real_distribution<double> u(-0.5, 0.5), ut(0.0, 8.0);
-  for (int P : {2, 1}) {
-    bipose_test::FactoryOptions fo;
-    fo.K = 6;
-    fo.P = P;
-    const std::vector<std::uint8_t> bytes = bipose_test::make_model_file(g, fo);
-    REQUIRE(!bytes.empty());
-    for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
-      Paths p(bytes, o, false);
-      Worst w[kPaths], c[kPaths];
-      for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
-        Scene s;
-        s.t = ut(g);
-        Pose<double>* ps[3] = {&s.left, &s.right, &s.object};
-        for (Pose<double>* q : ps) {
-          q->p = Vec3<double>(u(g), u(g), u(g));
-          q->q = bipose_test::random_quat(g);
+  const char* models_env = std::getenv("BIPOSE_EQUIVARIANCE_MODELS");
+  const int models = models_env != nullptr && std::atoi(models_env) > 1 ? std::atoi(models_env) : 1;
+  for (int P : {2, 1})
+    for (int model = 0; model < models; ++model) {
+      bipose_test::FactoryOptions fo;
+      fo.K = 6;
+      fo.P = P;
+      const std::vector<std::uint8_t> bytes = bipose_test::make_model_file(g, fo);
+      REQUIRE(!bytes.empty());
+      for (ReproductionOrder o : {ReproductionOrder::product_then_gmr, ReproductionOrder::gmr_then_product}) {
+        Paths p(bytes, o, false);
+        Worst w[kPaths], c[kPaths];
+        for (std::uint64_t i = 0; i < bipose_test::prop_count(); ++i) {
+          Scene s;
+          s.t = ut(g);
+          Pose<double>* ps[3] = {&s.left, &s.right, &s.object};
+          for (Pose<double>* q : ps) {
+            q->p = Vec3<double>(u(g), u(g), u(g));
+            q->q = bipose_test::random_quat(g);
+          }
+          check_scene(p, s, random_motion(g), w, c);
         }
-        check_scene(p, s, random_motion(g), w, c);
+        report((std::string(P == 2 ? "random P=2 " : "random P=1 ") + order_name(o)).c_str(), w, c);
+        if (models > 1 && p.fixed)
+          std::printf("fixed vs reference, random P=%d model %d: worst %.3g m (t %.4f s), %.3g rad (t %.4f s)\n", P,
+                      model, c[kFixed].pos, c[kFixed].t_pos, c[kFixed].ang, c[kFixed].t_ang);
       }
-      report((std::string(P == 2 ? "random P=2 " : "random P=1 ") + order_name(o)).c_str(), w, c);
     }
-  }
 }
