@@ -115,6 +115,36 @@ inline Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic> hemisphere_flip(const bi
   return F;
 }
 
+/// The product of the frames' Gaussians (paper eq. 4), one frame at a time:
+/// each frame's Gaussian in the world, flipped onto the hemisphere of the first
+/// frame's mean (hemisphere_flip with shift), adds its inverse covariance to lam
+/// and its precision-weighted mean to eta.
+template <class S>
+struct DenseProduct {
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+  using Vec = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+  DenseProduct(const bipose::ModelInfo& model_info, int quat_shift, int n)
+      : info(model_info), shift(quat_shift), lam(Mat::Zero(n, n)), eta(Vec::Zero(n)) {}
+  void add(Vec mj, Mat sj) {
+    if (m0.size() == 0) m0 = mj;  // the first frame's mean sets the hemisphere
+    const Mat F = hemisphere_flip<S>(info, shift, m0, mj);
+    mj = F * mj;
+    sj = F * sj * F;
+    const Mat lj = sj.inverse();
+    lam += lj;
+    eta += lj * mj;
+  }
+  /// The product's mean and covariance.
+  void result(Vec& mean, Mat& cov) const {
+    cov = lam.inverse();
+    mean = cov * eta;
+  }
+  const bipose::ModelInfo& info;
+  int shift;
+  Mat lam;
+  Vec eta, m0;
+};
+
 /// The trained range of the input (docs/runtime.md "Past the trained time
 /// range"): frame 0's marginal of the input, sum_k pi_k N(mu_t,k, Sigma_tt,k),
 /// has mean mean and variance var; the range is mean -+ sqrt(3 var) (the
@@ -186,22 +216,13 @@ inline DenseResult<S> straightforward_full(const DenseModel<S>& m, bool gmr_firs
     std::vector<Vec> mus(static_cast<std::size_t>(K));
     std::vector<Mat> sigmas(static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k) {
-      Mat lam = Mat::Zero(D, D);
-      Vec eta = Vec::Zero(D), m0;
+      DenseProduct<S> product(m.info, 0, D);
       for (int j = 0; j < P; ++j) {
         const Mat& Aj = A[std::size_t(j)];
-        Mat sj = Aj * m.sigma[std::size_t(j)][std::size_t(k)] * Aj.transpose();
-        Vec mj = Aj * m.mu[std::size_t(j)][std::size_t(k)] + b[std::size_t(j)];
-        if (j == 0) m0 = mj;
-        const Mat F = hemisphere_flip<S>(m.info, 0, m0, mj);
-        mj = F * mj;
-        sj = F * sj * F;
-        const Mat lj = sj.inverse();
-        lam += lj;
-        eta += lj * mj;
+        product.add(Aj * m.mu[std::size_t(j)][std::size_t(k)] + b[std::size_t(j)],
+                    Aj * m.sigma[std::size_t(j)][std::size_t(k)] * Aj.transpose());
       }
-      sigmas[std::size_t(k)] = lam.inverse();
-      mus[std::size_t(k)] = sigmas[std::size_t(k)] * eta;
+      product.result(mus[std::size_t(k)], sigmas[std::size_t(k)]);
     }
     if (!decoupled || product_marginal) {
       dense_gmr<S>(m.priors, mus, sigmas, t, reg, out, with_cov ? &r.cov : nullptr);
@@ -231,26 +252,17 @@ inline DenseResult<S> straightforward_full(const DenseModel<S>& m, bool gmr_firs
       if (with_cov) r.cov += reg * Mat::Identity(O, O) - out * out.transpose();
     }
   } else {
-    Mat lam = Mat::Zero(O, O);
-    Vec eta = Vec::Zero(O), m0;
+    DenseProduct<S> product(m.info, 1, O);
     for (int j = 0; j < P; ++j) {
       Vec mj;
       Mat sj;
       const S tj = (t - b[std::size_t(j)][0]) / A[std::size_t(j)](0, 0);
       dense_gmr<S>(m.priors, m.mu[std::size_t(j)], m.sigma[std::size_t(j)], tj, reg, mj, &sj);
       const Mat Ao = A[std::size_t(j)].bottomRightCorner(O, O);
-      Mat sw = Ao * sj * Ao.transpose();
-      Vec mw = Ao * mj + b[std::size_t(j)].tail(O);
-      if (j == 0) m0 = mw;
-      const Mat F = hemisphere_flip<S>(m.info, 1, m0, mw);
-      mw = F * mw;
-      sw = F * sw * F;
-      const Mat lj = sw.inverse();
-      lam += lj;
-      eta += lj * mw;
+      product.add(Ao * mj + b[std::size_t(j)].tail(O), Ao * sj * Ao.transpose());
     }
-    const Mat s = lam.inverse();
-    out = s * eta;
+    Mat s;
+    product.result(out, s);
     if (with_cov) r.cov = s;
   }
   r.x = out;
