@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -48,8 +49,7 @@ namespace {
 // so the cost per sample does not grow with N, and the scratch memory is
 // O(kBlock (K + D)) instead of several D x N temporaries per state and frame.
 // Inside a block the arithmetic runs on tiles of kTile samples in two-double
-// vectors (GCC/Clang vector extension: SSE2 on x86-64, NEON on AArch64,
-// scalar code elsewhere). Deterministic: fixed blocks, tiles and order.
+// vectors (la::Simd<double>::V). Deterministic: fixed blocks, tiles and order.
 constexpr Eigen::Index kBlock = 256;
 // Leading dimension of the sample-major scratch: 256 doubles (2 KiB) would put
 // every column of a tile in the same few L1 sets (conflict misses); one cache
@@ -57,14 +57,23 @@ constexpr Eigen::Index kBlock = 256;
 constexpr Eigen::Index kLd = kBlock + 8;
 constexpr int kTile = 8;
 constexpr int kVecs = kTile / 2;
-typedef double v2d __attribute__((vector_size(16)));
-inline v2d vload(const double* p) {
-  v2d v;
-  __builtin_memcpy(&v, p, sizeof v);
+#if BIPOSE_RT_SIMD
+using V2 = la::Simd<double>::V;
+using la::vload;
+using la::vstore;
+#else
+// la:: has no vector type where BIPOSE_RT_SIMD is off (hosts without SSE2,
+// -DBIPOSE_NO_SIMD): the same GCC/Clang vector type and memcpy loads (NEON on
+// AArch64, scalar pairs elsewhere), so the sums and the models are the same.
+typedef double V2 __attribute__((vector_size(16)));
+inline V2 vload(const double* p) {
+  V2 v;
+  std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void vstore(double* p, v2d v) { __builtin_memcpy(p, &v, sizeof v); }
-inline v2d vbroadcast(double x) { return v2d{x, x}; }
+inline void vstore(double* p, V2 v) { std::memcpy(p, &v, sizeof v); }
+#endif
+static_assert(sizeof(V2) == 2 * sizeof(double), "the tiles hold two doubles per vector");
 
 // A responsibility at or below this contributes nothing a double can hold to
 // a state's sums (a term gamma |x - mu|^2 / N_k <= 1e-300 * 1e24 for inputs
@@ -98,11 +107,11 @@ struct Block {
       const double* a = src + n * D;
       Eigen::Index d = 0;
       for (; d + 1 < D; d += 2) {
-        const v2d p = vload(a + d), q = vload(a + D + d);
-        vstore(dst + d * ld + n, v2d{p[0], q[0]});
-        vstore(dst + (d + 1) * ld + n, v2d{p[1], q[1]});
+        const V2 p = vload(a + d), q = vload(a + D + d);
+        vstore(dst + d * ld + n, V2{p[0], q[0]});
+        vstore(dst + (d + 1) * ld + n, V2{p[1], q[1]});
       }
-      if (d < D) vstore(dst + d * ld + n, v2d{a[d], a[D + d]});
+      if (d < D) vstore(dst + d * ld + n, V2{a[d], a[D + d]});
     }
     for (; n < b; ++n)
       for (Eigen::Index d = 0; d < D; ++d) dst[d * ld + n] = src[n * D + d];
@@ -112,51 +121,52 @@ struct Block {
 
 /// q[n] = |L^-1 (x_n - mu)|^2 over a block, by forward substitution
 /// y_r = (x_r - mu_r - sum_{c<r} L_rc y_c) / L_rr on tiles of kTile samples.
-/// Lp: L's lower triangle packed by rows; inv_diag = 1 / L_rr; y: D * kVecs scratch.
-void mahalanobis(const Block& blk, const double* mu, const double* Lp, const double* inv_diag, v2d* y, double* q) {
+/// L: the factor in la:: packed storage (la::pidx); inv_diag = 1 / L_rr; y:
+/// D * kVecs scratch. (la::forward is the same solve for one right-hand side.)
+void mahalanobis(const Block& blk, const double* mu, const double* L, const double* inv_diag, V2* y, double* q) {
   const int D = static_cast<int>(blk.Xt.cols());
   const Eigen::Index ld = blk.Xt.outerStride();
   // Rows are taken two at a time (r, r + 1), so each y_c loaded serves both.
-  auto start = [&](int r, Eigen::Index t, v2d* s) {
+  auto start = [&](int r, Eigen::Index t, V2* s) {
     const double* xr = blk.Xt.data() + r * ld + t;
-    const v2d m = vbroadcast(mu[r]);
+    const double m = mu[r];  // vector - scalar: the scalar in both lanes
     for (int i = 0; i < kVecs; ++i) s[i] = vload(xr + 2 * i) - m;
   };
-  auto finish = [&](int r, const v2d* s, v2d* acc) {
-    const v2d id = vbroadcast(inv_diag[r]);
+  auto finish = [&](int r, const V2* s, V2* acc) {
+    const double id = inv_diag[r];
     for (int i = 0; i < kVecs; ++i) {
       y[r * kVecs + i] = s[i] * id;
       acc[i] += y[r * kVecs + i] * y[r * kVecs + i];
     }
   };
   for (Eigen::Index t = 0; t < blk.rows; t += kTile) {
-    v2d acc[kVecs] = {};
+    V2 acc[kVecs] = {};
     int r = 0;
     for (; r + 1 < D; r += 2) {
-      const double* l0 = Lp + r * (r + 1) / 2;  // row r, then row r + 1
-      const double* l1 = l0 + r + 1;
-      v2d s0[kVecs], s1[kVecs];
+      const double* l0 = L + la::pidx(r, 0);  // row r, then row r + 1
+      const double* l1 = L + la::pidx(r + 1, 0);
+      V2 s0[kVecs], s1[kVecs];
       start(r, t, s0);
       start(r + 1, t, s1);
       for (int c = 0; c < r; ++c) {
-        const v2d a0 = vbroadcast(l0[c]), a1 = vbroadcast(l1[c]);
+        const double a0 = l0[c], a1 = l1[c];
         for (int i = 0; i < kVecs; ++i) {
-          const v2d yc = y[c * kVecs + i];
+          const V2 yc = y[c * kVecs + i];
           s0[i] -= a0 * yc;
           s1[i] -= a1 * yc;
         }
       }
       finish(r, s0, acc);
-      const v2d a1 = vbroadcast(l1[r]);
+      const double a1 = l1[r];
       for (int i = 0; i < kVecs; ++i) s1[i] -= a1 * y[r * kVecs + i];
       finish(r + 1, s1, acc);
     }
     if (r < D) {
-      const double* l0 = Lp + r * (r + 1) / 2;
-      v2d s0[kVecs];
+      const double* l0 = L + la::pidx(r, 0);
+      V2 s0[kVecs];
       start(r, t, s0);
       for (int c = 0; c < r; ++c) {
-        const v2d a0 = vbroadcast(l0[c]);
+        const double a0 = l0[c];
         for (int i = 0; i < kVecs; ++i) s0[i] -= a0 * y[c * kVecs + i];
       }
       finish(r, s0, acc);
@@ -183,15 +193,15 @@ void scatter(const Block& blk, const double* mu, const double* w, double gamma_s
     for (int i = 0; i < kTile; ++i)
       any = any || (w[t + i] * gamma_scale > kNegligibleResponsibility && w[t + i] * 2.0 * (xx[t + i] + mm) > tau);
     if (!any) continue;
-    v2d wt[kVecs];
+    V2 wt[kVecs];
     for (int i = 0; i < kVecs; ++i) wt[i] = vload(w + t + 2 * i);
     for (int d = 0; d < D; ++d) {
       const double* x = blk.Xt.col(d).data() + t;
       double* u = U.col(d).data() + a;
       double* wu = W.col(d).data() + a;
-      const v2d m = vbroadcast(mu[d]);
+      const double m = mu[d];
       for (int i = 0; i < kVecs; ++i) {
-        const v2d ui = vload(x + 2 * i) - m;
+        const V2 ui = vload(x + 2 * i) - m;
         vstore(u + 2 * i, ui);
         vstore(wu + 2 * i, ui * wt[i]);
       }
@@ -205,11 +215,11 @@ void scatter(const Block& blk, const double* mu, const double* w, double gamma_s
     for (int c0 = 0; c0 < r0 + rn; c0 += 4) {
       const double* uc[4];
       for (int j = 0; j < 4; ++j) uc[j] = U.col(std::min(c0 + j, D - 1)).data();
-      v2d acc[2][4] = {};
+      V2 acc[2][4] = {};
       for (Eigen::Index n = 0; n < a; n += 2) {
-        const v2d w0 = vload(wr[0] + n), w1 = vload(wr[1] + n);
+        const V2 w0 = vload(wr[0] + n), w1 = vload(wr[1] + n);
         for (int j = 0; j < 4; ++j) {
-          const v2d u = vload(uc[j] + n);
+          const V2 u = vload(uc[j] + n);
           acc[0][j] += w0 * u;
           acc[1][j] += w1 * u;
         }
@@ -299,7 +309,7 @@ std::vector<int> time_bins(const Eigen::VectorXd& input, int K, Compat compat) {
   return bin;
 }
 
-void check_time_bins(const TPData& data, int K, Compat compat) {
+std::string time_bin_shortfall(const TPData& data, int K, Compat compat) {
   require_data(data, K);
   const std::vector<int> bin = time_bins(data.input, K, compat);
   std::vector<int> count(static_cast<std::size_t>(K), 0);
@@ -308,10 +318,15 @@ void check_time_bins(const TPData& data, int K, Compat compat) {
   const double tmin = data.input.minCoeff(), tmax = data.input.maxCoeff();
   for (int i = 0; i < K; ++i)
     if (count[std::size_t(i)] < 2)
-      throw InputError("too few samples per time bin: bin " + std::to_string(i + 1) + " of " + std::to_string(K) +
-                       " [" + num(tmin + (tmax - tmin) * i / K) + ", " + num(tmin + (tmax - tmin) * (i + 1) / K) +
-                       ") holds " + std::to_string(count[std::size_t(i)]) +
-                       " sample(s), at least 2 are needed; use fewer states or more data");
+      return "too few samples per time bin: bin " + std::to_string(i + 1) + " of " + std::to_string(K) + " [" +
+             num(tmin + (tmax - tmin) * i / K) + ", " + num(tmin + (tmax - tmin) * (i + 1) / K) + ") holds " +
+             std::to_string(count[std::size_t(i)]) + " sample(s), at least 2 are needed; use fewer states or more data";
+  return {};
+}
+
+void check_time_bins(const TPData& data, int K, Compat compat) {
+  std::string shortfall = time_bin_shortfall(data, K, compat);
+  if (!shortfall.empty()) throw InputError(std::move(shortfall));
 }
 
 TPGMM init_time_based(const TPData& data, int K, double reg, Compat compat) {
@@ -409,27 +424,25 @@ TPGMM init_kmeans(const TPData& data, int K, double reg, std::uint64_t seed) {
 
 double e_step(const TPData& data, const TPGMM& model, Eigen::MatrixXd* gamma) {
   const int N = data.N(), K = model.K, D = model.D, P = model.P;
-  // Per state and frame: the Cholesky factor (lower rows packed, reciprocal
-  // diagonal) and D log 2pi + log det Sigma.
-  const std::size_t packed = std::size_t(D) * std::size_t(D + 1) / 2;
+  // Per state and frame: the Cholesky factor in la:: packed storage with its
+  // reciprocal diagonal, and D log 2pi + log det Sigma.
+  const std::size_t packed = std::size_t(la::packed_size(D));
   std::vector<double> Lp(std::size_t(K * P) * packed), inv_diag(std::size_t(K * P * D)), cst(std::size_t(K * P));
   for (int k = 0; k < K; ++k)
     for (int j = 0; j < P; ++j) {
       const std::size_t kj = std::size_t(k * P + j);
       const auto llt = factor(model.s(j, k), j, k, "E-step");
       const Eigen::MatrixXd& f = llt.matrixLLT();
-      double logdet = 0.0;
-      for (int d = 0; d < D; ++d) logdet += std::log(f(d, d));
-      std::size_t i = kj * packed;
+      double* Lkj = &Lp[kj * packed];
       for (int r = 0; r < D; ++r) {
-        for (int c = 0; c <= r; ++c) Lp[i++] = f(r, c);
+        for (int c = 0; c <= r; ++c) Lkj[la::pidx(r, c)] = f(r, c);
         inv_diag[kj * std::size_t(D) + std::size_t(r)] = 1.0 / f(r, r);
       }
-      cst[kj] = D * la::kLog2Pi<double> + 2.0 * logdet;
+      cst[kj] = D * la::kLog2Pi<double> + la::log_det(Lkj, D);
     }
   if (gamma) gamma->resize(K, N);
   std::vector<Block> blk(static_cast<std::size_t>(P), Block(D));
-  std::vector<v2d> y(std::size_t(D) * kVecs);
+  std::vector<V2> y(std::size_t(D) * kVecs);
   Eigen::MatrixXd L(kLd, K);  // log rho, sample-major within the block
   Eigen::VectorXd q(kBlock);
   Eigen::ArrayXd mx(kBlock), lse(kBlock), sum(kBlock);

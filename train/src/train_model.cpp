@@ -41,14 +41,7 @@ TrainingSet generic_set(const std::string& samples_csv, const std::string& frame
 }
 
 int states_with_filled_bins(const TPData& data, int kmin, int kmax, Compat compat) {
-  for (; kmax > kmin; --kmax) {
-    try {
-      check_time_bins(data, kmax, compat);
-      break;
-    } catch (const InputError&) {
-      // too few samples in a bin at this K: try one fewer
-    }
-  }
+  while (kmax > kmin && !time_bin_shortfall(data, kmax, compat).empty()) --kmax;
   return kmax;
 }
 

@@ -93,7 +93,11 @@ struct EMResult {
 /// Time bins of [min input, max input] (K equal bins, [lo, hi), the last one
 /// closed unless pbdlib): bin index per sample, -1 for none.
 std::vector<int> time_bins(const Eigen::VectorXd& input, int K, Compat compat);
-/// Throws InputError when a bin holds fewer than 2 samples (names the bin).
+/// The first bin of K holding fewer than 2 samples, described (the message of
+/// check_time_bins), or empty when every bin is filled. Throws only on
+/// malformed data (empty, inconsistent frames, K < 1).
+std::string time_bin_shortfall(const TPData& data, int K, Compat compat);
+/// Throws InputError with time_bin_shortfall's description when a bin is short.
 void check_time_bins(const TPData& data, int K, Compat compat);
 
 TPGMM init_time_based(const TPData& data, int K, double reg, Compat compat = Compat::none);

@@ -56,7 +56,7 @@ struct TrainResult {
 };
 
 /// The largest K in [kmin, kmax] whose time bins all hold at least 2 samples
-/// (check_time_bins); kmin when none does.
+/// (time_bin_shortfall); kmin when none does.
 int states_with_filled_bins(const TPData& data, int kmin, int kmax, Compat compat);
 
 /// EM (or the BIC selection over a range), then the header and the model bytes.
