@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 
 #include "bipose/train/csv.hpp"
 #include "bipose/train/reproduce.hpp"
@@ -43,8 +44,15 @@ bipose::Quat<double> rotation_quat(const CsvTable& t, std::size_t n, const std::
   return bipose::rotation_to_quat(R);
 }
 
-// The four quaternion columns in w, x, y, z order.
-std::array<int, 4> quat_columns(const CsvTable& t, QuatOrder order) {
+[[noreturn]] void missing_orientation(const CsvTable& t) {
+  throw InputError(t.file() + ":1: missing orientation columns: qw, qx, qy, qz (any order), q0..q3 / q1..q4 with "
+                   "--quat-order, or a rotation matrix r11..r33");
+}
+
+// The four quaternion columns in w, x, y, z order, or none when the header has
+// no quaternion column (none of qw, qx, qy, qz, and no q0 or q1 to start q0..q3
+// or q1..q4); some of them but not a whole quaternion is refused.
+std::optional<std::array<int, 4>> quat_columns(const CsvTable& t, QuatOrder order) {
   const int named[4] = {t.find("qw"), t.find("qx"), t.find("qy"), t.find("qz")};
   const int nnamed = int(named[0] >= 0) + int(named[1] >= 0) + int(named[2] >= 0) + int(named[3] >= 0);
   if (nnamed == 4) {
@@ -58,7 +66,7 @@ std::array<int, 4> quat_columns(const CsvTable& t, QuatOrder order) {
                          (scalar_first ? "first" : scalar_last ? "last" : "between x, y and z") +
                          "; the names decide, drop --quat-order");
     }
-    return {named[0], named[1], named[2], named[3]};
+    return std::array<int, 4>{named[0], named[1], named[2], named[3]};
   }
   if (nnamed > 0) {
     const char* names[4] = {"qw", "qx", "qy", "qz"};
@@ -66,20 +74,22 @@ std::array<int, 4> quat_columns(const CsvTable& t, QuatOrder order) {
       if (named[i] < 0) throw InputError(t.file() + ":1: missing column '" + names[i] + "' (the header has some of qw, qx, qy, qz)");
   }
   // Unlabelled components q0..q3 or q1..q4, in file order: the option says where the scalar is.
+  bool started = false;
   for (int base = 0; base <= 1; ++base) {
     int c[4];
     bool all = true;
     for (int i = 0; i < 4; ++i) all = all && (c[i] = t.find("q" + std::to_string(base + i))) >= 0;
+    started = started || c[0] >= 0;
     if (!all) continue;
     if (order == QuatOrder::by_names)
       throw InputError(t.file() + ":1:" + std::to_string(c[0] + 1) + ": columns q" + std::to_string(base) + "..q" +
                        std::to_string(base + 3) + " do not say which component is the scalar; give --quat-order wxyz "
                        "(scalar first) or xyzw (scalar last)");
-    if (order == QuatOrder::wxyz) return {c[0], c[1], c[2], c[3]};
-    return {c[3], c[0], c[1], c[2]};
+    if (order == QuatOrder::wxyz) return std::array<int, 4>{c[0], c[1], c[2], c[3]};
+    return std::array<int, 4>{c[3], c[0], c[1], c[2]};
   }
-  throw InputError(t.file() + ":1: missing orientation columns: qw, qx, qy, qz (any order), q0..q3 / q1..q4 with "
-                   "--quat-order, or a rotation matrix r11..r33");
+  if (!started) return std::nullopt;
+  missing_orientation(t);
 }
 
 }  // namespace
@@ -96,13 +106,13 @@ PoseRecording load_pose_csv(const std::string& path, const PoseOptions& opt) {
     throw InputError(path + ":1: missing column 't' (seconds); for a recording without times give its rate, --rate HZ");
   const int pc[3] = {t.require("px"), t.require("py"), t.require("pz")};
   // Quaternion columns when there are any (the names decide), else a rotation matrix.
-  const bool has_quat = t.find("qw") >= 0 || t.find("qx") >= 0 || t.find("qy") >= 0 || t.find("qz") >= 0 ||
-                        t.find("q0") >= 0 || t.find("q1") >= 0;
-  const std::array<int, 9> rc = has_quat ? std::array<int, 9>{-1, -1, -1, -1, -1, -1, -1, -1, -1} : rotation_columns(t);
+  const std::optional<std::array<int, 4>> quat = quat_columns(t, opt.quat_order);
+  const std::array<int, 9> rc = quat ? std::array<int, 9>{-1, -1, -1, -1, -1, -1, -1, -1, -1} : rotation_columns(t);
   if (rc[0] >= 0 && opt.quat_order != QuatOrder::by_names)
     throw InputError(t.file() + ":1:" + std::to_string(rc[0] + 1) +
                      ": the orientation is a rotation matrix r11..r33; --quat-order is for quaternion columns (drop it)");
-  const std::array<int, 4> qc = rc[0] >= 0 ? std::array<int, 4>{-1, -1, -1, -1} : quat_columns(t, opt.quat_order);
+  if (!quat && rc[0] < 0) missing_orientation(t);
+  const std::array<int, 4> qc = quat ? *quat : std::array<int, 4>{-1, -1, -1, -1};
   const int phc = opt.phase_column.empty() ? -1 : t.require(opt.phase_column);
   const std::size_t N = t.rows();
   if (N < std::size_t(kMinDemoRows))
