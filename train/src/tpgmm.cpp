@@ -64,7 +64,7 @@ using la::vstore;
 #else
 // la:: has no vector type where BIPOSE_RT_SIMD is off (hosts without SSE2,
 // -DBIPOSE_NO_SIMD): the same GCC/Clang vector type and memcpy loads (NEON on
-// AArch64, scalar pairs elsewhere), so the sums and the models are the same.
+// AArch64, scalar pairs elsewhere), the same operations in the same order.
 typedef double V2 __attribute__((vector_size(16)));
 inline V2 vload(const double* p) {
   V2 v;
@@ -122,7 +122,8 @@ struct Block {
 /// q[n] = |L^-1 (x_n - mu)|^2 over a block, by forward substitution
 /// y_r = (x_r - mu_r - sum_{c<r} L_rc y_c) / L_rr on tiles of kTile samples.
 /// L: the factor in la:: packed storage (la::pidx); inv_diag = 1 / L_rr; y:
-/// D * kVecs scratch. (la::forward is the same solve for one right-hand side.)
+/// D * kVecs scratch. (la::forward solves one right-hand side, with its sums
+/// in another order: the trainer keeps its own association, and its models.)
 void mahalanobis(const Block& blk, const double* mu, const double* L, const double* inv_diag, V2* y, double* q) {
   const int D = static_cast<int>(blk.Xt.cols());
   const Eigen::Index ld = blk.Xt.outerStride();
