@@ -8,6 +8,7 @@
 #include "bipose/train/bimanual.hpp"
 #include "bipose/train/csv.hpp"
 #include "bipose/train/generic.hpp"
+#include "bipose/train/train_model.hpp"
 #include "train_helpers.hpp"
 
 using namespace bipose::train;
@@ -214,6 +215,14 @@ TEST_CASE("too few samples per time bin", "[train][input][bad]") {
   CHECK_THROWS_WITH(check_time_bins(data, 12, Compat::none),
                     Catch::StartsWith("too few samples per time bin: bin ") && Catch::Contains("at least 2 are needed"));
   cli_refuses(d, "too few samples per time bin", "--states 12");
+  // --states auto: the largest K whose bins all hold 2 samples, found without
+  // an exception; the K above it is the first the check refuses.
+  const int k = states_with_filled_bins(data, 1, 15, Compat::none);
+  CHECK(k >= 4);
+  CHECK(k < 12);
+  CHECK(time_bin_shortfall(data, k, Compat::none).empty());
+  CHECK_THAT(time_bin_shortfall(data, k + 1, Compat::none), Catch::StartsWith("too few samples per time bin: bin "));
+  CHECK(states_with_filled_bins(data, 3, 3, Compat::none) == 3);
 }
 
 TEST_CASE("durations differing by more than 20% warn", "[train][input]") {
