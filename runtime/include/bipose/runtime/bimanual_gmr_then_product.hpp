@@ -8,14 +8,23 @@
 // and mu = mu_0 + A_0 X_0 (X_0 + C X_1 C^T)^-1 A_0^T (mu_1 - mu_0): one block
 // congruence per tick instead of one per frame (bimanual_kernels.hpp), one
 // Cholesky. Called by regress_bimanual (evaluate.hpp).
+//
+// The tick's steps, in order: per frame the time weights (time_weights.hpp),
+// GMR within the frame (gmr.hpp), the frame's transform A m + b
+// (frame_blocks.hpp) and, for frame 1, the hemisphere rule (hemisphere.hpp)
+// and the congruence X_0 + C X_1 C^T (bimanual_kernels.hpp); then the
+// product's solve, and with cov its covariance blocks (covariance.hpp).
 #pragma once
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/linalg.hpp"
 #include "bipose/runtime/bimanual_kernels.hpp"
 #include "bipose/runtime/covariance.hpp"
+#include "bipose/runtime/frame_blocks.hpp"
+#include "bipose/runtime/gmr.hpp"
+#include "bipose/runtime/hemisphere.hpp"
 #include "bipose/runtime/model.hpp"
-#include "bipose/runtime/regression_steps.hpp"
+#include "bipose/runtime/time_weights.hpp"
 #include "bipose/runtime/workspace.hpp"
 
 namespace bipose {
@@ -41,6 +50,7 @@ inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
   // quaternion blocks are negated where they lie opposite to frame 0's.
   const BimanualFrameBlocks<S>* f0 = m.kind[0] == FrameKind::partner ? &partner : &obj;
   S* X0 = st.X0;
+  // Per frame: weights, GMR, transform; frame 1 against frame 0.
   for (int j = 0; j < P; ++j) {
     const BimanualFrameBlocks<S>* f = m.kind[j] == FrameKind::partner ? &partner : &obj;
     // The frames of a trained bimanual model share t's marginal (the time
@@ -57,6 +67,7 @@ inline bool regress_gmr_then_product(const Model<S, D_MAX, K_MAX, P_MAX>& m, Bim
     c.relative(*f0, *f, flips);
     packed_block_congruence_acc<0>(c.rotations(), st.gmr.X, X0, st.sum);  // X_0 + C X_1 C^T
   }
+  // The product: mu = mu_0 + A_0 X_0 (X_0 + C X_1 C^T)^-1 A_0^T (mu_1 - mu_0).
   for (int i = 0; i < O; ++i) out[i] = st.mean[0][i];
   if (P == 2) {
     if (!la::cholesky<kOnceNC>(st.sum, O, st.inv_diag)) return false;

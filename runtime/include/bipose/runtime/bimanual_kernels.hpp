@@ -15,10 +15,11 @@
 // inline functions, so a size-optimised build keeps one copy of each
 // (the congruence is called for both frames). On x86-64 product-then-gmr
 // runs W components at once instead (structure of arrays: the lanes_*
-// kernels on la::Lanes, with the same block structure, congruence_pair and
-// information_acc below); the congruence of one component (gmr-then-product)
-// uses 16-byte vectors within its blocks (BIPOSE_RT_SIMD). Their definitions
-// are in bimanual_kernels_impl.hpp (see below).
+// kernels on la::Lanes, with the same block structure and arithmetic); the
+// congruence of one component (gmr-then-product) uses 16-byte vectors within
+// its blocks (BIPOSE_RT_SIMD). Each kernel is declared here with its lanes
+// twin beside it; the definitions are in bimanual_kernels_impl.hpp, in the
+// same order (see below).
 #pragma once
 
 #include <cmath>
@@ -111,80 +112,6 @@ BlockRotations<S> make_block_rotations(const S* Ra, const S* Ea, const S* Rb, co
   return A;
 }
 
-
-/// Block pair (I, J) of M = base + A L A^T (packed_block_congruence_acc) in
-/// plain arithmetic on V: S for one component, or la::Lanes for W components
-/// side by side (the structure-of-arrays tick; B then holds each lane's
-/// rotation blocks, signs of the hemisphere rule included). B[I]: block I's
-/// column-major rotation (I >= 1).
-template <int T0, int I, int J, class V>
-BIPOSE_ALWAYS_INLINE void congruence_pair(const V* const* B, const V* L, const V* base, V* M) noexcept {
-  constexpr int first = 1 - T0;
-  constexpr int oI = block_offset(I) - first, nI = block_size(I), oJ = block_offset(J) - first, nJ = block_size(J);
-  // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
-  V T[static_cast<unsigned>(nI * nJ)];  // row-major
-  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      if constexpr (J == 0) {
-        T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
-      } else {
-        const V* BJ = B[J];
-        V s = L[pidx(oI + r, oJ)] * BJ[c + 0];
-        static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
-        T[r * nJ + c] = s;
-      }
-    });
-  });
-  // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
-  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      if constexpr (I == 0) {
-        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
-      } else {
-        const V* BI = B[I];
-        V s = BI[r + 0] * T[c + 0];
-        static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
-        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
-      }
-    });
-  });
-}
-
-/// M = base + A L A^T, every block pair in plain arithmetic on V (above).
-template <int T0, class V>
-BIPOSE_ALWAYS_INLINE void congruence_lanes(const V* const* B, const V* L, const V* base, V* M) noexcept {
-  constexpr int first = 1 - T0;
-  static_for<first, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE { congruence_pair<T0, I, J>(B, L, base, M); });
-  });
-}
-
-/// eta += A (v + L u) (packed_block_information_acc) in plain arithmetic
-/// on V, as congruence_pair.
-template <class V, class S>
-BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& ua, const Vec3<S>& ub, const V* v,
-                                          const V* L, V* eta) noexcept {
-  V w[bimanual::D];  // v + L u, u nonzero only in the two position blocks (1 and 3)
-  static_for<0, bimanual::D>([&](auto r) BIPOSE_LAMBDA_INLINE {
-    V s = v[r];
-    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
-      s += L[pidx(r, block_offset(bimanual::kLeftPosBlock) + c)] * ua[c];
-      s += L[pidx(r, block_offset(bimanual::kRightPosBlock) + c)] * ub[c];
-    });
-    w[r] = s;
-  });
-  eta[0] += w[0];
-  static_for<1, bimanual::kBlockCount>([&](auto I) BIPOSE_LAMBDA_INLINE {
-    constexpr int o = block_offset(I), n = block_size(I);
-    const V* BI = B[I];
-    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
-      V s = BI[r] * w[o];
-      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * n] * w[o + p]; });
-      eta[o + r] += s;
-    });
-  });
-}
-
 /// M = base + A L A^T, lower triangle, for symmetric L, base and M in packed
 /// lower row-major storage and A = blkdiag([1,] R_a, E_a, R_b, E_b): 15 x 15
 /// with the time block (T0 = 1), 14 x 14 without (T0 = 0). Per block pair
@@ -195,6 +122,15 @@ template <int T0, class S>
 BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, const S* L, const S* base,
                                                   S* M) noexcept;
 
+#if BIPOSE_RT_SOA
+/// packed_block_congruence_acc (T0 = 1) for W components at once (la::Lanes,
+/// structure of arrays): B[I] holds each lane's rotation block I (I >= 1),
+/// signs of the hemisphere rule included.
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
+                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept;
+#endif
+
 /// eta += A (v + L u) with u = A^T b = [0, u_a, 0, u_b, 0] (= A L mu +
 /// (A L A^T) b for v = L mu): the information vector of a transformed
 /// Gaussian. u is the frame's offset in its own coordinates
@@ -204,13 +140,8 @@ BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, c
                                                    const Vec3<S>& ub, const S* v, const S* L, S* eta) noexcept;
 
 #if BIPOSE_RT_SOA
-/// The two kernels above for W components at once (la::Lanes, structure of
-/// arrays): B[I] holds each lane's rotation block I (I >= 1), signs of the
-/// hemisphere rule included. The conditioning and back substitution below
-/// take la::Lanes<S> as their S.
-template <class S>
-BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
-                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept;
+/// packed_block_information_acc for W components at once, B as
+/// lanes_block_congruence_acc's.
 template <class S>
 BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& ua,
                                                   const Vec3<S>& ub, const la::Lanes<S>* v, const la::Lanes<S>* L,
@@ -226,6 +157,7 @@ BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, 
 /// The product's own mean of t is not formed: the GMR weights come from the
 /// model's time marginal (docs/runtime.md "Time weights").
 /// Returns false when Lambda_yy or the Schur complement is not SPD in S.
+/// S may be la::Lanes (W components at once), as for the solves below.
 template <class S>
 struct ConditionedComponent {
   S inv_diag[bimanual::kOutputs];

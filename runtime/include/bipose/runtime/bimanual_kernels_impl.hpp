@@ -1,4 +1,6 @@
-// Definitions of the four unrolled kernels declared in bimanual_kernels.hpp.
+// Definitions of the unrolled kernels declared in bimanual_kernels.hpp, by
+// concept (congruence, information vector, conditioning), each kernel's
+// scalar and lanes variants side by side.
 // Included by that header (inline, header-only: the default), or compiled
 // once per scalar type in runtime/src/bimanual_kernels.cpp when
 // BIPOSE_RUNTIME_COMPILED_KERNELS is defined (target bipose::runtime_kernels;
@@ -11,6 +13,48 @@
 namespace bipose {
 namespace rt {
 inline namespace BIPOSE_RT_KERNEL_NS {
+
+// --- Congruence M = base + A L A^T: one block pair in plain arithmetic on V
+// (S, or la::Lanes<S>), the same pair in 4-lane vectors, then the kernels
+// for one component and for W on the lanes.
+
+/// Block pair (I, J) of M = base + A L A^T (packed_block_congruence_acc) in
+/// plain arithmetic on V: S for one component, or la::Lanes for W components
+/// side by side (the structure-of-arrays tick; B then holds each lane's
+/// rotation blocks, signs of the hemisphere rule included). B[I]: block I's
+/// column-major rotation (I >= 1).
+template <int T0, int I, int J, class V>
+BIPOSE_ALWAYS_INLINE void congruence_pair(const V* const* B, const V* L, const V* base, V* M) noexcept {
+  constexpr int first = 1 - T0;
+  constexpr int oI = block_offset(I) - first, nI = block_size(I), oJ = block_offset(J) - first, nJ = block_size(J);
+  // T = L_IJ B_J^T (nI x nJ): T(r, c) = sum_p L(oI + r, oJ + p) B_J(c, p).
+  V T[static_cast<unsigned>(nI * nJ)];  // row-major
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    static_for<0, nJ>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      if constexpr (J == 0) {
+        T[r * nJ + c] = L[pidx(oI + r, oJ + c)];
+      } else {
+        const V* BJ = B[J];
+        V s = L[pidx(oI + r, oJ)] * BJ[c + 0];
+        static_for<1, nJ>([&](auto p) BIPOSE_LAMBDA_INLINE { s += L[pidx(oI + r, oJ + p)] * BJ[c + p * nJ]; });
+        T[r * nJ + c] = s;
+      }
+    });
+  });
+  // M(oI + r, oJ + c) = base(oI + r, oJ + c) + sum_p B_I(r, p) T(p, c); on the diagonal block only c <= r.
+  static_for<0, nI>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    static_for<0, (I == J ? r + 1 : nJ)>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      if constexpr (I == 0) {
+        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + T[r * nJ + c];
+      } else {
+        const V* BI = B[I];
+        V s = BI[r + 0] * T[c + 0];
+        static_for<1, nI>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * nI] * T[p * nJ + c]; });
+        M[pidx(oI + r, oJ + c)] = base[pidx(oI + r, oJ + c)] + s;
+      }
+    });
+  });
+}
 
 #if BIPOSE_RT_SIMD
 /// One block pair of the congruence below in 4-lane vectors: the rows of
@@ -66,6 +110,51 @@ BIPOSE_RT_KERNEL void packed_block_congruence_acc(const BlockRotations<S>& A, co
   });
 }
 
+/// M = base + A L A^T, every block pair in plain arithmetic on V (above).
+template <int T0, class V>
+BIPOSE_ALWAYS_INLINE void congruence_lanes(const V* const* B, const V* L, const V* base, V* M) noexcept {
+  constexpr int first = 1 - T0;
+  static_for<first, 5>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    static_for<first, I + 1>([&](auto J) BIPOSE_LAMBDA_INLINE { congruence_pair<T0, I, J>(B, L, base, M); });
+  });
+}
+
+#if BIPOSE_RT_SOA
+template <class S>
+BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
+                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept {
+  congruence_lanes<1>(B, L, base, M);
+}
+#endif
+
+// --- Information vector eta += A (v + L u): one component, W on the lanes.
+
+/// eta += A (v + L u) (packed_block_information_acc) in plain arithmetic
+/// on V, as congruence_pair.
+template <class V, class S>
+BIPOSE_ALWAYS_INLINE void information_acc(const V* const* B, const Vec3<S>& ua, const Vec3<S>& ub, const V* v,
+                                          const V* L, V* eta) noexcept {
+  V w[bimanual::D];  // v + L u, u nonzero only in the two position blocks (1 and 3)
+  static_for<0, bimanual::D>([&](auto r) BIPOSE_LAMBDA_INLINE {
+    V s = v[r];
+    static_for<0, 3>([&](auto c) BIPOSE_LAMBDA_INLINE {
+      s += L[pidx(r, block_offset(bimanual::kLeftPosBlock) + c)] * ua[c];
+      s += L[pidx(r, block_offset(bimanual::kRightPosBlock) + c)] * ub[c];
+    });
+    w[r] = s;
+  });
+  eta[0] += w[0];
+  static_for<1, bimanual::kBlockCount>([&](auto I) BIPOSE_LAMBDA_INLINE {
+    constexpr int o = block_offset(I), n = block_size(I);
+    const V* BI = B[I];
+    static_for<0, n>([&](auto r) BIPOSE_LAMBDA_INLINE {
+      V s = BI[r] * w[o];
+      static_for<1, n>([&](auto p) BIPOSE_LAMBDA_INLINE { s += BI[r + p * n] * w[o + p]; });
+      eta[o + r] += s;
+    });
+  });
+}
+
 template <class S>
 BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, const Vec3<S>& ua,
                                                        const Vec3<S>& ub, const S* v, const S* L,
@@ -75,17 +164,14 @@ BIPOSE_RT_KERNEL void packed_block_information_acc(const BlockRotations<S>& A, c
 
 #if BIPOSE_RT_SOA
 template <class S>
-BIPOSE_RT_KERNEL void lanes_block_congruence_acc(const la::Lanes<S>* const* B, const la::Lanes<S>* L,
-                                                 const la::Lanes<S>* base, la::Lanes<S>* M) noexcept {
-  congruence_lanes<1>(B, L, base, M);
-}
-template <class S>
 BIPOSE_RT_KERNEL void lanes_block_information_acc(const la::Lanes<S>* const* B, const Vec3<S>& ua,
                                                   const Vec3<S>& ub, const la::Lanes<S>* v, const la::Lanes<S>* L,
                                                   la::Lanes<S>* eta) noexcept {
   information_acc(B, ua, ub, v, L, eta);
 }
 #endif
+
+// --- Conditioning on t and the back substitution (S or la::Lanes<S>).
 
 template <class S>
 BIPOSE_NOINLINE BIPOSE_RT_KERNEL bool packed_condition_on_time(S* M, const S* eta, ConditionedComponent<S>& c) noexcept {

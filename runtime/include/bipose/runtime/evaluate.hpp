@@ -2,7 +2,8 @@
 // entry regress_bimanual, which aligns the poses, builds the frames and runs
 // the model's order (bimanual_product_then_gmr.hpp,
 // bimanual_gmr_then_product.hpp), and the generic path evaluate (generic.hpp).
-// Workspaces are in workspace.hpp, the kernels in core/linalg.hpp and
+// Workspaces are in workspace.hpp, the steps by concept in the headers
+// regression_steps.hpp lists, the kernels in core/linalg.hpp and
 // bimanual_kernels.hpp.
 #pragma once
 
@@ -13,9 +14,11 @@
 #include "bipose/runtime/bimanual_gmr_then_product.hpp"
 #include "bipose/runtime/bimanual_product_then_gmr.hpp"
 #include "bipose/runtime/covariance.hpp"
+#include "bipose/runtime/frame_blocks.hpp"
 #include "bipose/runtime/generic.hpp"
+#include "bipose/runtime/gmr.hpp"
+#include "bipose/runtime/hemisphere.hpp"
 #include "bipose/runtime/model.hpp"
-#include "bipose/runtime/regression_steps.hpp"
 #include "bipose/runtime/types.hpp"
 #include "bipose/runtime/workspace.hpp"
 
