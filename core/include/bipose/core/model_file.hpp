@@ -184,27 +184,19 @@ inline std::uint64_t get_u64(const std::uint8_t* p) noexcept {
   for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(p[i]) << (8 * i);
   return v;
 }
-// Bit casts through a union-free byte copy (no aliasing, constexpr-free).
-inline std::uint64_t f64_bits(double d) noexcept {
-  std::uint64_t u;
-  __builtin_memcpy(&u, &d, sizeof u);
-  return u;
+// Bit casts through a union-free byte copy (no aliasing, constexpr-free): one
+// template for every width, and the four casts the reader and writer use.
+template <class To, class From>
+inline To bit_copy(const From& from) noexcept {
+  static_assert(sizeof(To) == sizeof(From), "a bit cast keeps the width");
+  To to;
+  __builtin_memcpy(&to, &from, sizeof to);
+  return to;
 }
-inline double bits_f64(std::uint64_t u) noexcept {
-  double d;
-  __builtin_memcpy(&d, &u, sizeof d);
-  return d;
-}
-inline std::uint32_t f32_bits(float f) noexcept {
-  std::uint32_t u;
-  __builtin_memcpy(&u, &f, sizeof u);
-  return u;
-}
-inline float bits_f32(std::uint32_t u) noexcept {
-  float f;
-  __builtin_memcpy(&f, &u, sizeof f);
-  return f;
-}
+inline std::uint64_t f64_bits(double d) noexcept { return bit_copy<std::uint64_t>(d); }
+inline double bits_f64(std::uint64_t u) noexcept { return bit_copy<double>(u); }
+inline std::uint32_t f32_bits(float f) noexcept { return bit_copy<std::uint32_t>(f); }
+inline float bits_f32(std::uint32_t u) noexcept { return bit_copy<float>(u); }
 inline void put_f64(std::uint8_t* p, double v) noexcept { put_u64(p, f64_bits(v)); }
 inline double get_f64(const std::uint8_t* p) noexcept { return bits_f64(get_u64(p)); }
 
