@@ -24,6 +24,12 @@
 
 namespace bipose {
 
+/// The safe output without a held attractor holds the measured pose, its
+/// quaternion normalised when its norm is in (kSafeQuatNormLo, kSafeQuatNormHi)
+/// (farther from 1 it is no orientation), else identity. Both representations
+/// compare against these.
+inline constexpr double kSafeQuatNormLo = 0.5, kSafeQuatNormHi = 2;
+
 /// Fault history of one reproduction. Time: the tick's time (S, or Q16 int32);
 /// Pose: an object pose and a held attractor in the same representation.
 template <class Time, class Pose>

@@ -22,6 +22,7 @@
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/core/status.hpp"
+#include "bipose/runtime/accept_model.hpp"
 #include "bipose/runtime/evaluate.hpp"
 #include "bipose/runtime/fault_state.hpp"
 #include "bipose/runtime/model.hpp"
@@ -187,7 +188,8 @@ struct TickSteps {
       } else {
         arm[a]->attractor_p = meas[a]->p.allFinite() ? meas[a]->p : Vec3<S>::Zero();
         const S n = meas[a]->q.allFinite() ? meas[a]->q.norm() : S(0);
-        arm[a]->attractor_q = n > S(0.5) && n < S(2) ? Quat<S>(meas[a]->q / n) : quat_identity<S>();
+        arm[a]->attractor_q =
+            n > S(kSafeQuatNormLo) && n < S(kSafeQuatNormHi) ? Quat<S>(meas[a]->q / n) : quat_identity<S>();
       }
       if (m.loaded()) {
         arm[a]->acc_lin = -(m.gains[a].kv.array() * finite_or_zero(meas[a]->v).array()).matrix();
@@ -238,9 +240,8 @@ class Reproducer {
     ws_.reset();
     model_.unload();
     ModelView v;
-    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    const Status vst = rt::validate_bimanual_file<S, K_MAX, P_MAX>(bytes, size, true, v);
     if (vst != Status::ok) return vst;
-    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
     const Status st = model_.load(v, order);
     if (st == Status::ok) set_bounds(v);
     return st;
@@ -251,13 +252,13 @@ class Reproducer {
   /// untouched, because the file is validated by read_model (the same checks,
   /// in S arithmetic) before the current model is overwritten. Only if that
   /// validation passes and the precomputation still fails is the model left
-  /// unloaded (no_model).
+  /// unloaded (no_model). load() and swap() take a file as accept_model.hpp
+  /// describes.
   Status swap(const std::uint8_t* bytes, std::size_t size,
               ReproductionOrder order = ReproductionOrder::product_then_gmr) noexcept {
     ModelView v;
-    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    const Status vst = rt::validate_bimanual_file<S, K_MAX, P_MAX>(bytes, size, true, v);
     if (vst != Status::ok) return vst;
-    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
     ws_.reset();
     const Status st = model_.load(v, order);
     if (st == Status::ok) set_bounds(v);

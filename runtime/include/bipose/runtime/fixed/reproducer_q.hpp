@@ -24,10 +24,10 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
 
 #include "bipose/core/model_file.hpp"
 #include "bipose/core/status.hpp"
+#include "bipose/runtime/accept_model.hpp"
 #include "bipose/runtime/fault_state.hpp"
 #include "bipose/runtime/fixed/tick_q.hpp"
 #include "bipose/runtime/types.hpp"
@@ -184,8 +184,7 @@ inline bool ieee_to_q(S v, int frac, i32& out) noexcept {
   int e, shift;
   u64 m;
   if constexpr (sizeof(S) == 4) {
-    u32 b;
-    std::memcpy(&b, &v, 4);
+    const u32 b = bipose::detail::bit_copy<u32>(v);
     neg = (b >> 31) != 0;
     e = int((b >> 23) & 0xFFu);
     m = b & 0x7FFFFFu;
@@ -194,8 +193,7 @@ inline bool ieee_to_q(S v, int frac, i32& out) noexcept {
     else m |= u64(1) << 23;
     shift = e - 150 + frac;
   } else {
-    u64 b;
-    std::memcpy(&b, &v, 8);
+    const u64 b = bipose::detail::bit_copy<u64>(v);
     neg = (b >> 63) != 0;
     e = int((b >> 52) & 0x7FFu);
     m = b & ((u64(1) << 52) - 1);
@@ -224,19 +222,10 @@ inline bool ieee_to_q(S v, int frac, i32& out) noexcept {
 template <class S>
 inline S q_to_ieee(i32 x, int frac) noexcept {
   if (x == 0) return S(0);
-  S f = S(x);
-  if constexpr (sizeof(S) == 4) {
-    u32 b;
-    std::memcpy(&b, &f, 4);
-    b -= u32(frac) << 23;
-    std::memcpy(&f, &b, 4);
-  } else {
-    u64 b;
-    std::memcpy(&b, &f, 8);
-    b -= u64(frac) << 52;
-    std::memcpy(&f, &b, 8);
-  }
-  return f;
+  const S f = S(x);
+  using bipose::detail::bit_copy;
+  if constexpr (sizeof(S) == 4) return bit_copy<S>(bit_copy<u32>(f) - (u32(frac) << 23));
+  else return bit_copy<S>(bit_copy<u64>(f) - (u64(frac) << 52));
 }
 }  // namespace detail
 
@@ -260,22 +249,21 @@ class ReproducerQ {
     reset();
     model_.loaded = false;
     ModelView v;
-    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    const Status vst = rt::validate_bimanual_file<S, K_MAX, P_MAX>(bytes, size, runs(order), v);
     if (vst != Status::ok) return vst;
     const Status st = model_.template load<S>(v, order);
     if (st == Status::ok) set_bounds<S>(v);
     return st;
   }
-  /// As Reproducer::swap: a refused file (reader status, bad_schema,
-  /// unsupported_order) leaves the current model and reproduction running.
+  /// As Reproducer::swap (accept_model.hpp): a refused file (reader status,
+  /// bad_schema, unsupported_order) leaves the current model and
+  /// reproduction running.
   template <class S = float>
   Status swap(const std::uint8_t* bytes, std::size_t size,
               ReproductionOrder order = ReproductionOrder::gmr_then_product) noexcept {
     ModelView v;
-    const Status vst = read_model<bimanual::D, K_MAX, P_MAX, S>(bytes, size, v);
+    const Status vst = rt::validate_bimanual_file<S, K_MAX, P_MAX>(bytes, size, runs(order), v);
     if (vst != Status::ok) return vst;
-    if (v.info.schema != Schema::bimanual) return Status::bad_schema;
-    if (order != ReproductionOrder::gmr_then_product) return Status::unsupported_order;
     reset();
     const Status st = model_.template load<S>(v, order);
     if (st == Status::ok) set_bounds<S>(v);
@@ -343,6 +331,10 @@ class ReproducerQ {
   }
 
  private:
+  /// Only gmr_then_product runs here (docs/fixed-point.md "Orders").
+  static constexpr bool runs(ReproductionOrder order) noexcept {
+    return order == ReproductionOrder::gmr_then_product;
+  }
   /// The file's bounds in Q16 from their S values (integer conversion: no
   /// double arithmetic on the target); not representable (>= 32768 /s): no guard.
   template <class S>
@@ -508,7 +500,9 @@ class ReproducerQ {
         } else {
           for (int i = 0; i < 3; ++i) arm[a]->attractor.p[i] = meas[a]->pose.p[i];
           const i64 n = norm2_q58(meas[a]->pose.q);
-          constexpr i64 lo = i64(1) << 56, hi = i64(1) << 60;  // |q| in (0.5, 2), as the float tick
+          // |q|^2 in Q58 against the float tick's bounds squared (2^56, 2^60)
+          constexpr i64 lo = detail::q_const(kSafeQuatNormLo * kSafeQuatNormLo, 58),
+                        hi = detail::q_const(kSafeQuatNormHi * kSafeQuatNormHi, 58);
           if (n > lo && n < hi) {
             normalise_q(meas[a]->pose.q, arm[a]->attractor.q);
           } else {
