@@ -14,16 +14,20 @@
 // until it does). With the object frame alone (P = 1) the transformed
 // product and its conditioning are cached until the object moves.
 //
-// The steps, in the order a tick takes them, each for one component and,
-// beside it, for W components on the lanes (x86-64, structure of arrays):
+// The steps, in the order a tick takes them, one function each:
 //   1. the object frame's terms, cached until the object moves;
 //   2. the partner frame as the products take it;
 //   3. the time weights (time_weights.hpp);
-//   4. per component: the hemisphere rule, the product of the frames, its
-//      conditioning on t (bimanual_kernels.hpp);
+//   4. per component: (a) the hemisphere rule, (b) the product of the
+//      frames, (c) its conditioning on t (bimanual_kernels.hpp);
 //   5. GMR over the components (gmr.hpp), the mixture's covariance and the
 //      map back to the world.
-// The ticks, regress_product_then_gmr_scalar and _lanes, come last.
+// The ticks come last: regress_product_then_gmr_scalar calls the steps by
+// name; regress_product_then_gmr_lanes (x86-64, W components at once) takes
+// the same steps, numbered alike, on the lanes' kernels and rotation blocks
+// (LaneRotations, lane_quaternion_means beside their one-component twins),
+// written out in the tick (as separate functions they cost the host build
+// up to 0.6% more instructions per tick), and ends in the same last step.
 #pragma once
 
 #include <cstddef>
@@ -83,44 +87,6 @@ BIPOSE_ALWAYS_INLINE void object_frame_terms(const Model<S, D_MAX, K_MAX, P_MAX>
   st.comp.valid = false;
 }
 
-#if BIPOSE_RT_SOA
-/// object_frame_terms for W components at a time (Model::lane_mat's lanes).
-template <class S, int K_MAX, int P_MAX>
-BIPOSE_ALWAYS_INLINE void lane_object_frame_terms(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
-                                                  BimanualProductState<S, K_MAX>& st, bool rel, int jo,
-                                                  const BimanualFrameBlocks<S>& obj, const Pose<S>& object) noexcept {
-  using L = la::Lanes<S>;
-  constexpr int N = bimanual::D, kP = la::packed_size(N);
-  const int P = m.P, G = la::lane_groups<S>(m.K);
-  LaneRotations<S> ob(st.lane_rot[0]);
-  Vec3<S> ua, ub;
-  obj.local_offsets(ua, ub);
-  if (rel) {
-    BimanualFrameBlocks<S> own;  // the object frame in its own coordinates
-    own.set_identity();
-    ob.fill(own);
-    for (int g = 0; g < G; ++g) {
-      for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
-      lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[jo][g], m.lane_mat[jo][g], st.lane_static_eta[g]);
-    }
-  } else {
-    ob.fill(obj);
-    for (int g = 0; g < G; ++g) {
-      for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
-      for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
-      for (int j = 0; j < P; ++j) {
-        if (m.kind[j] != FrameKind::object) continue;
-        lanes_block_congruence_acc(ob.B, m.lane_mat[j][g], st.lane_static_lam[g], st.lane_static_lam[g]);
-        lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_static_eta[g]);
-      }
-    }
-  }
-  st.static_valid = true;
-  st.static_object = object;
-  st.comp.valid = false;
-}
-#endif
-
 // --- 2. The partner frame ------------------------------------------------------
 
 /// The partner frame as the products take it: in the object frame's
@@ -168,29 +134,6 @@ BIPOSE_ALWAYS_INLINE int partner_hemisphere(const Model<S, D_MAX, K_MAX, P_MAX>&
   return flips;
 }
 
-#if BIPOSE_RT_SOA
-/// partner_hemisphere for the W components of group g, lane by lane, against
-/// the object's own means: flips[w] per lane and their or in any; returns
-/// the rotation blocks the group's product takes (flipped's where any lane
-/// flips, plain's otherwise).
-template <class S, int K_MAX, int P_MAX>
-BIPOSE_ALWAYS_INLINE const la::Lanes<S>* const* lane_partner_hemisphere(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
-                                                                        int g, bool rel, int jp, int jo,
-                                                                        const LaneRotations<S>& plain,
-                                                                        LaneRotations<S>& flipped, int* flips,
-                                                                        int& any) noexcept {
-  any = 0;
-  if (rel) {
-    la::Lanes<S> qp[8];
-    lane_quaternion_means(plain, m.lane_quat_mu[jp][g], qp);
-    any = lane_hemisphere_flips(qp, m.lane_quat_mu[jo][g], flips);
-  }
-  if (any == 0) return plain.B;
-  flipped.flip(plain, flips);
-  return flipped.B;
-}
-#endif
-
 // --- 4b. Per component: the product of the frames -----------------------------
 
 /// st.lam, st.eta = the product of component k in precision form: the object
@@ -213,29 +156,6 @@ BIPOSE_ALWAYS_INLINE void partner_product(const Model<S, D_MAX, K_MAX, P_MAX>& m
   if (base != st.lam)
     for (int i = 0; i < kP; ++i) st.lam[i] = base[i];
 }
-
-#if BIPOSE_RT_SOA
-/// partner_product for the W components of group g, into st.lane_lam and
-/// st.lane_eta, with the rotation blocks B of lane_partner_hemisphere.
-template <class S, int K_MAX, int P_MAX>
-BIPOSE_ALWAYS_INLINE void lane_partner_product(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
-                                               BimanualProductState<S, K_MAX>& st, int g, bool rel, int jo,
-                                               const la::Lanes<S>* const* B, const Vec3<S>& ua,
-                                               const Vec3<S>& ub) noexcept {
-  using L = la::Lanes<S>;
-  constexpr int N = bimanual::D, kP = la::packed_size(N);
-  const L* base = rel ? m.lane_mat[jo][g] : st.lane_static_lam[g];
-  for (int i = 0; i < N; ++i) st.lane_eta[i] = st.lane_static_eta[g][i];
-  for (int j = 0; j < m.P; ++j) {
-    if (m.kind[j] != FrameKind::partner) continue;
-    lanes_block_congruence_acc(B, m.lane_mat[j][g], base, st.lane_lam);
-    lanes_block_information_acc(B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_eta);
-    base = st.lane_lam;
-  }
-  if (base != st.lane_lam)
-    for (int i = 0; i < kP; ++i) st.lane_lam[i] = base[i];
-}
-#endif
 
 // --- 5. After GMR: the mixture's covariance, back to the world -----------------
 
@@ -364,12 +284,11 @@ inline bool regress_product_then_gmr_scalar(const Model<S, D_MAX, K_MAX, P_MAX>&
 
 #if BIPOSE_RT_SOA
 /// regress_product_then_gmr for D_MAX = 15 with W components at a time
-/// (structure of arrays): the same steps, products, factorisations and
-/// solves as regress_product_then_gmr_scalar, on la::Lanes, from
-/// Model::lane_mat. The time weights are computed one by one; with a partner
-/// frame the GMR mean is summed on the lanes, otherwise (cached products) and
-/// for the covariance the components are read one by one, as in the scalar
-/// path.
+/// (structure of arrays): the same products, factorisations and solves as
+/// one component in scalar code, on la::Lanes, from Model::lane_mat. The
+/// time weights are computed one by one; with a partner frame the GMR mean
+/// is summed on the lanes, otherwise (cached products) and for the
+/// covariance the components are read one by one, as in the scalar path.
 template <class S, int K_MAX, int P_MAX, class Cov>
 inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_MAX>& m,
                                            BimanualProductState<S, K_MAX>& st, S t,
@@ -381,7 +300,7 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   bool want_cov = false;
   if constexpr (kCov) want_cov = cov != nullptr;
   constexpr int N = bimanual::D, O = N - 1, kP = la::packed_size(N);
-  const int K = m.K, G = la::lane_groups<S>(K);
+  const int K = m.K, P = m.P, G = la::lane_groups<S>(K);
   const FirstFrames ff = first_frames(m);  // as in regress_product_then_gmr_scalar
   const int jp = ff.partner, jo = ff.object;
   const bool has_partner = jp >= 0;
@@ -389,7 +308,34 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
   ComponentProducts<S, N, K_MAX>& comp = st.comp;
   // 1.
   const bool same_object = st.static_valid && st.static_object.p == object.p && st.static_object.q == object.q;
-  if (!same_object) lane_object_frame_terms(m, st, rel, jo, obj, object);
+  if (!same_object) {
+    LaneRotations<S> ob(st.lane_rot[0]);
+    Vec3<S> ua, ub;
+    obj.local_offsets(ua, ub);
+    if (rel) {
+      BimanualFrameBlocks<S> own;  // the object frame in its own coordinates
+      own.set_identity();
+      ob.fill(own);
+      for (int g = 0; g < G; ++g) {
+        for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
+        lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[jo][g], m.lane_mat[jo][g], st.lane_static_eta[g]);
+      }
+    } else {
+      ob.fill(obj);
+      for (int g = 0; g < G; ++g) {
+        for (int i = 0; i < kP; ++i) st.lane_static_lam[g][i] = L(S(0));
+        for (int i = 0; i < N; ++i) st.lane_static_eta[g][i] = L(S(0));
+        for (int j = 0; j < P; ++j) {
+          if (m.kind[j] != FrameKind::object) continue;
+          lanes_block_congruence_acc(ob.B, m.lane_mat[j][g], st.lane_static_lam[g], st.lane_static_lam[g]);
+          lanes_block_information_acc(ob.B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_static_eta[g]);
+        }
+      }
+    }
+    st.static_valid = true;
+    st.static_object = object;
+    comp.valid = false;
+  }
   // With a partner frame the GMR mean runs on the lanes too, y(t) = sum_k
   // w_k y_k(t), with or without the covariance (so asking for it changes no
   // output bit); the covariance also reads the components one by one.
@@ -419,11 +365,36 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
           continue;
         }
       }
-      // 4a, 4b.
+      // 4a.
       int flips[unsigned(W)] = {};
       int any = 0;
-      const L* const* B = lane_partner_hemisphere(m, g, rel, jp, jo, plain, flipped, flips, any);
-      lane_partner_product(m, st, g, rel, jo, B, ua, ub);
+      if (rel) {  // hemisphere_flips, lane by lane, against the object's own means
+        L qp[8];
+        lane_quaternion_means(plain, m.lane_quat_mu[jp][g], qp);
+        const L* qo = m.lane_quat_mu[jo][g];
+        const L dl = qp[0] * qo[0] + qp[1] * qo[1] + qp[2] * qo[2] + qp[3] * qo[3];
+        const L dr = qp[4] * qo[4] + qp[5] * qo[5] + qp[6] * qo[6] + qp[7] * qo[7];
+        for (int w = 0; w < W; ++w) {
+          flips[w] = (dl[w] < S(0) ? 1 : 0) | (dr[w] < S(0) ? 2 : 0);
+          any |= flips[w];
+        }
+      }
+      const L* const* B = plain.B;
+      if (any != 0) {
+        flipped.flip(plain, flips);
+        B = flipped.B;
+      }
+      // 4b.
+      const L* base = rel ? m.lane_mat[jo][g] : st.lane_static_lam[g];
+      for (int i = 0; i < N; ++i) st.lane_eta[i] = st.lane_static_eta[g][i];
+      for (int j = 0; j < P; ++j) {
+        if (m.kind[j] != FrameKind::partner) continue;
+        lanes_block_congruence_acc(B, m.lane_mat[j][g], base, st.lane_lam);
+        lanes_block_information_acc(B, ua, ub, m.lane_lam_mu[j][g], m.lane_mat[j][g], st.lane_eta);
+        base = st.lane_lam;
+      }
+      if (base != st.lane_lam)
+        for (int i = 0; i < kP; ++i) st.lane_lam[i] = base[i];
       // 4c.
       ConditionedComponent<L> cc;
       L a[O], gt[O];
@@ -438,7 +409,13 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
         packed_back_substitute(st.lane_lam, cc, gt);
       }
       packed_back_substitute(st.lane_lam, cc, a);
-      if (has_partner && jp == 0 && any != 0) lane_negate_quaternion_outputs(flips, a);
+      if (has_partner && jp == 0 && any != 0)  // negate_quaternion_outputs, lane by lane
+        for (int b = 0; b < 2; ++b) {
+          L sign(S(1));
+          for (int w = 0; w < W; ++w) sign.set(w, (flips[w] & (1 << b)) != 0 ? S(-1) : S(1));
+          const int o = (b == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat) - 1;
+          for (int c = 0; c < 4; ++c) a[o + c] = a[o + c] * sign;
+        }
       if (lane_gmr) {
         for (int i = 0; i < O; ++i) st.lane_a[g][i] = a[i];
         if (!want_cov) continue;
@@ -461,10 +438,23 @@ inline bool regress_product_then_gmr_lanes(const Model<S, bimanual::D, K_MAX, P_
     comp.valid = !has_partner;
   }
   // 5.
-  if (lane_gmr)
-    lane_mean_from_groups(K, G, group_formed, st.w, st.lane_a, out);
-  else
+  if (lane_gmr) {
+    L acc[O];
+    for (int i = 0; i < O; ++i) acc[i] = L(S(0));
+    for (int g = 0; g < G; ++g) {
+      if (!group_formed[g]) continue;  // lane_a[g] is not this tick's; its components weigh 0
+      L wg(S(0));                // the spare lanes weigh nothing
+      for (int w = 0; w < W && g * W + w < K; ++w) wg.set(w, st.w[g * W + w]);
+      for (int i = 0; i < O; ++i) acc[i] += wg * st.lane_a[g][i];
+    }
+    for (int i = 0; i < O; ++i) {
+      S sum = acc[i][0];
+      for (int w = 1; w < W; ++w) sum += acc[i][w];
+      out[i] = sum;
+    }
+  } else {
     mean_from_components(K, O, comp, t, st.w, out);
+  }
   mixture_to_world(m, K, st, t, rel, obj, want_cov, out, cov);
   return true;
 }

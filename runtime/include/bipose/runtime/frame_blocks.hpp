@@ -97,16 +97,6 @@ struct BimanualFrameBlocks {
 };
 
 #if BIPOSE_RT_SOA
-/// The sign of bit b (0 left, 1 right) of each lane's hemisphere flips: -1
-/// where flips[w] has it, 1 elsewhere.
-template <class S>
-BIPOSE_ALWAYS_INLINE la::Lanes<S> lane_flip_signs(const int* flips, int b) noexcept {
-  using L = la::Lanes<S>;
-  L sign(S(1));
-  for (int w = 0; w < L::W; ++w) sign.set(w, (flips[w] & (1 << b)) != 0 ? S(-1) : S(1));
-  return sign;
-}
-
 /// A frame's rotation blocks broadcast to the lanes of W components and,
 /// with flip(), each lane's quaternion blocks negated where its component's
 /// hemisphere rule says so (flips[w], as negate_quaternion_blocks).
@@ -131,7 +121,8 @@ struct LaneRotations {
     B[1] = plain.B[1];
     B[3] = plain.B[3];
     for (int b = 0; b < 2; ++b) {
-      const L sign = lane_flip_signs<S>(flips, b);
+      L sign(S(1));
+      for (int w = 0; w < L::W; ++w) sign.set(w, (flips[w] & (1 << b)) != 0 ? S(-1) : S(1));
       const int I = 2 + 2 * b;
       for (int e = 0; e < 16; ++e) blk[I][e] = plain.blk[I][e] * sign;
       B[I] = blk[I];

@@ -1,6 +1,6 @@
 // Gaussian mixture regression on t, in the two forms of the orders: over the
-// conditioned products (product-then-gmr: the mean of the components' y_k(t),
-// one component at a time or W on the lanes) and within one frame
+// conditioned products (product-then-gmr: the mean of the components' y_k(t))
+// and within one frame
 // (gmr-then-product: mean and covariance by the law of total covariance);
 // then the output's quaternion blocks normalised (both orders, and the
 // generic path).
@@ -35,32 +35,6 @@ inline void mean_from_components(int K, int O, const ComponentProducts<S, N, K_M
     }
   }
 }
-
-#if BIPOSE_RT_SOA
-/// mean_from_components for W components at a time: y(t) = sum_k w_k y_k(t)
-/// with y_k(t) in the lanes (a[g], the components conditioned at t), summed
-/// per lane over the groups formed this tick, then across the lanes. The
-/// spare lanes of the last group weigh nothing.
-template <class S>
-BIPOSE_ALWAYS_INLINE void lane_mean_from_groups(int K, int G, const bool* group_formed, const S* w,
-                                                const la::Lanes<S> (*a)[bimanual::kOutputs], S* out) noexcept {
-  using L = la::Lanes<S>;
-  constexpr int W = L::W, O = bimanual::kOutputs;
-  L acc[O];
-  for (int i = 0; i < O; ++i) acc[i] = L(S(0));
-  for (int g = 0; g < G; ++g) {
-    if (!group_formed[g]) continue;  // a[g] is not this tick's; its components weigh 0
-    L wg(S(0));                // the spare lanes weigh nothing
-    for (int l = 0; l < W && g * W + l < K; ++l) wg.set(l, w[g * W + l]);
-    for (int i = 0; i < O; ++i) acc[i] += wg * a[g][i];
-  }
-  for (int i = 0; i < O; ++i) {
-    S sum = acc[i][0];
-    for (int l = 1; l < W; ++l) sum += acc[i][l];
-    out[i] = sum;
-  }
-}
-#endif
 
 /// GMR on t inside frame j (gmr_then_product), from the time weights in g.w
 /// (time_weights(m, j, t, g.w)): component means, the mean g.m and the

@@ -1,8 +1,8 @@
 // The hemisphere rule (docs/runtime.md "Hemispheres"): q and -q are one
 // rotation, so the poses are aligned to the model's references, and where two
 // frames' predictions of a quaternion block lie in opposite hemispheres one
-// frame's block is negated. Each step for one component and, beside it, for W
-// components on the lanes (la::Lanes, the structure-of-arrays tick).
+// frame's block is negated. A frame's prediction of the quaternions has its
+// W-lanes variant (la::Lanes, the structure-of-arrays tick) beside it.
 #pragma once
 
 #include "bipose/core/frames.hpp"
@@ -62,24 +62,6 @@ inline int hemisphere_flips(const S* a_left, const S* a_right, const S* b_left, 
   return (opposite_hemisphere(a_left, b_left) ? 1 : 0) | (opposite_hemisphere(a_right, b_right) ? 2 : 0);
 }
 
-#if BIPOSE_RT_SOA
-/// hemisphere_flips for W components, from the lanes' predictions a and b
-/// (8 lanes each: the left block, then the right): flips[w] as
-/// hemisphere_flips of lane w; returns the flips of all lanes or-ed.
-template <class S>
-BIPOSE_ALWAYS_INLINE int lane_hemisphere_flips(const la::Lanes<S>* a, const la::Lanes<S>* b, int* flips) noexcept {
-  using L = la::Lanes<S>;
-  const L dl = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-  const L dr = a[4] * b[4] + a[5] * b[5] + a[6] * b[6] + a[7] * b[7];
-  int any = 0;
-  for (int w = 0; w < L::W; ++w) {
-    flips[w] = (dl[w] < S(0) ? 1 : 0) | (dr[w] < S(0) ? 2 : 0);
-    any |= flips[w];
-  }
-  return any;
-}
-#endif
-
 /// Negates the left (bit 0) / right (bit 1) quaternion block of a 14-output vector.
 template <class S>
 inline void negate_quaternion_outputs(int flips, S* out) noexcept {
@@ -88,18 +70,6 @@ inline void negate_quaternion_outputs(int flips, S* out) noexcept {
     if (flips & 2) out[bimanual::kRightQuat - 1 + c] = -out[bimanual::kRightQuat - 1 + c];
   }
 }
-
-#if BIPOSE_RT_SOA
-/// negate_quaternion_outputs lane by lane (flips[w] for lane w).
-template <class S>
-BIPOSE_ALWAYS_INLINE void lane_negate_quaternion_outputs(const int* flips, la::Lanes<S>* out) noexcept {
-  for (int b = 0; b < 2; ++b) {
-    const la::Lanes<S> sign = lane_flip_signs<S>(flips, b);
-    const int o = (b == 0 ? bimanual::kLeftQuat : bimanual::kRightQuat) - 1;
-    for (int c = 0; c < 4; ++c) out[o + c] = out[o + c] * sign;
-  }
-}
-#endif
 
 }  // namespace rt
 }  // namespace bipose
