@@ -401,6 +401,8 @@ void floor_against_every_component(ReproductionOrder o, double& worst, long& ski
   REQUIRE(a->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
   REQUIRE(b->load(bipose_replay_model, bipose_replay_model_size, o) == Status::ok);
   REQUIRE(a->model().log_weight_floor == kLogEpsilon<S>);  // the default
+  // The default is the floor kTimeWeightFloor names (core/mixture.hpp), in log form.
+  CHECK(std::log(kTimeWeightFloor<S>) == Approx(kLogEpsilon<S>).epsilon(1e-6));
   REQUIRE(b->model().forms_every_component());
   worst = 0;
   skipped = 0;
