@@ -22,9 +22,9 @@
 #include <vector>
 
 #include "bipose/port/control_loop.hpp"
-#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/runtime/start_pose.hpp"
 #include "kinematic_plant.hpp"
 
 namespace bipose_rel {
@@ -34,7 +34,7 @@ using bipose::port::ControlLoop;
 using bipose::port::FaultEvent;
 using bipose::port::FaultKind;
 using bipose::port::LoopState;
-using bipose::port::start_attractors;
+using bipose::start_attractors;
 
 inline std::vector<std::uint8_t> read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -13,9 +13,9 @@
 
 #include "bipose/core/columns.hpp"
 #include "bipose/port/sim_hal.hpp"
-#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/fixed/reproducer_q.hpp"
 #include "bipose/runtime/reproducer.hpp"
+#include "bipose/runtime/start_pose.hpp"
 #include "bipose/sim/sweep_task.hpp"
 
 namespace bipose::port {

@@ -3,7 +3,7 @@
 // --gain-profile csv` prints and the Python package's Model.gain_profile
 // returns, computed here only.
 //
-// Header-only: it runs the runtime (ImpedanceReproducer, port/start_pose.hpp),
+// Header-only: it runs the runtime (ImpedanceReproducer, runtime/start_pose.hpp),
 // which bipose_train does not link; its users (the CLI, the Python package) do.
 #pragma once
 
@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "bipose/core/columns.hpp"
-#include "bipose/port/start_pose.hpp"
 #include "bipose/runtime/impedance.hpp"
+#include "bipose/runtime/start_pose.hpp"
 #include "bipose/train/csv.hpp"
 #include "bipose/train/model_io.hpp"
 #include "bipose/train/relevance.hpp"
@@ -62,7 +62,7 @@ inline GainProfile gain_profile(const std::vector<std::uint8_t>& bytes, const st
   // into the trained range when 0 is outside it).
   TickInput<double> in;
   Pose<double> l, r;
-  (void)port::start_attractors(*rt, in.object, l, r, 20);
+  (void)start_attractors(*rt, in.object, l, r, 20);
   in.left.p = l.p;
   in.left.q = l.q;
   in.right.p = r.p;

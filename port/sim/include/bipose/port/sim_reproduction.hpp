@@ -36,7 +36,7 @@ struct SimRunConfig {
   ReproductionOrder order = ReproductionOrder::product_then_gmr;
   double duration = 8.0;  // simulated seconds
   int log_every = 1;      // ticks per log row (1 = every tick, 1 kHz)
-  int start_iterations = 3;  // evaluations of port::start_attractors from the nominal start
+  int start_iterations = 3;  // evaluations of start_attractors (runtime/start_pose.hpp) from the nominal start
   sim::PlantConfig plant;
   LoopConfig<double> loop;
   bool fixed_point = false;           // the fixed-point runtime (fx::ReproducerQ) in the loop: gmr-then-product, fixed gains

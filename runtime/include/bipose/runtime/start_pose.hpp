@@ -1,14 +1,15 @@
 // Where a reproduction starts at rest: the model's own attractors at t = 0.
 // With a partner frame each arm's attractor depends on the other arm's pose,
 // so the map from poses to attractors is iterated towards its fixed point.
-// Used by the Simbody reproduction (port/sim) and the fault-injection rigs.
+// Used by the Simbody reproduction (port/sim), the gain profile (train/) and
+// the fault-injection rigs; it needs only a runtime, so it lives with it.
 #pragma once
 
 #include "bipose/core/frames.hpp"
 #include "bipose/core/status.hpp"
 #include "bipose/runtime/types.hpp"
 
-namespace bipose::port {
+namespace bipose {
 
 constexpr int kStartIterations = 5;
 
@@ -40,4 +41,4 @@ Status start_attractors(Runtime& rt, const Pose<S>& object, Pose<S>& l, Pose<S>&
   return st;
 }
 
-}  // namespace bipose::port
+}  // namespace bipose
