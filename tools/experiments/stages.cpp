@@ -11,9 +11,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <memory>
 #include <sstream>
 
+#include "bipose/core/columns.hpp"
 #include "bipose/core/quaternion.hpp"
 #include "bipose/runtime/impedance.hpp"
 #include "bipose/train/bimanual.hpp"
@@ -316,12 +318,18 @@ void calibrate_impedance(Runner& R, const std::string& out, const Models& models
   // clamp to [k_min, k_max], so one rescaling of the default profile is not enough.
   const std::vector<std::uint8_t> bytes = bipose::train::read_model_bytes(models.at("P2"));
   const bipose::train::ProfileTimes times = bipose::train::profile_times(sc.hm.gmm, prof.t()[1] - prof.t()[0]);
+  // The right arm's translational stiffness: r_kp_0..2 of the profile's columns::kStiffness order.
+  const std::size_t rkp = std::size_t(
+      std::find_if(std::begin(bipose::columns::kStiffness), std::end(bipose::columns::kStiffness),
+                   [](const char* name) { return std::string(name) == "r_kp_0"; }) -
+      std::begin(bipose::columns::kStiffness));
   auto median_right_kp = [&](double sigma) {
     bipose::ImpedanceConfig<double> cfg;
     for (auto& p : cfg.pos) p.sigma_ref = sigma;
     const bipose::train::GainProfile g = bipose::train::gain_profile(bytes, models.at("P2"), times, cfg);
     std::vector<double> k(g.t.size());
-    for (std::size_t i = 0; i < k.size(); ++i) k[i] = (g.stiffness[i][6] + g.stiffness[i][7] + g.stiffness[i][8]) / 3.0;
+    for (std::size_t i = 0; i < k.size(); ++i)
+      k[i] = (g.stiffness[i][rkp] + g.stiffness[i][rkp + 1] + g.stiffness[i][rkp + 2]) / 3.0;
     return median(k);
   };
   double lo = std::log(1e-4), hi = std::log(1.0);
